@@ -1,0 +1,340 @@
+//! Whole-body centre of mass from 17 landmarks with Dempster's segment table (Winter 2009,
+//! Table 4.1; METHOD §2), the configurable marker-to-landmark map, and marker gap filling.
+
+use crate::error::{IngestError, Result};
+use crate::markers::MarkerData;
+use crate::plate::{add, scale, sub, Vec3};
+use serde::{Deserialize, Serialize};
+
+/// The 17 anatomical landmarks, in the order [`dempster_com`] expects.
+pub const LANDMARKS: [&str; 17] = [
+    "head", "left_shoulder", "right_shoulder", "left_elbow", "right_elbow", "left_wrist",
+    "right_wrist", "left_knuckle", "right_knuckle", "left_trochanter", "right_trochanter",
+    "left_knee", "right_knee", "left_ankle", "right_ankle", "left_toe", "right_toe",
+];
+
+/// Default marker names of the 17-marker set, in [`LANDMARKS`] order.
+pub const DEFAULT_MARKERS: [&str; 17] = [
+    "HEAD", "LSHO", "RSHO", "LELB", "RELB", "LWRI", "RWRI", "LKNU", "RKNU", "LTRO", "RTRO",
+    "LKNE", "RKNE", "LANK", "RANK", "LTOE", "RTOE",
+];
+
+/// Which marker serves each landmark. TOML: `head = "HEAD"`, `left_shoulder = "LSHO"`, ….
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+#[allow(missing_docs)]
+pub struct MarkerMap {
+    pub head: String,
+    pub left_shoulder: String,
+    pub right_shoulder: String,
+    pub left_elbow: String,
+    pub right_elbow: String,
+    pub left_wrist: String,
+    pub right_wrist: String,
+    pub left_knuckle: String,
+    pub right_knuckle: String,
+    pub left_trochanter: String,
+    pub right_trochanter: String,
+    pub left_knee: String,
+    pub right_knee: String,
+    pub left_ankle: String,
+    pub right_ankle: String,
+    pub left_toe: String,
+    pub right_toe: String,
+}
+
+impl Default for MarkerMap {
+    fn default() -> Self {
+        let d = DEFAULT_MARKERS.map(String::from);
+        let [head, left_shoulder, right_shoulder, left_elbow, right_elbow, left_wrist, right_wrist, left_knuckle, right_knuckle, left_trochanter, right_trochanter, left_knee, right_knee, left_ankle, right_ankle, left_toe, right_toe] =
+            d;
+        MarkerMap {
+            head,
+            left_shoulder,
+            right_shoulder,
+            left_elbow,
+            right_elbow,
+            left_wrist,
+            right_wrist,
+            left_knuckle,
+            right_knuckle,
+            left_trochanter,
+            right_trochanter,
+            left_knee,
+            right_knee,
+            left_ankle,
+            right_ankle,
+            left_toe,
+            right_toe,
+        }
+    }
+}
+
+impl MarkerMap {
+    /// Marker names in [`LANDMARKS`] order.
+    pub fn names(&self) -> [&str; 17] {
+        [
+            &self.head, &self.left_shoulder, &self.right_shoulder, &self.left_elbow,
+            &self.right_elbow, &self.left_wrist, &self.right_wrist, &self.left_knuckle,
+            &self.right_knuckle, &self.left_trochanter, &self.right_trochanter, &self.left_knee,
+            &self.right_knee, &self.left_ankle, &self.right_ankle, &self.left_toe, &self.right_toe,
+        ]
+        .map(|s| s.as_str())
+    }
+}
+
+/// One Dempster segment: proximal and distal landmark, mass fraction, CoM fraction from proximal.
+struct Segment {
+    proximal: Point,
+    distal: Point,
+    mass: f64,
+    com_from_proximal: f64,
+}
+
+/// A landmark or the midpoint of two.
+#[derive(Clone, Copy)]
+enum Point {
+    One(usize),
+    Mid(usize, usize),
+}
+
+impl Point {
+    fn at(self, p: &[Vec3; 17]) -> Vec3 {
+        match self {
+            Point::One(i) => p[i],
+            Point::Mid(i, j) => scale(add(p[i], p[j]), 0.5),
+        }
+    }
+}
+
+use Point::{Mid, One};
+
+/// Dempster's table (METHOD §2) on the 17 landmarks. Mass fractions sum to 1.
+const SEGMENTS: [Segment; 14] = [
+    Segment { proximal: Mid(1, 2), distal: One(0), mass: 0.081, com_from_proximal: 1.0 },
+    Segment { proximal: Mid(9, 10), distal: Mid(1, 2), mass: 0.497, com_from_proximal: 0.5 },
+    Segment { proximal: One(1), distal: One(3), mass: 0.028, com_from_proximal: 0.436 },
+    Segment { proximal: One(2), distal: One(4), mass: 0.028, com_from_proximal: 0.436 },
+    Segment { proximal: One(3), distal: One(5), mass: 0.016, com_from_proximal: 0.430 },
+    Segment { proximal: One(4), distal: One(6), mass: 0.016, com_from_proximal: 0.430 },
+    Segment { proximal: One(5), distal: One(7), mass: 0.006, com_from_proximal: 0.506 },
+    Segment { proximal: One(6), distal: One(8), mass: 0.006, com_from_proximal: 0.506 },
+    Segment { proximal: One(9), distal: One(11), mass: 0.100, com_from_proximal: 0.433 },
+    Segment { proximal: One(10), distal: One(12), mass: 0.100, com_from_proximal: 0.433 },
+    Segment { proximal: One(11), distal: One(13), mass: 0.0465, com_from_proximal: 0.433 },
+    Segment { proximal: One(12), distal: One(14), mass: 0.0465, com_from_proximal: 0.433 },
+    Segment { proximal: One(13), distal: One(15), mass: 0.0145, com_from_proximal: 0.5 },
+    Segment { proximal: One(14), distal: One(16), mass: 0.0145, com_from_proximal: 0.5 },
+];
+
+/// Whole-body CoM: `Σ m_s (p_s + c_s (d_s − p_s))` over Dempster's segments.
+pub fn dempster_com(p: &[Vec3; 17]) -> Vec3 {
+    let mut c = [0.0; 3];
+    for s in &SEGMENTS {
+        let a = s.proximal.at(p);
+        let b = s.distal.at(p);
+        c = add(c, scale(add(a, scale(sub(b, a), s.com_from_proximal)), s.mass));
+    }
+    c
+}
+
+/// What to do with a gap longer than the fill limit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum GapPolicy {
+    /// Fail the trial with an error naming the marker and the frames.
+    #[default]
+    Refuse,
+    /// Keep the trial; the CoM is missing over the gap and stances touching it are rejected.
+    Mask,
+}
+
+/// A gap that was filled by linear interpolation.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FilledGap {
+    /// Marker name.
+    pub marker: String,
+    /// First missing frame (0-based).
+    pub first_frame: usize,
+    /// Number of frames filled.
+    pub frames: usize,
+}
+
+/// The CoM per marker frame (m), `None` inside masked gaps, with the gaps that were filled.
+pub struct ComTrajectory {
+    /// CoM per marker frame.
+    pub com_m: Vec<Option<Vec3>>,
+    /// Gaps filled by interpolation.
+    pub filled: Vec<FilledGap>,
+    /// Gaps left open (policy `Mask`).
+    pub masked: Vec<FilledGap>,
+}
+
+/// Computes the CoM from the mapped markers, filling gaps up to `max_gap_s`.
+pub fn com_trajectory(
+    data: &MarkerData,
+    map: &MarkerMap,
+    max_gap_s: f64,
+    policy: GapPolicy,
+) -> Result<ComTrajectory> {
+    let mut columns = Vec::with_capacity(17);
+    for (landmark, name) in LANDMARKS.iter().zip(map.names()) {
+        let idx = data.index(name).ok_or_else(|| IngestError::MissingMarker {
+            path: data.path.clone(),
+            marker: name.to_string(),
+            landmark: landmark.to_string(),
+            available: data.names.join(", "),
+        })?;
+        columns.push(idx);
+    }
+    let max_frames = (max_gap_s * data.rate_hz).round() as usize;
+    let mut filled = Vec::new();
+    let mut masked = Vec::new();
+    let mut tracks: Vec<Vec<Option<Vec3>>> = Vec::with_capacity(17);
+    for &idx in &columns {
+        let mut track = data.positions_m[idx].clone();
+        for (start, len) in gaps(&track) {
+            let name = &data.names[idx];
+            let at_edge = start == 0 || start + len == track.len();
+            let gap = FilledGap { marker: name.clone(), first_frame: start, frames: len };
+            if len <= max_frames && !at_edge {
+                let a = track[start - 1].unwrap_or_default();
+                let b = track[start + len].unwrap_or_default();
+                for k in 0..len {
+                    let w = (k + 1) as f64 / (len + 1) as f64;
+                    track[start + k] = Some(add(a, scale(sub(b, a), w)));
+                }
+                filled.push(gap);
+            } else if policy == GapPolicy::Mask {
+                masked.push(gap);
+            } else {
+                return Err(IngestError::LongGap {
+                    path: data.path.clone(),
+                    marker: name.clone(),
+                    first_frame: start,
+                    last_frame: start + len - 1,
+                    gap_ms: len as f64 / data.rate_hz * 1e3,
+                    limit_ms: max_gap_s * 1e3,
+                });
+            }
+        }
+        tracks.push(track);
+    }
+    let frames = data.frames();
+    let com_m = (0..frames)
+        .map(|f| {
+            let mut p = [[0.0; 3]; 17];
+            for (k, t) in tracks.iter().enumerate() {
+                p[k] = t[f]?;
+            }
+            Some(dempster_com(&p))
+        })
+        .collect();
+    Ok(ComTrajectory { com_m, filled, masked })
+}
+
+/// Runs of missing samples: (first index, length).
+fn gaps(track: &[Option<Vec3>]) -> Vec<(usize, usize)> {
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < track.len() {
+        if track[i].is_none() {
+            let s = i;
+            while i < track.len() && track[i].is_none() {
+                i += 1;
+            }
+            out.push((s, i - s));
+        } else {
+            i += 1;
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::PathBuf;
+
+    #[test]
+    fn segment_masses_sum_to_one() {
+        let total: f64 = SEGMENTS.iter().map(|s| s.mass).sum();
+        assert!((total - 1.0).abs() < 1e-12, "{total}");
+    }
+
+    #[test]
+    fn com_of_all_landmarks_at_one_point_is_that_point() {
+        let p = [[0.1, -0.2, 0.9]; 17];
+        let c = dempster_com(&p);
+        for k in 0..3 {
+            assert!((c[k] - p[0][k]).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn com_by_hand_for_a_vertical_body() {
+        // All landmarks on the z axis at simple heights; CoM z by hand from the table.
+        let z = [1.7, 1.45, 1.45, 1.15, 1.15, 0.9, 0.9, 0.8, 0.8, 0.9, 0.9, 0.5, 0.5, 0.08, 0.08, 0.0, 0.0];
+        let p: [Vec3; 17] = z.map(|z| [0.0, 0.0, z]);
+        let hand = 0.081 * 1.7
+            + 0.497 * (0.9 + 0.5 * 0.55)
+            + 2.0 * 0.028 * (1.45 - 0.436 * 0.3)
+            + 2.0 * 0.016 * (1.15 - 0.430 * 0.25)
+            + 2.0 * 0.006 * (0.9 - 0.506 * 0.1)
+            + 2.0 * 0.100 * (0.9 - 0.433 * 0.4)
+            + 2.0 * 0.0465 * (0.5 - 0.433 * 0.42)
+            + 2.0 * 0.0145 * (0.08 - 0.5 * 0.08);
+        assert!((dempster_com(&p)[2] - hand).abs() < 1e-12);
+    }
+
+    fn data_with_gap(len: usize) -> MarkerData {
+        let frames = 100;
+        let mut positions_m = Vec::new();
+        for _ in 0..17 {
+            positions_m.push((0..frames).map(|f| Some([f as f64, 0.0, 1.0])).collect::<Vec<_>>());
+        }
+        for f in 40..40 + len {
+            positions_m[3][f] = None;
+        }
+        MarkerData {
+            path: PathBuf::from("m.tsv"),
+            rate_hz: 1000.0,
+            names: DEFAULT_MARKERS.map(String::from).to_vec(),
+            positions_m,
+        }
+    }
+
+    #[test]
+    fn short_gaps_are_filled_linearly() {
+        let d = data_with_gap(5);
+        let t = com_trajectory(&d, &MarkerMap::default(), 0.020, GapPolicy::Refuse).unwrap();
+        assert_eq!(t.filled, vec![FilledGap { marker: "LELB".into(), first_frame: 40, frames: 5 }]);
+        assert!((t.com_m[42].unwrap()[0] - 42.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn long_gaps_are_refused_or_masked() {
+        let d = data_with_gap(30);
+        let e = com_trajectory(&d, &MarkerMap::default(), 0.020, GapPolicy::Refuse).err().unwrap();
+        let msg = e.to_string();
+        assert!(msg.contains("LELB") && msg.contains("40..=69"), "{msg}");
+        let t = com_trajectory(&d, &MarkerMap::default(), 0.020, GapPolicy::Mask).unwrap();
+        assert!(t.com_m[50].is_none() && t.com_m[39].is_some());
+    }
+
+    #[test]
+    fn missing_marker_is_named() {
+        let mut d = data_with_gap(0);
+        d.names[5] = "XXX".into();
+        let e = com_trajectory(&d, &MarkerMap::default(), 0.02, GapPolicy::Refuse).err().unwrap();
+        assert!(e.to_string().contains("LWRI"), "{e}");
+    }
+
+    #[test]
+    fn marker_map_reads_from_toml_with_defaults() {
+        let m: MarkerMap = toml::from_str("head = \"C7TOP\"").unwrap();
+        assert_eq!(m.head, "C7TOP");
+        assert_eq!(m.left_toe, "LTOE");
+        assert!(toml::from_str::<MarkerMap>("nose = \"X\"").is_err());
+    }
+}

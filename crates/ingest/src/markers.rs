@@ -1,0 +1,282 @@
+//! Reader of the Qualisys QTM TSV 3D export (`NAME.tsv`, `.tsv.gz`): marker trajectories in mm.
+
+use crate::error::{IngestError, Location, Result};
+use crate::text::{data_rows, fields, parse_field, read_text, Header};
+use std::path::{Path, PathBuf};
+
+/// Marker trajectories as read (lab frame, metres, `None` where the sample is missing).
+#[derive(Debug, Clone)]
+pub struct MarkerData {
+    /// The file they came from.
+    pub path: PathBuf,
+    /// Frame rate in Hz.
+    pub rate_hz: f64,
+    /// Marker names in file order.
+    pub names: Vec<String>,
+    /// Per marker, per frame: position in metres, or `None` for a missing sample.
+    pub positions_m: Vec<Vec<Option<[f64; 3]>>>,
+}
+
+impl MarkerData {
+    /// Number of frames.
+    pub fn frames(&self) -> usize {
+        self.positions_m.first().map_or(0, |m| m.len())
+    }
+
+    /// Duration in seconds covered by the frames (`frames / rate`).
+    pub fn duration_s(&self) -> f64 {
+        self.frames() as f64 / self.rate_hz
+    }
+
+    /// Index of a marker by name.
+    pub fn index(&self, name: &str) -> Option<usize> {
+        self.names.iter().position(|n| n == name)
+    }
+}
+
+/// Reads a QTM 3D TSV export (with or without the column row and Frame/Time columns; CRLF ok).
+///
+/// Missing samples are empty fields or all three coordinates exactly 0.000.
+pub fn read_markers(path: &Path) -> Result<MarkerData> {
+    let text = read_text(path)?;
+    parse_markers(path, &text)
+}
+
+/// Parses the text of a QTM 3D TSV export (see [`read_markers`]).
+pub fn parse_markers(path: &Path, text: &str) -> Result<MarkerData> {
+    let header = Header::parse(text);
+    if header.lines.is_empty() {
+        return Err(IngestError::format(
+            path,
+            Location::Line(1),
+            "QTM header lines (`NO_OF_FRAMES<TAB>n`, …)",
+            "data or nothing at the start of the file",
+        ));
+    }
+    if header.get("NO_OF_SAMPLES").is_some() && header.get("MARKER_NAMES").is_none() {
+        return Err(IngestError::format(
+            path,
+            Location::Parameter("MARKER_NAMES".into()),
+            "a QTM 3D marker export",
+            "a force export (NO_OF_SAMPLES, no MARKER_NAMES); pass it as the force file",
+        ));
+    }
+    let frames = header.count(path, "NO_OF_FRAMES")?;
+    let n_markers = header.count(path, "NO_OF_MARKERS")?;
+    let rate_hz = header.number(path, "FREQUENCY")?;
+    if rate_hz <= 0.0 {
+        let l = header.required(path, "FREQUENCY")?;
+        return Err(IngestError::format(
+            path,
+            Location::Line(l.line),
+            "a positive FREQUENCY",
+            format!("{rate_hz}"),
+        ));
+    }
+    let names_line = header.required(path, "MARKER_NAMES")?;
+    let names: Vec<String> = names_line
+        .values
+        .iter()
+        .map(|s| s.trim().to_string())
+        .filter(|s| !s.is_empty())
+        .collect();
+    if names.len() != n_markers {
+        return Err(IngestError::format(
+            path,
+            Location::Line(names_line.line),
+            format!("{n_markers} marker names (NO_OF_MARKERS)"),
+            format!("{} names", names.len()),
+        ));
+    }
+    let mut rows = data_rows(text, &header).peekable();
+    // Optional column row: `Frame Time NAME X NAME Y …` or just `NAME X …`.
+    let mut lead = None;
+    if let Some(&(line, first)) = rows.peek() {
+        let first_field = fields(first).next().unwrap_or("").trim();
+        if !first_field.is_empty() && first_field.parse::<f64>().is_err() {
+            let cols: Vec<&str> = fields(first).collect();
+            lead = Some(if cols[0].trim() == "Frame" {
+                if cols.get(1).map(|c| c.trim()) == Some("Time") {
+                    2
+                } else {
+                    1
+                }
+            } else {
+                0
+            });
+            let _ = line;
+            rows.next();
+        }
+    }
+    // Without a column row, the field count of the first row tells whether Frame/Time are there.
+    let lead = match lead {
+        Some(l) => l,
+        None => match rows.peek() {
+            Some(&(_, first)) => {
+                let n = count_fields(first);
+                if n >= 3 * n_markers + 2 {
+                    2
+                } else {
+                    0
+                }
+            }
+            None => 0,
+        },
+    };
+    let width = lead + 3 * n_markers;
+    let mut positions_m: Vec<Vec<Option<[f64; 3]>>> =
+        (0..n_markers).map(|_| Vec::with_capacity(frames)).collect();
+    let mut n_rows = 0usize;
+    for (line, row) in rows {
+        let mut coords = [0.0f64; 3];
+        let mut missing = false;
+        let mut count = 0usize;
+        for (col, field) in row.split('\t').enumerate() {
+            count += 1;
+            if col < lead {
+                continue;
+            }
+            if col >= width {
+                if field.trim().is_empty() && col == width {
+                    continue; // a trailing tab
+                }
+                return Err(IngestError::format(
+                    path,
+                    Location::Line(line),
+                    format!("{width} tab-separated fields"),
+                    format!("{} fields", row.split('\t').count()),
+                ));
+            }
+            let k = (col - lead) % 3;
+            match parse_field(path, line, col + 1, field)? {
+                Some(x) => coords[k] = x,
+                None => missing = true,
+            }
+            if k == 2 {
+                let m = (col - lead) / 3;
+                let all_zero = coords == [0.0; 3];
+                positions_m[m].push(if missing || all_zero {
+                    None
+                } else {
+                    Some([coords[0] / 1000.0, coords[1] / 1000.0, coords[2] / 1000.0])
+                });
+                missing = false;
+            }
+        }
+        let counted = if count == width + 1 && row.ends_with('\t') {
+            width
+        } else {
+            count
+        };
+        if counted != width {
+            return Err(IngestError::format(
+                path,
+                Location::Line(line),
+                format!("{width} tab-separated fields"),
+                format!("{count} fields"),
+            ));
+        }
+        n_rows += 1;
+    }
+    if n_rows != frames {
+        return Err(IngestError::format(
+            path,
+            Location::Parameter("NO_OF_FRAMES".into()),
+            format!("{frames} data rows (NO_OF_FRAMES)"),
+            format!("{n_rows} rows; the file may be truncated"),
+        ));
+    }
+    if frames == 0 {
+        return Err(IngestError::format(
+            path,
+            Location::File,
+            "at least one frame of marker data",
+            "none",
+        ));
+    }
+    Ok(MarkerData {
+        path: path.to_path_buf(),
+        rate_hz,
+        names,
+        positions_m,
+    })
+}
+
+fn count_fields(row: &str) -> usize {
+    let n = row.split('\t').count();
+    if row.ends_with('\t') {
+        n - 1
+    } else {
+        n
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HEAD: &str = "NO_OF_FRAMES\t3\nNO_OF_CAMERAS\t10\nNO_OF_MARKERS\t2\nFREQUENCY\t100\nNO_OF_ANALOG\t0\nANALOG_FREQUENCY\t0\nDESCRIPTION\t--\nTIME_STAMP\t2026-01-01, 10:00:00\nDATA_INCLUDED\t3D\nMARKER_NAMES\tA\tB\nTRAJECTORY_TYPES\tMeasured\tMeasured\n";
+
+    #[test]
+    fn reads_with_column_row_and_frame_time() {
+        let text = format!("{HEAD}Frame\tTime\tA X\tA Y\tA Z\tB X\tB Y\tB Z\n1\t0.00\t1\t2\t3\t4\t5\t6\n2\t0.01\t\t\t\t4\t5\t6\n3\t0.02\t0.000\t0.000\t0.000\t7\t8\t9\n");
+        let m = parse_markers(Path::new("t.tsv"), &text).unwrap();
+        assert_eq!(m.names, vec!["A", "B"]);
+        assert_eq!(m.frames(), 3);
+        assert_eq!(m.positions_m[0][0], Some([0.001, 0.002, 0.003]));
+        assert_eq!(m.positions_m[0][1], None);
+        assert_eq!(m.positions_m[0][2], None);
+        assert_eq!(m.positions_m[1][2], Some([0.007, 0.008, 0.009]));
+    }
+
+    #[test]
+    fn reads_without_column_row_or_frame_time_and_crlf() {
+        let text = format!("{HEAD}1\t2\t3\t4\t5\t6\r\n1\t2\t3\t4\t5\t6\r\n1\t2\t3\t4\t5\t6\r\n")
+            .replace('\n', "\r\n")
+            .replace("\r\r\n", "\r\n");
+        let m = parse_markers(Path::new("t.tsv"), &text).unwrap();
+        assert_eq!(m.frames(), 3);
+        assert_eq!(m.positions_m[1][1], Some([0.004, 0.005, 0.006]));
+        // Without column row but with Frame/Time
+        let text2 = format!("{HEAD}1\t0\t1\t2\t3\t4\t5\t6\n2\t0\t1\t2\t3\t4\t5\t6\n3\t0\t1\t2\t3\t4\t5\t6\n");
+        let m2 = parse_markers(Path::new("t.tsv"), &text2).unwrap();
+        assert_eq!(m2.positions_m[0][2], Some([0.001, 0.002, 0.003]));
+    }
+
+    #[test]
+    fn truncated_file_is_an_error() {
+        let text = format!("{HEAD}1\t2\t3\t4\t5\t6\n1\t2\t3\t4\t5\t6\n");
+        let e = parse_markers(Path::new("t.tsv"), &text).unwrap_err().to_string();
+        assert!(e.contains("3 data rows") && e.contains("2 rows"), "{e}");
+    }
+
+    #[test]
+    fn wrong_field_count_names_the_line() {
+        let text = format!("{HEAD}1\t2\t3\t4\t5\t6\n1\t2\t3\t4\t5\n1\t2\t3\t4\t5\t6\n");
+        let e = parse_markers(Path::new("t.tsv"), &text).unwrap_err().to_string();
+        assert!(e.contains("line 13") && e.contains("6 tab-separated fields"), "{e}");
+    }
+
+    #[test]
+    fn non_numeric_and_nan_fields_name_line_and_column() {
+        let text = format!("{HEAD}1\t2\t3\t4\t5\t6\n1\t2\tx\t4\t5\t6\n1\t2\t3\t4\t5\t6\n");
+        let e = parse_markers(Path::new("t.tsv"), &text).unwrap_err().to_string();
+        assert!(e.contains("line 13") && e.contains("column 3") && e.contains("`x`"), "{e}");
+        let text = format!("{HEAD}1\t2\t3\t4\t5\t6\n1\t2\tNaN\t4\t5\t6\n1\t2\t3\t4\t5\t6\n");
+        assert!(parse_markers(Path::new("t.tsv"), &text).is_err());
+    }
+
+    #[test]
+    fn missing_header_key_is_named() {
+        let text = HEAD.replace("FREQUENCY\t100\n", "") + "1\t2\t3\t4\t5\t6\n";
+        let e = parse_markers(Path::new("t.tsv"), &text).unwrap_err().to_string();
+        assert!(e.contains("FREQUENCY"), "{e}");
+    }
+
+    #[test]
+    fn a_force_export_is_recognised() {
+        let text = "NO_OF_SAMPLES\t2\nFREQUENCY\t1000\n1\t0\t0\t0\t0\t0\t0\t0\t0\t0\t0\n";
+        let e = parse_markers(Path::new("t.tsv"), text).unwrap_err().to_string();
+        assert!(e.contains("force export"), "{e}");
+    }
+}

@@ -1,0 +1,223 @@
+//! Force-plate geometry, the plate frame, and the centre of pressure (METHOD §3).
+//!
+//! Plate frame: origin at the centre of the four corners (on the surface), x towards the
+//! `POSX` corners, y towards the `POSY` corners, z = x × y (up or down, as the corners say).
+//! Forces and moments of a [`ForcePlate`] are in this frame, moments about the sensor origin
+//! at `(a, b, c)` in plate coordinates, c on the side of the surface away from the subject.
+//!
+//! CoP on the surface: `px = a − (My + c·Fx)/Fz`, `py = b + (Mx − c·Fy)/Fz`.
+
+use serde::{Deserialize, Serialize};
+
+/// 3-vector helpers.
+pub type Vec3 = [f64; 3];
+
+pub(crate) fn sub(a: Vec3, b: Vec3) -> Vec3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+pub(crate) fn add(a: Vec3, b: Vec3) -> Vec3 {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+pub(crate) fn scale(a: Vec3, s: f64) -> Vec3 {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+pub(crate) fn dot(a: Vec3, b: Vec3) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+pub(crate) fn cross(a: Vec3, b: Vec3) -> Vec3 {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+pub(crate) fn norm(a: Vec3) -> f64 {
+    dot(a, a).sqrt()
+}
+
+/// Units of exported moments (QTM versions differ).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum MomentUnit {
+    /// Newton-metres.
+    #[default]
+    NewtonMetre,
+    /// Newton-millimetres.
+    NewtonMillimetre,
+}
+
+impl MomentUnit {
+    /// Factor that converts a value in this unit to N·m.
+    pub fn to_nm(self) -> f64 {
+        match self {
+            MomentUnit::NewtonMetre => 1.0,
+            MomentUnit::NewtonMillimetre => 1e-3,
+        }
+    }
+}
+
+/// Geometry of one plate in the lab.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PlateGeometry {
+    /// Corners in the lab frame (m), in the order +x+y, −x+y, −x−y, +x−y of the plate frame.
+    pub corners_m: [Vec3; 4],
+    /// Sensor origin in plate coordinates (m); its z lies away from the subject.
+    pub origin_m: Vec3,
+}
+
+impl PlateGeometry {
+    /// Centre of the corners (the plate frame's origin) in the lab (m).
+    pub fn centre_m(&self) -> Vec3 {
+        let c = &self.corners_m;
+        scale(add(add(c[0], c[1]), add(c[2], c[3])), 0.25)
+    }
+
+    /// Plate axes in lab coordinates: columns x, y, z of the rotation plate → lab.
+    pub fn axes(&self) -> [Vec3; 3] {
+        let c = &self.corners_m;
+        let pos_x = scale(add(c[0], c[3]), 0.5);
+        let neg_x = scale(add(c[1], c[2]), 0.5);
+        let pos_y = scale(add(c[0], c[1]), 0.5);
+        let neg_y = scale(add(c[2], c[3]), 0.5);
+        let ex = unit(sub(pos_x, neg_x));
+        let ey0 = sub(pos_y, neg_y);
+        // Gram-Schmidt so the frame is orthonormal even for slightly skewed corners.
+        let ey = unit(sub(ey0, scale(ex, dot(ey0, ex))));
+        let ez = cross(ex, ey);
+        [ex, ey, ez]
+    }
+
+    /// Whether the plate's z axis points up in the lab (lab z up).
+    pub fn z_up(&self) -> bool {
+        self.axes()[2][2] >= 0.0
+    }
+
+    /// Rotates a plate-frame vector into lab axes.
+    pub fn to_lab(&self, v: Vec3) -> Vec3 {
+        let [ex, ey, ez] = self.axes();
+        add(add(scale(ex, v[0]), scale(ey, v[1])), scale(ez, v[2]))
+    }
+
+    /// Rotates a lab vector into plate axes.
+    pub fn to_plate(&self, v: Vec3) -> Vec3 {
+        let [ex, ey, ez] = self.axes();
+        [dot(ex, v), dot(ey, v), dot(ez, v)]
+    }
+
+    /// Builds the sensor origin from a stored offset whose z sign varies between files.
+    pub fn with_offset(corners_m: [Vec3; 4], offset_m: Vec3) -> Self {
+        let mut g = PlateGeometry {
+            corners_m,
+            origin_m: [offset_m[0], offset_m[1], 0.0],
+        };
+        let depth = offset_m[2].abs();
+        g.origin_m[2] = if g.z_up() { -depth } else { depth };
+        g
+    }
+
+    /// CoP on the surface in plate coordinates (m) from plate-frame F (N) and M (N·m), or
+    /// `None` when |Fz| is below `min_force_n`.
+    pub fn cop_plate(&self, f: Vec3, m: Vec3, min_force_n: f64) -> Option<Vec3> {
+        if !(f[2].abs() >= min_force_n) {
+            return None;
+        }
+        let [a, b, c] = self.origin_m;
+        Some([a - (m[1] + c * f[0]) / f[2], b + (m[0] - c * f[1]) / f[2], 0.0])
+    }
+
+    /// Converts a plate-frame point to the lab (m).
+    pub fn point_to_lab(&self, p: Vec3) -> Vec3 {
+        add(self.centre_m(), self.to_lab(p))
+    }
+}
+
+fn unit(v: Vec3) -> Vec3 {
+    let n = norm(v);
+    if n > 0.0 {
+        scale(v, 1.0 / n)
+    } else {
+        v
+    }
+}
+
+/// The recording of one plate: forces and moments in the plate frame.
+#[derive(Debug, Clone)]
+pub struct ForcePlate {
+    /// Name (e.g. `Force-plate 1`).
+    pub name: String,
+    /// Plate type or model text as exported (e.g. `Kistler 9287CA`, `C3D TYPE-3`).
+    pub kind: String,
+    /// Sample rate in Hz.
+    pub rate_hz: f64,
+    /// Geometry.
+    pub geometry: PlateGeometry,
+    /// Force on the plate's surface per sample, plate frame (N).
+    pub force_n: Vec<Vec3>,
+    /// Moment about the sensor origin per sample, plate frame (N·m).
+    pub moment_nm: Vec<Vec3>,
+    /// CoP as exported by the acquisition software, plate frame (m), when present.
+    pub exported_cop_m: Option<Vec<Option<Vec3>>>,
+}
+
+impl ForcePlate {
+    /// Number of samples.
+    pub fn samples(&self) -> usize {
+        self.force_n.len()
+    }
+
+    /// Duration in seconds.
+    pub fn duration_s(&self) -> f64 {
+        self.samples() as f64 / self.rate_hz
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn level_plate() -> PlateGeometry {
+        PlateGeometry::with_offset(
+            [[0.6, 0.4, 0.0], [0.0, 0.4, 0.0], [0.0, 0.0, 0.0], [0.6, 0.0, 0.0]],
+            [0.01, -0.02, 0.05],
+        )
+    }
+
+    #[test]
+    fn axes_and_origin_follow_the_corners() {
+        let g = level_plate();
+        let [ex, ey, ez] = g.axes();
+        assert_eq!((ex, ey, ez), ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]));
+        assert_eq!(g.centre_m(), [0.3, 0.2, 0.0]);
+        assert_eq!(g.origin_m, [0.01, -0.02, -0.05]);
+    }
+
+    #[test]
+    fn cop_inverts_the_moment_of_a_known_force() {
+        // Force (30, -20, 700) N at surface point (0.12, -0.07) m; moment about the sensor origin.
+        let g = level_plate();
+        let p = [0.12, -0.07, 0.0];
+        let f = [30.0, -20.0, 700.0];
+        let m = cross(sub(p, g.origin_m), f);
+        let cop = g.cop_plate(f, m, 10.0).unwrap();
+        assert!((cop[0] - 0.12).abs() < 1e-12 && (cop[1] + 0.07).abs() < 1e-12);
+        assert!(g.cop_plate([0.0, 0.0, 5.0], m, 10.0).is_none());
+    }
+
+    #[test]
+    fn z_down_plate_puts_the_sensor_below_the_surface_in_the_lab() {
+        // Corners listed so that z = x × y points down.
+        let g = PlateGeometry::with_offset(
+            [[0.6, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.4, 0.0], [0.6, 0.4, 0.0]],
+            [0.0, 0.0, -0.04],
+        );
+        assert!(!g.z_up());
+        assert_eq!(g.origin_m[2], 0.04);
+        let o_lab = g.point_to_lab(g.origin_m);
+        assert!((o_lab[2] + 0.04).abs() < 1e-12);
+        let p = [0.1, 0.05, 0.0];
+        let f = [5.0, 3.0, -600.0];
+        let m = cross(sub(p, g.origin_m), f);
+        let cop = g.cop_plate(f, m, 10.0).unwrap();
+        assert!((cop[0] - 0.1).abs() < 1e-12 && (cop[1] - 0.05).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,243 @@
+//! Shared plumbing of the QTM text readers: file loading (plain or gzip), header lines, numeric rows.
+
+use crate::error::{IngestError, Location, Result};
+use std::io::Read;
+use std::path::Path;
+
+/// Reads a text export into memory, decompressing gzip transparently (by magic bytes).
+///
+/// Refuses binary content (a C3D file renamed `.tsv`, say) and invalid UTF-8.
+pub fn read_text(path: &Path) -> Result<String> {
+    let raw = std::fs::read(path).map_err(|e| IngestError::io(path, e))?;
+    let bytes = if raw.starts_with(&[0x1f, 0x8b]) {
+        let mut out = Vec::with_capacity(raw.len() * 4);
+        flate2::read::MultiGzDecoder::new(&raw[..])
+            .read_to_end(&mut out)
+            .map_err(|e| {
+                IngestError::format(
+                    path,
+                    Location::File,
+                    "a complete gzip stream",
+                    format!("a damaged or truncated gzip stream ({e})"),
+                )
+            })?;
+        out
+    } else {
+        raw
+    };
+    if bytes.is_empty() {
+        return Err(IngestError::format(
+            path,
+            Location::File,
+            "a QTM TSV export",
+            "an empty file",
+        ));
+    }
+    if let Some(pos) = bytes.iter().take(4096).position(|&b| b == 0) {
+        return Err(IngestError::format(
+            path,
+            Location::File,
+            "a QTM TSV text export",
+            format!("binary data (a NUL byte at offset {pos}); is this a C3D or other binary file with a .tsv name?"),
+        ));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        IngestError::format(
+            path,
+            Location::File,
+            "UTF-8 text",
+            format!("invalid UTF-8 at byte {}", e.utf8_error().valid_up_to()),
+        )
+    })
+}
+
+/// One `KEY<TAB>value…` header line.
+#[derive(Debug, Clone)]
+pub struct HeaderLine<'a> {
+    /// 1-based line number.
+    pub line: usize,
+    /// The key (first field).
+    pub key: &'a str,
+    /// The remaining fields.
+    pub values: Vec<&'a str>,
+}
+
+/// A parsed header plus the position where the data rows start.
+#[derive(Debug)]
+pub struct Header<'a> {
+    /// Header lines in file order.
+    pub lines: Vec<HeaderLine<'a>>,
+    /// Byte offset of the first line after the header.
+    pub data_offset: usize,
+    /// 1-based line number of the first line after the header.
+    pub data_line: usize,
+}
+
+/// Splits a line into tab-separated fields after dropping a trailing `\r`.
+pub fn fields(line: &str) -> impl Iterator<Item = &str> {
+    line.strip_suffix('\r').unwrap_or(line).split('\t')
+}
+
+/// Whether a field starts like a number (the first data row begins here).
+fn looks_numeric(field: &str) -> bool {
+    let t = field.trim();
+    t.parse::<f64>().is_ok()
+}
+
+impl<'a> Header<'a> {
+    /// Reads header lines until the first line whose first field is numeric (or empty).
+    pub fn parse(text: &'a str) -> Self {
+        let mut lines = Vec::new();
+        let mut offset = 0;
+        let mut line_no = 1;
+        for raw in text.split_inclusive('\n') {
+            let line = raw.trim_end_matches(['\n', '\r']);
+            let mut f = fields(line);
+            let key = f.next().unwrap_or("");
+            if key.is_empty() || looks_numeric(key) {
+                break;
+            }
+            lines.push(HeaderLine {
+                line: line_no,
+                key,
+                values: f.collect(),
+            });
+            offset += raw.len();
+            line_no += 1;
+        }
+        Header {
+            lines,
+            data_offset: offset,
+            data_line: line_no,
+        }
+    }
+
+    /// The header line with this key.
+    pub fn get(&self, key: &str) -> Option<&HeaderLine<'a>> {
+        self.lines.iter().find(|l| l.key == key)
+    }
+
+    /// The first value of a required key.
+    pub fn required(&self, path: &Path, key: &str) -> Result<&HeaderLine<'a>> {
+        self.get(key).ok_or_else(|| {
+            IngestError::format(
+                path,
+                Location::Parameter(key.to_string()),
+                format!("a `{key}` header line"),
+                "no such line",
+            )
+        })
+    }
+
+    /// A required numeric value.
+    pub fn number(&self, path: &Path, key: &str) -> Result<f64> {
+        let l = self.required(path, key)?;
+        let v = l.values.first().copied().unwrap_or("").trim();
+        let x: f64 = v.parse().map_err(|_| {
+            IngestError::format(
+                path,
+                Location::Line(l.line),
+                format!("a number after `{key}`"),
+                format!("`{v}`"),
+            )
+        })?;
+        if !x.is_finite() {
+            return Err(IngestError::format(
+                path,
+                Location::Line(l.line),
+                format!("a finite number after `{key}`"),
+                format!("`{v}`"),
+            ));
+        }
+        Ok(x)
+    }
+
+    /// An optional numeric value (error only when present but malformed).
+    pub fn optional_number(&self, path: &Path, key: &str) -> Result<Option<f64>> {
+        if self.get(key).is_some() {
+            self.number(path, key).map(Some)
+        } else {
+            Ok(None)
+        }
+    }
+
+    /// A required positive count.
+    pub fn count(&self, path: &Path, key: &str) -> Result<usize> {
+        let x = self.number(path, key)?;
+        if x < 0.0 || x.fract() != 0.0 {
+            let l = self.required(path, key)?;
+            return Err(IngestError::format(
+                path,
+                Location::Line(l.line),
+                format!("a non-negative whole number after `{key}`"),
+                format!("{x}"),
+            ));
+        }
+        Ok(x as usize)
+    }
+}
+
+/// Parses one numeric field; `None` for an empty field.
+///
+/// Errors name the line and column; NaN and infinities are rejected.
+pub fn parse_field(path: &Path, line: usize, column: usize, field: &str) -> Result<Option<f64>> {
+    let t = field.trim();
+    if t.is_empty() {
+        return Ok(None);
+    }
+    match t.parse::<f64>() {
+        Ok(x) if x.is_finite() => Ok(Some(x)),
+        Ok(_) => Err(IngestError::format(
+            path,
+            Location::Line(line),
+            format!("a finite number in column {column}"),
+            format!("`{t}`"),
+        )),
+        Err(_) => Err(IngestError::format(
+            path,
+            Location::Line(line),
+            format!("a number in column {column}"),
+            format!("`{t}`"),
+        )),
+    }
+}
+
+/// Iterates the data rows after the header: (1-based line number, line without line ending).
+///
+/// Blank lines at the very end are skipped; a blank line in the middle is returned (and then
+/// fails the row's field count).
+pub fn data_rows<'a>(text: &'a str, header: &Header<'a>) -> impl Iterator<Item = (usize, &'a str)> {
+    let body = &text[header.data_offset..];
+    let body = body.trim_end_matches(['\n', '\r', ' ', '\t']);
+    let start = header.data_line;
+    body.split('\n')
+        .enumerate()
+        .filter(move |(_, _)| !body.is_empty())
+        .map(move |(i, l)| (start + i, l.strip_suffix('\r').unwrap_or(l)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn header_stops_at_first_numeric_row() {
+        let text = "NO_OF_FRAMES\t2\r\nFREQUENCY\t100\r\n1\t0.0\t1.0\r\n2\t0.01\t2.0\r\n";
+        let h = Header::parse(text);
+        assert_eq!(h.lines.len(), 2);
+        assert_eq!(h.data_line, 3);
+        let rows: Vec<_> = data_rows(text, &h).collect();
+        assert_eq!(rows, vec![(3, "1\t0.0\t1.0"), (4, "2\t0.01\t2.0")]);
+        assert_eq!(h.number(Path::new("x"), "FREQUENCY").unwrap(), 100.0);
+    }
+
+    #[test]
+    fn fields_reject_nan_and_text() {
+        let p = Path::new("f.tsv");
+        assert_eq!(parse_field(p, 1, 1, " 2.5 ").unwrap(), Some(2.5));
+        assert_eq!(parse_field(p, 1, 1, "").unwrap(), None);
+        assert!(parse_field(p, 7, 3, "NaN").unwrap_err().to_string().contains("line 7"));
+        assert!(parse_field(p, 7, 3, "abc").unwrap_err().to_string().contains("column 3"));
+        assert!(parse_field(p, 7, 3, "inf").is_err());
+    }
+}

@@ -1,0 +1,577 @@
+//! The calibrated trial (METHOD §1–3): force-plate zeroing, quiet-standing body weight and
+//! l_init, CoM on the force time base, CoP, leg length and the leg-projected force.
+
+use crate::com::{com_trajectory, FilledGap, GapPolicy, MarkerMap};
+use crate::error::{IngestError, Result};
+use crate::markers::MarkerData;
+use crate::plate::{dot, norm, scale, sub, ForcePlate, MomentUnit, Vec3};
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// How the unloaded-plate offset is removed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Zeroing {
+    /// Leave the signal as recorded.
+    None,
+    /// Subtract the mean flight-phase reading (one constant per channel).
+    #[default]
+    Constant,
+    /// Subtract a baseline interpolated linearly between the flight phases (removes drift).
+    FlightInterpolated,
+}
+
+/// Settings of ingest and calibration; every field has a documented default.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct IngestSettings {
+    /// Marker-to-landmark map (default: the 17-marker set).
+    pub marker_map: MarkerMap,
+    /// Longest marker gap filled by linear interpolation, s (default 0.020).
+    pub max_gap_s: f64,
+    /// What to do with longer gaps (default `refuse`).
+    pub gap_policy: GapPolicy,
+    /// Unit of moments in QTM force exports (default `newton_metre`).
+    pub moment_unit: MomentUnit,
+    /// CoP is undefined below this vertical force, N (default 20).
+    pub cop_min_force_n: f64,
+    /// Plate offset removal (default `constant`).
+    pub zeroing: Zeroing,
+    /// Subtract the offset only when the flight residual exceeds this, N (default 1).
+    pub zero_threshold_n: f64,
+    /// A flight phase for zeroing is a run below this fraction of body weight (default 0.1).
+    pub flight_fraction_bw: f64,
+    /// Minimum quiet-standing duration, s (default 1.0).
+    pub quiet_min_s: f64,
+    /// Warn when the metadata mass differs from BW/g by more than this fraction (default 0.03).
+    pub mass_tolerance: f64,
+    /// Gravitational acceleration, m/s² (default 9.81).
+    pub gravity_m_s2: f64,
+}
+
+impl Default for IngestSettings {
+    fn default() -> Self {
+        IngestSettings {
+            marker_map: MarkerMap::default(),
+            max_gap_s: 0.020,
+            gap_policy: GapPolicy::Refuse,
+            moment_unit: MomentUnit::NewtonMetre,
+            cop_min_force_n: 20.0,
+            zeroing: Zeroing::Constant,
+            zero_threshold_n: 1.0,
+            flight_fraction_bw: 0.1,
+            quiet_min_s: 1.0,
+            mass_tolerance: 0.03,
+            gravity_m_s2: 9.81,
+        }
+    }
+}
+
+impl IngestSettings {
+    /// Checks ranges; the error names the setting.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |name: &str, reason: &str| {
+            Err(IngestError::Setting { name: name.into(), reason: reason.into() })
+        };
+        if !(self.max_gap_s >= 0.0) {
+            return bad("max_gap_s", "must be ≥ 0 s");
+        }
+        if !(self.cop_min_force_n > 0.0) {
+            return bad("cop_min_force_n", "must be > 0 N");
+        }
+        if !(self.flight_fraction_bw > 0.0 && self.flight_fraction_bw < 1.0) {
+            return bad("flight_fraction_bw", "must be in (0, 1)");
+        }
+        if !(self.quiet_min_s > 0.0) {
+            return bad("quiet_min_s", "must be > 0 s");
+        }
+        if !(self.gravity_m_s2 > 0.0) {
+            return bad("gravity_m_s2", "must be > 0");
+        }
+        Ok(())
+    }
+}
+
+/// The quiet-standing window found at the start of the trial.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct QuietWindow {
+    /// Start, s from the first force sample.
+    pub start_s: f64,
+    /// End, s.
+    pub end_s: f64,
+}
+
+/// What zeroing found and did.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PlateOffset {
+    /// Mean force during flight before correction, lab frame (N).
+    pub residual_n: Vec3,
+    /// Number of flight samples used.
+    pub flight_samples: usize,
+    /// Whether an offset was subtracted.
+    pub subtracted: bool,
+}
+
+/// Per-plate summary for reporting.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PlateInfo {
+    /// Name.
+    pub name: String,
+    /// Type/model text.
+    pub kind: String,
+    /// Sample rate, Hz.
+    pub rate_hz: f64,
+    /// Sensor origin in plate coordinates, m.
+    pub origin_m: Vec3,
+}
+
+/// Kinematics on the force time base (present when markers were given).
+#[derive(Debug, Clone)]
+pub struct Kinematics {
+    /// Marker rate, Hz (markers were linearly interpolated to the force rate).
+    pub marker_rate_hz: f64,
+    /// Markers in the file.
+    pub markers: Vec<String>,
+    /// Gaps filled.
+    pub filled_gaps: Vec<FilledGap>,
+    /// Gaps left open (CoM missing there).
+    pub masked_gaps: Vec<FilledGap>,
+    /// CoM per force sample, lab frame (m); `None` inside masked gaps.
+    pub com_m: Vec<Option<Vec3>>,
+    /// Leg length |CoM − CoP| per sample (m); CoP held/interpolated across flight.
+    pub leg_length_m: Vec<Option<f64>>,
+    /// F∥ = F·e, force along the leg (N).
+    pub leg_force_n: Vec<Option<f64>>,
+    /// F⊥ = |F − F∥ e| (N).
+    pub perpendicular_force_n: Vec<Option<f64>>,
+    /// Initial CoM height: mean leg length over the quiet window (m).
+    pub l_init_m: f64,
+}
+
+/// A calibrated trial: everything estimate needs, in SI units on the force time base.
+#[derive(Debug, Clone)]
+pub struct Trial {
+    /// Marker file, if any.
+    pub markers_path: Option<PathBuf>,
+    /// Force file.
+    pub force_path: PathBuf,
+    /// Force sample rate (the trial's time base), Hz.
+    pub rate_hz: f64,
+    /// Plates in the recording.
+    pub plates: Vec<PlateInfo>,
+    /// Index into `plates` of the plate used.
+    pub plate_used: usize,
+    /// Ground-reaction force on the subject, lab frame, zeroed (N).
+    pub force_n: Vec<Vec3>,
+    /// CoP in the lab (m), `None` below the force threshold.
+    pub cop_m: Vec<Option<Vec3>>,
+    /// Zeroing result.
+    pub offset: PlateOffset,
+    /// Quiet-standing window.
+    pub quiet: QuietWindow,
+    /// Body weight: mean vertical GRF over the quiet window (N).
+    pub body_weight_n: f64,
+    /// Body mass BW/g (kg).
+    pub body_mass_kg: f64,
+    /// Kinematics when markers were given.
+    pub kinematics: Option<Kinematics>,
+    /// Non-fatal observations (mass mismatch, sign flip, …).
+    pub warnings: Vec<String>,
+}
+
+impl Trial {
+    /// Number of force samples.
+    pub fn samples(&self) -> usize {
+        self.force_n.len()
+    }
+    /// Duration in seconds.
+    pub fn duration_s(&self) -> f64 {
+        self.samples() as f64 / self.rate_hz
+    }
+}
+
+/// Calibrates a trial from its plates and (optionally) its markers.
+///
+/// `metadata_mass_kg` is the mass from a manifest or file metadata, checked against BW/g.
+pub fn calibrate(
+    plates: Vec<ForcePlate>,
+    force_path: PathBuf,
+    markers: Option<&MarkerData>,
+    settings: &IngestSettings,
+    metadata_mass_kg: Option<f64>,
+) -> Result<Trial> {
+    settings.validate()?;
+    if plates.is_empty() {
+        return Err(IngestError::Calibration {
+            path: force_path,
+            reason: "the recording has no force plate".into(),
+        });
+    }
+    let mut warnings = Vec::new();
+    // The plate carrying the subject: largest mean |Fz|.
+    let load = |p: &ForcePlate| p.force_n.iter().map(|f| f[2].abs()).sum::<f64>();
+    let used = (0..plates.len())
+        .max_by(|&a, &b| load(&plates[a]).total_cmp(&load(&plates[b])))
+        .unwrap_or(0);
+    let plate = &plates[used];
+    let g = &plate.geometry;
+    let rate_hz = plate.rate_hz;
+    let n = plate.samples();
+    // Lab-frame GRF on the subject: rotate; flip the sign if the plate reports action force.
+    let mut force_lab: Vec<Vec3> = plate.force_n.iter().map(|&f| g.to_lab(f)).collect();
+    let mut moment_plate = plate.moment_nm.clone();
+    let mut force_plate = plate.force_n.clone();
+    let mean_fz = force_lab.iter().map(|f| f[2]).sum::<f64>() / n as f64;
+    if mean_fz < 0.0 {
+        warnings.push("plate reports the force on the plate (negative vertical force): sign flipped to the ground-reaction force on the subject".into());
+        for f in force_lab.iter_mut() {
+            *f = scale(*f, -1.0);
+        }
+    }
+    // Zeroing on flight phases (METHOD §1).
+    let start_bw = initial_load(&force_lab, rate_hz);
+    let flights = flight_runs(&force_lab, rate_hz, settings.flight_fraction_bw * start_bw);
+    let offset = zero(&mut force_lab, &mut force_plate, &mut moment_plate, &flights, settings, plate, mean_fz < 0.0);
+    // Quiet standing and body weight.
+    let quiet = quiet_window(&force_lab, rate_hz, settings.quiet_min_s).ok_or_else(|| {
+        IngestError::Calibration {
+            path: force_path.clone(),
+            reason: format!(
+                "no quiet-standing window of at least {:.1} s (steady load, small variance) was found; the trial must start with quiet standing on the plate",
+                settings.quiet_min_s
+            ),
+        }
+    })?;
+    let (qa, qb) = ((quiet.start_s * rate_hz) as usize, (quiet.end_s * rate_hz) as usize);
+    let body_weight_n = force_lab[qa..qb].iter().map(|f| f[2]).sum::<f64>() / (qb - qa) as f64;
+    let body_mass_kg = body_weight_n / settings.gravity_m_s2;
+    if let Some(m) = metadata_mass_kg {
+        if ((m - body_mass_kg) / body_mass_kg).abs() > settings.mass_tolerance {
+            warnings.push(format!(
+                "metadata mass {m:.1} kg differs from the force-plate mass {body_mass_kg:.1} kg by more than {:.0} %",
+                settings.mass_tolerance * 100.0
+            ));
+        }
+    }
+    let cop_m: Vec<Option<Vec3>> = (0..n)
+        .map(|i| {
+            g.cop_plate(force_plate[i], moment_plate[i], settings.cop_min_force_n)
+                .map(|p| g.point_to_lab(p))
+        })
+        .collect();
+    let kinematics = match markers {
+        Some(m) => Some(kinematics(m, &force_lab, &cop_m, rate_hz, quiet, settings, &force_path)?),
+        None => None,
+    };
+    let plates_info = plates
+        .iter()
+        .map(|p| PlateInfo {
+            name: p.name.clone(),
+            kind: p.kind.clone(),
+            rate_hz: p.rate_hz,
+            origin_m: p.geometry.origin_m,
+        })
+        .collect();
+    Ok(Trial {
+        markers_path: markers.map(|m| m.path.clone()),
+        force_path,
+        rate_hz,
+        plates: plates_info,
+        plate_used: used,
+        force_n: force_lab,
+        cop_m,
+        offset,
+        quiet,
+        body_weight_n,
+        body_mass_kg,
+        kinematics,
+        warnings,
+    })
+}
+
+/// Mean vertical force over the first 0.5 s (a first body-weight guess for thresholds).
+fn initial_load(force: &[Vec3], rate_hz: f64) -> f64 {
+    let k = ((0.5 * rate_hz) as usize).clamp(1, force.len());
+    force[..k].iter().map(|f| f[2]).sum::<f64>() / k as f64
+}
+
+/// Central halves of runs of at least 40 ms below `threshold_n` (unloaded plate).
+fn flight_runs(force: &[Vec3], rate_hz: f64, threshold_n: f64) -> Vec<(usize, usize)> {
+    let min_len = (0.040 * rate_hz).ceil() as usize;
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < force.len() {
+        if force[i][2] < threshold_n {
+            let s = i;
+            while i < force.len() && force[i][2] < threshold_n {
+                i += 1;
+            }
+            let len = i - s;
+            if len >= min_len && s > 0 && i < force.len() {
+                out.push((s + len / 4, s + len - len / 4));
+            }
+        } else {
+            i += 1;
+        }
+    }
+    out
+}
+
+/// Removes the unloaded-plate offset from lab force and plate-frame force/moment.
+#[allow(clippy::too_many_arguments)]
+fn zero(
+    force_lab: &mut [Vec3],
+    force_plate: &mut [Vec3],
+    moment_plate: &mut [Vec3],
+    flights: &[(usize, usize)],
+    settings: &IngestSettings,
+    plate: &ForcePlate,
+    flipped: bool,
+) -> PlateOffset {
+    let g = &plate.geometry;
+    let flight_samples: usize = flights.iter().map(|(a, b)| b - a).sum();
+    // Per-flight mean readings (plate frame, as recorded) and their centre sample.
+    let means: Vec<(f64, Vec3, Vec3)> = flights
+        .iter()
+        .map(|&(a, b)| {
+            let k = (b - a) as f64;
+            let mut fm = [0.0; 3];
+            let mut mm = [0.0; 3];
+            for i in a..b {
+                fm = crate::plate::add(fm, force_plate[i]);
+                mm = crate::plate::add(mm, moment_plate[i]);
+            }
+            ((a + b) as f64 / 2.0, scale(fm, 1.0 / k), scale(mm, 1.0 / k))
+        })
+        .collect();
+    let sign = if flipped { -1.0 } else { 1.0 };
+    let mean_of = |pick: fn(&(f64, Vec3, Vec3)) -> Vec3| {
+        let total = means.iter().fold([0.0; 3], |acc, m| crate::plate::add(acc, pick(m)));
+        scale(total, 1.0 / means.len().max(1) as f64)
+    };
+    let residual_plate = mean_of(|m| m.1);
+    let residual_moment = mean_of(|m| m.2);
+    let residual_n = scale(g.to_lab(residual_plate), sign);
+    let subtract = settings.zeroing != Zeroing::None
+        && !means.is_empty()
+        && norm(residual_n) > settings.zero_threshold_n;
+    if subtract {
+        for i in 0..force_plate.len() {
+            let (f0, m0) = match settings.zeroing {
+                Zeroing::FlightInterpolated => baseline(&means, i as f64),
+                _ => (residual_plate, residual_moment),
+            };
+            force_plate[i] = sub(force_plate[i], f0);
+            moment_plate[i] = sub(moment_plate[i], m0);
+            force_lab[i] = scale(g.to_lab(force_plate[i]), sign);
+        }
+    }
+    PlateOffset { residual_n, flight_samples, subtracted: subtract }
+}
+
+/// Linear interpolation of flight means at sample `t` (held beyond the first and last).
+fn baseline(means: &[(f64, Vec3, Vec3)], t: f64) -> (Vec3, Vec3) {
+    if t <= means[0].0 {
+        return (means[0].1, means[0].2);
+    }
+    for w in means.windows(2) {
+        if t <= w[1].0 {
+            let u = (t - w[0].0) / (w[1].0 - w[0].0);
+            let lerp = |a: Vec3, b: Vec3| crate::plate::add(a, scale(sub(b, a), u));
+            return (lerp(w[0].1, w[1].1), lerp(w[0].2, w[1].2));
+        }
+    }
+    let l = means[means.len() - 1];
+    (l.1, l.2)
+}
+
+/// Finds the first quiet-standing window: a steady, loaded plate for at least `min_s`.
+///
+/// Seed: the first 0.5 s window with mean > 100 N and SD < 2 % of the mean; it extends while a
+/// 50 ms moving mean stays within max(3 % of the seed mean, 5 SD); the last 0.1 s is dropped.
+pub fn quiet_window(force: &[Vec3], rate_hz: f64, min_s: f64) -> Option<QuietWindow> {
+    let w = ((0.5 * rate_hz) as usize).max(2);
+    let step = ((0.1 * rate_hz) as usize).max(1);
+    let fz: Vec<f64> = force.iter().map(|f| f[2]).collect();
+    let mut s = 0;
+    while s + w <= fz.len() {
+        let (mean, sd) = mean_sd(&fz[s..s + w]);
+        if mean > 100.0 && sd < 0.02 * mean {
+            let dev = (0.03 * mean).max(5.0 * sd);
+            let ma = ((0.05 * rate_hz) as usize).max(1);
+            let mut sum: f64 = fz[s..s + ma].iter().sum();
+            let mut end = s + ma;
+            while end < fz.len() {
+                if (sum / ma as f64 - mean).abs() > dev {
+                    break;
+                }
+                sum += fz[end] - fz[end - ma];
+                end += 1;
+            }
+            let end = end.saturating_sub((0.1 * rate_hz) as usize + ma);
+            if end > s && (end - s) as f64 / rate_hz >= min_s {
+                return Some(QuietWindow { start_s: s as f64 / rate_hz, end_s: end as f64 / rate_hz });
+            }
+            s = end.max(s + step);
+        } else {
+            s += step;
+        }
+    }
+    None
+}
+
+fn mean_sd(x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let mean = x.iter().sum::<f64>() / n;
+    let var = x.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (n - 1.0).max(1.0);
+    (mean, var.sqrt())
+}
+
+/// CoM on the force time base, leg vector CoP → CoM, L, F∥, F⊥ and l_init.
+fn kinematics(
+    markers: &MarkerData,
+    force: &[Vec3],
+    cop: &[Option<Vec3>],
+    rate_hz: f64,
+    quiet: QuietWindow,
+    settings: &IngestSettings,
+    force_path: &std::path::Path,
+) -> Result<Kinematics> {
+    let tolerance_s = (2.0 / markers.rate_hz).max(0.005);
+    let (md, fd) = (markers.duration_s(), force.len() as f64 / rate_hz);
+    if (md - fd).abs() > tolerance_s {
+        return Err(IngestError::DurationMismatch {
+            markers: markers.path.clone(),
+            force: force_path.to_path_buf(),
+            marker_s: md,
+            force_s: fd,
+            tolerance_s,
+        });
+    }
+    let traj = com_trajectory(markers, &settings.marker_map, settings.max_gap_s, settings.gap_policy)?;
+    let com_m = resample(&traj.com_m, markers.rate_hz, rate_hz, force.len());
+    let cop_filled = fill_cop(cop);
+    let n = force.len();
+    let mut leg_length_m = Vec::with_capacity(n);
+    let mut leg_force_n = Vec::with_capacity(n);
+    let mut perpendicular_force_n = Vec::with_capacity(n);
+    for i in 0..n {
+        match (com_m[i], cop_filled[i]) {
+            (Some(c), Some(p)) => {
+                let v = sub(c, p);
+                let l = norm(v);
+                let e = scale(v, 1.0 / l);
+                let fpar = dot(force[i], e);
+                leg_length_m.push(Some(l));
+                leg_force_n.push(Some(fpar));
+                perpendicular_force_n.push(Some(norm(sub(force[i], scale(e, fpar)))));
+            }
+            _ => {
+                leg_length_m.push(None);
+                leg_force_n.push(None);
+                perpendicular_force_n.push(None);
+            }
+        }
+    }
+    let (qa, qb) = ((quiet.start_s * rate_hz) as usize, (quiet.end_s * rate_hz) as usize);
+    let quiet_l: Vec<f64> = leg_length_m[qa..qb].iter().flatten().copied().collect();
+    if quiet_l.len() < (qb - qa) / 2 {
+        return Err(IngestError::Calibration {
+            path: markers.path.clone(),
+            reason: "the CoM is missing over most of the quiet-standing window, so l_init cannot be computed".into(),
+        });
+    }
+    let l_init_m = quiet_l.iter().sum::<f64>() / quiet_l.len() as f64;
+    Ok(Kinematics {
+        marker_rate_hz: markers.rate_hz,
+        markers: markers.names.clone(),
+        filled_gaps: traj.filled,
+        masked_gaps: traj.masked,
+        com_m,
+        leg_length_m,
+        leg_force_n,
+        perpendicular_force_n,
+        l_init_m,
+    })
+}
+
+/// Linear interpolation of a marker-rate series to `n` samples at `to_hz`.
+pub fn resample(x: &[Option<Vec3>], from_hz: f64, to_hz: f64, n: usize) -> Vec<Option<Vec3>> {
+    if (from_hz - to_hz).abs() < 1e-9 && x.len() >= n {
+        return x[..n].to_vec();
+    }
+    (0..n)
+        .map(|i| {
+            let t = i as f64 / to_hz * from_hz;
+            let j = t.floor() as usize;
+            let u = t - j as f64;
+            if j + 1 >= x.len() {
+                return x.last().copied().flatten();
+            }
+            let (a, b) = (x[j]?, x[j + 1]?);
+            Some(crate::plate::add(a, scale(sub(b, a), u)))
+        })
+        .collect()
+}
+
+/// CoP across unloaded samples: linear between the neighbouring loaded samples, held at ends.
+fn fill_cop(cop: &[Option<Vec3>]) -> Vec<Option<Vec3>> {
+    let mut out = cop.to_vec();
+    let mut last: Option<(usize, Vec3)> = None;
+    let mut i = 0;
+    while i < cop.len() {
+        if let Some(p) = cop[i] {
+            last = Some((i, p));
+            i += 1;
+            continue;
+        }
+        let s = i;
+        while i < cop.len() && cop[i].is_none() {
+            i += 1;
+        }
+        let next = cop.get(i).copied().flatten();
+        for (k, slot) in out.iter_mut().enumerate().take(i).skip(s) {
+            *slot = match (last, next) {
+                (Some((a, pa)), Some(pb)) => {
+                    let u = (k - a) as f64 / (i - a) as f64;
+                    Some(crate::plate::add(pa, scale(sub(pb, pa), u)))
+                }
+                (Some((_, pa)), None) => Some(pa),
+                (None, Some(pb)) => Some(pb),
+                (None, None) => None,
+            };
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quiet_window_finds_the_standing_part() {
+        let rate = 1000.0;
+        let mut f: Vec<Vec3> = (0..3000).map(|i| [0.0, 0.0, 700.0 + ((i * 7919) % 13) as f64 * 0.2]).collect();
+        for (i, x) in f.iter_mut().enumerate().skip(2000) {
+            x[2] = 700.0 + 400.0 * ((i - 2000) as f64 * 0.01).sin();
+        }
+        let q = quiet_window(&f, rate, 1.0).unwrap();
+        assert!(q.start_s == 0.0 && q.end_s > 1.7 && q.end_s < 2.0, "{q:?}");
+    }
+
+    #[test]
+    fn cop_fill_interpolates_across_flight() {
+        let c = vec![Some([0.0, 0.0, 0.0]), None, None, Some([3.0, 0.0, 0.0]), None];
+        let f = fill_cop(&c);
+        assert_eq!(f[1], Some([1.0, 0.0, 0.0]));
+        assert_eq!(f[4], Some([3.0, 0.0, 0.0]));
+    }
+
+    #[test]
+    fn resample_is_linear() {
+        let x: Vec<Option<Vec3>> = (0..11).map(|i| Some([i as f64, 0.0, 0.0])).collect();
+        let y = resample(&x, 200.0, 1000.0, 50);
+        assert!((y[7].unwrap()[0] - 1.4).abs() < 1e-12);
+    }
+}
