@@ -1,1 +1,18 @@
-fn main() {}
+//! legspring: leg-spring analysis of human hopping (Riese 2013, ch. 4). Parses flags and wires
+//! the ingest, estimate, report and simulate crates; errors map to exit codes.
+
+mod cli;
+mod commands;
+
+use clap::Parser;
+
+fn main() -> std::process::ExitCode {
+    let args = cli::Cli::parse();
+    match commands::dispatch(args) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::from(2)
+        }
+    }
+}

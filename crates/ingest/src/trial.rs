@@ -14,7 +14,7 @@ use std::path::PathBuf;
 pub enum Zeroing {
     /// Leave the signal as recorded.
     None,
-    /// Subtract the mean flight-phase reading (one constant per channel).
+    /// Subtract the median over flight phases of each flight's mean reading (per channel).
     #[default]
     Constant,
     /// Subtract a baseline interpolated linearly between the flight phases (removes drift).
@@ -104,7 +104,7 @@ pub struct QuietWindow {
 /// What zeroing found and did.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PlateOffset {
-    /// Mean force during flight before correction, lab frame (N).
+    /// Median flight-phase force before correction, lab frame (N).
     pub residual_n: Vec3,
     /// Number of flight samples used.
     pub flight_samples: usize,
@@ -345,12 +345,23 @@ fn zero(
         })
         .collect();
     let sign = if flipped { -1.0 } else { 1.0 };
-    let mean_of = |pick: fn(&(f64, Vec3, Vec3)) -> Vec3| {
-        let total = means.iter().fold([0.0; 3], |acc, m| crate::plate::add(acc, pick(m)));
-        scale(total, 1.0 / means.len().max(1) as f64)
+    // Component-wise median over flights: robust to a run that includes part of a slow
+    // launch or landing.
+    let median_of = |pick: fn(&(f64, Vec3, Vec3)) -> Vec3| {
+        let mut out = [0.0; 3];
+        for (k, o) in out.iter_mut().enumerate() {
+            let mut v: Vec<f64> = means.iter().map(|m| pick(m)[k]).collect();
+            v.sort_by(f64::total_cmp);
+            *o = match v.len() {
+                0 => 0.0,
+                n if n % 2 == 1 => v[n / 2],
+                n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+            };
+        }
+        out
     };
-    let residual_plate = mean_of(|m| m.1);
-    let residual_moment = mean_of(|m| m.2);
+    let residual_plate = median_of(|m| m.1);
+    let residual_moment = median_of(|m| m.2);
     let residual_n = scale(g.to_lab(residual_plate), sign);
     let subtract = settings.zeroing != Zeroing::None
         && !means.is_empty()

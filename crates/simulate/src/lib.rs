@@ -2,5 +2,11 @@
 //! known ground truth.
 #![deny(missing_docs)]
 
+pub mod body;
+pub mod cohort;
 pub mod hopper;
 pub mod ode;
+pub mod format;
+pub mod rng;
+pub mod synth;
+pub mod write;

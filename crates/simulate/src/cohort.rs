@@ -1,0 +1,154 @@
+//! Synthetic study cohorts: subjects × conditions × trials, with a `trials.csv` manifest.
+
+use crate::rng::{mix, Rng};
+use crate::synth::{simulate, ProfileKind, Realism, SimError, Strategy, TrialSpec};
+use crate::write::{write_atomic, write_trial, Compression};
+use std::path::Path;
+
+/// A hopping condition.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Condition {
+    /// Metronome at this frequency, Hz.
+    Frequency(f64),
+    /// Self-selected ("preferred") frequency: 2.0–2.4 Hz, per subject.
+    Preferred,
+}
+
+impl Condition {
+    /// Parses `1.2`, `preferred`.
+    pub fn parse(s: &str) -> Option<Condition> {
+        let s = s.trim();
+        if s.eq_ignore_ascii_case("preferred") {
+            return Some(Condition::Preferred);
+        }
+        s.parse::<f64>().ok().filter(|f| *f > 0.3 && *f < 10.0).map(Condition::Frequency)
+    }
+    /// The label used in file names and the manifest.
+    pub fn label(&self) -> String {
+        match self {
+            Condition::Frequency(f) => format!("{f}"),
+            Condition::Preferred => "preferred".into(),
+        }
+    }
+}
+
+/// A cohort to simulate.
+#[derive(Debug, Clone)]
+pub struct CohortSpec {
+    /// Number of subjects.
+    pub subjects: usize,
+    /// Conditions.
+    pub conditions: Vec<Condition>,
+    /// Trials per subject and condition.
+    pub trials: usize,
+    /// Trial length, s.
+    pub seconds: f64,
+    /// Seed.
+    pub seed: u64,
+    /// Profile family of the hops.
+    pub profile: ProfileKind,
+    /// Disturbances.
+    pub realism: Realism,
+    /// File compression.
+    pub compression: Compression,
+}
+
+/// One row of `trials.csv`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ManifestRow {
+    /// Subject id.
+    pub subject: String,
+    /// Condition label.
+    pub condition: String,
+    /// Trial number (1-based).
+    pub trial: usize,
+    /// Marker file relative to the manifest.
+    pub markers: String,
+    /// Force file relative to the manifest.
+    pub force: String,
+    /// Body mass, kg.
+    pub mass_kg: f64,
+}
+
+/// Target contact time for a frequency (human hopping: ≈0.40 s at 1.2 Hz to ≈0.18 s at 3.6 Hz).
+pub fn contact_time_s(frequency_hz: f64) -> f64 {
+    (0.40 - 0.22 * (frequency_hz - 1.2) / 2.4).clamp(0.15, 0.45)
+}
+
+/// The trial specification of subject `s`, condition `c`, trial `t` (all 0-based).
+pub fn trial_spec(spec: &CohortSpec, s: usize, c: usize, t: usize) -> TrialSpec {
+    let mut r = Rng::new(mix(&[spec.seed, s as u64]));
+    let mass_kg = 58.0 + 35.0 * r.uniform();
+    let height_m = 1.60 + 0.15 * r.uniform() + 0.15 * ((mass_kg - 58.0) / 35.0);
+    let preferred = 2.0 + 0.4 * r.uniform();
+    let contact_scale = 0.95 + 0.1 * r.uniform();
+    let frequency_hz = match spec.conditions[c] {
+        Condition::Frequency(f) => f,
+        Condition::Preferred => preferred,
+    };
+    let strategy = if frequency_hz <= 1.3 && s % 2 == 1 { Strategy::DoublePeak } else { Strategy::Bounce };
+    TrialSpec {
+        mass_kg,
+        height_m,
+        frequency_hz,
+        contact_time_s: contact_time_s(frequency_hz) * contact_scale,
+        profile: spec.profile,
+        strategy,
+        seconds: spec.seconds,
+        quiet_s: 5.0f64.min(spec.seconds / 6.0),
+        hop_variability: 0.02,
+        seed: mix(&[spec.seed, s as u64, c as u64, t as u64]),
+        realism: spec.realism.clone(),
+    }
+}
+
+/// Subject id of subject `s` (0-based): `S01`, `S02`, ….
+pub fn subject_id(s: usize) -> String {
+    format!("S{:02}", s + 1)
+}
+
+/// Simulates and writes a cohort under `out`, calling `progress` after each trial.
+pub fn write_cohort(spec: &CohortSpec, out: &Path, mut progress: impl FnMut(usize, usize)) -> Result<Vec<ManifestRow>, SimError> {
+    let total = spec.subjects * spec.conditions.len() * spec.trials;
+    let mut rows = Vec::with_capacity(total);
+    for s in 0..spec.subjects {
+        let id = subject_id(s);
+        for (c, cond) in spec.conditions.iter().enumerate() {
+            for t in 0..spec.trials {
+                let ts = trial_spec(spec, s, c, t);
+                let syn = simulate(&ts)?;
+                let stem = format!("{id}_{}_{}", cond.label(), t + 1);
+                let w = write_trial(&syn, &out.join(&id), &stem, spec.compression)?;
+                let rel = |p: &Path| p.strip_prefix(out).unwrap_or(p).to_string_lossy().replace('\\', "/");
+                rows.push(ManifestRow {
+                    subject: id.clone(),
+                    condition: cond.label(),
+                    trial: t + 1,
+                    markers: rel(&w.markers),
+                    force: rel(&w.force),
+                    mass_kg: ts.mass_kg,
+                });
+                progress(rows.len(), total);
+            }
+        }
+    }
+    let mut csv = String::from("subject,condition,trial,markers,force,mass_kg\n");
+    for r in &rows {
+        csv += &format!("{},{},{},{},{},{:.3}\n", r.subject, r.condition, r.trial, r.markers, r.force, r.mass_kg);
+    }
+    write_atomic(&out.join("trials.csv"), csv.as_bytes())?;
+    Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn conditions_parse_and_label() {
+        assert_eq!(Condition::parse("1.2"), Some(Condition::Frequency(1.2)));
+        assert_eq!(Condition::parse("Preferred"), Some(Condition::Preferred));
+        assert_eq!(Condition::parse("x"), None);
+        assert_eq!(Condition::Frequency(3.6).label(), "3.6");
+        assert!((contact_time_s(1.2) - 0.40).abs() < 1e-12 && (contact_time_s(3.6) - 0.18).abs() < 1e-12);
+    }
+}

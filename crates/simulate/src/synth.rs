@@ -1,0 +1,704 @@
+//! Synthetic hopping trials: a VLS hopper driving the 17-marker body and a force plate, with
+//! quiet standing, a launch, N hops, a landing, realism switches and the ground truth.
+
+use crate::body::{Body, Pose};
+use crate::hopper::{Hopper, Profile, Stance};
+use crate::ode::Tolerances;
+use crate::rng::Rng;
+use ingest::plate::Vec3;
+use serde::{Deserialize, Serialize};
+
+/// Standard gravity used by the simulator, m/s².
+pub const G: f64 = 9.81;
+
+/// Family of stance profiles for the hops.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ProfileKind {
+    /// Constant stiffness and rest length (SLIP).
+    Slip,
+    /// Stiffness falling and rest length rising linearly (thesis eq. 2.2).
+    Linear,
+    /// Bell-shaped stiffness with a rising rest length.
+    Bell,
+}
+
+/// A subject's hopping strategy.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Strategy {
+    /// Single force peak, spring-like bouncing.
+    Bounce,
+    /// Double force peak: a mid-stance stiffness dip and a push-off (thesis, 1.2 Hz).
+    DoublePeak,
+}
+
+/// Realism switches; zero switches a disturbance off.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Realism {
+    /// Marker noise SD per coordinate, m (default 0.0005).
+    pub marker_noise_m: f64,
+    /// Force noise SD per channel, N (default 2).
+    pub force_noise_n: f64,
+    /// Constant vertical plate offset, N (default 0).
+    pub plate_offset_n: f64,
+    /// Linear drift of the vertical channel, N/s (default 0).
+    pub drift_n_per_s: f64,
+    /// 50 Hz mains hum amplitude on all force channels, N (default 0).
+    pub hum_n: f64,
+    /// Number of short (10 ms) marker gaps (default 0).
+    pub short_gaps: usize,
+    /// Length of one long gap in LKNE during hopping, s (default 0: none).
+    pub long_gap_s: f64,
+    /// A marker left out of the export entirely (default none).
+    pub missing_marker: Option<String>,
+    /// Marker frame rate, Hz (default 1000).
+    pub marker_rate_hz: f64,
+    /// Force sample rate, Hz (default 1000).
+    pub force_rate_hz: f64,
+}
+
+impl Default for Realism {
+    fn default() -> Self {
+        Realism {
+            marker_noise_m: 0.0005,
+            force_noise_n: 2.0,
+            plate_offset_n: 0.0,
+            drift_n_per_s: 0.0,
+            hum_n: 0.0,
+            short_gaps: 0,
+            long_gap_s: 0.0,
+            missing_marker: None,
+            marker_rate_hz: 1000.0,
+            force_rate_hz: 1000.0,
+        }
+    }
+}
+
+impl Realism {
+    /// No noise and no disturbances at all (exact data).
+    pub fn exact() -> Self {
+        Realism { marker_noise_m: 0.0, force_noise_n: 0.0, ..Realism::default() }
+    }
+}
+
+/// Everything that defines one synthetic trial.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrialSpec {
+    /// Body mass, kg.
+    pub mass_kg: f64,
+    /// Body height, m.
+    pub height_m: f64,
+    /// Target hop frequency, Hz.
+    pub frequency_hz: f64,
+    /// Target contact time, s.
+    pub contact_time_s: f64,
+    /// Profile family.
+    pub profile: ProfileKind,
+    /// Strategy.
+    pub strategy: Strategy,
+    /// Trial length, s.
+    pub seconds: f64,
+    /// Quiet standing at the start (and at least this much at the end), s.
+    pub quiet_s: f64,
+    /// Relative hop-to-hop SD of stiffness (default 0.02).
+    pub hop_variability: f64,
+    /// Random seed.
+    pub seed: u64,
+    /// Disturbances.
+    pub realism: Realism,
+}
+
+impl Default for TrialSpec {
+    fn default() -> Self {
+        TrialSpec {
+            mass_kg: 75.0,
+            height_m: 1.78,
+            frequency_hz: 2.2,
+            contact_time_s: 0.29,
+            profile: ProfileKind::Linear,
+            strategy: Strategy::Bounce,
+            seconds: 30.0,
+            quiet_s: 5.0,
+            hop_variability: 0.02,
+            seed: 1,
+            realism: Realism::default(),
+        }
+    }
+}
+
+/// Errors of the simulator.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SimError {
+    /// No periodic hop exists for the requested parameters.
+    #[error("no periodic hop for {what}: {reason}")]
+    NoPeriodicHop {
+        /// The condition.
+        what: String,
+        /// Why.
+        reason: String,
+    },
+    /// The trial is too short for the requested hopping.
+    #[error("trial of {seconds} s is too short for quiet standing, launch, hops and landing")]
+    TooShort {
+        /// Requested length.
+        seconds: f64,
+    },
+    /// Writing failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The error.
+        source: std::io::Error,
+    },
+}
+
+/// One hop stance of the truth: model parameters at the 100 normalised samples.
+#[derive(Debug, Clone, Serialize)]
+pub struct TruthStance {
+    /// Hop number (0-based, launch and landing excluded).
+    pub hop: usize,
+    /// Touchdown time, s.
+    pub touchdown_s: f64,
+    /// Takeoff time, s.
+    pub takeoff_s: f64,
+    /// The hop's dimensionless profile (units of l_TD, √(l_TD/g)).
+    pub profile: Profile,
+    /// Leg length L/l_init at the 100 samples.
+    pub leg_length: Vec<f64>,
+    /// Leg force F/BW.
+    pub force: Vec<f64>,
+    /// Model stiffness k·l_init/(m g).
+    pub stiffness: Vec<f64>,
+    /// Model rest length l0/l_init.
+    pub rest_length: Vec<f64>,
+    /// Secant stiffness −ΔF/ΔL of each pair (both samples of a pair carry it).
+    pub secant_stiffness: Vec<f64>,
+    /// Secant rest length L + F/K of each pair.
+    pub secant_rest_length: Vec<f64>,
+    /// Kinetic energy ½V², V = (dL/dt)/√(g l_init).
+    pub e_kin: Vec<f64>,
+    /// Potential energy L.
+    pub e_pot: Vec<f64>,
+}
+
+/// A contact (launch, hop or landing) in the truth.
+#[derive(Debug, Clone, Serialize)]
+pub struct TruthContact {
+    /// `launch`, `hop` or `landing`.
+    pub kind: String,
+    /// Touchdown time, s (0 for the launch: the subject stands from the start).
+    pub touchdown_s: f64,
+    /// Takeoff time, s (trial end for the landing).
+    pub takeoff_s: f64,
+}
+
+/// Ground truth of a synthetic trial.
+#[derive(Debug, Clone, Serialize)]
+pub struct Truth {
+    /// The specification it came from.
+    pub spec: TrialSpec,
+    /// Body weight m·g, N.
+    pub body_weight_n: f64,
+    /// Body mass, kg.
+    pub body_mass_kg: f64,
+    /// Quiet-standing CoM height, m.
+    pub l_init_m: f64,
+    /// Touchdown CoM height (leg length at touchdown), m.
+    pub l_td_m: f64,
+    /// Actual hop frequency, Hz.
+    pub hop_frequency_hz: f64,
+    /// Every contact in time order.
+    pub contacts: Vec<TruthContact>,
+    /// Hop stances with normalised profiles.
+    pub stances: Vec<TruthStance>,
+}
+
+/// A simulated trial: sampled signals plus the truth.
+pub struct Synthetic {
+    /// Marker names written.
+    pub marker_names: Vec<String>,
+    /// Per marker frame: per marker position in m (`None`: missing sample).
+    pub markers_m: Vec<Vec<Option<Vec3>>>,
+    /// Force channel readings per sample (plate frame = lab frame here): F (N), M (N·m).
+    pub force_n: Vec<Vec3>,
+    /// Moments about the sensor origin, N·m.
+    pub moment_nm: Vec<Vec3>,
+    /// Exact CoM per force sample, m.
+    pub com_m: Vec<Vec3>,
+    /// Ground truth.
+    pub truth: Truth,
+}
+
+/// The plate: 600 × 400 mm, lab origin at its −x−y corner, sensor origin 40 mm below.
+pub const PLATE_CORNERS_M: [Vec3; 4] = [[0.6, 0.4, 0.0], [0.0, 0.4, 0.0], [0.0, 0.0, 0.0], [0.6, 0.0, 0.0]];
+/// Sensor origin in plate coordinates (m).
+pub const PLATE_ORIGIN_M: Vec3 = [0.0, 0.0, -0.04];
+
+/// A piece of the CoM's vertical motion.
+#[derive(Debug, Clone)]
+enum Phase {
+    Quiet { y: f64 },
+    Quintic { c: [f64; 6] },
+    Flight { y0: f64, v0: f64 },
+    Stance { hop: usize },
+}
+
+struct Piece {
+    t0: f64,
+    t1: f64,
+    phase: Phase,
+}
+
+/// Hop geometry of one stance in SI.
+struct HopStance {
+    hopper: Hopper,
+    stance: Stance,
+}
+
+/// Quintic coefficients from position, velocity, acceleration at both ends over duration T.
+pub fn quintic(p0: [f64; 3], p1: [f64; 3], t: f64) -> [f64; 6] {
+    let dp = p1[0] - (p0[0] + p0[1] * t + 0.5 * p0[2] * t * t);
+    let dv = p1[1] - (p0[1] + p0[2] * t);
+    let da = p1[2] - p0[2];
+    [
+        p0[0],
+        p0[1],
+        0.5 * p0[2],
+        (10.0 * dp - 4.0 * dv * t + 0.5 * da * t * t) / t.powi(3),
+        (-15.0 * dp + 7.0 * dv * t - da * t * t) / t.powi(4),
+        (6.0 * dp - 3.0 * dv * t + 0.5 * da * t * t) / t.powi(5),
+    ]
+}
+
+fn eval_quintic(c: &[f64; 6], s: f64) -> [f64; 3] {
+    let p = c[0] + s * (c[1] + s * (c[2] + s * (c[3] + s * (c[4] + s * c[5]))));
+    let v = c[1] + s * (2.0 * c[2] + s * (3.0 * c[3] + s * (4.0 * c[4] + s * 5.0 * c[5])));
+    let a = 2.0 * c[2] + s * (6.0 * c[3] + s * (12.0 * c[4] + s * 20.0 * c[5]));
+    [p, v, a]
+}
+
+/// A quintic transition whose acceleration never drops below −g (no pulling on the plate).
+fn feasible_quintic(p0: [f64; 3], p1: [f64; 3]) -> Option<([f64; 6], f64)> {
+    for &t in &[0.5, 0.6, 0.7, 0.8, 1.0, 1.2, 1.5] {
+        let c = quintic(p0, p1, t);
+        let ok = (1..200).all(|i| eval_quintic(&c, t * i as f64 / 200.0)[2] > -G + 1e-6);
+        if ok {
+            return Some((c, t));
+        }
+    }
+    None
+}
+
+/// SLIP design: angular frequency ω (1/s) and touchdown speed (m/s) for contact time t_c
+/// within hop period T: flight t_f = T − t_c, v = g t_f / 2, t_c ω = π + 2 arctan(g/(ω v)).
+pub fn slip_design(period_s: f64, contact_s: f64) -> Option<(f64, f64)> {
+    let tf = period_s - contact_s;
+    if tf <= 0.0 {
+        return None;
+    }
+    let v = G * tf / 2.0;
+    let f = |w: f64| contact_s * w - std::f64::consts::PI - 2.0 * (G / (w * v)).atan();
+    let (mut lo, mut hi) = (1.0, 500.0);
+    if f(lo) > 0.0 || f(hi) < 0.0 {
+        return None;
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) > 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    Some((0.5 * (lo + hi), v))
+}
+
+/// Finds L0' so the hop from apex `y_star` returns to it (periodic), nearest zero.
+pub fn periodic_rest_length_rate(profile: Profile, damping: f64, y_star: f64, tol: Tolerances) -> Option<f64> {
+    let h = |r: f64| {
+        Hopper { profile: profile.with_rest_length_rate(r), damping }
+            .apex_map(y_star, tol)
+            .map(|y| y - y_star)
+    };
+    let h0 = h(0.0)?;
+    if h0.abs() < 1e-11 {
+        return Some(0.0);
+    }
+    // Energy gain grows with L0': search in the direction that reduces the error.
+    let dir = if h0 < 0.0 { 1.0 } else { -1.0 };
+    let (mut a, mut ha) = (0.0, h0);
+    let mut b = 0.0;
+    let mut hb = h0;
+    for k in 1..=60 {
+        b = dir * 0.002 * k as f64;
+        match h(b) {
+            Some(v) => {
+                hb = v;
+                if v.signum() != h0.signum() {
+                    break;
+                }
+                a = b;
+                ha = v;
+            }
+            None => return None,
+        }
+    }
+    if hb.signum() == ha.signum() {
+        return None;
+    }
+    for _ in 0..100 {
+        let m = 0.5 * (a + b);
+        let hm = h(m)?;
+        if hm.abs() < 1e-12 || (b - a).abs() < 1e-14 {
+            return Some(m);
+        }
+        if hm.signum() == ha.signum() {
+            a = m;
+            ha = hm;
+        } else {
+            b = m;
+        }
+    }
+    Some(0.5 * (a + b))
+}
+
+/// The nominal dimensionless profile of a condition (before L0' is solved).
+fn nominal_profile(kind: ProfileKind, strategy: Strategy, k: f64, tau_c: f64, dip: f64) -> Profile {
+    match (strategy, kind) {
+        (Strategy::DoublePeak, _) => Profile::Bell { stiffness: k * 1.5, gain: -dip, centre: 0.5 * tau_c, width: 0.16 * tau_c, rest_length_rate: 0.0 },
+        (_, ProfileKind::Slip) => Profile::Linear { stiffness: k, stiffness_rate: 0.0, rest_length_rate: 0.0 },
+        (_, ProfileKind::Linear) => Profile::Linear { stiffness: 1.2 * k, stiffness_rate: -0.4 * k / tau_c, rest_length_rate: 0.0 },
+        (_, ProfileKind::Bell) => Profile::Bell { stiffness: 0.8 * k, gain: 0.5, centre: 0.5 * tau_c, width: 0.25 * tau_c, rest_length_rate: 0.0 },
+    }
+}
+
+fn scale_stiffness(p: Profile, s: f64) -> Profile {
+    match p {
+        Profile::Linear { stiffness, stiffness_rate, rest_length_rate } => Profile::Linear { stiffness: stiffness * s, stiffness_rate: stiffness_rate * s, rest_length_rate },
+        Profile::Bell { stiffness, gain, centre, width, rest_length_rate } => Profile::Bell { stiffness: stiffness * s, gain, centre, width, rest_length_rate },
+        Profile::VelocityDependent { stiffness, stiffness_velocity, rest_length_rate } => Profile::VelocityDependent { stiffness: stiffness * s, stiffness_velocity: stiffness_velocity * s, rest_length_rate },
+    }
+}
+
+/// Simulates a trial.
+pub fn simulate(spec: &TrialSpec) -> Result<Synthetic, SimError> {
+    let what = format!("{:.2} Hz, contact {:.3} s", spec.frequency_hz, spec.contact_time_s);
+    let no_hop = |reason: &str| SimError::NoPeriodicHop { what: what.clone(), reason: reason.into() };
+    let m = spec.mass_kg;
+    let body = Body { height_m: spec.height_m, cop_xy_m: [0.3, 0.2] };
+    let l_init = body.height_at_extension(0.98);
+    let l_td = body.height_at_extension(0.965);
+    let t0 = (l_td / G).sqrt();
+    let (w, v_td) = slip_design(1.0 / spec.frequency_hz, spec.contact_time_s).ok_or_else(|| no_hop("contact time does not fit the period"))?;
+    let k_dimless = w * w * l_td / G;
+    let y_star = 1.0 + v_td * v_td / (2.0 * G * l_td);
+    let tau_c = spec.contact_time_s / t0;
+    let tol = Tolerances { rtol: 1e-10, atol: 1e-10, max_step: 1e-2 };
+    let mut rng = Rng::new(spec.seed);
+    // Design each hop: vary stiffness, solve L0' for periodicity.
+    let solve = |p: Profile| -> Option<Profile> {
+        if matches!(p, Profile::Linear { stiffness_rate, .. } if stiffness_rate == 0.0) && spec.profile == ProfileKind::Slip && spec.strategy == Strategy::Bounce {
+            return Some(p);
+        }
+        periodic_rest_length_rate(p, 0.0, y_star, tol).map(|r| p.with_rest_length_rate(r))
+    };
+    let mut nominal = None;
+    for dip in [0.7, 0.6, 0.5, 0.4, 0.3] {
+        if let Some(p) = solve(nominal_profile(spec.profile, spec.strategy, k_dimless, tau_c, dip)) {
+            nominal = Some(p);
+            break;
+        }
+        if spec.strategy == Strategy::Bounce {
+            break;
+        }
+    }
+    let nominal = nominal.ok_or_else(|| no_hop("no rest-length rate makes the hop periodic"))?;
+    let mk_hop = |p: Profile| -> Option<HopStance> {
+        let hopper = Hopper { profile: p, damping: 0.0 };
+        let stance = hopper.stance(-(2.0 * (y_star - 1.0)).sqrt(), tol)?;
+        Some(HopStance { hopper, stance })
+    };
+    // Timeline.
+    let v_si = |v: f64| v * l_td / t0;
+    let fall_s = v_td / G;
+    let p_stand = [l_init, 0.0, 0.0];
+    let (launch_c, launch_t) = feasible_quintic(p_stand, [l_td, v_td, -G]).ok_or_else(|| no_hop("no feasible launch"))?;
+    let (land_c, land_t) = feasible_quintic([l_td, -v_td, -G], p_stand).ok_or_else(|| no_hop("no feasible landing"))?;
+    let mut pieces = vec![Piece { t0: 0.0, t1: spec.quiet_s, phase: Phase::Quiet { y: l_init } }];
+    let mut t = spec.quiet_s;
+    pieces.push(Piece { t0: t, t1: t + launch_t, phase: Phase::Quintic { c: launch_c } });
+    t += launch_t;
+    let mut contacts = vec![TruthContact { kind: "launch".into(), touchdown_s: 0.0, takeoff_s: t }];
+    let mut hops: Vec<HopStance> = Vec::new();
+    let mut v_up = v_td;
+    loop {
+        // Flight from takeoff (at y_to with v_up) to the next touchdown at l_td.
+        let y_to = pieces.last().map(|_| ()).map(|_| 0.0).unwrap_or(0.0);
+        let _ = y_to;
+        let (y_from, v_from) = match hops.last() {
+            Some(h) => (h.stance.takeoff[0] * l_td, v_si(h.stance.takeoff[1])),
+            None => (l_td, v_up),
+        };
+        let apex_y = y_from + v_from * v_from / (2.0 * G);
+        let flight_s = v_from / G + ((2.0 * (apex_y - l_td) / G).max(0.0)).sqrt();
+        let candidate = if spec.hop_variability > 0.0 {
+            solve(scale_stiffness(nominal, 1.0 + spec.hop_variability * rng.normal())).unwrap_or(nominal)
+        } else {
+            nominal
+        };
+        let hop = mk_hop(candidate).or_else(|| mk_hop(nominal)).ok_or_else(|| no_hop("stance failed"))?;
+        let contact_s = hop.stance.duration * t0;
+        let next_up = v_si(hop.stance.takeoff[1]);
+        let next_flight = next_up / G + fall_s;
+        // Room for this hop, its flight, the landing and the final quiet standing?
+        if t + flight_s + contact_s + next_flight + land_t + spec.quiet_s > spec.seconds {
+            pieces.push(Piece { t0: t, t1: t + flight_s, phase: Phase::Flight { y0: y_from, v0: v_from } });
+            t += flight_s;
+            break;
+        }
+        pieces.push(Piece { t0: t, t1: t + flight_s, phase: Phase::Flight { y0: y_from, v0: v_from } });
+        t += flight_s;
+        pieces.push(Piece { t0: t, t1: t + contact_s, phase: Phase::Stance { hop: hops.len() } });
+        contacts.push(TruthContact { kind: "hop".into(), touchdown_s: t, takeoff_s: t + contact_s });
+        t += contact_s;
+        hops.push(hop);
+        v_up = next_up;
+    }
+    let _ = v_up;
+    if hops.len() < 3 {
+        return Err(SimError::TooShort { seconds: spec.seconds });
+    }
+    pieces.push(Piece { t0: t, t1: t + land_t, phase: Phase::Quintic { c: land_c } });
+    contacts.push(TruthContact { kind: "landing".into(), touchdown_s: t, takeoff_s: spec.seconds });
+    t += land_t;
+    pieces.push(Piece { t0: t, t1: f64::INFINITY, phase: Phase::Quiet { y: l_init } });
+
+    // Vertical state (y, v) and leg force at time t, SI.
+    let state_at = |t: f64| -> (f64, f64, f64, &Piece) {
+        let i = pieces.partition_point(|p| p.t1 <= t).min(pieces.len() - 1);
+        let p = &pieces[i];
+        let s = t - p.t0;
+        match &p.phase {
+            Phase::Quiet { y } => (*y, 0.0, m * G, p),
+            Phase::Quintic { c } => {
+                let [y, v, a] = eval_quintic(c, s);
+                (y, v, m * (a + G), p)
+            }
+            Phase::Flight { y0, v0 } => (y0 + v0 * s - 0.5 * G * s * s, v0 - G * s, 0.0, p),
+            Phase::Stance { hop } => {
+                let h = &hops[*hop];
+                let tau = s / t0;
+                let st = h.stance.at(tau);
+                (st[0] * l_td, v_si(st[1]), m * G * h.hopper.force(tau, st).max(0.0), p)
+            }
+        }
+    };
+    let r = &spec.realism;
+    let n_force = (spec.seconds * r.force_rate_hz).round() as usize;
+    let mut force_n = Vec::with_capacity(n_force);
+    let mut moment_nm = Vec::with_capacity(n_force);
+    let mut com_m = Vec::with_capacity(n_force);
+    let cop_plate = [0.0, 0.0, 0.0]; // CoP at the plate centre = body.cop_xy_m
+    for i in 0..n_force {
+        let t = i as f64 / r.force_rate_hz;
+        let (y, _, fz, _) = state_at(t);
+        com_m.push([0.3, 0.2, y]);
+        let true_f = [0.0, 0.0, fz];
+        let mom = ingest::force::moment_about_origin(
+            &ingest::PlateGeometry { corners_m: PLATE_CORNERS_M, origin_m: PLATE_ORIGIN_M },
+            cop_plate,
+            true_f,
+        );
+        let hum = r.hum_n * (2.0 * std::f64::consts::PI * 50.0 * t).sin();
+        let noise = [rng.normal(), rng.normal(), rng.normal()];
+        let f = [
+            true_f[0] + r.force_noise_n * noise[0] + hum + 0.1 * r.plate_offset_n,
+            true_f[1] + r.force_noise_n * noise[1] + hum - 0.1 * r.plate_offset_n,
+            true_f[2] + r.force_noise_n * noise[2] + hum + r.plate_offset_n + r.drift_n_per_s * t,
+        ];
+        let mn = 0.05 * r.force_noise_n;
+        force_n.push(f);
+        moment_nm.push([mom[0] + mn * rng.normal(), mom[1] + mn * rng.normal(), mom[2] + mn * rng.normal()]);
+    }
+    // Markers.
+    let n_frames = (spec.seconds * r.marker_rate_hz).round() as usize;
+    let names: Vec<String> = ingest::com::DEFAULT_MARKERS.iter().map(|s| s.to_string()).collect();
+    let mut markers_m: Vec<Vec<Option<Vec3>>> = vec![Vec::with_capacity(n_frames); 17];
+    let mut pose = body.solve(l_init, body.initial_pose());
+    for j in 0..n_frames {
+        let t = j as f64 / r.marker_rate_hz;
+        let (y, _, _, piece) = state_at(t);
+        // Feet on the ground except in flight, where the pose blends from takeoff to touchdown.
+        let ground = match piece.phase {
+            Phase::Flight { y0, .. } => {
+                let u = ((t - piece.t0) / (piece.t1 - piece.t0)).clamp(0.0, 1.0);
+                y0 + (l_td - y0) * u
+            }
+            _ => y,
+        };
+        pose = body.solve(ground.min(y), pose);
+        let lift = y - ground.min(y);
+        let pts = body.markers(pose);
+        for (k, p) in pts.iter().enumerate() {
+            let n = r.marker_noise_m;
+            markers_m[k].push(Some([p[0] + n * rng.normal(), p[1] + n * rng.normal(), p[2] + lift + n * rng.normal()]));
+        }
+    }
+    let _ = Pose { q: 0.0, delta: 0.0 };
+    // Gaps.
+    let hop_start = contacts[1].touchdown_s;
+    let hop_end = contacts[contacts.len() - 2].takeoff_s;
+    for _ in 0..r.short_gaps {
+        let k = (rng.uniform() * 17.0) as usize % 17;
+        let len = (0.010 * r.marker_rate_hz).round().max(1.0) as usize;
+        let start = ((spec.quiet_s + 1.0 + rng.uniform() * (spec.seconds - 2.0 * spec.quiet_s - 2.0)) * r.marker_rate_hz) as usize;
+        for f in start..(start + len).min(n_frames - 1) {
+            markers_m[k][f] = None;
+        }
+    }
+    if r.long_gap_s > 0.0 {
+        let start = (((hop_start + hop_end) / 2.0) * r.marker_rate_hz) as usize;
+        let len = (r.long_gap_s * r.marker_rate_hz).round() as usize;
+        for f in start..(start + len).min(n_frames - 1) {
+            markers_m[11][f] = None;
+        }
+    }
+    let (mut names, mut markers_m) = (names, markers_m);
+    if let Some(missing) = &r.missing_marker {
+        if let Some(k) = names.iter().position(|n| n == missing) {
+            names.remove(k);
+            markers_m.remove(k);
+        }
+    }
+    // Truth stances at the 100 normalised samples.
+    let bw = m * G;
+    let stances = contacts
+        .iter()
+        .filter(|c| c.kind == "hop")
+        .enumerate()
+        .map(|(hop, c)| {
+            let h = &hops[hop];
+            let mut ts = TruthStance {
+                hop,
+                touchdown_s: c.touchdown_s,
+                takeoff_s: c.takeoff_s,
+                profile: h.hopper.profile,
+                leg_length: vec![],
+                force: vec![],
+                stiffness: vec![],
+                rest_length: vec![],
+                secant_stiffness: vec![],
+                secant_rest_length: vec![],
+                e_kin: vec![],
+                e_pot: vec![],
+            };
+            for j in 0..100 {
+                let tau = h.stance.duration * j as f64 / 99.0;
+                let st = h.stance.at(tau);
+                let l = st[0] * l_td / l_init;
+                let f = h.hopper.force(tau, st).max(0.0) * bw / bw;
+                let k = h.hopper.profile.stiffness(tau, st[1]) * (m * G / l_td) * l_init / bw;
+                let l0 = h.hopper.profile.rest_length(tau) * l_td / l_init;
+                let v = v_si(st[1]) / (G * l_init).sqrt();
+                ts.leg_length.push(l);
+                ts.force.push(f);
+                ts.stiffness.push(k);
+                ts.rest_length.push(l0);
+                ts.e_kin.push(0.5 * v * v);
+                ts.e_pot.push(l);
+            }
+            for p in 0..50 {
+                let (a, b) = (2 * p, 2 * p + 1);
+                let k = -(ts.force[b] - ts.force[a]) / (ts.leg_length[b] - ts.leg_length[a]);
+                let l0 = ts.leg_length[a] + ts.force[a] / k;
+                ts.secant_stiffness.extend([k, k]);
+                ts.secant_rest_length.extend([l0, l0]);
+            }
+            ts
+        })
+        .collect::<Vec<_>>();
+    let period = if stances.len() > 1 {
+        (stances[stances.len() - 1].touchdown_s - stances[0].touchdown_s) / (stances.len() - 1) as f64
+    } else {
+        1.0 / spec.frequency_hz
+    };
+    Ok(Synthetic {
+        marker_names: names,
+        markers_m,
+        force_n,
+        moment_nm,
+        com_m,
+        truth: Truth {
+            spec: spec.clone(),
+            body_weight_n: bw,
+            body_mass_kg: m,
+            l_init_m: l_init,
+            l_td_m: l_td,
+            hop_frequency_hz: 1.0 / period,
+            contacts,
+            stances,
+        },
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quintic_meets_its_boundary_conditions() {
+        let c = quintic([1.0, 0.5, -2.0], [2.0, -1.0, 3.0], 0.7);
+        let a = eval_quintic(&c, 0.0);
+        let b = eval_quintic(&c, 0.7);
+        for (x, y) in a.iter().zip([1.0, 0.5, -2.0]) {
+            assert!((x - y).abs() < 1e-12);
+        }
+        for (x, y) in b.iter().zip([2.0, -1.0, 3.0]) {
+            assert!((x - y).abs() < 1e-9, "{b:?}");
+        }
+    }
+
+    #[test]
+    fn slip_design_reproduces_contact_time_and_frequency() {
+        let (w, v) = slip_design(1.0 / 1.2, 0.4).unwrap();
+        let tc = (std::f64::consts::PI + 2.0 * (G / (w * v)).atan()) / w;
+        assert!((tc - 0.4).abs() < 1e-9);
+        assert!((tc + 2.0 * v / G - 1.0 / 1.2).abs() < 1e-9);
+        let k = 75.0 * w * w;
+        assert!(k > 6000.0 && k < 9000.0, "{k}");
+    }
+
+    #[test]
+    fn exact_trial_has_force_consistent_with_motion() {
+        let spec = TrialSpec { realism: Realism::exact(), seconds: 12.0, quiet_s: 3.0, ..TrialSpec::default() };
+        let s = simulate(&spec).unwrap();
+        assert!(s.truth.stances.len() >= 5);
+        // Newton: m ÿ = F − m g, checked by central differences on the exact CoM.
+        let dt = 1e-3;
+        let m = spec.mass_kg;
+        let mut worst: f64 = 0.0;
+        for i in 1..s.com_m.len() - 1 {
+            let acc = (s.com_m[i + 1][2] - 2.0 * s.com_m[i][2] + s.com_m[i - 1][2]) / (dt * dt);
+            let resid = (m * (acc + G) - s.force_n[i][2]).abs();
+            // Skip samples next to touchdown/takeoff and the launch start, where jerk jumps.
+            let near = ((i as f64 * dt) - spec.quiet_s).abs() < 2.5e-3 || s.truth.contacts.iter().any(|c| ((i as f64 * dt) - c.touchdown_s).abs() < 2.5e-3 || ((i as f64 * dt) - c.takeoff_s).abs() < 2.5e-3);
+            if !near {
+                worst = worst.max(resid);
+            }
+        }
+        assert!(worst < 1.0, "worst Newton residual {worst} N");
+        // Markers: Dempster CoM equals the simulated CoM.
+        let mut p = [[0.0; 3]; 17];
+        for f in (0..s.com_m.len()).step_by(97) {
+            for k in 0..17 {
+                p[k] = s.markers_m[k][f].unwrap();
+            }
+            let c = ingest::com::dempster_com(&p);
+            assert!((c[2] - s.com_m[f][2]).abs() < 1e-6 && (c[0] - 0.3).abs() < 1e-6, "frame {f}: {c:?} vs {:?}", s.com_m[f]);
+        }
+    }
+}

@@ -1,0 +1,127 @@
+//! Command-line flags (syntax only); `commands` turns them into settings.
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+/// Leg-spring analysis of human hopping recordings.
+#[derive(Debug, Parser)]
+#[command(name = "legspring", version, about)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Read one trial and print what was found (rates, markers, plates, body weight, l_init).
+    Inspect(InspectArgs),
+    /// Write a synthetic cohort with ground truth (VLS hopper driving a 17-marker body).
+    Simulate(SimulateArgs),
+    /// Periodic solution, stability and energetics of the VLS hopper (dimensionless).
+    Model(ModelArgs),
+}
+
+/// `legspring inspect`.
+#[derive(Debug, Args)]
+pub struct InspectArgs {
+    /// A marker export (with its `_f_1.tsv` beside it), a force export or a C3D file.
+    pub trial: PathBuf,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Settings TOML (the `[ingest]` table is used).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+}
+
+/// Profile family for `simulate`.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum ProfileArg {
+    /// Constant stiffness and rest length.
+    Slip,
+    /// Linear stiffness and rest-length change (thesis eq. 2.2).
+    Linear,
+    /// Bell-shaped stiffness.
+    Bell,
+}
+
+/// `legspring simulate`.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// Output folder (created).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Number of subjects.
+    #[arg(long, default_value_t = 4)]
+    pub subjects: usize,
+    /// Comma-separated conditions: frequencies in Hz and/or `preferred`.
+    #[arg(long, default_value = "1.2,1.8,preferred,2.8,3.6")]
+    pub conditions: String,
+    /// Trials per subject and condition.
+    #[arg(long, default_value_t = 1)]
+    pub trials: usize,
+    /// Trial length, s.
+    #[arg(long, default_value_t = 30.0)]
+    pub seconds: f64,
+    /// Random seed (same seed: byte-identical files).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Stance profile of the hops.
+    #[arg(long, value_enum, default_value_t = ProfileArg::Linear)]
+    pub profile: ProfileArg,
+    /// Write `.tsv.gz` instead of `.tsv`.
+    #[arg(long)]
+    pub gzip: bool,
+    /// Marker noise SD, mm.
+    #[arg(long, default_value_t = 0.5)]
+    pub marker_noise_mm: f64,
+    /// Force noise SD, N.
+    #[arg(long, default_value_t = 2.0)]
+    pub force_noise_n: f64,
+    /// Constant vertical plate offset, N.
+    #[arg(long, default_value_t = 0.0)]
+    pub plate_offset_n: f64,
+    /// Vertical drift, N/s.
+    #[arg(long, default_value_t = 0.0)]
+    pub drift_n_per_s: f64,
+    /// 50 Hz mains hum amplitude, N.
+    #[arg(long, default_value_t = 0.0)]
+    pub hum_n: f64,
+    /// Number of short (10 ms) marker gaps per trial.
+    #[arg(long, default_value_t = 0)]
+    pub short_gaps: usize,
+    /// One long LKNE gap of this length per trial, ms (0: none).
+    #[arg(long, default_value_t = 0.0)]
+    pub long_gap_ms: f64,
+    /// Leave this marker out of the exports.
+    #[arg(long)]
+    pub missing_marker: Option<String>,
+    /// Marker frame rate, Hz.
+    #[arg(long, default_value_t = 1000.0)]
+    pub marker_rate_hz: f64,
+    /// Force sample rate, Hz.
+    #[arg(long, default_value_t = 1000.0)]
+    pub force_rate_hz: f64,
+}
+
+/// `legspring model`.
+#[derive(Debug, Args)]
+pub struct ModelArgs {
+    /// Dimensionless stiffness at touchdown K.
+    #[arg(long, default_value_t = 25.0)]
+    pub stiffness: f64,
+    /// Stiffness rate K'.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub stiffness_rate: f64,
+    /// Rest-length rate L0'.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub rest_length_rate: f64,
+    /// Damping D.
+    #[arg(long, default_value_t = 0.0)]
+    pub damping: f64,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}

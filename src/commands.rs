@@ -1,0 +1,195 @@
+//! Turns parsed flags into settings, calls the crates, and prints results.
+
+use crate::cli::{Cli, Command, InspectArgs, ModelArgs, ProfileArg, SimulateArgs};
+use anyhow::{bail, Context, Result};
+use std::process::ExitCode;
+
+/// Runs a command; `Ok` carries the exit code.
+pub fn dispatch(cli: Cli) -> Result<ExitCode> {
+    match cli.command {
+        Command::Inspect(a) => inspect(a),
+        Command::Simulate(a) => simulate_cmd(a),
+        Command::Model(a) => model(a),
+    }
+}
+
+/// The settings file: one table per crate.
+#[derive(Debug, Default, serde::Deserialize, serde::Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SettingsFile {
+    /// Ingest and calibration.
+    pub ingest: ingest::IngestSettings,
+}
+
+fn load_settings(path: Option<&std::path::Path>) -> Result<SettingsFile> {
+    match path {
+        None => Ok(SettingsFile::default()),
+        Some(p) => {
+            let text = std::fs::read_to_string(p).with_context(|| format!("reading settings {}", p.display()))?;
+            toml::from_str(&text).with_context(|| format!("settings {}", p.display()))
+        }
+    }
+}
+
+fn inspect(a: InspectArgs) -> Result<ExitCode> {
+    let settings = load_settings(a.config.as_deref())?;
+    let files = ingest::TrialFiles::discover(&a.trial)?;
+    let trial = ingest::load_trial(&files, &settings.ingest, None)?;
+    let k = trial.kinematics.as_ref();
+    let plates: Vec<serde_json::Value> = trial
+        .plates
+        .iter()
+        .map(|p| serde_json::json!({"name": p.name, "type": p.kind, "rate_hz": p.rate_hz, "origin_m": p.origin_m}))
+        .collect();
+    let json = serde_json::json!({
+        "force_file": trial.force_path,
+        "marker_file": trial.markers_path,
+        "force_rate_hz": trial.rate_hz,
+        "marker_rate_hz": k.map(|k| k.marker_rate_hz),
+        "duration_s": trial.duration_s(),
+        "markers": k.map(|k| k.markers.clone()).unwrap_or_default(),
+        "gaps_filled": k.map(|k| k.filled_gaps.clone()).unwrap_or_default(),
+        "gaps_masked": k.map(|k| k.masked_gaps.clone()).unwrap_or_default(),
+        "plates": plates,
+        "plate_used": trial.plate_used,
+        "body_weight_n": trial.body_weight_n,
+        "body_mass_kg": trial.body_mass_kg,
+        "l_init_m": k.map(|k| k.l_init_m),
+        "quiet_standing_s": [trial.quiet.start_s, trial.quiet.end_s],
+        "plate_offset": trial.offset,
+        "warnings": trial.warnings,
+    });
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&json)?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    println!("force file      {}", trial.force_path.display());
+    if let Some(m) = &trial.markers_path {
+        println!("marker file     {}", m.display());
+    }
+    println!("force rate      {} Hz, {} samples, {:.3} s", trial.rate_hz, trial.samples(), trial.duration_s());
+    for (i, p) in trial.plates.iter().enumerate() {
+        let used = if i == trial.plate_used { " (used)" } else { "" };
+        println!("plate {}         {} [{}] {} Hz, sensor origin {:?} m{used}", i + 1, p.name, p.kind, p.rate_hz, p.origin_m);
+    }
+    println!(
+        "plate offset    residual in flight {:.2} N over {} samples{}",
+        trial.offset.residual_n[2],
+        trial.offset.flight_samples,
+        if trial.offset.subtracted { ", subtracted" } else { ", not subtracted" }
+    );
+    println!("quiet standing  {:.2}–{:.2} s", trial.quiet.start_s, trial.quiet.end_s);
+    println!("body weight     {:.1} N, mass {:.2} kg", trial.body_weight_n, trial.body_mass_kg);
+    match k {
+        Some(k) => {
+            println!("marker rate     {} Hz (linearly interpolated to the force rate)", k.marker_rate_hz);
+            println!("markers         {} ({})", k.markers.len(), k.markers.join(" "));
+            println!("gaps filled     {}", k.filled_gaps.len());
+            for g in &k.filled_gaps {
+                println!("                {} frames {}..{}", g.marker, g.first_frame, g.first_frame + g.frames - 1);
+            }
+            if !k.masked_gaps.is_empty() {
+                println!("gaps masked     {}", k.masked_gaps.len());
+            }
+            println!("l_init          {:.4} m", k.l_init_m);
+        }
+        None => println!("markers         none (force-only trial: no CoM, leg length or l_init)"),
+    }
+    for w in &trial.warnings {
+        println!("warning         {w}");
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn simulate_cmd(a: SimulateArgs) -> Result<ExitCode> {
+    use simulate::cohort::{write_cohort, CohortSpec, Condition};
+    let conditions = a
+        .conditions
+        .split(',')
+        .map(|c| Condition::parse(c).with_context(|| format!("--conditions: `{c}` is neither a frequency in Hz nor `preferred`")))
+        .collect::<Result<Vec<_>>>()?;
+    if a.subjects == 0 || a.trials == 0 {
+        bail!("--subjects and --trials must be at least 1");
+    }
+    let spec = CohortSpec {
+        subjects: a.subjects,
+        conditions,
+        trials: a.trials,
+        seconds: a.seconds,
+        seed: a.seed,
+        profile: match a.profile {
+            ProfileArg::Slip => simulate::synth::ProfileKind::Slip,
+            ProfileArg::Linear => simulate::synth::ProfileKind::Linear,
+            ProfileArg::Bell => simulate::synth::ProfileKind::Bell,
+        },
+        realism: simulate::synth::Realism {
+            marker_noise_m: a.marker_noise_mm / 1000.0,
+            force_noise_n: a.force_noise_n,
+            plate_offset_n: a.plate_offset_n,
+            drift_n_per_s: a.drift_n_per_s,
+            hum_n: a.hum_n,
+            short_gaps: a.short_gaps,
+            long_gap_s: a.long_gap_ms / 1000.0,
+            missing_marker: a.missing_marker.clone(),
+            marker_rate_hz: a.marker_rate_hz,
+            force_rate_hz: a.force_rate_hz,
+        },
+        compression: if a.gzip { simulate::write::Compression::Gzip } else { simulate::write::Compression::None },
+    };
+    let rows = write_cohort(&spec, &a.out, |done, total| eprintln!("simulated {done}/{total} trials"))?;
+    println!("wrote {} trials and {}", rows.len(), a.out.join("trials.csv").display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn model(a: ModelArgs) -> Result<ExitCode> {
+    use simulate::hopper::{Hopper, Profile};
+    use simulate::ode::Tolerances;
+    let h = Hopper {
+        profile: Profile::Linear { stiffness: a.stiffness, stiffness_rate: a.stiffness_rate, rest_length_rate: a.rest_length_rate },
+        damping: a.damping,
+    };
+    let tol = Tolerances { rtol: 1e-12, atol: 1e-12, max_step: 1e-2 };
+    let fixed = h.fixed_points((a.stiffness / 2.0).clamp(1.5, 5.0), tol);
+    let mut out = Vec::new();
+    for y in fixed {
+        let lambda = h.eigenvalue(y, tol);
+        let e = h.energetics(y, tol);
+        let stable = lambda.is_some_and(|l| l.abs() < 1.0);
+        let robustness = if stable { h.robustness(y, a.stiffness, tol) } else { 0.0 };
+        out.push(serde_json::json!({
+            "apex_height": y,
+            "eigenvalue": lambda,
+            "stable": stable,
+            "robustness": robustness,
+            "hop_frequency": e.map(|e| 1.0 / e.hop_period),
+            "hop_frequency_hz_for_1m_leg": e.map(|e| 1.0 / (e.hop_period * (1.0f64 / 9.81).sqrt())),
+            "contact_time": e.map(|e| e.contact_time),
+            "peak_force_bw": e.map(|e| e.peak_force),
+            "cost_of_movement": e.map(|e| e.cost_of_movement),
+            "work_ratio": e.map(|e| e.work_ratio),
+        }));
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&serde_json::json!({"model": h, "periodic_solutions": out}))?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    println!("VLS hopper K = {}, K' = {}, L0' = {}, D = {}", a.stiffness, a.stiffness_rate, a.rest_length_rate, a.damping);
+    if out.is_empty() {
+        println!("no periodic solution with apex height in (1, {:.2}]", (a.stiffness / 2.0).clamp(1.5, 5.0));
+    }
+    for s in out {
+        println!(
+            "fixed point Y* = {:.9}  λ = {:.6} ({})  robustness ΔY = {:.6}  f = {:.4} (dimensionless; {:.3} Hz for l_TD = 1 m)  F_max = {:.3} BW  C = {:.4}  η = {:.4}",
+            s["apex_height"].as_f64().unwrap_or(f64::NAN),
+            s["eigenvalue"].as_f64().unwrap_or(f64::NAN),
+            if s["stable"].as_bool() == Some(true) { "stable" } else { "unstable" },
+            s["robustness"].as_f64().unwrap_or(0.0),
+            s["hop_frequency"].as_f64().unwrap_or(f64::NAN),
+            s["hop_frequency_hz_for_1m_leg"].as_f64().unwrap_or(f64::NAN),
+            s["peak_force_bw"].as_f64().unwrap_or(f64::NAN),
+            s["cost_of_movement"].as_f64().unwrap_or(f64::NAN),
+            s["work_ratio"].as_f64().unwrap_or(f64::NAN),
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
