@@ -1,1 +1,4 @@
-//! placeholder
+//! legspring estimate: Butterworth filtering, stance segmentation and the pairwise leg-spring fit.
+#![deny(missing_docs)]
+
+pub mod filter;
