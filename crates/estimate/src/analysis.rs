@@ -1,0 +1,482 @@
+//! From a calibrated trial to per-stance profiles and metrics (METHOD §4–7).
+
+use crate::filter::{Butterworth, FilterError, Padding};
+use crate::fit::{fit_pairs, linear_spring_fit, FitError, FitSettings, FitStatus, Pair, PairFit};
+use crate::stance::{detect, median, normalised_times, refine, sample_at, Contact, EdgeDetection, Rejection};
+use ingest::Trial;
+use serde::{Deserialize, Serialize};
+
+/// Settings of the estimate stage; every field has a documented default.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EstimateSettings {
+    /// Butterworth order (default 5).
+    pub filter_order: usize,
+    /// Cut-off, Hz (default 25).
+    pub cutoff_hz: f64,
+    /// Edge padding of the forward-backward filter (default `odd`, as scipy).
+    pub padding: Padding,
+    /// Stance threshold on F∥, body weights (default 0.01).
+    pub stance_threshold_bw: f64,
+    /// Half-width of the hysteresis band around the threshold, body weights (default 0.005).
+    pub hysteresis_bw: f64,
+    /// The raw-force edge threshold is at least this many flight-noise SDs (default 4).
+    pub noise_factor: f64,
+    /// Shortest contact kept, s (default 0.05).
+    pub min_contact_s: f64,
+    /// How touchdown and takeoff are placed (default `raw`).
+    pub edge_detection: EdgeDetection,
+    /// Reject contacts whose duration differs from the median by more than this fraction
+    /// (default 0.3).
+    pub duration_tolerance: f64,
+    /// A pair is well-conditioned when |ΔL| ≥ this fraction of the stance's mean pair |ΔL|
+    /// (default 0.25).
+    pub well_conditioned_min: f64,
+    /// Pairs closer than this to touchdown or takeoff are not well-conditioned: the low-pass
+    /// smears the force kinks at the contact edges over about 1/(2 f_c), s (default 0.02).
+    pub edge_guard_s: f64,
+    /// A force peak counts when it rises at least this much above the dip between peaks, BW
+    /// (default 0.1).
+    pub peak_prominence_bw: f64,
+    /// Pairwise fit settings.
+    pub fit: FitSettings,
+    /// Gravitational acceleration, m/s² (default 9.81).
+    pub gravity_m_s2: f64,
+}
+
+impl Default for EstimateSettings {
+    fn default() -> Self {
+        EstimateSettings {
+            filter_order: 5,
+            cutoff_hz: 25.0,
+            padding: Padding::Odd,
+            stance_threshold_bw: 0.01,
+            hysteresis_bw: 0.005,
+            noise_factor: 4.0,
+            min_contact_s: 0.05,
+            edge_detection: EdgeDetection::Raw,
+            duration_tolerance: 0.3,
+            well_conditioned_min: 0.25,
+            edge_guard_s: 0.02,
+            peak_prominence_bw: 0.1,
+            fit: FitSettings::default(),
+            gravity_m_s2: 9.81,
+        }
+    }
+}
+
+/// Errors of the estimate stage.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum EstimateError {
+    /// The trial has no markers, so there is no leg length.
+    #[error("{path}: no marker data, so no leg length: the spring fit needs a marker export (or C3D points) with the force")]
+    NoKinematics {
+        /// The force file.
+        path: String,
+    },
+    /// Filtering failed.
+    #[error("{path}: {source}")]
+    Filter {
+        /// The file.
+        path: String,
+        /// The cause.
+        source: FilterError,
+    },
+    /// The pair fit could not be set up.
+    #[error("{path}: {source}")]
+    Fit {
+        /// The file.
+        path: String,
+        /// The cause.
+        source: FitError,
+    },
+    /// An invalid setting.
+    #[error("invalid setting `{name}`: {reason}")]
+    Setting {
+        /// Setting name.
+        name: String,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// Normalised profiles of one stance (100 samples, touchdown 0 % to takeoff 100 %).
+#[derive(Debug, Clone, Serialize)]
+pub struct StanceProfile {
+    /// Leg length L/l_init.
+    pub leg_length: Vec<f64>,
+    /// Force F∥/BW.
+    pub force: Vec<f64>,
+    /// Pairwise stiffness K (both samples of a pair carry it; `None`: degenerate pair).
+    pub stiffness: Vec<Option<f64>>,
+    /// Pairwise rest length L0.
+    pub rest_length: Vec<Option<f64>>,
+    /// Compression ΔL = L0 − L.
+    pub compression: Vec<Option<f64>>,
+    /// E_kin = ½V², V = (dL/dt)/√(g l_init).
+    pub e_kin: Vec<f64>,
+    /// E_pot = L.
+    pub e_pot: Vec<f64>,
+    /// E_CoM = E_kin + E_pot.
+    pub e_com: Vec<f64>,
+    /// E_spr = ½ K ΔL².
+    pub e_spr: Vec<Option<f64>>,
+    /// E_tot = E_CoM + E_spr.
+    pub e_tot: Vec<Option<f64>>,
+    /// The 50 pair fits.
+    pub pairs: Vec<PairFit>,
+    /// Whether each pair is well-conditioned: |ΔL| large enough and away from the edges.
+    pub well_conditioned: Vec<bool>,
+    /// |ΔL| of each pair relative to the stance's mean pair |ΔL|.
+    pub conditioning: Vec<f64>,
+}
+
+/// Per-stance quantities.
+#[derive(Debug, Clone, Serialize)]
+pub struct StanceMetrics {
+    /// Peak F∥, BW.
+    pub peak_force_bw: f64,
+    /// Time of the peak from touchdown, s.
+    pub peak_time_s: f64,
+    /// Landing-takeoff asymmetry ε = (t_Fmax − t_c/2)/(t_c/2).
+    pub asymmetry: f64,
+    /// Number of force peaks (1 single, 2 double).
+    pub force_peaks: usize,
+    /// CoM displacement: vertical CoM at touchdown minus its stance minimum, m.
+    pub com_displacement_m: f64,
+    /// Vertical stiffness F_max/ΔCoM, N/m.
+    pub vertical_stiffness_n_per_m: f64,
+    /// Linear-fit leg stiffness (dimensionless K = k l_init/(m g)).
+    pub linear_stiffness: f64,
+    /// Linear-fit leg stiffness, kN/m.
+    pub linear_stiffness_kn_per_m: f64,
+    /// Linear-fit rest length L0/l_init.
+    pub linear_rest_length: f64,
+    /// R² of the linear fit.
+    pub linear_r2: f64,
+    /// Fraction of pairs with an active constraint.
+    pub constrained_pair_fraction: f64,
+    /// Fraction of well-conditioned pairs.
+    pub well_conditioned_fraction: f64,
+    /// Leg length at touchdown, L/l_init.
+    pub leg_length_touchdown: f64,
+    /// Leg length at takeoff, L/l_init.
+    pub leg_length_takeoff: f64,
+    /// Mean F⊥ over the stance, BW.
+    pub mean_perpendicular_force_bw: f64,
+}
+
+/// One contact: timing, rejection, metrics and profiles.
+#[derive(Debug, Clone, Serialize)]
+pub struct StanceAnalysis {
+    /// Contact number in the trial (0-based, all contacts).
+    pub index: usize,
+    /// Touchdown, s.
+    pub touchdown_s: f64,
+    /// Takeoff, s.
+    pub takeoff_s: f64,
+    /// Contact time, s.
+    pub contact_time_s: f64,
+    /// Flight time to the next contact, s.
+    pub flight_time_s: Option<f64>,
+    /// Hop period touchdown to next touchdown, s.
+    pub hop_period_s: Option<f64>,
+    /// Jump height from the flight time, g t_f²/8, m.
+    pub jump_height_m: Option<f64>,
+    /// Why it was rejected, if it was.
+    pub rejected: Option<Rejection>,
+    /// Metrics (accepted stances only).
+    pub metrics: Option<StanceMetrics>,
+    /// Profiles (accepted stances only).
+    pub profile: Option<StanceProfile>,
+}
+
+/// The analysis of one trial.
+#[derive(Debug, Clone, Serialize)]
+pub struct TrialAnalysis {
+    /// Body weight, N.
+    pub body_weight_n: f64,
+    /// Body mass, kg.
+    pub body_mass_kg: f64,
+    /// l_init, m.
+    pub l_init_m: f64,
+    /// Sample rate, Hz.
+    pub rate_hz: f64,
+    /// Flight-phase noise SD of the unfiltered F∥, N.
+    pub force_noise_n: f64,
+    /// Threshold used on the unfiltered force for the edges, N.
+    pub edge_threshold_n: f64,
+    /// What filter ran (for the record).
+    pub filter: String,
+    /// All contacts in time order.
+    pub stances: Vec<StanceAnalysis>,
+}
+
+impl TrialAnalysis {
+    /// The accepted stances.
+    pub fn accepted(&self) -> impl Iterator<Item = &StanceAnalysis> {
+        self.stances.iter().filter(|s| s.rejected.is_none())
+    }
+}
+
+/// Fills `None` runs by linear interpolation (held at the ends); returns the mask of real samples.
+fn fill(x: &[Option<f64>]) -> (Vec<f64>, Vec<bool>) {
+    let mask: Vec<bool> = x.iter().map(|v| v.is_some()).collect();
+    let mut out = vec![0.0; x.len()];
+    let mut last: Option<(usize, f64)> = None;
+    let mut i = 0;
+    while i < x.len() {
+        if let Some(v) = x[i] {
+            out[i] = v;
+            last = Some((i, v));
+            i += 1;
+            continue;
+        }
+        let s = i;
+        while i < x.len() && x[i].is_none() {
+            i += 1;
+        }
+        let next = x.get(i).copied().flatten();
+        for (k, o) in out.iter_mut().enumerate().take(i).skip(s) {
+            *o = match (last, next) {
+                (Some((a, va)), Some(vb)) => va + (vb - va) * (k - a) as f64 / (i - a) as f64,
+                (Some((_, va)), None) => va,
+                (None, Some(vb)) => vb,
+                (None, None) => 0.0,
+            };
+        }
+    }
+    (out, mask)
+}
+
+/// Counts force peaks whose topographic prominence (height above the higher of the two
+/// lowest points separating it from higher ground) is at least `prominence`; at least 1.
+pub fn count_peaks(f: &[f64], prominence: f64) -> usize {
+    let n = f.len();
+    let base = |i: usize, step: isize| {
+        let mut lowest = f[i];
+        let mut j = i as isize + step;
+        while j >= 0 && (j as usize) < n && f[j as usize] <= f[i] {
+            lowest = lowest.min(f[j as usize]);
+            j += step;
+        }
+        lowest
+    };
+    let count = (1..n.saturating_sub(1))
+        .filter(|&i| f[i] > f[i - 1] && f[i] >= f[i + 1])
+        .filter(|&i| f[i] - base(i, -1).max(base(i, 1)) >= prominence)
+        .count();
+    count.max(1)
+}
+
+/// Analyses a calibrated trial.
+pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, EstimateError> {
+    let path = trial.force_path.display().to_string();
+    let kin = trial.kinematics.as_ref().ok_or_else(|| EstimateError::NoKinematics { path: path.clone() })?;
+    if !(s.stance_threshold_bw > s.hysteresis_bw && s.hysteresis_bw >= 0.0) {
+        return Err(EstimateError::Setting { name: "hysteresis_bw".into(), reason: "must be in [0, stance_threshold_bw)".into() });
+    }
+    let rate = trial.rate_hz;
+    let bw = trial.body_weight_n;
+    let g = s.gravity_m_s2;
+    let l_init = kin.l_init_m;
+    let filt = Butterworth::low_pass(s.filter_order, s.cutoff_hz, rate).map_err(|e| EstimateError::Filter { path: path.clone(), source: e })?;
+    let (raw_f, mask) = fill(&kin.leg_force_n);
+    let (raw_l, _) = fill(&kin.leg_length_m);
+    let ff = filt.filtfilt(&raw_f, s.padding, None).map_err(|e| EstimateError::Filter { path: path.clone(), source: e })?;
+    let lf = filt.filtfilt(&raw_l, s.padding, None).map_err(|e| EstimateError::Filter { path: path.clone(), source: e })?;
+    // Flight noise: robust SD (MAD) of the unfiltered force where the filtered force is low.
+    let flight: Vec<f64> = (0..ff.len()).filter(|&i| ff[i].abs() < 0.005 * bw).map(|i| raw_f[i]).collect();
+    let noise = match median(&flight) {
+        Some(m) => {
+            let dev: Vec<f64> = flight.iter().map(|v| (v - m).abs()).collect();
+            1.4826 * median(&dev).unwrap_or(0.0)
+        }
+        None => 0.0,
+    };
+    let thr = (s.stance_threshold_bw * bw).max(s.noise_factor * noise);
+    let on = thr + s.hysteresis_bw * bw;
+    let off = (thr - s.hysteresis_bw * bw).max(0.5 * thr);
+    let min_samples = (s.min_contact_s * rate).ceil() as usize;
+    let mut contacts: Vec<Contact> = detect(&ff, on, off, min_samples, rate);
+    if s.edge_detection == EdgeDetection::Raw {
+        let window = (0.015 * rate).ceil() as usize;
+        contacts = contacts.iter().map(|c| refine(&raw_f, c, thr, window, 3, rate)).collect();
+    }
+    let n = raw_f.len();
+    let durations: Vec<f64> = contacts.iter().enumerate().filter(|(i, _)| *i > 0 && *i + 1 < contacts.len()).map(|(_, c)| c.takeoff_s - c.touchdown_s).collect();
+    let med = median(&durations);
+    // Derivative of the filtered leg length (central differences), m/s.
+    let mut dl = vec![0.0; n];
+    for i in 1..n.saturating_sub(1) {
+        dl[i] = (lf[i + 1] - lf[i - 1]) * rate / 2.0;
+    }
+    if n > 1 {
+        dl[0] = (lf[1] - lf[0]) * rate;
+        dl[n - 1] = (lf[n - 1] - lf[n - 2]) * rate;
+    }
+    let mut stances = Vec::with_capacity(contacts.len());
+    for (i, c) in contacts.iter().enumerate() {
+        let contact_time_s = c.takeoff_s - c.touchdown_s;
+        let next = contacts.get(i + 1);
+        let flight_time_s = next.map(|nx| nx.touchdown_s - c.takeoff_s);
+        let rejected = if c.start == 0 || c.end + 1 >= n {
+            Some(Rejection::TrialEdge)
+        } else if i == 0 {
+            Some(Rejection::FirstContact)
+        } else if i + 1 == contacts.len() {
+            Some(Rejection::LastContact)
+        } else if mask[c.start..=c.end].iter().any(|m| !m) {
+            Some(Rejection::MarkerGap)
+        } else if med.is_some_and(|m| (contact_time_s - m).abs() > s.duration_tolerance * m) {
+            Some(Rejection::DurationOutlier { median_s: med.unwrap_or(0.0) })
+        } else {
+            None
+        };
+        let mut st = StanceAnalysis {
+            index: i,
+            touchdown_s: c.touchdown_s,
+            takeoff_s: c.takeoff_s,
+            contact_time_s,
+            flight_time_s,
+            hop_period_s: next.map(|nx| nx.touchdown_s - c.touchdown_s),
+            jump_height_m: flight_time_s.map(|t| g * t * t / 8.0),
+            rejected,
+            metrics: None,
+            profile: None,
+        };
+        if rejected.is_none() {
+            let (m, p) = stance_details(trial, kin, c, &ff, &lf, &dl, s, bw, l_init).map_err(|e| EstimateError::Fit { path: path.clone(), source: e })?;
+            st.metrics = Some(m);
+            st.profile = Some(p);
+        }
+        stances.push(st);
+    }
+    Ok(TrialAnalysis {
+        body_weight_n: bw,
+        body_mass_kg: trial.body_mass_kg,
+        l_init_m: l_init,
+        rate_hz: rate,
+        force_noise_n: noise,
+        edge_threshold_n: thr,
+        filter: format!(
+            "Butterworth low-pass order {} at {} Hz, forward-backward (effective order {}), {:?} padding of {} samples",
+            s.filter_order,
+            s.cutoff_hz,
+            2 * s.filter_order,
+            s.padding,
+            filt.default_padlen()
+        ),
+        stances,
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn stance_details(
+    trial: &Trial,
+    kin: &ingest::Kinematics,
+    c: &Contact,
+    ff: &[f64],
+    lf: &[f64],
+    dl: &[f64],
+    s: &EstimateSettings,
+    bw: f64,
+    l_init: f64,
+) -> Result<(StanceMetrics, StanceProfile), FitError> {
+    let rate = trial.rate_hz;
+    let g = s.gravity_m_s2;
+    let times = normalised_times(c.touchdown_s, c.takeoff_s);
+    let leg_length: Vec<f64> = times.iter().map(|&t| sample_at(lf, rate, t) / l_init).collect();
+    let force: Vec<f64> = times.iter().map(|&t| sample_at(ff, rate, t) / bw).collect();
+    let v0 = (g * l_init).sqrt();
+    let e_kin: Vec<f64> = times.iter().map(|&t| 0.5 * (sample_at(dl, rate, t) / v0).powi(2)).collect();
+    let pairs: Vec<Pair> = (0..50).map(|p| Pair { leg_length: [leg_length[2 * p], leg_length[2 * p + 1]], force: [force[2 * p], force[2 * p + 1]] }).collect();
+    let fits = fit_pairs(&pairs, &s.fit)?;
+    let mean_dl = fits.iter().map(|f| f.delta_l.abs()).sum::<f64>() / 50.0;
+    let conditioning: Vec<f64> = fits.iter().map(|f| if mean_dl > 0.0 { f.delta_l.abs() / mean_dl } else { 0.0 }).collect();
+    let tc = c.takeoff_s - c.touchdown_s;
+    let away_from_edges = |p: usize| {
+        let (t1, t2) = (times[2 * p] - c.touchdown_s, times[2 * p + 1] - c.touchdown_s);
+        t1 >= s.edge_guard_s && tc - t2 >= s.edge_guard_s
+    };
+    let well: Vec<bool> = fits
+        .iter()
+        .zip(&conditioning)
+        .enumerate()
+        .map(|(p, (f, &cnd))| cnd >= s.well_conditioned_min && f.status != FitStatus::Degenerate && away_from_edges(p))
+        .collect();
+    let stiffness: Vec<Option<f64>> = (0..100).map(|j| fits[j / 2].stiffness).collect();
+    let rest_length: Vec<Option<f64>> = (0..100).map(|j| fits[j / 2].rest_length).collect();
+    let compression: Vec<Option<f64>> = (0..100).map(|j| rest_length[j].map(|l0| l0 - leg_length[j])).collect();
+    let e_spr: Vec<Option<f64>> = (0..100).map(|j| Some(0.5 * stiffness[j]? * compression[j]?.powi(2))).collect();
+    let e_com: Vec<f64> = (0..100).map(|j| e_kin[j] + leg_length[j]).collect();
+    let e_tot: Vec<Option<f64>> = (0..100).map(|j| e_spr[j].map(|e| e + e_com[j])).collect();
+    // Peak on the filtered force at full rate.
+    let (a, b) = (c.start, c.end);
+    let (imax, fmax) = (a..=b).map(|i| (i, ff[i])).fold((a, f64::MIN), |m, x| if x.1 > m.1 { x } else { m });
+    let peak_time_s = imax as f64 / rate - c.touchdown_s;
+    let z_td = kin.com_m[a].map(|p| p[2]).unwrap_or(f64::NAN);
+    let z_min = (a..=b).filter_map(|i| kin.com_m[i].map(|p| p[2])).fold(f64::INFINITY, f64::min);
+    let com_disp = z_td - z_min;
+    let (k_lin, l0_lin, r2) = linear_spring_fit(&leg_length, &force);
+    let perp: Vec<f64> = (a..=b).filter_map(|i| kin.perpendicular_force_n[i]).collect();
+    let metrics = StanceMetrics {
+        peak_force_bw: fmax / bw,
+        peak_time_s,
+        asymmetry: (peak_time_s - tc / 2.0) / (tc / 2.0),
+        force_peaks: count_peaks(&force, s.peak_prominence_bw),
+        com_displacement_m: com_disp,
+        vertical_stiffness_n_per_m: fmax / com_disp,
+        linear_stiffness: k_lin,
+        linear_stiffness_kn_per_m: k_lin * bw / l_init / 1000.0,
+        linear_rest_length: l0_lin,
+        linear_r2: r2,
+        constrained_pair_fraction: fits.iter().filter(|f| f.status.constrained()).count() as f64 / 50.0,
+        well_conditioned_fraction: well.iter().filter(|w| **w).count() as f64 / 50.0,
+        leg_length_touchdown: leg_length[0],
+        leg_length_takeoff: leg_length[99],
+        mean_perpendicular_force_bw: perp.iter().sum::<f64>() / perp.len().max(1) as f64 / bw,
+    };
+    let profile = StanceProfile {
+        e_pot: leg_length.clone(),
+        leg_length,
+        force,
+        stiffness,
+        rest_length,
+        compression,
+        e_kin,
+        e_com,
+        e_spr,
+        e_tot,
+        pairs: fits,
+        well_conditioned: well,
+        conditioning,
+    };
+    Ok((metrics, profile))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn peaks_single_and_double() {
+        let single: Vec<f64> = (0..100).map(|j| 3.0 * (std::f64::consts::PI * j as f64 / 99.0).sin()).collect();
+        assert_eq!(count_peaks(&single, 0.1), 1);
+        let double: Vec<f64> = (0..100)
+            .map(|j| {
+                let x = j as f64 / 99.0;
+                2.0 * (std::f64::consts::PI * x).sin() * (1.0 - 0.6 * (-((x - 0.5) / 0.12).powi(2)).exp())
+            })
+            .collect();
+        assert_eq!(count_peaks(&double, 0.1), 2);
+    }
+
+    #[test]
+    fn fill_interpolates_and_masks() {
+        let (v, m) = fill(&[Some(1.0), None, None, Some(4.0), None]);
+        assert_eq!(v, vec![1.0, 2.0, 3.0, 4.0, 4.0]);
+        assert_eq!(m, vec![true, false, false, true, false]);
+    }
+}
