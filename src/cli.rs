@@ -21,6 +21,64 @@ pub enum Command {
     Simulate(SimulateArgs),
     /// Periodic solution, stability and energetics of the VLS hopper (dimensionless).
     Model(ModelArgs),
+    /// Analyse a trial, a folder of trials or a cohort (`trials.csv`): tables, figures, index.html.
+    Run(RunArgs),
+    /// Assemble the report from the per-trial results of earlier (sharded) runs in DIR.
+    Merge(MergeArgs),
+    /// Print the effective settings as TOML (defaults, then --config, then --set).
+    Settings(SettingsArgs),
+}
+
+/// Settings sources shared by run, merge and settings.
+#[derive(Debug, Args)]
+pub struct SettingsSource {
+    /// Settings TOML with `[ingest]`, `[estimate]`, `[report]` tables.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Override one setting, e.g. `--set estimate.cutoff_hz=20` (repeatable; applied last).
+    #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
+    pub set: Vec<String>,
+}
+
+/// `legspring run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// A marker export (force export beside it), a C3D file, a folder, or a cohort with trials.csv.
+    pub path: PathBuf,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Settings.
+    #[command(flatten)]
+    pub settings: SettingsSource,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Process only shard I of N (1-based), e.g. `--shard 2/8` for a cluster array job.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
+    /// Redo trials whose inputs and settings have not changed.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// `legspring merge`.
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// The output folder the shards wrote to.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Settings (only the `[report]` table matters here).
+    #[command(flatten)]
+    pub settings: SettingsSource,
+}
+
+/// `legspring settings`.
+#[derive(Debug, Args)]
+pub struct SettingsArgs {
+    /// Settings.
+    #[command(flatten)]
+    pub settings: SettingsSource,
 }
 
 /// `legspring inspect`.

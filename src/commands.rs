@@ -1,6 +1,7 @@
 //! Turns parsed flags into settings, calls the crates, and prints results.
 
-use crate::cli::{Cli, Command, InspectArgs, ModelArgs, ProfileArg, SimulateArgs};
+use crate::cli::{Cli, Command, InspectArgs, ModelArgs, ProfileArg, RunArgs, SimulateArgs};
+use crate::run::{build_settings, RunOptions};
 use anyhow::{bail, Context, Result};
 use std::process::ExitCode;
 
@@ -10,29 +11,37 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Inspect(a) => inspect(a),
         Command::Simulate(a) => simulate_cmd(a),
         Command::Model(a) => model(a),
-    }
-}
-
-/// The settings file: one table per crate.
-#[derive(Debug, Default, serde::Deserialize, serde::Serialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct SettingsFile {
-    /// Ingest and calibration.
-    pub ingest: ingest::IngestSettings,
-}
-
-fn load_settings(path: Option<&std::path::Path>) -> Result<SettingsFile> {
-    match path {
-        None => Ok(SettingsFile::default()),
-        Some(p) => {
-            let text = std::fs::read_to_string(p).with_context(|| format!("reading settings {}", p.display()))?;
-            toml::from_str(&text).with_context(|| format!("settings {}", p.display()))
+        Command::Run(a) => run_cmd(a),
+        Command::Merge(a) => crate::run::merge(&a.out, build_settings(a.settings.config.as_deref(), &a.settings.set)?),
+        Command::Settings(a) => {
+            let s = build_settings(a.settings.config.as_deref(), &a.settings.set)?;
+            print!("{}", toml::to_string_pretty(&s)?);
+            Ok(ExitCode::SUCCESS)
         }
     }
 }
 
+fn parse_shard(s: &str) -> Result<(usize, usize)> {
+    let parse = || -> Option<(usize, usize)> {
+        let (i, n) = s.split_once('/')?;
+        let (i, n) = (i.trim().parse().ok()?, n.trim().parse().ok()?);
+        (n >= 1 && i >= 1 && i <= n).then_some((i, n))
+    };
+    parse().with_context(|| format!("--shard `{s}`: expected I/N with 1 ≤ I ≤ N, e.g. --shard 1/4"))
+}
+
+fn run_cmd(a: RunArgs) -> Result<ExitCode> {
+    let settings = build_settings(a.settings.config.as_deref(), &a.settings.set)?;
+    let jobs = a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if jobs == 0 {
+        bail!("--jobs must be at least 1");
+    }
+    let shard = a.shard.as_deref().map(parse_shard).transpose()?;
+    crate::run::run(RunOptions { path: a.path, out: a.out, jobs, shard, force: a.force }, settings)
+}
+
 fn inspect(a: InspectArgs) -> Result<ExitCode> {
-    let settings = load_settings(a.config.as_deref())?;
+    let settings = build_settings(a.config.as_deref(), &[])?;
     let files = ingest::TrialFiles::discover(&a.trial)?;
     let trial = ingest::load_trial(&files, &settings.ingest, None)?;
     let k = trial.kinematics.as_ref();

@@ -3,6 +3,8 @@
 
 mod cli;
 mod commands;
+mod discover;
+mod run;
 
 use clap::Parser;
 

@@ -102,7 +102,7 @@ pub enum EstimateError {
 }
 
 /// Normalised profiles of one stance (100 samples, touchdown 0 % to takeoff 100 %).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct StanceProfile {
     /// Leg length L/l_init.
     pub leg_length: Vec<f64>,
@@ -133,7 +133,7 @@ pub struct StanceProfile {
 }
 
 /// Per-stance quantities.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct StanceMetrics {
     /// Peak F∥, BW.
     pub peak_force_bw: f64,
@@ -168,7 +168,7 @@ pub struct StanceMetrics {
 }
 
 /// One contact: timing, rejection, metrics and profiles.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct StanceAnalysis {
     /// Contact number in the trial (0-based, all contacts).
     pub index: usize,
@@ -193,7 +193,7 @@ pub struct StanceAnalysis {
 }
 
 /// The analysis of one trial.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct TrialAnalysis {
     /// Body weight, N.
     pub body_weight_n: f64,

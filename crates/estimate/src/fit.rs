@@ -71,7 +71,7 @@ pub struct Pair {
 }
 
 /// Result of one pair fit.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PairFit {
     /// Stiffness K (dimensionless); `None` when degenerate.
     pub stiffness: Option<f64>,
@@ -79,12 +79,12 @@ pub struct PairFit {
     pub rest_length: Option<f64>,
     /// Status.
     pub status: FitStatus,
-    /// Root of the summed squared residuals (BW).
-    pub residual: f64,
+    /// Root of the summed squared residuals (BW); `None` when degenerate.
+    pub residual: Option<f64>,
     /// ΔL = L2 − L1.
     pub delta_l: f64,
-    /// Condition number of the raw 2×2 system `[−L_j, 1]`.
-    pub condition_number: f64,
+    /// Condition number of the raw 2×2 system `[−L_j, 1]`; `None` when singular (L1 = L2).
+    pub condition_number: Option<f64>,
 }
 
 /// Fit settings.
@@ -264,7 +264,7 @@ impl Scaled {
     }
 }
 
-fn condition_number(p: &Pair) -> f64 {
+fn condition_number(p: &Pair) -> Option<f64> {
     // Singular values of [[−L1, 1], [−L2, 1]] from the 2×2 Gram matrix.
     let (l1, l2) = (p.leg_length[0], p.leg_length[1]);
     let g = [l1 * l1 + l2 * l2, -(l1 + l2), 2.0];
@@ -272,11 +272,7 @@ fn condition_number(p: &Pair) -> f64 {
     let det = (l2 - l1).powi(2);
     let disc = (tr * tr / 4.0 - det).max(0.0).sqrt();
     let (smax, smin) = (tr / 2.0 + disc, (tr / 2.0 - disc).max(0.0));
-    if smin == 0.0 {
-        f64::INFINITY
-    } else {
-        (smax / smin).sqrt()
-    }
+    (smin > 0.0).then(|| (smax / smin).sqrt())
 }
 
 fn finish(p: &Pair, sc: Option<&Scaled>, u: Option<[f64; 2]>, status: Option<FitStatus>) -> PairFit {
@@ -286,9 +282,9 @@ fn finish(p: &Pair, sc: Option<&Scaled>, u: Option<[f64; 2]>, status: Option<Fit
         (Some(sc), Some(u)) => {
             let (k, l0) = sc.unscale(u);
             let r: f64 = (0..2).map(|j| (k * (l0 - p.leg_length[j]) - p.force[j]).powi(2)).sum();
-            PairFit { stiffness: Some(k), rest_length: Some(l0), status: status.unwrap_or_else(|| sc.status(u)), residual: r.sqrt(), delta_l, condition_number: cond }
+            PairFit { stiffness: Some(k), rest_length: Some(l0), status: status.unwrap_or_else(|| sc.status(u)), residual: Some(r.sqrt()), delta_l, condition_number: cond }
         }
-        _ => PairFit { stiffness: None, rest_length: None, status: FitStatus::Degenerate, residual: f64::NAN, delta_l, condition_number: cond },
+        _ => PairFit { stiffness: None, rest_length: None, status: FitStatus::Degenerate, residual: None, delta_l, condition_number: cond },
     }
 }
 
@@ -475,7 +471,7 @@ mod tests {
         let p = Pair { leg_length: [0.95, 0.95], force: [2.0, 2.2] };
         let f = fit_pairs(&[p], &FitSettings::default()).unwrap()[0];
         assert_eq!(f.status, FitStatus::Degenerate);
-        assert!(f.stiffness.is_none() && f.condition_number.is_infinite());
+        assert!(f.stiffness.is_none() && f.condition_number.is_none());
     }
 
     #[test]

@@ -16,7 +16,7 @@ pub enum EdgeDetection {
 }
 
 /// Why a contact is not analysed.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "reason", rename_all = "snake_case")]
 pub enum Rejection {
     /// The first contact (contains the initial quiet standing).

@@ -86,12 +86,17 @@ fn is_force_name(stem: &str) -> bool {
 pub fn load_trial(files: &TrialFiles, settings: &IngestSettings, metadata_mass_kg: Option<f64>) -> Result<Trial> {
     match files {
         TrialFiles::Qtm { markers, force } => {
+            let Some(first) = force.first() else {
+                let m = markers.clone().unwrap_or_default();
+                let stem = m.file_name().and_then(|n| n.to_str()).unwrap_or("").trim_end_matches(".gz").trim_end_matches(".tsv").to_string();
+                return Err(IngestError::format(m, Location::File, format!("a force export `{stem}_f_1.tsv` beside the marker file"), "none"));
+            };
             let plates = force
                 .iter()
                 .map(|p| force::read_force(p, settings.moment_unit))
                 .collect::<Result<Vec<_>>>()?;
             let m = markers.as_deref().map(markers::read_markers).transpose()?;
-            trial::calibrate(plates, force[0].clone(), m.as_ref(), settings, metadata_mass_kg)
+            trial::calibrate(plates, first.clone(), m.as_ref(), settings, metadata_mass_kg)
         }
         TrialFiles::C3d(path) => {
             let c = c3d::read_c3d(path)?;

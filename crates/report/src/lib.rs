@@ -1,1 +1,109 @@
-//! placeholder
+//! legspring report: per-condition averages, grouping, per-subject summaries, tables (CSV and
+//! Parquet via polars), figures (plotters) and an offline `index.html` (METHOD §8).
+#![deny(missing_docs)]
+
+pub mod grouping;
+pub mod model;
+pub mod tables;
+pub mod write;
+
+pub use model::{Figures, GroupingMode, GroupingSettings, ReportSettings, TrialRecord, Weighting};
+pub mod figures;
+pub mod html;
+
+use std::path::Path;
+
+/// What [`write_report`] wrote.
+pub struct ReportSummary {
+    /// The grouping decisions.
+    pub grouping: Vec<grouping::GroupingOutcome>,
+    /// Tables written (stems).
+    pub tables: Vec<String>,
+    /// Figures written (file names of SVGs).
+    pub figures: Vec<String>,
+    /// Seconds spent on tables.
+    pub tables_s: f64,
+    /// Seconds spent on figures and the page.
+    pub figures_s: f64,
+}
+
+/// Errors of the report stage.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ReportError {
+    /// A table could not be built.
+    #[error("building tables: {0}")]
+    Table(#[from] polars::prelude::PolarsError),
+    /// Writing failed.
+    #[error(transparent)]
+    Write(#[from] write::WriteError),
+}
+
+/// Builds and writes every table, figure and the index page into `out`.
+///
+/// `records` are sorted here (subject, condition, trial), so the order of the input does not
+/// matter; `failures` are (trial, reason) pairs shown on the page.
+pub fn write_report(records: &mut [TrialRecord], settings: &ReportSettings, out: &Path, failures: &[(String, String)], notes: &[String]) -> Result<ReportSummary, ReportError> {
+    records.sort_by(|a, b| (&a.subject, &a.condition, &a.trial).cmp(&(&b.subject, &b.condition, &b.trial)));
+    let t0 = std::time::Instant::now();
+    let mut t = tables::build(records, settings)?;
+    let names = ["profiles", "stances", "conditions", "subjects"];
+    for (name, df) in names.iter().zip([&mut t.profiles, &mut t.stances, &mut t.conditions, &mut t.subjects]) {
+        write::write_table(out, name, df)?;
+    }
+    let tables_s = t0.elapsed().as_secs_f64();
+    let t1 = std::time::Instant::now();
+    let mut figs = Vec::new();
+    let mut subj_figs = Vec::new();
+    if settings.figures != Figures::None {
+        let fig_dir = out.join("figures");
+        std::fs::create_dir_all(&fig_dir).map_err(|source| write::WriteError::Io { path: fig_dir.clone(), source })?;
+        let curves = condition_curves(&t.conditions)?;
+        for spec in figures::condition_figures(&curves) {
+            figures::write_figure(&fig_dir, &spec, settings.figures)?;
+            figs.push(format!("figures/{}.svg", spec.stem));
+        }
+        for spec in figures::subject_figures(records) {
+            figures::write_figure(&fig_dir, &spec, settings.figures)?;
+            subj_figs.push(format!("figures/{}.svg", spec.stem));
+        }
+    }
+    let page = html::index_html("legspring report", &figs, &subj_figs, &t.grouping, &t.subjects, failures, notes);
+    write::write_bytes(&out.join("index.html"), page.as_bytes())?;
+    Ok(ReportSummary { grouping: t.grouping, tables: names.iter().map(|s| s.to_string()).collect(), figures: figs, tables_s, figures_s: t1.elapsed().as_secs_f64() })
+}
+
+/// Reads the per-condition curves back out of the conditions table.
+fn condition_curves(df: &polars::prelude::DataFrame) -> polars::prelude::PolarsResult<figures::ConditionCurves> {
+    use std::collections::BTreeMap;
+    let cond = df.column("condition")?.str()?.clone();
+    let grp = df.column("group")?.str()?.clone();
+    let pct = df.column("pct_stance")?.f64()?.clone();
+    let mut cols = Vec::new();
+    for (q, _) in tables::QUANTITIES {
+        cols.push((q, df.column(&format!("{q}_mean"))?.f64()?.clone(), df.column(&format!("{q}_sd"))?.f64()?.clone()));
+    }
+    let mut out: figures::ConditionCurves = BTreeMap::new();
+    for i in 0..df.height() {
+        let c = cond.get(i).unwrap_or("");
+        let g = grp.get(i).unwrap_or("");
+        let label = if g.is_empty() { condition_label(c) } else { format!("{} {g}", condition_label(c)) };
+        let mut m = BTreeMap::new();
+        for (q, mean, sd) in &cols {
+            if let Some(mu) = mean.get(i) {
+                m.insert(*q, (mu, sd.get(i).unwrap_or(f64::NAN)));
+            }
+        }
+        out.entry(label).or_default().push((pct.get(i).unwrap_or(0.0), m));
+    }
+    Ok(out)
+}
+
+/// A legend label for a condition: `1.2 Hz`, `preferred`.
+pub fn condition_label(c: &str) -> String {
+    if c.parse::<f64>().is_ok() {
+        format!("{c} Hz")
+    } else {
+        c.to_string()
+    }
+}

@@ -1,0 +1,236 @@
+//! Figures with plotters (SVG and PNG, embedded DejaVu Sans, no system fonts needed): one curve
+//! per condition (and group) with a ±1 SD band, axes labelled with units — the thesis's
+//! Fig. 4.2–4.8 — and a one-page overview per subject.
+
+use crate::tables::pct;
+use crate::write::WriteError;
+use crate::{Figures, TrialRecord};
+use plotters::prelude::*;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+static REGISTER: Once = Once::new();
+
+fn register_font() {
+    REGISTER.call_once(|| {
+        // The embedded font is valid TrueType; registration only fails on malformed data.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+/// One curve: label and points (x, mean, sd).
+pub struct Curve {
+    /// Legend label.
+    pub label: String,
+    /// (x, y, spread) points.
+    pub points: Vec<(f64, f64, f64)>,
+}
+
+/// A figure specification.
+pub struct FigureSpec {
+    /// File stem, e.g. `fig4_2a_leg_length`.
+    pub stem: String,
+    /// Title.
+    pub title: String,
+    /// x-axis label with unit.
+    pub x_label: String,
+    /// y-axis label with unit.
+    pub y_label: String,
+    /// Curves.
+    pub curves: Vec<Curve>,
+    /// Draw ±SD bands.
+    pub bands: bool,
+}
+
+const COLOURS: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+];
+
+fn range(curves: &[Curve], bands: bool, pick_x: bool) -> (f64, f64) {
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    for c in curves {
+        for &(x, y, s) in &c.points {
+            let (a, b) = if pick_x { (x, x) } else if bands { (y - s, y + s) } else { (y, y) };
+            if a.is_finite() && b.is_finite() {
+                lo = lo.min(a);
+                hi = hi.max(b);
+            }
+        }
+    }
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.05).max(1e-6);
+    (lo - pad, hi + pad)
+}
+
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, plotters::coord::Shift>, f: &FigureSpec) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let (x0, x1) = range(&f.curves, false, true);
+    let (y0, y1) = range(&f.curves, f.bands, false);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(&f.title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(48)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc(&f.x_label)
+        .y_desc(&f.y_label)
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 16))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    for (i, c) in f.curves.iter().enumerate() {
+        let colour = COLOURS[i % COLOURS.len()];
+        let pts: Vec<(f64, f64, f64)> = c.points.iter().copied().filter(|p| p.0.is_finite() && p.1.is_finite()).collect();
+        if f.bands {
+            let mut poly: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1 + if p.2.is_finite() { p.2 } else { 0.0 })).collect();
+            poly.extend(pts.iter().rev().map(|p| (p.0, p.1 - if p.2.is_finite() { p.2 } else { 0.0 })));
+            chart.draw_series(std::iter::once(Polygon::new(poly, colour.mix(0.15)))).map_err(|e| e.to_string())?;
+        }
+        chart
+            .draw_series(LineSeries::new(pts.iter().map(|p| (p.0, p.1)), colour.stroke_width(2)))
+            .map_err(|e| e.to_string())?
+            .label(c.label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3)));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(|e| e.to_string())?;
+    root.present().map_err(|e| e.to_string())
+}
+
+/// Writes one figure as SVG (and PNG); returns the SVG path.
+pub fn write_figure(dir: &Path, f: &FigureSpec, formats: Figures) -> Result<PathBuf, WriteError> {
+    register_font();
+    let svg = dir.join(format!("{}.svg", f.stem));
+    let fig_err = |path: &Path, message: String| WriteError::Figure { path: path.to_path_buf(), message };
+    let mut text = String::new();
+    {
+        let root = SVGBackend::with_string(&mut text, (900, 600)).into_drawing_area();
+        draw(root, f).map_err(|m| fig_err(&svg, m))?;
+    }
+    crate::write::write_bytes(&svg, text.as_bytes())?;
+    if formats == Figures::SvgAndPng {
+        let png = dir.join(format!("{}.png", f.stem));
+        let tmp = dir.join(format!(".{}.png.tmp-{}.png", f.stem, std::process::id()));
+        {
+            let root = BitMapBackend::new(&tmp, (900, 600)).into_drawing_area();
+            draw(root, f).map_err(|m| fig_err(&png, m))?;
+        }
+        std::fs::rename(&tmp, &png).map_err(|source| WriteError::Io { path: png.clone(), source })?;
+    }
+    Ok(svg)
+}
+
+/// Mean ± SD curves per (condition, group) from the conditions table data.
+pub type ConditionCurves = BTreeMap<String, Vec<(f64, BTreeMap<&'static str, (f64, f64)>)>>;
+
+/// The thesis figures from per-condition means: `curves[label][j] = (pct, quantity → (mean, sd))`.
+pub fn condition_figures(curves: &ConditionCurves) -> Vec<FigureSpec> {
+    let over_stance = |stem: &str, title: &str, q: &'static str, y: &str| FigureSpec {
+        stem: stem.into(),
+        title: title.into(),
+        x_label: "stance time (% of contact)".into(),
+        y_label: y.into(),
+        bands: true,
+        curves: curves
+            .iter()
+            .map(|(label, pts)| Curve {
+                label: label.clone(),
+                points: pts.iter().filter_map(|(p, m)| m.get(q).map(|(mu, sd)| (*p, *mu, *sd))).collect(),
+            })
+            .collect(),
+    };
+    let xy = |stem: &str, title: &str, qx: &'static str, qy: &'static str, xl: &str, yl: &str| FigureSpec {
+        stem: stem.into(),
+        title: title.into(),
+        x_label: xl.into(),
+        y_label: yl.into(),
+        bands: false,
+        curves: curves
+            .iter()
+            .map(|(label, pts)| Curve {
+                label: label.clone(),
+                points: pts.iter().filter_map(|(_, m)| Some((m.get(qx)?.0, m.get(qy)?.0, 0.0))).collect(),
+            })
+            .collect(),
+    };
+    vec![
+        over_stance("fig4_2a_leg_length", "Leg length over stance (Fig. 4.2a)", "leg_length_linit", "leg length L (l_init)"),
+        over_stance("fig4_2b_force", "Leg force over stance (Fig. 4.2b)", "force_bw", "leg force F∥ (BW)"),
+        xy("fig4_3_force_length", "Force-length function (Fig. 4.3)", "leg_length_linit", "force_bw", "leg length L (l_init)", "leg force F∥ (BW)"),
+        over_stance("fig4_4a_stiffness", "Leg stiffness over stance (Fig. 4.4a)", "stiffness_dimless", "stiffness K (m g / l_init)"),
+        over_stance("fig4_4b_rest_length", "Rest length over stance (Fig. 4.4b)", "rest_length_linit", "rest length L0 (l_init)"),
+        over_stance("fig4_5_compression", "Leg compression over stance (Fig. 4.5)", "compression_linit", "compression ΔL = L0 − L (l_init)"),
+        over_stance("fig4_6a_e_com", "CoM energy over stance (Fig. 4.6a)", "e_com_mgl", "E_CoM (m g l_init)"),
+        over_stance("fig4_6b_e_spr", "Spring energy over stance (Fig. 4.6b)", "e_spr_mgl", "E_spr (m g l_init)"),
+        over_stance("fig4_7_e_tot", "Total energy over stance (Fig. 4.7)", "e_tot_mgl", "E_tot (m g l_init)"),
+        xy("fig4_8_corrected_force_length", "Corrected force-length function (Fig. 4.8)", "compression_linit", "force_bw", "compression ΔL (l_init)", "leg force F∥ (BW)"),
+    ]
+}
+
+/// Per-subject overview figures: mean force and leg length over stance, one curve per condition.
+pub fn subject_figures(records: &[TrialRecord]) -> Vec<FigureSpec> {
+    let mut by: BTreeMap<&str, BTreeMap<&str, Vec<&estimate::StanceProfile>>> = BTreeMap::new();
+    for r in records {
+        for s in r.analysis.accepted() {
+            if let Some(p) = &s.profile {
+                by.entry(&r.subject).or_default().entry(&r.condition).or_default().push(p);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for (subject, conds) in by {
+        for (what, pick, y) in [
+            ("force", (|p: &estimate::StanceProfile, j: usize| p.force[j]) as fn(&estimate::StanceProfile, usize) -> f64, "leg force F∥ (BW)"),
+            ("leg_length", |p, j| p.leg_length[j], "leg length L (l_init)"),
+        ] {
+            let curves = conds
+                .iter()
+                .map(|(c, ps)| Curve {
+                    label: format!("{c} ({} stances)", ps.len()),
+                    points: (0..100)
+                        .map(|j| {
+                            let v: Vec<f64> = ps.iter().map(|p| pick(p, j)).collect();
+                            let m = v.iter().sum::<f64>() / v.len() as f64;
+                            let sd = (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len().max(2) - 1) as f64).sqrt();
+                            (pct(j), m, sd)
+                        })
+                        .collect(),
+                })
+                .collect();
+            out.push(FigureSpec {
+                stem: format!("subject_{subject}_{what}"),
+                title: format!("Subject {subject}: {} over stance", what.replace('_', " ")),
+                x_label: "stance time (% of contact)".into(),
+                y_label: y.into(),
+                curves,
+                bands: true,
+            });
+        }
+    }
+    out
+}

@@ -1,0 +1,76 @@
+//! The offline `index.html`: figures, grouping decisions and the summary tables.
+
+use crate::grouping::GroupingOutcome;
+use polars::prelude::*;
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+/// Renders a DataFrame as an HTML table (numbers to 4 significant digits).
+pub fn table_html(df: &DataFrame, max_rows: usize) -> String {
+    let mut h = String::from("<table><thead><tr>");
+    for n in df.get_column_names() {
+        h += &format!("<th>{}</th>", esc(n.as_str()));
+    }
+    h += "</tr></thead><tbody>";
+    for i in 0..df.height().min(max_rows) {
+        h += "<tr>";
+        for c in df.columns() {
+            let cell = match c.get(i) {
+                Ok(AnyValue::Float64(v)) => format!("{v:.4}"),
+                Ok(AnyValue::Null) => String::new(),
+                Ok(AnyValue::String(s)) => esc(s),
+                Ok(v) => esc(&v.to_string()),
+                Err(_) => String::new(),
+            };
+            h += &format!("<td>{cell}</td>");
+        }
+        h += "</tr>";
+    }
+    h += "</tbody></table>";
+    if df.height() > max_rows {
+        h += &format!("<p>… {} more rows in the CSV.</p>", df.height() - max_rows);
+    }
+    h
+}
+
+/// The page: figures (SVG, relative links), grouping, failures and tables.
+pub fn index_html(title: &str, figures: &[String], subject_figures: &[String], grouping: &[GroupingOutcome], subjects: &DataFrame, failures: &[(String, String)], notes: &[String]) -> String {
+    let mut h = format!(
+        "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{t}</title><style>body{{font-family:sans-serif;margin:2em;max-width:1400px}}img{{width:440px;border:1px solid #ddd;margin:4px}}table{{border-collapse:collapse;font-size:12px}}td,th{{border:1px solid #ccc;padding:2px 5px;text-align:right}}th{{background:#f0f0f0}}.fail{{color:#a00}}</style></head><body><h1>{t}</h1>",
+        t = esc(title)
+    );
+    for n in notes {
+        h += &format!("<p>{}</p>", esc(n));
+    }
+    if !failures.is_empty() {
+        h += "<h2 class=\"fail\">Failed trials</h2><ul>";
+        for (who, why) in failures {
+            h += &format!("<li class=\"fail\"><b>{}</b>: {}</li>", esc(who), esc(why));
+        }
+        h += "</ul>";
+    }
+    h += "<h2>Per-condition means (thesis Fig. 4.2–4.8)</h2><div>";
+    for f in figures {
+        h += &format!("<a href=\"{f}\"><img src=\"{f}\" alt=\"{f}\"></a>", f = esc(f));
+    }
+    h += "</div><h2>Grouping</h2><ul>";
+    for g in grouping {
+        h += &format!(
+            "<li>{}: silhouette {} (threshold {:.2}) → {}</li>",
+            esc(&g.condition),
+            g.silhouette.map_or("n/a (fewer than 3 subjects)".into(), |s| format!("{s:.3}")),
+            g.threshold,
+            if g.split { format!("split: I = {}; II = {}", g.group_i.join(", "), g.group_ii.join(", ")) } else { "not split".into() }
+        );
+    }
+    h += "</ul><h2>Subjects × conditions</h2>";
+    h += &table_html(subjects, 500);
+    h += "<h2>Subject overviews</h2><div>";
+    for f in subject_figures {
+        h += &format!("<a href=\"{f}\"><img src=\"{f}\" alt=\"{f}\"></a>", f = esc(f));
+    }
+    h += "</div><p>Tables: profiles, stances, conditions, subjects (.csv and .parquet); run.json records settings, inputs and timings.</p></body></html>\n";
+    h
+}

@@ -1,0 +1,85 @@
+//! Report inputs and settings: analysed trials with their identity, weighting and grouping.
+
+use estimate::TrialAnalysis;
+use serde::{Deserialize, Serialize};
+
+/// One analysed trial with its place in the study.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TrialRecord {
+    /// Subject id.
+    pub subject: String,
+    /// Condition label (a frequency in Hz such as `1.2`, or `preferred`).
+    pub condition: String,
+    /// Trial label.
+    pub trial: String,
+    /// The estimate stage's result.
+    pub analysis: TrialAnalysis,
+}
+
+/// How condition means weight the data.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Weighting {
+    /// Mean of subject means: each subject counts once (default).
+    #[default]
+    SubjectMeans,
+    /// All stances of all trials pooled: subjects with more stances weigh more.
+    PooledStances,
+}
+
+/// When conditions are split into groups of subjects.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum GroupingMode {
+    /// Never split.
+    Off,
+    /// Try to split the conditions named in `conditions` (default: `1.2`).
+    #[default]
+    Named,
+    /// Try to split every condition.
+    Auto,
+}
+
+/// Grouping settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GroupingSettings {
+    /// Mode (default `named`).
+    pub mode: GroupingMode,
+    /// Conditions to try in `named` mode (default `["1.2"]`, as the thesis).
+    pub conditions: Vec<String>,
+    /// Split only when the mean silhouette of the 2-means clustering is at least this
+    /// (default 0.5: a clear split).
+    pub min_silhouette: f64,
+}
+
+impl Default for GroupingSettings {
+    fn default() -> Self {
+        GroupingSettings { mode: GroupingMode::Named, conditions: vec!["1.2".into()], min_silhouette: 0.5 }
+    }
+}
+
+/// Which figure formats to write.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Figures {
+    /// No figures.
+    None,
+    /// SVG only.
+    Svg,
+    /// SVG and PNG (default).
+    #[default]
+    SvgAndPng,
+}
+
+/// Report settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct ReportSettings {
+    /// Weighting of condition means (default `subject_means`).
+    pub weighting: Weighting,
+    /// Grouping of subjects within conditions.
+    pub grouping: GroupingSettings,
+    /// Figures to write (default `svg_and_png`).
+    pub figures: Figures,
+}

@@ -1,0 +1,71 @@
+//! Atomic output: every file goes to a temporary name in the same folder and is renamed into
+//! place, so an interrupted run never leaves a half-written table.
+
+use polars::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// Errors while writing outputs.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum WriteError {
+    /// Filesystem error.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// polars failed to serialise a table.
+    #[error("{}: {source}", path.display())]
+    Polars {
+        /// The file.
+        path: PathBuf,
+        /// The error.
+        source: PolarsError,
+    },
+    /// A figure could not be drawn.
+    #[error("{}: {message}", path.display())]
+    Figure {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong.
+        message: String,
+    },
+}
+
+fn tmp_path(path: &Path) -> PathBuf {
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
+    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+}
+
+/// Writes bytes atomically.
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
+    let tmp = tmp_path(path);
+    std::fs::write(&tmp, bytes).map_err(|source| WriteError::Io { path: tmp.clone(), source })?;
+    std::fs::rename(&tmp, path).map_err(|source| WriteError::Io { path: path.to_path_buf(), source })
+}
+
+/// Runs `write` on a temporary file and renames it to `path`.
+pub fn write_with(path: &Path, write: impl FnOnce(&mut std::fs::File) -> Result<(), WriteError>) -> Result<(), WriteError> {
+    let tmp = tmp_path(path);
+    let mut f = std::fs::File::create(&tmp).map_err(|source| WriteError::Io { path: tmp.clone(), source })?;
+    write(&mut f)?;
+    f.sync_all().map_err(|source| WriteError::Io { path: tmp.clone(), source })?;
+    drop(f);
+    std::fs::rename(&tmp, path).map_err(|source| WriteError::Io { path: path.to_path_buf(), source })
+}
+
+/// Writes `<dir>/<name>.csv` and `<dir>/<name>.parquet`.
+pub fn write_table(dir: &Path, name: &str, df: &mut DataFrame) -> Result<(), WriteError> {
+    let csv = dir.join(format!("{name}.csv"));
+    write_with(&csv, |f| CsvWriter::new(f).include_header(true).finish(df).map_err(|source| WriteError::Polars { path: csv.clone(), source }))?;
+    let pq = dir.join(format!("{name}.parquet"));
+    write_with(&pq, |f| {
+        ParquetWriter::new(f)
+            .with_compression(ParquetCompression::Snappy)
+            .finish(df)
+            .map(|_| ())
+            .map_err(|source| WriteError::Polars { path: pq.clone(), source })
+    })
+}
