@@ -74,13 +74,31 @@ fn range(curves: &[Curve], bands: bool, pick_x: bool) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// The y range; when a few spikes (ill-conditioned mid-stance pairs) would flatten every curve,
+/// the 2nd–98th percentile range is used instead and the spikes run off the chart.
+fn robust_range(curves: &[Curve], bands: bool) -> (f64, f64) {
+    let full = range(curves, bands, false);
+    let mut ys: Vec<f64> = curves.iter().flat_map(|c| c.points.iter().map(|p| p.1)).filter(|y| y.is_finite()).collect();
+    if ys.len() < 20 {
+        return full;
+    }
+    ys.sort_by(f64::total_cmp);
+    let (lo, hi) = (ys[ys.len() / 50], ys[ys.len() - 1 - ys.len() / 50]);
+    let span = (hi - lo).max(1e-9);
+    if full.1 - full.0 > 3.0 * span {
+        (lo - 0.15 * span, hi + 0.15 * span)
+    } else {
+        full
+    }
+}
+
 fn draw<DB: DrawingBackend>(root: DrawingArea<DB, plotters::coord::Shift>, f: &FigureSpec) -> Result<(), String>
 where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let (x0, x1) = range(&f.curves, false, true);
-    let (y0, y1) = range(&f.curves, f.bands, false);
+    let (y0, y1) = robust_range(&f.curves, f.bands);
     let mut chart = ChartBuilder::on(&root)
         .caption(&f.title, ("sans-serif", 22))
         .margin(12)
@@ -145,8 +163,9 @@ pub fn write_figure(dir: &Path, f: &FigureSpec, formats: Figures) -> Result<Path
     Ok(svg)
 }
 
-/// Mean ± SD curves per (condition, group) from the conditions table data.
-pub type ConditionCurves = BTreeMap<String, Vec<(f64, BTreeMap<&'static str, (f64, f64)>)>>;
+/// Mean ± SD curves per (condition, group), in legend order: label and
+/// `(pct, quantity → (mean, sd))` per normalised sample.
+pub type ConditionCurves = Vec<(String, Vec<(f64, BTreeMap<&'static str, (f64, f64)>)>)>;
 
 /// The thesis figures from per-condition means: `curves[label][j] = (pct, quantity → (mean, sd))`.
 pub fn condition_figures(curves: &ConditionCurves) -> Vec<FigureSpec> {

@@ -83,7 +83,7 @@ fn condition_curves(df: &polars::prelude::DataFrame) -> polars::prelude::PolarsR
     for (q, _) in tables::QUANTITIES {
         cols.push((q, df.column(&format!("{q}_mean"))?.f64()?.clone(), df.column(&format!("{q}_sd"))?.f64()?.clone()));
     }
-    let mut out: figures::ConditionCurves = BTreeMap::new();
+    let mut out: BTreeMap<(u64, String, String), Vec<_>> = BTreeMap::new();
     for i in 0..df.height() {
         let c = cond.get(i).unwrap_or("");
         let g = grp.get(i).unwrap_or("");
@@ -94,9 +94,14 @@ fn condition_curves(df: &polars::prelude::DataFrame) -> polars::prelude::PolarsR
                 m.insert(*q, (mu, sd.get(i).unwrap_or(f64::NAN)));
             }
         }
-        out.entry(label).or_default().push((pct.get(i).unwrap_or(0.0), m));
+        out.entry((condition_order(c).to_bits(), g.to_string(), label)).or_default().push((pct.get(i).unwrap_or(0.0), m));
     }
-    Ok(out)
+    Ok(out.into_iter().map(|((_, _, label), v)| (label, v)).collect())
+}
+
+/// Sort key of a condition: its frequency; `preferred` sits at 2.2 Hz (the thesis's f_p).
+pub fn condition_order(c: &str) -> f64 {
+    c.parse::<f64>().unwrap_or(if c == "preferred" { 2.2 } else { f64::MAX })
 }
 
 /// A legend label for a condition: `1.2 Hz`, `preferred`.

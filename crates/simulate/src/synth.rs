@@ -156,7 +156,8 @@ pub enum SimError {
     },
 }
 
-/// One hop stance of the truth: model parameters at the 100 normalised samples.
+/// One hop stance of the truth: model parameters at the 100 normalised samples (the arrays
+/// go to `truth.csv`, the rest to `truth.json`).
 #[derive(Debug, Clone, Serialize)]
 pub struct TruthStance {
     /// Hop number (0-based, launch and landing excluded).
@@ -168,20 +169,28 @@ pub struct TruthStance {
     /// The hop's dimensionless profile (units of l_TD, √(l_TD/g)).
     pub profile: Profile,
     /// Leg length L/l_init at the 100 samples.
+    #[serde(skip_serializing)]
     pub leg_length: Vec<f64>,
     /// Leg force F/BW.
+    #[serde(skip_serializing)]
     pub force: Vec<f64>,
     /// Model stiffness k·l_init/(m g).
+    #[serde(skip_serializing)]
     pub stiffness: Vec<f64>,
     /// Model rest length l0/l_init.
+    #[serde(skip_serializing)]
     pub rest_length: Vec<f64>,
     /// Secant stiffness −ΔF/ΔL of each pair (both samples of a pair carry it).
+    #[serde(skip_serializing)]
     pub secant_stiffness: Vec<f64>,
     /// Secant rest length L + F/K of each pair.
+    #[serde(skip_serializing)]
     pub secant_rest_length: Vec<f64>,
     /// Kinetic energy ½V², V = (dL/dt)/√(g l_init).
+    #[serde(skip_serializing)]
     pub e_kin: Vec<f64>,
     /// Potential energy L.
+    #[serde(skip_serializing)]
     pub e_pot: Vec<f64>,
 }
 

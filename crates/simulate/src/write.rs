@@ -164,7 +164,7 @@ pub fn write_trial(s: &Synthetic, dir: &Path, stem: &str, c: Compression) -> Res
     let truth_csv_path = dir.join(format!("{stem}_truth.csv"));
     write_atomic(&markers, &compress(marker_tsv(s), c))?;
     write_atomic(&force, &compress(force_tsv(s), c))?;
-    let json = serde_json::to_vec_pretty(&s.truth).expect("truth serialises");
+    let json = serde_json::to_vec(&s.truth).expect("truth serialises");
     write_atomic(&truth_json, &json)?;
     write_atomic(&truth_csv_path, &truth_csv(s))?;
     Ok(WrittenTrial { markers, force, truth_json, truth_csv: truth_csv_path })
