@@ -12,7 +12,10 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Simulate(a) => simulate_cmd(a),
         Command::Model(a) => model(a),
         Command::Run(a) => run_cmd(a),
-        Command::Merge(a) => crate::run::merge(&a.out, build_settings(a.settings.config.as_deref(), &a.settings.set)?),
+        Command::Merge(a) => crate::run::merge(
+            &a.out,
+            build_settings(a.settings.config.as_deref(), &a.settings.set)?,
+        ),
         Command::Settings(a) => {
             let s = build_settings(a.settings.config.as_deref(), &a.settings.set)?;
             print!("{}", toml::to_string_pretty(&s)?);
@@ -32,12 +35,23 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
 
 fn run_cmd(a: RunArgs) -> Result<ExitCode> {
     let settings = build_settings(a.settings.config.as_deref(), &a.settings.set)?;
-    let jobs = a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let jobs = a
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     if jobs == 0 {
         bail!("--jobs must be at least 1");
     }
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
-    crate::run::run(RunOptions { path: a.path, out: a.out, jobs, shard, force: a.force }, settings)
+    crate::run::run(
+        RunOptions {
+            path: a.path,
+            out: a.out,
+            jobs,
+            shard,
+            force: a.force,
+        },
+        settings,
+    )
 }
 
 fn inspect(a: InspectArgs) -> Result<ExitCode> {
@@ -76,26 +90,60 @@ fn inspect(a: InspectArgs) -> Result<ExitCode> {
     if let Some(m) = &trial.markers_path {
         println!("marker file     {}", m.display());
     }
-    println!("force rate      {} Hz, {} samples, {:.3} s", trial.rate_hz, trial.samples(), trial.duration_s());
+    println!(
+        "force rate      {} Hz, {} samples, {:.3} s",
+        trial.rate_hz,
+        trial.samples(),
+        trial.duration_s()
+    );
     for (i, p) in trial.plates.iter().enumerate() {
         let used = if i == trial.plate_used { " (used)" } else { "" };
-        println!("plate {}         {} [{}] {} Hz, sensor origin {:?} m{used}", i + 1, p.name, p.kind, p.rate_hz, p.origin_m);
+        println!(
+            "plate {}         {} [{}] {} Hz, sensor origin {:?} m{used}",
+            i + 1,
+            p.name,
+            p.kind,
+            p.rate_hz,
+            p.origin_m
+        );
     }
     println!(
         "plate offset    residual in flight {:.2} N over {} samples{}",
         trial.offset.residual_n[2],
         trial.offset.flight_samples,
-        if trial.offset.subtracted { ", subtracted" } else { ", not subtracted" }
+        if trial.offset.subtracted {
+            ", subtracted"
+        } else {
+            ", not subtracted"
+        }
     );
-    println!("quiet standing  {:.2}–{:.2} s", trial.quiet.start_s, trial.quiet.end_s);
-    println!("body weight     {:.1} N, mass {:.2} kg", trial.body_weight_n, trial.body_mass_kg);
+    println!(
+        "quiet standing  {:.2}–{:.2} s",
+        trial.quiet.start_s, trial.quiet.end_s
+    );
+    println!(
+        "body weight     {:.1} N, mass {:.2} kg",
+        trial.body_weight_n, trial.body_mass_kg
+    );
     match k {
         Some(k) => {
-            println!("marker rate     {} Hz (linearly interpolated to the force rate)", k.marker_rate_hz);
-            println!("markers         {} ({})", k.markers.len(), k.markers.join(" "));
+            println!(
+                "marker rate     {} Hz (linearly interpolated to the force rate)",
+                k.marker_rate_hz
+            );
+            println!(
+                "markers         {} ({})",
+                k.markers.len(),
+                k.markers.join(" ")
+            );
             println!("gaps filled     {}", k.filled_gaps.len());
             for g in &k.filled_gaps {
-                println!("                {} frames {}..{}", g.marker, g.first_frame, g.first_frame + g.frames - 1);
+                println!(
+                    "                {} frames {}..{}",
+                    g.marker,
+                    g.first_frame,
+                    g.first_frame + g.frames - 1
+                );
             }
             if !k.masked_gaps.is_empty() {
                 println!("gaps masked     {}", k.masked_gaps.len());
@@ -115,7 +163,11 @@ fn simulate_cmd(a: SimulateArgs) -> Result<ExitCode> {
     let conditions = a
         .conditions
         .split(',')
-        .map(|c| Condition::parse(c).with_context(|| format!("--conditions: `{c}` is neither a frequency in Hz nor `preferred`")))
+        .map(|c| {
+            Condition::parse(c).with_context(|| {
+                format!("--conditions: `{c}` is neither a frequency in Hz nor `preferred`")
+            })
+        })
         .collect::<Result<Vec<_>>>()?;
     if a.subjects == 0 || a.trials == 0 {
         bail!("--subjects and --trials must be at least 1");
@@ -143,10 +195,20 @@ fn simulate_cmd(a: SimulateArgs) -> Result<ExitCode> {
             marker_rate_hz: a.marker_rate_hz,
             force_rate_hz: a.force_rate_hz,
         },
-        compression: if a.gzip { simulate::write::Compression::Gzip } else { simulate::write::Compression::None },
+        compression: if a.gzip {
+            simulate::write::Compression::Gzip
+        } else {
+            simulate::write::Compression::None
+        },
     };
-    let rows = write_cohort(&spec, &a.out, |done, total| eprintln!("simulated {done}/{total} trials"))?;
-    println!("wrote {} trials and {}", rows.len(), a.out.join("trials.csv").display());
+    let rows = write_cohort(&spec, &a.out, |done, total| {
+        eprintln!("simulated {done}/{total} trials")
+    })?;
+    println!(
+        "wrote {} trials and {}",
+        rows.len(),
+        a.out.join("trials.csv").display()
+    );
     Ok(ExitCode::SUCCESS)
 }
 
@@ -154,17 +216,29 @@ fn model(a: ModelArgs) -> Result<ExitCode> {
     use simulate::hopper::{Hopper, Profile};
     use simulate::ode::Tolerances;
     let h = Hopper {
-        profile: Profile::Linear { stiffness: a.stiffness, stiffness_rate: a.stiffness_rate, rest_length_rate: a.rest_length_rate },
+        profile: Profile::Linear {
+            stiffness: a.stiffness,
+            stiffness_rate: a.stiffness_rate,
+            rest_length_rate: a.rest_length_rate,
+        },
         damping: a.damping,
     };
-    let tol = Tolerances { rtol: 1e-12, atol: 1e-12, max_step: 1e-2 };
+    let tol = Tolerances {
+        rtol: 1e-12,
+        atol: 1e-12,
+        max_step: 1e-2,
+    };
     let fixed = h.fixed_points((a.stiffness / 2.0).clamp(1.5, 5.0), tol);
     let mut out = Vec::new();
     for y in fixed {
         let lambda = h.eigenvalue(y, tol);
         let e = h.energetics(y, tol);
         let stable = lambda.is_some_and(|l| l.abs() < 1.0);
-        let robustness = if stable { h.robustness(y, a.stiffness, tol) } else { 0.0 };
+        let robustness = if stable {
+            h.robustness(y, a.stiffness, tol)
+        } else {
+            0.0
+        };
         out.push(serde_json::json!({
             "apex_height": y,
             "eigenvalue": lambda,
@@ -179,12 +253,23 @@ fn model(a: ModelArgs) -> Result<ExitCode> {
         }));
     }
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&serde_json::json!({"model": h, "periodic_solutions": out}))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(
+                &serde_json::json!({"model": h, "periodic_solutions": out})
+            )?
+        );
         return Ok(ExitCode::SUCCESS);
     }
-    println!("VLS hopper K = {}, K' = {}, L0' = {}, D = {}", a.stiffness, a.stiffness_rate, a.rest_length_rate, a.damping);
+    println!(
+        "VLS hopper K = {}, K' = {}, L0' = {}, D = {}",
+        a.stiffness, a.stiffness_rate, a.rest_length_rate, a.damping
+    );
     if out.is_empty() {
-        println!("no periodic solution with apex height in (1, {:.2}]", (a.stiffness / 2.0).clamp(1.5, 5.0));
+        println!(
+            "no periodic solution with apex height in (1, {:.2}]",
+            (a.stiffness / 2.0).clamp(1.5, 5.0)
+        );
     }
     for s in out {
         println!(

@@ -3,8 +3,8 @@
 
 use crate::discover::{discover, Job, Source};
 use anyhow::{bail, Context, Result};
-use report::TrialRecord;
 use rayon::prelude::*;
+use report::TrialRecord;
 use serde::{Deserialize, Serialize};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -24,14 +24,19 @@ pub struct Settings {
 
 /// Builds settings: defaults, then the TOML file, then `--set section.key=value` overrides.
 pub fn build_settings(config: Option<&Path>, sets: &[String]) -> Result<Settings> {
-    let mut value = toml::Value::try_from(Settings::default()).context("serialising default settings")?;
+    let mut value =
+        toml::Value::try_from(Settings::default()).context("serialising default settings")?;
     if let Some(p) = config {
-        let text = std::fs::read_to_string(p).with_context(|| format!("reading settings file {}", p.display()))?;
-        let file: toml::Value = toml::from_str(&text).with_context(|| format!("settings file {}", p.display()))?;
+        let text = std::fs::read_to_string(p)
+            .with_context(|| format!("reading settings file {}", p.display()))?;
+        let file: toml::Value =
+            toml::from_str(&text).with_context(|| format!("settings file {}", p.display()))?;
         merge_toml(&mut value, file);
     }
     for s in sets {
-        let (key, raw) = s.split_once('=').with_context(|| format!("--set `{s}`: expected section.key=value, e.g. --set estimate.cutoff_hz=20"))?;
+        let (key, raw) = s.split_once('=').with_context(|| {
+            format!("--set `{s}`: expected section.key=value, e.g. --set estimate.cutoff_hz=20")
+        })?;
         let parsed: toml::Value = toml::from_str::<toml::Table>(&format!("v = {raw}"))
             .map(|mut t| t.remove("v").unwrap_or(toml::Value::String(raw.into())))
             .unwrap_or_else(|_| toml::Value::String(raw.into()));
@@ -43,7 +48,9 @@ pub fn build_settings(config: Option<&Path>, sets: &[String]) -> Result<Settings
         }
         merge_toml(&mut value, patch);
     }
-    let settings: Settings = value.try_into().context("invalid settings (check names and types against `legspring settings`)")?;
+    let settings: Settings = value
+        .try_into()
+        .context("invalid settings (check names and types against `legspring settings`)")?;
     settings.ingest.validate()?;
     Ok(settings)
 }
@@ -99,7 +106,12 @@ pub struct RunOptions {
 fn hash_inputs(job: &Job, settings_json: &str) -> Result<(String, Vec<(String, String)>)> {
     use xxhash_rust::xxh3::xxh3_128;
     let mut per_file = Vec::new();
-    let mut all = format!("legspring {}\n{settings_json}\n{}\n{:?}\n", env!("CARGO_PKG_VERSION"), job.id(), job.mass_kg);
+    let mut all = format!(
+        "legspring {}\n{settings_json}\n{}\n{:?}\n",
+        env!("CARGO_PKG_VERSION"),
+        job.id(),
+        job.mass_kg
+    );
     for p in job.inputs() {
         let bytes = std::fs::read(&p).with_context(|| format!("{}: cannot read", p.display()))?;
         let h = format!("{:032x}", xxh3_128(&bytes));
@@ -110,8 +122,23 @@ fn hash_inputs(job: &Job, settings_json: &str) -> Result<(String, Vec<(String, S
 }
 
 fn cache_path(out: &Path, job: &Job) -> PathBuf {
-    let safe = |s: &str| s.chars().map(|c| if c.is_ascii_alphanumeric() || c == '.' || c == '-' { c } else { '_' }).collect::<String>();
-    out.join("cache").join(format!("{}__{}__{}.json", safe(&job.subject), safe(&job.condition), safe(&job.trial)))
+    let safe = |s: &str| {
+        s.chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect::<String>()
+    };
+    out.join("cache").join(format!(
+        "{}__{}__{}.json",
+        safe(&job.subject),
+        safe(&job.condition),
+        safe(&job.trial)
+    ))
 }
 
 fn analyse_job(job: &Job, settings: &Settings) -> Result<TrialRecord> {
@@ -120,7 +147,12 @@ fn analyse_job(job: &Job, settings: &Settings) -> Result<TrialRecord> {
     }
     let trial = ingest::load_trial(&job.files, &settings.ingest, job.mass_kg)?;
     let analysis = estimate::analyse(&trial, &settings.estimate)?;
-    Ok(TrialRecord { subject: job.subject.clone(), condition: job.condition.clone(), trial: job.trial.clone(), analysis })
+    Ok(TrialRecord {
+        subject: job.subject.clone(),
+        condition: job.condition.clone(),
+        trial: job.trial.clone(),
+        analysis,
+    })
 }
 
 enum Outcome {
@@ -132,9 +164,15 @@ enum Outcome {
 pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCode> {
     let t_start = Instant::now();
     let (mut jobs, source) = discover(&opts.path)?;
-    jobs.sort_by(|a, b| (&a.subject, &a.condition, &a.trial).cmp(&(&b.subject, &b.condition, &b.trial)));
+    jobs.sort_by(|a, b| {
+        (&a.subject, &a.condition, &a.trial).cmp(&(&b.subject, &b.condition, &b.trial))
+    });
     match &source {
-        Source::Manifest(p) => eprintln!("legspring: {} trials from manifest {}", jobs.len(), p.display()),
+        Source::Manifest(p) => eprintln!(
+            "legspring: {} trials from manifest {}",
+            jobs.len(),
+            p.display()
+        ),
         Source::Convention(p) => {
             eprintln!("legspring: {} trials found under {} by the naming convention SUBJECT/…_CONDITION_TRIAL.tsv:", jobs.len(), p.display());
             for j in &jobs {
@@ -145,15 +183,27 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
     }
     let total = jobs.len();
     if let Some((i, n)) = opts.shard {
-        jobs = jobs.into_iter().enumerate().filter(|(k, _)| k % n == i - 1).map(|(_, j)| j).collect();
+        jobs = jobs
+            .into_iter()
+            .enumerate()
+            .filter(|(k, _)| k % n == i - 1)
+            .map(|(_, j)| j)
+            .collect();
         eprintln!("legspring: shard {i}/{n}: {} of {total} trials", jobs.len());
     }
-    std::fs::create_dir_all(opts.out.join("cache")).with_context(|| format!("creating {}", opts.out.display()))?;
+    std::fs::create_dir_all(opts.out.join("cache"))
+        .with_context(|| format!("creating {}", opts.out.display()))?;
     let settings_json = serde_json::to_string(&settings)?;
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(opts.jobs.max(1)).build().context("starting worker threads")?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.jobs.max(1))
+        .build()
+        .context("starting worker threads")?;
     let bar = std::io::stderr().is_terminal().then(|| {
         let b = indicatif::ProgressBar::new(jobs.len() as u64);
-        b.set_style(indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} trials {elapsed} {msg}").expect("valid template"));
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} trials {elapsed} {msg}")
+                .expect("valid template"),
+        );
         b
     });
     let done = std::sync::atomic::AtomicUsize::new(0);
@@ -164,10 +214,16 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
             .map(|job| {
                 let res = (|| -> Result<(TrialRecord, bool)> {
                     let (hash, files) = hash_inputs(job, &settings_json)?;
-                    inputs.lock().expect("no panics while holding the lock").push((job.id(), files));
+                    inputs
+                        .lock()
+                        .expect("no panics while holding the lock")
+                        .push((job.id(), files));
                     let cp = cache_path(&opts.out, job);
                     if !opts.force {
-                        if let Some(entry) = std::fs::read(&cp).ok().and_then(|b| serde_json::from_slice::<CacheEntry>(&b).ok()) {
+                        if let Some(entry) = std::fs::read(&cp)
+                            .ok()
+                            .and_then(|b| serde_json::from_slice::<CacheEntry>(&b).ok())
+                        {
                             if entry.hash == hash {
                                 return Ok((entry.record, true));
                             }
@@ -180,7 +236,12 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
                 })();
                 let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
                 let msg = match &res {
-                    Ok((r, cached)) => format!("{}: {} stances{}", job.id(), r.analysis.accepted().count(), if *cached { " (unchanged, cached)" } else { "" }),
+                    Ok((r, cached)) => format!(
+                        "{}: {} stances{}",
+                        job.id(),
+                        r.analysis.accepted().count(),
+                        if *cached { " (unchanged, cached)" } else { "" }
+                    ),
                     Err(e) => format!("{}: FAILED: {e:#}", job.id()),
                 };
                 match &bar {
@@ -192,7 +253,11 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
                 }
                 match res {
                     Ok((r, cached)) => Outcome::Done(Box::new(r), cached),
-                    Err(e) => Outcome::Failed(Failure { trial: job.id(), file: job.main_file().display().to_string(), error: format!("{e:#}") }),
+                    Err(e) => Outcome::Failed(Failure {
+                        trial: job.id(),
+                        file: job.main_file().display().to_string(),
+                        error: format!("{e:#}"),
+                    }),
                 }
             })
             .collect()
@@ -213,7 +278,9 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
             Outcome::Failed(f) => failures.push(f),
         }
     }
-    let mut inputs = inputs.into_inner().expect("no panics while holding the lock");
+    let mut inputs = inputs
+        .into_inner()
+        .expect("no panics while holding the lock");
     inputs.sort();
     let failures_name = match opts.shard {
         Some((i, n)) => format!("failures_shard_{i}_of_{n}.csv"),
@@ -246,7 +313,10 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
         "timings_s": {"read_and_estimate": work_s, "tables": summary.tables_s, "figures_and_page": summary.figures_s, "total": t_start.elapsed().as_secs_f64()},
         "jobs": opts.jobs,
     });
-    report::write::write_bytes(&opts.out.join("run.json"), serde_json::to_string_pretty(&run)?.as_bytes())?;
+    report::write::write_bytes(
+        &opts.out.join("run.json"),
+        serde_json::to_string_pretty(&run)?.as_bytes(),
+    )?;
     eprintln!(
         "legspring: {} trials ({} analysed, {cached} unchanged), {} failed; tables, figures and index.html in {} ({:.2} s)",
         total,
@@ -259,8 +329,16 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
     Ok(exit_code(&failures))
 }
 
-fn write_outputs(out: &Path, records: &mut [TrialRecord], settings: &Settings, failures: &[Failure]) -> Result<report::ReportSummary> {
-    let fails: Vec<(String, String)> = failures.iter().map(|f| (f.trial.clone(), format!("{} — {}", f.file, f.error))).collect();
+fn write_outputs(
+    out: &Path,
+    records: &mut [TrialRecord],
+    settings: &Settings,
+    failures: &[Failure],
+) -> Result<report::ReportSummary> {
+    let fails: Vec<(String, String)> = failures
+        .iter()
+        .map(|f| (f.trial.clone(), format!("{} — {}", f.file, f.error)))
+        .collect();
     let notes = vec![format!(
         "{} trials, {} subjects; weighting {:?}; filter: {}",
         records.len(),
@@ -271,9 +349,18 @@ fn write_outputs(out: &Path, records: &mut [TrialRecord], settings: &Settings, f
             s.len()
         },
         settings.report.weighting,
-        records.first().map(|r| r.analysis.filter.as_str()).unwrap_or("")
+        records
+            .first()
+            .map(|r| r.analysis.filter.as_str())
+            .unwrap_or("")
     )];
-    Ok(report::write_report(records, &settings.report, out, &fails, &notes)?)
+    Ok(report::write_report(
+        records,
+        &settings.report,
+        out,
+        &fails,
+        &notes,
+    )?)
 }
 
 fn write_failures(path: &Path, failures: &[Failure]) -> Result<()> {
@@ -308,31 +395,59 @@ fn exit_code(failures: &[Failure]) -> std::process::ExitCode {
 /// `legspring merge`: builds the report from every cached trial in `out` (after shards).
 pub fn merge(out: &Path, settings: Settings) -> Result<std::process::ExitCode> {
     let dir = out.join("cache");
-    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir).with_context(|| format!("reading {}", dir.display()))?.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|e| e == "json")).collect();
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .with_context(|| format!("reading {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .collect();
     paths.sort();
     let mut records = Vec::new();
     for p in &paths {
         let bytes = std::fs::read(p).with_context(|| format!("reading {}", p.display()))?;
-        let entry: CacheEntry = serde_json::from_slice(&bytes).with_context(|| format!("{}: not a legspring cache entry", p.display()))?;
+        let entry: CacheEntry = serde_json::from_slice(&bytes)
+            .with_context(|| format!("{}: not a legspring cache entry", p.display()))?;
         records.push(entry.record);
     }
     if records.is_empty() {
         bail!("{}: no analysed trials to merge", dir.display());
     }
     let mut failures = Vec::new();
-    let mut names: Vec<PathBuf> = std::fs::read_dir(out).map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("failures_shard_") && n.ends_with(".csv"))).collect()).unwrap_or_default();
+    let mut names: Vec<PathBuf> = std::fs::read_dir(out)
+        .map(|d| {
+            d.filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| {
+                    p.file_name()
+                        .and_then(|n| n.to_str())
+                        .is_some_and(|n| n.starts_with("failures_shard_") && n.ends_with(".csv"))
+                })
+                .collect()
+        })
+        .unwrap_or_default();
     names.sort();
     for p in &names {
         failures.extend(read_failures(p));
     }
     write_failures(&out.join("failures.csv"), &failures)?;
     write_outputs(out, &mut records, &settings, &failures)?;
-    eprintln!("legspring: merged {} trials into {}", records.len(), out.display());
+    eprintln!(
+        "legspring: merged {} trials into {}",
+        records.len(),
+        out.display()
+    );
     report_failures(&failures);
     Ok(exit_code(&failures))
 }
 
 fn read_failures(path: &Path) -> Vec<Failure> {
-    let Ok(mut rd) = csv::Reader::from_path(path) else { return vec![] };
-    rd.records().filter_map(|r| r.ok()).map(|r| Failure { trial: r.get(0).unwrap_or("").into(), file: r.get(1).unwrap_or("").into(), error: r.get(2).unwrap_or("").into() }).collect()
+    let Ok(mut rd) = csv::Reader::from_path(path) else {
+        return vec![];
+    };
+    rd.records()
+        .filter_map(|r| r.ok())
+        .map(|r| Failure {
+            trial: r.get(0).unwrap_or("").into(),
+            file: r.get(1).unwrap_or("").into(),
+            error: r.get(2).unwrap_or("").into(),
+        })
+        .collect()
 }

@@ -2,7 +2,9 @@
 
 use crate::filter::{Butterworth, FilterError, Padding};
 use crate::fit::{fit_pairs, linear_spring_fit, FitError, FitSettings, FitStatus, Pair, PairFit};
-use crate::stance::{detect, median, normalised_times, refine, sample_at, Contact, EdgeDetection, Rejection};
+use crate::stance::{
+    detect, median, normalised_times, refine, sample_at, Contact, EdgeDetection, Rejection,
+};
 use ingest::Trial;
 use serde::{Deserialize, Serialize};
 
@@ -273,21 +275,45 @@ pub fn count_peaks(f: &[f64], prominence: f64) -> usize {
 /// Analyses a calibrated trial.
 pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, EstimateError> {
     let path = trial.force_path.display().to_string();
-    let kin = trial.kinematics.as_ref().ok_or_else(|| EstimateError::NoKinematics { path: path.clone() })?;
+    let kin = trial
+        .kinematics
+        .as_ref()
+        .ok_or_else(|| EstimateError::NoKinematics { path: path.clone() })?;
     if !(s.stance_threshold_bw > s.hysteresis_bw && s.hysteresis_bw >= 0.0) {
-        return Err(EstimateError::Setting { name: "hysteresis_bw".into(), reason: "must be in [0, stance_threshold_bw)".into() });
+        return Err(EstimateError::Setting {
+            name: "hysteresis_bw".into(),
+            reason: "must be in [0, stance_threshold_bw)".into(),
+        });
     }
     let rate = trial.rate_hz;
     let bw = trial.body_weight_n;
     let g = s.gravity_m_s2;
     let l_init = kin.l_init_m;
-    let filt = Butterworth::low_pass(s.filter_order, s.cutoff_hz, rate).map_err(|e| EstimateError::Filter { path: path.clone(), source: e })?;
+    let filt = Butterworth::low_pass(s.filter_order, s.cutoff_hz, rate).map_err(|e| {
+        EstimateError::Filter {
+            path: path.clone(),
+            source: e,
+        }
+    })?;
     let (raw_f, mask) = fill(&kin.leg_force_n);
     let (raw_l, _) = fill(&kin.leg_length_m);
-    let ff = filt.filtfilt(&raw_f, s.padding, None).map_err(|e| EstimateError::Filter { path: path.clone(), source: e })?;
-    let lf = filt.filtfilt(&raw_l, s.padding, None).map_err(|e| EstimateError::Filter { path: path.clone(), source: e })?;
+    let ff = filt
+        .filtfilt(&raw_f, s.padding, None)
+        .map_err(|e| EstimateError::Filter {
+            path: path.clone(),
+            source: e,
+        })?;
+    let lf = filt
+        .filtfilt(&raw_l, s.padding, None)
+        .map_err(|e| EstimateError::Filter {
+            path: path.clone(),
+            source: e,
+        })?;
     // Flight noise: robust SD (MAD) of the unfiltered force where the filtered force is low.
-    let flight: Vec<f64> = (0..ff.len()).filter(|&i| ff[i].abs() < 0.005 * bw).map(|i| raw_f[i]).collect();
+    let flight: Vec<f64> = (0..ff.len())
+        .filter(|&i| ff[i].abs() < 0.005 * bw)
+        .map(|i| raw_f[i])
+        .collect();
     let noise = match median(&flight) {
         Some(m) => {
             let dev: Vec<f64> = flight.iter().map(|v| (v - m).abs()).collect();
@@ -302,10 +328,18 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
     let mut contacts: Vec<Contact> = detect(&ff, on, off, min_samples, rate);
     if s.edge_detection == EdgeDetection::Raw {
         let window = (0.015 * rate).ceil() as usize;
-        contacts = contacts.iter().map(|c| refine(&raw_f, c, thr, window, 3, rate)).collect();
+        contacts = contacts
+            .iter()
+            .map(|c| refine(&raw_f, c, thr, window, 3, rate))
+            .collect();
     }
     let n = raw_f.len();
-    let durations: Vec<f64> = contacts.iter().enumerate().filter(|(i, _)| *i > 0 && *i + 1 < contacts.len()).map(|(_, c)| c.takeoff_s - c.touchdown_s).collect();
+    let durations: Vec<f64> = contacts
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| *i > 0 && *i + 1 < contacts.len())
+        .map(|(_, c)| c.takeoff_s - c.touchdown_s)
+        .collect();
     let med = median(&durations);
     // Derivative of the filtered leg length (central differences), m/s.
     let mut dl = vec![0.0; n];
@@ -330,7 +364,9 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
         } else if mask[c.start..=c.end].iter().any(|m| !m) {
             Some(Rejection::MarkerGap)
         } else if med.is_some_and(|m| (contact_time_s - m).abs() > s.duration_tolerance * m) {
-            Some(Rejection::DurationOutlier { median_s: med.unwrap_or(0.0) })
+            Some(Rejection::DurationOutlier {
+                median_s: med.unwrap_or(0.0),
+            })
         } else {
             None
         };
@@ -347,7 +383,13 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
             profile: None,
         };
         if rejected.is_none() {
-            let (m, p) = stance_details(trial, kin, c, &ff, &lf, &dl, s, bw, l_init).map_err(|e| EstimateError::Fit { path: path.clone(), source: e })?;
+            let (m, p) =
+                stance_details(trial, kin, c, &ff, &lf, &dl, s, bw, l_init).map_err(|e| {
+                    EstimateError::Fit {
+                        path: path.clone(),
+                        source: e,
+                    }
+                })?;
             st.metrics = Some(m);
             st.profile = Some(p);
         }
@@ -387,40 +429,76 @@ fn stance_details(
     let rate = trial.rate_hz;
     let g = s.gravity_m_s2;
     let times = normalised_times(c.touchdown_s, c.takeoff_s);
-    let leg_length: Vec<f64> = times.iter().map(|&t| sample_at(lf, rate, t) / l_init).collect();
+    let leg_length: Vec<f64> = times
+        .iter()
+        .map(|&t| sample_at(lf, rate, t) / l_init)
+        .collect();
     let force: Vec<f64> = times.iter().map(|&t| sample_at(ff, rate, t) / bw).collect();
     let v0 = (g * l_init).sqrt();
-    let e_kin: Vec<f64> = times.iter().map(|&t| 0.5 * (sample_at(dl, rate, t) / v0).powi(2)).collect();
-    let pairs: Vec<Pair> = (0..50).map(|p| Pair { leg_length: [leg_length[2 * p], leg_length[2 * p + 1]], force: [force[2 * p], force[2 * p + 1]] }).collect();
+    let e_kin: Vec<f64> = times
+        .iter()
+        .map(|&t| 0.5 * (sample_at(dl, rate, t) / v0).powi(2))
+        .collect();
+    let pairs: Vec<Pair> = (0..50)
+        .map(|p| Pair {
+            leg_length: [leg_length[2 * p], leg_length[2 * p + 1]],
+            force: [force[2 * p], force[2 * p + 1]],
+        })
+        .collect();
     let fits = fit_pairs(&pairs, &s.fit)?;
     let mean_dl = fits.iter().map(|f| f.delta_l.abs()).sum::<f64>() / 50.0;
-    let conditioning: Vec<f64> = fits.iter().map(|f| if mean_dl > 0.0 { f.delta_l.abs() / mean_dl } else { 0.0 }).collect();
+    let conditioning: Vec<f64> = fits
+        .iter()
+        .map(|f| {
+            if mean_dl > 0.0 {
+                f.delta_l.abs() / mean_dl
+            } else {
+                0.0
+            }
+        })
+        .collect();
     let tc = c.takeoff_s - c.touchdown_s;
     let away_from_edges = |p: usize| {
-        let (t1, t2) = (times[2 * p] - c.touchdown_s, times[2 * p + 1] - c.touchdown_s);
+        let (t1, t2) = (
+            times[2 * p] - c.touchdown_s,
+            times[2 * p + 1] - c.touchdown_s,
+        );
         t1 >= s.edge_guard_s && tc - t2 >= s.edge_guard_s
     };
     let well: Vec<bool> = fits
         .iter()
         .zip(&conditioning)
         .enumerate()
-        .map(|(p, (f, &cnd))| cnd >= s.well_conditioned_min && f.status != FitStatus::Degenerate && away_from_edges(p))
+        .map(|(p, (f, &cnd))| {
+            cnd >= s.well_conditioned_min && f.status != FitStatus::Degenerate && away_from_edges(p)
+        })
         .collect();
     let stiffness: Vec<Option<f64>> = (0..100).map(|j| fits[j / 2].stiffness).collect();
     let rest_length: Vec<Option<f64>> = (0..100).map(|j| fits[j / 2].rest_length).collect();
-    let compression: Vec<Option<f64>> = (0..100).map(|j| rest_length[j].map(|l0| l0 - leg_length[j])).collect();
-    let e_spr: Vec<Option<f64>> = (0..100).map(|j| Some(0.5 * stiffness[j]? * compression[j]?.powi(2))).collect();
+    let compression: Vec<Option<f64>> = (0..100)
+        .map(|j| rest_length[j].map(|l0| l0 - leg_length[j]))
+        .collect();
+    let e_spr: Vec<Option<f64>> = (0..100)
+        .map(|j| Some(0.5 * stiffness[j]? * compression[j]?.powi(2)))
+        .collect();
     let e_com: Vec<f64> = (0..100).map(|j| e_kin[j] + leg_length[j]).collect();
     let e_tot: Vec<Option<f64>> = (0..100).map(|j| e_spr[j].map(|e| e + e_com[j])).collect();
     // Peak on the filtered force at full rate.
     let (a, b) = (c.start, c.end);
-    let (imax, fmax) = (a..=b).map(|i| (i, ff[i])).fold((a, f64::MIN), |m, x| if x.1 > m.1 { x } else { m });
+    let (imax, fmax) =
+        (a..=b)
+            .map(|i| (i, ff[i]))
+            .fold((a, f64::MIN), |m, x| if x.1 > m.1 { x } else { m });
     let peak_time_s = imax as f64 / rate - c.touchdown_s;
     let z_td = kin.com_m[a].map(|p| p[2]).unwrap_or(f64::NAN);
-    let z_min = (a..=b).filter_map(|i| kin.com_m[i].map(|p| p[2])).fold(f64::INFINITY, f64::min);
+    let z_min = (a..=b)
+        .filter_map(|i| kin.com_m[i].map(|p| p[2]))
+        .fold(f64::INFINITY, f64::min);
     let com_disp = z_td - z_min;
     let (k_lin, l0_lin, r2) = linear_spring_fit(&leg_length, &force);
-    let perp: Vec<f64> = (a..=b).filter_map(|i| kin.perpendicular_force_n[i]).collect();
+    let perp: Vec<f64> = (a..=b)
+        .filter_map(|i| kin.perpendicular_force_n[i])
+        .collect();
     let metrics = StanceMetrics {
         peak_force_bw: fmax / bw,
         peak_time_s,
@@ -432,7 +510,8 @@ fn stance_details(
         linear_stiffness_kn_per_m: k_lin * bw / l_init / 1000.0,
         linear_rest_length: l0_lin,
         linear_r2: r2,
-        constrained_pair_fraction: fits.iter().filter(|f| f.status.constrained()).count() as f64 / 50.0,
+        constrained_pair_fraction: fits.iter().filter(|f| f.status.constrained()).count() as f64
+            / 50.0,
         well_conditioned_fraction: well.iter().filter(|w| **w).count() as f64 / 50.0,
         leg_length_touchdown: leg_length[0],
         leg_length_takeoff: leg_length[99],
@@ -462,12 +541,15 @@ mod tests {
 
     #[test]
     fn peaks_single_and_double() {
-        let single: Vec<f64> = (0..100).map(|j| 3.0 * (std::f64::consts::PI * j as f64 / 99.0).sin()).collect();
+        let single: Vec<f64> = (0..100)
+            .map(|j| 3.0 * (std::f64::consts::PI * j as f64 / 99.0).sin())
+            .collect();
         assert_eq!(count_peaks(&single, 0.1), 1);
         let double: Vec<f64> = (0..100)
             .map(|j| {
                 let x = j as f64 / 99.0;
-                2.0 * (std::f64::consts::PI * x).sin() * (1.0 - 0.6 * (-((x - 0.5) / 0.12).powi(2)).exp())
+                2.0 * (std::f64::consts::PI * x).sin()
+                    * (1.0 - 0.6 * (-((x - 0.5) / 0.12).powi(2)).exp())
             })
             .collect();
         assert_eq!(count_peaks(&double, 0.1), 2);

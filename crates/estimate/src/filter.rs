@@ -72,7 +72,9 @@ impl Butterworth {
     /// Designs an order-`order` low-pass with cut-off `cutoff_hz` at `rate_hz`.
     pub fn low_pass(order: usize, cutoff_hz: f64, rate_hz: f64) -> Result<Self, FilterError> {
         if order == 0 || order > 20 {
-            return Err(FilterError::Design(format!("order must be 1..=20, got {order}")));
+            return Err(FilterError::Design(format!(
+                "order must be 1..=20, got {order}"
+            )));
         }
         if !(cutoff_hz > 0.0 && cutoff_hz < rate_hz / 2.0) {
             return Err(FilterError::Design(format!(
@@ -95,20 +97,30 @@ impl Butterworth {
             let zi = (ni * dr - nr * di) / d2;
             let a = [-2.0 * zr, zr * zr + zi * zi];
             let g = (1.0 + a[0] + a[1]) / 4.0;
-            sections.push(Section { b: [g, 2.0 * g, g], a });
+            sections.push(Section {
+                b: [g, 2.0 * g, g],
+                a,
+            });
         }
         if order % 2 == 1 {
             let p = -wa;
             let z = (fs2 + p) / (fs2 - p);
             let g = (1.0 - z) / 2.0;
-            sections.push(Section { b: [g, g, 0.0], a: [-z, 0.0] });
+            sections.push(Section {
+                b: [g, g, 0.0],
+                a: [-z, 0.0],
+            });
         }
         Ok(Butterworth { sections, order })
     }
 
     /// scipy's default `padlen` for `sosfiltfilt`: `3·(2·n_sections + 1 − n_first_order)`.
     pub fn default_padlen(&self) -> usize {
-        let first_order = self.sections.iter().filter(|s| s.b[2] == 0.0 && s.a[1] == 0.0).count();
+        let first_order = self
+            .sections
+            .iter()
+            .filter(|s| s.b[2] == 0.0 && s.a[1] == 0.0)
+            .count();
         3 * (2 * self.sections.len() + 1 - first_order)
     }
 
@@ -131,7 +143,13 @@ impl Butterworth {
             .iter()
             .zip(zi)
             .map(|(s, z)| {
-                let mut f = DirectForm2Transposed::<f64>::new(Coefficients { a1: s.a[0], a2: s.a[1], b0: s.b[0], b1: s.b[1], b2: s.b[2] });
+                let mut f = DirectForm2Transposed::<f64>::new(Coefficients {
+                    a1: s.a[0],
+                    a2: s.a[1],
+                    b0: s.b[0],
+                    b1: s.b[1],
+                    b2: s.b[2],
+                });
                 f.s1 = z[0] * x0;
                 f.s2 = z[1] * x0;
                 f
@@ -141,13 +159,25 @@ impl Butterworth {
 
     /// Zero-phase forward-backward filtering with scipy `sosfiltfilt` semantics
     /// (padding `padding` of `padlen` samples, steady-state initial conditions).
-    pub fn filtfilt(&self, x: &[f64], padding: Padding, padlen: Option<usize>) -> Result<Vec<f64>, FilterError> {
+    pub fn filtfilt(
+        &self,
+        x: &[f64],
+        padding: Padding,
+        padlen: Option<usize>,
+    ) -> Result<Vec<f64>, FilterError> {
         if let Some((index, &value)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(FilterError::NonFinite { index, value });
         }
-        let padlen = if padding == Padding::None { 0 } else { padlen.unwrap_or_else(|| self.default_padlen()) };
+        let padlen = if padding == Padding::None {
+            0
+        } else {
+            padlen.unwrap_or_else(|| self.default_padlen())
+        };
         if x.len() <= padlen || x.is_empty() {
-            return Err(FilterError::TooShort { len: x.len(), padlen });
+            return Err(FilterError::TooShort {
+                len: x.len(),
+                padlen,
+            });
         }
         let n = x.len();
         let mut ext = Vec::with_capacity(n + 2 * padlen);
@@ -205,7 +235,9 @@ mod tests {
             g
         };
         assert!((h(0.0) - 1.0).abs() < 1e-12);
-        assert!((h(std::f64::consts::PI * 25.0 / 500.0) - std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-9);
+        assert!(
+            (h(std::f64::consts::PI * 25.0 / 500.0) - std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-9
+        );
     }
 
     fn num_complex_abs(f: &Butterworth, w: f64) -> f64 {
@@ -228,10 +260,19 @@ mod tests {
         let f = Butterworth::low_pass(5, 25.0, 1000.0).unwrap();
         let y = f.filtfilt(&vec![3.5; 100], Padding::Odd, None).unwrap();
         assert!(y.iter().all(|v| (v - 3.5).abs() < 1e-12));
-        assert_eq!(f.filtfilt(&[1.0; 18], Padding::Odd, None), Err(FilterError::TooShort { len: 18, padlen: 18 }));
+        assert_eq!(
+            f.filtfilt(&[1.0; 18], Padding::Odd, None),
+            Err(FilterError::TooShort {
+                len: 18,
+                padlen: 18
+            })
+        );
         let mut x = vec![0.0; 50];
         x[7] = f64::NAN;
-        assert!(matches!(f.filtfilt(&x, Padding::Odd, None), Err(FilterError::NonFinite { index: 7, .. })));
+        assert!(matches!(
+            f.filtfilt(&x, Padding::Odd, None),
+            Err(FilterError::NonFinite { index: 7, .. })
+        ));
         assert!(Butterworth::low_pass(5, 600.0, 1000.0).is_err());
     }
 }

@@ -9,7 +9,9 @@
 //! solution `u* = ((φ1−φ2)/2, (φ1+φ2)/2)` onto the feasible polygon.
 
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
 use serde::{Deserialize, Serialize};
 
 /// Which solver runs the pair QPs.
@@ -101,7 +103,11 @@ pub struct FitSettings {
 
 impl Default for FitSettings {
     fn default() -> Self {
-        FitSettings { solver: QpSolver::ClarabelBatched, epsilon: 1e-6, max_rest_length: None }
+        FitSettings {
+            solver: QpSolver::ClarabelBatched,
+            epsilon: 1e-6,
+            max_rest_length: None,
+        }
     }
 }
 
@@ -143,7 +149,13 @@ fn scaled(p: &Pair, set: &FitSettings) -> Option<Scaled> {
         // θ ≤ L0max K  ⇔  s u1 + K Lm ≤ L0max K  ⇔  (L0max − Lm)/h · u0 − u1 ≥ 0
         rows.push(([(l0max - lm) / h, -1.0], 0.0, FitStatus::UpperBound));
     }
-    Some(Scaled { lm, h, s, target: [(phi[0] - phi[1]) / 2.0, (phi[0] + phi[1]) / 2.0], rows })
+    Some(Scaled {
+        lm,
+        h,
+        s,
+        target: [(phi[0] - phi[1]) / 2.0, (phi[0] + phi[1]) / 2.0],
+        rows,
+    })
 }
 
 impl Scaled {
@@ -155,10 +167,9 @@ impl Scaled {
     /// Feasibility with a relative tolerance `rel` on each right-hand side (plus 1e-18).
     /// Rows in `on` are the ones `u` was constructed to lie on; they are not re-checked.
     fn feasible(&self, u: [f64; 2], rel: f64, on: &[usize]) -> bool {
-        self.rows
-            .iter()
-            .enumerate()
-            .all(|(i, (a, c, _))| on.contains(&i) || a[0] * u[0] + a[1] * u[1] >= c - rel * c.abs() - 1e-18)
+        self.rows.iter().enumerate().all(|(i, (a, c, _))| {
+            on.contains(&i) || a[0] * u[0] + a[1] * u[1] >= c - rel * c.abs() - 1e-18
+        })
     }
     /// Exact projection of the target onto the polygon: the best of the target itself, its
     /// projections onto each constraint line, and the pairwise vertices.
@@ -188,7 +199,10 @@ impl Scaled {
                 let (b, d, _) = self.rows[j];
                 let det = a[0] * b[1] - a[1] * b[0];
                 if det.abs() > 1e-14 {
-                    consider([(c * b[1] - a[1] * d) / det, (a[0] * d - c * b[0]) / det], &[i, j]);
+                    consider(
+                        [(c * b[1] - a[1] * d) / det, (a[0] * d - c * b[0]) / det],
+                        &[i, j],
+                    );
                 }
             }
         }
@@ -275,16 +289,37 @@ fn condition_number(p: &Pair) -> Option<f64> {
     (smin > 0.0).then(|| (smax / smin).sqrt())
 }
 
-fn finish(p: &Pair, sc: Option<&Scaled>, u: Option<[f64; 2]>, status: Option<FitStatus>) -> PairFit {
+fn finish(
+    p: &Pair,
+    sc: Option<&Scaled>,
+    u: Option<[f64; 2]>,
+    status: Option<FitStatus>,
+) -> PairFit {
     let delta_l = p.leg_length[1] - p.leg_length[0];
     let cond = condition_number(p);
     match (sc, u) {
         (Some(sc), Some(u)) => {
             let (k, l0) = sc.unscale(u);
-            let r: f64 = (0..2).map(|j| (k * (l0 - p.leg_length[j]) - p.force[j]).powi(2)).sum();
-            PairFit { stiffness: Some(k), rest_length: Some(l0), status: status.unwrap_or_else(|| sc.status(u)), residual: Some(r.sqrt()), delta_l, condition_number: cond }
+            let r: f64 = (0..2)
+                .map(|j| (k * (l0 - p.leg_length[j]) - p.force[j]).powi(2))
+                .sum();
+            PairFit {
+                stiffness: Some(k),
+                rest_length: Some(l0),
+                status: status.unwrap_or_else(|| sc.status(u)),
+                residual: Some(r.sqrt()),
+                delta_l,
+                condition_number: cond,
+            }
         }
-        _ => PairFit { stiffness: None, rest_length: None, status: FitStatus::Degenerate, residual: None, delta_l, condition_number: cond },
+        _ => PairFit {
+            stiffness: None,
+            rest_length: None,
+            status: FitStatus::Degenerate,
+            residual: None,
+            delta_l,
+            condition_number: cond,
+        },
     }
 }
 
@@ -346,9 +381,13 @@ fn solve_block(block: &[&Scaled]) -> Result<Option<Vec<BlockAnswer>>, FitError> 
         }
     }
     let a = CscMatrix::new(m, n, colptr, rowval, nzval);
-    let b: Vec<f64> = block.iter().flat_map(|sc| sc.rows.iter().map(|r| -r.1)).collect();
+    let b: Vec<f64> = block
+        .iter()
+        .flat_map(|sc| sc.rows.iter().map(|r| -r.1))
+        .collect();
     let cones = [SupportedConeT::NonnegativeConeT(m)];
-    let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, clarabel_settings()).map_err(|e| FitError::Setup(e.to_string()))?;
+    let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, clarabel_settings())
+        .map_err(|e| FitError::Setup(e.to_string()))?;
     solver.solve();
     if !matches!(solver.solution.status, SolverStatus::Solved) {
         return Ok(None);
@@ -358,7 +397,9 @@ fn solve_block(block: &[&Scaled]) -> Result<Option<Vec<BlockAnswer>>, FitError> 
         (0..block.len())
             .map(|k| {
                 let r0 = rows_before[k];
-                let active = (0..block[k].rows.len()).map(|r| z[r0 + r] > sl[r0 + r]).collect();
+                let active = (0..block[k].rows.len())
+                    .map(|r| z[r0 + r] > sl[r0 + r])
+                    .collect();
                 ([x[2 * k], x[2 * k + 1]], active)
             })
             .collect(),
@@ -371,7 +412,9 @@ pub fn fit_pairs(pairs: &[Pair], set: &FitSettings) -> Result<Vec<PairFit>, FitE
         return Ok(fit_exact(pairs, set));
     }
     let scaled_pairs: Vec<Option<Scaled>> = pairs.iter().map(|p| scaled(p, set)).collect();
-    let live: Vec<usize> = (0..pairs.len()).filter(|&i| scaled_pairs[i].is_some()).collect();
+    let live: Vec<usize> = (0..pairs.len())
+        .filter(|&i| scaled_pairs[i].is_some())
+        .collect();
     let mut u: Vec<Option<([f64; 2], bool)>> = vec![None; pairs.len()];
     let mut put = |idx: &[usize], sol: Option<Vec<BlockAnswer>>| match sol {
         Some(s) => {
@@ -392,7 +435,10 @@ pub fn fit_pairs(pairs: &[Pair], set: &FitSettings) -> Result<Vec<PairFit>, FitE
     match set.solver {
         QpSolver::ClarabelBatched => {
             if !live.is_empty() {
-                let block: Vec<&Scaled> = live.iter().map(|&i| scaled_pairs[i].as_ref().expect("live")).collect();
+                let block: Vec<&Scaled> = live
+                    .iter()
+                    .map(|&i| scaled_pairs[i].as_ref().expect("live"))
+                    .collect();
                 let sol = solve_block(&block)?;
                 put(&live, sol);
             }
@@ -433,7 +479,11 @@ pub fn linear_spring_fit(leg_length: &[f64], force: &[f64]) -> (f64, f64, f64) {
     let slope = slf / sll;
     let k = -slope;
     let theta = mf - slope * ml;
-    let r2 = if sff > 0.0 { slf * slf / (sll * sff) } else { 0.0 };
+    let r2 = if sff > 0.0 {
+        slf * slf / (sll * sff)
+    } else {
+        0.0
+    };
     (k, theta / k, r2)
 }
 
@@ -444,11 +494,28 @@ mod tests {
     #[test]
     fn hand_solved_interior_pair_is_the_secant() {
         // F = 20 (1.05 − L): L = 0.95 → 2.0, L = 0.94 → 2.2.
-        let p = Pair { leg_length: [0.95, 0.94], force: [2.0, 2.2] };
-        for solver in [QpSolver::ActiveSet, QpSolver::ClarabelBatched, QpSolver::ClarabelPerPair] {
-            let f = fit_pairs(&[p], &FitSettings { solver, ..FitSettings::default() }).unwrap()[0];
+        let p = Pair {
+            leg_length: [0.95, 0.94],
+            force: [2.0, 2.2],
+        };
+        for solver in [
+            QpSolver::ActiveSet,
+            QpSolver::ClarabelBatched,
+            QpSolver::ClarabelPerPair,
+        ] {
+            let f = fit_pairs(
+                &[p],
+                &FitSettings {
+                    solver,
+                    ..FitSettings::default()
+                },
+            )
+            .unwrap()[0];
             assert_eq!(f.status, FitStatus::Interior, "{solver:?}");
-            assert!((f.stiffness.unwrap() - 20.0).abs() < 1e-6, "{solver:?} {f:?}");
+            assert!(
+                (f.stiffness.unwrap() - 20.0).abs() < 1e-6,
+                "{solver:?} {f:?}"
+            );
             assert!((f.rest_length.unwrap() - 1.05).abs() < 1e-8);
         }
     }
@@ -457,7 +524,10 @@ mod tests {
     fn negative_secant_stiffness_hits_the_bound() {
         // Force rises while the leg lengthens: secant K < 0, so K ≥ ε binds. Hand solution:
         // K = ε, θ minimises Σ(θ − εL − F)² → θ = mean(F) + ε·mean(L).
-        let p = Pair { leg_length: [0.95, 0.96], force: [2.0, 2.2] };
+        let p = Pair {
+            leg_length: [0.95, 0.96],
+            force: [2.0, 2.2],
+        };
         let f = fit_pairs(&[p], &FitSettings::default()).unwrap()[0];
         assert_eq!(f.status, FitStatus::StiffnessBound);
         let k = f.stiffness.unwrap();
@@ -468,7 +538,10 @@ mod tests {
 
     #[test]
     fn equal_lengths_are_degenerate() {
-        let p = Pair { leg_length: [0.95, 0.95], force: [2.0, 2.2] };
+        let p = Pair {
+            leg_length: [0.95, 0.95],
+            force: [2.0, 2.2],
+        };
         let f = fit_pairs(&[p], &FitSettings::default()).unwrap()[0];
         assert_eq!(f.status, FitStatus::Degenerate);
         assert!(f.stiffness.is_none() && f.condition_number.is_none());
@@ -476,8 +549,14 @@ mod tests {
 
     #[test]
     fn upper_bound_on_rest_length_binds() {
-        let p = Pair { leg_length: [0.95, 0.94], force: [2.0, 2.2] };
-        let set = FitSettings { max_rest_length: Some(1.02), ..FitSettings::default() };
+        let p = Pair {
+            leg_length: [0.95, 0.94],
+            force: [2.0, 2.2],
+        };
+        let set = FitSettings {
+            max_rest_length: Some(1.02),
+            ..FitSettings::default()
+        };
         for solver in [QpSolver::ActiveSet, QpSolver::ClarabelBatched] {
             let f = fit_pairs(&[p], &FitSettings { solver, ..set }).unwrap()[0];
             assert_eq!(f.status, FitStatus::UpperBound, "{solver:?}");

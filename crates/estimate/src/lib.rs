@@ -23,4 +23,7 @@ pub mod filter;
 pub mod fit;
 pub mod stance;
 
-pub use analysis::{analyse, EstimateError, EstimateSettings, StanceAnalysis, StanceMetrics, StanceProfile, TrialAnalysis};
+pub use analysis::{
+    analyse, EstimateError, EstimateSettings, StanceAnalysis, StanceMetrics, StanceProfile,
+    TrialAnalysis,
+};

@@ -62,7 +62,13 @@ pub struct Contact {
 
 /// Finds contacts on the filtered force: enter at `on_n`, leave below `off_n`, keep those
 /// lasting at least `min_samples`.
-pub fn detect(filtered: &[f64], on_n: f64, off_n: f64, min_samples: usize, rate_hz: f64) -> Vec<Contact> {
+pub fn detect(
+    filtered: &[f64],
+    on_n: f64,
+    off_n: f64,
+    min_samples: usize,
+    rate_hz: f64,
+) -> Vec<Contact> {
     let mut out = Vec::new();
     let mut i = 0;
     let n = filtered.len();
@@ -81,7 +87,12 @@ pub fn detect(filtered: &[f64], on_n: f64, off_n: f64, min_samples: usize, rate_
                 let thr = 0.5 * (on_n + off_n);
                 let td = crossing(filtered, s, thr, true).unwrap_or(s as f64);
                 let to = crossing(filtered, e, thr, false).unwrap_or(e as f64);
-                out.push(Contact { start: s, end: e, touchdown_s: td / rate_hz, takeoff_s: to / rate_hz });
+                out.push(Contact {
+                    start: s,
+                    end: e,
+                    touchdown_s: td / rate_hz,
+                    takeoff_s: to / rate_hz,
+                });
             }
             i = e + 1;
         } else {
@@ -114,16 +125,26 @@ fn crossing(x: &[f64], i: usize, thr: f64, rising: bool) -> Option<f64> {
 /// Refines a contact's edges on the unfiltered force: the first run of `run` samples at or
 /// above `thr_n` within `window` samples of the filtered touchdown, and the last such run near
 /// the filtered takeoff; times are interpolated at the threshold.
-pub fn refine(raw: &[f64], c: &Contact, thr_n: f64, window: usize, run: usize, rate_hz: f64) -> Contact {
+pub fn refine(
+    raw: &[f64],
+    c: &Contact,
+    thr_n: f64,
+    window: usize,
+    run: usize,
+    rate_hz: f64,
+) -> Contact {
     let n = raw.len();
     let td_f = (c.touchdown_s * rate_hz) as usize;
     let to_f = (c.takeoff_s * rate_hz).ceil() as usize;
     let lo = td_f.saturating_sub(window);
     let hi = (td_f + window).min(n.saturating_sub(run));
-    let td = (lo.max(1)..hi).find(|&j| raw[j..j + run].iter().all(|&v| v >= thr_n) && raw[j - 1] < thr_n);
+    let td = (lo.max(1)..hi)
+        .find(|&j| raw[j..j + run].iter().all(|&v| v >= thr_n) && raw[j - 1] < thr_n);
     let lo2 = to_f.saturating_sub(window).max(run);
     let hi2 = (to_f + window).min(n - 1);
-    let to = (lo2..hi2).rev().find(|&j| raw[j + 1 - run..=j].iter().all(|&v| v >= thr_n) && raw[j + 1] < thr_n);
+    let to = (lo2..hi2)
+        .rev()
+        .find(|&j| raw[j + 1 - run..=j].iter().all(|&v| v >= thr_n) && raw[j + 1] < thr_n);
     let mut out = *c;
     if let Some(j) = td {
         let (a, b) = (raw[j - 1], raw[j]);
@@ -160,7 +181,11 @@ pub fn median(v: &[f64]) -> Option<f64> {
     let mut s = v.to_vec();
     s.sort_by(f64::total_cmp);
     let n = s.len();
-    Some(if n % 2 == 1 { s[n / 2] } else { 0.5 * (s[n / 2 - 1] + s[n / 2]) })
+    Some(if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    })
 }
 
 #[cfg(test)]
@@ -183,8 +208,16 @@ mod tests {
         assert_eq!(c.len(), 2);
         // Crossing 7.5 N of 1500 sin(πt/0.3): t = 0.3/π·asin(0.005) ≈ 0.477 ms after 0.5 s.
         let expect = 0.5 + 0.3 / std::f64::consts::PI * (7.5f64 / 1500.0).asin();
-        assert!((c[0].touchdown_s - expect).abs() < 2e-5, "{}", c[0].touchdown_s);
-        assert!((c[1].takeoff_s - (1.8 - (expect - 0.5))).abs() < 2e-5, "{}", c[1].takeoff_s);
+        assert!(
+            (c[0].touchdown_s - expect).abs() < 2e-5,
+            "{}",
+            c[0].touchdown_s
+        );
+        assert!(
+            (c[1].takeoff_s - (1.8 - (expect - 0.5))).abs() < 2e-5,
+            "{}",
+            c[1].takeoff_s
+        );
         let r = refine(&x, &c[0], 7.5, 20, 3, rate);
         assert!((r.touchdown_s - expect).abs() < 2e-5);
     }

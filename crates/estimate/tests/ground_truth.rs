@@ -4,7 +4,7 @@
 //! (SLIP) trials, the secant values of exact data for time-varying (VLS) trials (METHOD §6).
 
 use estimate::{analyse, EstimateSettings, TrialAnalysis};
-use simulate::synth::{simulate, ProfileKind, Realism, Strategy, Truth, TrialSpec};
+use simulate::synth::{simulate, ProfileKind, Realism, Strategy, TrialSpec, Truth};
 use simulate::write::{write_trial, Compression};
 
 fn run(spec: &TrialSpec, name: &str) -> (TrialAnalysis, Truth) {
@@ -19,7 +19,14 @@ fn run(spec: &TrialSpec, name: &str) -> (TrialAnalysis, Truth) {
 }
 
 fn spec(f: f64, tc: f64, profile: ProfileKind) -> TrialSpec {
-    TrialSpec { frequency_hz: f, contact_time_s: tc, profile, seconds: 20.0, quiet_s: 4.0, ..TrialSpec::default() }
+    TrialSpec {
+        frequency_hz: f,
+        contact_time_s: tc,
+        profile,
+        seconds: 20.0,
+        quiet_s: 4.0,
+        ..TrialSpec::default()
+    }
 }
 
 fn quantile(v: &mut [f64], q: f64) -> f64 {
@@ -29,8 +36,15 @@ fn quantile(v: &mut [f64], q: f64) -> f64 {
 
 #[test]
 fn stance_count_and_timing_match_the_truth() {
-    for (f, tc, strategy) in [(3.6, 0.18, Strategy::Bounce), (2.2, 0.29, Strategy::Bounce), (1.2, 0.40, Strategy::DoublePeak)] {
-        let s = TrialSpec { strategy, ..spec(f, tc, ProfileKind::Linear) };
+    for (f, tc, strategy) in [
+        (3.6, 0.18, Strategy::Bounce),
+        (2.2, 0.29, Strategy::Bounce),
+        (1.2, 0.40, Strategy::DoublePeak),
+    ] {
+        let s = TrialSpec {
+            strategy,
+            ..spec(f, tc, ProfileKind::Linear)
+        };
         let (a, truth) = run(&s, &format!("count{f}"));
         assert_eq!(a.stances.len(), truth.contacts.len(), "{f} Hz: contacts");
         let hops: Vec<_> = truth.contacts.iter().filter(|c| c.kind == "hop").collect();
@@ -38,9 +52,14 @@ fn stance_count_and_timing_match_the_truth() {
         assert_eq!(acc.len(), hops.len(), "{f} Hz: accepted stances");
         let mut worst: f64 = 0.0;
         for (st, h) in acc.iter().zip(&hops) {
-            worst = worst.max((st.touchdown_s - h.touchdown_s).abs()).max((st.takeoff_s - h.takeoff_s).abs());
+            worst = worst
+                .max((st.touchdown_s - h.touchdown_s).abs())
+                .max((st.takeoff_s - h.takeoff_s).abs());
         }
-        eprintln!("{f} Hz: worst touchdown/takeoff error {:.2} ms", worst * 1e3);
+        eprintln!(
+            "{f} Hz: worst touchdown/takeoff error {:.2} ms",
+            worst * 1e3
+        );
         assert!(worst < 0.005, "{f} Hz: edge error {worst} s");
     }
 }
@@ -48,7 +67,10 @@ fn stance_count_and_timing_match_the_truth() {
 #[test]
 fn slip_trials_recover_the_spring() {
     for (f, tc) in [(2.2, 0.29), (3.6, 0.18), (1.2, 0.40)] {
-        let s = TrialSpec { hop_variability: 0.0, ..spec(f, tc, ProfileKind::Slip) };
+        let s = TrialSpec {
+            hop_variability: 0.0,
+            ..spec(f, tc, ProfileKind::Slip)
+        };
         let (a, truth) = run(&s, &format!("slip{f}"));
         let k_true = truth.stances[0].stiffness[0];
         let l0_true = truth.stances[0].rest_length[0];
@@ -68,16 +90,30 @@ fn slip_trials_recover_the_spring() {
         let l0 = quantile(&mut l0s, 0.5);
         let kl = quantile(&mut klin, 0.5);
         eprintln!("{f} Hz SLIP: K true {k_true:.3} pairwise {k:.3} linear {kl:.3}; L0 true {l0_true:.5} pairwise {l0:.5}; min R² {r2min:.5}");
-        assert!((k - k_true).abs() / k_true < 0.02, "{f} Hz: median pairwise K {k} vs {k_true}");
-        assert!((l0 - l0_true).abs() / l0_true < 0.005, "{f} Hz: median L0 {l0} vs {l0_true}");
-        assert!((kl - k_true).abs() / k_true < 0.01, "{f} Hz: linear K {kl} vs {k_true}");
+        assert!(
+            (k - k_true).abs() / k_true < 0.02,
+            "{f} Hz: median pairwise K {k} vs {k_true}"
+        );
+        assert!(
+            (l0 - l0_true).abs() / l0_true < 0.005,
+            "{f} Hz: median L0 {l0} vs {l0_true}"
+        );
+        assert!(
+            (kl - k_true).abs() / k_true < 0.01,
+            "{f} Hz: linear K {kl} vs {k_true}"
+        );
         assert!(r2min > 0.99, "{f} Hz: R² {r2min}");
     }
 }
 
 #[test]
 fn vls_trials_match_the_secant_truth_on_well_conditioned_pairs() {
-    for (profile, f, tc) in [(ProfileKind::Linear, 2.2, 0.29), (ProfileKind::Bell, 2.2, 0.29), (ProfileKind::Linear, 3.6, 0.18), (ProfileKind::Bell, 1.8, 0.34)] {
+    for (profile, f, tc) in [
+        (ProfileKind::Linear, 2.2, 0.29),
+        (ProfileKind::Bell, 2.2, 0.29),
+        (ProfileKind::Linear, 3.6, 0.18),
+        (ProfileKind::Bell, 1.8, 0.34),
+    ] {
         let (a, truth) = run(&spec(f, tc, profile), &format!("vls{f}{profile:?}"));
         let mut errs = Vec::new();
         let (mut well, mut total) = (0, 0);
@@ -94,25 +130,13 @@ fn vls_trials_match_the_secant_truth_on_well_conditioned_pairs() {
                 errs.push(((k - kt) / kt).abs());
             }
         }
-        if std::env::var("LEGSPRING_DEBUG").is_ok() {
-            let mut by_pair = vec![Vec::new(); 50];
-            for (st, ts) in a.accepted().zip(&truth.stances) {
-                let p = st.profile.as_ref().unwrap();
-                for pair in 0..50 {
-                    let kt = ts.secant_stiffness[2 * pair];
-                    by_pair[pair].push((((p.stiffness[2 * pair].unwrap() - kt) / kt).abs(), p.conditioning[pair]));
-                }
-            }
-            for (i, v) in by_pair.iter().enumerate() {
-                let e: f64 = v.iter().map(|x| x.0).sum::<f64>() / v.len() as f64;
-                let c: f64 = v.iter().map(|x| x.1).sum::<f64>() / v.len() as f64;
-                eprintln!("pair {i}: mean err {:.2} % cond {c:.2}", e * 100.0);
-            }
-        }
         let med = quantile(&mut errs, 0.5);
         let p90 = quantile(&mut errs, 0.9);
         eprintln!("{profile:?} {f} Hz: well-conditioned {:.0} % of pairs, |ΔK/K| median {:.2} %, p90 {:.2} %", 100.0 * well as f64 / total as f64, med * 100.0, p90 * 100.0);
-        assert!(med <= 0.02 && p90 <= 0.06, "{profile:?} {f} Hz: median {med}, p90 {p90}");
+        assert!(
+            med <= 0.02 && p90 <= 0.06,
+            "{profile:?} {f} Hz: median {med}, p90 {p90}"
+        );
     }
 }
 
@@ -133,23 +157,38 @@ fn centre_of_mass_energy_matches_the_truth() {
 
 #[test]
 fn double_peak_strategy_is_detected() {
-    let s = TrialSpec { strategy: Strategy::DoublePeak, ..spec(1.2, 0.40, ProfileKind::Linear) };
+    let s = TrialSpec {
+        strategy: Strategy::DoublePeak,
+        ..spec(1.2, 0.40, ProfileKind::Linear)
+    };
     let (a, _) = run(&s, "double");
-    let doubles = a.accepted().filter(|s| s.metrics.as_ref().unwrap().force_peaks == 2).count();
+    let doubles = a
+        .accepted()
+        .filter(|s| s.metrics.as_ref().unwrap().force_peaks == 2)
+        .count();
     let n = a.accepted().count();
     assert!(doubles * 10 >= n * 9, "{doubles} of {n} double-peaked");
     let (b, _) = run(&spec(1.2, 0.40, ProfileKind::Linear), "single");
-    assert!(b.accepted().all(|s| s.metrics.as_ref().unwrap().force_peaks == 1));
+    assert!(b
+        .accepted()
+        .all(|s| s.metrics.as_ref().unwrap().force_peaks == 1));
 }
 
 #[test]
 fn exact_data_gives_realism_free_answers() {
     // No noise at all: the pairwise K equals the secant truth closely everywhere but mid-stance.
-    let s = TrialSpec { realism: Realism::exact(), ..spec(2.2, 0.29, ProfileKind::Linear) };
+    let s = TrialSpec {
+        realism: Realism::exact(),
+        ..spec(2.2, 0.29, ProfileKind::Linear)
+    };
     let (a, truth) = run(&s, "exact");
     let st = a.accepted().nth(2).unwrap();
     let p = st.profile.as_ref().unwrap();
     let ts = &truth.stances[2];
     let kt = ts.secant_stiffness[20];
-    assert!(((p.stiffness[20].unwrap() - kt) / kt).abs() < 0.03, "{} vs {kt}", p.stiffness[20].unwrap());
+    assert!(
+        ((p.stiffness[20].unwrap() - kt) / kt).abs() < 0.03,
+        "{} vs {kt}",
+        p.stiffness[20].unwrap()
+    );
 }

@@ -6,7 +6,10 @@ use estimate::fit::{fit_exact, fit_pairs, FitSettings, FitStatus, Pair, QpSolver
 struct Lcg(u64);
 impl Lcg {
     fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (self.0 >> 11) as f64 / (1u64 << 53) as f64
     }
 }
@@ -19,12 +22,26 @@ fn pairs() -> Vec<Pair> {
         let dl = (r.uniform() - 0.5) * 0.02;
         let f1 = 4.0 * r.uniform();
         let f2 = f1 + (r.uniform() - 0.5) * 0.4;
-        out.push(Pair { leg_length: [l1, l1 + dl], force: [f1, f2] });
+        out.push(Pair {
+            leg_length: [l1, l1 + dl],
+            force: [f1, f2],
+        });
     }
     // Adversarial: tiny ΔL, negative and zero forces, equal forces, huge forces, both orders.
     for &dl in &[1e-9, -1e-9, 1e-6, -1e-7, 0.05] {
-        for &(f1, f2) in &[(0.0, 0.0), (-0.1, 0.2), (0.2, -0.1), (2.0, 2.0), (1e3, 1e3 + 1.0), (-1.0, -2.0), (1e-9, 2e-9)] {
-            out.push(Pair { leg_length: [0.95, 0.95 + dl], force: [f1, f2] });
+        for &(f1, f2) in &[
+            (0.0, 0.0),
+            (-0.1, 0.2),
+            (0.2, -0.1),
+            (2.0, 2.0),
+            (1e3, 1e3 + 1.0),
+            (-1.0, -2.0),
+            (1e-9, 2e-9),
+        ] {
+            out.push(Pair {
+                leg_length: [0.95, 0.95 + dl],
+                force: [f1, f2],
+            });
         }
     }
     out
@@ -39,7 +56,10 @@ fn fitted(p: &Pair, k: Option<f64>, l0: Option<f64>) -> [f64; 2] {
 fn clarabel_matches_the_exact_optimum() {
     let ps = pairs();
     for solver in [QpSolver::ClarabelBatched, QpSolver::ClarabelPerPair] {
-        let set = FitSettings { solver, ..FitSettings::default() };
+        let set = FitSettings {
+            solver,
+            ..FitSettings::default()
+        };
         let exact = fit_exact(&ps, &set);
         let mut got = Vec::new();
         for chunk in ps.chunks(50) {
@@ -54,18 +74,34 @@ fn clarabel_matches_the_exact_optimum() {
             }
             // At a degenerate vertex several constraints are active at once and the two solvers
             // may name different ones; the fitted forces must still agree.
-            assert_eq!(a.status.constrained(), b.status.constrained(), "{solver:?} pair {i} {p:?}");
+            assert_eq!(
+                a.status.constrained(),
+                b.status.constrained(),
+                "{solver:?} pair {i} {p:?}"
+            );
             if a.status != b.status {
                 status_ties += 1;
             }
-            let (fa, fb) = (fitted(p, a.stiffness, a.rest_length), fitted(p, b.stiffness, b.rest_length));
+            let (fa, fb) = (
+                fitted(p, a.stiffness, a.rest_length),
+                fitted(p, b.stiffness, b.rest_length),
+            );
             let scale = p.force[0].abs().max(p.force[1].abs()).max(1.0);
             for j in 0..2 {
-                assert!((fa[j] - fb[j]).abs() <= 1e-8 * scale, "{solver:?} pair {i} {p:?}: {fa:?} vs {fb:?}");
+                assert!(
+                    (fa[j] - fb[j]).abs() <= 1e-8 * scale,
+                    "{solver:?} pair {i} {p:?}: {fa:?} vs {fb:?}"
+                );
             }
         }
-        assert!(fallbacks <= ps.len() / 1000, "{solver:?}: {fallbacks} fallbacks");
-        assert!(status_ties <= 10, "{solver:?}: {status_ties} status differences");
+        assert!(
+            fallbacks <= ps.len() / 1000,
+            "{solver:?}: {fallbacks} fallbacks"
+        );
+        assert!(
+            status_ties <= 10,
+            "{solver:?}: {status_ties} status differences"
+        );
     }
 }
 
@@ -74,18 +110,29 @@ fn exact_solution_satisfies_kkt_on_random_pairs() {
     // Projection optimality: no feasible direction decreases the objective; check by sampling
     // nearby feasible points in (K, θ).
     let ps = pairs();
-    let set = FitSettings { solver: QpSolver::ActiveSet, ..FitSettings::default() };
+    let set = FitSettings {
+        solver: QpSolver::ActiveSet,
+        ..FitSettings::default()
+    };
     let fits = fit_exact(&ps[..500], &set);
-    let obj = |p: &Pair, k: f64, th: f64| (0..2).map(|j| (th - k * p.leg_length[j] - p.force[j]).powi(2)).sum::<f64>();
+    let obj = |p: &Pair, k: f64, th: f64| {
+        (0..2)
+            .map(|j| (th - k * p.leg_length[j] - p.force[j]).powi(2))
+            .sum::<f64>()
+    };
     let mut r = Lcg(7);
     for (p, f) in ps[..500].iter().zip(&fits) {
         let (k, l0) = (f.stiffness.unwrap(), f.rest_length.unwrap());
         let th = k * l0;
         let best = obj(p, k, th);
         for _ in 0..20 {
-            let (dk, dt) = ((r.uniform() - 0.5) * 1e-3 * k.abs().max(1.0), (r.uniform() - 0.5) * 1e-3);
+            let (dk, dt) = (
+                (r.uniform() - 0.5) * 1e-3 * k.abs().max(1.0),
+                (r.uniform() - 0.5) * 1e-3,
+            );
             let (k2, t2) = (k + dk, th + dt);
-            let feasible = k2 >= set.epsilon && (0..2).all(|j| t2 - k2 * p.leg_length[j] >= set.epsilon);
+            let feasible =
+                k2 >= set.epsilon && (0..2).all(|j| t2 - k2 * p.leg_length[j] >= set.epsilon);
             if feasible {
                 assert!(obj(p, k2, t2) >= best - 1e-12, "{p:?}");
             }

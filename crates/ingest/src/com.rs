@@ -8,15 +8,29 @@ use serde::{Deserialize, Serialize};
 
 /// The 17 anatomical landmarks, in the order [`dempster_com`] expects.
 pub const LANDMARKS: [&str; 17] = [
-    "head", "left_shoulder", "right_shoulder", "left_elbow", "right_elbow", "left_wrist",
-    "right_wrist", "left_knuckle", "right_knuckle", "left_trochanter", "right_trochanter",
-    "left_knee", "right_knee", "left_ankle", "right_ankle", "left_toe", "right_toe",
+    "head",
+    "left_shoulder",
+    "right_shoulder",
+    "left_elbow",
+    "right_elbow",
+    "left_wrist",
+    "right_wrist",
+    "left_knuckle",
+    "right_knuckle",
+    "left_trochanter",
+    "right_trochanter",
+    "left_knee",
+    "right_knee",
+    "left_ankle",
+    "right_ankle",
+    "left_toe",
+    "right_toe",
 ];
 
 /// Default marker names of the 17-marker set, in [`LANDMARKS`] order.
 pub const DEFAULT_MARKERS: [&str; 17] = [
-    "HEAD", "LSHO", "RSHO", "LELB", "RELB", "LWRI", "RWRI", "LKNU", "RKNU", "LTRO", "RTRO",
-    "LKNE", "RKNE", "LANK", "RANK", "LTOE", "RTOE",
+    "HEAD", "LSHO", "RSHO", "LELB", "RELB", "LWRI", "RWRI", "LKNU", "RKNU", "LTRO", "RTRO", "LKNE",
+    "RKNE", "LANK", "RANK", "LTOE", "RTOE",
 ];
 
 /// Which marker serves each landmark. TOML: `head = "HEAD"`, `left_shoulder = "LSHO"`, ….
@@ -74,10 +88,23 @@ impl MarkerMap {
     /// Marker names in [`LANDMARKS`] order.
     pub fn names(&self) -> [&str; 17] {
         [
-            &self.head, &self.left_shoulder, &self.right_shoulder, &self.left_elbow,
-            &self.right_elbow, &self.left_wrist, &self.right_wrist, &self.left_knuckle,
-            &self.right_knuckle, &self.left_trochanter, &self.right_trochanter, &self.left_knee,
-            &self.right_knee, &self.left_ankle, &self.right_ankle, &self.left_toe, &self.right_toe,
+            &self.head,
+            &self.left_shoulder,
+            &self.right_shoulder,
+            &self.left_elbow,
+            &self.right_elbow,
+            &self.left_wrist,
+            &self.right_wrist,
+            &self.left_knuckle,
+            &self.right_knuckle,
+            &self.left_trochanter,
+            &self.right_trochanter,
+            &self.left_knee,
+            &self.right_knee,
+            &self.left_ankle,
+            &self.right_ankle,
+            &self.left_toe,
+            &self.right_toe,
         ]
         .map(|s| s.as_str())
     }
@@ -111,20 +138,90 @@ use Point::{Mid, One};
 
 /// Dempster's table (METHOD §2) on the 17 landmarks. Mass fractions sum to 1.
 const SEGMENTS: [Segment; 14] = [
-    Segment { proximal: Mid(1, 2), distal: One(0), mass: 0.081, com_from_proximal: 1.0 },
-    Segment { proximal: Mid(9, 10), distal: Mid(1, 2), mass: 0.497, com_from_proximal: 0.5 },
-    Segment { proximal: One(1), distal: One(3), mass: 0.028, com_from_proximal: 0.436 },
-    Segment { proximal: One(2), distal: One(4), mass: 0.028, com_from_proximal: 0.436 },
-    Segment { proximal: One(3), distal: One(5), mass: 0.016, com_from_proximal: 0.430 },
-    Segment { proximal: One(4), distal: One(6), mass: 0.016, com_from_proximal: 0.430 },
-    Segment { proximal: One(5), distal: One(7), mass: 0.006, com_from_proximal: 0.506 },
-    Segment { proximal: One(6), distal: One(8), mass: 0.006, com_from_proximal: 0.506 },
-    Segment { proximal: One(9), distal: One(11), mass: 0.100, com_from_proximal: 0.433 },
-    Segment { proximal: One(10), distal: One(12), mass: 0.100, com_from_proximal: 0.433 },
-    Segment { proximal: One(11), distal: One(13), mass: 0.0465, com_from_proximal: 0.433 },
-    Segment { proximal: One(12), distal: One(14), mass: 0.0465, com_from_proximal: 0.433 },
-    Segment { proximal: One(13), distal: One(15), mass: 0.0145, com_from_proximal: 0.5 },
-    Segment { proximal: One(14), distal: One(16), mass: 0.0145, com_from_proximal: 0.5 },
+    Segment {
+        proximal: Mid(1, 2),
+        distal: One(0),
+        mass: 0.081,
+        com_from_proximal: 1.0,
+    },
+    Segment {
+        proximal: Mid(9, 10),
+        distal: Mid(1, 2),
+        mass: 0.497,
+        com_from_proximal: 0.5,
+    },
+    Segment {
+        proximal: One(1),
+        distal: One(3),
+        mass: 0.028,
+        com_from_proximal: 0.436,
+    },
+    Segment {
+        proximal: One(2),
+        distal: One(4),
+        mass: 0.028,
+        com_from_proximal: 0.436,
+    },
+    Segment {
+        proximal: One(3),
+        distal: One(5),
+        mass: 0.016,
+        com_from_proximal: 0.430,
+    },
+    Segment {
+        proximal: One(4),
+        distal: One(6),
+        mass: 0.016,
+        com_from_proximal: 0.430,
+    },
+    Segment {
+        proximal: One(5),
+        distal: One(7),
+        mass: 0.006,
+        com_from_proximal: 0.506,
+    },
+    Segment {
+        proximal: One(6),
+        distal: One(8),
+        mass: 0.006,
+        com_from_proximal: 0.506,
+    },
+    Segment {
+        proximal: One(9),
+        distal: One(11),
+        mass: 0.100,
+        com_from_proximal: 0.433,
+    },
+    Segment {
+        proximal: One(10),
+        distal: One(12),
+        mass: 0.100,
+        com_from_proximal: 0.433,
+    },
+    Segment {
+        proximal: One(11),
+        distal: One(13),
+        mass: 0.0465,
+        com_from_proximal: 0.433,
+    },
+    Segment {
+        proximal: One(12),
+        distal: One(14),
+        mass: 0.0465,
+        com_from_proximal: 0.433,
+    },
+    Segment {
+        proximal: One(13),
+        distal: One(15),
+        mass: 0.0145,
+        com_from_proximal: 0.5,
+    },
+    Segment {
+        proximal: One(14),
+        distal: One(16),
+        mass: 0.0145,
+        com_from_proximal: 0.5,
+    },
 ];
 
 /// Whole-body CoM: `Σ m_s (p_s + c_s (d_s − p_s))` over Dempster's segments.
@@ -133,7 +230,10 @@ pub fn dempster_com(p: &[Vec3; 17]) -> Vec3 {
     for s in &SEGMENTS {
         let a = s.proximal.at(p);
         let b = s.distal.at(p);
-        c = add(c, scale(add(a, scale(sub(b, a), s.com_from_proximal)), s.mass));
+        c = add(
+            c,
+            scale(add(a, scale(sub(b, a), s.com_from_proximal)), s.mass),
+        );
     }
     c
 }
@@ -196,7 +296,11 @@ pub fn com_trajectory(
         for (start, len) in gaps(&track) {
             let name = &data.names[idx];
             let at_edge = start == 0 || start + len == track.len();
-            let gap = FilledGap { marker: name.clone(), first_frame: start, frames: len };
+            let gap = FilledGap {
+                marker: name.clone(),
+                first_frame: start,
+                frames: len,
+            };
             if len <= max_frames && !at_edge {
                 let a = track[start - 1].unwrap_or_default();
                 let b = track[start + len].unwrap_or_default();
@@ -230,7 +334,11 @@ pub fn com_trajectory(
             Some(dempster_com(&p))
         })
         .collect();
-    Ok(ComTrajectory { com_m, filled, masked })
+    Ok(ComTrajectory {
+        com_m,
+        filled,
+        masked,
+    })
 }
 
 /// Runs of missing samples: (first index, length).
@@ -274,7 +382,10 @@ mod tests {
     #[test]
     fn com_by_hand_for_a_vertical_body() {
         // All landmarks on the z axis at simple heights; CoM z by hand from the table.
-        let z = [1.7, 1.45, 1.45, 1.15, 1.15, 0.9, 0.9, 0.8, 0.8, 0.9, 0.9, 0.5, 0.5, 0.08, 0.08, 0.0, 0.0];
+        let z = [
+            1.7, 1.45, 1.45, 1.15, 1.15, 0.9, 0.9, 0.8, 0.8, 0.9, 0.9, 0.5, 0.5, 0.08, 0.08, 0.0,
+            0.0,
+        ];
         let p: [Vec3; 17] = z.map(|z| [0.0, 0.0, z]);
         let hand = 0.081 * 1.7
             + 0.497 * (0.9 + 0.5 * 0.55)
@@ -291,11 +402,13 @@ mod tests {
         let frames = 100;
         let mut positions_m = Vec::new();
         for _ in 0..17 {
-            positions_m.push((0..frames).map(|f| Some([f as f64, 0.0, 1.0])).collect::<Vec<_>>());
+            positions_m.push(
+                (0..frames)
+                    .map(|f| Some([f as f64, 0.0, 1.0]))
+                    .collect::<Vec<_>>(),
+            );
         }
-        for f in 40..40 + len {
-            positions_m[3][f] = None;
-        }
+        positions_m[3][40..40 + len].fill(None);
         MarkerData {
             path: PathBuf::from("m.tsv"),
             rate_hz: 1000.0,
@@ -308,14 +421,23 @@ mod tests {
     fn short_gaps_are_filled_linearly() {
         let d = data_with_gap(5);
         let t = com_trajectory(&d, &MarkerMap::default(), 0.020, GapPolicy::Refuse).unwrap();
-        assert_eq!(t.filled, vec![FilledGap { marker: "LELB".into(), first_frame: 40, frames: 5 }]);
+        assert_eq!(
+            t.filled,
+            vec![FilledGap {
+                marker: "LELB".into(),
+                first_frame: 40,
+                frames: 5
+            }]
+        );
         assert!((t.com_m[42].unwrap()[0] - 42.0).abs() < 1e-12);
     }
 
     #[test]
     fn long_gaps_are_refused_or_masked() {
         let d = data_with_gap(30);
-        let e = com_trajectory(&d, &MarkerMap::default(), 0.020, GapPolicy::Refuse).err().unwrap();
+        let e = com_trajectory(&d, &MarkerMap::default(), 0.020, GapPolicy::Refuse)
+            .err()
+            .unwrap();
         let msg = e.to_string();
         assert!(msg.contains("LELB") && msg.contains("40..=69"), "{msg}");
         let t = com_trajectory(&d, &MarkerMap::default(), 0.020, GapPolicy::Mask).unwrap();
@@ -326,7 +448,9 @@ mod tests {
     fn missing_marker_is_named() {
         let mut d = data_with_gap(0);
         d.names[5] = "XXX".into();
-        let e = com_trajectory(&d, &MarkerMap::default(), 0.02, GapPolicy::Refuse).err().unwrap();
+        let e = com_trajectory(&d, &MarkerMap::default(), 0.02, GapPolicy::Refuse)
+            .err()
+            .unwrap();
         assert!(e.to_string().contains("LWRI"), "{e}");
     }
 

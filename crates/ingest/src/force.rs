@@ -52,7 +52,9 @@ pub fn parse_force(path: &Path, text: &str, moment_unit: MomentUnit) -> Result<F
     let desc_text = desc.values.join(" ").to_lowercase();
     let frame = if desc_text.contains("local") || desc_text.contains("force plate coord") {
         ForceFrame::Local
-    } else if desc_text.contains("world") || desc_text.contains("lab") || desc_text.contains("global")
+    } else if desc_text.contains("world")
+        || desc_text.contains("lab")
+        || desc_text.contains("global")
     {
         ForceFrame::Lab
     } else {
@@ -66,7 +68,8 @@ pub fn parse_force(path: &Path, text: &str, moment_unit: MomentUnit) -> Result<F
     let mut corners_m = [[0.0; 3]; 4];
     for (i, c) in CORNERS.iter().enumerate() {
         for (k, axis) in ["X", "Y", "Z"].iter().enumerate() {
-            corners_m[i][k] = header.number(path, &format!("FORCE_PLATE_CORNER_{c}_{axis}"))? / 1000.0;
+            corners_m[i][k] =
+                header.number(path, &format!("FORCE_PLATE_CORNER_{c}_{axis}"))? / 1000.0;
         }
     }
     let mut offset_m = [0.0; 3];
@@ -83,9 +86,13 @@ pub fn parse_force(path: &Path, text: &str, moment_unit: MomentUnit) -> Result<F
             .map(|l| l.values.join(" ").trim().to_string())
             .unwrap_or_default()
     };
-    let kind = format!("{} {}", text_of("FORCE_PLATE_TYPE"), text_of("FORCE_PLATE_MODEL"))
-        .trim()
-        .to_string();
+    let kind = format!(
+        "{} {}",
+        text_of("FORCE_PLATE_TYPE"),
+        text_of("FORCE_PLATE_MODEL")
+    )
+    .trim()
+    .to_string();
     let name = text_of("FORCE_PLATE_NAME");
 
     let mut rows = data_rows(text, &header).peekable();
@@ -257,9 +264,16 @@ mod tests {
     use super::*;
 
     fn header(desc: &str) -> String {
-        let mut s = String::from("NO_OF_SAMPLES\t3\nFREQUENCY\t1000\nTIME_STAMP\t2026-01-01\nFIRST_SAMPLE\t0\n");
+        let mut s = String::from(
+            "NO_OF_SAMPLES\t3\nFREQUENCY\t1000\nTIME_STAMP\t2026-01-01\nFIRST_SAMPLE\t0\n",
+        );
         s += &format!("DESCRIPTION\t{desc}\nDATA_INCLUDED\tForce\nFORCE_PLATE_TYPE\tKistler\nFORCE_PLATE_MODEL\t9287C\nFORCE_PLATE_NAME\tForce-plate 1\n");
-        let c = [("POSX_POSY", 600, 400), ("NEGX_POSY", 0, 400), ("NEGX_NEGY", 0, 0), ("POSX_NEGY", 600, 0)];
+        let c = [
+            ("POSX_POSY", 600, 400),
+            ("NEGX_POSY", 0, 400),
+            ("NEGX_NEGY", 0, 0),
+            ("POSX_NEGY", 600, 0),
+        ];
         for (n, x, y) in c {
             s += &format!("FORCE_PLATE_CORNER_{n}_X\t{x}\nFORCE_PLATE_CORNER_{n}_Y\t{y}\nFORCE_PLATE_CORNER_{n}_Z\t0\n");
         }
@@ -269,7 +283,12 @@ mod tests {
 
     fn row(i: usize, unit_scale: f64) -> String {
         let g = PlateGeometry::with_offset(
-            [[0.6, 0.4, 0.0], [0.0, 0.4, 0.0], [0.0, 0.0, 0.0], [0.6, 0.0, 0.0]],
+            [
+                [0.6, 0.4, 0.0],
+                [0.0, 0.4, 0.0],
+                [0.0, 0.0, 0.0],
+                [0.6, 0.0, 0.0],
+            ],
             [0.0, 0.0, 0.04],
         );
         let p = [0.05, -0.03, 0.0];
@@ -296,7 +315,10 @@ mod tests {
         }
         let p = parse_force(Path::new("t_f_1.tsv"), &t, MomentUnit::NewtonMetre).unwrap();
         assert_eq!(p.samples(), 3);
-        let cop = p.geometry.cop_plate(p.force_n[0], p.moment_nm[0], 10.0).unwrap();
+        let cop = p
+            .geometry
+            .cop_plate(p.force_n[0], p.moment_nm[0], 10.0)
+            .unwrap();
         assert!((cop[0] - 0.05).abs() < 1e-9 && (cop[1] + 0.03).abs() < 1e-9);
     }
 
@@ -307,7 +329,8 @@ mod tests {
             t += &row(i, 1000.0);
         }
         // Only 3 samples: too few to judge, so it passes; make 30.
-        let mut t30 = header("Force data in local (force plate) coordinates").replace("NO_OF_SAMPLES\t3", "NO_OF_SAMPLES\t30");
+        let mut t30 = header("Force data in local (force plate) coordinates")
+            .replace("NO_OF_SAMPLES\t3", "NO_OF_SAMPLES\t30");
         for i in 1..=30 {
             t30 += &row(i, 1000.0);
         }
@@ -320,7 +343,10 @@ mod tests {
     fn missing_corner_key_and_bad_description_are_errors() {
         let t = header("local").replace("FORCE_PLATE_CORNER_NEGX_NEGY_Y\t0\n", "") + &row(1, 1.0);
         let e = parse_force(Path::new("t_f_1.tsv"), &t, MomentUnit::NewtonMetre).unwrap_err();
-        assert!(e.to_string().contains("FORCE_PLATE_CORNER_NEGX_NEGY_Y"), "{e}");
+        assert!(
+            e.to_string().contains("FORCE_PLATE_CORNER_NEGX_NEGY_Y"),
+            "{e}"
+        );
         let t = header("something else") + &row(1, 1.0);
         let e = parse_force(Path::new("t_f_1.tsv"), &t, MomentUnit::NewtonMetre).unwrap_err();
         assert!(e.to_string().contains("DESCRIPTION"), "{e}");
@@ -328,7 +354,8 @@ mod tests {
 
     #[test]
     fn nine_column_form_is_accepted() {
-        let mut t = header("Force data in world (lab) coordinates").replace("NO_OF_SAMPLES\t3", "NO_OF_SAMPLES\t1");
+        let mut t = header("Force data in world (lab) coordinates")
+            .replace("NO_OF_SAMPLES\t3", "NO_OF_SAMPLES\t1");
         t += "10\t5\t700\t0\t0\t0\t0\t0\t0\n";
         let p = parse_force(Path::new("t_f_1.tsv"), &t, MomentUnit::NewtonMetre).unwrap();
         assert_eq!(p.force_n[0], [10.0, 5.0, 700.0]);

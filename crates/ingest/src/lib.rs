@@ -5,6 +5,8 @@
 //! quiet standing → body weight, mass → Dempster CoM (markers resampled linearly to the force
 //! rate) → CoP → leg vector CoP→CoM, leg length L, F∥ = F·e, F⊥ (METHOD §1–3).
 #![deny(missing_docs)]
+// `!(x > 0.0)` is deliberate: it also rejects NaN settings and forces.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod c3d;
 pub mod com;
@@ -43,17 +45,28 @@ impl TrialFiles {
         let name = path.file_name().and_then(|s| s.to_str()).unwrap_or("");
         let lower = name.to_lowercase();
         if !path.exists() {
-            return Err(IngestError::io(path, std::io::Error::new(std::io::ErrorKind::NotFound, "no such file")));
+            return Err(IngestError::io(
+                path,
+                std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
+            ));
         }
         if lower.ends_with(".c3d") {
             return Ok(TrialFiles::C3d(path.to_path_buf()));
         }
         let stem = lower.trim_end_matches(".gz").trim_end_matches(".tsv");
         if is_force_name(stem) {
-            return Ok(TrialFiles::Qtm { markers: None, force: vec![path.to_path_buf()] });
+            return Ok(TrialFiles::Qtm {
+                markers: None,
+                force: vec![path.to_path_buf()],
+            });
         }
         if !(lower.ends_with(".tsv") || lower.ends_with(".tsv.gz")) {
-            return Err(IngestError::format(path, Location::File, "a .tsv, .tsv.gz or .c3d file", format!("`{name}`")));
+            return Err(IngestError::format(
+                path,
+                Location::File,
+                "a .tsv, .tsv.gz or .c3d file",
+                format!("`{name}`"),
+            ));
         }
         let base = &name[..stem.len()];
         let dir = path.parent().unwrap_or(Path::new("."));
@@ -74,34 +87,65 @@ impl TrialFiles {
                 "none",
             ));
         }
-        Ok(TrialFiles::Qtm { markers: Some(path.to_path_buf()), force })
+        Ok(TrialFiles::Qtm {
+            markers: Some(path.to_path_buf()),
+            force,
+        })
     }
 }
 
 fn is_force_name(stem: &str) -> bool {
-    stem.rsplit_once("_f_").is_some_and(|(_, k)| !k.is_empty() && k.chars().all(|c| c.is_ascii_digit()))
+    stem.rsplit_once("_f_")
+        .is_some_and(|(_, k)| !k.is_empty() && k.chars().all(|c| c.is_ascii_digit()))
 }
 
 /// Reads and calibrates a trial.
-pub fn load_trial(files: &TrialFiles, settings: &IngestSettings, metadata_mass_kg: Option<f64>) -> Result<Trial> {
+pub fn load_trial(
+    files: &TrialFiles,
+    settings: &IngestSettings,
+    metadata_mass_kg: Option<f64>,
+) -> Result<Trial> {
     match files {
         TrialFiles::Qtm { markers, force } => {
             let Some(first) = force.first() else {
                 let m = markers.clone().unwrap_or_default();
-                let stem = m.file_name().and_then(|n| n.to_str()).unwrap_or("").trim_end_matches(".gz").trim_end_matches(".tsv").to_string();
-                return Err(IngestError::format(m, Location::File, format!("a force export `{stem}_f_1.tsv` beside the marker file"), "none"));
+                let stem = m
+                    .file_name()
+                    .and_then(|n| n.to_str())
+                    .unwrap_or("")
+                    .trim_end_matches(".gz")
+                    .trim_end_matches(".tsv")
+                    .to_string();
+                return Err(IngestError::format(
+                    m,
+                    Location::File,
+                    format!("a force export `{stem}_f_1.tsv` beside the marker file"),
+                    "none",
+                ));
             };
             let plates = force
                 .iter()
                 .map(|p| force::read_force(p, settings.moment_unit))
                 .collect::<Result<Vec<_>>>()?;
             let m = markers.as_deref().map(markers::read_markers).transpose()?;
-            trial::calibrate(plates, first.clone(), m.as_ref(), settings, metadata_mass_kg)
+            trial::calibrate(
+                plates,
+                first.clone(),
+                m.as_ref(),
+                settings,
+                metadata_mass_kg,
+            )
         }
         TrialFiles::C3d(path) => {
             let c = c3d::read_c3d(path)?;
             let markers = c.markers;
-            trial::calibrate(c.plates, path.clone(), markers.as_ref(), settings, metadata_mass_kg)
+            trial::calibrate(
+                c.plates,
+                path.clone(),
+                markers.as_ref(),
+                settings,
+                metadata_mass_kg,
+            )
         }
     }
 }

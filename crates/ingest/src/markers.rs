@@ -238,7 +238,9 @@ mod tests {
         assert_eq!(m.frames(), 3);
         assert_eq!(m.positions_m[1][1], Some([0.004, 0.005, 0.006]));
         // Without column row but with Frame/Time
-        let text2 = format!("{HEAD}1\t0\t1\t2\t3\t4\t5\t6\n2\t0\t1\t2\t3\t4\t5\t6\n3\t0\t1\t2\t3\t4\t5\t6\n");
+        let text2 = format!(
+            "{HEAD}1\t0\t1\t2\t3\t4\t5\t6\n2\t0\t1\t2\t3\t4\t5\t6\n3\t0\t1\t2\t3\t4\t5\t6\n"
+        );
         let m2 = parse_markers(Path::new("t.tsv"), &text2).unwrap();
         assert_eq!(m2.positions_m[0][2], Some([0.001, 0.002, 0.003]));
     }
@@ -246,22 +248,34 @@ mod tests {
     #[test]
     fn truncated_file_is_an_error() {
         let text = format!("{HEAD}1\t2\t3\t4\t5\t6\n1\t2\t3\t4\t5\t6\n");
-        let e = parse_markers(Path::new("t.tsv"), &text).unwrap_err().to_string();
+        let e = parse_markers(Path::new("t.tsv"), &text)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("3 data rows") && e.contains("2 rows"), "{e}");
     }
 
     #[test]
     fn wrong_field_count_names_the_line() {
         let text = format!("{HEAD}1\t2\t3\t4\t5\t6\n1\t2\t3\t4\t5\n1\t2\t3\t4\t5\t6\n");
-        let e = parse_markers(Path::new("t.tsv"), &text).unwrap_err().to_string();
-        assert!(e.contains("line 13") && e.contains("6 tab-separated fields"), "{e}");
+        let e = parse_markers(Path::new("t.tsv"), &text)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("line 13") && e.contains("6 tab-separated fields"),
+            "{e}"
+        );
     }
 
     #[test]
     fn non_numeric_and_nan_fields_name_line_and_column() {
         let text = format!("{HEAD}1\t2\t3\t4\t5\t6\n1\t2\tx\t4\t5\t6\n1\t2\t3\t4\t5\t6\n");
-        let e = parse_markers(Path::new("t.tsv"), &text).unwrap_err().to_string();
-        assert!(e.contains("line 13") && e.contains("column 3") && e.contains("`x`"), "{e}");
+        let e = parse_markers(Path::new("t.tsv"), &text)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("line 13") && e.contains("column 3") && e.contains("`x`"),
+            "{e}"
+        );
         let text = format!("{HEAD}1\t2\t3\t4\t5\t6\n1\t2\tNaN\t4\t5\t6\n1\t2\t3\t4\t5\t6\n");
         assert!(parse_markers(Path::new("t.tsv"), &text).is_err());
     }
@@ -269,14 +283,18 @@ mod tests {
     #[test]
     fn missing_header_key_is_named() {
         let text = HEAD.replace("FREQUENCY\t100\n", "") + "1\t2\t3\t4\t5\t6\n";
-        let e = parse_markers(Path::new("t.tsv"), &text).unwrap_err().to_string();
+        let e = parse_markers(Path::new("t.tsv"), &text)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("FREQUENCY"), "{e}");
     }
 
     #[test]
     fn a_force_export_is_recognised() {
         let text = "NO_OF_SAMPLES\t2\nFREQUENCY\t1000\n1\t0\t0\t0\t0\t0\t0\t0\t0\t0\t0\n";
-        let e = parse_markers(Path::new("t.tsv"), text).unwrap_err().to_string();
+        let e = parse_markers(Path::new("t.tsv"), text)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("force export"), "{e}");
     }
 }

@@ -122,7 +122,11 @@ impl PlateGeometry {
             return None;
         }
         let [a, b, c] = self.origin_m;
-        Some([a - (m[1] + c * f[0]) / f[2], b + (m[0] - c * f[1]) / f[2], 0.0])
+        Some([
+            a - (m[1] + c * f[0]) / f[2],
+            b + (m[0] - c * f[1]) / f[2],
+            0.0,
+        ])
     }
 
     /// Converts a plate-frame point to the lab (m).
@@ -177,7 +181,12 @@ mod tests {
 
     fn level_plate() -> PlateGeometry {
         PlateGeometry::with_offset(
-            [[0.6, 0.4, 0.0], [0.0, 0.4, 0.0], [0.0, 0.0, 0.0], [0.6, 0.0, 0.0]],
+            [
+                [0.6, 0.4, 0.0],
+                [0.0, 0.4, 0.0],
+                [0.0, 0.0, 0.0],
+                [0.6, 0.0, 0.0],
+            ],
             [0.01, -0.02, 0.05],
         )
     }
@@ -186,7 +195,10 @@ mod tests {
     fn axes_and_origin_follow_the_corners() {
         let g = level_plate();
         let [ex, ey, ez] = g.axes();
-        assert_eq!((ex, ey, ez), ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]));
+        assert_eq!(
+            (ex, ey, ez),
+            ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0])
+        );
         assert_eq!(g.centre_m(), [0.3, 0.2, 0.0]);
         assert_eq!(g.origin_m, [0.01, -0.02, -0.05]);
     }
@@ -207,7 +219,12 @@ mod tests {
     fn z_down_plate_puts_the_sensor_below_the_surface_in_the_lab() {
         // Corners listed so that z = x × y points down.
         let g = PlateGeometry::with_offset(
-            [[0.6, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.4, 0.0], [0.6, 0.4, 0.0]],
+            [
+                [0.6, 0.0, 0.0],
+                [0.0, 0.0, 0.0],
+                [0.0, 0.4, 0.0],
+                [0.6, 0.4, 0.0],
+            ],
             [0.0, 0.0, -0.04],
         );
         assert!(!g.z_up());

@@ -236,8 +236,14 @@ mod tests {
         let p = Path::new("f.tsv");
         assert_eq!(parse_field(p, 1, 1, " 2.5 ").unwrap(), Some(2.5));
         assert_eq!(parse_field(p, 1, 1, "").unwrap(), None);
-        assert!(parse_field(p, 7, 3, "NaN").unwrap_err().to_string().contains("line 7"));
-        assert!(parse_field(p, 7, 3, "abc").unwrap_err().to_string().contains("column 3"));
+        assert!(parse_field(p, 7, 3, "NaN")
+            .unwrap_err()
+            .to_string()
+            .contains("line 7"));
+        assert!(parse_field(p, 7, 3, "abc")
+            .unwrap_err()
+            .to_string()
+            .contains("column 3"));
         assert!(parse_field(p, 7, 3, "inf").is_err());
     }
 }

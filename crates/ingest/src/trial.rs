@@ -71,7 +71,10 @@ impl IngestSettings {
     /// Checks ranges; the error names the setting.
     pub fn validate(&self) -> Result<()> {
         let bad = |name: &str, reason: &str| {
-            Err(IngestError::Setting { name: name.into(), reason: reason.into() })
+            Err(IngestError::Setting {
+                name: name.into(),
+                reason: reason.into(),
+            })
         };
         if !(self.max_gap_s >= 0.0) {
             return bad("max_gap_s", "must be ≥ 0 s");
@@ -231,7 +234,15 @@ pub fn calibrate(
     // Zeroing on flight phases (METHOD §1).
     let start_bw = initial_load(&force_lab, rate_hz);
     let flights = flight_runs(&force_lab, rate_hz, settings.flight_fraction_bw * start_bw);
-    let offset = zero(&mut force_lab, &mut force_plate, &mut moment_plate, &flights, settings, plate, mean_fz < 0.0);
+    let offset = zero(
+        &mut force_lab,
+        &mut force_plate,
+        &mut moment_plate,
+        &flights,
+        settings,
+        plate,
+        mean_fz < 0.0,
+    );
     // Quiet standing and body weight.
     let quiet = quiet_window(&force_lab, rate_hz, settings.quiet_min_s).ok_or_else(|| {
         IngestError::Calibration {
@@ -242,7 +253,10 @@ pub fn calibrate(
             ),
         }
     })?;
-    let (qa, qb) = ((quiet.start_s * rate_hz) as usize, (quiet.end_s * rate_hz) as usize);
+    let (qa, qb) = (
+        (quiet.start_s * rate_hz) as usize,
+        (quiet.end_s * rate_hz) as usize,
+    );
     let body_weight_n = force_lab[qa..qb].iter().map(|f| f[2]).sum::<f64>() / (qb - qa) as f64;
     let body_mass_kg = body_weight_n / settings.gravity_m_s2;
     if let Some(m) = metadata_mass_kg {
@@ -260,7 +274,15 @@ pub fn calibrate(
         })
         .collect();
     let kinematics = match markers {
-        Some(m) => Some(kinematics(m, &force_lab, &cop_m, rate_hz, quiet, settings, &force_path)?),
+        Some(m) => Some(kinematics(
+            m,
+            &force_lab,
+            &cop_m,
+            rate_hz,
+            quiet,
+            settings,
+            &force_path,
+        )?),
         None => None,
     };
     let plates_info = plates
@@ -377,7 +399,11 @@ fn zero(
             force_lab[i] = scale(g.to_lab(force_plate[i]), sign);
         }
     }
-    PlateOffset { residual_n, flight_samples, subtracted: subtract }
+    PlateOffset {
+        residual_n,
+        flight_samples,
+        subtracted: subtract,
+    }
 }
 
 /// Linear interpolation of flight means at sample `t` (held beyond the first and last).
@@ -421,7 +447,10 @@ pub fn quiet_window(force: &[Vec3], rate_hz: f64, min_s: f64) -> Option<QuietWin
             }
             let end = end.saturating_sub((0.1 * rate_hz) as usize + ma);
             if end > s && (end - s) as f64 / rate_hz >= min_s {
-                return Some(QuietWindow { start_s: s as f64 / rate_hz, end_s: end as f64 / rate_hz });
+                return Some(QuietWindow {
+                    start_s: s as f64 / rate_hz,
+                    end_s: end as f64 / rate_hz,
+                });
             }
             s = end.max(s + step);
         } else {
@@ -459,7 +488,12 @@ fn kinematics(
             tolerance_s,
         });
     }
-    let traj = com_trajectory(markers, &settings.marker_map, settings.max_gap_s, settings.gap_policy)?;
+    let traj = com_trajectory(
+        markers,
+        &settings.marker_map,
+        settings.max_gap_s,
+        settings.gap_policy,
+    )?;
     let com_m = resample(&traj.com_m, markers.rate_hz, rate_hz, force.len());
     let cop_filled = fill_cop(cop);
     let n = force.len();
@@ -484,7 +518,10 @@ fn kinematics(
             }
         }
     }
-    let (qa, qb) = ((quiet.start_s * rate_hz) as usize, (quiet.end_s * rate_hz) as usize);
+    let (qa, qb) = (
+        (quiet.start_s * rate_hz) as usize,
+        (quiet.end_s * rate_hz) as usize,
+    );
     let quiet_l: Vec<f64> = leg_length_m[qa..qb].iter().flatten().copied().collect();
     if quiet_l.len() < (qb - qa) / 2 {
         return Err(IngestError::Calibration {
@@ -563,7 +600,9 @@ mod tests {
     #[test]
     fn quiet_window_finds_the_standing_part() {
         let rate = 1000.0;
-        let mut f: Vec<Vec3> = (0..3000).map(|i| [0.0, 0.0, 700.0 + ((i * 7919) % 13) as f64 * 0.2]).collect();
+        let mut f: Vec<Vec3> = (0..3000)
+            .map(|i| [0.0, 0.0, 700.0 + ((i * 7919) % 13) as f64 * 0.2])
+            .collect();
         for (i, x) in f.iter_mut().enumerate().skip(2000) {
             x[2] = 700.0 + 400.0 * ((i - 2000) as f64 * 0.01).sin();
         }
@@ -573,7 +612,13 @@ mod tests {
 
     #[test]
     fn cop_fill_interpolates_across_flight() {
-        let c = vec![Some([0.0, 0.0, 0.0]), None, None, Some([3.0, 0.0, 0.0]), None];
+        let c = vec![
+            Some([0.0, 0.0, 0.0]),
+            None,
+            None,
+            Some([3.0, 0.0, 0.0]),
+            None,
+        ];
         let f = fill_cop(&c);
         assert_eq!(f[1], Some([1.0, 0.0, 0.0]));
         assert_eq!(f[4], Some([3.0, 0.0, 0.0]));

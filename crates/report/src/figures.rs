@@ -60,7 +60,13 @@ fn range(curves: &[Curve], bands: bool, pick_x: bool) -> (f64, f64) {
     let mut hi = f64::NEG_INFINITY;
     for c in curves {
         for &(x, y, s) in &c.points {
-            let (a, b) = if pick_x { (x, x) } else if bands { (y - s, y + s) } else { (y, y) };
+            let (a, b) = if pick_x {
+                (x, x)
+            } else if bands {
+                (y - s, y + s)
+            } else {
+                (y, y)
+            };
             if a.is_finite() && b.is_finite() {
                 lo = lo.min(a);
                 hi = hi.max(b);
@@ -78,7 +84,11 @@ fn range(curves: &[Curve], bands: bool, pick_x: bool) -> (f64, f64) {
 /// the 2nd–98th percentile range is used instead and the spikes run off the chart.
 fn robust_range(curves: &[Curve], bands: bool) -> (f64, f64) {
     let full = range(curves, bands, false);
-    let mut ys: Vec<f64> = curves.iter().flat_map(|c| c.points.iter().map(|p| p.1)).filter(|y| y.is_finite()).collect();
+    let mut ys: Vec<f64> = curves
+        .iter()
+        .flat_map(|c| c.points.iter().map(|p| p.1))
+        .filter(|y| y.is_finite())
+        .collect();
     if ys.len() < 20 {
         return full;
     }
@@ -92,7 +102,10 @@ fn robust_range(curves: &[Curve], bands: bool) -> (f64, f64) {
     }
 }
 
-fn draw<DB: DrawingBackend>(root: DrawingArea<DB, plotters::coord::Shift>, f: &FigureSpec) -> Result<(), String>
+fn draw<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    f: &FigureSpec,
+) -> Result<(), String>
 where
     DB::ErrorType: 'static,
 {
@@ -117,17 +130,36 @@ where
         .map_err(|e| e.to_string())?;
     for (i, c) in f.curves.iter().enumerate() {
         let colour = COLOURS[i % COLOURS.len()];
-        let pts: Vec<(f64, f64, f64)> = c.points.iter().copied().filter(|p| p.0.is_finite() && p.1.is_finite()).collect();
+        let pts: Vec<(f64, f64, f64)> = c
+            .points
+            .iter()
+            .copied()
+            .filter(|p| p.0.is_finite() && p.1.is_finite())
+            .collect();
         if f.bands {
-            let mut poly: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1 + if p.2.is_finite() { p.2 } else { 0.0 })).collect();
-            poly.extend(pts.iter().rev().map(|p| (p.0, p.1 - if p.2.is_finite() { p.2 } else { 0.0 })));
-            chart.draw_series(std::iter::once(Polygon::new(poly, colour.mix(0.15)))).map_err(|e| e.to_string())?;
+            let mut poly: Vec<(f64, f64)> = pts
+                .iter()
+                .map(|p| (p.0, p.1 + if p.2.is_finite() { p.2 } else { 0.0 }))
+                .collect();
+            poly.extend(
+                pts.iter()
+                    .rev()
+                    .map(|p| (p.0, p.1 - if p.2.is_finite() { p.2 } else { 0.0 })),
+            );
+            chart
+                .draw_series(std::iter::once(Polygon::new(poly, colour.mix(0.15))))
+                .map_err(|e| e.to_string())?;
         }
         chart
-            .draw_series(LineSeries::new(pts.iter().map(|p| (p.0, p.1)), colour.stroke_width(2)))
+            .draw_series(LineSeries::new(
+                pts.iter().map(|p| (p.0, p.1)),
+                colour.stroke_width(2),
+            ))
             .map_err(|e| e.to_string())?
             .label(c.label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3)));
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3))
+            });
     }
     chart
         .configure_series_labels()
@@ -144,7 +176,10 @@ where
 pub fn write_figure(dir: &Path, f: &FigureSpec, formats: Figures) -> Result<PathBuf, WriteError> {
     register_font();
     let svg = dir.join(format!("{}.svg", f.stem));
-    let fig_err = |path: &Path, message: String| WriteError::Figure { path: path.to_path_buf(), message };
+    let fig_err = |path: &Path, message: String| WriteError::Figure {
+        path: path.to_path_buf(),
+        message,
+    };
     let mut text = String::new();
     {
         let root = SVGBackend::with_string(&mut text, (900, 600)).into_drawing_area();
@@ -158,7 +193,10 @@ pub fn write_figure(dir: &Path, f: &FigureSpec, formats: Figures) -> Result<Path
             let root = BitMapBackend::new(&tmp, (900, 600)).into_drawing_area();
             draw(root, f).map_err(|m| fig_err(&png, m))?;
         }
-        std::fs::rename(&tmp, &png).map_err(|source| WriteError::Io { path: png.clone(), source })?;
+        std::fs::rename(&tmp, &png).map_err(|source| WriteError::Io {
+            path: png.clone(),
+            source,
+        })?;
     }
     Ok(svg)
 }
@@ -179,35 +217,97 @@ pub fn condition_figures(curves: &ConditionCurves) -> Vec<FigureSpec> {
             .iter()
             .map(|(label, pts)| Curve {
                 label: label.clone(),
-                points: pts.iter().filter_map(|(p, m)| m.get(q).map(|(mu, sd)| (*p, *mu, *sd))).collect(),
+                points: pts
+                    .iter()
+                    .filter_map(|(p, m)| m.get(q).map(|(mu, sd)| (*p, *mu, *sd)))
+                    .collect(),
             })
             .collect(),
     };
-    let xy = |stem: &str, title: &str, qx: &'static str, qy: &'static str, xl: &str, yl: &str| FigureSpec {
-        stem: stem.into(),
-        title: title.into(),
-        x_label: xl.into(),
-        y_label: yl.into(),
-        bands: false,
-        curves: curves
-            .iter()
-            .map(|(label, pts)| Curve {
-                label: label.clone(),
-                points: pts.iter().filter_map(|(_, m)| Some((m.get(qx)?.0, m.get(qy)?.0, 0.0))).collect(),
-            })
-            .collect(),
+    let xy = |stem: &str, title: &str, qx: &'static str, qy: &'static str, xl: &str, yl: &str| {
+        FigureSpec {
+            stem: stem.into(),
+            title: title.into(),
+            x_label: xl.into(),
+            y_label: yl.into(),
+            bands: false,
+            curves: curves
+                .iter()
+                .map(|(label, pts)| Curve {
+                    label: label.clone(),
+                    points: pts
+                        .iter()
+                        .filter_map(|(_, m)| Some((m.get(qx)?.0, m.get(qy)?.0, 0.0)))
+                        .collect(),
+                })
+                .collect(),
+        }
     };
     vec![
-        over_stance("fig4_2a_leg_length", "Leg length over stance (Fig. 4.2a)", "leg_length_linit", "leg length L (l_init)"),
-        over_stance("fig4_2b_force", "Leg force over stance (Fig. 4.2b)", "force_bw", "leg force F∥ (BW)"),
-        xy("fig4_3_force_length", "Force-length function (Fig. 4.3)", "leg_length_linit", "force_bw", "leg length L (l_init)", "leg force F∥ (BW)"),
-        over_stance("fig4_4a_stiffness", "Leg stiffness over stance (Fig. 4.4a)", "stiffness_dimless", "stiffness K (m g / l_init)"),
-        over_stance("fig4_4b_rest_length", "Rest length over stance (Fig. 4.4b)", "rest_length_linit", "rest length L0 (l_init)"),
-        over_stance("fig4_5_compression", "Leg compression over stance (Fig. 4.5)", "compression_linit", "compression ΔL = L0 − L (l_init)"),
-        over_stance("fig4_6a_e_com", "CoM energy over stance (Fig. 4.6a)", "e_com_mgl", "E_CoM (m g l_init)"),
-        over_stance("fig4_6b_e_spr", "Spring energy over stance (Fig. 4.6b)", "e_spr_mgl", "E_spr (m g l_init)"),
-        over_stance("fig4_7_e_tot", "Total energy over stance (Fig. 4.7)", "e_tot_mgl", "E_tot (m g l_init)"),
-        xy("fig4_8_corrected_force_length", "Corrected force-length function (Fig. 4.8)", "compression_linit", "force_bw", "compression ΔL (l_init)", "leg force F∥ (BW)"),
+        over_stance(
+            "fig4_2a_leg_length",
+            "Leg length over stance (Fig. 4.2a)",
+            "leg_length_linit",
+            "leg length L (l_init)",
+        ),
+        over_stance(
+            "fig4_2b_force",
+            "Leg force over stance (Fig. 4.2b)",
+            "force_bw",
+            "leg force F∥ (BW)",
+        ),
+        xy(
+            "fig4_3_force_length",
+            "Force-length function (Fig. 4.3)",
+            "leg_length_linit",
+            "force_bw",
+            "leg length L (l_init)",
+            "leg force F∥ (BW)",
+        ),
+        over_stance(
+            "fig4_4a_stiffness",
+            "Leg stiffness over stance (Fig. 4.4a)",
+            "stiffness_dimless",
+            "stiffness K (m g / l_init)",
+        ),
+        over_stance(
+            "fig4_4b_rest_length",
+            "Rest length over stance (Fig. 4.4b)",
+            "rest_length_linit",
+            "rest length L0 (l_init)",
+        ),
+        over_stance(
+            "fig4_5_compression",
+            "Leg compression over stance (Fig. 4.5)",
+            "compression_linit",
+            "compression ΔL = L0 − L (l_init)",
+        ),
+        over_stance(
+            "fig4_6a_e_com",
+            "CoM energy over stance (Fig. 4.6a)",
+            "e_com_mgl",
+            "E_CoM (m g l_init)",
+        ),
+        over_stance(
+            "fig4_6b_e_spr",
+            "Spring energy over stance (Fig. 4.6b)",
+            "e_spr_mgl",
+            "E_spr (m g l_init)",
+        ),
+        over_stance(
+            "fig4_7_e_tot",
+            "Total energy over stance (Fig. 4.7)",
+            "e_tot_mgl",
+            "E_tot (m g l_init)",
+        ),
+        xy(
+            "fig4_8_corrected_force_length",
+            "Corrected force-length function (Fig. 4.8)",
+            "compression_linit",
+            "force_bw",
+            "compression ΔL (l_init)",
+            "leg force F∥ (BW)",
+        ),
     ]
 }
 
@@ -217,15 +317,28 @@ pub fn subject_figures(records: &[TrialRecord]) -> Vec<FigureSpec> {
     for r in records {
         for s in r.analysis.accepted() {
             if let Some(p) = &s.profile {
-                by.entry(&r.subject).or_default().entry(&r.condition).or_default().push(p);
+                by.entry(&r.subject)
+                    .or_default()
+                    .entry(&r.condition)
+                    .or_default()
+                    .push(p);
             }
         }
     }
     let mut out = Vec::new();
     for (subject, conds) in by {
         for (what, pick, y) in [
-            ("force", (|p: &estimate::StanceProfile, j: usize| p.force[j]) as fn(&estimate::StanceProfile, usize) -> f64, "leg force F∥ (BW)"),
-            ("leg_length", |p, j| p.leg_length[j], "leg length L (l_init)"),
+            (
+                "force",
+                (|p: &estimate::StanceProfile, j: usize| p.force[j])
+                    as fn(&estimate::StanceProfile, usize) -> f64,
+                "leg force F∥ (BW)",
+            ),
+            (
+                "leg_length",
+                |p, j| p.leg_length[j],
+                "leg length L (l_init)",
+            ),
         ] {
             let curves = conds
                 .iter()
@@ -235,7 +348,9 @@ pub fn subject_figures(records: &[TrialRecord]) -> Vec<FigureSpec> {
                         .map(|j| {
                             let v: Vec<f64> = ps.iter().map(|p| pick(p, j)).collect();
                             let m = v.iter().sum::<f64>() / v.len() as f64;
-                            let sd = (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len().max(2) - 1) as f64).sqrt();
+                            let sd = (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>()
+                                / (v.len().max(2) - 1) as f64)
+                                .sqrt();
                             (pct(j), m, sd)
                         })
                         .collect(),

@@ -39,11 +39,19 @@ pub fn two_means(points: &[Vec<f64>]) -> Vec<usize> {
     let mut centres = [points[ia].clone(), points[ib].clone()];
     let mut labels = vec![0; n];
     for _ in 0..100 {
-        let new: Vec<usize> = points.iter().map(|p| usize::from(dist2(p, &centres[1]) < dist2(p, &centres[0]))).collect();
+        let new: Vec<usize> = points
+            .iter()
+            .map(|p| usize::from(dist2(p, &centres[1]) < dist2(p, &centres[0])))
+            .collect();
         let changed = new != labels;
         labels = new;
         for (k, centre) in centres.iter_mut().enumerate() {
-            let members: Vec<&Vec<f64>> = points.iter().zip(&labels).filter(|(_, &l)| l == k).map(|(p, _)| p).collect();
+            let members: Vec<&Vec<f64>> = points
+                .iter()
+                .zip(&labels)
+                .filter(|(_, &l)| l == k)
+                .map(|(p, _)| p)
+                .collect();
             if members.is_empty() {
                 continue;
             }
@@ -88,8 +96,20 @@ pub fn silhouette(points: &[Vec<f64>], labels: &[usize]) -> f64 {
 }
 
 /// Decides the split of one condition from its subjects' feature vectors (sorted by subject).
-pub fn decide(condition: &str, subjects: &[String], features: &[Vec<f64>], threshold: f64) -> GroupingOutcome {
-    let mut out = GroupingOutcome { condition: condition.into(), silhouette: None, threshold, split: false, group_i: vec![], group_ii: vec![] };
+pub fn decide(
+    condition: &str,
+    subjects: &[String],
+    features: &[Vec<f64>],
+    threshold: f64,
+) -> GroupingOutcome {
+    let mut out = GroupingOutcome {
+        condition: condition.into(),
+        silhouette: None,
+        threshold,
+        split: false,
+        group_i: vec![],
+        group_ii: vec![],
+    };
     if subjects.len() < 3 {
         return out;
     }
@@ -99,7 +119,12 @@ pub fn decide(condition: &str, subjects: &[String], features: &[Vec<f64>], thres
     if s >= threshold && labels.contains(&1) {
         out.split = true;
         for (subj, l) in subjects.iter().zip(&labels) {
-            if *l == 0 { &mut out.group_i } else { &mut out.group_ii }.push(subj.clone());
+            if *l == 0 {
+                &mut out.group_i
+            } else {
+                &mut out.group_ii
+            }
+            .push(subj.clone());
         }
     }
     out
@@ -111,7 +136,12 @@ mod tests {
 
     #[test]
     fn clear_clusters_split_and_noise_does_not() {
-        let pts = vec![vec![0.0, 0.0], vec![0.1, 0.0], vec![5.0, 5.0], vec![5.1, 4.9]];
+        let pts = vec![
+            vec![0.0, 0.0],
+            vec![0.1, 0.0],
+            vec![5.0, 5.0],
+            vec![5.1, 4.9],
+        ];
         let names: Vec<String> = ["A", "B", "C", "D"].iter().map(|s| s.to_string()).collect();
         let g = decide("1.2", &names, &pts, 0.5);
         assert!(g.split && g.silhouette.unwrap() > 0.9);

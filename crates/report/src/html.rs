@@ -4,7 +4,10 @@ use crate::grouping::GroupingOutcome;
 use polars::prelude::*;
 
 fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 /// Renders a DataFrame as an HTML table (numbers to 4 significant digits).
@@ -36,7 +39,15 @@ pub fn table_html(df: &DataFrame, max_rows: usize) -> String {
 }
 
 /// The page: figures (SVG, relative links), grouping, failures and tables.
-pub fn index_html(title: &str, figures: &[String], subject_figures: &[String], grouping: &[GroupingOutcome], subjects: &DataFrame, failures: &[(String, String)], notes: &[String]) -> String {
+pub fn index_html(
+    title: &str,
+    figures: &[String],
+    subject_figures: &[String],
+    grouping: &[GroupingOutcome],
+    subjects: &DataFrame,
+    failures: &[(String, String)],
+    notes: &[String],
+) -> String {
     let mut h = format!(
         "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{t}</title><style>body{{font-family:sans-serif;margin:2em;max-width:1400px}}img{{width:440px;border:1px solid #ddd;margin:4px}}table{{border-collapse:collapse;font-size:12px}}td,th{{border:1px solid #ccc;padding:2px 5px;text-align:right}}th{{background:#f0f0f0}}.fail{{color:#a00}}</style></head><body><h1>{t}</h1>",
         t = esc(title)
@@ -53,23 +64,38 @@ pub fn index_html(title: &str, figures: &[String], subject_figures: &[String], g
     }
     h += "<h2>Per-condition means (thesis Fig. 4.2–4.8)</h2><div>";
     for f in figures {
-        h += &format!("<a href=\"{f}\"><img src=\"{f}\" alt=\"{f}\"></a>", f = esc(f));
+        h += &format!(
+            "<a href=\"{f}\"><img src=\"{f}\" alt=\"{f}\"></a>",
+            f = esc(f)
+        );
     }
     h += "</div><h2>Grouping</h2><ul>";
     for g in grouping {
         h += &format!(
             "<li>{}: silhouette {} (threshold {:.2}) → {}</li>",
             esc(&g.condition),
-            g.silhouette.map_or("n/a (fewer than 3 subjects)".into(), |s| format!("{s:.3}")),
+            g.silhouette
+                .map_or("n/a (fewer than 3 subjects)".into(), |s| format!("{s:.3}")),
             g.threshold,
-            if g.split { format!("split: I = {}; II = {}", g.group_i.join(", "), g.group_ii.join(", ")) } else { "not split".into() }
+            if g.split {
+                format!(
+                    "split: I = {}; II = {}",
+                    g.group_i.join(", "),
+                    g.group_ii.join(", ")
+                )
+            } else {
+                "not split".into()
+            }
         );
     }
     h += "</ul><h2>Subjects × conditions</h2>";
     h += &table_html(subjects, 500);
     h += "<h2>Subject overviews</h2><div>";
     for f in subject_figures {
-        h += &format!("<a href=\"{f}\"><img src=\"{f}\" alt=\"{f}\"></a>", f = esc(f));
+        h += &format!(
+            "<a href=\"{f}\"><img src=\"{f}\" alt=\"{f}\"></a>",
+            f = esc(f)
+        );
     }
     h += "</div><p>Tables: profiles, stances, conditions, subjects (.csv and .parquet); run.json records settings, inputs and timings.</p></body></html>\n";
     h

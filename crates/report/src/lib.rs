@@ -43,12 +43,25 @@ pub enum ReportError {
 ///
 /// `records` are sorted here (subject, condition, trial), so the order of the input does not
 /// matter; `failures` are (trial, reason) pairs shown on the page.
-pub fn write_report(records: &mut [TrialRecord], settings: &ReportSettings, out: &Path, failures: &[(String, String)], notes: &[String]) -> Result<ReportSummary, ReportError> {
-    records.sort_by(|a, b| (&a.subject, &a.condition, &a.trial).cmp(&(&b.subject, &b.condition, &b.trial)));
+pub fn write_report(
+    records: &mut [TrialRecord],
+    settings: &ReportSettings,
+    out: &Path,
+    failures: &[(String, String)],
+    notes: &[String],
+) -> Result<ReportSummary, ReportError> {
+    records.sort_by(|a, b| {
+        (&a.subject, &a.condition, &a.trial).cmp(&(&b.subject, &b.condition, &b.trial))
+    });
     let t0 = std::time::Instant::now();
     let mut t = tables::build(records, settings)?;
     let names = ["profiles", "stances", "conditions", "subjects"];
-    for (name, df) in names.iter().zip([&mut t.profiles, &mut t.stances, &mut t.conditions, &mut t.subjects]) {
+    for (name, df) in names.iter().zip([
+        &mut t.profiles,
+        &mut t.stances,
+        &mut t.conditions,
+        &mut t.subjects,
+    ]) {
         write::write_table(out, name, df)?;
     }
     let tables_s = t0.elapsed().as_secs_f64();
@@ -57,7 +70,10 @@ pub fn write_report(records: &mut [TrialRecord], settings: &ReportSettings, out:
     let mut subj_figs = Vec::new();
     if settings.figures != Figures::None {
         let fig_dir = out.join("figures");
-        std::fs::create_dir_all(&fig_dir).map_err(|source| write::WriteError::Io { path: fig_dir.clone(), source })?;
+        std::fs::create_dir_all(&fig_dir).map_err(|source| write::WriteError::Io {
+            path: fig_dir.clone(),
+            source,
+        })?;
         let curves = condition_curves(&t.conditions)?;
         for spec in figures::condition_figures(&curves) {
             figures::write_figure(&fig_dir, &spec, settings.figures)?;
@@ -68,40 +84,70 @@ pub fn write_report(records: &mut [TrialRecord], settings: &ReportSettings, out:
             subj_figs.push(format!("figures/{}.svg", spec.stem));
         }
     }
-    let page = html::index_html("legspring report", &figs, &subj_figs, &t.grouping, &t.subjects, failures, notes);
+    let page = html::index_html(
+        "legspring report",
+        &figs,
+        &subj_figs,
+        &t.grouping,
+        &t.subjects,
+        failures,
+        notes,
+    );
     write::write_bytes(&out.join("index.html"), page.as_bytes())?;
-    Ok(ReportSummary { grouping: t.grouping, tables: names.iter().map(|s| s.to_string()).collect(), figures: figs, tables_s, figures_s: t1.elapsed().as_secs_f64() })
+    Ok(ReportSummary {
+        grouping: t.grouping,
+        tables: names.iter().map(|s| s.to_string()).collect(),
+        figures: figs,
+        tables_s,
+        figures_s: t1.elapsed().as_secs_f64(),
+    })
 }
 
 /// Reads the per-condition curves back out of the conditions table.
-fn condition_curves(df: &polars::prelude::DataFrame) -> polars::prelude::PolarsResult<figures::ConditionCurves> {
+fn condition_curves(
+    df: &polars::prelude::DataFrame,
+) -> polars::prelude::PolarsResult<figures::ConditionCurves> {
     use std::collections::BTreeMap;
     let cond = df.column("condition")?.str()?.clone();
     let grp = df.column("group")?.str()?.clone();
     let pct = df.column("pct_stance")?.f64()?.clone();
     let mut cols = Vec::new();
     for (q, _) in tables::QUANTITIES {
-        cols.push((q, df.column(&format!("{q}_mean"))?.f64()?.clone(), df.column(&format!("{q}_sd"))?.f64()?.clone()));
+        cols.push((
+            q,
+            df.column(&format!("{q}_mean"))?.f64()?.clone(),
+            df.column(&format!("{q}_sd"))?.f64()?.clone(),
+        ));
     }
     let mut out: BTreeMap<(u64, String, String), Vec<_>> = BTreeMap::new();
     for i in 0..df.height() {
         let c = cond.get(i).unwrap_or("");
         let g = grp.get(i).unwrap_or("");
-        let label = if g.is_empty() { condition_label(c) } else { format!("{} {g}", condition_label(c)) };
+        let label = if g.is_empty() {
+            condition_label(c)
+        } else {
+            format!("{} {g}", condition_label(c))
+        };
         let mut m = BTreeMap::new();
         for (q, mean, sd) in &cols {
             if let Some(mu) = mean.get(i) {
                 m.insert(*q, (mu, sd.get(i).unwrap_or(f64::NAN)));
             }
         }
-        out.entry((condition_order(c).to_bits(), g.to_string(), label)).or_default().push((pct.get(i).unwrap_or(0.0), m));
+        out.entry((condition_order(c).to_bits(), g.to_string(), label))
+            .or_default()
+            .push((pct.get(i).unwrap_or(0.0), m));
     }
-    Ok(out.into_iter().map(|((_, _, label), v)| (label, v)).collect())
+    Ok(out
+        .into_iter()
+        .map(|((_, _, label), v)| (label, v))
+        .collect())
 }
 
 /// Sort key of a condition: its frequency; `preferred` sits at 2.2 Hz (the thesis's f_p).
 pub fn condition_order(c: &str) -> f64 {
-    c.parse::<f64>().unwrap_or(if c == "preferred" { 2.2 } else { f64::MAX })
+    c.parse::<f64>()
+        .unwrap_or(if c == "preferred" { 2.2 } else { f64::MAX })
 }
 
 /// A legend label for a condition: `1.2 Hz`, `preferred`.

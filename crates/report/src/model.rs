@@ -55,7 +55,11 @@ pub struct GroupingSettings {
 
 impl Default for GroupingSettings {
     fn default() -> Self {
-        GroupingSettings { mode: GroupingMode::Named, conditions: vec!["1.2".into()], min_silhouette: 0.5 }
+        GroupingSettings {
+            mode: GroupingMode::Named,
+            conditions: vec!["1.2".into()],
+            min_silhouette: 0.5,
+        }
     }
 }
 

@@ -64,17 +64,31 @@ fn mean_sd(v: &[f64]) -> (Option<f64>, Option<f64>) {
     }
     let n = v.len() as f64;
     let m = v.iter().sum::<f64>() / n;
-    let sd = if v.len() > 1 { Some((v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0)).sqrt()) } else { None };
+    let sd = if v.len() > 1 {
+        Some((v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0)).sqrt())
+    } else {
+        None
+    };
     (Some(m), sd)
 }
 
 /// Accepted stances with their record.
-fn accepted(records: &[TrialRecord]) -> impl Iterator<Item = (&TrialRecord, &StanceAnalysis, &StanceProfile)> {
-    records.iter().flat_map(|r| r.analysis.stances.iter().filter_map(move |s| s.profile.as_ref().map(|p| (r, s, p))))
+fn accepted(
+    records: &[TrialRecord],
+) -> impl Iterator<Item = (&TrialRecord, &StanceAnalysis, &StanceProfile)> {
+    records.iter().flat_map(|r| {
+        r.analysis
+            .stances
+            .iter()
+            .filter_map(move |s| s.profile.as_ref().map(|p| (r, s, p)))
+    })
 }
 
 /// Decides the groups of every condition that grouping applies to.
-fn grouping(records: &[TrialRecord], settings: &ReportSettings) -> (Vec<GroupingOutcome>, BTreeMap<(String, String), String>) {
+fn grouping(
+    records: &[TrialRecord],
+    settings: &ReportSettings,
+) -> (Vec<GroupingOutcome>, BTreeMap<(String, String), String>) {
     let mut conditions: Vec<String> = records.iter().map(|r| r.condition.clone()).collect();
     conditions.sort();
     conditions.dedup();
@@ -82,7 +96,11 @@ fn grouping(records: &[TrialRecord], settings: &ReportSettings) -> (Vec<Grouping
     let tried: Vec<String> = match g.mode {
         GroupingMode::Off => vec![],
         GroupingMode::Auto => conditions.clone(),
-        GroupingMode::Named => conditions.iter().filter(|c| g.conditions.iter().any(|n| n == *c)).cloned().collect(),
+        GroupingMode::Named => conditions
+            .iter()
+            .filter(|c| g.conditions.iter().any(|n| n == *c))
+            .cloned()
+            .collect(),
     };
     let mut outcomes = Vec::new();
     let mut labels = BTreeMap::new();
@@ -90,7 +108,9 @@ fn grouping(records: &[TrialRecord], settings: &ReportSettings) -> (Vec<Grouping
         // Feature: each subject's mean force profile and 10 × (leg length − its touchdown value).
         let mut per_subject: BTreeMap<String, (Vec<f64>, usize)> = BTreeMap::new();
         for (r, _, p) in accepted(records).filter(|(r, _, _)| r.condition == cond) {
-            let e = per_subject.entry(r.subject.clone()).or_insert((vec![0.0; 200], 0));
+            let e = per_subject
+                .entry(r.subject.clone())
+                .or_insert((vec![0.0; 200], 0));
             for j in 0..100 {
                 e.0[j] += p.force[j];
                 e.0[100 + j] += 10.0 * (p.leg_length[j] - p.leg_length[0]);
@@ -98,7 +118,10 @@ fn grouping(records: &[TrialRecord], settings: &ReportSettings) -> (Vec<Grouping
             e.1 += 1;
         }
         let subjects: Vec<String> = per_subject.keys().cloned().collect();
-        let features: Vec<Vec<f64>> = per_subject.values().map(|(v, n)| v.iter().map(|x| x / *n as f64).collect()).collect();
+        let features: Vec<Vec<f64>> = per_subject
+            .values()
+            .map(|(v, n)| v.iter().map(|x| x / *n as f64).collect())
+            .collect();
         let out = decide(&cond, &subjects, &features, g.min_silhouette);
         if out.split {
             for s in &out.group_i {
@@ -116,7 +139,12 @@ fn grouping(records: &[TrialRecord], settings: &ReportSettings) -> (Vec<Grouping
 /// Builds every table. `records` must be sorted (subject, condition, trial).
 pub fn build(records: &[TrialRecord], settings: &ReportSettings) -> PolarsResult<Tables> {
     let (grouping, groups) = grouping(records, settings);
-    let group_of = |cond: &str, subj: &str| groups.get(&(cond.to_string(), subj.to_string())).cloned().unwrap_or_default();
+    let group_of = |cond: &str, subj: &str| {
+        groups
+            .get(&(cond.to_string(), subj.to_string()))
+            .cloned()
+            .unwrap_or_default()
+    };
     Ok(Tables {
         profiles: profiles(records, &group_of)?,
         stances: stances(records, &group_of)?,
@@ -127,7 +155,10 @@ pub fn build(records: &[TrialRecord], settings: &ReportSettings) -> PolarsResult
     })
 }
 
-fn profiles(records: &[TrialRecord], group_of: &dyn Fn(&str, &str) -> String) -> PolarsResult<DataFrame> {
+fn profiles(
+    records: &[TrialRecord],
+    group_of: &dyn Fn(&str, &str) -> String,
+) -> PolarsResult<DataFrame> {
     let (mut subj, mut cond, mut grp, mut trial) = (vec![], vec![], vec![], vec![]);
     let mut stance = vec![];
     let mut pcts = vec![];
@@ -151,7 +182,14 @@ fn profiles(records: &[TrialRecord], group_of: &dyn Fn(&str, &str) -> String) ->
         }
     }
     let h = subj.len();
-    let mut cols = vec![col_s("subject", subj), col_s("condition", cond), col_s("group", grp), col_s("trial", trial), col_u("stance", stance), col_f("pct_stance", pcts)];
+    let mut cols = vec![
+        col_s("subject", subj),
+        col_s("condition", cond),
+        col_s("group", grp),
+        col_s("trial", trial),
+        col_u("stance", stance),
+        col_f("pct_stance", pcts),
+    ];
     for (k, (name, _)) in QUANTITIES.iter().enumerate() {
         cols.push(col_f(name, std::mem::take(&mut q[k])));
     }
@@ -160,6 +198,12 @@ fn profiles(records: &[TrialRecord], group_of: &dyn Fn(&str, &str) -> String) ->
     cols.push(Column::new("fit_well_conditioned".into(), well));
     DataFrame::new(h, cols)
 }
+
+/// Stance profiles per subject, with their trial label.
+type BySubject<'a> = BTreeMap<String, Vec<(&'a str, &'a StanceProfile)>>;
+
+/// Mean and SD columns of one metric.
+type MeanSdColumns = (Vec<Option<f64>>, Vec<Option<f64>>);
 
 /// Per-stance metric columns: (name, accessor).
 type Metric = (&'static str, fn(&StanceAnalysis) -> Option<f64>);
@@ -170,26 +214,56 @@ pub const METRICS: [Metric; 20] = [
     ("flight_time_s", |s| s.flight_time_s),
     ("hop_period_s", |s| s.hop_period_s),
     ("jump_height_m", |s| s.jump_height_m),
-    ("peak_force_bw", |s| s.metrics.as_ref().map(|m| m.peak_force_bw)),
+    ("peak_force_bw", |s| {
+        s.metrics.as_ref().map(|m| m.peak_force_bw)
+    }),
     ("peak_time_s", |s| s.metrics.as_ref().map(|m| m.peak_time_s)),
     ("asymmetry", |s| s.metrics.as_ref().map(|m| m.asymmetry)),
-    ("force_peaks", |s| s.metrics.as_ref().map(|m| m.force_peaks as f64)),
-    ("com_displacement_m", |s| s.metrics.as_ref().map(|m| m.com_displacement_m)),
-    ("vertical_stiffness_n_per_m", |s| s.metrics.as_ref().map(|m| m.vertical_stiffness_n_per_m)),
-    ("linear_stiffness_dimless", |s| s.metrics.as_ref().map(|m| m.linear_stiffness)),
-    ("linear_stiffness_kn_per_m", |s| s.metrics.as_ref().map(|m| m.linear_stiffness_kn_per_m)),
-    ("linear_rest_length_linit", |s| s.metrics.as_ref().map(|m| m.linear_rest_length)),
+    ("force_peaks", |s| {
+        s.metrics.as_ref().map(|m| m.force_peaks as f64)
+    }),
+    ("com_displacement_m", |s| {
+        s.metrics.as_ref().map(|m| m.com_displacement_m)
+    }),
+    ("vertical_stiffness_n_per_m", |s| {
+        s.metrics.as_ref().map(|m| m.vertical_stiffness_n_per_m)
+    }),
+    ("linear_stiffness_dimless", |s| {
+        s.metrics.as_ref().map(|m| m.linear_stiffness)
+    }),
+    ("linear_stiffness_kn_per_m", |s| {
+        s.metrics.as_ref().map(|m| m.linear_stiffness_kn_per_m)
+    }),
+    ("linear_rest_length_linit", |s| {
+        s.metrics.as_ref().map(|m| m.linear_rest_length)
+    }),
     ("linear_r2", |s| s.metrics.as_ref().map(|m| m.linear_r2)),
-    ("constrained_pair_fraction", |s| s.metrics.as_ref().map(|m| m.constrained_pair_fraction)),
-    ("well_conditioned_pair_fraction", |s| s.metrics.as_ref().map(|m| m.well_conditioned_fraction)),
-    ("leg_length_touchdown_linit", |s| s.metrics.as_ref().map(|m| m.leg_length_touchdown)),
-    ("leg_length_takeoff_linit", |s| s.metrics.as_ref().map(|m| m.leg_length_takeoff)),
-    ("mean_perpendicular_force_bw", |s| s.metrics.as_ref().map(|m| m.mean_perpendicular_force_bw)),
-    ("duty_factor", |s| s.hop_period_s.map(|p| s.contact_time_s / p)),
+    ("constrained_pair_fraction", |s| {
+        s.metrics.as_ref().map(|m| m.constrained_pair_fraction)
+    }),
+    ("well_conditioned_pair_fraction", |s| {
+        s.metrics.as_ref().map(|m| m.well_conditioned_fraction)
+    }),
+    ("leg_length_touchdown_linit", |s| {
+        s.metrics.as_ref().map(|m| m.leg_length_touchdown)
+    }),
+    ("leg_length_takeoff_linit", |s| {
+        s.metrics.as_ref().map(|m| m.leg_length_takeoff)
+    }),
+    ("mean_perpendicular_force_bw", |s| {
+        s.metrics.as_ref().map(|m| m.mean_perpendicular_force_bw)
+    }),
+    ("duty_factor", |s| {
+        s.hop_period_s.map(|p| s.contact_time_s / p)
+    }),
 ];
 
-fn stances(records: &[TrialRecord], group_of: &dyn Fn(&str, &str) -> String) -> PolarsResult<DataFrame> {
-    let (mut subj, mut cond, mut grp, mut trial, mut idx) = (vec![], vec![], vec![], vec![], vec![]);
+fn stances(
+    records: &[TrialRecord],
+    group_of: &dyn Fn(&str, &str) -> String,
+) -> PolarsResult<DataFrame> {
+    let (mut subj, mut cond, mut grp, mut trial, mut idx) =
+        (vec![], vec![], vec![], vec![], vec![]);
     let (mut td, mut to, mut reason) = (vec![], vec![], vec![]);
     let mut m: Vec<Vec<Option<f64>>> = vec![vec![]; METRICS.len()];
     for r in records {
@@ -208,7 +282,15 @@ fn stances(records: &[TrialRecord], group_of: &dyn Fn(&str, &str) -> String) -> 
         }
     }
     let h = subj.len();
-    let mut cols = vec![col_s("subject", subj), col_s("condition", cond), col_s("group", grp), col_s("trial", trial), col_u("stance", idx), col_f("touchdown_s", td), col_f("takeoff_s", to)];
+    let mut cols = vec![
+        col_s("subject", subj),
+        col_s("condition", cond),
+        col_s("group", grp),
+        col_s("trial", trial),
+        col_u("stance", idx),
+        col_f("touchdown_s", td),
+        col_f("takeoff_s", to),
+    ];
     for (k, (name, _)) in METRICS.iter().enumerate() {
         cols.push(col_f(name, std::mem::take(&mut m[k])));
     }
@@ -216,9 +298,13 @@ fn stances(records: &[TrialRecord], group_of: &dyn Fn(&str, &str) -> String) -> 
     DataFrame::new(h, cols)
 }
 
-fn conditions(records: &[TrialRecord], settings: &ReportSettings, group_of: &dyn Fn(&str, &str) -> String) -> PolarsResult<DataFrame> {
+fn conditions(
+    records: &[TrialRecord],
+    settings: &ReportSettings,
+    group_of: &dyn Fn(&str, &str) -> String,
+) -> PolarsResult<DataFrame> {
     // key (condition, group) → subject → list of stance profiles (with trial label)
-    let mut by: BTreeMap<(String, String), BTreeMap<String, Vec<(&str, &StanceProfile)>>> = BTreeMap::new();
+    let mut by: BTreeMap<(String, String), BySubject> = BTreeMap::new();
     for (r, _, p) in accepted(records) {
         by.entry((r.condition.clone(), group_of(&r.condition, &r.subject)))
             .or_default()
@@ -233,7 +319,15 @@ fn conditions(records: &[TrialRecord], settings: &ReportSettings, group_of: &dyn
     let mut constrained = vec![];
     for ((c, g), subjects) in &by {
         let n_subjects = subjects.len() as u32;
-        let n_trials = subjects.values().map(|v| { let mut t: Vec<&str> = v.iter().map(|x| x.0).collect(); t.sort(); t.dedup(); t.len() }).sum::<usize>() as u32;
+        let n_trials = subjects
+            .values()
+            .map(|v| {
+                let mut t: Vec<&str> = v.iter().map(|x| x.0).collect();
+                t.sort();
+                t.dedup();
+                t.len()
+            })
+            .sum::<usize>() as u32;
         let n_stances = subjects.values().map(|v| v.len()).sum::<usize>() as u32;
         for j in 0..100 {
             cond.push(c.clone());
@@ -251,35 +345,58 @@ fn conditions(records: &[TrialRecord], settings: &ReportSettings, group_of: &dyn
                             mean_sd(&xs).0
                         })
                         .collect(),
-                    Weighting::PooledStances => subjects.values().flat_map(|v| v.iter().filter_map(|(_, p)| f(p, j))).collect(),
+                    Weighting::PooledStances => subjects
+                        .values()
+                        .flat_map(|v| v.iter().filter_map(|(_, p)| f(p, j)))
+                        .collect(),
                 };
                 let (m, s) = mean_sd(&values);
                 means[k].push(m);
                 sds[k].push(s);
             }
-            let all: Vec<bool> = subjects.values().flat_map(|v| v.iter().map(|(_, p)| p.pairs[j / 2].status.constrained())).collect();
-            constrained.push(Some(all.iter().filter(|b| **b).count() as f64 / all.len().max(1) as f64));
+            let all: Vec<bool> = subjects
+                .values()
+                .flat_map(|v| v.iter().map(|(_, p)| p.pairs[j / 2].status.constrained()))
+                .collect();
+            constrained.push(Some(
+                all.iter().filter(|b| **b).count() as f64 / all.len().max(1) as f64,
+            ));
         }
     }
     let h = cond.len();
-    let mut cols = vec![col_s("condition", cond), col_s("group", grp), col_f("pct_stance", pcts), col_u("n_subjects", nsub), col_u("n_trials", ntr), col_u("n_stances", nst)];
+    let mut cols = vec![
+        col_s("condition", cond),
+        col_s("group", grp),
+        col_f("pct_stance", pcts),
+        col_u("n_subjects", nsub),
+        col_u("n_trials", ntr),
+        col_u("n_stances", nst),
+    ];
     for (k, (name, _)) in QUANTITIES.iter().enumerate() {
-        cols.push(col_f(&format!("{name}_mean"), std::mem::take(&mut means[k])));
+        cols.push(col_f(
+            &format!("{name}_mean"),
+            std::mem::take(&mut means[k]),
+        ));
         cols.push(col_f(&format!("{name}_sd"), std::mem::take(&mut sds[k])));
     }
     cols.push(col_f("constrained_pair_fraction", constrained));
     DataFrame::new(h, cols)
 }
 
-fn subjects(records: &[TrialRecord], group_of: &dyn Fn(&str, &str) -> String) -> PolarsResult<DataFrame> {
+fn subjects(
+    records: &[TrialRecord],
+    group_of: &dyn Fn(&str, &str) -> String,
+) -> PolarsResult<DataFrame> {
     let mut by: BTreeMap<(String, String), Vec<&TrialRecord>> = BTreeMap::new();
     for r in records {
-        by.entry((r.subject.clone(), r.condition.clone())).or_default().push(r);
+        by.entry((r.subject.clone(), r.condition.clone()))
+            .or_default()
+            .push(r);
     }
     let (mut subj, mut cond, mut grp) = (vec![], vec![], vec![]);
     let (mut trials, mut used, mut rejected) = (vec![], vec![], vec![]);
     let (mut mass, mut linit, mut freq, mut double) = (vec![], vec![], vec![], vec![]);
-    let mut stats: Vec<(Vec<Option<f64>>, Vec<Option<f64>>)> = vec![(vec![], vec![]); METRICS.len()];
+    let mut stats: Vec<MeanSdColumns> = vec![(vec![], vec![]); METRICS.len()];
     for ((s, c), rs) in &by {
         subj.push(s.clone());
         cond.push(c.clone());
@@ -287,12 +404,32 @@ fn subjects(records: &[TrialRecord], group_of: &dyn Fn(&str, &str) -> String) ->
         trials.push(rs.len() as u32);
         let acc: Vec<&StanceAnalysis> = rs.iter().flat_map(|r| r.analysis.accepted()).collect();
         used.push(acc.len() as u32);
-        rejected.push(rs.iter().map(|r| r.analysis.stances.len() - r.analysis.accepted().count()).sum::<usize>() as u32);
-        mass.push(mean_sd(&rs.iter().map(|r| r.analysis.body_mass_kg).collect::<Vec<_>>()).0);
+        rejected.push(
+            rs.iter()
+                .map(|r| r.analysis.stances.len() - r.analysis.accepted().count())
+                .sum::<usize>() as u32,
+        );
+        mass.push(
+            mean_sd(
+                &rs.iter()
+                    .map(|r| r.analysis.body_mass_kg)
+                    .collect::<Vec<_>>(),
+            )
+            .0,
+        );
         linit.push(mean_sd(&rs.iter().map(|r| r.analysis.l_init_m).collect::<Vec<_>>()).0);
         let periods: Vec<f64> = acc.iter().filter_map(|s| s.hop_period_s).collect();
         freq.push(mean_sd(&periods).0.map(|p| 1.0 / p));
-        double.push(if acc.is_empty() { None } else { Some(acc.iter().filter(|s| s.metrics.as_ref().is_some_and(|m| m.force_peaks >= 2)).count() as f64 / acc.len() as f64) });
+        double.push(if acc.is_empty() {
+            None
+        } else {
+            Some(
+                acc.iter()
+                    .filter(|s| s.metrics.as_ref().is_some_and(|m| m.force_peaks >= 2))
+                    .count() as f64
+                    / acc.len() as f64,
+            )
+        });
         for (k, (_, f)) in METRICS.iter().enumerate() {
             let (m, sd) = mean_sd(&acc.iter().filter_map(|s| f(s)).collect::<Vec<_>>());
             stats[k].0.push(m);

@@ -42,30 +42,59 @@ fn tmp_path(path: &Path) -> PathBuf {
 /// Writes bytes atomically.
 pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     let tmp = tmp_path(path);
-    std::fs::write(&tmp, bytes).map_err(|source| WriteError::Io { path: tmp.clone(), source })?;
-    std::fs::rename(&tmp, path).map_err(|source| WriteError::Io { path: path.to_path_buf(), source })
+    std::fs::write(&tmp, bytes).map_err(|source| WriteError::Io {
+        path: tmp.clone(),
+        source,
+    })?;
+    std::fs::rename(&tmp, path).map_err(|source| WriteError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// Runs `write` on a temporary file and renames it to `path`.
-pub fn write_with(path: &Path, write: impl FnOnce(&mut std::fs::File) -> Result<(), WriteError>) -> Result<(), WriteError> {
+pub fn write_with(
+    path: &Path,
+    write: impl FnOnce(&mut std::fs::File) -> Result<(), WriteError>,
+) -> Result<(), WriteError> {
     let tmp = tmp_path(path);
-    let mut f = std::fs::File::create(&tmp).map_err(|source| WriteError::Io { path: tmp.clone(), source })?;
+    let mut f = std::fs::File::create(&tmp).map_err(|source| WriteError::Io {
+        path: tmp.clone(),
+        source,
+    })?;
     write(&mut f)?;
-    f.sync_all().map_err(|source| WriteError::Io { path: tmp.clone(), source })?;
+    f.sync_all().map_err(|source| WriteError::Io {
+        path: tmp.clone(),
+        source,
+    })?;
     drop(f);
-    std::fs::rename(&tmp, path).map_err(|source| WriteError::Io { path: path.to_path_buf(), source })
+    std::fs::rename(&tmp, path).map_err(|source| WriteError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// Writes `<dir>/<name>.csv` and `<dir>/<name>.parquet`.
 pub fn write_table(dir: &Path, name: &str, df: &mut DataFrame) -> Result<(), WriteError> {
     let csv = dir.join(format!("{name}.csv"));
-    write_with(&csv, |f| CsvWriter::new(f).include_header(true).finish(df).map_err(|source| WriteError::Polars { path: csv.clone(), source }))?;
+    write_with(&csv, |f| {
+        CsvWriter::new(f)
+            .include_header(true)
+            .finish(df)
+            .map_err(|source| WriteError::Polars {
+                path: csv.clone(),
+                source,
+            })
+    })?;
     let pq = dir.join(format!("{name}.parquet"));
     write_with(&pq, |f| {
         ParquetWriter::new(f)
             .with_compression(ParquetCompression::Snappy)
             .finish(df)
             .map(|_| ())
-            .map_err(|source| WriteError::Polars { path: pq.clone(), source })
+            .map_err(|source| WriteError::Polars {
+                path: pq.clone(),
+                source,
+            })
     })
 }

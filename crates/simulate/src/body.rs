@@ -63,9 +63,18 @@ impl Body {
         let cos_a = ((ls * ls + d * d - lt * lt) / (2.0 * ls * d)).clamp(-1.0, 1.0);
         let (sa, ca) = ((1.0 - cos_a * cos_a).sqrt(), cos_a);
         let (ux, uz) = (dx / d, dz / d);
-        let knee = [ax + ls * (ux * ca + uz * sa), az + ls * (-ux * sa + uz * ca)];
-        let (w_sho, w_arm, w_hip, w_knee, w_ank, w_toe) =
-            (0.13 * h, 0.14 * h, 0.095 * h, 0.075 * h, 0.06 * h, 0.065 * h);
+        let knee = [
+            ax + ls * (ux * ca + uz * sa),
+            az + ls * (-ux * sa + uz * ca),
+        ];
+        let (w_sho, w_arm, w_hip, w_knee, w_ank, w_toe) = (
+            0.13 * h,
+            0.14 * h,
+            0.095 * h,
+            0.075 * h,
+            0.06 * h,
+            0.065 * h,
+        );
         let sho_z = hip[1] + 0.288 * h;
         let elb_z = sho_z - 0.186 * h;
         let wri_z = elb_z - 0.146 * h;
@@ -111,7 +120,10 @@ impl Body {
             }
             let e = 1e-7;
             let cq = self.com(Pose { q: p.q + e, ..p });
-            let cd = self.com(Pose { delta: p.delta + e, ..p });
+            let cd = self.com(Pose {
+                delta: p.delta + e,
+                ..p
+            });
             let j = [
                 [(cq[0] - c[0]) / e, (cd[0] - c[0]) / e],
                 [(cq[2] - c[2]) / e, (cd[2] - c[2]) / e],
@@ -119,22 +131,34 @@ impl Body {
             let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
             let dq = (j[1][1] * r[0] - j[0][1] * r[1]) / det;
             let dd = (-j[1][0] * r[0] + j[0][0] * r[1]) / det;
-            p = Pose { q: p.q - dq, delta: p.delta - dd };
+            p = Pose {
+                q: p.q - dq,
+                delta: p.delta - dd,
+            };
         }
         p
     }
 
     /// A starting pose for [`Body::solve`].
     pub fn initial_pose(&self) -> Pose {
-        Pose { q: 0.95 * self.q_extended(), delta: 0.0 }
+        Pose {
+            q: 0.95 * self.q_extended(),
+            delta: 0.0,
+        }
     }
 
     /// CoM height with the legs at a fraction of full extension (CoM above the CoP).
     pub fn height_at_extension(&self, fraction: f64) -> f64 {
-        let mut p = Pose { q: fraction * self.q_extended(), delta: 0.0 };
+        let mut p = Pose {
+            q: fraction * self.q_extended(),
+            delta: 0.0,
+        };
         for _ in 0..30 {
             let c = self.com(p);
-            let cd = self.com(Pose { delta: p.delta + 1e-7, ..p });
+            let cd = self.com(Pose {
+                delta: p.delta + 1e-7,
+                ..p
+            });
             p.delta -= (c[0] - self.cop_xy_m[0]) / ((cd[0] - c[0]) / 1e-7);
         }
         self.com(p)[2]
@@ -147,16 +171,25 @@ mod tests {
 
     #[test]
     fn solved_pose_puts_the_com_on_target_over_the_whole_range() {
-        let b = Body { height_m: 1.78, cop_xy_m: [0.3, 0.2] };
+        let b = Body {
+            height_m: 1.78,
+            cop_xy_m: [0.3, 0.2],
+        };
         let mut pose = b.initial_pose();
         let top = b.height_at_extension(1.0) + 0.03;
         for i in 0..=60 {
             let z = 0.55 + (top - 0.55) * i as f64 / 60.0;
             pose = b.solve(z, pose);
             let c = b.com(pose);
-            assert!((c[2] - z).abs() < 1e-9 && (c[0] - 0.3).abs() < 1e-9 && (c[1] - 0.2).abs() < 1e-12, "z {z}: {c:?}");
+            assert!(
+                (c[2] - z).abs() < 1e-9 && (c[0] - 0.3).abs() < 1e-9 && (c[1] - 0.2).abs() < 1e-12,
+                "z {z}: {c:?}"
+            );
             let m = b.markers(pose);
-            assert!(m[15][2] == 0.01 && m[16][2] == 0.01, "toes stay on the ground");
+            assert!(
+                m[15][2] == 0.01 && m[16][2] == 0.01,
+                "toes stay on the ground"
+            );
         }
     }
 }

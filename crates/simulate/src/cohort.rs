@@ -21,7 +21,10 @@ impl Condition {
         if s.eq_ignore_ascii_case("preferred") {
             return Some(Condition::Preferred);
         }
-        s.parse::<f64>().ok().filter(|f| *f > 0.3 && *f < 10.0).map(Condition::Frequency)
+        s.parse::<f64>()
+            .ok()
+            .filter(|f| *f > 0.3 && *f < 10.0)
+            .map(Condition::Frequency)
     }
     /// The label used in file names and the manifest.
     pub fn label(&self) -> String {
@@ -86,7 +89,11 @@ pub fn trial_spec(spec: &CohortSpec, s: usize, c: usize, t: usize) -> TrialSpec 
         Condition::Frequency(f) => f,
         Condition::Preferred => preferred,
     };
-    let strategy = if frequency_hz <= 1.3 && s % 2 == 1 { Strategy::DoublePeak } else { Strategy::Bounce };
+    let strategy = if frequency_hz <= 1.3 && s % 2 == 1 {
+        Strategy::DoublePeak
+    } else {
+        Strategy::Bounce
+    };
     TrialSpec {
         mass_kg,
         height_m,
@@ -108,7 +115,11 @@ pub fn subject_id(s: usize) -> String {
 }
 
 /// Simulates and writes a cohort under `out`, calling `progress` after each trial.
-pub fn write_cohort(spec: &CohortSpec, out: &Path, mut progress: impl FnMut(usize, usize)) -> Result<Vec<ManifestRow>, SimError> {
+pub fn write_cohort(
+    spec: &CohortSpec,
+    out: &Path,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<Vec<ManifestRow>, SimError> {
     let total = spec.subjects * spec.conditions.len() * spec.trials;
     let mut rows = Vec::with_capacity(total);
     for s in 0..spec.subjects {
@@ -119,7 +130,12 @@ pub fn write_cohort(spec: &CohortSpec, out: &Path, mut progress: impl FnMut(usiz
                 let syn = simulate(&ts)?;
                 let stem = format!("{id}_{}_{}", cond.label(), t + 1);
                 let w = write_trial(&syn, &out.join(&id), &stem, spec.compression)?;
-                let rel = |p: &Path| p.strip_prefix(out).unwrap_or(p).to_string_lossy().replace('\\', "/");
+                let rel = |p: &Path| {
+                    p.strip_prefix(out)
+                        .unwrap_or(p)
+                        .to_string_lossy()
+                        .replace('\\', "/")
+                };
                 rows.push(ManifestRow {
                     subject: id.clone(),
                     condition: cond.label(),
@@ -134,7 +150,10 @@ pub fn write_cohort(spec: &CohortSpec, out: &Path, mut progress: impl FnMut(usiz
     }
     let mut csv = String::from("subject,condition,trial,markers,force,mass_kg\n");
     for r in &rows {
-        csv += &format!("{},{},{},{},{},{:.3}\n", r.subject, r.condition, r.trial, r.markers, r.force, r.mass_kg);
+        csv += &format!(
+            "{},{},{},{},{},{:.3}\n",
+            r.subject, r.condition, r.trial, r.markers, r.force, r.mass_kg
+        );
     }
     write_atomic(&out.join("trials.csv"), csv.as_bytes())?;
     Ok(rows)
@@ -149,6 +168,9 @@ mod tests {
         assert_eq!(Condition::parse("Preferred"), Some(Condition::Preferred));
         assert_eq!(Condition::parse("x"), None);
         assert_eq!(Condition::Frequency(3.6).label(), "3.6");
-        assert!((contact_time_s(1.2) - 0.40).abs() < 1e-12 && (contact_time_s(3.6) - 0.18).abs() < 1e-12);
+        assert!(
+            (contact_time_s(1.2) - 0.40).abs() < 1e-12
+                && (contact_time_s(3.6) - 0.18).abs() < 1e-12
+        );
     }
 }

@@ -51,25 +51,45 @@ impl Profile {
     /// Stiffness K at time τ and velocity Y'.
     pub fn stiffness(&self, tau: f64, v: f64) -> f64 {
         match *self {
-            Profile::Linear { stiffness, stiffness_rate, .. } => stiffness + stiffness_rate * tau,
-            Profile::Bell { stiffness, gain, centre, width, .. } => {
+            Profile::Linear {
+                stiffness,
+                stiffness_rate,
+                ..
+            } => stiffness + stiffness_rate * tau,
+            Profile::Bell {
+                stiffness,
+                gain,
+                centre,
+                width,
+                ..
+            } => {
                 let z = (tau - centre) / width;
                 stiffness * (1.0 + gain * (-z * z).exp())
             }
-            Profile::VelocityDependent { stiffness, stiffness_velocity, .. } => {
-                stiffness + stiffness_velocity * v
-            }
+            Profile::VelocityDependent {
+                stiffness,
+                stiffness_velocity,
+                ..
+            } => stiffness + stiffness_velocity * v,
         }
     }
     /// dK/dτ along the motion (for the power of the stiffness change, eq. 2.24d).
     pub fn stiffness_rate(&self, tau: f64, v: f64, a: f64) -> f64 {
         match *self {
             Profile::Linear { stiffness_rate, .. } => stiffness_rate,
-            Profile::Bell { stiffness, gain, centre, width, .. } => {
+            Profile::Bell {
+                stiffness,
+                gain,
+                centre,
+                width,
+                ..
+            } => {
                 let z = (tau - centre) / width;
                 stiffness * gain * (-z * z).exp() * (-2.0 * z / width)
             }
-            Profile::VelocityDependent { stiffness_velocity, .. } => {
+            Profile::VelocityDependent {
+                stiffness_velocity, ..
+            } => {
                 let _ = v;
                 stiffness_velocity * a
             }
@@ -78,9 +98,15 @@ impl Profile {
     /// L0'.
     pub fn rest_length_rate(&self) -> f64 {
         match *self {
-            Profile::Linear { rest_length_rate, .. }
-            | Profile::Bell { rest_length_rate, .. }
-            | Profile::VelocityDependent { rest_length_rate, .. } => rest_length_rate,
+            Profile::Linear {
+                rest_length_rate, ..
+            }
+            | Profile::Bell {
+                rest_length_rate, ..
+            }
+            | Profile::VelocityDependent {
+                rest_length_rate, ..
+            } => rest_length_rate,
         }
     }
     /// Rest length L0(τ) = 1 + L0'τ.
@@ -90,9 +116,15 @@ impl Profile {
     /// The same profile with another L0'.
     pub fn with_rest_length_rate(mut self, r: f64) -> Self {
         match &mut self {
-            Profile::Linear { rest_length_rate, .. }
-            | Profile::Bell { rest_length_rate, .. }
-            | Profile::VelocityDependent { rest_length_rate, .. } => *rest_length_rate = r,
+            Profile::Linear {
+                rest_length_rate, ..
+            }
+            | Profile::Bell {
+                rest_length_rate, ..
+            }
+            | Profile::VelocityDependent {
+                rest_length_rate, ..
+            } => *rest_length_rate = r,
         }
         self
     }
@@ -122,7 +154,10 @@ impl Stance {
     /// State at stance time τ (dense output).
     pub fn at(&self, tau: f64) -> State {
         let tau = tau.clamp(0.0, self.duration);
-        let i = self.steps.partition_point(|s| s.t1() < tau).min(self.steps.len() - 1);
+        let i = self
+            .steps
+            .partition_point(|s| s.t1() < tau)
+            .min(self.steps.len() - 1);
         self.steps[i].at(tau)
     }
 }
@@ -160,14 +195,21 @@ impl Hopper {
             },
             |s| {
                 let y = s.at(s.t1());
-                if y[0] <= 0.0 || self.profile.stiffness(s.t1(), y[1]) <= 0.0 || self.profile.rest_length(s.t1()) <= 0.0 {
+                if y[0] <= 0.0
+                    || self.profile.stiffness(s.t1(), y[1]) <= 0.0
+                    || self.profile.rest_length(s.t1()) <= 0.0
+                {
                     failed = true;
                 }
                 steps.push(*s);
             },
         );
         match stop {
-            Stop::Event(t, y) if !failed => Some(Stance { steps, duration: t, takeoff: y }),
+            Stop::Event(t, y) if !failed => Some(Stance {
+                steps,
+                duration: t,
+                takeoff: y,
+            }),
             _ => None,
         }
     }
@@ -194,7 +236,9 @@ impl Hopper {
                 return Some(y);
             }
             let h = 1e-6;
-            let dg = ((y + h) - self.apex_map(y + h, tol)? - ((y - h) - self.apex_map(y - h, tol)?)) / (2.0 * h);
+            let dg =
+                ((y + h) - self.apex_map(y + h, tol)? - ((y - h) - self.apex_map(y - h, tol)?))
+                    / (2.0 * h);
             if dg == 0.0 || !dg.is_finite() {
                 return None;
             }
@@ -258,8 +302,14 @@ impl Hopper {
     /// Robustness ΔY = min(Y* − Y_min, Y_max − Y*) of the effective basin, by bisection on
     /// [1, Y*] and [Y*, K] to 1e-9 (thesis §2.2); 0 for an unstable fixed point.
     pub fn robustness(&self, y_star: f64, y_upper: f64, tol: Tolerances) -> f64 {
-        let loose = Tolerances { rtol: 1e-9, atol: 1e-9, ..tol };
-        if !self.converges(y_star + 1e-5, y_star, loose) || !self.converges(y_star - 1e-5, y_star, loose) {
+        let loose = Tolerances {
+            rtol: 1e-9,
+            atol: 1e-9,
+            ..tol
+        };
+        if !self.converges(y_star + 1e-5, y_star, loose)
+            || !self.converges(y_star - 1e-5, y_star, loose)
+        {
             return 0.0;
         }
         let bisect = |mut inside: f64, mut outside: f64| {
@@ -273,8 +323,16 @@ impl Hopper {
             }
             inside
         };
-        let lower = if self.converges(1.0 + 1e-9, y_star, loose) { 1.0 } else { bisect(y_star - 1e-5, 1.0) };
-        let upper = if self.converges(y_upper, y_star, loose) { y_upper } else { bisect(y_star + 1e-5, y_upper) };
+        let lower = if self.converges(1.0 + 1e-9, y_star, loose) {
+            1.0
+        } else {
+            bisect(y_star - 1e-5, 1.0)
+        };
+        let upper = if self.converges(y_upper, y_star, loose) {
+            y_upper
+        } else {
+            bisect(y_star + 1e-5, y_upper)
+        };
         (y_star - lower).min(upper - y_star)
     }
 
@@ -309,7 +367,11 @@ impl Hopper {
             hop_period: (2.0 * (y0 - 1.0)).sqrt() + s.duration + vt.max(0.0),
             peak_force: peak,
             cost_of_movement: w_total / y0,
-            work_ratio: if w_total > 0.0 { w_spring / w_total } else { 1.0 },
+            work_ratio: if w_total > 0.0 {
+                w_spring / w_total
+            } else {
+                1.0
+            },
         })
     }
 }
@@ -341,23 +403,45 @@ mod tests {
     use super::*;
 
     fn tol() -> Tolerances {
-        Tolerances { rtol: 1e-11, atol: 1e-11, max_step: 1e-2 }
+        Tolerances {
+            rtol: 1e-11,
+            atol: 1e-11,
+            max_step: 1e-2,
+        }
     }
 
     #[test]
     fn constant_stiffness_contact_time_is_exact() {
-        let h = Hopper { profile: Profile::Linear { stiffness: 25.0, stiffness_rate: 0.0, rest_length_rate: 0.0 }, damping: 0.0 };
+        let h = Hopper {
+            profile: Profile::Linear {
+                stiffness: 25.0,
+                stiffness_rate: 0.0,
+                rest_length_rate: 0.0,
+            },
+            damping: 0.0,
+        };
         let v = -(2.0f64 * 0.2).sqrt();
         let s = h.stance(v, tol()).unwrap();
         let exact = slip_contact_time(25.0, v);
-        assert!((s.duration - exact).abs() < 1e-9, "{} vs {exact}", s.duration);
+        assert!(
+            (s.duration - exact).abs() < 1e-9,
+            "{} vs {exact}",
+            s.duration
+        );
         // Symmetric: leaves at the touchdown speed, apex returns.
         assert!((h.apex_map(1.2, tol()).unwrap() - 1.2).abs() < 1e-9);
     }
 
     #[test]
     fn slip_energy_is_conserved_to_1e_8() {
-        let h = Hopper { profile: Profile::Linear { stiffness: 30.0, stiffness_rate: 0.0, rest_length_rate: 0.0 }, damping: 0.0 };
+        let h = Hopper {
+            profile: Profile::Linear {
+                stiffness: 30.0,
+                stiffness_rate: 0.0,
+                rest_length_rate: 0.0,
+            },
+            damping: 0.0,
+        };
         let s = h.stance(-0.6, tol()).unwrap();
         let e0 = 1.0 + 0.5 * 0.36;
         let mut worst: f64 = 0.0;
@@ -372,12 +456,32 @@ mod tests {
 
     #[test]
     fn thesis_fig_2_7_examples() {
-        let stable = Hopper { profile: Profile::Linear { stiffness: 25.0, stiffness_rate: -9.6, rest_length_rate: 0.022 }, damping: 0.0 };
+        let stable = Hopper {
+            profile: Profile::Linear {
+                stiffness: 25.0,
+                stiffness_rate: -9.6,
+                rest_length_rate: 0.022,
+            },
+            damping: 0.0,
+        };
         let fps = stable.fixed_points(2.5, tol());
         assert!(!fps.is_empty(), "no fixed point for the stable example");
-        let lams: Vec<f64> = fps.iter().map(|&y| stable.eigenvalue(y, tol()).unwrap()).collect();
-        assert!(lams.iter().any(|l| l.abs() < 1.0), "stable example: λ = {lams:?} at {fps:?}");
-        let unstable = Hopper { profile: Profile::Linear { stiffness: 25.0, stiffness_rate: 23.4, rest_length_rate: -0.018 }, damping: 0.0 };
+        let lams: Vec<f64> = fps
+            .iter()
+            .map(|&y| stable.eigenvalue(y, tol()).unwrap())
+            .collect();
+        assert!(
+            lams.iter().any(|l| l.abs() < 1.0),
+            "stable example: λ = {lams:?} at {fps:?}"
+        );
+        let unstable = Hopper {
+            profile: Profile::Linear {
+                stiffness: 25.0,
+                stiffness_rate: 23.4,
+                rest_length_rate: -0.018,
+            },
+            damping: 0.0,
+        };
         let fps = unstable.fixed_points(2.5, tol());
         assert!(!fps.is_empty(), "no fixed point for the unstable example");
         for &y in &fps {

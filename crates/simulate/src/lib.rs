@@ -4,9 +4,9 @@
 
 pub mod body;
 pub mod cohort;
+pub mod format;
 pub mod hopper;
 pub mod ode;
-pub mod format;
 pub mod rng;
 pub mod synth;
 pub mod write;

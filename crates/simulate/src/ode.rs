@@ -17,7 +17,11 @@ pub struct Tolerances {
 
 impl Default for Tolerances {
     fn default() -> Self {
-        Tolerances { rtol: 1e-11, atol: 1e-11, max_step: 1e-2 }
+        Tolerances {
+            rtol: 1e-11,
+            atol: 1e-11,
+            max_step: 1e-2,
+        }
     }
 }
 
@@ -55,9 +59,30 @@ const A: [[f64; 6]; 7] = [
     [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
     [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
     [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-    [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
-    [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
-    [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
+    [
+        19372.0 / 6561.0,
+        -25360.0 / 2187.0,
+        64448.0 / 6561.0,
+        -212.0 / 729.0,
+        0.0,
+        0.0,
+    ],
+    [
+        9017.0 / 3168.0,
+        -355.0 / 33.0,
+        46732.0 / 5247.0,
+        49.0 / 176.0,
+        -5103.0 / 18656.0,
+        0.0,
+    ],
+    [
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+    ],
 ];
 const E: [f64; 7] = [
     71.0 / 57600.0,
@@ -173,7 +198,11 @@ where
                     }
                 }
                 let te = hi;
-                let trunc = Step { t0: t, h: h_try, r: step.r };
+                let trunc = Step {
+                    t0: t,
+                    h: h_try,
+                    r: step.r,
+                };
                 on_step(&trunc);
                 return Stop::Event(te, step.at(te));
             }
@@ -183,7 +212,11 @@ where
             y = y_new;
             k1 = k[6];
         }
-        let fac = if err == 0.0 { 5.0 } else { (0.9 * err.powf(-0.2)).clamp(0.2, 5.0) };
+        let fac = if err == 0.0 {
+            5.0
+        } else {
+            (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
+        };
         h = h_try * fac;
     }
 }
@@ -196,7 +229,11 @@ mod tests {
     fn harmonic_oscillator_matches_closed_form_with_dense_output() {
         // y'' = -ω² y, y(0)=1, y'(0)=0 → y = cos ωt.
         let w = 3.0;
-        let tol = Tolerances { rtol: 1e-11, atol: 1e-11, max_step: 0.05 };
+        let tol = Tolerances {
+            rtol: 1e-11,
+            atol: 1e-11,
+            max_step: 0.05,
+        };
         let mut worst: f64 = 0.0;
         let stop = integrate(
             |_, y| [y[1], -w * w * y[0]],
@@ -229,7 +266,9 @@ mod tests {
             |_, y| y[0],
             |_| {},
         );
-        let Stop::Event(t, _) = stop else { panic!("{stop:?}") };
+        let Stop::Event(t, _) = stop else {
+            panic!("{stop:?}")
+        };
         assert!((t - std::f64::consts::FRAC_PI_2 / w).abs() < 1e-10, "{t}");
     }
 }

@@ -1,7 +1,7 @@
 //! Synthetic hopping trials: a VLS hopper driving the 17-marker body and a force plate, with
 //! quiet standing, a launch, N hops, a landing, realism switches and the ground truth.
 
-use crate::body::{Body, Pose};
+use crate::body::Body;
 use crate::hopper::{Hopper, Profile, Stance};
 use crate::ode::Tolerances;
 use crate::rng::Rng;
@@ -79,7 +79,11 @@ impl Default for Realism {
 impl Realism {
     /// No noise and no disturbances at all (exact data).
     pub fn exact() -> Self {
-        Realism { marker_noise_m: 0.0, force_noise_n: 0.0, ..Realism::default() }
+        Realism {
+            marker_noise_m: 0.0,
+            force_noise_n: 0.0,
+            ..Realism::default()
+        }
     }
 }
 
@@ -243,7 +247,12 @@ pub struct Synthetic {
 }
 
 /// The plate: 600 × 400 mm, lab origin at its −x−y corner, sensor origin 40 mm below.
-pub const PLATE_CORNERS_M: [Vec3; 4] = [[0.6, 0.4, 0.0], [0.0, 0.4, 0.0], [0.0, 0.0, 0.0], [0.6, 0.0, 0.0]];
+pub const PLATE_CORNERS_M: [Vec3; 4] = [
+    [0.6, 0.4, 0.0],
+    [0.0, 0.4, 0.0],
+    [0.0, 0.0, 0.0],
+    [0.6, 0.0, 0.0],
+];
 /// Sensor origin in plate coordinates (m).
 pub const PLATE_ORIGIN_M: Vec3 = [0.0, 0.0, -0.04];
 
@@ -327,11 +336,19 @@ pub fn slip_design(period_s: f64, contact_s: f64) -> Option<(f64, f64)> {
 }
 
 /// Finds L0' so the hop from apex `y_star` returns to it (periodic), nearest zero.
-pub fn periodic_rest_length_rate(profile: Profile, damping: f64, y_star: f64, tol: Tolerances) -> Option<f64> {
+pub fn periodic_rest_length_rate(
+    profile: Profile,
+    damping: f64,
+    y_star: f64,
+    tol: Tolerances,
+) -> Option<f64> {
     let h = |r: f64| {
-        Hopper { profile: profile.with_rest_length_rate(r), damping }
-            .apex_map(y_star, tol)
-            .map(|y| y - y_star)
+        Hopper {
+            profile: profile.with_rest_length_rate(r),
+            damping,
+        }
+        .apex_map(y_star, tol)
+        .map(|y| y - y_star)
     };
     let h0 = h(0.0)?;
     if h0.abs() < 1e-11 {
@@ -378,46 +395,117 @@ pub fn periodic_rest_length_rate(profile: Profile, damping: f64, y_star: f64, to
 /// The nominal dimensionless profile of a condition (before L0' is solved).
 fn nominal_profile(kind: ProfileKind, strategy: Strategy, k: f64, tau_c: f64, dip: f64) -> Profile {
     match (strategy, kind) {
-        (Strategy::DoublePeak, _) => Profile::Bell { stiffness: k * 1.5, gain: -dip, centre: 0.5 * tau_c, width: 0.16 * tau_c, rest_length_rate: 0.0 },
-        (_, ProfileKind::Slip) => Profile::Linear { stiffness: k, stiffness_rate: 0.0, rest_length_rate: 0.0 },
-        (_, ProfileKind::Linear) => Profile::Linear { stiffness: 1.2 * k, stiffness_rate: -0.4 * k / tau_c, rest_length_rate: 0.0 },
-        (_, ProfileKind::Bell) => Profile::Bell { stiffness: 0.8 * k, gain: 0.5, centre: 0.5 * tau_c, width: 0.25 * tau_c, rest_length_rate: 0.0 },
+        (Strategy::DoublePeak, _) => Profile::Bell {
+            stiffness: k * 1.5,
+            gain: -dip,
+            centre: 0.5 * tau_c,
+            width: 0.16 * tau_c,
+            rest_length_rate: 0.0,
+        },
+        (_, ProfileKind::Slip) => Profile::Linear {
+            stiffness: k,
+            stiffness_rate: 0.0,
+            rest_length_rate: 0.0,
+        },
+        (_, ProfileKind::Linear) => Profile::Linear {
+            stiffness: 1.2 * k,
+            stiffness_rate: -0.4 * k / tau_c,
+            rest_length_rate: 0.0,
+        },
+        (_, ProfileKind::Bell) => Profile::Bell {
+            stiffness: 0.8 * k,
+            gain: 0.5,
+            centre: 0.5 * tau_c,
+            width: 0.25 * tau_c,
+            rest_length_rate: 0.0,
+        },
     }
 }
 
 fn scale_stiffness(p: Profile, s: f64) -> Profile {
     match p {
-        Profile::Linear { stiffness, stiffness_rate, rest_length_rate } => Profile::Linear { stiffness: stiffness * s, stiffness_rate: stiffness_rate * s, rest_length_rate },
-        Profile::Bell { stiffness, gain, centre, width, rest_length_rate } => Profile::Bell { stiffness: stiffness * s, gain, centre, width, rest_length_rate },
-        Profile::VelocityDependent { stiffness, stiffness_velocity, rest_length_rate } => Profile::VelocityDependent { stiffness: stiffness * s, stiffness_velocity: stiffness_velocity * s, rest_length_rate },
+        Profile::Linear {
+            stiffness,
+            stiffness_rate,
+            rest_length_rate,
+        } => Profile::Linear {
+            stiffness: stiffness * s,
+            stiffness_rate: stiffness_rate * s,
+            rest_length_rate,
+        },
+        Profile::Bell {
+            stiffness,
+            gain,
+            centre,
+            width,
+            rest_length_rate,
+        } => Profile::Bell {
+            stiffness: stiffness * s,
+            gain,
+            centre,
+            width,
+            rest_length_rate,
+        },
+        Profile::VelocityDependent {
+            stiffness,
+            stiffness_velocity,
+            rest_length_rate,
+        } => Profile::VelocityDependent {
+            stiffness: stiffness * s,
+            stiffness_velocity: stiffness_velocity * s,
+            rest_length_rate,
+        },
     }
 }
 
 /// Simulates a trial.
 pub fn simulate(spec: &TrialSpec) -> Result<Synthetic, SimError> {
-    let what = format!("{:.2} Hz, contact {:.3} s", spec.frequency_hz, spec.contact_time_s);
-    let no_hop = |reason: &str| SimError::NoPeriodicHop { what: what.clone(), reason: reason.into() };
+    let what = format!(
+        "{:.2} Hz, contact {:.3} s",
+        spec.frequency_hz, spec.contact_time_s
+    );
+    let no_hop = |reason: &str| SimError::NoPeriodicHop {
+        what: what.clone(),
+        reason: reason.into(),
+    };
     let m = spec.mass_kg;
-    let body = Body { height_m: spec.height_m, cop_xy_m: [0.3, 0.2] };
+    let body = Body {
+        height_m: spec.height_m,
+        cop_xy_m: [0.3, 0.2],
+    };
     let l_init = body.height_at_extension(0.98);
     let l_td = body.height_at_extension(0.965);
     let t0 = (l_td / G).sqrt();
-    let (w, v_td) = slip_design(1.0 / spec.frequency_hz, spec.contact_time_s).ok_or_else(|| no_hop("contact time does not fit the period"))?;
+    let (w, v_td) = slip_design(1.0 / spec.frequency_hz, spec.contact_time_s)
+        .ok_or_else(|| no_hop("contact time does not fit the period"))?;
     let k_dimless = w * w * l_td / G;
     let y_star = 1.0 + v_td * v_td / (2.0 * G * l_td);
     let tau_c = spec.contact_time_s / t0;
-    let tol = Tolerances { rtol: 1e-10, atol: 1e-10, max_step: 1e-2 };
+    let tol = Tolerances {
+        rtol: 1e-10,
+        atol: 1e-10,
+        max_step: 1e-2,
+    };
     let mut rng = Rng::new(spec.seed);
     // Design each hop: vary stiffness, solve L0' for periodicity.
     let solve = |p: Profile| -> Option<Profile> {
-        if matches!(p, Profile::Linear { stiffness_rate, .. } if stiffness_rate == 0.0) && spec.profile == ProfileKind::Slip && spec.strategy == Strategy::Bounce {
+        if matches!(p, Profile::Linear { stiffness_rate, .. } if stiffness_rate == 0.0)
+            && spec.profile == ProfileKind::Slip
+            && spec.strategy == Strategy::Bounce
+        {
             return Some(p);
         }
         periodic_rest_length_rate(p, 0.0, y_star, tol).map(|r| p.with_rest_length_rate(r))
     };
     let mut nominal = None;
     for dip in [0.7, 0.6, 0.5, 0.4, 0.3] {
-        if let Some(p) = solve(nominal_profile(spec.profile, spec.strategy, k_dimless, tau_c, dip)) {
+        if let Some(p) = solve(nominal_profile(
+            spec.profile,
+            spec.strategy,
+            k_dimless,
+            tau_c,
+            dip,
+        )) {
             nominal = Some(p);
             break;
         }
@@ -427,7 +515,10 @@ pub fn simulate(spec: &TrialSpec) -> Result<Synthetic, SimError> {
     }
     let nominal = nominal.ok_or_else(|| no_hop("no rest-length rate makes the hop periodic"))?;
     let mk_hop = |p: Profile| -> Option<HopStance> {
-        let hopper = Hopper { profile: p, damping: 0.0 };
+        let hopper = Hopper {
+            profile: p,
+            damping: 0.0,
+        };
         let stance = hopper.stance(-(2.0 * (y_star - 1.0)).sqrt(), tol)?;
         Some(HopStance { hopper, stance })
     };
@@ -435,56 +526,107 @@ pub fn simulate(spec: &TrialSpec) -> Result<Synthetic, SimError> {
     let v_si = |v: f64| v * l_td / t0;
     let fall_s = v_td / G;
     let p_stand = [l_init, 0.0, 0.0];
-    let (launch_c, launch_t) = feasible_quintic(p_stand, [l_td, v_td, -G]).ok_or_else(|| no_hop("no feasible launch"))?;
-    let (land_c, land_t) = feasible_quintic([l_td, -v_td, -G], p_stand).ok_or_else(|| no_hop("no feasible landing"))?;
-    let mut pieces = vec![Piece { t0: 0.0, t1: spec.quiet_s, phase: Phase::Quiet { y: l_init } }];
+    let (launch_c, launch_t) =
+        feasible_quintic(p_stand, [l_td, v_td, -G]).ok_or_else(|| no_hop("no feasible launch"))?;
+    let (land_c, land_t) = feasible_quintic([l_td, -v_td, -G], p_stand)
+        .ok_or_else(|| no_hop("no feasible landing"))?;
+    let mut pieces = vec![Piece {
+        t0: 0.0,
+        t1: spec.quiet_s,
+        phase: Phase::Quiet { y: l_init },
+    }];
     let mut t = spec.quiet_s;
-    pieces.push(Piece { t0: t, t1: t + launch_t, phase: Phase::Quintic { c: launch_c } });
+    pieces.push(Piece {
+        t0: t,
+        t1: t + launch_t,
+        phase: Phase::Quintic { c: launch_c },
+    });
     t += launch_t;
-    let mut contacts = vec![TruthContact { kind: "launch".into(), touchdown_s: 0.0, takeoff_s: t }];
+    let mut contacts = vec![TruthContact {
+        kind: "launch".into(),
+        touchdown_s: 0.0,
+        takeoff_s: t,
+    }];
     let mut hops: Vec<HopStance> = Vec::new();
-    let mut v_up = v_td;
     loop {
-        // Flight from takeoff (at y_to with v_up) to the next touchdown at l_td.
-        let y_to = pieces.last().map(|_| ()).map(|_| 0.0).unwrap_or(0.0);
-        let _ = y_to;
+        // Flight from the last takeoff (or the launch) to the next touchdown at l_td.
         let (y_from, v_from) = match hops.last() {
             Some(h) => (h.stance.takeoff[0] * l_td, v_si(h.stance.takeoff[1])),
-            None => (l_td, v_up),
+            None => (l_td, v_td),
         };
         let apex_y = y_from + v_from * v_from / (2.0 * G);
         let flight_s = v_from / G + ((2.0 * (apex_y - l_td) / G).max(0.0)).sqrt();
         let candidate = if spec.hop_variability > 0.0 {
-            solve(scale_stiffness(nominal, 1.0 + spec.hop_variability * rng.normal())).unwrap_or(nominal)
+            solve(scale_stiffness(
+                nominal,
+                1.0 + spec.hop_variability * rng.normal(),
+            ))
+            .unwrap_or(nominal)
         } else {
             nominal
         };
-        let hop = mk_hop(candidate).or_else(|| mk_hop(nominal)).ok_or_else(|| no_hop("stance failed"))?;
+        let hop = mk_hop(candidate)
+            .or_else(|| mk_hop(nominal))
+            .ok_or_else(|| no_hop("stance failed"))?;
         let contact_s = hop.stance.duration * t0;
         let next_up = v_si(hop.stance.takeoff[1]);
         let next_flight = next_up / G + fall_s;
         // Room for this hop, its flight, the landing and the final quiet standing?
         if t + flight_s + contact_s + next_flight + land_t + spec.quiet_s > spec.seconds {
-            pieces.push(Piece { t0: t, t1: t + flight_s, phase: Phase::Flight { y0: y_from, v0: v_from } });
+            pieces.push(Piece {
+                t0: t,
+                t1: t + flight_s,
+                phase: Phase::Flight {
+                    y0: y_from,
+                    v0: v_from,
+                },
+            });
             t += flight_s;
             break;
         }
-        pieces.push(Piece { t0: t, t1: t + flight_s, phase: Phase::Flight { y0: y_from, v0: v_from } });
+        pieces.push(Piece {
+            t0: t,
+            t1: t + flight_s,
+            phase: Phase::Flight {
+                y0: y_from,
+                v0: v_from,
+            },
+        });
         t += flight_s;
-        pieces.push(Piece { t0: t, t1: t + contact_s, phase: Phase::Stance { hop: hops.len() } });
-        contacts.push(TruthContact { kind: "hop".into(), touchdown_s: t, takeoff_s: t + contact_s });
+        pieces.push(Piece {
+            t0: t,
+            t1: t + contact_s,
+            phase: Phase::Stance { hop: hops.len() },
+        });
+        contacts.push(TruthContact {
+            kind: "hop".into(),
+            touchdown_s: t,
+            takeoff_s: t + contact_s,
+        });
         t += contact_s;
         hops.push(hop);
-        v_up = next_up;
     }
-    let _ = v_up;
     if hops.len() < 3 {
-        return Err(SimError::TooShort { seconds: spec.seconds });
+        return Err(SimError::TooShort {
+            seconds: spec.seconds,
+        });
     }
-    pieces.push(Piece { t0: t, t1: t + land_t, phase: Phase::Quintic { c: land_c } });
-    contacts.push(TruthContact { kind: "landing".into(), touchdown_s: t, takeoff_s: spec.seconds });
+    pieces.push(Piece {
+        t0: t,
+        t1: t + land_t,
+        phase: Phase::Quintic { c: land_c },
+    });
+    contacts.push(TruthContact {
+        kind: "landing".into(),
+        touchdown_s: t,
+        takeoff_s: spec.seconds,
+    });
     t += land_t;
-    pieces.push(Piece { t0: t, t1: f64::INFINITY, phase: Phase::Quiet { y: l_init } });
+    pieces.push(Piece {
+        t0: t,
+        t1: f64::INFINITY,
+        phase: Phase::Quiet { y: l_init },
+    });
 
     // Vertical state (y, v) and leg force at time t, SI.
     let state_at = |t: f64| -> (f64, f64, f64, &Piece) {
@@ -502,7 +644,12 @@ pub fn simulate(spec: &TrialSpec) -> Result<Synthetic, SimError> {
                 let h = &hops[*hop];
                 let tau = s / t0;
                 let st = h.stance.at(tau);
-                (st[0] * l_td, v_si(st[1]), m * G * h.hopper.force(tau, st).max(0.0), p)
+                (
+                    st[0] * l_td,
+                    v_si(st[1]),
+                    m * G * h.hopper.force(tau, st).max(0.0),
+                    p,
+                )
             }
         }
     };
@@ -518,7 +665,10 @@ pub fn simulate(spec: &TrialSpec) -> Result<Synthetic, SimError> {
         com_m.push([0.3, 0.2, y]);
         let true_f = [0.0, 0.0, fz];
         let mom = ingest::force::moment_about_origin(
-            &ingest::PlateGeometry { corners_m: PLATE_CORNERS_M, origin_m: PLATE_ORIGIN_M },
+            &ingest::PlateGeometry {
+                corners_m: PLATE_CORNERS_M,
+                origin_m: PLATE_ORIGIN_M,
+            },
             cop_plate,
             true_f,
         );
@@ -531,12 +681,20 @@ pub fn simulate(spec: &TrialSpec) -> Result<Synthetic, SimError> {
         ];
         let mn = 0.05 * r.force_noise_n;
         force_n.push(f);
-        moment_nm.push([mom[0] + mn * rng.normal(), mom[1] + mn * rng.normal(), mom[2] + mn * rng.normal()]);
+        moment_nm.push([
+            mom[0] + mn * rng.normal(),
+            mom[1] + mn * rng.normal(),
+            mom[2] + mn * rng.normal(),
+        ]);
     }
     // Markers.
     let n_frames = (spec.seconds * r.marker_rate_hz).round() as usize;
-    let names: Vec<String> = ingest::com::DEFAULT_MARKERS.iter().map(|s| s.to_string()).collect();
-    let mut markers_m: Vec<Vec<Option<Vec3>>> = vec![Vec::with_capacity(n_frames); 17];
+    let names: Vec<String> = ingest::com::DEFAULT_MARKERS
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let mut markers_m: Vec<Vec<Option<Vec3>>> =
+        (0..17).map(|_| Vec::with_capacity(n_frames)).collect();
     let mut pose = body.solve(l_init, body.initial_pose());
     for j in 0..n_frames {
         let t = j as f64 / r.marker_rate_hz;
@@ -554,27 +712,30 @@ pub fn simulate(spec: &TrialSpec) -> Result<Synthetic, SimError> {
         let pts = body.markers(pose);
         for (k, p) in pts.iter().enumerate() {
             let n = r.marker_noise_m;
-            markers_m[k].push(Some([p[0] + n * rng.normal(), p[1] + n * rng.normal(), p[2] + lift + n * rng.normal()]));
+            markers_m[k].push(Some([
+                p[0] + n * rng.normal(),
+                p[1] + n * rng.normal(),
+                p[2] + lift + n * rng.normal(),
+            ]));
         }
     }
-    let _ = Pose { q: 0.0, delta: 0.0 };
     // Gaps.
     let hop_start = contacts[1].touchdown_s;
     let hop_end = contacts[contacts.len() - 2].takeoff_s;
     for _ in 0..r.short_gaps {
         let k = (rng.uniform() * 17.0) as usize % 17;
         let len = (0.010 * r.marker_rate_hz).round().max(1.0) as usize;
-        let start = ((spec.quiet_s + 1.0 + rng.uniform() * (spec.seconds - 2.0 * spec.quiet_s - 2.0)) * r.marker_rate_hz) as usize;
-        for f in start..(start + len).min(n_frames - 1) {
-            markers_m[k][f] = None;
-        }
+        let start =
+            ((spec.quiet_s + 1.0 + rng.uniform() * (spec.seconds - 2.0 * spec.quiet_s - 2.0))
+                * r.marker_rate_hz) as usize;
+        let end = (start + len).min(n_frames - 1);
+        markers_m[k][start.min(end)..end].fill(None);
     }
     if r.long_gap_s > 0.0 {
         let start = (((hop_start + hop_end) / 2.0) * r.marker_rate_hz) as usize;
         let len = (r.long_gap_s * r.marker_rate_hz).round() as usize;
-        for f in start..(start + len).min(n_frames - 1) {
-            markers_m[11][f] = None;
-        }
+        let end = (start + len).min(n_frames - 1);
+        markers_m[11][start.min(end)..end].fill(None);
     }
     let (mut names, mut markers_m) = (names, markers_m);
     if let Some(missing) = &r.missing_marker {
@@ -631,7 +792,8 @@ pub fn simulate(spec: &TrialSpec) -> Result<Synthetic, SimError> {
         })
         .collect::<Vec<_>>();
     let period = if stances.len() > 1 {
-        (stances[stances.len() - 1].touchdown_s - stances[0].touchdown_s) / (stances.len() - 1) as f64
+        (stances[stances.len() - 1].touchdown_s - stances[0].touchdown_s)
+            / (stances.len() - 1) as f64
     } else {
         1.0 / spec.frequency_hz
     };
@@ -683,7 +845,12 @@ mod tests {
 
     #[test]
     fn exact_trial_has_force_consistent_with_motion() {
-        let spec = TrialSpec { realism: Realism::exact(), seconds: 12.0, quiet_s: 3.0, ..TrialSpec::default() };
+        let spec = TrialSpec {
+            realism: Realism::exact(),
+            seconds: 12.0,
+            quiet_s: 3.0,
+            ..TrialSpec::default()
+        };
         let s = simulate(&spec).unwrap();
         assert!(s.truth.stances.len() >= 5);
         // Newton: m ÿ = F − m g, checked by central differences on the exact CoM.
@@ -694,7 +861,11 @@ mod tests {
             let acc = (s.com_m[i + 1][2] - 2.0 * s.com_m[i][2] + s.com_m[i - 1][2]) / (dt * dt);
             let resid = (m * (acc + G) - s.force_n[i][2]).abs();
             // Skip samples next to touchdown/takeoff and the launch start, where jerk jumps.
-            let near = ((i as f64 * dt) - spec.quiet_s).abs() < 2.5e-3 || s.truth.contacts.iter().any(|c| ((i as f64 * dt) - c.touchdown_s).abs() < 2.5e-3 || ((i as f64 * dt) - c.takeoff_s).abs() < 2.5e-3);
+            let near = ((i as f64 * dt) - spec.quiet_s).abs() < 2.5e-3
+                || s.truth.contacts.iter().any(|c| {
+                    ((i as f64 * dt) - c.touchdown_s).abs() < 2.5e-3
+                        || ((i as f64 * dt) - c.takeoff_s).abs() < 2.5e-3
+                });
             if !near {
                 worst = worst.max(resid);
             }
@@ -703,11 +874,15 @@ mod tests {
         // Markers: Dempster CoM equals the simulated CoM.
         let mut p = [[0.0; 3]; 17];
         for f in (0..s.com_m.len()).step_by(97) {
-            for k in 0..17 {
-                p[k] = s.markers_m[k][f].unwrap();
+            for (slot, track) in p.iter_mut().zip(&s.markers_m) {
+                *slot = track[f].unwrap();
             }
             let c = ingest::com::dempster_com(&p);
-            assert!((c[2] - s.com_m[f][2]).abs() < 1e-6 && (c[0] - 0.3).abs() < 1e-6, "frame {f}: {c:?} vs {:?}", s.com_m[f]);
+            assert!(
+                (c[2] - s.com_m[f][2]).abs() < 1e-6 && (c[0] - 0.3).abs() < 1e-6,
+                "frame {f}: {c:?} vs {:?}",
+                s.com_m[f]
+            );
         }
     }
 }

@@ -29,12 +29,18 @@ pub struct WrittenTrial {
 }
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> SimError + '_ {
-    move |source| SimError::Io { path: path.display().to_string(), source }
+    move |source| SimError::Io {
+        path: path.display().to_string(),
+        source,
+    }
 }
 
 /// Writes bytes atomically (temp file in the same folder, then rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SimError> {
-    let tmp = path.with_extension(format!("{}.tmp", path.extension().and_then(|e| e.to_str()).unwrap_or("")));
+    let tmp = path.with_extension(format!(
+        "{}.tmp",
+        path.extension().and_then(|e| e.to_str()).unwrap_or("")
+    ));
     std::fs::write(&tmp, bytes).map_err(io_err(&tmp))?;
     std::fs::rename(&tmp, path).map_err(io_err(path))
 }
@@ -43,7 +49,10 @@ fn compress(bytes: Vec<u8>, c: Compression) -> Vec<u8> {
     match c {
         Compression::None => bytes,
         Compression::Gzip => {
-            let mut e = flate2::write::GzEncoder::new(Vec::with_capacity(bytes.len() / 3), flate2::Compression::new(6));
+            let mut e = flate2::write::GzEncoder::new(
+                Vec::with_capacity(bytes.len() / 3),
+                flate2::Compression::new(6),
+            );
             e.write_all(&bytes).expect("writing to memory cannot fail");
             e.finish().expect("writing to memory cannot fail")
         }
@@ -94,15 +103,23 @@ pub fn force_tsv(s: &Synthetic) -> Vec<u8> {
     let n = s.force_n.len();
     let mut b = Vec::with_capacity(n * 90 + 4096);
     write!(b, "NO_OF_SAMPLES\t{n}\nFREQUENCY\t{}\nTIME_STAMP\t2026-01-01, 10:00:00.000\t0.000\nFIRST_SAMPLE\t0\nDESCRIPTION\tForce data in local (force plate) coordinates\nDATA_INCLUDED\tForce\nFORCE_PLATE_TYPE\tKistler\nFORCE_PLATE_MODEL\t9281E\nFORCE_PLATE_NAME\tForce-plate 1\n", r.force_rate_hz).expect("in memory");
-    for (c, name) in PLATE_CORNERS_M.iter().zip(["POSX_POSY", "NEGX_POSY", "NEGX_NEGY", "POSX_NEGY"]) {
+    for (c, name) in
+        PLATE_CORNERS_M
+            .iter()
+            .zip(["POSX_POSY", "NEGX_POSY", "NEGX_NEGY", "POSX_NEGY"])
+    {
         for (k, axis) in ["X", "Y", "Z"].iter().enumerate() {
-            writeln!(b, "FORCE_PLATE_CORNER_{name}_{axis}\t{:.3}", c[k] * 1000.0).expect("in memory");
+            writeln!(b, "FORCE_PLATE_CORNER_{name}_{axis}\t{:.3}", c[k] * 1000.0)
+                .expect("in memory");
         }
     }
     // The sensor depth is stored as a positive number here (files use either sign).
     write!(b, "FORCE_PLATE_LENGTH\t600\nFORCE_PLATE_WIDTH\t400\nFORCE_PLATE_OFFSET_X\t{:.3}\nFORCE_PLATE_OFFSET_Y\t{:.3}\nFORCE_PLATE_OFFSET_Z\t{:.3}\n", PLATE_ORIGIN_M[0] * 1e3, PLATE_ORIGIN_M[1] * 1e3, PLATE_ORIGIN_M[2].abs() * 1e3).expect("in memory");
     b.extend_from_slice(b"SAMPLE\tTIME\tForce_X\tForce_Y\tForce_Z\tMoment_X\tMoment_Y\tMoment_Z\tCOP_X\tCOP_Y\tCOP_Z\n");
-    let g = ingest::PlateGeometry { corners_m: PLATE_CORNERS_M, origin_m: PLATE_ORIGIN_M };
+    let g = ingest::PlateGeometry {
+        corners_m: PLATE_CORNERS_M,
+        origin_m: PLATE_ORIGIN_M,
+    };
     for i in 0..n {
         let (f, m) = (s.force_n[i], s.moment_nm[i]);
         push_uint(&mut b, i as u64 + 1);
@@ -152,7 +169,12 @@ pub fn truth_csv(s: &Synthetic) -> Vec<u8> {
 }
 
 /// Writes `<stem>.tsv[.gz]`, `<stem>_f_1.tsv[.gz]`, `<stem>_truth.json` and `<stem>_truth.csv`.
-pub fn write_trial(s: &Synthetic, dir: &Path, stem: &str, c: Compression) -> Result<WrittenTrial, SimError> {
+pub fn write_trial(
+    s: &Synthetic,
+    dir: &Path,
+    stem: &str,
+    c: Compression,
+) -> Result<WrittenTrial, SimError> {
     std::fs::create_dir_all(dir).map_err(io_err(dir))?;
     let ext = match c {
         Compression::None => "tsv",
@@ -167,5 +189,10 @@ pub fn write_trial(s: &Synthetic, dir: &Path, stem: &str, c: Compression) -> Res
     let json = serde_json::to_vec(&s.truth).expect("truth serialises");
     write_atomic(&truth_json, &json)?;
     write_atomic(&truth_csv_path, &truth_csv(s))?;
-    Ok(WrittenTrial { markers, force, truth_json, truth_csv: truth_csv_path })
+    Ok(WrittenTrial {
+        markers,
+        force,
+        truth_json,
+        truth_csv: truth_csv_path,
+    })
 }

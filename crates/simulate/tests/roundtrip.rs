@@ -10,25 +10,65 @@ fn tmp(name: &str) -> std::path::PathBuf {
 }
 
 fn spec(freq: f64, contact: f64, strategy: Strategy, realism: Realism) -> TrialSpec {
-    TrialSpec { frequency_hz: freq, contact_time_s: contact, strategy, seconds: 16.0, quiet_s: 4.0, realism, ..TrialSpec::default() }
+    TrialSpec {
+        frequency_hz: freq,
+        contact_time_s: contact,
+        strategy,
+        seconds: 16.0,
+        quiet_s: 4.0,
+        realism,
+        ..TrialSpec::default()
+    }
 }
 
 #[test]
 fn ingest_recovers_body_weight_l_init_and_com() {
     let cases = [
-        (spec(1.2, 0.40, Strategy::Bounce, Realism { plate_offset_n: 15.0, short_gaps: 3, ..Realism::default() }), Compression::None),
-        (spec(1.2, 0.40, Strategy::DoublePeak, Realism::default()), Compression::Gzip),
-        (spec(3.6, 0.18, Strategy::Bounce, Realism { marker_rate_hz: 200.0, hum_n: 3.0, ..Realism::default() }), Compression::None),
+        (
+            spec(
+                1.2,
+                0.40,
+                Strategy::Bounce,
+                Realism {
+                    plate_offset_n: 15.0,
+                    short_gaps: 3,
+                    ..Realism::default()
+                },
+            ),
+            Compression::None,
+        ),
+        (
+            spec(1.2, 0.40, Strategy::DoublePeak, Realism::default()),
+            Compression::Gzip,
+        ),
+        (
+            spec(
+                3.6,
+                0.18,
+                Strategy::Bounce,
+                Realism {
+                    marker_rate_hz: 200.0,
+                    hum_n: 3.0,
+                    ..Realism::default()
+                },
+            ),
+            Compression::None,
+        ),
     ];
     let dir = tmp("roundtrip");
     for (i, (s, c)) in cases.iter().enumerate() {
         let syn = simulate(s).unwrap();
         let w = write_trial(&syn, &dir, &format!("t{i}"), *c).unwrap();
         let files = ingest::TrialFiles::discover(&w.markers).unwrap();
-        let trial = ingest::load_trial(&files, &ingest::IngestSettings::default(), Some(s.mass_kg)).unwrap();
+        let trial = ingest::load_trial(&files, &ingest::IngestSettings::default(), Some(s.mass_kg))
+            .unwrap();
         let bw = syn.truth.body_weight_n;
         let err_bw = (trial.body_weight_n - bw).abs() / bw;
-        assert!(err_bw < 0.005, "case {i}: body weight {} vs {bw}", trial.body_weight_n);
+        assert!(
+            err_bw < 0.005,
+            "case {i}: body weight {} vs {bw}",
+            trial.body_weight_n
+        );
         let k = trial.kinematics.as_ref().unwrap();
         let err_l = (k.l_init_m - syn.truth.l_init_m).abs();
         assert!(err_l < 1e-3, "case {i}: l_init off by {err_l} m");
@@ -38,32 +78,67 @@ fn ingest_recovers_body_weight_l_init_and_com() {
             let c = c.unwrap();
             worst = worst.max((c[2] - syn.com_m[j][2]).abs());
         }
-        let limit = if s.realism.marker_rate_hz < 1000.0 { 2e-3 } else { 1e-3 };
+        let limit = if s.realism.marker_rate_hz < 1000.0 {
+            2e-3
+        } else {
+            1e-3
+        };
         assert!(worst < limit, "case {i}: CoM error {worst} m");
-        assert!(trial.warnings.iter().all(|w| !w.contains("metadata mass")), "{:?}", trial.warnings);
+        assert!(
+            trial.warnings.iter().all(|w| !w.contains("metadata mass")),
+            "{:?}",
+            trial.warnings
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn same_seed_gives_byte_identical_files() {
-    let s = TrialSpec { seconds: 10.0, quiet_s: 3.0, profile: ProfileKind::Bell, ..TrialSpec::default() };
+    let s = TrialSpec {
+        seconds: 10.0,
+        quiet_s: 3.0,
+        profile: ProfileKind::Bell,
+        ..TrialSpec::default()
+    };
     let a = simulate(&s).unwrap();
     let b = simulate(&s).unwrap();
-    assert_eq!(simulate::write::marker_tsv(&a), simulate::write::marker_tsv(&b));
-    assert_eq!(simulate::write::force_tsv(&a), simulate::write::force_tsv(&b));
-    assert_eq!(simulate::write::truth_csv(&a), simulate::write::truth_csv(&b));
+    assert_eq!(
+        simulate::write::marker_tsv(&a),
+        simulate::write::marker_tsv(&b)
+    );
+    assert_eq!(
+        simulate::write::force_tsv(&a),
+        simulate::write::force_tsv(&b)
+    );
+    assert_eq!(
+        simulate::write::truth_csv(&a),
+        simulate::write::truth_csv(&b)
+    );
     let c = simulate(&TrialSpec { seed: 2, ..s }).unwrap();
-    assert_ne!(simulate::write::force_tsv(&a), simulate::write::force_tsv(&c));
+    assert_ne!(
+        simulate::write::force_tsv(&a),
+        simulate::write::force_tsv(&c)
+    );
 }
 
 #[test]
 fn truth_secant_equals_model_parameters_for_a_linear_spring() {
-    let s = TrialSpec { profile: ProfileKind::Slip, hop_variability: 0.0, seconds: 10.0, quiet_s: 3.0, realism: Realism::exact(), ..TrialSpec::default() };
+    let s = TrialSpec {
+        profile: ProfileKind::Slip,
+        hop_variability: 0.0,
+        seconds: 10.0,
+        quiet_s: 3.0,
+        realism: Realism::exact(),
+        ..TrialSpec::default()
+    };
     let syn = simulate(&s).unwrap();
     let st = &syn.truth.stances[1];
     for j in 10..90 {
-        assert!((st.secant_stiffness[j] - st.stiffness[j]).abs() / st.stiffness[j] < 1e-6, "sample {j}");
+        assert!(
+            (st.secant_stiffness[j] - st.stiffness[j]).abs() / st.stiffness[j] < 1e-6,
+            "sample {j}"
+        );
         assert!((st.secant_rest_length[j] - st.rest_length[j]).abs() < 1e-6);
     }
 }
