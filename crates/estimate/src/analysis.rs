@@ -355,12 +355,12 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
         let contact_time_s = c.takeoff_s - c.touchdown_s;
         let next = contacts.get(i + 1);
         let flight_time_s = next.map(|nx| nx.touchdown_s - c.takeoff_s);
-        let rejected = if c.start == 0 || c.end + 1 >= n {
-            Some(Rejection::TrialEdge)
-        } else if i == 0 {
+        let rejected = if i == 0 {
             Some(Rejection::FirstContact)
         } else if i + 1 == contacts.len() {
             Some(Rejection::LastContact)
+        } else if c.start == 0 || c.end + 1 >= n {
+            Some(Rejection::TrialEdge)
         } else if mask[c.start..=c.end].iter().any(|m| !m) {
             Some(Rejection::MarkerGap)
         } else if med.is_some_and(|m| (contact_time_s - m).abs() > s.duration_tolerance * m) {

@@ -1,0 +1,81 @@
+//! Helpers: temporary folders, simulated cohorts, running the binary, reading CSV tables.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// A fresh temporary folder for one test.
+pub fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("legspring-e2e-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The binary.
+pub fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_legspring"))
+}
+
+/// Runs the binary with arguments; returns its output.
+pub fn legspring(args: &[&str]) -> Output {
+    bin()
+        .args(args)
+        .output()
+        .expect("the legspring binary runs")
+}
+
+/// Simulates a small cohort: 4 subjects (2 strategies at 1.2 Hz) × the given conditions.
+pub fn cohort(dir: &Path, conditions: &str, seconds: &str) {
+    let out = legspring(&[
+        "simulate",
+        "--out",
+        dir.to_str().unwrap(),
+        "--subjects",
+        "4",
+        "--conditions",
+        conditions,
+        "--seconds",
+        seconds,
+        "--plate-offset-n",
+        "5",
+        "--seed",
+        "11",
+    ]);
+    assert!(
+        out.status.success(),
+        "simulate failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// A CSV file as header + rows of strings.
+pub fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut rd = csv::Reader::from_reader(text.as_bytes());
+    let header = rd.headers().unwrap().iter().map(String::from).collect();
+    let rows = rd
+        .records()
+        .map(|r| r.unwrap().iter().map(String::from).collect())
+        .collect();
+    (header, rows)
+}
+
+/// Column index by name.
+pub fn col(header: &[String], name: &str) -> usize {
+    header
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column {name} in {header:?}"))
+}
+
+/// The output tables' file names.
+pub const TABLES: [&str; 8] = [
+    "profiles.csv",
+    "profiles.parquet",
+    "stances.csv",
+    "stances.parquet",
+    "conditions.csv",
+    "conditions.parquet",
+    "subjects.csv",
+    "subjects.parquet",
+];

@@ -1,0 +1,132 @@
+//! Byte-identical tables across thread counts and re-runs, and after an interrupted run.
+
+use crate::common::*;
+use std::time::{Duration, Instant};
+
+#[test]
+fn jobs_1_and_2_and_reruns_are_byte_identical() {
+    let d = tmp("determinism");
+    let c = d.join("cohort");
+    cohort(&c, "1.2,3.6", "8");
+    let runs = [("j1", "1", false), ("j2", "2", false), ("j2b", "2", true)];
+    for (name, jobs, force) in runs {
+        let o = d.join(name);
+        let mut args = vec![
+            "run",
+            c.to_str().unwrap(),
+            "--out",
+            o.to_str().unwrap(),
+            "--jobs",
+            jobs,
+        ];
+        if force {
+            args.push("--force");
+        }
+        assert!(legspring(&args).status.success());
+    }
+    for t in TABLES {
+        let a = std::fs::read(d.join("j1").join(t)).unwrap();
+        assert_eq!(
+            a,
+            std::fs::read(d.join("j2").join(t)).unwrap(),
+            "{t}: jobs 1 vs 2"
+        );
+        assert_eq!(
+            a,
+            std::fs::read(d.join("j2b").join(t)).unwrap(),
+            "{t}: re-run"
+        );
+    }
+    // A re-run without --force skips every trial and still writes identical tables.
+    let out = legspring(&[
+        "run",
+        c.to_str().unwrap(),
+        "--out",
+        d.join("j1").to_str().unwrap(),
+    ]);
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("8 unchanged"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for t in TABLES {
+        assert_eq!(
+            std::fs::read(d.join("j1").join(t)).unwrap(),
+            std::fs::read(d.join("j2").join(t)).unwrap(),
+            "{t}: cached re-run"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn killed_run_completes_on_rerun() {
+    let d = tmp("kill");
+    let c = d.join("cohort");
+    cohort(&c, "1.2,2.2,3.6", "10");
+    let clean = d.join("clean");
+    assert!(legspring(&[
+        "run",
+        c.to_str().unwrap(),
+        "--out",
+        clean.to_str().unwrap(),
+        "--jobs",
+        "1"
+    ])
+    .status
+    .success());
+    let o = d.join("killed");
+    let mut child = bin()
+        .args([
+            "run",
+            c.to_str().unwrap(),
+            "--out",
+            o.to_str().unwrap(),
+            "--jobs",
+            "1",
+        ])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Kill as soon as the first trial result is in the cache (mid-run).
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(20) {
+        let n = std::fs::read_dir(o.join("cache"))
+            .map(|d| {
+                d.filter(|e| {
+                    e.as_ref()
+                        .is_ok_and(|e| e.path().extension().is_some_and(|x| x == "json"))
+                })
+                .count()
+            })
+            .unwrap_or(0);
+        if n >= 1 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    let _ = child.wait();
+    assert!(!o.join("profiles.csv").exists() || std::fs::read(o.join("profiles.csv")).is_ok());
+    let out = legspring(&["run", c.to_str().unwrap(), "--out", o.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for t in TABLES {
+        assert_eq!(
+            std::fs::read(clean.join(t)).unwrap(),
+            std::fs::read(o.join(t)).unwrap(),
+            "{t}"
+        );
+    }
+    // No temporary files left behind.
+    let leftovers: Vec<_> = std::fs::read_dir(&o)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+    let _ = std::fs::remove_dir_all(&d);
+}

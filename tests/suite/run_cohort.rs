@@ -1,0 +1,275 @@
+//! `legspring run` on a simulated cohort: table columns, condition means against the truth,
+//! the 1.2 Hz group split, shards and merge.
+
+use crate::common::*;
+
+#[test]
+fn cohort_tables_have_their_columns_and_match_the_truth() {
+    let d = tmp("cohort");
+    let (c, o) = (d.join("cohort"), d.join("out"));
+    cohort(&c, "1.2,3.6", "14");
+    let out = legspring(&[
+        "run",
+        c.to_str().unwrap(),
+        "--out",
+        o.to_str().unwrap(),
+        "--jobs",
+        "2",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for t in TABLES {
+        assert!(o.join(t).is_file(), "{t} missing");
+    }
+    assert!(
+        o.join("index.html").is_file()
+            && o.join("figures/fig4_8_corrected_force_length.svg")
+                .is_file()
+    );
+    let (ph, prof) = read_csv(&o.join("profiles.csv"));
+    for name in [
+        "subject",
+        "condition",
+        "trial",
+        "stance",
+        "pct_stance",
+        "leg_length_linit",
+        "force_bw",
+        "stiffness_dimless",
+        "rest_length_linit",
+        "compression_linit",
+        "e_kin_mgl",
+        "e_pot_mgl",
+        "e_com_mgl",
+        "e_spr_mgl",
+        "e_tot_mgl",
+        "fit_status",
+        "fit_delta_l_relative",
+    ] {
+        col(&ph, name);
+    }
+    assert!(prof.len() % 100 == 0 && !prof.is_empty());
+    let (sh, st) = read_csv(&o.join("stances.csv"));
+    for name in [
+        "touchdown_s",
+        "takeoff_s",
+        "contact_time_s",
+        "flight_time_s",
+        "hop_period_s",
+        "peak_force_bw",
+        "peak_time_s",
+        "asymmetry",
+        "force_peaks",
+        "com_displacement_m",
+        "vertical_stiffness_n_per_m",
+        "jump_height_m",
+        "rejected_reason",
+    ] {
+        col(&sh, name);
+    }
+    let rej = col(&sh, "rejected_reason");
+    assert!(
+        st.iter().any(|r| r[rej] == "first_contact") && st.iter().any(|r| r[rej] == "last_contact")
+    );
+    let (ch, cond) = read_csv(&o.join("conditions.csv"));
+    for name in [
+        "condition",
+        "group",
+        "pct_stance",
+        "n_subjects",
+        "n_trials",
+        "n_stances",
+        "force_bw_mean",
+        "force_bw_sd",
+        "leg_length_linit_mean",
+        "compression_linit_mean",
+        "stiffness_dimless_mean",
+        "e_tot_mgl_mean",
+        "constrained_pair_fraction",
+    ] {
+        col(&ch, name);
+    }
+    let (uh, subj) = read_csv(&o.join("subjects.csv"));
+    for name in [
+        "trials",
+        "stances_used",
+        "stances_rejected",
+        "body_mass_kg",
+        "l_init_m",
+        "hop_frequency_hz",
+        "contact_time_s_mean",
+        "flight_time_s_mean",
+        "duty_factor_mean",
+        "jump_height_m_mean",
+        "peak_force_bw_mean",
+        "com_displacement_m_mean",
+        "vertical_stiffness_n_per_m_mean",
+        "linear_stiffness_dimless_mean",
+        "linear_stiffness_kn_per_m_mean",
+        "linear_rest_length_linit_mean",
+        "linear_r2_mean",
+        "asymmetry_mean",
+        "double_peak_fraction",
+        "constrained_pair_fraction_mean",
+    ] {
+        col(&uh, name);
+    }
+    assert_eq!(subj.len(), 8);
+
+    // The 1.2 Hz split recovers the two simulated strategies (odd subjects double-peaked).
+    let (gc, gg) = (col(&uh, "condition"), col(&uh, "group"));
+    let s = col(&uh, "subject");
+    let at12: Vec<(&str, &str)> = subj
+        .iter()
+        .filter(|r| r[gc] == "1.2")
+        .map(|r| (r[s].as_str(), r[gg].as_str()))
+        .collect();
+    assert_eq!(
+        at12,
+        vec![("S01", "I"), ("S02", "II"), ("S03", "I"), ("S04", "II")]
+    );
+    assert!(subj
+        .iter()
+        .filter(|r| r[gc] == "3.6")
+        .all(|r| r[gg].is_empty()));
+
+    // Condition means against the truth (mean of subject means of the truth profiles).
+    let (tc, tg, tp) = (
+        col(&ch, "condition"),
+        col(&ch, "group"),
+        col(&ch, "pct_stance"),
+    );
+    let (fm, lm, em) = (
+        col(&ch, "force_bw_mean"),
+        col(&ch, "leg_length_linit_mean"),
+        col(&ch, "e_com_mgl_mean"),
+    );
+    let (_, manifest) = read_csv(&c.join("trials.csv"));
+    let truth_mean = |condition: &str, subjects: &[&str], column: &str, j: usize| -> f64 {
+        let mut subject_means = Vec::new();
+        for row in manifest
+            .iter()
+            .filter(|r| r[1] == condition && subjects.contains(&r[0].as_str()))
+        {
+            let truth = c.join(row[3].replace(".tsv", "_truth.csv"));
+            let (h, rows) = read_csv(&truth);
+            let (k, pcol) = (col(&h, column), col(&h, "pct"));
+            let vals: Vec<f64> = rows
+                .iter()
+                .filter(|r| {
+                    (r[pcol].parse::<f64>().unwrap() - 100.0 * j as f64 / 99.0).abs() < 1e-3
+                })
+                .map(|r| r[k].parse().unwrap())
+                .collect();
+            subject_means.push(vals.iter().sum::<f64>() / vals.len() as f64);
+        }
+        subject_means.iter().sum::<f64>() / subject_means.len() as f64
+    };
+    for (condition, group, subjects) in [
+        ("3.6", "", vec!["S01", "S02", "S03", "S04"]),
+        ("1.2", "I", vec!["S01", "S03"]),
+        ("1.2", "II", vec!["S02", "S04"]),
+    ] {
+        let rows: Vec<&Vec<String>> = cond
+            .iter()
+            .filter(|r| r[tc] == condition && r[tg] == group)
+            .collect();
+        assert_eq!(rows.len(), 100, "{condition} {group}");
+        let mut worst = (0.0f64, 0.0f64, 0.0f64);
+        for j in (5..95).step_by(5) {
+            let r = rows
+                .iter()
+                .find(|r| (r[tp].parse::<f64>().unwrap() - 100.0 * j as f64 / 99.0).abs() < 1e-9)
+                .unwrap();
+            let f: f64 = r[fm].parse().unwrap();
+            let l: f64 = r[lm].parse().unwrap();
+            let e: f64 = r[em].parse().unwrap();
+            worst.0 = worst
+                .0
+                .max((f - truth_mean(condition, &subjects, "force_bw", j)).abs());
+            worst.1 = worst
+                .1
+                .max((l - truth_mean(condition, &subjects, "leg_length", j)).abs());
+            let et = truth_mean(condition, &subjects, "e_com", j);
+            worst.2 = worst.2.max(((e - et) / et).abs());
+        }
+        // Force within 0.05 BW, leg length within 0.002 l_init, E_CoM within 1 %.
+        assert!(
+            worst.0 < 0.05 && worst.1 < 0.002 && worst.2 < 0.01,
+            "{condition} {group}: {worst:?}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn shards_then_merge_equal_a_single_run() {
+    let d = tmp("shards");
+    let c = d.join("cohort");
+    cohort(&c, "3.6", "8");
+    let (single, sharded) = (d.join("single"), d.join("sharded"));
+    assert!(legspring(&[
+        "run",
+        c.to_str().unwrap(),
+        "--out",
+        single.to_str().unwrap()
+    ])
+    .status
+    .success());
+    for s in ["1/2", "2/2"] {
+        let out = legspring(&[
+            "run",
+            c.to_str().unwrap(),
+            "--out",
+            sharded.to_str().unwrap(),
+            "--shard",
+            s,
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    assert!(
+        !sharded.join("profiles.csv").exists(),
+        "a shard must not write the final tables"
+    );
+    let out = legspring(&["merge", "--out", sharded.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for t in TABLES {
+        assert_eq!(
+            std::fs::read(single.join(t)).unwrap(),
+            std::fs::read(sharded.join(t)).unwrap(),
+            "{t}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn folder_without_manifest_uses_the_naming_convention() {
+    let d = tmp("convention");
+    let c = d.join("cohort");
+    cohort(&c, "2.2", "8");
+    std::fs::remove_file(c.join("trials.csv")).unwrap();
+    let o = d.join("out");
+    let out = legspring(&["run", c.to_str().unwrap(), "--out", o.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("naming convention") && err.contains("S03/2.2/1"),
+        "{err}"
+    );
+    let (h, rows) = read_csv(&o.join("subjects.csv"));
+    assert_eq!(rows.len(), 4);
+    assert!(rows.iter().all(|r| r[col(&h, "condition")] == "2.2"));
+    let _ = std::fs::remove_dir_all(&d);
+}

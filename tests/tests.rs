@@ -1,0 +1,12 @@
+//! End-to-end tests of the `legspring` binary, one test binary with themed modules.
+
+#[path = "suite/common.rs"]
+mod common;
+#[path = "suite/determinism.rs"]
+mod determinism;
+#[path = "suite/failures.rs"]
+mod failures;
+#[path = "suite/inspect_model.rs"]
+mod inspect_model;
+#[path = "suite/run_cohort.rs"]
+mod run_cohort;
