@@ -312,6 +312,7 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
         "filter": records.first().map(|r| r.analysis.filter.clone()),
         "timings_s": {"read_and_estimate": work_s, "tables": summary.tables_s, "figures_and_page": summary.figures_s, "total": t_start.elapsed().as_secs_f64()},
         "jobs": opts.jobs,
+        "peak_rss_mb": peak_rss_mb(),
     });
     report::write::write_bytes(
         &opts.out.join("run.json"),
@@ -327,6 +328,14 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
     );
     report_failures(&failures);
     Ok(exit_code(&failures))
+}
+
+/// Peak resident memory of this process, MB (Linux `VmHWM`; `None` elsewhere).
+fn peak_rss_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
 }
 
 fn write_outputs(

@@ -361,16 +361,14 @@ pub fn periodic_rest_length_rate(
     let mut hb = h0;
     for k in 1..=60 {
         b = dir * 0.002 * k as f64;
-        match h(b) {
-            Some(v) => {
-                hb = v;
-                if v.signum() != h0.signum() {
-                    break;
-                }
-                a = b;
-                ha = v;
+        // A rate at which the hopper falls or never takes off is skipped.
+        if let Some(v) = h(b) {
+            hb = v;
+            if v.signum() != h0.signum() {
+                break;
             }
-            None => return None,
+            a = b;
+            ha = v;
         }
     }
     if hb.signum() == ha.signum() {
@@ -392,29 +390,26 @@ pub fn periodic_rest_length_rate(
     Some(0.5 * (a + b))
 }
 
-/// The nominal dimensionless profile of a condition (before L0' is solved).
-fn nominal_profile(kind: ProfileKind, strategy: Strategy, k: f64, tau_c: f64, dip: f64) -> Profile {
+/// The nominal dimensionless profile of a condition (before L0' is solved); `strength` in
+/// (0, 1] scales how far the profile departs from a constant spring.
+fn nominal_profile(kind: ProfileKind, strategy: Strategy, k: f64, tau_c: f64, strength: f64) -> Profile {
     match (strategy, kind) {
         (Strategy::DoublePeak, _) => Profile::Bell {
             stiffness: k * 1.5,
-            gain: -dip,
+            gain: -0.7 * strength,
             centre: 0.5 * tau_c,
             width: 0.16 * tau_c,
             rest_length_rate: 0.0,
         },
-        (_, ProfileKind::Slip) => Profile::Linear {
-            stiffness: k,
-            stiffness_rate: 0.0,
-            rest_length_rate: 0.0,
-        },
+        (_, ProfileKind::Slip) => Profile::Linear { stiffness: k, stiffness_rate: 0.0, rest_length_rate: 0.0 },
         (_, ProfileKind::Linear) => Profile::Linear {
-            stiffness: 1.2 * k,
-            stiffness_rate: -0.4 * k / tau_c,
+            stiffness: (1.0 + 0.2 * strength) * k,
+            stiffness_rate: -0.4 * strength * k / tau_c,
             rest_length_rate: 0.0,
         },
         (_, ProfileKind::Bell) => Profile::Bell {
-            stiffness: 0.8 * k,
-            gain: 0.5,
+            stiffness: (1.0 - 0.2 * strength) * k,
+            gain: 0.5 * strength / (1.0 - 0.2 * strength),
             centre: 0.5 * tau_c,
             width: 0.25 * tau_c,
             rest_length_rate: 0.0,
@@ -498,18 +493,10 @@ pub fn simulate(spec: &TrialSpec) -> Result<Synthetic, SimError> {
         periodic_rest_length_rate(p, 0.0, y_star, tol).map(|r| p.with_rest_length_rate(r))
     };
     let mut nominal = None;
-    for dip in [0.7, 0.6, 0.5, 0.4, 0.3] {
-        if let Some(p) = solve(nominal_profile(
-            spec.profile,
-            spec.strategy,
-            k_dimless,
-            tau_c,
-            dip,
-        )) {
+    // Weaker variants when the full-strength profile has no periodic hop.
+    for strength in [1.0, 0.85, 0.7, 0.55, 0.4] {
+        if let Some(p) = solve(nominal_profile(spec.profile, spec.strategy, k_dimless, tau_c, strength)) {
             nominal = Some(p);
-            break;
-        }
-        if spec.strategy == Strategy::Bounce {
             break;
         }
     }
