@@ -24,10 +24,16 @@ fn main() {
     let dir = std::env::temp_dir().join(format!("legspring-bench-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    println!("legspring benchmarks ({} cores available)", std::thread::available_parallelism().map_or(1, |n| n.get()));
+    println!(
+        "legspring benchmarks ({} cores available)",
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    );
 
     // simulate
-    let spec = simulate::synth::TrialSpec { seconds: 30.0, ..Default::default() };
+    let spec = simulate::synth::TrialSpec {
+        seconds: 30.0,
+        ..Default::default()
+    };
     let (t_sim, written) = best_of(3, || {
         let s = simulate::synth::simulate(&spec).unwrap();
         simulate::write::write_trial(&s, &dir, "trial", simulate::write::Compression::None).unwrap()
@@ -35,22 +41,32 @@ fn main() {
     println!("simulate+write 30 s 1 kHz trial: {:.0} ms", t_sim * 1e3);
 
     // ingest
-    let bytes = std::fs::metadata(&written.markers).unwrap().len() + std::fs::metadata(&written.force).unwrap().len();
+    let bytes = std::fs::metadata(&written.markers).unwrap().len()
+        + std::fs::metadata(&written.force).unwrap().len();
     let (t_parse, _) = best_of(5, || {
         let m = ingest::markers::read_markers(&written.markers).unwrap();
         let f = ingest::force::read_force(&written.force, ingest::MomentUnit::NewtonMetre).unwrap();
         (m.frames(), f.samples())
     });
-    println!("parse markers+force ({:.1} MB): {:.1} ms = {:.0} MB/s (single thread)", bytes as f64 / 1e6, t_parse * 1e3, bytes as f64 / 1e6 / t_parse);
+    println!(
+        "parse markers+force ({:.1} MB): {:.1} ms = {:.0} MB/s (single thread)",
+        bytes as f64 / 1e6,
+        t_parse * 1e3,
+        bytes as f64 / 1e6 / t_parse
+    );
     let files = ingest::TrialFiles::discover(&written.markers).unwrap();
-    let (t_load, trial) = best_of(5, || ingest::load_trial(&files, &ingest::IngestSettings::default(), None).unwrap());
+    let (t_load, trial) = best_of(5, || {
+        ingest::load_trial(&files, &ingest::IngestSettings::default(), None).unwrap()
+    });
     println!("parse + calibrate (CoM, CoP, leg): {:.1} ms", t_load * 1e3);
 
     // estimate: pair fits
     use estimate::fit::{fit_pairs, FitSettings, Pair, QpSolver};
     let mut seed = 1u64;
     let mut u = || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (seed >> 11) as f64 / (1u64 << 53) as f64
     };
     let pairs: Vec<Pair> = (0..50_000)
@@ -58,36 +74,82 @@ fn main() {
             let l = 0.8 + 0.2 * u();
             let dl = (u() - 0.5) * 0.01;
             let f = 3.0 * u();
-            Pair { leg_length: [l, l + dl], force: [f, f - 20.0 * dl + 0.02 * (u() - 0.5)] }
+            Pair {
+                leg_length: [l, l + dl],
+                force: [f, f - 20.0 * dl + 0.02 * (u() - 0.5)],
+            }
         })
         .collect();
-    for solver in [QpSolver::ClarabelBatched, QpSolver::ClarabelPerPair, QpSolver::ActiveSet] {
-        let set = FitSettings { solver, ..FitSettings::default() };
-        let n = if solver == QpSolver::ClarabelPerPair { 10_000 } else { 50_000 };
-        let (t, _) = best_of(3, || pairs[..n].chunks(50).map(|c| fit_pairs(c, &set).unwrap().len()).sum::<usize>());
-        println!("pair fits {solver:?}: {:.0} pairs/s (one core)", n as f64 / t);
+    for solver in [
+        QpSolver::ClarabelBatched,
+        QpSolver::ClarabelPerPair,
+        QpSolver::ActiveSet,
+    ] {
+        let set = FitSettings {
+            solver,
+            ..FitSettings::default()
+        };
+        let n = if solver == QpSolver::ClarabelPerPair {
+            10_000
+        } else {
+            50_000
+        };
+        let (t, _) = best_of(3, || {
+            pairs[..n]
+                .chunks(50)
+                .map(|c| fit_pairs(c, &set).unwrap().len())
+                .sum::<usize>()
+        });
+        println!(
+            "pair fits {solver:?}: {:.0} pairs/s (one core)",
+            n as f64 / t
+        );
     }
-    let (t_est, a) = best_of(10, || estimate::analyse(&trial, &estimate::EstimateSettings::default()).unwrap());
-    println!("estimate one 30 s trial ({} stances, calibrated trial → profiles): {:.1} ms", a.accepted().count(), t_est * 1e3);
+    let (t_est, a) = best_of(10, || {
+        estimate::analyse(&trial, &estimate::EstimateSettings::default()).unwrap()
+    });
+    println!(
+        "estimate one 30 s trial ({} stances, calibrated trial → profiles): {:.1} ms",
+        a.accepted().count(),
+        t_est * 1e3
+    );
 
     // run: 30-trial cohort, 2 jobs
     let cohort = dir.join("cohort");
     let out = dir.join("out");
     let st = std::process::Command::new(env!("CARGO_BIN_EXE_legspring"))
-        .args(["simulate", "--out", cohort.to_str().unwrap(), "--subjects", "6", "--conditions", "1.2,1.8,preferred,2.8,3.6", "--seconds", "30"])
+        .args([
+            "simulate",
+            "--out",
+            cohort.to_str().unwrap(),
+            "--subjects",
+            "6",
+            "--conditions",
+            "1.2,1.8,preferred,2.8,3.6",
+            "--seconds",
+            "30",
+        ])
         .stderr(std::process::Stdio::null())
         .status()
         .unwrap();
     assert!(st.success());
     let t = Instant::now();
     let st = std::process::Command::new(env!("CARGO_BIN_EXE_legspring"))
-        .args(["run", cohort.to_str().unwrap(), "--out", out.to_str().unwrap(), "--jobs", "2"])
+        .args([
+            "run",
+            cohort.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--jobs",
+            "2",
+        ])
         .stderr(std::process::Stdio::null())
         .status()
         .unwrap();
     let wall = t.elapsed().as_secs_f64();
     assert!(st.success());
-    let run: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("run.json")).unwrap()).unwrap();
+    let run: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("run.json")).unwrap()).unwrap();
     let tm = &run["timings_s"];
     println!(
         "run 30 trials × 30 s, --jobs 2: {wall:.2} s wall (read+estimate {:.2} s, tables {:.2} s, figures+page {:.2} s), peak RSS {} MB",

@@ -57,7 +57,18 @@ fn run_cmd(a: RunArgs) -> Result<ExitCode> {
 fn inspect(a: InspectArgs) -> Result<ExitCode> {
     let settings = build_settings(a.config.as_deref(), &[])?;
     let files = ingest::TrialFiles::discover(&a.trial)?;
-    let trial = ingest::load_trial(&files, &settings.ingest, None)?;
+    let mut notes = Vec::new();
+    let trial = match ingest::load_trial(&files, &settings.ingest, None) {
+        Ok(t) => t,
+        // A C3D file whose markers do not fit the marker map can still be inspected force-only.
+        Err(e @ ingest::IngestError::MissingMarker { .. })
+            if matches!(files, ingest::TrialFiles::C3d(_)) =>
+        {
+            notes.push(format!("markers ignored: {e}"));
+            ingest::load_trial_force_only(&files, &settings.ingest, None)?
+        }
+        Err(e) => return Err(e.into()),
+    };
     let k = trial.kinematics.as_ref();
     let plates: Vec<serde_json::Value> = trial
         .plates
@@ -80,7 +91,7 @@ fn inspect(a: InspectArgs) -> Result<ExitCode> {
         "l_init_m": k.map(|k| k.l_init_m),
         "quiet_standing_s": [trial.quiet.start_s, trial.quiet.end_s],
         "plate_offset": trial.offset,
-        "warnings": trial.warnings,
+        "warnings": trial.warnings.iter().chain(notes.iter()).collect::<Vec<_>>(),
     });
     if a.json {
         println!("{}", serde_json::to_string_pretty(&json)?);
@@ -152,7 +163,7 @@ fn inspect(a: InspectArgs) -> Result<ExitCode> {
         }
         None => println!("markers         none (force-only trial: no CoM, leg length or l_init)"),
     }
-    for w in &trial.warnings {
+    for w in trial.warnings.iter().chain(notes.iter()) {
         println!("warning         {w}");
     }
     Ok(ExitCode::SUCCESS)

@@ -1,10 +1,26 @@
-//! C3D reader (points and force platforms).
+//! C3D reader (with the `c3dio` crate): points, analog channels (already offset-subtracted and
+//! scaled by c3dio), and force platforms of TYPE 1–4 with corners, origin and
+//! `FORCE_PLATFORM:ZERO`.
 //!
-//! Not implemented yet: every call returns a clear error naming the file.
+//! Plate frame: the C3D corners are numbered +x+y, −x+y, −x−y, +x−y in plate coordinates, the
+//! order [`PlateGeometry`] expects. Conventions per type (moments about the sensor origin):
+//! * TYPE 2: channels Fx, Fy, Fz, Mx, My, Mz; ORIGIN is the sensor's position relative to the
+//!   surface centre (its z sign varies between files; the sensor is always put below the
+//!   surface).
+//! * TYPE 4: as TYPE 2 after `[F; M] = CAL_MATRIX · channels`.
+//! * TYPE 3 (Kistler, 8 channels fx12, fx34, fy14, fy23, fz1..fz4): `Fx = fx12 + fx34`,
+//!   `Fy = fy14 + fy23`, `Fz = Σ fz`, `Mx = b(fz1 + fz2 − fz3 − fz4)`,
+//!   `My = a(−fz1 + fz2 + fz3 − fz4)`, `Mz = b(fx34 − fx12) + a(fy14 − fy23)` with ORIGIN =
+//!   (a, b, az0); the moments are about the plate centre at sensor depth |az0|.
+//! * TYPE 1: channels Fx, Fy, Fz, CoPx, CoPy, Tz (CoP on the surface).
+//!
+//! Forces are those the subject applies to the plate (C3D convention); calibration flips them
+//! to the ground-reaction force.
 
 use crate::error::{IngestError, Location, Result};
 use crate::markers::MarkerData;
-use crate::plate::ForcePlate;
+use crate::plate::{ForcePlate, PlateGeometry, Vec3};
+use c3dio::{C3d, C3dParseError, ForcePlatformType};
 use std::path::Path;
 
 /// What a C3D file yields: optional markers and the plates.
@@ -15,12 +31,490 @@ pub struct C3dTrial {
     pub plates: Vec<ForcePlate>,
 }
 
-/// Reads a C3D file.
-pub fn read_c3d(path: &Path) -> Result<C3dTrial> {
-    Err(IngestError::format(
-        path,
-        Location::File,
-        "a QTM TSV export (C3D reading is not available in this version)",
-        "a C3D file",
-    ))
+fn unit_factor(units: &str) -> f64 {
+    match units.trim().trim_matches('\0').to_lowercase().as_str() {
+        "m" => 1.0,
+        "cm" => 0.01,
+        _ => 0.001,
+    }
+}
+
+fn moment_factor(units: &str) -> f64 {
+    let u = units
+        .trim()
+        .trim_matches('\0')
+        .to_lowercase()
+        .replace(['.', '*', ' ', '·'], "");
+    match u.as_str() {
+        "nm" => 1.0,
+        _ => 0.001,
+    }
+}
+
+/// Options of the C3D reader.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct C3dOptions {
+    /// Subtract the mean over the `FORCE_PLATFORM:ZERO` frame range from each plate channel.
+    pub apply_zero: bool,
+}
+
+impl Default for C3dOptions {
+    /// ZERO off, as `IngestSettings::c3d_zero_baseline`.
+    fn default() -> Self {
+        C3dOptions { apply_zero: false }
+    }
+}
+
+/// Reads a C3D file. Never panics: c3dio is called behind `catch_unwind`.
+pub fn read_c3d(path: &Path, options: C3dOptions) -> Result<C3dTrial> {
+    let bytes = std::fs::read(path).map_err(|e| IngestError::io(path, e))?;
+    if bytes.len() < 512 || bytes[1] != 0x50 {
+        return Err(IngestError::format(
+            path,
+            Location::File,
+            "a C3D file (parameter-section key 0x50 in byte 2)",
+            if bytes.is_empty() {
+                "an empty file".to_string()
+            } else {
+                format!("{} bytes without the C3D signature", bytes.len())
+            },
+        ));
+    }
+    let parsed = std::panic::catch_unwind(|| C3d::from_bytes(&bytes).map_err(Box::new));
+    let c3d = match parsed {
+        Ok(Ok(c)) => c,
+        Ok(Err(e)) => {
+            return Err(IngestError::format(
+                path,
+                Location::File,
+                "a readable C3D file",
+                describe(&e),
+            ))
+        }
+        Err(_) => {
+            return Err(IngestError::format(
+                path,
+                Location::File,
+                "a readable C3D file",
+                "data the C3D parser could not handle",
+            ))
+        }
+    };
+    let markers = points(path, &c3d);
+    // c3dio 0.8 loses TYPE-4 calibration matrices (it appends them after a vector of `None`),
+    // so CAL_MATRIX is read from the parameter section here.
+    let cal = raw_parameter_f32(&bytes, "FORCE_PLATFORM", "CAL_MATRIX");
+    let grid = &c3d.analog.analog;
+    let analog: Vec<Vec<f64>> = if grid.rows() > 0 {
+        (0..grid.rows())
+            .map(|r| {
+                (0..grid.cols())
+                    .map(|c| grid.get(r, c).copied().unwrap_or(0.0))
+                    .collect()
+            })
+            .collect()
+    } else {
+        analog_fallback(&bytes).unwrap_or_default()
+    };
+    let plates = plates(path, &c3d, &analog, cal.as_ref(), options)?;
+    Ok(C3dTrial { markers, plates })
+}
+
+fn describe(e: &C3dParseError) -> String {
+    match e {
+        C3dParseError::InvalidParameterFormat(p) if p.parse::<i64>().is_ok() => {
+            format!("an unknown FORCE_PLATFORM:TYPE {p} (supported: 1, 2, 3, 4)")
+        }
+        C3dParseError::MissingParameter(p) => format!("no parameter {p}"),
+        C3dParseError::ParameterNotFound(g, p) => format!("no parameter {g}:{p}"),
+        C3dParseError::RequiredParameterNotFound(p) => format!(
+            "no required parameter {p} (ANALOG:UNITS and a well-formed CAL_MATRIX are needed)"
+        ),
+        other => format!("{other:?}"),
+    }
+}
+
+fn points(path: &Path, c: &C3d) -> Option<MarkerData> {
+    let grid = &c.points.points;
+    let (frames, n) = (grid.rows(), grid.cols());
+    if frames == 0 || n == 0 {
+        return None;
+    }
+    let units: String = c.points.units.iter().collect();
+    let k = unit_factor(&units);
+    let mut positions_m = vec![Vec::with_capacity(frames); n];
+    for f in 0..frames {
+        for (m, track) in positions_m.iter_mut().enumerate() {
+            let p = grid.get(f, m).copied().unwrap_or_default();
+            let v = [
+                p.point[0] as f64 * k,
+                p.point[1] as f64 * k,
+                p.point[2] as f64 * k,
+            ];
+            let valid = p.residual >= 0.0 && v != [0.0; 3] && v.iter().all(|x| x.is_finite());
+            track.push(valid.then_some(v));
+        }
+    }
+    let mut names: Vec<String> = c
+        .points
+        .labels
+        .iter()
+        .map(|l| l.trim().trim_matches('\0').to_string())
+        .collect();
+    names.resize(n, String::new());
+    Some(MarkerData {
+        path: path.to_path_buf(),
+        rate_hz: c.points.frame_rate as f64,
+        names,
+        positions_m,
+    })
+}
+
+fn plates(
+    path: &Path,
+    c: &C3d,
+    analog: &[Vec<f64>],
+    raw_cal: Option<&(Vec<usize>, Vec<f32>)>,
+    options: C3dOptions,
+) -> Result<Vec<ForcePlate>> {
+    let (samples, n_ch) = (analog.len(), analog.first().map_or(0, |r| r.len()));
+    let rate = c.analog.rate as f64;
+    let units: String = c.points.units.iter().collect();
+    let k = unit_factor(&units);
+    let spf = (c.analog.samples_per_channel_per_frame as usize).max(1);
+    let zero = c.forces.zero;
+    let mut out = Vec::new();
+    let mut type4_seen = 0;
+    for (i, fp) in c.forces.force_platforms.iter().enumerate() {
+        let param =
+            |name: &str| Location::Parameter(format!("FORCE_PLATFORM:{name} (plate {})", i + 1));
+        let n_used = match fp.plate_type {
+            ForcePlatformType::Type3 => 8,
+            _ => 6,
+        };
+        let mut cols = Vec::with_capacity(n_used);
+        for &ch in &fp.channels[..n_used] {
+            if ch == 0 || ch as usize > n_ch {
+                return Err(IngestError::format(
+                    path,
+                    param("CHANNEL"),
+                    format!("analog channel numbers 1..={n_ch}"),
+                    format!("{ch}"),
+                ));
+            }
+            cols.push(ch as usize - 1);
+        }
+        if samples == 0 || rate <= 0.0 {
+            return Err(IngestError::format(
+                path,
+                Location::Parameter("ANALOG:RATE".into()),
+                "analog samples at a positive rate",
+                format!("{samples} samples at {rate} Hz"),
+            ));
+        }
+        // Baseline from FORCE_PLATFORM:ZERO (1-based frame range), when it is valid.
+        let mut base = vec![0.0; n_used];
+        let (z0, z1) = (zero[0] as usize, zero[1] as usize);
+        if options.apply_zero && z0 >= 1 && z1 >= z0 && z1 * spf <= samples {
+            let (a, b) = ((z0 - 1) * spf, z1 * spf);
+            for (j, &col) in cols.iter().enumerate() {
+                base[j] = (a..b).map(|s| analog[s][col]).sum::<f64>() / (b - a) as f64;
+            }
+        }
+        let corners_m: [Vec3; 4] = std::array::from_fn(|q| {
+            let p = fp.corners[q];
+            [p[0] as f64 * k, p[1] as f64 * k, p[2] as f64 * k]
+        });
+        let o = [
+            fp.origin[0] as f64 * k,
+            fp.origin[1] as f64 * k,
+            fp.origin[2] as f64 * k,
+        ];
+        let unit_of = |col: usize| c.analog.units.get(col).map(|s| s.as_str()).unwrap_or("Nmm");
+        let (geometry, kind) = match fp.plate_type {
+            ForcePlatformType::Type3 => (
+                PlateGeometry::with_offset(corners_m, [0.0, 0.0, o[2]]),
+                "C3D TYPE-3 (Kistler 8-channel)",
+            ),
+            ForcePlatformType::Type1 => (
+                PlateGeometry::with_offset(corners_m, [0.0, 0.0, 0.0]),
+                "C3D TYPE-1",
+            ),
+            ForcePlatformType::Type2 => (PlateGeometry::with_offset(corners_m, o), "C3D TYPE-2"),
+            ForcePlatformType::Type4 => (PlateGeometry::with_offset(corners_m, o), "C3D TYPE-4"),
+        };
+        // CAL_MATRIX(6, 6, n) in file order: element (row r, channel c) of matrix k at r + 6c + 36k.
+        let mut cal: Option<[[f64; 6]; 6]> = None;
+        if fp.plate_type == ForcePlatformType::Type4 {
+            let k4 = type4_seen;
+            type4_seen += 1;
+            match raw_cal {
+                Some((dims, data))
+                    if dims.len() >= 2
+                        && dims[0] == 6
+                        && dims[1] == 6
+                        && data.len() >= 36 * (k4 + 1) =>
+                {
+                    cal = Some(std::array::from_fn(|r| {
+                        std::array::from_fn(|c| data[36 * k4 + r + 6 * c] as f64)
+                    }));
+                }
+                other => {
+                    return Err(IngestError::format(
+                        path,
+                        param("CAL_MATRIX"),
+                        format!("a 6×6 calibration matrix for TYPE-4 plate {}", k4 + 1),
+                        match other {
+                            Some((dims, data)) => {
+                                format!("dimensions {dims:?} with {} values", data.len())
+                            }
+                            None => "no CAL_MATRIX parameter".into(),
+                        },
+                    ))
+                }
+            }
+        }
+        let mut force_n = Vec::with_capacity(samples);
+        let mut moment_nm = Vec::with_capacity(samples);
+        for (s, row) in analog.iter().enumerate() {
+            let ch: Vec<f64> = cols
+                .iter()
+                .zip(&base)
+                .map(|(&col, b)| row[col] - b)
+                .collect();
+            let (f, m) = match fp.plate_type {
+                ForcePlatformType::Type3 => {
+                    let (a, b) = (o[0], o[1]);
+                    let f = [ch[0] + ch[1], ch[2] + ch[3], ch[4] + ch[5] + ch[6] + ch[7]];
+                    let m = [
+                        b * (ch[4] + ch[5] - ch[6] - ch[7]),
+                        a * (-ch[4] + ch[5] + ch[6] - ch[7]),
+                        b * (ch[1] - ch[0]) + a * (ch[2] - ch[3]),
+                    ];
+                    (f, m)
+                }
+                ForcePlatformType::Type1 => {
+                    let f = [ch[0], ch[1], ch[2]];
+                    let (px, py) = (ch[3] * k, ch[4] * k);
+                    (
+                        f,
+                        [
+                            py * f[2],
+                            -px * f[2],
+                            ch[5] * moment_factor(unit_of(cols[5])),
+                        ],
+                    )
+                }
+                ForcePlatformType::Type2 => {
+                    let mf = moment_factor(unit_of(cols[3]));
+                    ([ch[0], ch[1], ch[2]], [ch[3] * mf, ch[4] * mf, ch[5] * mf])
+                }
+                ForcePlatformType::Type4 => {
+                    let cal = cal.expect("checked above");
+                    let mut v = [0.0; 6];
+                    for (r, vr) in v.iter_mut().enumerate() {
+                        *vr = (0..6).map(|j| cal[r][j] * ch[j]).sum();
+                    }
+                    ([v[0], v[1], v[2]], [v[3] * 1e-3, v[4] * 1e-3, v[5] * 1e-3])
+                }
+            };
+            if f.iter().chain(m.iter()).any(|x| !x.is_finite()) {
+                return Err(IngestError::format(
+                    path,
+                    Location::Sample(s),
+                    "finite force and moment values",
+                    format!("{f:?} {m:?} on plate {}", i + 1),
+                ));
+            }
+            force_n.push(f);
+            moment_nm.push(m);
+        }
+        out.push(ForcePlate {
+            name: format!("C3D plate {}", i + 1),
+            kind: kind.into(),
+            rate_hz: rate,
+            geometry,
+            force_n,
+            moment_nm,
+            exported_cop_m: None,
+        });
+    }
+    if out.is_empty() {
+        return Err(IngestError::format(
+            path,
+            Location::Parameter("FORCE_PLATFORM:USED".into()),
+            "at least one force platform",
+            "none",
+        ));
+    }
+    Ok(out)
+}
+
+/// One parameter as stored: type (−1 char, 1 byte, 2 int16, 4 float), dimensions, raw bytes.
+struct RawParameter {
+    ty: i8,
+    dims: Vec<usize>,
+    data: Vec<u8>,
+}
+
+/// The processor type byte (0x54 Intel, 0x55 DEC, 0x56 MIPS) of a C3D file.
+fn processor(bytes: &[u8]) -> Option<u8> {
+    let block = *bytes.first()? as usize;
+    bytes.get(block.checked_sub(1)? * 512 + 3).copied()
+}
+
+fn i16_le_or_be(b: &[u8], proc_type: u8) -> i16 {
+    if proc_type == 0x56 {
+        i16::from_be_bytes([b[0], b[1]])
+    } else {
+        i16::from_le_bytes([b[0], b[1]])
+    }
+}
+
+fn f32_of(b: &[u8], proc_type: u8) -> f32 {
+    match proc_type {
+        0x56 => f32::from_be_bytes([b[0], b[1], b[2], b[3]]),
+        // DEC F-float: swap the 16-bit words; the exponent bias is 2 higher than IEEE's.
+        0x55 => f32::from_le_bytes([b[2], b[3], b[0], b[1]]) / 4.0,
+        _ => f32::from_le_bytes([b[0], b[1], b[2], b[3]]),
+    }
+}
+
+impl RawParameter {
+    fn floats(&self, proc_type: u8) -> Option<Vec<f32>> {
+        (self.ty == 4).then(|| {
+            self.data
+                .chunks_exact(4)
+                .map(|b| f32_of(b, proc_type))
+                .collect()
+        })
+    }
+    fn ints(&self, proc_type: u8) -> Option<Vec<i16>> {
+        match self.ty {
+            2 => Some(
+                self.data
+                    .chunks_exact(2)
+                    .map(|b| i16_le_or_be(b, proc_type))
+                    .collect(),
+            ),
+            1 => Some(self.data.iter().map(|&b| b as i8 as i16).collect()),
+            _ => None,
+        }
+    }
+    fn number(&self, proc_type: u8) -> Option<f64> {
+        self.floats(proc_type)
+            .and_then(|v| v.first().map(|&x| x as f64))
+            .or_else(|| {
+                self.ints(proc_type)
+                    .and_then(|v| v.first().map(|&x| x as f64))
+            })
+    }
+}
+
+/// Finds `GROUP:NAME` in the parameter section of a C3D file.
+fn raw_parameter(bytes: &[u8], group: &str, name: &str) -> Option<RawParameter> {
+    let block = *bytes.first()? as usize;
+    let start = block.checked_sub(1)? * 512;
+    let proc_type = *bytes.get(start + 3)?;
+    let mut pos = start + 4;
+    let mut wanted_group: Option<i8> = None;
+    let mut params: Vec<(i8, String, usize)> = Vec::new();
+    while pos + 2 <= bytes.len() {
+        let len = (bytes[pos] as i8).unsigned_abs() as usize;
+        let id = bytes[pos + 1] as i8;
+        if len == 0 {
+            break;
+        }
+        let rec_name = String::from_utf8_lossy(bytes.get(pos + 2..pos + 2 + len)?).to_uppercase();
+        let off_pos = pos + 2 + len;
+        let next = i16_le_or_be(bytes.get(off_pos..off_pos + 2)?, proc_type);
+        if id < 0 {
+            if rec_name == group {
+                wanted_group = Some(-id);
+            }
+        } else {
+            params.push((id, rec_name, off_pos + 2));
+        }
+        if next <= 0 {
+            break;
+        }
+        pos = off_pos + next as usize;
+    }
+    let gid = wanted_group?;
+    let (_, _, p) = params
+        .into_iter()
+        .find(|(id, n, _)| *id == gid && n == name)?;
+    let ty = *bytes.get(p)? as i8;
+    let ndims = *bytes.get(p + 1)? as usize;
+    let dims: Vec<usize> = bytes
+        .get(p + 2..p + 2 + ndims)?
+        .iter()
+        .map(|&d| d as usize)
+        .collect();
+    let count: usize = dims.iter().product::<usize>().max(1);
+    let first = p + 2 + ndims;
+    let data = bytes
+        .get(first..first + count * (ty.unsigned_abs() as usize))?
+        .to_vec();
+    Some(RawParameter { ty, dims, data })
+}
+
+/// Reads one float parameter (`GROUP:NAME`) straight from the parameter section:
+/// (dimensions, values in file order).
+pub fn raw_parameter_f32(bytes: &[u8], group: &str, name: &str) -> Option<(Vec<usize>, Vec<f32>)> {
+    let p = raw_parameter(bytes, group, name)?;
+    let v = p.floats(processor(bytes)?)?;
+    Some((p.dims, v))
+}
+
+/// Analog data read directly from the data section, `[sample][channel]`, offset-subtracted and
+/// scaled: `(raw − OFFSET) · SCALE · GEN_SCALE`. Used when c3dio returns no analog data (it
+/// skips analog in files without points).
+fn analog_fallback(bytes: &[u8]) -> Option<Vec<Vec<f64>>> {
+    let proc_type = processor(bytes)?;
+    let word =
+        |w: usize| -> Option<i16> { Some(i16_le_or_be(bytes.get(2 * (w - 1)..2 * w)?, proc_type)) };
+    let n_points = word(2)? as u16 as usize;
+    let analog_per_frame = word(3)? as u16 as usize;
+    let (first, last) = (word(4)? as u16 as usize, word(5)? as u16 as usize);
+    let scale = f32_of(bytes.get(12..16)?, proc_type);
+    let data_start = word(9)? as u16 as usize;
+    let used = raw_parameter(bytes, "ANALOG", "USED")?.number(proc_type)? as usize;
+    if used == 0 || analog_per_frame == 0 || last < first || data_start == 0 {
+        return None;
+    }
+    let spf = analog_per_frame / used;
+    let scales = raw_parameter(bytes, "ANALOG", "SCALE")
+        .and_then(|p| p.floats(proc_type))
+        .unwrap_or_default();
+    let offsets = raw_parameter(bytes, "ANALOG", "OFFSET")
+        .and_then(|p| p.ints(proc_type))
+        .unwrap_or_default();
+    let gen = raw_parameter(bytes, "ANALOG", "GEN_SCALE")
+        .and_then(|p| p.number(proc_type))
+        .unwrap_or(1.0);
+    let float = scale < 0.0;
+    let size = if float { 4 } else { 2 };
+    let frame_bytes = (n_points * 4 + analog_per_frame) * size;
+    let mut out = Vec::with_capacity((last - first + 1) * spf);
+    for f in 0..=(last - first) {
+        let base = (data_start - 1) * 512 + f * frame_bytes + n_points * 4 * size;
+        for s in 0..spf {
+            let mut row = Vec::with_capacity(used);
+            for ch in 0..used {
+                let o = base + (s * used + ch) * size;
+                let b = bytes.get(o..o + size)?;
+                let raw = if float {
+                    f32_of(b, proc_type) as f64
+                } else {
+                    i16_le_or_be(b, proc_type) as f64
+                };
+                let off = offsets.get(ch).copied().unwrap_or(0) as f64;
+                let sc = scales.get(ch).copied().unwrap_or(1.0) as f64;
+                row.push((raw - off) * sc * gen);
+            }
+            out.push(row);
+        }
+    }
+    Some(out)
 }

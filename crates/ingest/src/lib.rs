@@ -99,6 +99,33 @@ fn is_force_name(stem: &str) -> bool {
         .is_some_and(|(_, k)| !k.is_empty() && k.chars().all(|c| c.is_ascii_digit()))
 }
 
+/// Reads and calibrates a trial from its plates only (markers ignored: no kinematics).
+pub fn load_trial_force_only(
+    files: &TrialFiles,
+    settings: &IngestSettings,
+    metadata_mass_kg: Option<f64>,
+) -> Result<Trial> {
+    match files {
+        TrialFiles::Qtm { force, .. } => load_trial(
+            &TrialFiles::Qtm {
+                markers: None,
+                force: force.clone(),
+            },
+            settings,
+            metadata_mass_kg,
+        ),
+        TrialFiles::C3d(path) => {
+            let c = c3d::read_c3d(
+                path,
+                c3d::C3dOptions {
+                    apply_zero: settings.c3d_zero_baseline,
+                },
+            )?;
+            trial::calibrate(c.plates, path.clone(), None, settings, metadata_mass_kg)
+        }
+    }
+}
+
 /// Reads and calibrates a trial.
 pub fn load_trial(
     files: &TrialFiles,
@@ -137,7 +164,12 @@ pub fn load_trial(
             )
         }
         TrialFiles::C3d(path) => {
-            let c = c3d::read_c3d(path)?;
+            let c = c3d::read_c3d(
+                path,
+                c3d::C3dOptions {
+                    apply_zero: settings.c3d_zero_baseline,
+                },
+            )?;
             let markers = c.markers;
             trial::calibrate(
                 c.plates,

@@ -73,17 +73,15 @@ impl PlateGeometry {
     }
 
     /// Plate axes in lab coordinates: columns x, y, z of the rotation plate → lab.
+    ///
+    /// As ezc3d: x along corner 2 → corner 1 (−x+y → +x+y), y along corner 4 → corner 1
+    /// (+x−y → +x+y), z = x × y, then y = z × x, all normalised.
     pub fn axes(&self) -> [Vec3; 3] {
         let c = &self.corners_m;
-        let pos_x = scale(add(c[0], c[3]), 0.5);
-        let neg_x = scale(add(c[1], c[2]), 0.5);
-        let pos_y = scale(add(c[0], c[1]), 0.5);
-        let neg_y = scale(add(c[2], c[3]), 0.5);
-        let ex = unit(sub(pos_x, neg_x));
-        let ey0 = sub(pos_y, neg_y);
-        // Gram-Schmidt so the frame is orthonormal even for slightly skewed corners.
-        let ey = unit(sub(ey0, scale(ex, dot(ey0, ex))));
-        let ez = cross(ex, ey);
+        let ex = unit(sub(c[0], c[1]));
+        let y0 = sub(c[0], c[3]);
+        let ez = unit(cross(ex, y0));
+        let ey = cross(ez, ex);
         [ex, ey, ez]
     }
 

@@ -392,7 +392,13 @@ pub fn periodic_rest_length_rate(
 
 /// The nominal dimensionless profile of a condition (before L0' is solved); `strength` in
 /// (0, 1] scales how far the profile departs from a constant spring.
-fn nominal_profile(kind: ProfileKind, strategy: Strategy, k: f64, tau_c: f64, strength: f64) -> Profile {
+fn nominal_profile(
+    kind: ProfileKind,
+    strategy: Strategy,
+    k: f64,
+    tau_c: f64,
+    strength: f64,
+) -> Profile {
     match (strategy, kind) {
         (Strategy::DoublePeak, _) => Profile::Bell {
             stiffness: k * 1.5,
@@ -401,7 +407,11 @@ fn nominal_profile(kind: ProfileKind, strategy: Strategy, k: f64, tau_c: f64, st
             width: 0.16 * tau_c,
             rest_length_rate: 0.0,
         },
-        (_, ProfileKind::Slip) => Profile::Linear { stiffness: k, stiffness_rate: 0.0, rest_length_rate: 0.0 },
+        (_, ProfileKind::Slip) => Profile::Linear {
+            stiffness: k,
+            stiffness_rate: 0.0,
+            rest_length_rate: 0.0,
+        },
         (_, ProfileKind::Linear) => Profile::Linear {
             stiffness: (1.0 + 0.2 * strength) * k,
             stiffness_rate: -0.4 * strength * k / tau_c,
@@ -495,7 +505,13 @@ pub fn simulate(spec: &TrialSpec) -> Result<Synthetic, SimError> {
     let mut nominal = None;
     // Weaker variants when the full-strength profile has no periodic hop.
     for strength in [1.0, 0.85, 0.7, 0.55, 0.4] {
-        if let Some(p) = solve(nominal_profile(spec.profile, spec.strategy, k_dimless, tau_c, strength)) {
+        if let Some(p) = solve(nominal_profile(
+            spec.profile,
+            spec.strategy,
+            k_dimless,
+            tau_c,
+            strength,
+        )) {
             nominal = Some(p);
             break;
         }
