@@ -68,6 +68,11 @@ impl Default for C3dOptions {
 /// Reads a C3D file. Never panics: c3dio is called behind `catch_unwind`.
 pub fn read_c3d(path: &Path, options: C3dOptions) -> Result<C3dTrial> {
     let bytes = std::fs::read(path).map_err(|e| IngestError::io(path, e))?;
+    parse_c3d(path, &bytes, options)
+}
+
+/// Parses the bytes of a C3D file (`path` only labels errors).
+pub fn parse_c3d(path: &Path, bytes: &[u8], options: C3dOptions) -> Result<C3dTrial> {
     if bytes.len() < 512 || bytes[1] != 0x50 {
         return Err(IngestError::format(
             path,
@@ -80,7 +85,7 @@ pub fn read_c3d(path: &Path, options: C3dOptions) -> Result<C3dTrial> {
             },
         ));
     }
-    let parsed = std::panic::catch_unwind(|| C3d::from_bytes(&bytes).map_err(Box::new));
+    let parsed = std::panic::catch_unwind(|| C3d::from_bytes(bytes).map_err(Box::new));
     let c3d = match parsed {
         Ok(Ok(c)) => c,
         Ok(Err(e)) => {
@@ -103,7 +108,7 @@ pub fn read_c3d(path: &Path, options: C3dOptions) -> Result<C3dTrial> {
     let markers = points(path, &c3d);
     // c3dio 0.8 loses TYPE-4 calibration matrices (it appends them after a vector of `None`),
     // so CAL_MATRIX is read from the parameter section here.
-    let cal = raw_parameter_f32(&bytes, "FORCE_PLATFORM", "CAL_MATRIX");
+    let cal = raw_parameter_f32(bytes, "FORCE_PLATFORM", "CAL_MATRIX");
     let grid = &c3d.analog.analog;
     let analog: Vec<Vec<f64>> = if grid.rows() > 0 {
         (0..grid.rows())
@@ -114,7 +119,7 @@ pub fn read_c3d(path: &Path, options: C3dOptions) -> Result<C3dTrial> {
             })
             .collect()
     } else {
-        analog_fallback(&bytes).unwrap_or_default()
+        analog_fallback(bytes).unwrap_or_default()
     };
     let plates = plates(path, &c3d, &analog, cal.as_ref(), options)?;
     Ok(C3dTrial { markers, plates })

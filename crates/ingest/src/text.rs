@@ -9,6 +9,12 @@ use std::path::Path;
 /// Refuses binary content (a C3D file renamed `.tsv`, say) and invalid UTF-8.
 pub fn read_text(path: &Path) -> Result<String> {
     let raw = std::fs::read(path).map_err(|e| IngestError::io(path, e))?;
+    decode_text(path, raw)
+}
+
+/// Turns file bytes into text: gunzips (by magic bytes), refuses binary data and bad UTF-8.
+/// `path` only labels errors.
+pub fn decode_text(path: &Path, raw: Vec<u8>) -> Result<String> {
     let bytes = if raw.starts_with(&[0x1f, 0x8b]) {
         let mut out = Vec::with_capacity(raw.len() * 4);
         flate2::read::MultiGzDecoder::new(&raw[..])

@@ -164,6 +164,7 @@ fn profiles(
     let mut pcts = vec![];
     let mut q: Vec<Vec<Option<f64>>> = vec![vec![]; QUANTITIES.len()];
     let (mut status, mut conditioning, mut well) = (vec![], vec![], vec![]);
+    let (mut residual, mut cond_number) = (vec![], vec![]);
     for (r, s, p) in accepted(records) {
         let g = group_of(&r.condition, &r.subject);
         for j in 0..100 {
@@ -179,6 +180,8 @@ fn profiles(
             status.push(p.pairs[j / 2].status.name().to_string());
             conditioning.push(Some(p.conditioning[j / 2]));
             well.push(p.well_conditioned[j / 2]);
+            residual.push(p.pairs[j / 2].residual);
+            cond_number.push(p.pairs[j / 2].condition_number);
         }
     }
     let h = subj.len();
@@ -196,6 +199,8 @@ fn profiles(
     cols.push(col_s("fit_status", status));
     cols.push(col_f("fit_delta_l_relative", conditioning));
     cols.push(Column::new("fit_well_conditioned".into(), well));
+    cols.push(col_f("fit_residual_bw", residual));
+    cols.push(col_f("fit_condition_number", cond_number));
     DataFrame::new(h, cols)
 }
 

@@ -1,0 +1,12 @@
+//! Fuzz target: the QTM 3D and force TSV readers on arbitrary bytes (plain or gzip).
+#![no_main]
+use libfuzzer_sys::fuzz_target;
+use std::path::Path;
+
+fuzz_target!(|data: &[u8]| {
+    let p = Path::new("fuzz.tsv");
+    if let Ok(text) = ingest::text::decode_text(p, data.to_vec()) {
+        let _ = ingest::markers::parse_markers(p, &text);
+        let _ = ingest::force::parse_force(p, &text, ingest::MomentUnit::NewtonMetre);
+    }
+});
