@@ -51,18 +51,22 @@ fn moment_factor(units: &str) -> f64 {
     }
 }
 
-/// Options of the C3D reader.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct C3dOptions {
-    /// Subtract the mean over the `FORCE_PLATFORM:ZERO` frame range from each plate channel.
-    pub apply_zero: bool,
+/// Handling of `FORCE_PLATFORM:ZERO` (a 1-based frame range meant as the unloaded baseline).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum C3dZero {
+    /// Leave the channels as stored (default; as ezc3d).
+    #[default]
+    Ignore,
+    /// Subtract each channel's mean over the ZERO frames.
+    Subtract,
 }
 
-impl Default for C3dOptions {
-    /// ZERO off, as `IngestSettings::c3d_zero_baseline`.
-    fn default() -> Self {
-        C3dOptions { apply_zero: false }
-    }
+/// Options of the C3D reader.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct C3dOptions {
+    /// `FORCE_PLATFORM:ZERO` handling.
+    pub zero: C3dZero,
 }
 
 /// Reads a C3D file. Never panics: c3dio is called behind `catch_unwind`.
@@ -220,7 +224,7 @@ fn plates(
         // Baseline from FORCE_PLATFORM:ZERO (1-based frame range), when it is valid.
         let mut base = vec![0.0; n_used];
         let (z0, z1) = (zero[0] as usize, zero[1] as usize);
-        if options.apply_zero && z0 >= 1 && z1 >= z0 && z1 * spf <= samples {
+        if options.zero == C3dZero::Subtract && z0 >= 1 && z1 >= z0 && z1 * spf <= samples {
             let (a, b) = ((z0 - 1) * spf, z1 * spf);
             for (j, &col) in cols.iter().enumerate() {
                 base[j] = (a..b).map(|s| analog[s][col]).sum::<f64>() / (b - a) as f64;

@@ -118,7 +118,7 @@ pub fn load_trial_force_only(
             let c = c3d::read_c3d(
                 path,
                 c3d::C3dOptions {
-                    apply_zero: settings.c3d_zero_baseline,
+                    zero: settings.c3d_zero,
                 },
             )?;
             trial::calibrate(c.plates, path.clone(), None, settings, metadata_mass_kg)
@@ -167,7 +167,7 @@ pub fn load_trial(
             let c = c3d::read_c3d(
                 path,
                 c3d::C3dOptions {
-                    apply_zero: settings.c3d_zero_baseline,
+                    zero: settings.c3d_zero,
                 },
             )?;
             let markers = c.markers;

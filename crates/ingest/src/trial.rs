@@ -47,10 +47,9 @@ pub struct IngestSettings {
     pub mass_tolerance: f64,
     /// Gravitational acceleration, m/s² (default 9.81).
     pub gravity_m_s2: f64,
-    /// Subtract the mean over the `FORCE_PLATFORM:ZERO` frames from C3D plate channels
-    /// (default false: hopping trials start loaded, so those frames hold the body weight; the
-    /// flight-phase zeroing removes offsets instead).
-    pub c3d_zero_baseline: bool,
+    /// What to do with C3D `FORCE_PLATFORM:ZERO` (default `ignore`: hopping trials start
+    /// loaded, so those frames hold the body weight; flight-phase zeroing removes offsets).
+    pub c3d_zero: crate::c3d::C3dZero,
 }
 
 impl Default for IngestSettings {
@@ -67,7 +66,7 @@ impl Default for IngestSettings {
             quiet_min_s: 1.0,
             mass_tolerance: 0.03,
             gravity_m_s2: 9.81,
-            c3d_zero_baseline: false,
+            c3d_zero: crate::c3d::C3dZero::Ignore,
         }
     }
 }

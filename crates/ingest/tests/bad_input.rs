@@ -11,17 +11,28 @@ fn dir(name: &str) -> PathBuf {
     d
 }
 
-const MARKERS: [&str; 17] = ["HEAD", "LSHO", "RSHO", "LELB", "RELB", "LWRI", "RWRI", "LKNU", "RKNU", "LTRO", "RTRO", "LKNE", "RKNE", "LANK", "RANK", "LTOE", "RTOE"];
+const MARKERS: [&str; 17] = [
+    "HEAD", "LSHO", "RSHO", "LELB", "RELB", "LWRI", "RWRI", "LKNU", "RKNU", "LTRO", "RTRO", "LKNE",
+    "RKNE", "LANK", "RANK", "LTOE", "RTOE",
+];
 
 /// A small valid trial: `frames` marker frames at `mrate` Hz, force at 1000 Hz for `force_s` s.
 fn write_trial(d: &Path, frames: usize, mrate: f64, force_s: f64) -> (PathBuf, PathBuf) {
     let mut m = format!("NO_OF_FRAMES\t{frames}\nNO_OF_CAMERAS\t8\nNO_OF_MARKERS\t17\nFREQUENCY\t{mrate}\nNO_OF_ANALOG\t0\nANALOG_FREQUENCY\t0\nDESCRIPTION\t--\nTIME_STAMP\t2026-01-01\nDATA_INCLUDED\t3D\nMARKER_NAMES\t{}\n", MARKERS.join("\t"));
-    let heights = [1700.0, 1450.0, 1450.0, 1150.0, 1150.0, 900.0, 900.0, 800.0, 800.0, 900.0, 900.0, 500.0, 500.0, 80.0, 80.0, 10.0, 10.0];
+    let heights = [
+        1700.0, 1450.0, 1450.0, 1150.0, 1150.0, 900.0, 900.0, 800.0, 800.0, 900.0, 900.0, 500.0,
+        500.0, 80.0, 80.0, 10.0, 10.0,
+    ];
     for f in 0..frames {
         let mut row = format!("{}\t{:.3}", f + 1, f as f64 / mrate);
         for (k, z) in heights.iter().enumerate() {
             let y = if k % 2 == 1 { 100.0 } else { -100.0 };
-            row += &format!("\t{:.3}\t{:.3}\t{:.3}", 300.0 + (k as f64) * 0.5, 200.0 + y, z);
+            row += &format!(
+                "\t{:.3}\t{:.3}\t{:.3}",
+                300.0 + (k as f64) * 0.5,
+                200.0 + y,
+                z
+            );
         }
         m += &row;
         m += "\n";
@@ -30,13 +41,22 @@ fn write_trial(d: &Path, frames: usize, mrate: f64, force_s: f64) -> (PathBuf, P
     std::fs::write(&mp, m).unwrap();
     let n = (force_s * 1000.0) as usize;
     let mut f = format!("NO_OF_SAMPLES\t{n}\nFREQUENCY\t1000\nTIME_STAMP\t2026-01-01\nFIRST_SAMPLE\t0\nDESCRIPTION\tForce data in local (force plate) coordinates\nDATA_INCLUDED\tForce\nFORCE_PLATE_TYPE\tKistler\nFORCE_PLATE_MODEL\t9281E\nFORCE_PLATE_NAME\tForce-plate 1\n");
-    for (c, x, y) in [("POSX_POSY", 600, 400), ("NEGX_POSY", 0, 400), ("NEGX_NEGY", 0, 0), ("POSX_NEGY", 600, 0)] {
+    for (c, x, y) in [
+        ("POSX_POSY", 600, 400),
+        ("NEGX_POSY", 0, 400),
+        ("NEGX_NEGY", 0, 0),
+        ("POSX_NEGY", 600, 0),
+    ] {
         f += &format!("FORCE_PLATE_CORNER_{c}_X\t{x}\nFORCE_PLATE_CORNER_{c}_Y\t{y}\nFORCE_PLATE_CORNER_{c}_Z\t0\n");
     }
     f += "FORCE_PLATE_LENGTH\t600\nFORCE_PLATE_WIDTH\t400\nSAMPLE\tTIME\tForce_X\tForce_Y\tForce_Z\tMoment_X\tMoment_Y\tMoment_Z\tCOP_X\tCOP_Y\tCOP_Z\n";
     for i in 0..n {
         let fz = 700.0 + ((i * 7919) % 11) as f64 * 0.3;
-        f += &format!("{}\t{:.3}\t0\t0\t{fz:.3}\t0\t0\t0\t0\t0\t0\n", i + 1, i as f64 / 1000.0);
+        f += &format!(
+            "{}\t{:.3}\t0\t0\t{fz:.3}\t0\t0\t0\t0\t0\t0\n",
+            i + 1,
+            i as f64 / 1000.0
+        );
     }
     let fp = d.join("t_f_1.tsv");
     std::fs::write(&fp, f).unwrap();
@@ -58,7 +78,12 @@ fn err_of(markers: &Path) -> String {
 fn valid_trial_loads() {
     let d = dir("valid");
     let (m, _) = write_trial(&d, 300, 100.0, 3.0);
-    let t = load_trial(&TrialFiles::discover(&m).unwrap(), &IngestSettings::default(), None).unwrap();
+    let t = load_trial(
+        &TrialFiles::discover(&m).unwrap(),
+        &IngestSettings::default(),
+        None,
+    )
+    .unwrap();
     assert!((t.body_weight_n - 701.5).abs() < 1.0, "{}", t.body_weight_n);
     assert!(t.kinematics.is_some());
 }
@@ -71,7 +96,10 @@ fn truncated_marker_file() {
     let cut = text.rfind("\n250\t").unwrap();
     std::fs::write(&m, &text[..cut + 1]).unwrap();
     let e = err_of(&m);
-    assert!(e.contains("t.tsv") && e.contains("300 data rows") && e.contains("249 rows"), "{e}");
+    assert!(
+        e.contains("t.tsv") && e.contains("300 data rows") && e.contains("249 rows"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -81,27 +109,43 @@ fn truncated_mid_line() {
     let text = std::fs::read_to_string(&m).unwrap();
     std::fs::write(&m, &text[..text.len() - 40]).unwrap();
     let e = err_of(&m);
-    assert!(e.contains("t.tsv") && e.contains("line 310") && e.contains("fields"), "{e}");
+    assert!(
+        e.contains("t.tsv") && e.contains("line 310") && e.contains("fields"),
+        "{e}"
+    );
 }
 
 #[test]
 fn wrong_field_count_in_force_file() {
     let d = dir("fields");
     let (m, f) = write_trial(&d, 300, 100.0, 3.0);
-    let text = std::fs::read_to_string(&f).unwrap().replacen("\n10\t0.009\t0\t0\t", "\n10\t0.009\t0\t", 1);
+    let text =
+        std::fs::read_to_string(&f)
+            .unwrap()
+            .replacen("\n10\t0.009\t0\t0\t", "\n10\t0.009\t0\t", 1);
     std::fs::write(&f, text).unwrap();
     let e = err_of(&m);
-    assert!(e.contains("t_f_1.tsv") && e.contains("expected 11 tab-separated fields, found 10"), "{e}");
+    assert!(
+        e.contains("t_f_1.tsv") && e.contains("expected 11 tab-separated fields, found 10"),
+        "{e}"
+    );
 }
 
 #[test]
 fn non_numeric_field() {
     let d = dir("text");
     let (m, _) = write_trial(&d, 300, 100.0, 3.0);
-    let text = std::fs::read_to_string(&m).unwrap().replacen("\n7\t0.060\t300.000", "\n7\t0.060\tthree", 1);
+    let text = std::fs::read_to_string(&m).unwrap().replacen(
+        "\n7\t0.060\t300.000",
+        "\n7\t0.060\tthree",
+        1,
+    );
     std::fs::write(&m, text).unwrap();
     let e = err_of(&m);
-    assert!(e.contains("line 17") && e.contains("column 3") && e.contains("`three`"), "{e}");
+    assert!(
+        e.contains("line 17") && e.contains("column 3") && e.contains("`three`"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -109,10 +153,17 @@ fn nan_and_inf_fields() {
     for bad in ["NaN", "inf", "-Infinity"] {
         let d = dir("nan");
         let (m, f) = write_trial(&d, 300, 100.0, 3.0);
-        let text = std::fs::read_to_string(&f).unwrap().replacen("\n5\t0.004\t0\t0\t", &format!("\n5\t0.004\t0\t{bad}\t"), 1);
+        let text = std::fs::read_to_string(&f).unwrap().replacen(
+            "\n5\t0.004\t0\t0\t",
+            &format!("\n5\t0.004\t0\t{bad}\t"),
+            1,
+        );
         std::fs::write(&f, text).unwrap();
         let e = err_of(&m);
-        assert!(e.contains("t_f_1.tsv") && e.contains("finite number"), "{bad}: {e}");
+        assert!(
+            e.contains("t_f_1.tsv") && e.contains("finite number"),
+            "{bad}: {e}"
+        );
     }
 }
 
@@ -120,20 +171,30 @@ fn nan_and_inf_fields() {
 fn missing_required_marker() {
     let d = dir("marker");
     let (m, _) = write_trial(&d, 300, 100.0, 3.0);
-    let text = std::fs::read_to_string(&m).unwrap().replacen("\tLKNE\t", "\tKNEE_L\t", 1);
+    let text = std::fs::read_to_string(&m)
+        .unwrap()
+        .replacen("\tLKNE\t", "\tKNEE_L\t", 1);
     std::fs::write(&m, text).unwrap();
     let e = err_of(&m);
-    assert!(e.contains("`LKNE`") && e.contains("left_knee") && e.contains("KNEE_L"), "{e}");
+    assert!(
+        e.contains("`LKNE`") && e.contains("left_knee") && e.contains("KNEE_L"),
+        "{e}"
+    );
 }
 
 #[test]
 fn missing_header_key() {
     let d = dir("header");
     let (m, f) = write_trial(&d, 300, 100.0, 3.0);
-    let text = std::fs::read_to_string(&f).unwrap().replacen("NO_OF_SAMPLES\t3000\n", "", 1);
+    let text = std::fs::read_to_string(&f)
+        .unwrap()
+        .replacen("NO_OF_SAMPLES\t3000\n", "", 1);
     std::fs::write(&f, text).unwrap();
     let e = err_of(&m);
-    assert!(e.contains("NO_OF_SAMPLES") && e.contains("t_f_1.tsv"), "{e}");
+    assert!(
+        e.contains("NO_OF_SAMPLES") && e.contains("t_f_1.tsv"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -141,7 +202,13 @@ fn mismatched_durations() {
     let d = dir("duration");
     let (m, _) = write_trial(&d, 300, 100.0, 2.0);
     let e = err_of(&m);
-    assert!(e.contains("3.000 s") && e.contains("2.000 s") && e.contains("t.tsv") && e.contains("t_f_1.tsv"), "{e}");
+    assert!(
+        e.contains("3.000 s")
+            && e.contains("2.000 s")
+            && e.contains("t.tsv")
+            && e.contains("t_f_1.tsv"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -159,17 +226,27 @@ fn empty_files() {
 fn binary_file_with_tsv_name_and_broken_gzip() {
     let d = dir("binary");
     let (m, _) = write_trial(&d, 300, 100.0, 3.0);
-    let c3d = std::fs::read(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference-data/c3d-org/TYPE-2.C3D")).unwrap();
+    let c3d = std::fs::read(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../../../shared/reference-data/c3d-org/TYPE-2.C3D"),
+    )
+    .unwrap();
     std::fs::write(&m, &c3d).unwrap();
     let e = err_of(&m);
     assert!(e.contains("binary data") && e.contains("C3D"), "{e}");
     // A truncated gzip stream.
     let gz = d.join("g.tsv.gz");
     let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
-    std::io::Write::write_all(&mut enc, std::fs::read(d.join("t_f_1.tsv")).unwrap().as_slice()).unwrap();
+    std::io::Write::write_all(
+        &mut enc,
+        std::fs::read(d.join("t_f_1.tsv")).unwrap().as_slice(),
+    )
+    .unwrap();
     let bytes = enc.finish().unwrap();
     std::fs::write(&gz, &bytes[..bytes.len() / 2]).unwrap();
-    let e = ingest::force::read_force(&gz, ingest::MomentUnit::NewtonMetre).unwrap_err().to_string();
+    let e = ingest::force::read_force(&gz, ingest::MomentUnit::NewtonMetre)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("g.tsv.gz") && e.contains("gzip"), "{e}");
 }
 
@@ -179,7 +256,10 @@ fn marker_file_without_force_export() {
     let (m, f) = write_trial(&d, 300, 100.0, 3.0);
     std::fs::remove_file(f).unwrap();
     let e = err_of(&m);
-    assert!(e.contains("t_f_1.tsv") && e.contains("beside the marker file"), "{e}");
+    assert!(
+        e.contains("t_f_1.tsv") && e.contains("beside the marker file"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -204,7 +284,10 @@ fn long_gap_is_refused_with_marker_and_frames() {
     text = out;
     std::fs::write(&m, text).unwrap();
     let e = err_of(&m);
-    assert!(e.contains("`RELB`") && e.contains("100..=109") && e.contains("100 ms"), "{e}");
+    assert!(
+        e.contains("`RELB`") && e.contains("100..=109") && e.contains("100 ms"),
+        "{e}"
+    );
 }
 
 /// Random byte corruption of valid exports never panics: it parses or gives an error.
@@ -213,10 +296,16 @@ fn random_corruption_never_panics() {
     let d = dir("fuzz");
     let (m, f) = write_trial(&d, 60, 100.0, 0.6);
     let (mt, ft) = (std::fs::read(&m).unwrap(), std::fs::read(&f).unwrap());
-    let c3d = std::fs::read(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference-data/c3d-org/TYPE-2.C3D")).unwrap();
+    let c3d = std::fs::read(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../../../shared/reference-data/c3d-org/TYPE-2.C3D"),
+    )
+    .unwrap();
     let mut s = 12345u64;
     let mut next = || {
-        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (s >> 33) as usize
     };
     let pm = d.join("m.tsv");

@@ -45,7 +45,7 @@ impl Table {
 
 /// Largest |ours − ezc3d| per quantity for each plate: (force N, CoP mm, moment N·mm).
 fn compare(c3d: &str, csv: &str, flip_ab: &[bool]) -> Vec<(f64, f64, f64)> {
-    let t = read_c3d(&reference(c3d), C3dOptions { apply_zero: false }).unwrap();
+    let t = read_c3d(&reference(c3d), C3dOptions::default()).unwrap();
     let r = read_csv(csv);
     let mut out = Vec::new();
     for (p, plate) in t.plates.iter().enumerate() {

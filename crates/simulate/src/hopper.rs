@@ -490,3 +490,40 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod velocity_tests {
+    use super::*;
+
+    #[test]
+    fn velocity_dependent_stiffness_reduces_to_constant_and_changes_the_hop() {
+        let tol = Tolerances {
+            rtol: 1e-11,
+            atol: 1e-11,
+            max_step: 1e-2,
+        };
+        let constant = Hopper {
+            profile: Profile::VelocityDependent {
+                stiffness: 25.0,
+                stiffness_velocity: 0.0,
+                rest_length_rate: 0.0,
+            },
+            damping: 0.0,
+        };
+        // K_Y' = 0: the SLIP, whose apex map is the identity.
+        assert!((constant.apex_map(1.1, tol).unwrap() - 1.1).abs() < 1e-9);
+        // Stiffer while compressing (Y' < 0 with K_Y' < 0), softer while extending: energy in.
+        let vd = Hopper {
+            profile: Profile::VelocityDependent {
+                stiffness: 25.0,
+                stiffness_velocity: -2.0,
+                rest_length_rate: 0.0,
+            },
+            damping: 0.0,
+        };
+        let next = vd.apex_map(1.1, tol).unwrap();
+        assert!((next - 1.1).abs() > 1e-4, "{next}");
+        // dK/dτ along the motion is K_Y'·Y''.
+        assert_eq!(vd.profile.stiffness_rate(0.3, -0.5, 2.0), -4.0);
+    }
+}
