@@ -225,31 +225,8 @@ impl TrialAnalysis {
 /// Fills `None` runs by linear interpolation (held at the ends); returns the mask of real samples.
 fn fill(x: &[Option<f64>]) -> (Vec<f64>, Vec<bool>) {
     let mask: Vec<bool> = x.iter().map(|v| v.is_some()).collect();
-    let mut out = vec![0.0; x.len()];
-    let mut last: Option<(usize, f64)> = None;
-    let mut i = 0;
-    while i < x.len() {
-        if let Some(v) = x[i] {
-            out[i] = v;
-            last = Some((i, v));
-            i += 1;
-            continue;
-        }
-        let s = i;
-        while i < x.len() && x[i].is_none() {
-            i += 1;
-        }
-        let next = x.get(i).copied().flatten();
-        for (k, o) in out.iter_mut().enumerate().take(i).skip(s) {
-            *o = match (last, next) {
-                (Some((a, va)), Some(vb)) => va + (vb - va) * (k - a) as f64 / (i - a) as f64,
-                (Some((_, va)), None) => va,
-                (None, Some(vb)) => vb,
-                (None, None) => 0.0,
-            };
-        }
-    }
-    (out, mask)
+    let filled = ingest::trial::fill_linear(x, |a, b, u| a + (b - a) * u);
+    (filled.into_iter().map(|v| v.unwrap_or(0.0)).collect(), mask)
 }
 
 /// Counts force peaks whose topographic prominence (height above the higher of the two

@@ -99,31 +99,22 @@ fn is_force_name(stem: &str) -> bool {
         .is_some_and(|(_, k)| !k.is_empty() && k.chars().all(|c| c.is_ascii_digit()))
 }
 
+/// Whether calibration uses the trial's markers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MarkerUse {
+    /// CoM, leg length and l_init from the markers (required for the spring fit).
+    Use,
+    /// Plates only: no kinematics.
+    Ignore,
+}
+
 /// Reads and calibrates a trial from its plates only (markers ignored: no kinematics).
 pub fn load_trial_force_only(
     files: &TrialFiles,
     settings: &IngestSettings,
     metadata_mass_kg: Option<f64>,
 ) -> Result<Trial> {
-    match files {
-        TrialFiles::Qtm { force, .. } => load_trial(
-            &TrialFiles::Qtm {
-                markers: None,
-                force: force.clone(),
-            },
-            settings,
-            metadata_mass_kg,
-        ),
-        TrialFiles::C3d(path) => {
-            let c = c3d::read_c3d(
-                path,
-                c3d::C3dOptions {
-                    zero: settings.c3d_zero,
-                },
-            )?;
-            trial::calibrate(c.plates, path.clone(), None, settings, metadata_mass_kg)
-        }
-    }
+    load(files, settings, metadata_mass_kg, MarkerUse::Ignore)
 }
 
 /// Reads and calibrates a trial.
@@ -132,7 +123,16 @@ pub fn load_trial(
     settings: &IngestSettings,
     metadata_mass_kg: Option<f64>,
 ) -> Result<Trial> {
-    match files {
+    load(files, settings, metadata_mass_kg, MarkerUse::Use)
+}
+
+fn load(
+    files: &TrialFiles,
+    settings: &IngestSettings,
+    metadata_mass_kg: Option<f64>,
+    use_markers: MarkerUse,
+) -> Result<Trial> {
+    let (plates, force_path, markers) = match files {
         TrialFiles::Qtm { markers, force } => {
             let Some(first) = force.first() else {
                 let m = markers.clone().unwrap_or_default();
@@ -154,14 +154,11 @@ pub fn load_trial(
                 .iter()
                 .map(|p| force::read_force(p, settings.moment_unit))
                 .collect::<Result<Vec<_>>>()?;
-            let m = markers.as_deref().map(markers::read_markers).transpose()?;
-            trial::calibrate(
-                plates,
-                first.clone(),
-                m.as_ref(),
-                settings,
-                metadata_mass_kg,
-            )
+            let m = match use_markers {
+                MarkerUse::Use => markers.as_deref().map(markers::read_markers).transpose()?,
+                MarkerUse::Ignore => None,
+            };
+            (plates, first.clone(), m)
         }
         TrialFiles::C3d(path) => {
             let c = c3d::read_c3d(
@@ -170,14 +167,18 @@ pub fn load_trial(
                     zero: settings.c3d_zero,
                 },
             )?;
-            let markers = c.markers;
-            trial::calibrate(
-                c.plates,
-                path.clone(),
-                markers.as_ref(),
-                settings,
-                metadata_mass_kg,
-            )
+            let m = match use_markers {
+                MarkerUse::Use => c.markers,
+                MarkerUse::Ignore => None,
+            };
+            (c.plates, path.clone(), m)
         }
-    }
+    };
+    trial::calibrate(
+        plates,
+        force_path,
+        markers.as_ref(),
+        settings,
+        metadata_mass_kg,
+    )
 }

@@ -568,26 +568,29 @@ pub fn resample(x: &[Option<Vec3>], from_hz: f64, to_hz: f64, n: usize) -> Vec<O
 
 /// CoP across unloaded samples: linear between the neighbouring loaded samples, held at ends.
 fn fill_cop(cop: &[Option<Vec3>]) -> Vec<Option<Vec3>> {
-    let mut out = cop.to_vec();
-    let mut last: Option<(usize, Vec3)> = None;
+    fill_linear(cop, |a, b, u| crate::plate::add(a, scale(sub(b, a), u)))
+}
+
+/// Fills every run of `None` by interpolating between its neighbours with `lerp(a, b, u)`,
+/// u ∈ (0, 1); runs at the ends take the nearest value; an all-`None` input stays `None`.
+pub fn fill_linear<T: Copy>(x: &[Option<T>], lerp: impl Fn(T, T, f64) -> T) -> Vec<Option<T>> {
+    let mut out = x.to_vec();
+    let mut last: Option<(usize, T)> = None;
     let mut i = 0;
-    while i < cop.len() {
-        if let Some(p) = cop[i] {
+    while i < x.len() {
+        if let Some(p) = x[i] {
             last = Some((i, p));
             i += 1;
             continue;
         }
         let s = i;
-        while i < cop.len() && cop[i].is_none() {
+        while i < x.len() && x[i].is_none() {
             i += 1;
         }
-        let next = cop.get(i).copied().flatten();
+        let next = x.get(i).copied().flatten();
         for (k, slot) in out.iter_mut().enumerate().take(i).skip(s) {
             *slot = match (last, next) {
-                (Some((a, pa)), Some(pb)) => {
-                    let u = (k - a) as f64 / (i - a) as f64;
-                    Some(crate::plate::add(pa, scale(sub(pb, pa), u)))
-                }
+                (Some((a, pa)), Some(pb)) => Some(lerp(pa, pb, (k - a) as f64 / (i - a) as f64)),
                 (Some((_, pa)), None) => Some(pa),
                 (None, Some(pb)) => Some(pb),
                 (None, None) => None,
