@@ -112,7 +112,7 @@ pub struct StanceProfile {
     pub force: Vec<f64>,
     /// Pairwise stiffness K (both samples of a pair carry it; `None`: degenerate pair).
     pub stiffness: Vec<Option<f64>>,
-    /// Pairwise rest length L0.
+    /// Pairwise rest length L0 (`None` for degenerate and stiffness-bound pairs, where L0 → ∞).
     pub rest_length: Vec<Option<f64>>,
     /// Compression ΔL = L0 − L.
     pub compression: Vec<Option<f64>>,
@@ -451,7 +451,14 @@ fn stance_details(
         })
         .collect();
     let stiffness: Vec<Option<f64>> = (0..100).map(|j| fits[j / 2].stiffness).collect();
-    let rest_length: Vec<Option<f64>> = (0..100).map(|j| fits[j / 2].rest_length).collect();
+    // With the stiffness bound active the optimum is degenerate (K → 0, L0 → ∞): L0, ΔL and
+    // E_spr = ½ F²/K are undefined there, so they are `None` (the pair keeps its status).
+    let rest_length: Vec<Option<f64>> = (0..100)
+        .map(|j| match fits[j / 2].status {
+            FitStatus::StiffnessBound => None,
+            _ => fits[j / 2].rest_length,
+        })
+        .collect();
     let compression: Vec<Option<f64>> = (0..100)
         .map(|j| rest_length[j].map(|l0| l0 - leg_length[j]))
         .collect();

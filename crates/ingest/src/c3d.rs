@@ -89,6 +89,19 @@ pub fn parse_c3d(path: &Path, bytes: &[u8], options: C3dOptions) -> Result<C3dTr
             },
         ));
     }
+    // c3dio 0.8 panics (unwrap) when plates are declared without FORCE_PLATFORM:CHANNEL.
+    let proc_type = processor(bytes).unwrap_or(0x54);
+    let used = raw_parameter(bytes, "FORCE_PLATFORM", "USED")
+        .and_then(|p| p.number(proc_type))
+        .unwrap_or(0.0);
+    if used > 0.0 && raw_parameter(bytes, "FORCE_PLATFORM", "CHANNEL").is_none() {
+        return Err(IngestError::format(
+            path,
+            Location::Parameter("FORCE_PLATFORM:CHANNEL".into()),
+            format!("analog channel numbers for the {used} plates of FORCE_PLATFORM:USED"),
+            "no such parameter",
+        ));
+    }
     let parsed = std::panic::catch_unwind(|| C3d::from_bytes(bytes).map_err(Box::new));
     let c3d = match parsed {
         Ok(Ok(c)) => c,

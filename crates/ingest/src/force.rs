@@ -109,9 +109,11 @@ pub fn parse_force(path: &Path, text: &str, moment_unit: MomentUnit) -> Result<F
         _ => 0,
     });
     let width = lead + 9;
-    let mut force_n = Vec::with_capacity(samples);
-    let mut moment_nm = Vec::with_capacity(samples);
-    let mut cop: Vec<Option<Vec3>> = Vec::with_capacity(samples);
+    // The header's count is untrusted: no more rows than lines can follow.
+    let cap = samples.min(text.len() / 20 + 1);
+    let mut force_n = Vec::with_capacity(cap);
+    let mut moment_nm = Vec::with_capacity(cap);
+    let mut cop: Vec<Option<Vec3>> = Vec::with_capacity(cap);
     let mut any_cop = false;
     let to_nm = moment_unit.to_nm();
     for (line, row) in rows {

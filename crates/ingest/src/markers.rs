@@ -124,8 +124,11 @@ pub fn parse_markers(path: &Path, text: &str) -> Result<MarkerData> {
         },
     };
     let width = lead + 3 * n_markers;
-    let mut positions_m: Vec<Vec<Option<[f64; 3]>>> =
-        (0..n_markers).map(|_| Vec::with_capacity(frames)).collect();
+    // The header's counts are untrusted: no more values than the text can hold.
+    let cap = frames.min(text.len() / (6 * n_markers.max(1)) + 1);
+    let mut positions_m: Vec<Vec<Option<[f64; 3]>>> = (0..n_markers.min(text.len()))
+        .map(|_| Vec::with_capacity(cap))
+        .collect();
     let mut n_rows = 0usize;
     for (line, row) in rows {
         let mut coords = [0.0f64; 3];

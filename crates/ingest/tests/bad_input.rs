@@ -273,8 +273,8 @@ fn long_gap_is_refused_with_marker_and_frames() {
         let mut f: Vec<String> = line.split('\t').map(String::from).collect();
         if let Ok(frame) = f[0].parse::<usize>() {
             if (101..=110).contains(&frame) {
-                for c in 14..17 {
-                    f[c].clear();
+                for field in &mut f[14..17] {
+                    field.clear();
                 }
             }
         }
@@ -333,4 +333,47 @@ fn random_corruption_never_panics() {
             assert!(r.is_ok(), "round {round}: panic on {}", path.display());
         }
     }
+}
+
+/// Fuzzer finding: an absurd sample count in the header must not reserve memory.
+#[test]
+fn absurd_header_counts_are_errors_not_aborts() {
+    let d = dir("absurd");
+    let (_, f) = write_trial(&d, 10, 100.0, 0.1);
+    let text = std::fs::read_to_string(&f).unwrap().replacen(
+        "NO_OF_SAMPLES\t100",
+        "NO_OF_SAMPLES\t3000088888888888888888888888",
+        1,
+    );
+    std::fs::write(&f, text).unwrap();
+    let e = ingest::force::read_force(&f, ingest::MomentUnit::NewtonMetre)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("NO_OF_SAMPLES"), "{e}");
+}
+
+/// Fuzzer finding: c3dio panics on plates without FORCE_PLATFORM:CHANNEL; we report it.
+#[test]
+fn c3d_plates_without_channel_parameter() {
+    let mut bytes = std::fs::read(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../../../shared/reference-data/c3d-org/TYPE-2.C3D"),
+    )
+    .unwrap();
+    let start = (bytes[0] as usize - 1) * 512;
+    let pos = (start..bytes.len() - 7)
+        .find(|&i| &bytes[i..i + 7] == b"CHANNEL")
+        .expect("CHANNEL parameter");
+    bytes[pos + 6] = b'X';
+    let d = dir("nochannel");
+    let f = d.join("x.c3d");
+    std::fs::write(&f, &bytes).unwrap();
+    let e = ingest::c3d::read_c3d(&f, Default::default())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("FORCE_PLATFORM:CHANNEL") && e.contains("x.c3d"),
+        "{e}"
+    );
 }

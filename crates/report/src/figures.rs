@@ -80,20 +80,23 @@ fn range(curves: &[Curve], bands: bool, pick_x: bool) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-/// The y range; when a few spikes (ill-conditioned mid-stance pairs) would flatten every curve,
+/// The y (or x) range; when a few spikes (ill-conditioned mid-stance pairs) would flatten every curve,
 /// the 2nd–98th percentile range is used instead and the spikes run off the chart.
-fn robust_range(curves: &[Curve], bands: bool) -> (f64, f64) {
-    let full = range(curves, bands, false);
+fn robust_range(curves: &[Curve], bands: bool, pick_x: bool) -> (f64, f64) {
+    let full = range(curves, bands, pick_x);
     let mut ys: Vec<f64> = curves
         .iter()
-        .flat_map(|c| c.points.iter().map(|p| p.1))
+        .flat_map(|c| c.points.iter().map(|p| if pick_x { p.0 } else { p.1 }))
         .filter(|y| y.is_finite())
         .collect();
     if ys.len() < 20 {
         return full;
     }
     ys.sort_by(f64::total_cmp);
-    let (lo, hi) = (ys[ys.len() / 50], ys[ys.len() - 1 - ys.len() / 50]);
+    // 2nd–98th percentiles over time; 10th–90th for force-length plots, whose x values come
+    // straight from the (outlier-prone) mid-stance compression means.
+    let cut = if pick_x { ys.len() / 10 } else { ys.len() / 50 };
+    let (lo, hi) = (ys[cut], ys[ys.len() - 1 - cut]);
     let span = (hi - lo).max(1e-9);
     if full.1 - full.0 > 3.0 * span {
         (lo - 0.15 * span, hi + 0.15 * span)
@@ -110,8 +113,12 @@ where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let (x0, x1) = range(&f.curves, false, true);
-    let (y0, y1) = robust_range(&f.curves, f.bands);
+    let (x0, x1) = if f.bands {
+        range(&f.curves, false, true)
+    } else {
+        robust_range(&f.curves, false, true)
+    };
+    let (y0, y1) = robust_range(&f.curves, f.bands, false);
     let mut chart = ChartBuilder::on(&root)
         .caption(&f.title, ("sans-serif", 22))
         .margin(12)
@@ -166,7 +173,11 @@ where
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .label_font(("sans-serif", 14))
-        .position(SeriesLabelPosition::UpperRight)
+        .position(if f.bands {
+            SeriesLabelPosition::UpperRight
+        } else {
+            SeriesLabelPosition::LowerRight
+        })
         .draw()
         .map_err(|e| e.to_string())?;
     root.present().map_err(|e| e.to_string())

@@ -7,7 +7,9 @@ pub mod model;
 pub mod tables;
 pub mod write;
 
-pub use model::{Figures, GroupingMode, GroupingSettings, ReportSettings, TrialRecord, Weighting};
+pub use model::{
+    Figures, GroupingMode, GroupingSettings, PairSelection, ReportSettings, TrialRecord, Weighting,
+};
 pub mod figures;
 pub mod html;
 
@@ -112,7 +114,7 @@ fn condition_curves(
     let grp = df.column("group")?.str()?.clone();
     let pct = df.column("pct_stance")?.f64()?.clone();
     let mut cols = Vec::new();
-    for (q, _) in tables::QUANTITIES {
+    for (q, _, _) in tables::QUANTITIES {
         cols.push((
             q,
             df.column(&format!("{q}_mean"))?.f64()?.clone(),

@@ -63,6 +63,17 @@ impl Default for GroupingSettings {
     }
 }
 
+/// Which pairs' spring values (K, L0, ΔL, E_spr, E_tot) enter the condition means.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum PairSelection {
+    /// Every pair, as the thesis averaged (default; mid-stance pairs are ill-conditioned).
+    #[default]
+    All,
+    /// Only pairs the estimate stage calls well-conditioned.
+    WellConditioned,
+}
+
 /// Which figure formats to write.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -86,4 +97,6 @@ pub struct ReportSettings {
     pub grouping: GroupingSettings,
     /// Figures to write (default `svg_and_png`).
     pub figures: Figures,
+    /// Pairs whose spring values enter the condition means (default `all`).
+    pub pairs: PairSelection,
 }

@@ -5,26 +5,26 @@
 //! `_dimless` stiffness in units of m g / l_init, `_mgl` energies in units of m g l_init.
 
 use crate::grouping::{decide, GroupingOutcome};
-use crate::model::{GroupingMode, ReportSettings, TrialRecord, Weighting};
+use crate::model::{GroupingMode, PairSelection, ReportSettings, TrialRecord, Weighting};
 use estimate::{StanceAnalysis, StanceProfile};
 use polars::prelude::*;
 use std::collections::BTreeMap;
 
-/// The profile quantities averaged per condition: (column stem, accessor).
-type Quantity = (&'static str, fn(&StanceProfile, usize) -> Option<f64>);
+/// The profile quantities averaged per condition: (column stem, accessor, from the spring fit).
+type Quantity = (&'static str, fn(&StanceProfile, usize) -> Option<f64>, bool);
 
 /// Profile quantities in output order.
 pub const QUANTITIES: [Quantity; 10] = [
-    ("leg_length_linit", |p, j| Some(p.leg_length[j])),
-    ("force_bw", |p, j| Some(p.force[j])),
-    ("stiffness_dimless", |p, j| p.stiffness[j]),
-    ("rest_length_linit", |p, j| p.rest_length[j]),
-    ("compression_linit", |p, j| p.compression[j]),
-    ("e_kin_mgl", |p, j| Some(p.e_kin[j])),
-    ("e_pot_mgl", |p, j| Some(p.e_pot[j])),
-    ("e_com_mgl", |p, j| Some(p.e_com[j])),
-    ("e_spr_mgl", |p, j| p.e_spr[j]),
-    ("e_tot_mgl", |p, j| p.e_tot[j]),
+    ("leg_length_linit", |p, j| Some(p.leg_length[j]), false),
+    ("force_bw", |p, j| Some(p.force[j]), false),
+    ("stiffness_dimless", |p, j| p.stiffness[j], true),
+    ("rest_length_linit", |p, j| p.rest_length[j], true),
+    ("compression_linit", |p, j| p.compression[j], true),
+    ("e_kin_mgl", |p, j| Some(p.e_kin[j]), false),
+    ("e_pot_mgl", |p, j| Some(p.e_pot[j]), false),
+    ("e_com_mgl", |p, j| Some(p.e_com[j]), false),
+    ("e_spr_mgl", |p, j| p.e_spr[j], true),
+    ("e_tot_mgl", |p, j| p.e_tot[j], true),
 ];
 
 /// Percent of stance of normalised sample j (0..=99).
@@ -174,7 +174,7 @@ fn profiles(
             trial.push(r.trial.clone());
             stance.push(s.index as u32);
             pcts.push(Some(pct(j)));
-            for (k, (_, f)) in QUANTITIES.iter().enumerate() {
+            for (k, (_, f, _)) in QUANTITIES.iter().enumerate() {
                 q[k].push(f(p, j));
             }
             status.push(p.pairs[j / 2].status.name().to_string());
@@ -193,7 +193,7 @@ fn profiles(
         col_u("stance", stance),
         col_f("pct_stance", pcts),
     ];
-    for (k, (name, _)) in QUANTITIES.iter().enumerate() {
+    for (k, (name, _, _)) in QUANTITIES.iter().enumerate() {
         cols.push(col_f(name, std::mem::take(&mut q[k])));
     }
     cols.push(col_s("fit_status", status));
@@ -335,18 +335,28 @@ fn conditions(
             .sum::<usize>() as u32;
         let n_stances = subjects.values().map(|v| v.len()).sum::<usize>() as u32;
         for j in 0..100 {
+            // Spring-fit quantities of ill-conditioned pairs can be left out (`report.pairs`).
+            let keep = |p: &StanceProfile, k: usize| {
+                !QUANTITIES[k].2
+                    || settings.pairs == PairSelection::All
+                    || p.well_conditioned[j / 2]
+            };
             cond.push(c.clone());
             grp.push(g.clone());
             pcts.push(Some(pct(j)));
             nsub.push(n_subjects);
             ntr.push(n_trials);
             nst.push(n_stances);
-            for (k, (_, f)) in QUANTITIES.iter().enumerate() {
+            for (k, (_, f, _)) in QUANTITIES.iter().enumerate() {
                 let values: Vec<f64> = match settings.weighting {
                     Weighting::SubjectMeans => subjects
                         .values()
                         .filter_map(|v| {
-                            let xs: Vec<f64> = v.iter().filter_map(|(_, p)| f(p, j)).collect();
+                            let xs: Vec<f64> = v
+                                .iter()
+                                .filter(|(_, p)| keep(p, k))
+                                .filter_map(|(_, p)| f(p, j))
+                                .collect();
                             mean_sd(&xs).0
                         })
                         .collect(),
@@ -377,7 +387,7 @@ fn conditions(
         col_u("n_trials", ntr),
         col_u("n_stances", nst),
     ];
-    for (k, (name, _)) in QUANTITIES.iter().enumerate() {
+    for (k, (name, _, _)) in QUANTITIES.iter().enumerate() {
         cols.push(col_f(
             &format!("{name}_mean"),
             std::mem::take(&mut means[k]),
