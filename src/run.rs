@@ -237,9 +237,10 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
                 let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
                 let msg = match &res {
                     Ok((r, cached)) => format!(
-                        "{}: {} stances{}",
+                        "{}: {} stances, {} contacts rejected{}",
                         job.id(),
                         r.analysis.accepted().count(),
+                        r.analysis.stances.len() - r.analysis.accepted().count(),
                         if *cached { " (unchanged, cached)" } else { "" }
                     ),
                     Err(e) => format!("{}: FAILED: {e:#}", job.id()),
