@@ -90,7 +90,14 @@ pub fn parse_c3d(path: &Path, bytes: &[u8], options: C3dOptions) -> Result<C3dTr
         ));
     }
     // c3dio 0.8 indexes the parameter section without bounds checks: walk it safely first.
-    validate_parameter_section(bytes).map_err(|found| IngestError::format(path, Location::File, "a well-formed C3D parameter section", found))?;
+    validate_parameter_section(bytes).map_err(|found| {
+        IngestError::format(
+            path,
+            Location::File,
+            "a well-formed C3D parameter section",
+            found,
+        )
+    })?;
     // c3dio 0.8 panics (unwrap) when plates are declared without FORCE_PLATFORM:CHANNEL.
     let proc_type = processor(bytes).unwrap_or(0x54);
     let used = raw_parameter(bytes, "FORCE_PLATFORM", "USED")
@@ -491,11 +498,23 @@ fn validate_parameter_section(bytes: &[u8]) -> std::result::Result<(), String> {
         return Err("a parameter section starting at block 0".into());
     }
     let start = (block - 1) * 512;
-    let head = bytes.get(start..start + 4).ok_or_else(|| format!("a parameter section at byte {start}, beyond the end of the file"))?;
+    let head = bytes.get(start..start + 4).ok_or_else(|| {
+        format!("a parameter section at byte {start}, beyond the end of the file")
+    })?;
     let (n_blocks, proc_type) = (head[2] as usize, head[3]);
     let end = start + n_blocks.max(1) * 512;
-    let sec = bytes.get(start..end).ok_or_else(|| format!("a parameter section of {n_blocks} blocks in a file of {} bytes", bytes.len()))?;
-    let short = |what: &str, at: usize| format!("a parameter record whose {what} runs past the parameter section (byte {})", start + at);
+    let sec = bytes.get(start..end).ok_or_else(|| {
+        format!(
+            "a parameter section of {n_blocks} blocks in a file of {} bytes",
+            bytes.len()
+        )
+    })?;
+    let short = |what: &str, at: usize| {
+        format!(
+            "a parameter record whose {what} runs past the parameter section (byte {})",
+            start + at
+        )
+    };
     let mut pos = 4;
     while pos + 2 <= sec.len() {
         let len = (sec[pos] as i8).unsigned_abs() as usize;
@@ -504,16 +523,28 @@ fn validate_parameter_section(bytes: &[u8]) -> std::result::Result<(), String> {
             return Ok(());
         }
         let off = pos + 2 + len;
-        let next = i16_le_or_be(sec.get(off..off + 2).ok_or_else(|| short("name", pos))?, proc_type);
+        let next = i16_le_or_be(
+            sec.get(off..off + 2).ok_or_else(|| short("name", pos))?,
+            proc_type,
+        );
         let mut p = off + 2;
         if id > 0 {
             let ty = *sec.get(p).ok_or_else(|| short("type", pos))? as i8;
             if !matches!(ty, -1 | 1 | 2 | 4) {
-                return Err(format!("a parameter of type {ty} at byte {} (types are −1, 1, 2, 4)", start + p));
+                return Err(format!(
+                    "a parameter of type {ty} at byte {} (types are −1, 1, 2, 4)",
+                    start + p
+                ));
             }
             let ndims = *sec.get(p + 1).ok_or_else(|| short("dimensions", pos))? as usize;
-            let dims = sec.get(p + 2..p + 2 + ndims).ok_or_else(|| short("dimensions", pos))?;
-            let count: usize = dims.iter().map(|&d| d as usize).product::<usize>().max(if ndims == 0 { 1 } else { 0 });
+            let dims = sec
+                .get(p + 2..p + 2 + ndims)
+                .ok_or_else(|| short("dimensions", pos))?;
+            let count: usize = dims
+                .iter()
+                .map(|&d| d as usize)
+                .product::<usize>()
+                .max(if ndims == 0 { 1 } else { 0 });
             p += 2 + ndims + count * ty.unsigned_abs() as usize;
         }
         let desc = *sec.get(p).ok_or_else(|| short("description", pos))? as usize;
