@@ -164,6 +164,15 @@ pub struct SimulateArgs {
     pub force_rate_hz: f64,
 }
 
+/// Flight control for `model --stiffness-velocity`.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum FlightControlArg {
+    /// Eq. 3.1b: K = K_Apex + K_Y'·Y' throughout the cycle.
+    With,
+    /// Eq. 3.1a: K = K_TD + K_Y'·(Y' − Y'_TD) in stance, reset at apex.
+    Without,
+}
+
 /// `legspring model`.
 #[derive(Debug, Args)]
 pub struct ModelArgs {
@@ -179,6 +188,12 @@ pub struct ModelArgs {
     /// Damping D.
     #[arg(long, default_value_t = 0.0)]
     pub damping: f64,
+    /// Velocity-dependent stiffness K_Y' (thesis ch. 3); replaces --stiffness-rate.
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "stiffness_rate")]
+    pub stiffness_velocity: Option<f64>,
+    /// With --stiffness-velocity: stiffness also varies in flight (eq. 3.1b) or not (eq. 3.1a).
+    #[arg(long, value_enum, default_value_t = FlightControlArg::Without)]
+    pub flight_control: FlightControlArg,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,

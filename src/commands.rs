@@ -1,6 +1,8 @@
 //! Turns parsed flags into settings, calls the crates, and prints results.
 
-use crate::cli::{Cli, Command, InspectArgs, ModelArgs, ProfileArg, RunArgs, SimulateArgs};
+use crate::cli::{
+    Cli, Command, FlightControlArg, InspectArgs, ModelArgs, ProfileArg, RunArgs, SimulateArgs,
+};
 use crate::run::{build_settings, RunOptions};
 use anyhow::{bail, Context, Result};
 use std::process::ExitCode;
@@ -224,14 +226,26 @@ fn simulate_cmd(a: SimulateArgs) -> Result<ExitCode> {
 }
 
 fn model(a: ModelArgs) -> Result<ExitCode> {
-    use simulate::hopper::{Hopper, Profile};
+    use simulate::hopper::{FlightControl, Hopper, Profile};
     use simulate::ode::Tolerances;
-    let h = Hopper {
-        profile: Profile::Linear {
+    let profile = match a.stiffness_velocity {
+        Some(k_v) => Profile::VelocityDependent {
+            stiffness: a.stiffness,
+            stiffness_velocity: k_v,
+            rest_length_rate: a.rest_length_rate,
+            flight_control: match a.flight_control {
+                FlightControlArg::With => FlightControl::With,
+                FlightControlArg::Without => FlightControl::Without,
+            },
+        },
+        None => Profile::Linear {
             stiffness: a.stiffness,
             stiffness_rate: a.stiffness_rate,
             rest_length_rate: a.rest_length_rate,
         },
+    };
+    let h = Hopper {
+        profile,
         damping: a.damping,
     };
     let tol = Tolerances {
@@ -272,10 +286,7 @@ fn model(a: ModelArgs) -> Result<ExitCode> {
         );
         return Ok(ExitCode::SUCCESS);
     }
-    println!(
-        "VLS hopper K = {}, K' = {}, L0' = {}, D = {}",
-        a.stiffness, a.stiffness_rate, a.rest_length_rate, a.damping
-    );
+    println!("VLS hopper {:?}, D = {}", h.profile, a.damping);
     if out.is_empty() {
         println!(
             "no periodic solution with apex height in (1, {:.2}]",

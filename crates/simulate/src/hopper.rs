@@ -36,18 +36,52 @@ pub enum Profile {
         /// L0'.
         rest_length_rate: f64,
     },
-    /// `K(Y') = K + K_Y'·Y'` (eq. 3.1b, no flight control), `L0(τ) = 1 + L0'τ`.
+    /// Velocity-dependent stiffness (thesis ch. 3), `L0(τ) = 1 + L0'τ`:
+    /// with flight control `K(Y') = K_Apex + K_Y'·Y'` (eq. 3.1b), without
+    /// `K(Y') = K_TD + K_Y'·(Y' − Y'_TD)` (eq. 3.1a).
     VelocityDependent {
-        /// K_apex.
+        /// K_Apex (with flight control) or K_TD (without).
         stiffness: f64,
         /// K_Y'.
         stiffness_velocity: f64,
         /// L0'.
         rest_length_rate: f64,
+        /// Whether stiffness also varies in flight (eq. 3.1b) or is reset at apex (eq. 3.1a).
+        flight_control: FlightControl,
     },
 }
 
+/// Flight control of the velocity-dependent stiffness (thesis §3.1.1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FlightControl {
+    /// Stiffness follows the velocity throughout the cycle: touchdown stiffness grows with hop
+    /// height, `K_TD,FC = K_Apex + K_Y'·Y'_TD` (eq. 3.1b, 3.2).
+    With,
+    /// Stiffness is reset at apex and varies only in stance from K_TD (eq. 3.1a).
+    Without,
+}
+
 impl Profile {
+    /// The profile in force for a stance with touchdown velocity `v_td`: eq. 3.1a is eq. 3.1b
+    /// with `K_Apex = K_TD − K_Y'·Y'_TD`; every other profile is unchanged.
+    pub fn at_touchdown(self, v_td: f64) -> Profile {
+        match self {
+            Profile::VelocityDependent {
+                stiffness,
+                stiffness_velocity,
+                rest_length_rate,
+                flight_control: FlightControl::Without,
+            } => Profile::VelocityDependent {
+                stiffness: stiffness - stiffness_velocity * v_td,
+                stiffness_velocity,
+                rest_length_rate,
+                flight_control: FlightControl::With,
+            },
+            p => p,
+        }
+    }
+
     /// Stiffness K at time τ and velocity Y'.
     pub fn stiffness(&self, tau: f64, v: f64) -> f64 {
         match *self {
@@ -177,6 +211,14 @@ impl Hopper {
     /// Integrates one stance from touchdown velocity `v_td` (< 0). `None` when the hopper
     /// falls (Y ≤ 0, K ≤ 0 or L0 ≤ 0) or does not take off within τ = 50.
     pub fn stance(&self, v_td: f64, tol: Tolerances) -> Option<Stance> {
+        let h = Hopper {
+            profile: self.profile.at_touchdown(v_td),
+            damping: self.damping,
+        };
+        h.stance_resolved(v_td, tol)
+    }
+
+    fn stance_resolved(&self, v_td: f64, tol: Tolerances) -> Option<Stance> {
         let mut steps = Vec::new();
         let mut failed = false;
         let stop = integrate(
@@ -339,7 +381,16 @@ impl Hopper {
     /// Peak force (BW), cost of movement C (eq. 2.23) and work ratio η (eq. 2.25) of the stance
     /// from apex `y0`, by trapezoidal quadrature on 20 000 points of the dense output.
     pub fn energetics(&self, y0: f64, tol: Tolerances) -> Option<Energetics> {
-        let s = self.stance(-(2.0 * (y0 - 1.0)).sqrt(), tol)?;
+        let v_td = -(2.0 * (y0 - 1.0)).sqrt();
+        let h = Hopper {
+            profile: self.profile.at_touchdown(v_td),
+            damping: self.damping,
+        };
+        let s = h.stance_resolved(v_td, tol)?;
+        h.energetics_of(&s, y0)
+    }
+
+    fn energetics_of(&self, s: &Stance, y0: f64) -> Option<Energetics> {
         let n = 20_000;
         let (mut w_spring, mut w_total, mut peak) = (0.0, 0.0, 0.0f64);
         let mut prev: Option<(f64, f64)> = None;
@@ -507,6 +558,7 @@ mod velocity_tests {
                 stiffness: 25.0,
                 stiffness_velocity: 0.0,
                 rest_length_rate: 0.0,
+                flight_control: FlightControl::With,
             },
             damping: 0.0,
         };
@@ -518,6 +570,7 @@ mod velocity_tests {
                 stiffness: 25.0,
                 stiffness_velocity: -2.0,
                 rest_length_rate: 0.0,
+                flight_control: FlightControl::With,
             },
             damping: 0.0,
         };
@@ -525,5 +578,51 @@ mod velocity_tests {
         assert!((next - 1.1).abs() > 1e-4, "{next}");
         // dK/dτ along the motion is K_Y'·Y''.
         assert_eq!(vd.profile.stiffness_rate(0.3, -0.5, 2.0), -4.0);
+    }
+}
+
+#[cfg(test)]
+mod flight_control_tests {
+    use super::*;
+
+    #[test]
+    fn without_flight_control_is_with_flight_control_at_shifted_apex_stiffness() {
+        // Eq. 3.2: K_TD,FC = K_TD + K_Y'·Y'_TD, so 3.1a at K_TD equals 3.1b at K_TD − K_Y'·Y'_TD.
+        let tol = Tolerances {
+            rtol: 1e-11,
+            atol: 1e-11,
+            max_step: 1e-2,
+        };
+        let (k_td, k_v, y0) = (25.0, -3.0, 1.2);
+        let v_td = -(2.0f64 * (y0 - 1.0)).sqrt();
+        let without = Hopper {
+            profile: Profile::VelocityDependent {
+                stiffness: k_td,
+                stiffness_velocity: k_v,
+                rest_length_rate: 0.01,
+                flight_control: FlightControl::Without,
+            },
+            damping: 0.1,
+        };
+        let with = Hopper {
+            profile: Profile::VelocityDependent {
+                stiffness: k_td - k_v * v_td,
+                stiffness_velocity: k_v,
+                rest_length_rate: 0.01,
+                flight_control: FlightControl::With,
+            },
+            damping: 0.1,
+        };
+        let (a, b) = (
+            without.apex_map(y0, tol).unwrap(),
+            with.apex_map(y0, tol).unwrap(),
+        );
+        assert!((a - b).abs() < 1e-12, "{a} vs {b}");
+        // Without flight control the touchdown stiffness is K_TD whatever the hop height…
+        let s = without.profile.at_touchdown(v_td);
+        assert!((s.stiffness(0.0, v_td) - k_td).abs() < 1e-12);
+        // …with it (K_Y' < 0), a higher hop lands on a stiffer spring.
+        let fc = with.profile;
+        assert!(fc.stiffness(0.0, -0.9) > fc.stiffness(0.0, -0.5));
     }
 }

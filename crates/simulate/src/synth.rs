@@ -455,10 +455,12 @@ fn scale_stiffness(p: Profile, s: f64) -> Profile {
             stiffness,
             stiffness_velocity,
             rest_length_rate,
+            flight_control,
         } => Profile::VelocityDependent {
             stiffness: stiffness * s,
             stiffness_velocity: stiffness_velocity * s,
             rest_length_rate,
+            flight_control,
         },
     }
 }
