@@ -87,7 +87,7 @@ fn inspect(a: InspectArgs) -> Result<ExitCode> {
         "gaps_filled": k.map(|k| k.filled_gaps.clone()).unwrap_or_default(),
         "gaps_masked": k.map(|k| k.masked_gaps.clone()).unwrap_or_default(),
         "plates": plates,
-        "plate_used": trial.plate_used,
+        "plates_used": trial.plates_used.iter().map(|i| i + 1).collect::<Vec<_>>(),
         "body_weight_n": trial.body_weight_n,
         "body_mass_kg": trial.body_mass_kg,
         "l_init_m": k.map(|k| k.l_init_m),
@@ -110,7 +110,11 @@ fn inspect(a: InspectArgs) -> Result<ExitCode> {
         trial.duration_s()
     );
     for (i, p) in trial.plates.iter().enumerate() {
-        let used = if i == trial.plate_used { " (used)" } else { "" };
+        let used = if trial.plates_used.contains(&i) {
+            " (used)"
+        } else {
+            ""
+        };
         println!(
             "plate {}         {} [{}] {} Hz, sensor origin {:?} m{used}",
             i + 1,

@@ -21,6 +21,18 @@ pub enum Zeroing {
     FlightInterpolated,
 }
 
+/// Which plates make up the ground-reaction force.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum PlateCombination {
+    /// Sum every plate with at least 5 % of the largest mean load; CoP weighted by the
+    /// plates' vertical forces (default: one foot per plate works).
+    #[default]
+    Sum,
+    /// Only the most loaded plate.
+    MostLoaded,
+}
+
 /// Settings of ingest and calibration; every field has a documented default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -35,6 +47,8 @@ pub struct IngestSettings {
     pub moment_unit: MomentUnit,
     /// CoP is undefined below this vertical force, N (default 20).
     pub cop_min_force_n: f64,
+    /// Which plates are summed (default `sum`).
+    pub plates: PlateCombination,
     /// Plate offset removal (default `constant`).
     pub zeroing: Zeroing,
     /// Subtract the offset only when the flight residual exceeds this, N (default 1).
@@ -60,6 +74,7 @@ impl Default for IngestSettings {
             gap_policy: GapPolicy::Refuse,
             moment_unit: MomentUnit::NewtonMetre,
             cop_min_force_n: 20.0,
+            plates: PlateCombination::Sum,
             zeroing: Zeroing::Constant,
             zero_threshold_n: 1.0,
             flight_fraction_bw: 0.1,
@@ -166,8 +181,8 @@ pub struct Trial {
     pub rate_hz: f64,
     /// Plates in the recording.
     pub plates: Vec<PlateInfo>,
-    /// Index into `plates` of the plate used.
-    pub plate_used: usize,
+    /// Indices into `plates` of the plates whose forces were summed.
+    pub plates_used: Vec<usize>,
     /// Ground-reaction force on the subject, lab frame, zeroed (N).
     pub force_n: Vec<Vec3>,
     /// CoP in the lab (m), `None` below the force threshold.
@@ -215,38 +230,78 @@ pub fn calibrate(
         });
     }
     let mut warnings = Vec::new();
-    // The plate carrying the subject: largest mean |Fz|.
-    let load = |p: &ForcePlate| p.force_n.iter().map(|f| f[2].abs()).sum::<f64>();
-    let used = (0..plates.len())
+    let load = |p: &ForcePlate| {
+        p.force_n.iter().map(|f| f[2].abs()).sum::<f64>() / p.samples().max(1) as f64
+    };
+    let most = (0..plates.len())
         .max_by(|&a, &b| load(&plates[a]).total_cmp(&load(&plates[b])))
         .unwrap_or(0);
-    let plate = &plates[used];
-    let g = &plate.geometry;
-    let rate_hz = plate.rate_hz;
-    let n = plate.samples();
-    // Lab-frame GRF on the subject: rotate; flip the sign if the plate reports action force.
-    let mut force_lab: Vec<Vec3> = plate.force_n.iter().map(|&f| g.to_lab(f)).collect();
-    let mut moment_plate = plate.moment_nm.clone();
-    let mut force_plate = plate.force_n.clone();
-    let mean_fz = force_lab.iter().map(|f| f[2]).sum::<f64>() / n as f64;
-    if mean_fz < 0.0 {
-        warnings.push("plate reports the force on the plate (negative vertical force): sign flipped to the ground-reaction force on the subject".into());
-        for f in force_lab.iter_mut() {
-            *f = scale(*f, -1.0);
-        }
+    // Plates carrying the subject: all with at least 5 % of the largest mean load (summed), or
+    // only the most loaded one.
+    let used: Vec<usize> = match settings.plates {
+        PlateCombination::MostLoaded => vec![most],
+        PlateCombination::Sum => (0..plates.len())
+            .filter(|&i| load(&plates[i]) >= 0.05 * load(&plates[most]))
+            .collect(),
+    };
+    let (rate_hz, n) = (plates[most].rate_hz, plates[most].samples());
+    if let Some(&bad) = used
+        .iter()
+        .find(|&&i| plates[i].samples() != n || plates[i].rate_hz != rate_hz)
+    {
+        return Err(IngestError::Calibration {
+            path: force_path,
+            reason: format!(
+                "plates {} and {} differ in rate or length ({} Hz × {} vs {} Hz × {}); set `plates = \"most_loaded\"` to use one plate",
+                most + 1,
+                bad + 1,
+                rate_hz,
+                n,
+                plates[bad].rate_hz,
+                plates[bad].samples()
+            ),
+        });
     }
-    // Zeroing on flight phases (METHOD §1).
-    let start_bw = initial_load(&force_lab, rate_hz);
-    let flights = flight_runs(&force_lab, rate_hz, settings.flight_fraction_bw * start_bw);
-    let offset = zero(
-        &mut force_lab,
-        &mut force_plate,
-        &mut moment_plate,
-        &flights,
-        settings,
-        plate,
-        mean_fz < 0.0,
-    );
+    // Lab-frame GRF on the subject per plate: rotate; flip the sign of a plate that reports
+    // the force on the plate.
+    let mut per_plate: Vec<(Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, bool)> = Vec::new();
+    for &i in &used {
+        let p = &plates[i];
+        let mut lab: Vec<Vec3> = p.force_n.iter().map(|&f| p.geometry.to_lab(f)).collect();
+        let flipped = lab.iter().map(|f| f[2]).sum::<f64>() < 0.0;
+        if flipped {
+            warnings.push(format!("plate {} reports the force on the plate (negative vertical force): sign flipped to the ground-reaction force on the subject", i + 1));
+            for f in lab.iter_mut() {
+                *f = scale(*f, -1.0);
+            }
+        }
+        per_plate.push((lab, p.force_n.clone(), p.moment_nm.clone(), flipped));
+    }
+    let total = |pp: &[(Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, bool)]| -> Vec<Vec3> {
+        (0..n)
+            .map(|k| {
+                pp.iter()
+                    .fold([0.0; 3], |acc, q| crate::plate::add(acc, q.0[k]))
+            })
+            .collect()
+    };
+    // Zeroing on the flight phases of the total force (METHOD §1), plate by plate.
+    let force_sum = total(&per_plate);
+    let start_bw = initial_load(&force_sum, rate_hz);
+    let flights = flight_runs(&force_sum, rate_hz, settings.flight_fraction_bw * start_bw);
+    let mut offset = PlateOffset {
+        residual_n: [0.0; 3],
+        flight_samples: flights.iter().map(|(a, b)| b - a).sum(),
+        subtracted: false,
+    };
+    for (q, &i) in per_plate.iter_mut().zip(&used) {
+        let o = zero(
+            &mut q.0, &mut q.1, &mut q.2, &flights, settings, &plates[i], q.3,
+        );
+        offset.residual_n = crate::plate::add(offset.residual_n, o.residual_n);
+        offset.subtracted |= o.subtracted;
+    }
+    let force_lab = total(&per_plate);
     // Quiet standing and body weight.
     let quiet = quiet_window(&force_lab, rate_hz, settings.quiet_min_s).ok_or_else(|| {
         IngestError::Calibration {
@@ -271,10 +326,26 @@ pub fn calibrate(
             ));
         }
     }
+    // CoP: per plate, then weighted by each plate's vertical force (plates in one plane).
     let cop_m: Vec<Option<Vec3>> = (0..n)
-        .map(|i| {
-            g.cop_plate(force_plate[i], moment_plate[i], settings.cop_min_force_n)
-                .map(|p| g.point_to_lab(p))
+        .map(|k| {
+            if !(force_lab[k][2] >= settings.cop_min_force_n) {
+                return None;
+            }
+            let mut acc = [0.0; 3];
+            let mut w = 0.0;
+            for (q, &i) in per_plate.iter().zip(&used) {
+                let g = &plates[i].geometry;
+                let fz = q.0[k][2];
+                if fz <= 0.0 {
+                    continue;
+                }
+                if let Some(p) = g.cop_plate(q.1[k], q.2[k], 1e-9) {
+                    acc = crate::plate::add(acc, scale(g.point_to_lab(p), fz));
+                    w += fz;
+                }
+            }
+            (w > 0.0).then(|| scale(acc, 1.0 / w))
         })
         .collect();
     let kinematics = match markers {
@@ -303,7 +374,7 @@ pub fn calibrate(
         force_path,
         rate_hz,
         plates: plates_info,
-        plate_used: used,
+        plates_used: used,
         force_n: force_lab,
         cop_m,
         offset,
@@ -615,6 +686,65 @@ mod tests {
         }
         let q = quiet_window(&f, rate, 1.0).unwrap();
         assert!(q.start_s == 0.0 && q.end_s > 1.7 && q.end_s < 2.0, "{q:?}");
+    }
+
+    fn plate_with_load(x0: f64, point: Vec3, fz: f64) -> ForcePlate {
+        let g = crate::plate::PlateGeometry::with_offset(
+            [
+                [x0 + 0.5, 0.4, 0.0],
+                [x0, 0.4, 0.0],
+                [x0, 0.0, 0.0],
+                [x0 + 0.5, 0.0, 0.0],
+            ],
+            [0.0, 0.0, 0.04],
+        );
+        let local = g.to_plate(sub(point, g.centre_m()));
+        let f = [0.0, 0.0, fz];
+        let m = crate::force::moment_about_origin(&g, local, f);
+        ForcePlate {
+            name: "p".into(),
+            kind: "test".into(),
+            rate_hz: 1000.0,
+            geometry: g,
+            force_n: vec![f; 3000],
+            moment_nm: vec![m; 3000],
+            exported_cop_m: None,
+        }
+    }
+
+    #[test]
+    fn two_plates_are_summed_with_a_force_weighted_cop() {
+        // One foot per plate: 400 N at (0.2, 0.1), 300 N at (0.7, 0.3) on the neighbouring plate.
+        let plates = vec![
+            plate_with_load(0.0, [0.2, 0.1, 0.0], 400.0),
+            plate_with_load(0.5, [0.7, 0.3, 0.0], 300.0),
+        ];
+        let t = calibrate(
+            plates.clone(),
+            PathBuf::from("two.tsv"),
+            None,
+            &IngestSettings::default(),
+            None,
+        )
+        .unwrap();
+        assert_eq!(t.plates_used, vec![0, 1]);
+        assert!((t.body_weight_n - 700.0).abs() < 1e-9);
+        let cop = t.cop_m[1500].unwrap();
+        let expect = [
+            (400.0 * 0.2 + 300.0 * 0.7) / 700.0,
+            (400.0 * 0.1 + 300.0 * 0.3) / 700.0,
+        ];
+        assert!(
+            (cop[0] - expect[0]).abs() < 1e-12 && (cop[1] - expect[1]).abs() < 1e-12,
+            "{cop:?}"
+        );
+        let one = IngestSettings {
+            plates: PlateCombination::MostLoaded,
+            ..IngestSettings::default()
+        };
+        let t1 = calibrate(plates, PathBuf::from("two.tsv"), None, &one, None).unwrap();
+        assert_eq!(t1.plates_used, vec![0]);
+        assert!((t1.body_weight_n - 400.0).abs() < 1e-9);
     }
 
     #[test]
