@@ -212,6 +212,14 @@ impl Trial {
     }
 }
 
+/// One plate's signals during calibration: lab-frame GRF, plate-frame force and moment.
+struct PlateSignals {
+    lab: Vec<Vec3>,
+    force: Vec<Vec3>,
+    moment: Vec<Vec3>,
+    flipped: bool,
+}
+
 /// Calibrates a trial from its plates and (optionally) its markers.
 ///
 /// `metadata_mass_kg` is the mass from a manifest or file metadata, checked against BW/g.
@@ -264,7 +272,7 @@ pub fn calibrate(
     }
     // Lab-frame GRF on the subject per plate: rotate; flip the sign of a plate that reports
     // the force on the plate.
-    let mut per_plate: Vec<(Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, bool)> = Vec::new();
+    let mut per_plate: Vec<PlateSignals> = Vec::new();
     for &i in &used {
         let p = &plates[i];
         let mut lab: Vec<Vec3> = p.force_n.iter().map(|&f| p.geometry.to_lab(f)).collect();
@@ -275,7 +283,12 @@ pub fn calibrate(
                 *f = scale(*f, -1.0);
             }
         }
-        per_plate.push((lab, p.force_n.clone(), p.moment_nm.clone(), flipped));
+        per_plate.push(PlateSignals {
+            lab,
+            force: p.force_n.clone(),
+            moment: p.moment_nm.clone(),
+            flipped,
+        });
     }
     let total = |pp: &[(Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, bool)]| -> Vec<Vec3> {
         (0..n)
@@ -336,11 +349,11 @@ pub fn calibrate(
             let mut w = 0.0;
             for (q, &i) in per_plate.iter().zip(&used) {
                 let g = &plates[i].geometry;
-                let fz = q.0[k][2];
+                let fz = q.lab[k][2];
                 if fz <= 0.0 {
                     continue;
                 }
-                if let Some(p) = g.cop_plate(q.1[k], q.2[k], 1e-9) {
+                if let Some(p) = g.cop_plate(q.force[k], q.moment[k], 1e-9) {
                     acc = crate::plate::add(acc, scale(g.point_to_lab(p), fz));
                     w += fz;
                 }
