@@ -290,11 +290,11 @@ pub fn calibrate(
             flipped,
         });
     }
-    let total = |pp: &[(Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, bool)]| -> Vec<Vec3> {
+    let total = |pp: &[PlateSignals]| -> Vec<Vec3> {
         (0..n)
             .map(|k| {
                 pp.iter()
-                    .fold([0.0; 3], |acc, q| crate::plate::add(acc, q.0[k]))
+                    .fold([0.0; 3], |acc, q| crate::plate::add(acc, q.lab[k]))
             })
             .collect()
     };
@@ -309,7 +309,13 @@ pub fn calibrate(
     };
     for (q, &i) in per_plate.iter_mut().zip(&used) {
         let o = zero(
-            &mut q.0, &mut q.1, &mut q.2, &flights, settings, &plates[i], q.3,
+            &mut q.lab,
+            &mut q.force,
+            &mut q.moment,
+            &flights,
+            settings,
+            &plates[i],
+            q.flipped,
         );
         offset.residual_n = crate::plate::add(offset.residual_n, o.residual_n);
         offset.subtracted |= o.subtracted;
