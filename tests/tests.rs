@@ -10,3 +10,5 @@ mod failures;
 mod inspect_model;
 #[path = "suite/run_cohort.rs"]
 mod run_cohort;
+#[path = "suite/snapshot.rs"]
+mod snapshot;
