@@ -36,24 +36,40 @@ pub const DEFAULT_MARKERS: [&str; 17] = [
 /// Which marker serves each landmark. TOML: `head = "HEAD"`, `left_shoulder = "LSHO"`, ….
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
-#[allow(missing_docs)]
 pub struct MarkerMap {
+    /// Marker on the head landmark.
     pub head: String,
+    /// Marker on the left shoulder landmark.
     pub left_shoulder: String,
+    /// Marker on the right shoulder landmark.
     pub right_shoulder: String,
+    /// Marker on the left elbow landmark.
     pub left_elbow: String,
+    /// Marker on the right elbow landmark.
     pub right_elbow: String,
+    /// Marker on the left wrist landmark.
     pub left_wrist: String,
+    /// Marker on the right wrist landmark.
     pub right_wrist: String,
+    /// Marker on the left knuckle landmark.
     pub left_knuckle: String,
+    /// Marker on the right knuckle landmark.
     pub right_knuckle: String,
+    /// Marker on the left trochanter landmark.
     pub left_trochanter: String,
+    /// Marker on the right trochanter landmark.
     pub right_trochanter: String,
+    /// Marker on the left knee landmark.
     pub left_knee: String,
+    /// Marker on the right knee landmark.
     pub right_knee: String,
+    /// Marker on the left ankle landmark.
     pub left_ankle: String,
+    /// Marker on the right ankle landmark.
     pub right_ankle: String,
+    /// Marker on the left toe landmark.
     pub left_toe: String,
+    /// Marker on the right toe landmark.
     pub right_toe: String,
 }
 
