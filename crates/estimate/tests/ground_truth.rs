@@ -192,3 +192,35 @@ fn exact_data_gives_realism_free_answers() {
         p.stiffness[20].unwrap()
     );
 }
+
+#[test]
+fn a_contact_across_a_masked_marker_gap_is_rejected() {
+    let s = TrialSpec {
+        realism: Realism {
+            long_gap_s: 0.1,
+            ..Realism::default()
+        },
+        ..spec(2.2, 0.29, ProfileKind::Linear)
+    };
+    let dir = std::env::temp_dir().join(format!("legspring-est-{}-gap", std::process::id()));
+    let syn = simulate(&s).unwrap();
+    let w = write_trial(&syn, &dir, "gap", Compression::None).unwrap();
+    let files = ingest::TrialFiles::discover(&w.markers).unwrap();
+    // Refused by default…
+    assert!(ingest::load_trial(&files, &ingest::IngestSettings::default(), None).is_err());
+    // …kept with gap_policy = mask, and the stances touching the gap are rejected.
+    let set = ingest::IngestSettings {
+        gap_policy: ingest::GapPolicy::Mask,
+        ..Default::default()
+    };
+    let trial = ingest::load_trial(&files, &set, None).unwrap();
+    let a = analyse(&trial, &EstimateSettings::default()).unwrap();
+    let gap = a
+        .stances
+        .iter()
+        .filter(|s| s.rejected.map(|r| r.name()) == Some("marker_gap"))
+        .count();
+    assert!((1..=2).contains(&gap), "{gap} stances rejected for the gap");
+    assert_eq!(a.accepted().count() + gap, syn.truth.stances.len());
+    let _ = std::fs::remove_dir_all(&dir);
+}
