@@ -17,7 +17,8 @@ pub enum Zeroing {
     /// Subtract the median over flight phases of each flight's mean reading (per channel).
     #[default]
     Constant,
-    /// Subtract a baseline interpolated linearly between the flight phases (removes drift).
+    /// Subtract a baseline interpolated linearly between the flight phases and extrapolated
+    /// with the fitted drift rate before the first and after the last (removes drift).
     FlightInterpolated,
 }
 
@@ -476,6 +477,7 @@ fn zero(
         }
         out
     };
+    let rates = (slopes(&means, |m| m.1), slopes(&means, |m| m.2));
     let residual_plate = median_of(|m| m.1);
     let residual_moment = median_of(|m| m.2);
     let residual_n = scale(g.to_lab(residual_plate), sign);
@@ -485,7 +487,7 @@ fn zero(
     if subtract {
         for i in 0..force_plate.len() {
             let (f0, m0) = match settings.zeroing {
-                Zeroing::FlightInterpolated => baseline(&means, i as f64),
+                Zeroing::FlightInterpolated => baseline(&means, rates, i as f64),
                 _ => (residual_plate, residual_moment),
             };
             force_plate[i] = sub(force_plate[i], f0);
@@ -500,10 +502,37 @@ fn zero(
     }
 }
 
-/// Linear interpolation of flight means at sample `t` (held beyond the first and last).
-fn baseline(means: &[(f64, Vec3, Vec3)], t: f64) -> (Vec3, Vec3) {
-    if t <= means[0].0 {
-        return (means[0].1, means[0].2);
+/// Least-squares slope per component of flight means against their sample time.
+fn slopes(means: &[(f64, Vec3, Vec3)], pick: fn(&(f64, Vec3, Vec3)) -> Vec3) -> Vec3 {
+    let n = means.len() as f64;
+    if means.len() < 2 {
+        return [0.0; 3];
+    }
+    let mt = means.iter().map(|m| m.0).sum::<f64>() / n;
+    let stt: f64 = means.iter().map(|m| (m.0 - mt).powi(2)).sum();
+    std::array::from_fn(|k| {
+        let mv = means.iter().map(|m| pick(m)[k]).sum::<f64>() / n;
+        means
+            .iter()
+            .map(|m| (m.0 - mt) * (pick(m)[k] - mv))
+            .sum::<f64>()
+            / stt
+    })
+}
+
+/// The plate baseline at sample `t`: linear between flight means, and beyond the first and last
+/// flight extrapolated with the least-squares drift rate of all flights.
+fn baseline(means: &[(f64, Vec3, Vec3)], rates: (Vec3, Vec3), t: f64) -> (Vec3, Vec3) {
+    let (first, last) = (means[0], means[means.len() - 1]);
+    let extrapolate = |m: (f64, Vec3, Vec3)| {
+        let dt = t - m.0;
+        (
+            crate::plate::add(m.1, scale(rates.0, dt)),
+            crate::plate::add(m.2, scale(rates.1, dt)),
+        )
+    };
+    if t <= first.0 {
+        return extrapolate(first);
     }
     for w in means.windows(2) {
         if t <= w[1].0 {
@@ -512,8 +541,7 @@ fn baseline(means: &[(f64, Vec3, Vec3)], t: f64) -> (Vec3, Vec3) {
             return (lerp(w[0].1, w[1].1), lerp(w[0].2, w[1].2));
         }
     }
-    let l = means[means.len() - 1];
-    (l.1, l.2)
+    extrapolate(last)
 }
 
 /// Finds the first quiet-standing window: a steady, loaded plate for at least `min_s`.

@@ -142,3 +142,49 @@ fn truth_secant_equals_model_parameters_for_a_linear_spring() {
         assert!((st.secant_rest_length[j] - st.rest_length[j]).abs() < 1e-6);
     }
 }
+
+#[test]
+fn drifting_plate_needs_flight_interpolated_zeroing() {
+    // 10 N offset plus 1 N/s drift: the constant offset (median over flights, ≈ mid-trial value)
+    // over-corrects the quiet standing at the start; the interpolated baseline does not.
+    let s = TrialSpec {
+        frequency_hz: 3.6,
+        contact_time_s: 0.18,
+        seconds: 20.0,
+        quiet_s: 4.0,
+        realism: Realism {
+            plate_offset_n: 10.0,
+            drift_n_per_s: 1.0,
+            ..Realism::default()
+        },
+        ..TrialSpec::default()
+    };
+    let syn = simulate(&s).unwrap();
+    let dir = tmp("drift");
+    let w = write_trial(&syn, &dir, "drift", Compression::None).unwrap();
+    let files = ingest::TrialFiles::discover(&w.markers).unwrap();
+    let bw = syn.truth.body_weight_n;
+    let constant = ingest::load_trial(&files, &ingest::IngestSettings::default(), None).unwrap();
+    let interp = ingest::load_trial(
+        &files,
+        &ingest::IngestSettings {
+            zeroing: ingest::Zeroing::FlightInterpolated,
+            ..Default::default()
+        },
+        None,
+    )
+    .unwrap();
+    let (e_c, e_i) = (
+        (constant.body_weight_n - bw) / bw,
+        (interp.body_weight_n - bw) / bw,
+    );
+    assert!(
+        e_i.abs() < 0.005,
+        "interpolated zeroing: body weight error {e_i}"
+    );
+    assert!(
+        e_c.abs() > e_i.abs(),
+        "constant {e_c} vs interpolated {e_i}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
