@@ -183,6 +183,43 @@ impl<'a> Header<'a> {
     }
 }
 
+/// Fast path for plain decimals (`-123.456`, at most 15 significant digits, no exponent):
+/// the integer mantissa divided by an exact power of ten is correctly rounded, so the result
+/// is bit-identical to `str::parse`. Anything else returns `None` for the general parser.
+fn plain_decimal(t: &str) -> Option<f64> {
+    const POW10: [f64; 16] = [
+        1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+    ];
+    let b = t.as_bytes();
+    let (neg, digits) = match b.first()? {
+        b'-' => (true, &b[1..]),
+        b'+' => (false, &b[1..]),
+        _ => (false, b),
+    };
+    let (mut mantissa, mut count, mut frac, mut seen_point) = (0u64, 0usize, 0usize, false);
+    for &c in digits {
+        match c {
+            b'0'..=b'9' => {
+                mantissa = mantissa * 10 + (c - b'0') as u64;
+                count += 1;
+                if seen_point {
+                    frac += 1;
+                }
+            }
+            b'.' if !seen_point => seen_point = true,
+            _ => return None,
+        }
+        if count > 15 {
+            return None;
+        }
+    }
+    if count == 0 {
+        return None;
+    }
+    let v = mantissa as f64 / POW10[frac];
+    Some(if neg { -v } else { v })
+}
+
 /// Parses one numeric field; `None` for an empty field.
 ///
 /// Errors name the line and column; NaN and infinities are rejected.
@@ -190,6 +227,9 @@ pub fn parse_field(path: &Path, line: usize, column: usize, field: &str) -> Resu
     let t = field.trim();
     if t.is_empty() {
         return Ok(None);
+    }
+    if let Some(v) = plain_decimal(t) {
+        return Ok(Some(v));
     }
     match t.parse::<f64>() {
         Ok(x) if x.is_finite() => Ok(Some(x)),
@@ -235,6 +275,46 @@ mod tests {
         let rows: Vec<_> = data_rows(text, &h).collect();
         assert_eq!(rows, vec![(3, "1\t0.0\t1.0"), (4, "2\t0.01\t2.0")]);
         assert_eq!(h.number(Path::new("x"), "FREQUENCY").unwrap(), 100.0);
+    }
+
+    #[test]
+    fn plain_decimals_parse_bit_identically() {
+        let mut s = 1u64;
+        for _ in 0..200_000 {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let n = (s >> 20) as i64 % 10_000_000_000 - 5_000_000_000;
+            let k = (s >> 8) as usize % 7;
+            let text = if k == 0 {
+                format!("{n}")
+            } else {
+                format!("{:.*}", k, n as f64 / 10f64.powi(k as i32))
+            };
+            assert_eq!(
+                plain_decimal(&text).map(f64::to_bits),
+                Some(text.parse::<f64>().unwrap().to_bits()),
+                "{text}"
+            );
+        }
+        for t in [
+            "1e3",
+            "1.2.3",
+            "",
+            "-",
+            ".",
+            "12345678901234567",
+            "nan",
+            "0x10",
+        ] {
+            assert!(plain_decimal(t).is_none(), "{t}");
+        }
+        assert_eq!(
+            plain_decimal("-0.000").map(f64::to_bits),
+            Some((-0.0f64).to_bits())
+        );
+        assert_eq!(plain_decimal(".5"), Some(0.5));
+        assert_eq!(plain_decimal("5."), Some(5.0));
     }
 
     #[test]
