@@ -91,7 +91,7 @@ pub fn parse_markers(path: &Path, text: &str) -> Result<MarkerData> {
     let mut rows = data_rows(text, &header).peekable();
     // Optional column row: `Frame Time NAME X NAME Y …` or just `NAME X …`.
     let mut lead = None;
-    if let Some(&(line, first)) = rows.peek() {
+    if let Some(&(_, first)) = rows.peek() {
         let first_field = fields(first).next().unwrap_or("").trim();
         if !first_field.is_empty() && first_field.parse::<f64>().is_err() {
             let cols: Vec<&str> = fields(first).collect();
@@ -104,7 +104,6 @@ pub fn parse_markers(path: &Path, text: &str) -> Result<MarkerData> {
             } else {
                 0
             });
-            let _ = line;
             rows.next();
         }
     }

@@ -107,8 +107,8 @@ impl Profile {
             } => stiffness + stiffness_velocity * v,
         }
     }
-    /// dK/dτ along the motion (for the power of the stiffness change, eq. 2.24d).
-    pub fn stiffness_rate(&self, tau: f64, v: f64, a: f64) -> f64 {
+    /// dK/dτ along the motion at acceleration `a` = Y'' (power of the stiffness change, eq. 2.24d).
+    pub fn stiffness_rate(&self, tau: f64, a: f64) -> f64 {
         match *self {
             Profile::Linear { stiffness_rate, .. } => stiffness_rate,
             Profile::Bell {
@@ -123,10 +123,7 @@ impl Profile {
             }
             Profile::VelocityDependent {
                 stiffness_velocity, ..
-            } => {
-                let _ = v;
-                stiffness_velocity * a
-            }
+            } => stiffness_velocity * a,
         }
     }
     /// L0'.
@@ -403,7 +400,7 @@ impl Hopper {
             let p_spring = (k * x * y[1]).abs();
             let p_other = (self.damping * y[1] * y[1]).abs()
                 + (k * x * self.profile.rest_length_rate()).abs()
-                + (0.5 * x * x * self.profile.stiffness_rate(tau, y[1], a)).abs();
+                + (0.5 * x * x * self.profile.stiffness_rate(tau, a)).abs();
             peak = peak.max(a + 1.0);
             if let Some((ps, pt)) = prev {
                 let dt = s.duration / n as f64;
@@ -577,7 +574,7 @@ mod velocity_tests {
         let next = vd.apex_map(1.1, tol).unwrap();
         assert!((next - 1.1).abs() > 1e-4, "{next}");
         // dK/dτ along the motion is K_Y'·Y''.
-        assert_eq!(vd.profile.stiffness_rate(0.3, -0.5, 2.0), -4.0);
+        assert_eq!(vd.profile.stiffness_rate(0.3, 2.0), -4.0);
     }
 }
 
