@@ -103,7 +103,20 @@ pub struct RunOptions {
     pub force: bool,
 }
 
-fn hash_inputs(job: &Job, settings_json: &str) -> Result<(String, Vec<(String, String)>)> {
+/// The inputs' bytes, read once: hashed here and parsed from memory on a cache miss.
+type Contents = Vec<(PathBuf, Vec<u8>)>;
+
+/// A trial's inputs, read and hashed.
+struct HashedInputs {
+    /// Hash of inputs, settings and version: the cache key.
+    hash: String,
+    /// (path, xxh3-128) per file, for run.json.
+    files: Vec<(String, String)>,
+    /// The bytes themselves.
+    contents: Contents,
+}
+
+fn hash_inputs(job: &Job, settings_json: &str) -> Result<HashedInputs> {
     use xxhash_rust::xxh3::xxh3_128;
     let mut per_file = Vec::new();
     let mut all = format!(
@@ -112,13 +125,19 @@ fn hash_inputs(job: &Job, settings_json: &str) -> Result<(String, Vec<(String, S
         job.id(),
         job.mass_kg
     );
+    let mut contents = Vec::new();
     for p in job.inputs() {
         let bytes = std::fs::read(&p).with_context(|| format!("{}: cannot read", p.display()))?;
         let h = format!("{:032x}", xxh3_128(&bytes));
         all += &format!("{}:{h}\n", p.display());
         per_file.push((p.display().to_string(), h));
+        contents.push((p, bytes));
     }
-    Ok((format!("{:032x}", xxh3_128(all.as_bytes())), per_file))
+    Ok(HashedInputs {
+        hash: format!("{:032x}", xxh3_128(all.as_bytes())),
+        files: per_file,
+        contents,
+    })
 }
 
 fn cache_path(out: &Path, job: &Job) -> PathBuf {
@@ -141,11 +160,20 @@ fn cache_path(out: &Path, job: &Job) -> PathBuf {
     ))
 }
 
-fn analyse_job(job: &Job, settings: &Settings) -> Result<TrialRecord> {
+fn analyse_job(job: &Job, settings: &Settings, contents: Contents) -> Result<TrialRecord> {
     if job.inputs().is_empty() {
         bail!("no input files");
     }
-    let trial = ingest::load_trial(&job.files, &settings.ingest, job.mass_kg)?;
+    // Each file's bytes are handed over once (moved, not copied); a second request reads again.
+    let contents = std::cell::RefCell::new(contents);
+    let read = |p: &Path| {
+        let mut held = contents.borrow_mut();
+        match held.iter_mut().find(|(q, b)| q == p && !b.is_empty()) {
+            Some((_, b)) => Ok(std::mem::take(b)),
+            None => ingest::read_file(p),
+        }
+    };
+    let trial = ingest::load_trial_from(&job.files, &settings.ingest, job.mass_kg, &read)?;
     let analysis = estimate::analyse(&trial, &settings.estimate)?;
     Ok(TrialRecord {
         subject: job.subject.clone(),
@@ -213,7 +241,11 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
         jobs.par_iter()
             .map(|job| {
                 let res = (|| -> Result<(TrialRecord, bool)> {
-                    let (hash, files) = hash_inputs(job, &settings_json)?;
+                    let HashedInputs {
+                        hash,
+                        files,
+                        contents,
+                    } = hash_inputs(job, &settings_json)?;
                     inputs
                         .lock()
                         .expect("no panics while holding the lock")
@@ -229,7 +261,7 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
                             }
                         }
                     }
-                    let record = analyse_job(job, &settings)?;
+                    let record = analyse_job(job, &settings, contents)?;
                     let entry = CacheEntry { hash, record };
                     report::write::write_bytes(&cp, &serde_json::to_vec(&entry)?)?;
                     Ok((entry.record, false))

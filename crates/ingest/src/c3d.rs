@@ -71,8 +71,7 @@ pub struct C3dOptions {
 
 /// Reads a C3D file. Never panics: c3dio is called behind `catch_unwind`.
 pub fn read_c3d(path: &Path, options: C3dOptions) -> Result<C3dTrial> {
-    let bytes = std::fs::read(path).map_err(|e| IngestError::io(path, e))?;
-    parse_c3d(path, &bytes, options)
+    parse_c3d(path, &crate::read_file(path)?, options)
 }
 
 /// Parses the bytes of a C3D file (`path` only labels errors).

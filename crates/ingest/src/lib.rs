@@ -114,7 +114,13 @@ pub fn load_trial_force_only(
     settings: &IngestSettings,
     metadata_mass_kg: Option<f64>,
 ) -> Result<Trial> {
-    load(files, settings, metadata_mass_kg, MarkerUse::Ignore)
+    load(
+        files,
+        settings,
+        metadata_mass_kg,
+        MarkerUse::Ignore,
+        &read_file,
+    )
 }
 
 /// Reads and calibrates a trial.
@@ -123,7 +129,29 @@ pub fn load_trial(
     settings: &IngestSettings,
     metadata_mass_kg: Option<f64>,
 ) -> Result<Trial> {
-    load(files, settings, metadata_mass_kg, MarkerUse::Use)
+    load(
+        files,
+        settings,
+        metadata_mass_kg,
+        MarkerUse::Use,
+        &read_file,
+    )
+}
+
+/// Reads and calibrates a trial whose file contents the caller already holds: `contents`
+/// returns the bytes of each path (so a caller that hashed the files need not read them again).
+pub fn load_trial_from(
+    files: &TrialFiles,
+    settings: &IngestSettings,
+    metadata_mass_kg: Option<f64>,
+    contents: &dyn Fn(&Path) -> Result<Vec<u8>>,
+) -> Result<Trial> {
+    load(files, settings, metadata_mass_kg, MarkerUse::Use, contents)
+}
+
+/// Reads a whole file, with the path in the error.
+pub fn read_file(path: &Path) -> Result<Vec<u8>> {
+    std::fs::read(path).map_err(|e| IngestError::io(path, e))
 }
 
 fn load(
@@ -131,7 +159,9 @@ fn load(
     settings: &IngestSettings,
     metadata_mass_kg: Option<f64>,
     use_markers: MarkerUse,
+    contents: &dyn Fn(&Path) -> Result<Vec<u8>>,
 ) -> Result<Trial> {
+    let text = |p: &Path| contents(p).and_then(|b| text::decode_text(p, b));
     let (plates, force_path, markers) = match files {
         TrialFiles::Qtm { markers, force } => {
             let Some(first) = force.first() else {
@@ -152,17 +182,21 @@ fn load(
             };
             let plates = force
                 .iter()
-                .map(|p| force::read_force(p, settings.moment_unit))
+                .map(|p| force::parse_force(p, &text(p)?, settings.moment_unit))
                 .collect::<Result<Vec<_>>>()?;
             let m = match use_markers {
-                MarkerUse::Use => markers.as_deref().map(markers::read_markers).transpose()?,
+                MarkerUse::Use => markers
+                    .as_deref()
+                    .map(|p| markers::parse_markers(p, &text(p)?))
+                    .transpose()?,
                 MarkerUse::Ignore => None,
             };
             (plates, first.clone(), m)
         }
         TrialFiles::C3d(path) => {
-            let c = c3d::read_c3d(
+            let c = c3d::parse_c3d(
                 path,
+                &contents(path)?,
                 c3d::C3dOptions {
                     zero: settings.c3d_zero,
                 },

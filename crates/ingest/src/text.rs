@@ -8,8 +8,7 @@ use std::path::Path;
 ///
 /// Refuses binary content (a C3D file renamed `.tsv`, say) and invalid UTF-8.
 pub fn read_text(path: &Path) -> Result<String> {
-    let raw = std::fs::read(path).map_err(|e| IngestError::io(path, e))?;
-    decode_text(path, raw)
+    decode_text(path, crate::read_file(path)?)
 }
 
 /// Turns file bytes into text: gunzips (by magic bytes), refuses binary data and bad UTF-8.
