@@ -3,8 +3,9 @@
 use crate::filter::{Butterworth, FilterError, Padding};
 use crate::fit::{fit_pairs, linear_spring_fit, FitError, FitSettings, FitStatus, Pair, PairFit};
 use crate::stance::{
-    detect, median, normalised_times, refine, sample_at, Contact, EdgeDetection, Rejection,
+    detect, normalised_times, refine, sample_at, Contact, EdgeDetection, Rejection,
 };
+use ingest::trial::median;
 use ingest::Trial;
 use serde::{Deserialize, Serialize};
 

@@ -173,21 +173,6 @@ pub fn normalised_times(touchdown_s: f64, takeoff_s: f64) -> [f64; 100] {
     std::array::from_fn(|j| touchdown_s + (takeoff_s - touchdown_s) * j as f64 / 99.0)
 }
 
-/// Median of a slice (NaN-free input).
-pub fn median(v: &[f64]) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    let n = s.len();
-    Some(if n % 2 == 1 {
-        s[n / 2]
-    } else {
-        0.5 * (s[n / 2 - 1] + s[n / 2])
-    })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

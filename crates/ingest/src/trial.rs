@@ -464,18 +464,10 @@ fn zero(
     let sign = if flipped { -1.0 } else { 1.0 };
     // Component-wise median over flights: robust to a run that includes part of a slow
     // launch or landing.
-    let median_of = |pick: fn(&(f64, Vec3, Vec3)) -> Vec3| {
-        let mut out = [0.0; 3];
-        for (k, o) in out.iter_mut().enumerate() {
-            let mut v: Vec<f64> = means.iter().map(|m| pick(m)[k]).collect();
-            v.sort_by(f64::total_cmp);
-            *o = match v.len() {
-                0 => 0.0,
-                n if n % 2 == 1 => v[n / 2],
-                n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
-            };
-        }
-        out
+    let median_of = |pick: fn(&(f64, Vec3, Vec3)) -> Vec3| -> Vec3 {
+        std::array::from_fn(|k| {
+            median(&means.iter().map(|m| pick(m)[k]).collect::<Vec<_>>()).unwrap_or(0.0)
+        })
     };
     let rates = (slopes(&means, |m| m.1), slopes(&means, |m| m.2));
     let residual_plate = median_of(|m| m.1);
@@ -500,6 +492,21 @@ fn zero(
         flight_samples,
         subtracted: subtract,
     }
+}
+
+/// Median of a slice (mean of the two middle values for an even count); `None` when empty.
+pub fn median(v: &[f64]) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    Some(if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    })
 }
 
 /// Least-squares slope per component of flight means against their sample time.
