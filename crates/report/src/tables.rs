@@ -6,7 +6,7 @@
 
 use crate::grouping::{decide, GroupingOutcome};
 use crate::model::{GroupingMode, PairSelection, ReportSettings, TrialRecord, Weighting};
-use estimate::{StanceAnalysis, StanceProfile};
+use estimate::{StanceAnalysis, StanceMetrics, StanceProfile};
 use polars::prelude::*;
 use std::collections::BTreeMap;
 
@@ -213,50 +213,51 @@ type MeanSdColumns = (Vec<Option<f64>>, Vec<Option<f64>>);
 /// Per-stance metric columns: (name, accessor).
 type Metric = (&'static str, fn(&StanceAnalysis) -> Option<f64>);
 
+/// A metric of an accepted stance (`None` for rejected ones, which have no metrics).
+fn metric(s: &StanceAnalysis, f: fn(&StanceMetrics) -> f64) -> Option<f64> {
+    s.metrics.as_ref().map(f)
+}
+
 /// Stance metrics in output order (shared by the stances and subjects tables).
 pub const METRICS: [Metric; 20] = [
     ("contact_time_s", |s| Some(s.contact_time_s)),
     ("flight_time_s", |s| s.flight_time_s),
     ("hop_period_s", |s| s.hop_period_s),
     ("jump_height_m", |s| s.jump_height_m),
-    ("peak_force_bw", |s| {
-        s.metrics.as_ref().map(|m| m.peak_force_bw)
-    }),
-    ("peak_time_s", |s| s.metrics.as_ref().map(|m| m.peak_time_s)),
-    ("asymmetry", |s| s.metrics.as_ref().map(|m| m.asymmetry)),
-    ("force_peaks", |s| {
-        s.metrics.as_ref().map(|m| m.force_peaks as f64)
-    }),
+    ("peak_force_bw", |s| metric(s, |m| m.peak_force_bw)),
+    ("peak_time_s", |s| metric(s, |m| m.peak_time_s)),
+    ("asymmetry", |s| metric(s, |m| m.asymmetry)),
+    ("force_peaks", |s| metric(s, |m| m.force_peaks as f64)),
     ("com_displacement_m", |s| {
-        s.metrics.as_ref().map(|m| m.com_displacement_m)
+        metric(s, |m| m.com_displacement_m)
     }),
     ("vertical_stiffness_n_per_m", |s| {
-        s.metrics.as_ref().map(|m| m.vertical_stiffness_n_per_m)
+        metric(s, |m| m.vertical_stiffness_n_per_m)
     }),
     ("linear_stiffness_dimless", |s| {
-        s.metrics.as_ref().map(|m| m.linear_stiffness)
+        metric(s, |m| m.linear_stiffness)
     }),
     ("linear_stiffness_kn_per_m", |s| {
-        s.metrics.as_ref().map(|m| m.linear_stiffness_kn_per_m)
+        metric(s, |m| m.linear_stiffness_kn_per_m)
     }),
     ("linear_rest_length_linit", |s| {
-        s.metrics.as_ref().map(|m| m.linear_rest_length)
+        metric(s, |m| m.linear_rest_length)
     }),
-    ("linear_r2", |s| s.metrics.as_ref().map(|m| m.linear_r2)),
+    ("linear_r2", |s| metric(s, |m| m.linear_r2)),
     ("constrained_pair_fraction", |s| {
-        s.metrics.as_ref().map(|m| m.constrained_pair_fraction)
+        metric(s, |m| m.constrained_pair_fraction)
     }),
     ("well_conditioned_pair_fraction", |s| {
-        s.metrics.as_ref().map(|m| m.well_conditioned_fraction)
+        metric(s, |m| m.well_conditioned_fraction)
     }),
     ("leg_length_touchdown_linit", |s| {
-        s.metrics.as_ref().map(|m| m.leg_length_touchdown)
+        metric(s, |m| m.leg_length_touchdown)
     }),
     ("leg_length_takeoff_linit", |s| {
-        s.metrics.as_ref().map(|m| m.leg_length_takeoff)
+        metric(s, |m| m.leg_length_takeoff)
     }),
     ("mean_perpendicular_force_bw", |s| {
-        s.metrics.as_ref().map(|m| m.mean_perpendicular_force_bw)
+        metric(s, |m| m.mean_perpendicular_force_bw)
     }),
     ("duty_factor", |s| {
         s.hop_period_s.map(|p| s.contact_time_s / p)

@@ -62,6 +62,13 @@ pub enum FlightControl {
     Without,
 }
 
+/// The bell `exp(−((τ − τc)/w)²)` and its τ-derivative.
+fn bump(tau: f64, centre: f64, width: f64) -> (f64, f64) {
+    let z = (tau - centre) / width;
+    let b = (-z * z).exp();
+    (b, b * (-2.0 * z / width))
+}
+
 impl Profile {
     /// The profile in force for a stance with touchdown velocity `v_td`: eq. 3.1a is eq. 3.1b
     /// with `K_Apex = K_TD − K_Y'·Y'_TD`; every other profile is unchanged.
@@ -96,10 +103,7 @@ impl Profile {
                 centre,
                 width,
                 ..
-            } => {
-                let z = (tau - centre) / width;
-                stiffness * (1.0 + gain * (-z * z).exp())
-            }
+            } => stiffness * (1.0 + gain * bump(tau, centre, width).0),
             Profile::VelocityDependent {
                 stiffness,
                 stiffness_velocity,
@@ -117,10 +121,7 @@ impl Profile {
                 centre,
                 width,
                 ..
-            } => {
-                let z = (tau - centre) / width;
-                stiffness * gain * (-z * z).exp() * (-2.0 * z / width)
-            }
+            } => stiffness * gain * bump(tau, centre, width).1,
             Profile::VelocityDependent {
                 stiffness_velocity, ..
             } => stiffness_velocity * a,
