@@ -38,6 +38,19 @@ pub fn table_html(df: &DataFrame, max_rows: usize) -> String {
     h
 }
 
+/// Linked thumbnails of figure files.
+fn gallery(files: &[String]) -> String {
+    files
+        .iter()
+        .map(|f| {
+            format!(
+                "<a href=\"{f}\"><img src=\"{f}\" alt=\"{f}\"></a>",
+                f = esc(f)
+            )
+        })
+        .collect()
+}
+
 /// The page: figures (SVG, relative links), grouping, failures and tables.
 pub fn index_html(
     title: &str,
@@ -63,12 +76,7 @@ pub fn index_html(
         h += "</ul>";
     }
     h += "<h2>Per-condition means (thesis Fig. 4.2–4.8)</h2><div>";
-    for f in figures {
-        h += &format!(
-            "<a href=\"{f}\"><img src=\"{f}\" alt=\"{f}\"></a>",
-            f = esc(f)
-        );
-    }
+    h += &gallery(figures);
     h += "</div><h2>Grouping</h2><ul>";
     for g in grouping {
         h += &format!(
@@ -91,12 +99,7 @@ pub fn index_html(
     h += "</ul><h2>Subjects × conditions</h2>";
     h += &table_html(subjects, 500);
     h += "<h2>Subject overviews</h2><div>";
-    for f in subject_figures {
-        h += &format!(
-            "<a href=\"{f}\"><img src=\"{f}\" alt=\"{f}\"></a>",
-            f = esc(f)
-        );
-    }
+    h += &gallery(subject_figures);
     h += "</div><p>Tables: profiles, stances, conditions, subjects (.csv and .parquet); run.json records settings, inputs and timings.</p></body></html>\n";
     h
 }
