@@ -68,9 +68,12 @@ pub struct MergeArgs {
     /// The output folder the shards wrote to.
     #[arg(long)]
     pub out: PathBuf,
-    /// Settings (only the `[report]` table matters here).
+    /// Settings: the same as the shards' (entries made with others are refused as stale).
     #[command(flatten)]
     pub settings: SettingsSource,
+    /// Worker threads for hashing the inputs (default: all cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
 }
 
 /// `legspring settings`.

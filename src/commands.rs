@@ -4,7 +4,7 @@ use crate::cli::{
     Cli, Command, FlightControlArg, InspectArgs, ModelArgs, ProfileArg, RunArgs, SimulateArgs,
 };
 use crate::run::{build_settings, RunOptions};
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use std::process::ExitCode;
 
 /// Runs a command; `Ok` carries the exit code.
@@ -14,10 +14,10 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Simulate(a) => simulate_cmd(a),
         Command::Model(a) => model(a),
         Command::Run(a) => run_cmd(a),
-        Command::Merge(a) => crate::run::merge(
-            &a.out,
-            build_settings(a.settings.config.as_deref(), &a.settings.set)?,
-        ),
+        Command::Merge(a) => {
+            let settings = build_settings(a.settings.config.as_deref(), &a.settings.set)?;
+            crate::run::merge(&a.out, settings, jobs_flag(a.jobs)?)
+        }
         Command::Settings(a) => {
             let s = build_settings(a.settings.config.as_deref(), &a.settings.set)?;
             print!("{}", toml::to_string_pretty(&s)?);
@@ -35,14 +35,29 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
     parse().with_context(|| format!("--shard `{s}`: expected I/N with 1 ≤ I ≤ N, e.g. --shard 1/4"))
 }
 
+/// Most worker threads `--jobs` accepts.
+const MAX_JOBS: usize = 256;
+
+/// `--jobs`, or all cores, checked against [`MAX_JOBS`].
+fn jobs_flag(jobs: Option<usize>) -> Result<usize> {
+    let jobs = jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map_or(1, |n| n.get())
+            .min(MAX_JOBS)
+    });
+    ingest::check::count(
+        ingest::check::Source::Flag,
+        "--jobs",
+        jobs as u64,
+        1,
+        MAX_JOBS as u64,
+    )?;
+    Ok(jobs)
+}
+
 fn run_cmd(a: RunArgs) -> Result<ExitCode> {
     let settings = build_settings(a.settings.config.as_deref(), &a.settings.set)?;
-    let jobs = a
-        .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if jobs == 0 {
-        bail!("--jobs must be at least 1");
-    }
+    let jobs = jobs_flag(a.jobs)?;
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
     crate::run::run(
         RunOptions {
@@ -51,6 +66,7 @@ fn run_cmd(a: RunArgs) -> Result<ExitCode> {
             jobs,
             shard,
             force: a.force,
+            mode: crate::run::Mode::Analyse,
         },
         settings,
     )
@@ -186,9 +202,7 @@ fn simulate_cmd(a: SimulateArgs) -> Result<ExitCode> {
             })
         })
         .collect::<Result<Vec<_>>>()?;
-    if a.subjects == 0 || a.trials == 0 {
-        bail!("--subjects and --trials must be at least 1");
-    }
+    validate_simulate(&a, conditions.len())?;
     let spec = CohortSpec {
         subjects: a.subjects,
         conditions,
@@ -229,7 +243,99 @@ fn simulate_cmd(a: SimulateArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// Every numeric flag of `simulate`, checked before any work (ranges bound time and disk).
+fn validate_simulate(a: &SimulateArgs, conditions: usize) -> Result<(), ingest::InvalidSetting> {
+    use ingest::check::{count, invalid, range, Source::Flag};
+    count(Flag, "--subjects", a.subjects as u64, 1, 1000)?;
+    count(Flag, "--trials", a.trials as u64, 1, 100)?;
+    let total = a.subjects as u64 * a.trials as u64 * conditions as u64;
+    if total > 10_000 {
+        return Err(invalid(
+            Flag,
+            "--subjects × --trials × conditions",
+            total,
+            "at most 10000 trials",
+        ));
+    }
+    range(Flag, "--seconds", a.seconds, 2.0, 600.0, "s")?;
+    range(
+        Flag,
+        "--marker-noise-mm",
+        a.marker_noise_mm,
+        0.0,
+        50.0,
+        "mm",
+    )?;
+    range(Flag, "--force-noise-n", a.force_noise_n, 0.0, 1000.0, "N")?;
+    range(Flag, "--plate-offset-n", a.plate_offset_n, -1e4, 1e4, "N")?;
+    range(
+        Flag,
+        "--drift-n-per-s",
+        a.drift_n_per_s,
+        -100.0,
+        100.0,
+        "N/s",
+    )?;
+    range(Flag, "--hum-n", a.hum_n, 0.0, 1000.0, "N")?;
+    range(
+        Flag,
+        "--marker-rate-hz",
+        a.marker_rate_hz,
+        50.0,
+        10_000.0,
+        "Hz",
+    )?;
+    range(
+        Flag,
+        "--force-rate-hz",
+        a.force_rate_hz,
+        100.0,
+        20_000.0,
+        "Hz",
+    )?;
+    range(Flag, "--long-gap-ms", a.long_gap_ms, 0.0, 5000.0, "ms")?;
+    // Short gaps are 10 ms each: at most one per 100 ms of the trial.
+    let max_gaps = (a.seconds * 10.0) as u64;
+    count(Flag, "--short-gaps", a.short_gaps as u64, 0, max_gaps)?;
+    Ok(())
+}
+
+/// Every numeric flag of `model`, checked before any integration.
+fn validate_model(a: &ModelArgs) -> Result<(), ingest::InvalidSetting> {
+    use ingest::check::{range, Source::Flag};
+    range(
+        Flag,
+        "--stiffness",
+        a.stiffness,
+        1.0,
+        1000.0,
+        "(dimensionless)",
+    )?;
+    range(
+        Flag,
+        "--stiffness-rate",
+        a.stiffness_rate,
+        -1000.0,
+        1000.0,
+        "",
+    )?;
+    range(
+        Flag,
+        "--rest-length-rate",
+        a.rest_length_rate,
+        -10.0,
+        10.0,
+        "",
+    )?;
+    range(Flag, "--damping", a.damping, 0.0, 10.0, "")?;
+    if let Some(k) = a.stiffness_velocity {
+        range(Flag, "--stiffness-velocity", k, -1000.0, 1000.0, "")?;
+    }
+    Ok(())
+}
+
 fn model(a: ModelArgs) -> Result<ExitCode> {
+    validate_model(&a)?;
     use simulate::hopper::{FlightControl, Hopper, Profile};
     use simulate::ode::Tolerances;
     let profile = match a.stiffness_velocity {

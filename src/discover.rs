@@ -40,6 +40,47 @@ impl Job {
     }
 }
 
+/// The trials found, and the duplicates left out (each a message naming both files).
+#[derive(Debug, Default)]
+pub struct Discovered {
+    /// One job per trial identity.
+    pub jobs: Vec<Job>,
+    /// Duplicates skipped: the same identity or the same files twice.
+    pub duplicates: Vec<String>,
+}
+
+/// Keeps the first job of each identity (subject/condition/trial) and of each set of files;
+/// reports the others.
+fn dedup(jobs: Vec<Job>) -> Discovered {
+    let mut seen_id = std::collections::HashMap::new();
+    let mut seen_files = std::collections::HashMap::new();
+    let mut out = Discovered::default();
+    for j in jobs {
+        let files = j.inputs();
+        if let Some(first) = seen_files.get(&files) {
+            out.duplicates.push(format!(
+                "{}: the same files as trial {first} ({}): counted once",
+                j.id(),
+                j.main_file().display()
+            ));
+            continue;
+        }
+        if let Some(first) = seen_id.get(&j.id()) {
+            out.duplicates.push(format!(
+                "{}: a second trial with this subject, condition and trial ({}; kept {}): skipped — rename one to keep both",
+                j.id(),
+                j.main_file().display(),
+                first
+            ));
+            continue;
+        }
+        seen_id.insert(j.id(), j.main_file().display().to_string());
+        seen_files.insert(files, j.id());
+        out.jobs.push(j);
+    }
+    out
+}
+
 /// How the trials were found (for the log).
 pub enum Source {
     /// From a manifest.
@@ -50,55 +91,24 @@ pub enum Source {
     Single(PathBuf),
 }
 
-/// Subject, condition and trial from a path by the naming convention: subject = the parent
-/// folder, condition and trial = the last two `_`-separated fields of the file stem.
+/// Subject, condition and trial from a path by the naming convention (`ingest::naming`).
 pub fn labels_from_name(path: &Path) -> (String, String, String) {
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("trial");
-    let lower = name.to_lowercase();
-    let stem_len = [".tsv.gz", ".tsv", ".c3d"]
-        .iter()
-        .find(|e| lower.ends_with(*e))
-        .map_or(name.len(), |e| name.len() - e.len());
-    let stem = &name[..stem_len];
-    let subject = path
-        .parent()
-        .and_then(|p| p.file_name())
-        .and_then(|n| n.to_str())
-        .unwrap_or("subject")
-        .to_string();
-    let parts: Vec<&str> = stem.split('_').collect();
-    if parts.len() >= 3 {
-        (
-            subject,
-            parts[parts.len() - 2].to_string(),
-            parts[parts.len() - 1].to_string(),
-        )
-    } else {
-        (subject, "unknown".into(), stem.to_string())
-    }
+    let l = ingest::naming::labels_from_path(path);
+    (l.subject, l.condition, l.trial)
 }
 
-fn is_trial_file(p: &Path) -> bool {
-    let n = p
-        .file_name()
-        .and_then(|n| n.to_str())
-        .unwrap_or("")
-        .to_lowercase();
-    if n.starts_with('.') {
-        return false;
+/// Collects trial files under `dir`, sorted; folders reached twice (through symbolic links)
+/// are walked once, so a link loop cannot hang the search.
+fn walk(
+    dir: &Path,
+    out: &mut Vec<PathBuf>,
+    seen: &mut std::collections::HashSet<PathBuf>,
+) -> Result<()> {
+    let real =
+        std::fs::canonicalize(dir).with_context(|| format!("reading folder {}", dir.display()))?;
+    if !seen.insert(real) {
+        return Ok(());
     }
-    if n.ends_with(".c3d") {
-        return true;
-    }
-    let stem = n.trim_end_matches(".gz");
-    stem.ends_with(".tsv")
-        && !stem
-            .trim_end_matches(".tsv")
-            .rsplit_once("_f_")
-            .is_some_and(|(_, k)| k.chars().all(|c| c.is_ascii_digit()))
-}
-
-fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> Result<()> {
     let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
         .with_context(|| format!("reading folder {}", dir.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -106,21 +116,25 @@ fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> Result<()> {
     entries.sort();
     for p in entries {
         if p.is_dir() {
-            walk(&p, out)?;
-        } else if is_trial_file(&p) {
+            walk(&p, out, seen)?;
+        } else if ingest::naming::is_trial_file(&p) {
             out.push(p);
         }
     }
     Ok(())
 }
 
+/// Largest manifest read, bytes (a 100 000-trial manifest is ≈ 10 MB).
+const MAX_MANIFEST_BYTES: u64 = 64 << 20;
+
 /// Parses a `trials.csv` manifest (paths relative to it).
 pub fn read_manifest(path: &Path) -> Result<Vec<Job>> {
     let base = path.parent().unwrap_or(Path::new("."));
+    let bytes = ingest::fsio::read_input(path, MAX_MANIFEST_BYTES)
+        .with_context(|| format!("reading manifest {}", path.display()))?;
     let mut rd = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
-        .from_path(path)
-        .with_context(|| format!("reading manifest {}", path.display()))?;
+        .from_reader(&bytes[..]);
     let headers = rd
         .headers()
         .with_context(|| format!("{}: reading the header line", path.display()))?
@@ -178,8 +192,13 @@ pub fn read_manifest(path: &Path) -> Result<Vec<Job>> {
     Ok(jobs)
 }
 
-/// Finds the trials under `path`.
-pub fn discover(path: &Path) -> Result<(Vec<Job>, Source)> {
+/// Finds the trials under `path`, duplicates removed and reported.
+pub fn discover(path: &Path) -> Result<(Discovered, Source)> {
+    let (jobs, source) = discover_all(path)?;
+    Ok((dedup(jobs), source))
+}
+
+fn discover_all(path: &Path) -> Result<(Vec<Job>, Source)> {
     if path.is_file() {
         let files = TrialFiles::discover(path)?;
         let (subject, condition, trial) = labels_from_name(path);
@@ -202,7 +221,7 @@ pub fn discover(path: &Path) -> Result<(Vec<Job>, Source)> {
         return Ok((read_manifest(&manifest)?, Source::Manifest(manifest)));
     }
     let mut found = Vec::new();
-    walk(path, &mut found)?;
+    walk(path, &mut found, &mut Default::default())?;
     let mut jobs = Vec::new();
     for p in found {
         let (subject, condition, trial) = labels_from_name(&p);
@@ -237,18 +256,6 @@ mod tests {
         assert_eq!(
             labels_from_name(Path::new("/d/S03/S03_1.8_2.tsv.gz")),
             ("S03".into(), "1.8".into(), "2".into())
-        );
-        assert_eq!(
-            labels_from_name(Path::new("/d/P1/hop_preferred_1.c3d")),
-            ("P1".into(), "preferred".into(), "1".into())
-        );
-        assert_eq!(
-            labels_from_name(Path::new("/d/P1/x.tsv")),
-            ("P1".into(), "unknown".into(), "x".into())
-        );
-        assert!(
-            is_trial_file(Path::new("a/S01_1.2_1.tsv"))
-                && !is_trial_file(Path::new("a/S01_1.2_1_f_1.tsv"))
         );
     }
 }

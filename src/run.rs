@@ -1,7 +1,7 @@
 //! `legspring run` and `legspring merge`: trials in parallel (ingest → estimate), a per-trial
 //! cache keyed by content hashes, shards, failures, and the report.
 
-use crate::discover::{discover, Job, Source};
+use crate::discover::{discover, Discovered, Job, Source};
 use anyhow::{bail, Context, Result};
 use rayon::prelude::*;
 use report::TrialRecord;
@@ -20,6 +20,27 @@ pub struct Settings {
     pub estimate: estimate::EstimateSettings,
     /// Averaging, grouping, figures.
     pub report: report::ReportSettings,
+}
+
+impl Settings {
+    /// Validates every stage's settings once, before any trial is read.
+    pub fn validate(&self) -> Result<(), ingest::InvalidSetting> {
+        self.ingest.validate()?;
+        self.estimate.validate()?;
+        self.report.validate()?;
+        if self.ingest.gravity_m_s2 != self.estimate.gravity_m_s2 {
+            return Err(ingest::check::invalid(
+                ingest::check::Source::Setting,
+                "estimate.gravity_m_s2",
+                self.estimate.gravity_m_s2,
+                &format!(
+                    "the same value as ingest.gravity_m_s2 ({})",
+                    self.ingest.gravity_m_s2
+                ),
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// Builds settings: defaults, then the TOML file, then `--set section.key=value` overrides.
@@ -51,7 +72,7 @@ pub fn build_settings(config: Option<&Path>, sets: &[String]) -> Result<Settings
     let settings: Settings = value
         .try_into()
         .context("invalid settings (check names and types against `legspring settings`)")?;
-    settings.ingest.validate()?;
+    settings.validate()?;
     Ok(settings)
 }
 
@@ -82,11 +103,35 @@ pub struct Failure {
     pub error: String,
 }
 
-/// A cache entry: the inputs' hash and the analysed trial.
+/// What a cache entry holds: the analysed trial, or why it failed.
+#[derive(Serialize, Deserialize)]
+enum CachedOutcome {
+    /// Analysed.
+    Analysed(Box<TrialRecord>),
+    /// Failed after its inputs were read (so the failure belongs to these inputs and settings).
+    Failed(String),
+}
+
+/// A cache entry: the trial's identity, the hash of its inputs and settings, and the outcome.
 #[derive(Serialize, Deserialize)]
 struct CacheEntry {
+    /// Hash of inputs, settings and version (the cache key).
     hash: String,
-    record: TrialRecord,
+    /// subject/condition/trial, whole (the file name is only a readable, hashed stand-in).
+    id: [String; 3],
+    /// Hash of the settings alone (tells stale settings from changed inputs).
+    settings_hash: String,
+    /// The outcome.
+    outcome: CachedOutcome,
+}
+
+/// What a run does with each trial.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// Analyse trials whose cache entry is missing or stale (`run`).
+    Analyse,
+    /// Use cache entries only; refuse when any is missing or stale (`merge`).
+    CacheOnly,
 }
 
 /// Run options from the flags.
@@ -101,6 +146,8 @@ pub struct RunOptions {
     pub shard: Option<(usize, usize)>,
     /// Ignore the cache.
     pub force: bool,
+    /// Analyse, or assemble from the cache only.
+    pub mode: Mode,
 }
 
 /// The inputs' bytes, read once: hashed here and parsed from memory on a cache miss.
@@ -116,7 +163,7 @@ struct HashedInputs {
     contents: Contents,
 }
 
-fn hash_inputs(job: &Job, settings_json: &str) -> Result<HashedInputs> {
+fn hash_inputs(job: &Job, settings_json: &str, max_bytes: u64) -> Result<HashedInputs> {
     use xxhash_rust::xxh3::xxh3_128;
     let mut per_file = Vec::new();
     let mut all = format!(
@@ -127,7 +174,7 @@ fn hash_inputs(job: &Job, settings_json: &str) -> Result<HashedInputs> {
     );
     let mut contents = Vec::new();
     for p in job.inputs() {
-        let bytes = std::fs::read(&p).with_context(|| format!("{}: cannot read", p.display()))?;
+        let bytes = ingest::fsio::read_input(&p, max_bytes)?;
         let h = format!("{:032x}", xxh3_128(&bytes));
         all += &format!("{}:{h}\n", p.display());
         per_file.push((p.display().to_string(), h));
@@ -140,37 +187,39 @@ fn hash_inputs(job: &Job, settings_json: &str) -> Result<HashedInputs> {
     })
 }
 
+/// The cache file of a trial: a readable stand-in for the identity plus a hash of the whole
+/// identity, so that names differing only in unsafe characters (`S 1`, `S_1`) never share a file.
 fn cache_path(out: &Path, job: &Job) -> PathBuf {
-    let safe = |s: &str| {
-        s.chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
-                    c
-                } else {
-                    '_'
-                }
-            })
-            .collect::<String>()
-    };
-    out.join("cache").join(format!(
-        "{}__{}__{}.json",
-        safe(&job.subject),
-        safe(&job.condition),
-        safe(&job.trial)
-    ))
+    use xxhash_rust::xxh3::xxh3_64;
+    let id = format!("{}\0{}\0{}", job.subject, job.condition, job.trial);
+    let readable: String = job
+        .id()
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .take(60)
+        .collect();
+    out.join("cache")
+        .join(format!("{readable}~{:016x}.json", xxh3_64(id.as_bytes())))
 }
 
 fn analyse_job(job: &Job, settings: &Settings, contents: Contents) -> Result<TrialRecord> {
     if job.inputs().is_empty() {
         bail!("no input files");
     }
+    let max_bytes = settings.ingest.max_input_bytes();
     // Each file's bytes are handed over once (moved, not copied); a second request reads again.
     let contents = std::cell::RefCell::new(contents);
     let read = |p: &Path| {
         let mut held = contents.borrow_mut();
         match held.iter_mut().find(|(q, b)| q == p && !b.is_empty()) {
             Some((_, b)) => Ok(std::mem::take(b)),
-            None => ingest::read_file(p),
+            None => ingest::fsio::read_input(p, max_bytes),
         }
     };
     let trial = ingest::load_trial_from(&job.files, &settings.ingest, job.mass_kg, &read)?;
@@ -188,10 +237,103 @@ enum Outcome {
     Failed(Failure),
 }
 
-/// `legspring run`.
+/// Why `merge` cannot use a trial's cache entry.
+enum Unusable {
+    /// No entry.
+    Missing,
+    /// An entry made with other settings.
+    OtherSettings,
+    /// An entry made from other input files (edited since).
+    OtherInputs,
+}
+
+/// Reads a cache entry; `None` when absent or unreadable.
+fn read_entry(path: &Path) -> Option<CacheEntry> {
+    std::fs::read(path)
+        .ok()
+        .and_then(|b| serde_json::from_slice::<CacheEntry>(&b).ok())
+}
+
+/// Analyses (or looks up) one trial.
+fn process_job(
+    job: &Job,
+    opts: &RunOptions,
+    settings: &Settings,
+    settings_json: &str,
+    settings_hash: &str,
+    inputs: &std::sync::Mutex<Vec<(String, Vec<(String, String)>)>>,
+) -> Result<(Result<(TrialRecord, bool)>, Option<Unusable>)> {
+    let HashedInputs {
+        hash,
+        files,
+        contents,
+    } = hash_inputs(job, settings_json, settings.ingest.max_input_bytes())?;
+    inputs
+        .lock()
+        .expect("no panics while holding the lock")
+        .push((job.id(), files));
+    let cp = cache_path(&opts.out, job);
+    let id = [
+        job.subject.clone(),
+        job.condition.clone(),
+        job.trial.clone(),
+    ];
+    let entry = read_entry(&cp).filter(|e| e.id == id);
+    match (opts.mode, entry) {
+        (Mode::CacheOnly, None) => {
+            return Ok((
+                Err(anyhow::anyhow!("not analysed")),
+                Some(Unusable::Missing),
+            ))
+        }
+        (Mode::CacheOnly, Some(e)) if e.hash != hash => {
+            let why = if e.settings_hash != settings_hash {
+                Unusable::OtherSettings
+            } else {
+                Unusable::OtherInputs
+            };
+            return Ok((Err(anyhow::anyhow!("stale")), Some(why)));
+        }
+        (Mode::CacheOnly, Some(e)) => {
+            return Ok((
+                match e.outcome {
+                    CachedOutcome::Analysed(r) => Ok((*r, true)),
+                    CachedOutcome::Failed(msg) => Err(anyhow::anyhow!(msg)),
+                },
+                None,
+            ))
+        }
+        (Mode::Analyse, Some(e)) if !opts.force && e.hash == hash => {
+            if let CachedOutcome::Analysed(r) = e.outcome {
+                return Ok((Ok((*r, true)), None));
+            }
+        }
+        (Mode::Analyse, _) => {}
+    }
+    let result = analyse_job(job, settings, contents);
+    let outcome = match &result {
+        Ok(r) => CachedOutcome::Analysed(Box::new(r.clone())),
+        Err(e) => CachedOutcome::Failed(format!("{e:#}")),
+    };
+    let entry = CacheEntry {
+        hash,
+        id,
+        settings_hash: settings_hash.to_string(),
+        outcome,
+    };
+    ingest::fsio::write_atomic(&cp, &serde_json::to_vec(&entry)?)
+        .with_context(|| format!("writing {}", cp.display()))?;
+    Ok((result.map(|r| (r, false)), None))
+}
+
+/// `legspring run` (and, with [`Mode::CacheOnly`], `legspring merge`).
 pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCode> {
     let t_start = Instant::now();
-    let (mut jobs, source) = discover(&opts.path)?;
+    let (found, source) = discover(&opts.path)?;
+    let Discovered {
+        mut jobs,
+        duplicates,
+    } = found;
     jobs.sort_by(|a, b| {
         (&a.subject, &a.condition, &a.trial).cmp(&(&b.subject, &b.condition, &b.trial))
     });
@@ -209,6 +351,9 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
         }
         Source::Single(p) => eprintln!("legspring: one trial {}", p.display()),
     }
+    for d in &duplicates {
+        eprintln!("legspring: warning: {d}");
+    }
     let total = jobs.len();
     if let Some((i, n)) = opts.shard {
         jobs = jobs
@@ -221,7 +366,26 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
     }
     std::fs::create_dir_all(opts.out.join("cache"))
         .with_context(|| format!("creating {}", opts.out.display()))?;
+    // Shards write only their own cache entries (atomic, unique per trial); the assembly of the
+    // report is one run's alone.
+    let _lock = match opts.shard {
+        Some(_) => None,
+        None => Some(OutputLock::acquire(&opts.out)?),
+    };
+    if opts.mode == Mode::Analyse {
+        // Where the trials came from, so that `merge` can check the cache against them.
+        let origin = serde_json::json!({"input": opts.path});
+        ingest::fsio::write_atomic(
+            &opts.out.join("cache").join("input.json"),
+            serde_json::to_string_pretty(&origin)?.as_bytes(),
+        )
+        .with_context(|| format!("writing {}", opts.out.join("cache/input.json").display()))?;
+    }
     let settings_json = serde_json::to_string(&settings)?;
+    let settings_hash = format!(
+        "{:032x}",
+        xxhash_rust::xxh3::xxh3_128(settings_json.as_bytes())
+    );
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.jobs.max(1))
         .build()
@@ -237,52 +401,53 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
     let done = std::sync::atomic::AtomicUsize::new(0);
     let t_work = Instant::now();
     let inputs = std::sync::Mutex::new(Vec::new());
+    let unusable = std::sync::Mutex::new(Vec::new());
     let outcomes: Vec<Outcome> = pool.install(|| {
         jobs.par_iter()
             .map(|job| {
-                let res = (|| -> Result<(TrialRecord, bool)> {
-                    let HashedInputs {
-                        hash,
-                        files,
-                        contents,
-                    } = hash_inputs(job, &settings_json)?;
-                    inputs
-                        .lock()
-                        .expect("no panics while holding the lock")
-                        .push((job.id(), files));
-                    let cp = cache_path(&opts.out, job);
-                    if !opts.force {
-                        if let Some(entry) = std::fs::read(&cp)
-                            .ok()
-                            .and_then(|b| serde_json::from_slice::<CacheEntry>(&b).ok())
-                        {
-                            if entry.hash == hash {
-                                return Ok((entry.record, true));
-                            }
-                        }
+                let res = match process_job(
+                    job,
+                    &opts,
+                    &settings,
+                    &settings_json,
+                    &settings_hash,
+                    &inputs,
+                ) {
+                    Ok((r, None)) => r,
+                    Ok((r, Some(why))) => {
+                        unusable
+                            .lock()
+                            .expect("no panics while holding the lock")
+                            .push((job.id(), why));
+                        r
                     }
-                    let record = analyse_job(job, &settings, contents)?;
-                    let entry = CacheEntry { hash, record };
-                    report::write::write_bytes(&cp, &serde_json::to_vec(&entry)?)?;
-                    Ok((entry.record, false))
-                })();
+                    Err(e) => Err(e),
+                };
                 let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
                 let msg = match &res {
-                    Ok((r, cached)) => format!(
-                        "{}: {} stances, {} contacts rejected{}",
-                        job.id(),
-                        r.analysis.accepted().count(),
-                        r.analysis.stances.len() - r.analysis.accepted().count(),
-                        if *cached { " (unchanged, cached)" } else { "" }
-                    ),
+                    Ok((r, cached)) => {
+                        let mut m = format!(
+                            "{}: {} stances, {} contacts rejected{}",
+                            job.id(),
+                            r.analysis.accepted().count(),
+                            r.analysis.stances.len() - r.analysis.accepted().count(),
+                            if *cached { " (unchanged, cached)" } else { "" }
+                        );
+                        for w in &r.analysis.warnings {
+                            m += &format!("\n  warning: {w}");
+                        }
+                        m
+                    }
                     Err(e) => format!("{}: FAILED: {e:#}", job.id()),
                 };
-                match &bar {
-                    Some(b) => {
-                        b.inc(1);
-                        b.set_message(msg);
+                if opts.mode == Mode::Analyse {
+                    match &bar {
+                        Some(b) => {
+                            b.inc(1);
+                            b.set_message(msg);
+                        }
+                        None => eprintln!("[{k}/{}] {msg}", jobs.len()),
                     }
-                    None => eprintln!("[{k}/{}] {msg}", jobs.len()),
                 }
                 match res {
                     Ok((r, cached)) => Outcome::Done(Box::new(r), cached),
@@ -297,6 +462,33 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
     });
     if let Some(b) = bar {
         b.finish_and_clear();
+    }
+    let mut unusable = unusable
+        .into_inner()
+        .expect("no panics while holding the lock");
+    if !unusable.is_empty() {
+        unusable.sort_by(|a, b| a.0.cmp(&b.0));
+        let mut msg = format!(
+            "{}: {} of {} trials have no usable result in {}; run the missing shards (or `legspring run` without --shard) with the same settings first:",
+            opts.path.display(),
+            unusable.len(),
+            jobs.len(),
+            opts.out.join("cache").display()
+        );
+        for (id, why) in unusable.iter().take(50) {
+            msg += &format!(
+                "\n  {id}: {}",
+                match why {
+                    Unusable::Missing => "not analysed (shard missing or still running)",
+                    Unusable::OtherSettings => "stale: analysed with other settings",
+                    Unusable::OtherInputs => "stale: its input files changed since it was analysed",
+                }
+            );
+        }
+        if unusable.len() > 50 {
+            msg += &format!("\n  … and {} more", unusable.len() - 50);
+        }
+        bail!(msg);
     }
     let work_s = t_work.elapsed().as_secs_f64();
     let mut records = Vec::new();
@@ -315,20 +507,27 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
         .into_inner()
         .expect("no panics while holding the lock");
     inputs.sort();
-    let failures_name = match opts.shard {
-        Some((i, n)) => format!("failures_shard_{i}_of_{n}.csv"),
-        None => "failures.csv".to_string(),
-    };
-    write_failures(&opts.out.join(failures_name), &failures)?;
     if let Some((i, n)) = opts.shard {
         eprintln!("legspring: shard {i}/{n} done: {} analysed, {cached} unchanged, {} failed; run `legspring merge --out {}` (or `legspring run` without --shard) when all shards are done", records.len() - cached, failures.len(), opts.out.display());
         report_failures(&failures);
         return Ok(exit_code(&failures));
     }
-    let summary = write_outputs(&opts.out, &mut records, &settings, &failures)?;
+    if records.is_empty() && !failures.is_empty() {
+        eprintln!("legspring: every trial failed; no tables written");
+    }
+    write_failures(&opts.out.join("failures.csv"), &failures)?;
+    let summary = write_outputs(&opts.out, &mut records, &settings, &failures, &duplicates)?;
+    let warnings: Vec<serde_json::Value> = records
+        .iter()
+        .flat_map(|r| {
+            r.analysis.warnings.iter().map(move |w| {
+                serde_json::json!({"trial": format!("{}/{}/{}", r.subject, r.condition, r.trial), "warning": w})
+            })
+        })
+        .collect();
     let run = serde_json::json!({
         "legspring_version": env!("CARGO_PKG_VERSION"),
-        "command": "run",
+        "command": match opts.mode { Mode::Analyse => "run", Mode::CacheOnly => "merge" },
         "input": opts.path,
         "settings": settings,
         "inputs": inputs.iter().map(|(id, files)| serde_json::json!({"trial": id, "files": files.iter().map(|(p, h)| serde_json::json!({"path": p, "xxh3_128": h})).collect::<Vec<_>>()})).collect::<Vec<_>>(),
@@ -337,20 +536,24 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
             "analysed": records.len() - cached,
             "unchanged_cached": cached,
             "failed": failures.len(),
+            "duplicates_skipped": duplicates.len(),
             "stances_accepted": records.iter().map(|r| r.analysis.accepted().count()).sum::<usize>(),
             "stances_rejected": records.iter().map(|r| r.analysis.stances.len() - r.analysis.accepted().count()).sum::<usize>(),
         },
         "failures": failures,
+        "warnings": warnings,
+        "duplicates": duplicates,
         "grouping": summary.grouping,
         "filter": records.first().map(|r| r.analysis.filter.clone()),
         "timings_s": {"read_and_estimate": work_s, "tables": summary.tables_s, "figures_and_page": summary.figures_s, "total": t_start.elapsed().as_secs_f64()},
         "jobs": opts.jobs,
         "peak_rss_mb": peak_rss_mb(),
     });
-    report::write::write_bytes(
+    ingest::fsio::write_atomic(
         &opts.out.join("run.json"),
         serde_json::to_string_pretty(&run)?.as_bytes(),
-    )?;
+    )
+    .with_context(|| format!("writing {}", opts.out.join("run.json").display()))?;
     eprintln!(
         "legspring: {} trials ({} analysed, {cached} unchanged), {} failed; tables, figures and index.html in {} ({:.2} s)",
         total,
@@ -361,6 +564,60 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
     );
     report_failures(&failures);
     Ok(exit_code(&failures))
+}
+
+/// A lock on an output folder (`.legspring.lock`, holding host and process id) for the
+/// assembly of its report: a second run into the same folder refuses, naming the holder. A lock
+/// left by a process that no longer runs on this host is taken over.
+struct OutputLock {
+    path: PathBuf,
+}
+
+impl OutputLock {
+    fn acquire(out: &Path) -> Result<OutputLock> {
+        let path = out.join(".legspring.lock");
+        let me = format!("{} {}", ingest::fsio::host_name(), std::process::id());
+        for _ in 0..3 {
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&path)
+            {
+                Ok(mut f) => {
+                    use std::io::Write;
+                    f.write_all(me.as_bytes())
+                        .with_context(|| format!("writing {}", path.display()))?;
+                    return Ok(OutputLock { path });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let holder = std::fs::read_to_string(&path).unwrap_or_default();
+                    let mut parts = holder.split_whitespace();
+                    let (host, pid) = (parts.next().unwrap_or(""), parts.next().unwrap_or(""));
+                    let dead = host == ingest::fsio::host_name()
+                        && pid.parse::<u32>().is_ok_and(|p| {
+                            p != std::process::id() && !Path::new(&format!("/proc/{p}")).exists()
+                        });
+                    if dead {
+                        let _ = std::fs::remove_file(&path);
+                        continue;
+                    }
+                    bail!(
+                        "{}: another legspring run (host {host}, process {pid}) is writing this output folder; wait for it to end, or choose another --out (if no such run exists, delete {})",
+                        out.display(),
+                        path.display()
+                    );
+                }
+                Err(e) => return Err(e).with_context(|| format!("creating {}", path.display())),
+            }
+        }
+        bail!("{}: could not take the output lock", path.display())
+    }
+}
+
+impl Drop for OutputLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
 }
 
 /// Peak resident memory of this process, MB (Linux `VmHWM`; `None` elsewhere).
@@ -376,12 +633,13 @@ fn write_outputs(
     records: &mut [TrialRecord],
     settings: &Settings,
     failures: &[Failure],
+    duplicates: &[String],
 ) -> Result<report::ReportSummary> {
     let fails: Vec<(String, String)> = failures
         .iter()
         .map(|f| (f.trial.clone(), format!("{} — {}", f.file, f.error)))
         .collect();
-    let notes = vec![format!(
+    let mut notes = vec![format!(
         "{} trials, {} subjects; weighting {:?}; filter: {}",
         records.len(),
         {
@@ -396,6 +654,11 @@ fn write_outputs(
             .map(|r| r.analysis.filter.as_str())
             .unwrap_or("")
     )];
+    notes.extend(
+        duplicates
+            .iter()
+            .map(|d| format!("Duplicate input skipped: {d}")),
+    );
     Ok(report::write_report(
         records,
         &settings.report,
@@ -412,7 +675,8 @@ fn write_failures(path: &Path, failures: &[Failure]) -> Result<()> {
         w.write_record([&f.trial, &f.file, &f.error])?;
     }
     let bytes = w.into_inner().context("writing failures.csv")?;
-    report::write::write_bytes(path, &bytes)?;
+    ingest::fsio::write_atomic(path, &bytes)
+        .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
 
@@ -434,62 +698,34 @@ fn exit_code(failures: &[Failure]) -> std::process::ExitCode {
     }
 }
 
-/// `legspring merge`: builds the report from every cached trial in `out` (after shards).
-pub fn merge(out: &Path, settings: Settings) -> Result<std::process::ExitCode> {
-    let dir = out.join("cache");
-    let mut paths: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .with_context(|| format!("reading {}", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|e| e == "json"))
-        .collect();
-    paths.sort();
-    let mut records = Vec::new();
-    for p in &paths {
-        let bytes = std::fs::read(p).with_context(|| format!("reading {}", p.display()))?;
-        let entry: CacheEntry = serde_json::from_slice(&bytes)
-            .with_context(|| format!("{}: not a legspring cache entry", p.display()))?;
-        records.push(entry.record);
-    }
-    if records.is_empty() {
-        bail!("{}: no analysed trials to merge", dir.display());
-    }
-    let mut failures = Vec::new();
-    let mut names: Vec<PathBuf> = std::fs::read_dir(out)
-        .map(|d| {
-            d.filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| {
-                    p.file_name()
-                        .and_then(|n| n.to_str())
-                        .is_some_and(|n| n.starts_with("failures_shard_") && n.ends_with(".csv"))
-                })
-                .collect()
-        })
-        .unwrap_or_default();
-    names.sort();
-    for p in &names {
-        failures.extend(read_failures(p));
-    }
-    write_failures(&out.join("failures.csv"), &failures)?;
-    write_outputs(out, &mut records, &settings, &failures)?;
-    eprintln!(
-        "legspring: merged {} trials into {}",
-        records.len(),
-        out.display()
-    );
-    report_failures(&failures);
-    Ok(exit_code(&failures))
-}
-
-fn read_failures(path: &Path) -> Vec<Failure> {
-    let Ok(mut rd) = csv::Reader::from_path(path) else {
-        return vec![];
-    };
-    rd.records()
-        .filter_map(|r| r.ok())
-        .map(|r| Failure {
-            trial: r.get(0).unwrap_or("").into(),
-            file: r.get(1).unwrap_or("").into(),
-            error: r.get(2).unwrap_or("").into(),
-        })
-        .collect()
+/// `legspring merge`: builds the report from the cache entries of earlier (sharded) runs in
+/// `out`, for the trials that the recorded input (`cache/input.json`) holds now. Refuses, naming
+/// them, when any trial has no entry or a stale one (other settings, edited inputs).
+pub fn merge(out: &Path, settings: Settings, jobs: usize) -> Result<std::process::ExitCode> {
+    let origin = out.join("cache").join("input.json");
+    let text = std::fs::read_to_string(&origin).with_context(|| {
+        format!(
+            "{}: cannot read; `merge` assembles what `legspring run … --shard I/N --out {}` wrote",
+            origin.display(),
+            out.display()
+        )
+    })?;
+    let v: serde_json::Value = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a legspring cache record", origin.display()))?;
+    let input = v["input"]
+        .as_str()
+        .with_context(|| format!("{}: no `input` path", origin.display()))?;
+    let code = run(
+        RunOptions {
+            path: PathBuf::from(input),
+            out: out.to_path_buf(),
+            jobs,
+            shard: None,
+            force: false,
+            mode: Mode::CacheOnly,
+        },
+        settings,
+    )?;
+    eprintln!("legspring: merged into {}", out.display());
+    Ok(code)
 }

@@ -5,7 +5,7 @@ use std::path::Path;
 
 fuzz_target!(|data: &[u8]| {
     let p = Path::new("fuzz.tsv");
-    if let Ok(text) = ingest::text::decode_text(p, data.to_vec()) {
+    if let Ok(text) = ingest::text::decode_text(p, data.to_vec(), 1 << 24) {
         let _ = ingest::markers::parse_markers(p, &text);
         let _ = ingest::force::parse_force(p, &text, ingest::MomentUnit::NewtonMetre);
     }

@@ -105,9 +105,17 @@ fn killed_run_completes_on_rerun() {
         }
         std::thread::sleep(Duration::from_millis(5));
     }
+    // The kill must interrupt the run: it is still going, and its report is not written yet.
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the first run ended before it was killed; the test proves nothing"
+    );
     child.kill().unwrap();
     let _ = child.wait();
-    assert!(!o.join("profiles.csv").exists() || std::fs::read(o.join("profiles.csv")).is_ok());
+    assert!(
+        !o.join("run.json").exists(),
+        "the killed run got as far as run.json"
+    );
     let out = legspring(&["run", c.to_str().unwrap(), "--out", o.to_str().unwrap()]);
     assert!(
         out.status.success(),

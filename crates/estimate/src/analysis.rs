@@ -1,4 +1,4 @@
-//! From a calibrated trial to per-stance profiles and metrics (METHOD §4–7).
+//! From a calibrated trial to per-stance profiles and metrics (docs/method.md §4–7).
 
 use crate::filter::{Butterworth, FilterError, Padding};
 use crate::fit::{fit_pairs, linear_spring_fit, FitError, FitSettings, FitStatus, Pair, PairFit};
@@ -47,6 +47,97 @@ pub struct EstimateSettings {
     pub gravity_m_s2: f64,
 }
 
+impl EstimateSettings {
+    /// Checks every setting for finiteness and range; the error names `estimate.key`.
+    pub fn validate(&self) -> Result<(), ingest::InvalidSetting> {
+        use ingest::check::{count, invalid, setting, Source};
+        count(
+            Source::Setting,
+            "estimate.filter_order",
+            self.filter_order as u64,
+            1,
+            10,
+        )?;
+        setting(
+            "estimate.cutoff_hz",
+            self.cutoff_hz,
+            0.5,
+            200.0,
+            "Hz (and below the trial's Nyquist rate)",
+        )?;
+        setting(
+            "estimate.stance_threshold_bw",
+            self.stance_threshold_bw,
+            1e-4,
+            0.5,
+            "BW",
+        )?;
+        setting("estimate.hysteresis_bw", self.hysteresis_bw, 0.0, 0.5, "BW")?;
+        if self.hysteresis_bw >= self.stance_threshold_bw {
+            return Err(invalid(
+                Source::Setting,
+                "estimate.hysteresis_bw",
+                self.hysteresis_bw,
+                "less than estimate.stance_threshold_bw",
+            ));
+        }
+        setting(
+            "estimate.noise_factor",
+            self.noise_factor,
+            0.0,
+            100.0,
+            "SDs",
+        )?;
+        setting(
+            "estimate.min_contact_s",
+            self.min_contact_s,
+            0.001,
+            2.0,
+            "s",
+        )?;
+        setting(
+            "estimate.duration_tolerance",
+            self.duration_tolerance,
+            0.0,
+            10.0,
+            "(fraction)",
+        )?;
+        setting(
+            "estimate.well_conditioned_min",
+            self.well_conditioned_min,
+            0.0,
+            10.0,
+            "(fraction)",
+        )?;
+        setting("estimate.edge_guard_s", self.edge_guard_s, 0.0, 0.5, "s")?;
+        setting(
+            "estimate.peak_prominence_bw",
+            self.peak_prominence_bw,
+            0.0,
+            10.0,
+            "BW",
+        )?;
+        setting(
+            "estimate.fit.epsilon",
+            self.fit.epsilon,
+            1e-12,
+            1e-2,
+            "(dimensionless)",
+        )?;
+        if let Some(m) = self.fit.max_rest_length {
+            setting("estimate.fit.max_rest_length", m, 1.0, 100.0, "l_init")?;
+        }
+        setting(
+            "estimate.gravity_m_s2",
+            self.gravity_m_s2,
+            1.0,
+            30.0,
+            "m/s²",
+        )?;
+        Ok(())
+    }
+}
+
 impl Default for EstimateSettings {
     fn default() -> Self {
         EstimateSettings {
@@ -93,6 +184,16 @@ pub enum EstimateError {
         path: String,
         /// The cause.
         source: FitError,
+    },
+    /// No contact survived segmentation and rejection: nothing to report for this trial.
+    #[error("{path}: no usable stance: expected at least one accepted contact, found {contacts} contacts ({reasons})")]
+    NoStances {
+        /// The force file.
+        path: String,
+        /// Contacts found.
+        contacts: usize,
+        /// Why they were rejected.
+        reasons: String,
     },
     /// An invalid setting.
     #[error("invalid setting `{name}`: {reason}")]
@@ -214,6 +315,9 @@ pub struct TrialAnalysis {
     pub filter: String,
     /// All contacts in time order.
     pub stances: Vec<StanceAnalysis>,
+    /// Warnings of calibration and analysis (mass mismatch, plate sign, duplicate plates, …).
+    #[serde(default)]
+    pub warnings: Vec<String>,
 }
 
 impl TrialAnalysis {
@@ -257,12 +361,10 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
         .kinematics
         .as_ref()
         .ok_or_else(|| EstimateError::NoKinematics { path: path.clone() })?;
-    if !(s.stance_threshold_bw > s.hysteresis_bw && s.hysteresis_bw >= 0.0) {
-        return Err(EstimateError::Setting {
-            name: "hysteresis_bw".into(),
-            reason: "must be in [0, stance_threshold_bw)".into(),
-        });
-    }
+    s.validate().map_err(|e| EstimateError::Setting {
+        name: e.key.clone(),
+        reason: format!("found {}, expected {}", e.value, e.expected),
+    })?;
     let rate = trial.rate_hz;
     let bw = trial.body_weight_n;
     let g = s.gravity_m_s2;
@@ -373,6 +475,23 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
         }
         stances.push(st);
     }
+    if !stances.iter().any(|st| st.rejected.is_none()) {
+        let mut reasons: Vec<String> = stances
+            .iter()
+            .filter_map(|st| st.rejected.as_ref().map(|r| format!("{r:?}")))
+            .collect();
+        reasons.sort();
+        reasons.dedup();
+        return Err(EstimateError::NoStances {
+            path,
+            contacts: stances.len(),
+            reasons: if reasons.is_empty() {
+                "no contact reached the stance threshold".into()
+            } else {
+                reasons.join(", ")
+            },
+        });
+    }
     Ok(TrialAnalysis {
         body_weight_n: bw,
         body_mass_kg: trial.body_mass_kg,
@@ -389,6 +508,7 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
             filt.default_padlen()
         ),
         stances,
+        warnings: trial.warnings.clone(),
     })
 }
 

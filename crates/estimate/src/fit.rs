@@ -1,9 +1,9 @@
-//! The pairwise spring fit (METHOD §6) as a convex QP, solved with clarabel, checked by an
+//! The pairwise spring fit (docs/method.md §6) as a convex QP, solved with clarabel, checked by an
 //! exact active-set enumeration.
 //!
 //! For a pair of normalised samples (L1, F1), (L2, F2) with θ = K·L0:
 //! minimise `Σ_j (θ − K L_j − F_j)²` s.t. `K ≥ ε`, `θ − K L_j ≥ ε` (j = 1, 2), optionally
-//! `θ ≤ L0_max·K`. Conditioning (CRATES.md): with `Lm = (L1+L2)/2`, `h = (L2−L1)/2`,
+//! `θ ≤ L0_max·K`. Conditioning (docs/method.md §6): with `Lm = (L1+L2)/2`, `h = (L2−L1)/2`,
 //! `s = max|F|`, the variables `u = (K h, θ − K Lm)/s` make the objective
 //! `(u1 + u0 − φ1)² + (u1 − u0 − φ2)²` (φ = F/s), i.e. a Euclidean projection of the exact
 //! solution `u* = ((φ1−φ2)/2, (φ1+φ2)/2)` onto the feasible polygon.

@@ -1,5 +1,5 @@
 //! legspring estimate: from a calibrated trial to per-stance leg-spring profiles
-//! (Riese 2013, ch. 4.1.3; METHOD §4–7).
+//! (Riese 2013, ch. 4.1.3; docs/method.md §4–7).
 //!
 //! **Filter.** F∥ and L are low-passed by an order-N Butterworth (default N = 5, f_c = 25 Hz)
 //! run forward and backward (zero phase; effective order 2N; scipy `sosfiltfilt` semantics).

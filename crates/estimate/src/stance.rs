@@ -1,4 +1,4 @@
-//! Stance segmentation (METHOD §5): contacts where the filtered F∥ exceeds a threshold with
+//! Stance segmentation (docs/method.md §5): contacts where the filtered F∥ exceeds a threshold with
 //! hysteresis and a minimum duration; touchdown and takeoff refined on the unfiltered force
 //! with a noise-aware threshold; rejection rules; time normalisation to 100 samples.
 

@@ -1,7 +1,7 @@
 //! Estimation on simulated trials with known ground truth (simulate crate).
 //!
 //! Which truth each test checks is named: the model's k(t), l0(t) for constant-parameter
-//! (SLIP) trials, the secant values of exact data for time-varying (VLS) trials (METHOD §6).
+//! (SLIP) trials, the secant values of exact data for time-varying (VLS) trials (docs/method.md §6).
 
 use estimate::{analyse, EstimateSettings, TrialAnalysis};
 use simulate::synth::{simulate, ProfileKind, Realism, Strategy, TrialSpec, Truth};

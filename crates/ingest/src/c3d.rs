@@ -99,6 +99,8 @@ pub fn parse_c3d(path: &Path, bytes: &[u8], options: C3dOptions) -> Result<C3dTr
     })?;
     // c3dio 0.8 panics (unwrap) when plates are declared without FORCE_PLATFORM:CHANNEL.
     let proc_type = processor(bytes).unwrap_or(0x54);
+    check_data_size(bytes, proc_type)
+        .map_err(|(what, found)| IngestError::format(path, Location::File, what, found))?;
     let used = raw_parameter(bytes, "FORCE_PLATFORM", "USED")
         .and_then(|p| p.number(proc_type))
         .unwrap_or(0.0);
@@ -385,6 +387,43 @@ struct RawParameter {
     ty: i8,
     dims: Vec<usize>,
     data: Vec<u8>,
+}
+
+/// Checks what the header promises (frames × (points × 4 + analog values) × 2 or 4 bytes from
+/// the data block on) against the file's length, before any parser allocates for it: a lying
+/// header cannot claim gigabytes, and a truncated file is refused instead of read as a shorter
+/// trial. The point count of `POINT:USED` is checked the same way when it is larger.
+/// Errors are (expected, found).
+fn check_data_size(bytes: &[u8], proc_type: u8) -> std::result::Result<(), (String, String)> {
+    let word = |i: usize| i16_le_or_be(&bytes[2 * i..2 * i + 2], proc_type) as u16 as u64;
+    let header_points = word(1);
+    let analog_per_frame = word(2);
+    let (first, last) = (word(3), word(4));
+    let scale = f32_of(&bytes[12..16], proc_type);
+    let data_block = word(8);
+    let used = raw_parameter(bytes, "POINT", "USED")
+        .and_then(|p| p.ints(proc_type))
+        .and_then(|v| v.first().map(|&x| x as u16 as u64))
+        .unwrap_or(0);
+    let points = header_points.max(used);
+    if last < first || data_block == 0 {
+        // No frames in the header (some writers keep the count in parameters only).
+        return Ok(());
+    }
+    let frames = last - first + 1;
+    let value_bytes = if scale < 0.0 { 4 } else { 2 };
+    let needed = frames * (points * 4 + analog_per_frame) * value_bytes;
+    let start = (data_block - 1) * 512;
+    let available = (bytes.len() as u64).saturating_sub(start);
+    if needed > available {
+        return Err((
+            format!(
+                "{needed} bytes of data from block {data_block}, as the header promises ({frames} frames of {points} points and {analog_per_frame} analog values, {value_bytes}-byte values)"
+            ),
+            format!("{available} bytes: the file is truncated or its header is wrong"),
+        ));
+    }
+    Ok(())
 }
 
 /// The processor type byte (0x54 Intel, 0x55 DEC, 0x56 MIPS) of a C3D file.

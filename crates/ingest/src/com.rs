@@ -1,5 +1,5 @@
 //! Whole-body centre of mass from 17 landmarks with Dempster's segment table (Winter 2009,
-//! Table 4.1; METHOD §2), the configurable marker-to-landmark map, and marker gap filling.
+//! Table 4.1; docs/method.md §2), the configurable marker-to-landmark map, and marker gap filling.
 
 use crate::error::{IngestError, Result};
 use crate::markers::MarkerData;
@@ -152,7 +152,7 @@ impl Point {
 
 use Point::{Mid, One};
 
-/// Dempster's table (METHOD §2) on the 17 landmarks. Mass fractions sum to 1.
+/// Dempster's table (docs/method.md §2) on the 17 landmarks. Mass fractions sum to 1.
 const SEGMENTS: [Segment; 14] = [
     Segment {
         proximal: Mid(1, 2),

@@ -7,7 +7,7 @@
 
 use crate::error::{IngestError, Location, Result};
 use crate::plate::{cross, sub, ForcePlate, MomentUnit, PlateGeometry, Vec3};
-use crate::text::{data_rows, fields, parse_field, read_text, Header};
+use crate::text::{data_rows, fields, parse_field, read_text, Header, RowOrder};
 use std::path::Path;
 
 /// Coordinate system of a force export.
@@ -116,8 +116,10 @@ pub fn parse_force(path: &Path, text: &str, moment_unit: MomentUnit) -> Result<F
     let mut cop: Vec<Option<Vec3>> = Vec::with_capacity(cap);
     let mut any_cop = false;
     let to_nm = moment_unit.to_nm();
+    let mut order = RowOrder::default();
     for (line, row) in rows {
         let row = row.strip_suffix('\t').unwrap_or(row);
+        order.check(path, line, row, lead)?;
         let mut vals = [0.0f64; 9];
         let mut have = [false; 9];
         let mut n = 0;

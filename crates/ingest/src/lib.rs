@@ -3,20 +3,24 @@
 //! Units: SI inside (m, N, N·m, s); text exports in mm are converted on reading.
 //! Lab frame: z up. Pipeline: read markers and plates → zero the plate on flight phases →
 //! quiet standing → body weight, mass → Dempster CoM (markers resampled linearly to the force
-//! rate) → CoP → leg vector CoP→CoM, leg length L, F∥ = F·e, F⊥ (METHOD §1–3).
+//! rate) → CoP → leg vector CoP→CoM, leg length L, F∥ = F·e, F⊥ (docs/method.md §1–3).
 #![deny(missing_docs)]
 // `!(x > 0.0)` is deliberate: it also rejects NaN settings and forces.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod c3d;
+pub mod check;
 pub mod com;
 pub mod error;
 pub mod force;
+pub mod fsio;
 pub mod markers;
+pub mod naming;
 pub mod plate;
 pub mod text;
 pub mod trial;
 
+pub use check::InvalidSetting;
 pub use com::{GapPolicy, MarkerMap};
 pub use error::{IngestError, Location, Result};
 pub use plate::{ForcePlate, MomentUnit, PlateGeometry, Vec3};
@@ -42,43 +46,43 @@ impl TrialFiles {
     /// Works out the trial from one path: a C3D file, a force export, or a marker export with
     /// its `_f_N.tsv` siblings.
     pub fn discover(path: &Path) -> Result<TrialFiles> {
-        let name = path.file_name().and_then(|s| s.to_str()).unwrap_or("");
-        let lower = name.to_lowercase();
+        let name = naming::file_name(path);
         if !path.exists() {
             return Err(IngestError::io(
                 path,
                 std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
             ));
         }
-        if lower.ends_with(".c3d") {
+        if naming::strip_suffix_ignore_case(&name, ".c3d").is_some() {
             return Ok(TrialFiles::C3d(path.to_path_buf()));
         }
-        let stem = lower.trim_end_matches(".gz").trim_end_matches(".tsv");
-        if is_force_name(stem) {
-            return Ok(TrialFiles::Qtm {
-                markers: None,
-                force: vec![path.to_path_buf()],
-            });
-        }
-        if !(lower.ends_with(".tsv") || lower.ends_with(".tsv.gz")) {
+        let Some(base) = naming::strip_suffix_ignore_case(&name, ".tsv.gz")
+            .or_else(|| naming::strip_suffix_ignore_case(&name, ".tsv"))
+        else {
             return Err(IngestError::format(
                 path,
                 Location::File,
                 "a .tsv, .tsv.gz or .c3d file",
                 format!("`{name}`"),
             ));
+        };
+        if naming::is_force_stem(base) {
+            return Ok(TrialFiles::Qtm {
+                markers: None,
+                force: vec![path.to_path_buf()],
+            });
         }
-        let base = &name[..stem.len()];
         let dir = path.parent().unwrap_or(Path::new("."));
-        let mut force = Vec::new();
-        for k in 1..=8 {
-            for ext in ["tsv", "tsv.gz"] {
-                let p = dir.join(format!("{base}_f_{k}.{ext}"));
-                if p.exists() {
-                    force.push(p);
-                }
-            }
-        }
+        // One file per plate: `_f_k.tsv` or `_f_k.tsv.gz`, the marker file's form first when
+        // both exist (the other is a copy, not a second plate).
+        let gz_first = naming::strip_suffix_ignore_case(&name, ".gz").is_some();
+        let force: Vec<PathBuf> = (1..=8)
+            .filter_map(|k| {
+                let [plain, gz] = naming::force_export_names(base, k);
+                let order = if gz_first { [gz, plain] } else { [plain, gz] };
+                order.into_iter().map(|n| dir.join(n)).find(|p| p.exists())
+            })
+            .collect();
         if force.is_empty() {
             return Err(IngestError::format(
                 path,
@@ -92,11 +96,6 @@ impl TrialFiles {
             force,
         })
     }
-}
-
-fn is_force_name(stem: &str) -> bool {
-    stem.rsplit_once("_f_")
-        .is_some_and(|(_, k)| !k.is_empty() && k.chars().all(|c| c.is_ascii_digit()))
 }
 
 /// Whether calibration uses the trial's markers.
@@ -149,9 +148,10 @@ pub fn load_trial_from(
     load(files, settings, metadata_mass_kg, MarkerUse::Use, contents)
 }
 
-/// Reads a whole file, with the path in the error.
+/// Reads a whole regular file of at most [`fsio::DEFAULT_MAX_INPUT_BYTES`], with the path in
+/// the error (see [`fsio::read_input`]).
 pub fn read_file(path: &Path) -> Result<Vec<u8>> {
-    std::fs::read(path).map_err(|e| IngestError::io(path, e))
+    fsio::read_input(path, fsio::DEFAULT_MAX_INPUT_BYTES)
 }
 
 fn load(
@@ -161,18 +161,14 @@ fn load(
     use_markers: MarkerUse,
     contents: &dyn Fn(&Path) -> Result<Vec<u8>>,
 ) -> Result<Trial> {
-    let text = |p: &Path| contents(p).and_then(|b| text::decode_text(p, b));
+    let text =
+        |p: &Path| contents(p).and_then(|b| text::decode_text(p, b, settings.max_input_bytes()));
     let (plates, force_path, markers) = match files {
         TrialFiles::Qtm { markers, force } => {
             let Some(first) = force.first() else {
                 let m = markers.clone().unwrap_or_default();
-                let stem = m
-                    .file_name()
-                    .and_then(|n| n.to_str())
-                    .unwrap_or("")
-                    .trim_end_matches(".gz")
-                    .trim_end_matches(".tsv")
-                    .to_string();
+                let name = naming::file_name(&m);
+                let stem = naming::trial_stem(&name).unwrap_or(&name).to_string();
                 return Err(IngestError::format(
                     m,
                     Location::File,

@@ -1,7 +1,7 @@
 //! Reader of the Qualisys QTM TSV 3D export (`NAME.tsv`, `.tsv.gz`): marker trajectories in mm.
 
 use crate::error::{IngestError, Location, Result};
-use crate::text::{data_rows, fields, parse_field, read_text, Header};
+use crate::text::{data_rows, fields, parse_field, read_text, Header, RowOrder};
 use std::path::{Path, PathBuf};
 
 /// Marker trajectories as read (lab frame, metres, `None` where the sample is missing).
@@ -129,7 +129,9 @@ pub fn parse_markers(path: &Path, text: &str) -> Result<MarkerData> {
         .map(|_| Vec::with_capacity(cap))
         .collect();
     let mut n_rows = 0usize;
+    let mut order = RowOrder::default();
     for (line, row) in rows {
+        order.check(path, line, row, lead)?;
         let mut coords = [0.0f64; 3];
         let mut missing = false;
         let mut count = 0usize;
@@ -241,10 +243,35 @@ mod tests {
         assert_eq!(m.positions_m[1][1], Some([0.004, 0.005, 0.006]));
         // Without column row but with Frame/Time
         let text2 = format!(
-            "{HEAD}1\t0\t1\t2\t3\t4\t5\t6\n2\t0\t1\t2\t3\t4\t5\t6\n3\t0\t1\t2\t3\t4\t5\t6\n"
+            "{HEAD}1\t0\t1\t2\t3\t4\t5\t6\n2\t0.01\t1\t2\t3\t4\t5\t6\n3\t0.02\t1\t2\t3\t4\t5\t6\n"
         );
         let m2 = parse_markers(Path::new("t.tsv"), &text2).unwrap();
         assert_eq!(m2.positions_m[0][2], Some([0.001, 0.002, 0.003]));
+    }
+
+    #[test]
+    fn shuffled_duplicated_or_missing_rows_are_refused() {
+        let row = |f: u32, t: &str| format!("{f}\t{t}\t1\t2\t3\t4\t5\t6\n");
+        for (rows, what) in [
+            ([row(1, "0"), row(3, "0.02"), row(2, "0.01")], "frame 3"),
+            ([row(1, "0"), row(1, "0"), row(2, "0.01")], "frame 1"),
+            ([row(1, "0"), row(2, "0.01"), row(4, "0.03")], "frame 4"),
+        ] {
+            let text = format!("{HEAD}{}", rows.concat());
+            let e = parse_markers(Path::new("t.tsv"), &text)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("t.tsv") && e.contains("line 1") && e.contains(what),
+                "{e}"
+            );
+        }
+        // Frame numbers in order but time going back.
+        let text = format!("{HEAD}{}{}{}", row(1, "0"), row(2, "0.01"), row(3, "0.005"));
+        let e = parse_markers(Path::new("t.tsv"), &text)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("out of order"), "{e}");
     }
 
     #[test]

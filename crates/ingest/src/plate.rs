@@ -1,4 +1,4 @@
-//! Force-plate geometry, the plate frame, and the centre of pressure (METHOD §3).
+//! Force-plate geometry, the plate frame, and the centre of pressure (docs/method.md §3).
 //!
 //! Plate frame: origin at the centre of the four corners (on the surface), x towards the
 //! `POSX` corners, y towards the `POSY` corners, z = x × y (up or down, as the corners say).

@@ -1,32 +1,24 @@
 //! Shared plumbing of the QTM text readers: file loading (plain or gzip), header lines, numeric rows.
 
 use crate::error::{IngestError, Location, Result};
-use std::io::Read;
 use std::path::Path;
 
 /// Reads a text export into memory, decompressing gzip transparently (by magic bytes).
 ///
 /// Refuses binary content (a C3D file renamed `.tsv`, say) and invalid UTF-8.
 pub fn read_text(path: &Path) -> Result<String> {
-    decode_text(path, crate::read_file(path)?)
+    decode_text(
+        path,
+        crate::read_file(path)?,
+        crate::fsio::DEFAULT_MAX_INPUT_BYTES,
+    )
 }
 
 /// Turns file bytes into text: gunzips (by magic bytes), refuses binary data and bad UTF-8.
-/// `path` only labels errors.
-pub fn decode_text(path: &Path, raw: Vec<u8>) -> Result<String> {
+/// `path` only labels errors; decompressed text may not exceed `max_bytes`.
+pub fn decode_text(path: &Path, raw: Vec<u8>, max_bytes: u64) -> Result<String> {
     let bytes = if raw.starts_with(&[0x1f, 0x8b]) {
-        let mut out = Vec::with_capacity(raw.len() * 4);
-        flate2::read::MultiGzDecoder::new(&raw[..])
-            .read_to_end(&mut out)
-            .map_err(|e| {
-                IngestError::format(
-                    path,
-                    Location::File,
-                    "a complete gzip stream",
-                    format!("a damaged or truncated gzip stream ({e})"),
-                )
-            })?;
-        out
+        crate::fsio::gunzip_bounded(path, &raw, max_bytes)?
     } else {
         raw
     };
@@ -219,19 +211,30 @@ fn plain_decimal(t: &str) -> Option<f64> {
     Some(if neg { -v } else { v })
 }
 
+/// Largest magnitude a text export's value may have (mm, N, N·mm, s alike): far beyond any
+/// recording, small enough that sums and squares of a trial's values stay finite.
+pub const MAX_MAGNITUDE: f64 = 1e9;
+
 /// Parses one numeric field; `None` for an empty field.
 ///
-/// Errors name the line and column; NaN and infinities are rejected.
+/// Errors name the line and column; NaN, infinities and magnitudes above [`MAX_MAGNITUDE`] are
+/// rejected.
 pub fn parse_field(path: &Path, line: usize, column: usize, field: &str) -> Result<Option<f64>> {
     let t = field.trim();
     if t.is_empty() {
         return Ok(None);
     }
-    if let Some(v) = plain_decimal(t) {
+    if let Some(v) = plain_decimal(t).filter(|v| v.abs() <= MAX_MAGNITUDE) {
         return Ok(Some(v));
     }
     match t.parse::<f64>() {
-        Ok(x) if x.is_finite() => Ok(Some(x)),
+        Ok(x) if x.is_finite() && x.abs() <= MAX_MAGNITUDE => Ok(Some(x)),
+        Ok(x) if x.is_finite() => Err(IngestError::format(
+            path,
+            Location::Line(line),
+            format!("a number of magnitude at most {MAX_MAGNITUDE:e} in column {column} (no recording holds such values)"),
+            format!("`{t}`"),
+        )),
         Ok(_) => Err(IngestError::format(
             path,
             Location::Line(line),
@@ -244,6 +247,56 @@ pub fn parse_field(path: &Path, line: usize, column: usize, field: &str) -> Resu
             format!("a number in column {column}"),
             format!("`{t}`"),
         )),
+    }
+}
+
+/// Checks the order of data rows by their leading index (Frame, SAMPLE) and Time columns: the
+/// index goes up by exactly one per row and the time strictly increases, so shuffled, duplicated
+/// or missing rows are refused instead of read as a different recording.
+#[derive(Debug, Default)]
+pub struct RowOrder {
+    prev_index: Option<f64>,
+    prev_time: Option<f64>,
+}
+
+impl RowOrder {
+    /// Checks one row whose first `lead` fields are index (and time).
+    pub fn check(&mut self, path: &Path, line: usize, row: &str, lead: usize) -> Result<()> {
+        let mut f = row.split('\t');
+        if lead >= 1 {
+            if let Some(i) = parse_field(path, line, 1, f.next().unwrap_or(""))? {
+                if let Some(p) = self.prev_index {
+                    if i != p + 1.0 {
+                        return Err(IngestError::format(
+                            path,
+                            Location::Line(line),
+                            format!(
+                                "frame {} after frame {p} (rows in order, one per frame)",
+                                p + 1.0
+                            ),
+                            format!("frame {i}: rows shuffled, duplicated or missing"),
+                        ));
+                    }
+                }
+                self.prev_index = Some(i);
+            }
+        }
+        if lead >= 2 {
+            if let Some(t) = parse_field(path, line, 2, f.next().unwrap_or(""))? {
+                if let Some(p) = self.prev_time {
+                    if !(t > p) {
+                        return Err(IngestError::format(
+                            path,
+                            Location::Line(line),
+                            format!("a time after {p} s in column 2"),
+                            format!("{t} s: rows out of order or duplicated"),
+                        ));
+                    }
+                }
+                self.prev_time = Some(t);
+            }
+        }
+        Ok(())
     }
 }
 

@@ -1,4 +1,4 @@
-//! The calibrated trial (METHOD §1–3): force-plate zeroing, quiet-standing body weight and
+//! The calibrated trial (docs/method.md §1–3): force-plate zeroing, quiet-standing body weight and
 //! l_init, CoM on the force time base, CoP, leg length and the leg-projected force.
 
 use crate::com::{com_trajectory, FilledGap, GapPolicy, MarkerMap};
@@ -65,6 +65,9 @@ pub struct IngestSettings {
     /// What to do with C3D `FORCE_PLATFORM:ZERO` (default `ignore`: hopping trials start
     /// loaded, so those frames hold the body weight; flight-phase zeroing removes offsets).
     pub c3d_zero: crate::c3d::C3dZero,
+    /// Largest input file, and largest size a compressed one may inflate to, MiB (default 256;
+    /// a 30 s, 1 kHz QTM export of 17 markers is ≈ 15 MB). Bounds the memory one trial can take.
+    pub max_input_mb: f64,
 }
 
 impl Default for IngestSettings {
@@ -83,34 +86,58 @@ impl Default for IngestSettings {
             mass_tolerance: 0.03,
             gravity_m_s2: 9.81,
             c3d_zero: crate::c3d::C3dZero::Ignore,
+            max_input_mb: 256.0,
         }
     }
 }
 
 impl IngestSettings {
-    /// Checks ranges; the error names the setting.
-    pub fn validate(&self) -> Result<()> {
-        let bad = |name: &str, reason: &str| {
-            Err(IngestError::Setting {
-                name: name.into(),
-                reason: reason.into(),
-            })
-        };
-        if !(self.max_gap_s >= 0.0) {
-            return bad("max_gap_s", "must be ≥ 0 s");
-        }
-        if !(self.cop_min_force_n > 0.0) {
-            return bad("cop_min_force_n", "must be > 0 N");
-        }
-        if !(self.flight_fraction_bw > 0.0 && self.flight_fraction_bw < 1.0) {
-            return bad("flight_fraction_bw", "must be in (0, 1)");
-        }
-        if !(self.quiet_min_s > 0.0) {
-            return bad("quiet_min_s", "must be > 0 s");
-        }
-        if !(self.gravity_m_s2 > 0.0) {
-            return bad("gravity_m_s2", "must be > 0");
-        }
+    /// [`Self::max_input_mb`] in bytes.
+    pub fn max_input_bytes(&self) -> u64 {
+        (self.max_input_mb * (1u64 << 20) as f64) as u64
+    }
+
+    /// Checks every numeric setting for finiteness and range; the error names `ingest.key`.
+    pub fn validate(&self) -> std::result::Result<(), crate::InvalidSetting> {
+        use crate::check::setting;
+        setting("ingest.max_gap_s", self.max_gap_s, 0.0, 1.0, "s")?;
+        setting(
+            "ingest.cop_min_force_n",
+            self.cop_min_force_n,
+            0.1,
+            1000.0,
+            "N",
+        )?;
+        setting(
+            "ingest.zero_threshold_n",
+            self.zero_threshold_n,
+            0.0,
+            1000.0,
+            "N",
+        )?;
+        setting(
+            "ingest.flight_fraction_bw",
+            self.flight_fraction_bw,
+            0.001,
+            0.9,
+            "BW",
+        )?;
+        setting("ingest.quiet_min_s", self.quiet_min_s, 0.1, 60.0, "s")?;
+        setting(
+            "ingest.mass_tolerance",
+            self.mass_tolerance,
+            0.0,
+            1.0,
+            "(fraction)",
+        )?;
+        setting("ingest.gravity_m_s2", self.gravity_m_s2, 1.0, 30.0, "m/s²")?;
+        setting(
+            "ingest.max_input_mb",
+            self.max_input_mb,
+            1.0,
+            65536.0,
+            "MiB",
+        )?;
         Ok(())
     }
 }
@@ -231,7 +258,10 @@ pub fn calibrate(
     settings: &IngestSettings,
     metadata_mass_kg: Option<f64>,
 ) -> Result<Trial> {
-    settings.validate()?;
+    settings.validate().map_err(|e| IngestError::Setting {
+        name: e.key.clone(),
+        reason: format!("found {}, expected {}", e.value, e.expected),
+    })?;
     if plates.is_empty() {
         return Err(IngestError::Calibration {
             path: force_path,
@@ -239,6 +269,23 @@ pub fn calibrate(
         });
     }
     let mut warnings = Vec::new();
+    check_plate_values(&plates, &force_path)?;
+    // A plate whose signals equal an earlier plate's is a copy (a stray export), not a second
+    // foot: summing it would double the body weight.
+    let copies: Vec<usize> = (0..plates.len())
+        .filter(|&i| {
+            (0..i).any(|j| {
+                plates[j].force_n == plates[i].force_n && plates[j].moment_nm == plates[i].moment_nm
+            })
+        })
+        .collect();
+    for &i in &copies {
+        warnings.push(format!(
+            "plate {} ({}) duplicates an earlier plate sample for sample: ignored (a copied force export?)",
+            i + 1,
+            plates[i].name
+        ));
+    }
     let load = |p: &ForcePlate| {
         p.force_n.iter().map(|f| f[2].abs()).sum::<f64>() / p.samples().max(1) as f64
     };
@@ -250,7 +297,7 @@ pub fn calibrate(
     let used: Vec<usize> = match settings.plates {
         PlateCombination::MostLoaded => vec![most],
         PlateCombination::Sum => (0..plates.len())
-            .filter(|&i| load(&plates[i]) >= 0.05 * load(&plates[most]))
+            .filter(|&i| !copies.contains(&i) && load(&plates[i]) >= 0.05 * load(&plates[most]))
             .collect(),
     };
     let (rate_hz, n) = (plates[most].rate_hz, plates[most].samples());
@@ -299,7 +346,7 @@ pub fn calibrate(
             })
             .collect()
     };
-    // Zeroing on the flight phases of the total force (METHOD §1), plate by plate.
+    // Zeroing on the flight phases of the total force (docs/method.md §1), plate by plate.
     let force_sum = total(&per_plate);
     let start_bw = initial_load(&force_sum, rate_hz);
     let flights = flight_runs(&force_sum, rate_hz, settings.flight_fraction_bw * start_bw);
@@ -549,6 +596,35 @@ fn baseline(means: &[(f64, Vec3, Vec3)], rates: (Vec3, Vec3), t: f64) -> (Vec3, 
         }
     }
     extrapolate(last)
+}
+
+/// Largest force (N) or moment (N·m) a plate sample may carry: beyond any human movement.
+pub const MAX_PLATE_VALUE: f64 = 1e6;
+
+/// Refuses plate samples that are not finite or beyond [`MAX_PLATE_VALUE`], naming the plate and
+/// the sample (one such sample would otherwise wreck zeroing and segmentation silently).
+fn check_plate_values(plates: &[ForcePlate], force_path: &std::path::Path) -> Result<()> {
+    for (i, p) in plates.iter().enumerate() {
+        for (what, values) in [("force", &p.force_n), ("moment", &p.moment_nm)] {
+            if let Some((k, v)) = values
+                .iter()
+                .enumerate()
+                .find(|(_, v)| v.iter().any(|x| !(x.abs() <= MAX_PLATE_VALUE)))
+            {
+                return Err(IngestError::Calibration {
+                    path: force_path.to_path_buf(),
+                    reason: format!(
+                        "plate {} ({}), sample {} ({:.4} s): expected a {what} of at most {MAX_PLATE_VALUE:e} per axis, found {v:?}",
+                        i + 1,
+                        p.name,
+                        k + 1,
+                        k as f64 / p.rate_hz
+                    ),
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Finds the first quiet-standing window: a steady, loaded plate for at least `min_s`.

@@ -227,8 +227,7 @@ fn binary_file_with_tsv_name_and_broken_gzip() {
     let d = dir("binary");
     let (m, _) = write_trial(&d, 300, 100.0, 3.0);
     let c3d = std::fs::read(
-        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-            .join("../../../shared/reference-data/c3d-org/TYPE-2.C3D"),
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/c3d-org/TYPE-2.C3D"),
     )
     .unwrap();
     std::fs::write(&m, &c3d).unwrap();
@@ -297,8 +296,7 @@ fn random_corruption_never_panics() {
     let (m, f) = write_trial(&d, 60, 100.0, 0.6);
     let (mt, ft) = (std::fs::read(&m).unwrap(), std::fs::read(&f).unwrap());
     let c3d = std::fs::read(
-        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-            .join("../../../shared/reference-data/c3d-org/TYPE-2.C3D"),
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/c3d-org/TYPE-2.C3D"),
     )
     .unwrap();
     let mut s = 12345u64;
@@ -356,8 +354,7 @@ fn absurd_header_counts_are_errors_not_aborts() {
 #[test]
 fn c3d_plates_without_channel_parameter() {
     let mut bytes = std::fs::read(
-        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-            .join("../../../shared/reference-data/c3d-org/TYPE-2.C3D"),
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/c3d-org/TYPE-2.C3D"),
     )
     .unwrap();
     let start = (bytes[0] as usize - 1) * 512;

@@ -1,7 +1,7 @@
 //! C3D force platforms against ezc3d 1.7.2's outputs and Kistler BioWare's export
-//! (`../shared/reference-data/`).
+//! (`tests/data/`, see its README for sources and licences).
 //!
-//! Conventions converted before comparing (ezc3d, see reference-data/README.md): forces are in
+//! Conventions converted before comparing (ezc3d, see tests/data/README.md): forces are in
 //! the lab frame as the force on the plate; ezc3d's CoP is surface-corrected like ours, and where a file stores the
 //! origin's z as positive ezc3d negates the whole origin vector, which for TYPE-3 plates flips
 //! the signs of a and b (so of Mx, My and Mz).
@@ -11,7 +11,7 @@ use std::path::PathBuf;
 
 fn reference(rel: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/reference-data")
+        .join("tests/data")
         .join(rel)
 }
 
@@ -21,7 +21,11 @@ struct Table {
 }
 
 fn read_csv(rel: &str) -> Table {
-    let text = std::fs::read_to_string(reference(rel)).unwrap();
+    use std::io::Read;
+    let mut text = String::new();
+    flate2::read::GzDecoder::new(std::fs::File::open(reference(rel)).unwrap())
+        .read_to_string(&mut text)
+        .unwrap();
     let mut lines = text.lines();
     let header = lines.next().unwrap().split(',').map(String::from).collect();
     let rows = lines
@@ -107,32 +111,32 @@ fn type2_type3_type4_plates_match_ezc3d() {
     for (c3d, csv, flips) in [
         (
             "c3d-org/TYPE-2.C3D",
-            "ezc3d-outputs/TYPE-2_ezc3d_platforms.csv",
+            "ezc3d-outputs/TYPE-2_ezc3d_platforms.csv.gz",
             vec![false],
         ),
         (
             "c3d-org/TYPE-4.C3D",
-            "ezc3d-outputs/TYPE-4_ezc3d_platforms.csv",
+            "ezc3d-outputs/TYPE-4_ezc3d_platforms.csv.gz",
             vec![false],
         ),
         (
             "c3d-org/TYPE-3.c3d",
-            "ezc3d-outputs/TYPE-3_ezc3d_platforms.csv",
+            "ezc3d-outputs/TYPE-3_ezc3d_platforms.csv.gz",
             vec![false, false, false, false],
         ),
         (
             "c3d-org/Capture0002.c3d",
-            "ezc3d-outputs/Capture0002_ezc3d_platforms.csv",
+            "ezc3d-outputs/Capture0002_ezc3d_platforms.csv.gz",
             vec![true, true],
         ),
         (
             "biomdp/kistler_CMJ_1plate.c3d",
-            "ezc3d-outputs/kistler_CMJ_1plate_ezc3d_platforms.csv",
+            "ezc3d-outputs/kistler_CMJ_1plate_ezc3d_platforms.csv.gz",
             vec![true],
         ),
         (
             "biomdp/kistler_COP.c3d",
-            "ezc3d-outputs/kistler_COP_ezc3d_platforms.csv",
+            "ezc3d-outputs/kistler_COP_ezc3d_platforms.csv.gz",
             vec![true],
         ),
     ] {
@@ -202,7 +206,8 @@ fn a_text_file_named_c3d_and_an_empty_file_are_refused() {
     let bytes = std::fs::read(reference("c3d-org/TYPE-2.C3D")).unwrap();
     std::fs::write(&fake, &bytes[..bytes.len() / 3]).unwrap();
     let r = read_c3d(&fake, C3dOptions::default());
-    assert!(r.is_err() || r.as_ref().unwrap().plates[0].samples() < 3980);
+    let e = r.err().expect("a truncated C3D is refused").to_string();
+    assert!(e.contains("truncated") && e.contains("fake.c3d"), "{e}");
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -199,14 +199,17 @@ pub fn write_figure(dir: &Path, f: &FigureSpec, formats: Figures) -> Result<Path
     crate::write::write_bytes(&svg, text.as_bytes())?;
     if formats == Figures::SvgAndPng {
         let png = dir.join(format!("{}.png", f.stem));
-        let tmp = dir.join(format!(".{}.png.tmp-{}.png", f.stem, std::process::id()));
+        let tmp = ingest::fsio::temp_path(&png);
         {
             let root = BitMapBackend::new(&tmp, (900, 600)).into_drawing_area();
             draw(root, f).map_err(|m| fig_err(&png, m))?;
         }
-        std::fs::rename(&tmp, &png).map_err(|source| WriteError::Io {
-            path: png.clone(),
-            source,
+        std::fs::rename(&tmp, &png).map_err(|source| {
+            let _ = std::fs::remove_file(&tmp);
+            WriteError::Io {
+                path: png.clone(),
+                source,
+            }
         })?;
     }
     Ok(svg)
@@ -368,7 +371,7 @@ pub fn subject_figures(records: &[TrialRecord]) -> Vec<FigureSpec> {
                 })
                 .collect();
             out.push(FigureSpec {
-                stem: format!("subject_{subject}_{what}"),
+                stem: format!("subject_{}_{what}", ingest::fsio::safe_stem(subject)),
                 title: format!("Subject {subject}: {} over stance", what.replace('_', " ")),
                 x_label: "stance time (% of contact)".into(),
                 y_label: y.into(),

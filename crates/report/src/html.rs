@@ -59,6 +59,7 @@ pub fn index_html(
     grouping: &[GroupingOutcome],
     subjects: &DataFrame,
     failures: &[(String, String)],
+    warnings: &[(String, String)],
     notes: &[String],
 ) -> String {
     let mut h = format!(
@@ -72,6 +73,13 @@ pub fn index_html(
         h += "<h2 class=\"fail\">Failed trials</h2><ul>";
         for (who, why) in failures {
             h += &format!("<li class=\"fail\"><b>{}</b>: {}</li>", esc(who), esc(why));
+        }
+        h += "</ul>";
+    }
+    if !warnings.is_empty() {
+        h += "<h2>Warnings</h2><ul>";
+        for (who, what) in warnings {
+            h += &format!("<li><b>{}</b>: {}</li>", esc(who), esc(what));
         }
         h += "</ul>";
     }

@@ -1,5 +1,5 @@
 //! legspring report: per-condition averages, grouping, per-subject summaries, tables (CSV and
-//! Parquet via polars), figures (plotters) and an offline `index.html` (METHOD §8).
+//! Parquet via polars), figures (plotters) and an offline `index.html` (docs/method.md §8).
 #![deny(missing_docs)]
 
 pub mod grouping;
@@ -86,6 +86,17 @@ pub fn write_report(
             subj_figs.push(format!("figures/{}.svg", spec.stem));
         }
     }
+    let warnings: Vec<(String, String)> = records
+        .iter()
+        .flat_map(|r| {
+            r.analysis.warnings.iter().map(move |w| {
+                (
+                    format!("{}/{}/{}", r.subject, r.condition, r.trial),
+                    w.clone(),
+                )
+            })
+        })
+        .collect();
     let page = html::index_html(
         "legspring report",
         &figs,
@@ -93,6 +104,7 @@ pub fn write_report(
         &t.grouping,
         &t.subjects,
         failures,
+        &warnings,
         notes,
     );
     write::write_bytes(&out.join("index.html"), page.as_bytes())?;

@@ -53,6 +53,34 @@ pub struct GroupingSettings {
     pub min_silhouette: f64,
 }
 
+impl ReportSettings {
+    /// Checks the settings; the error names `report.key`.
+    pub fn validate(&self) -> Result<(), ingest::InvalidSetting> {
+        use ingest::check::{invalid, setting, Source};
+        setting(
+            "report.grouping.min_silhouette",
+            self.grouping.min_silhouette,
+            -1.0,
+            1.0,
+            "",
+        )?;
+        if let Some(c) = self
+            .grouping
+            .conditions
+            .iter()
+            .find(|c| c.trim().is_empty())
+        {
+            return Err(invalid(
+                Source::Setting,
+                "report.grouping.conditions",
+                format!("{c:?}"),
+                "non-empty condition labels",
+            ));
+        }
+        Ok(())
+    }
+}
+
 impl Default for GroupingSettings {
     fn default() -> Self {
         GroupingSettings {

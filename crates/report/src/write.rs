@@ -34,44 +34,36 @@ pub enum WriteError {
     },
 }
 
-fn tmp_path(path: &Path) -> PathBuf {
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
-    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
-}
-
-/// Writes bytes atomically.
+/// Writes bytes atomically ([`ingest::fsio::write_atomic`]).
 pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
-    let tmp = tmp_path(path);
-    std::fs::write(&tmp, bytes).map_err(|source| WriteError::Io {
-        path: tmp.clone(),
-        source,
-    })?;
-    std::fs::rename(&tmp, path).map_err(|source| WriteError::Io {
+    ingest::fsio::write_atomic(path, bytes).map_err(|source| WriteError::Io {
         path: path.to_path_buf(),
         source,
     })
 }
 
-/// Runs `write` on a temporary file and renames it to `path`.
+/// Runs `write` on a unique temporary file and renames it to `path`
+/// ([`ingest::fsio::write_atomic_with`]).
 pub fn write_with(
     path: &Path,
     write: impl FnOnce(&mut std::fs::File) -> Result<(), WriteError>,
 ) -> Result<(), WriteError> {
-    let tmp = tmp_path(path);
-    let mut f = std::fs::File::create(&tmp).map_err(|source| WriteError::Io {
-        path: tmp.clone(),
-        source,
-    })?;
-    write(&mut f)?;
-    f.sync_all().map_err(|source| WriteError::Io {
-        path: tmp.clone(),
-        source,
-    })?;
-    drop(f);
-    std::fs::rename(&tmp, path).map_err(|source| WriteError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
+    let mut inner = None;
+    let res = ingest::fsio::write_atomic_with(path, |f| {
+        write(f).map_err(|e| {
+            let msg = e.to_string();
+            inner = Some(e);
+            std::io::Error::other(msg)
+        })
+    });
+    match (res, inner) {
+        (Ok(()), _) => Ok(()),
+        (Err(_), Some(e)) => Err(e),
+        (Err(source), None) => Err(WriteError::Io {
+            path: path.to_path_buf(),
+            source,
+        }),
+    }
 }
 
 /// Writes `<dir>/<name>.csv` and `<dir>/<name>.parquet`.

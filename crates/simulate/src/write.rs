@@ -35,14 +35,9 @@ fn io_err(path: &Path) -> impl Fn(std::io::Error) -> SimError + '_ {
     }
 }
 
-/// Writes bytes atomically (temp file in the same folder, then rename).
+/// Writes bytes atomically ([`ingest::fsio::write_atomic`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SimError> {
-    let tmp = path.with_extension(format!(
-        "{}.tmp",
-        path.extension().and_then(|e| e.to_str()).unwrap_or("")
-    ));
-    std::fs::write(&tmp, bytes).map_err(io_err(&tmp))?;
-    std::fs::rename(&tmp, path).map_err(io_err(path))
+    ingest::fsio::write_atomic(path, bytes).map_err(io_err(path))
 }
 
 fn compress(bytes: Vec<u8>, c: Compression) -> Vec<u8> {

@@ -1,0 +1,124 @@
+//! Range checks for settings and command-line flags: one rule (finite, within inclusive bounds)
+//! and one message, naming the key, the value found and the range allowed.
+
+/// What was checked: a settings key (`section.key`) or a command-line flag.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Source {
+    /// A `section.key` of the settings.
+    Setting,
+    /// A command-line flag.
+    Flag,
+}
+
+impl std::fmt::Display for Source {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Source::Setting => "setting",
+            Source::Flag => "flag",
+        })
+    }
+}
+
+/// A setting or flag out of its range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("invalid {source_kind} `{key}` = {value}: expected {expected}")]
+pub struct InvalidSetting {
+    /// Setting or flag.
+    pub source_kind: Source,
+    /// `section.key` or `--flag`.
+    pub key: String,
+    /// The value found, as given.
+    pub value: String,
+    /// The allowed range, with its unit.
+    pub expected: String,
+}
+
+/// Checks that a setting `key` is finite and in `[lo, hi]` (`unit` labels the message).
+pub fn setting(key: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), InvalidSetting> {
+    range(Source::Setting, key, v, lo, hi, unit)
+}
+
+/// Checks that a number is finite and in `[lo, hi]`.
+pub fn range(
+    kind: Source,
+    key: &str,
+    v: f64,
+    lo: f64,
+    hi: f64,
+    unit: &str,
+) -> Result<(), InvalidSetting> {
+    if v.is_finite() && v >= lo && v <= hi {
+        Ok(())
+    } else {
+        Err(InvalidSetting {
+            source_kind: kind,
+            key: key.into(),
+            value: format!("{v}"),
+            expected: format!("a finite number from {lo} to {hi}{}", unit_suffix(unit)),
+        })
+    }
+}
+
+/// Checks that a count is in `[lo, hi]`.
+pub fn count(kind: Source, key: &str, v: u64, lo: u64, hi: u64) -> Result<(), InvalidSetting> {
+    if (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(InvalidSetting {
+            source_kind: kind,
+            key: key.into(),
+            value: v.to_string(),
+            expected: format!("a whole number from {lo} to {hi}"),
+        })
+    }
+}
+
+/// An error for a rule that is not a plain range (`expected` says what is allowed).
+pub fn invalid(
+    kind: Source,
+    key: &str,
+    value: impl std::fmt::Display,
+    expected: &str,
+) -> InvalidSetting {
+    InvalidSetting {
+        source_kind: kind,
+        key: key.into(),
+        value: value.to_string(),
+        expected: expected.into(),
+    }
+}
+
+fn unit_suffix(unit: &str) -> String {
+    if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {unit}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn range_refuses_nan_infinity_and_out_of_range() {
+        assert!(setting("a.b", 1.0, 0.0, 2.0, "s").is_ok());
+        assert!(setting("a.b", 0.0, 0.0, 2.0, "s").is_ok());
+        for v in [f64::NAN, f64::INFINITY, -1.0, 1e308] {
+            let e = setting("estimate.cutoff_hz", v, 0.0, 2.0, "Hz")
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("`estimate.cutoff_hz`") && e.contains("Hz") && e.contains("from 0 to 2"),
+                "{e}"
+            );
+        }
+        let e = count(Source::Flag, "--jobs", 100_000, 1, 256)
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "invalid flag `--jobs` = 100000: expected a whole number from 1 to 256"
+        );
+    }
+}
