@@ -6,6 +6,8 @@ mod common;
 mod determinism;
 #[path = "suite/failures.rs"]
 mod failures;
+#[path = "suite/hostile.rs"]
+mod hostile;
 #[path = "suite/inspect_model.rs"]
 mod inspect_model;
 #[path = "suite/run_cohort.rs"]

@@ -170,7 +170,7 @@ pub enum EstimateError {
         path: String,
     },
     /// Filtering failed.
-    #[error("{path}: {source}")]
+    #[error("{path}: the low-pass filter cannot be designed")]
     Filter {
         /// The file.
         path: String,
@@ -178,7 +178,7 @@ pub enum EstimateError {
         source: FilterError,
     },
     /// The pair fit could not be set up.
-    #[error("{path}: {source}")]
+    #[error("{path}: the pair fit cannot be set up")]
     Fit {
         /// The file.
         path: String,

@@ -32,7 +32,7 @@ impl fmt::Display for Location {
 #[non_exhaustive]
 pub enum IngestError {
     /// The file could not be opened or read.
-    #[error("{}: cannot read file: {source}", path.display())]
+    #[error("{}: cannot read file", path.display())]
     Io {
         /// The file.
         path: PathBuf,

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 #[non_exhaustive]
 pub enum WriteError {
     /// Filesystem error.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: cannot write", path.display())]
     Io {
         /// The file.
         path: PathBuf,
@@ -17,7 +17,7 @@ pub enum WriteError {
         source: std::io::Error,
     },
     /// polars failed to serialise a table.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: cannot write the table", path.display())]
     Polars {
         /// The file.
         path: PathBuf,

@@ -151,7 +151,7 @@ pub enum SimError {
         seconds: f64,
     },
     /// Writing failed.
-    #[error("{path}: {source}")]
+    #[error("{path}: cannot write")]
     Io {
         /// The file.
         path: String,
