@@ -127,69 +127,33 @@ fn walk(
 /// Largest manifest read, bytes (a 100 000-trial manifest is ≈ 10 MB).
 const MAX_MANIFEST_BYTES: u64 = 64 << 20;
 
-/// Parses a `trials.csv` manifest (paths relative to it).
+/// Reads a `trials.csv` manifest (`ingest::manifest`) into jobs, paths relative to it.
 pub fn read_manifest(path: &Path) -> Result<Vec<Job>> {
     let base = path.parent().unwrap_or(Path::new("."));
     let bytes = ingest::fsio::read_input(path, MAX_MANIFEST_BYTES)
         .with_context(|| format!("reading manifest {}", path.display()))?;
-    let mut rd = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_reader(&bytes[..]);
-    let headers = rd
-        .headers()
-        .with_context(|| format!("{}: reading the header line", path.display()))?
-        .clone();
-    let col = |name: &str| headers.iter().position(|h| h == name);
-    let need = ["subject", "condition", "trial", "markers", "force"];
-    let mut idx = [0usize; 5];
-    for (k, n) in need.iter().enumerate() {
-        idx[k] = col(n).with_context(|| format!("{}: line 1: expected a `{n}` column (columns: subject,condition,trial,markers,force[,mass_kg]), found {:?}", path.display(), headers.iter().collect::<Vec<_>>()))?;
-    }
-    let mass_col = col("mass_kg");
-    let mut jobs = Vec::new();
-    for (i, rec) in rd.records().enumerate() {
-        let line = i + 2;
-        let rec = rec.with_context(|| format!("{}: line {line}", path.display()))?;
-        let get = |k: usize| rec.get(idx[k]).unwrap_or("").to_string();
-        let (markers, force) = (get(3), get(4));
-        if force.is_empty() {
-            bail!(
-                "{}: line {line}: expected a force file in column `force`, found an empty field",
-                path.display()
-            );
-        }
-        let force_p = base.join(&force);
-        let files = if force.to_lowercase().ends_with(".c3d") {
-            TrialFiles::C3d(force_p)
-        } else {
-            TrialFiles::Qtm {
-                markers: (!markers.is_empty()).then(|| base.join(&markers)),
-                force: vec![force_p],
+    let rows = ingest::manifest::parse(path, &bytes)?;
+    Ok(rows
+        .into_iter()
+        .map(|r| {
+            let force_p = base.join(&r.force);
+            let files = if ingest::naming::strip_suffix_ignore_case(&r.force, ".c3d").is_some() {
+                TrialFiles::C3d(force_p)
+            } else {
+                TrialFiles::Qtm {
+                    markers: (!r.markers.is_empty()).then(|| base.join(&r.markers)),
+                    force: vec![force_p],
+                }
+            };
+            Job {
+                subject: r.subject,
+                condition: r.condition,
+                trial: r.trial,
+                files,
+                mass_kg: r.mass_kg,
             }
-        };
-        let mass_kg = match mass_col.and_then(|c| rec.get(c)).filter(|s| !s.is_empty()) {
-            Some(s) => Some(
-                s.parse::<f64>()
-                    .ok()
-                    .filter(|m| *m > 0.0)
-                    .with_context(|| {
-                        format!(
-                            "{}: line {line}: expected a positive number in `mass_kg`, found `{s}`",
-                            path.display()
-                        )
-                    })?,
-            ),
-            None => None,
-        };
-        jobs.push(Job {
-            subject: get(0),
-            condition: get(1),
-            trial: get(2),
-            files,
-            mass_kg,
-        });
-    }
-    Ok(jobs)
+        })
+        .collect())
 }
 
 /// Finds the trials under `path`, duplicates removed and reported.

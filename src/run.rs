@@ -254,6 +254,13 @@ fn read_entry(path: &Path) -> Option<CacheEntry> {
         .and_then(|b| serde_json::from_slice::<CacheEntry>(&b).ok())
 }
 
+/// A trial's id and its (path, xxh3-128) input files, for run.json.
+type InputRecord = (String, Vec<(String, String)>);
+
+/// A trial's outcome (its record and whether it came from the cache), and why `merge` could
+/// not use its cache entry, if so.
+type JobResult = (Result<(TrialRecord, bool)>, Option<Unusable>);
+
 /// Analyses (or looks up) one trial.
 fn process_job(
     job: &Job,
@@ -261,8 +268,8 @@ fn process_job(
     settings: &Settings,
     settings_json: &str,
     settings_hash: &str,
-    inputs: &std::sync::Mutex<Vec<(String, Vec<(String, String)>)>>,
-) -> Result<(Result<(TrialRecord, bool)>, Option<Unusable>)> {
+    inputs: &std::sync::Mutex<Vec<InputRecord>>,
+) -> Result<JobResult> {
     let HashedInputs {
         hash,
         files,

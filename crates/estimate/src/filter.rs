@@ -221,23 +221,59 @@ impl Butterworth {
 mod tests {
     use super::*;
 
+    /// `scipy.signal.butter(5, 25, fs=1000, output='sos')` (scipy 1.x), rows b0 b1 b2 a0 a1 a2.
+    const SCIPY_SOS_5_25_1000: [[f64; 6]; 3] = [
+        [
+            2.3409914930614002e-06,
+            4.6819829861228004e-06,
+            2.3409914930614002e-06,
+            1.0,
+            -0.8540806854634666,
+            0.0,
+        ],
+        [1.0, 2.0, 1.0, 1.0, -1.7534618141604703, 0.7753189362384404],
+        [1.0, 1.0, 0.0, 1.0, -1.8842884654531094, 0.9077763581958654],
+    ];
+
     #[test]
     fn design_matches_scipy_butter_5_25_1000() {
-        // scipy.signal.butter(5, 25, fs=1000, output='sos'), pairing may differ: compare the
-        // sections' poles as a set via the denominators.
         let f = Butterworth::low_pass(5, 25.0, 1000.0).unwrap();
         assert_eq!(f.sections.len(), 3);
         assert_eq!(f.default_padlen(), 18);
-        // DC gain 1, gain at Nyquist 0, −3 dB at the cut-off.
-        let h = |w: f64| {
-            let mut g = num_complex_abs(&f, w);
-            g *= 1.0;
-            g
+        // The poles: the sections' denominators as a set (scipy may pair them in another order).
+        let mut ours: Vec<[f64; 2]> = f.sections.iter().map(|s| s.a).collect();
+        let mut theirs: Vec<[f64; 2]> = SCIPY_SOS_5_25_1000.iter().map(|r| [r[4], r[5]]).collect();
+        ours.sort_by(|x, y| x[0].total_cmp(&y[0]));
+        theirs.sort_by(|x, y| x[0].total_cmp(&y[0]));
+        for (o, t) in ours.iter().zip(&theirs) {
+            assert!(
+                (o[0] - t[0]).abs() < 1e-12 && (o[1] - t[1]).abs() < 1e-12,
+                "{ours:?} vs {theirs:?}"
+            );
+        }
+        // The whole response (zeros and gain included) at frequencies from DC to Nyquist.
+        let scipy = Butterworth {
+            sections: SCIPY_SOS_5_25_1000
+                .iter()
+                .map(|r| Section {
+                    b: [r[0], r[1], r[2]],
+                    a: [r[4], r[5]],
+                })
+                .collect(),
+            order: 5,
         };
-        assert!((h(0.0) - 1.0).abs() < 1e-12);
-        assert!(
-            (h(std::f64::consts::PI * 25.0 / 500.0) - std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-9
-        );
+        for k in 0..=50 {
+            let w = std::f64::consts::PI * k as f64 / 50.0;
+            let (h, hs) = (num_complex_abs(&f, w), num_complex_abs(&scipy, w));
+            assert!(
+                (h - hs).abs() < 1e-12 * hs.max(1e-3),
+                "w = {w}: {h} vs scipy {hs}"
+            );
+        }
+        // And the analytic landmarks: DC gain 1, −3 dB at the cut-off.
+        assert!((num_complex_abs(&f, 0.0) - 1.0).abs() < 1e-12);
+        let wc = std::f64::consts::PI * 25.0 / 500.0;
+        assert!((num_complex_abs(&f, wc) - std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-9);
     }
 
     fn num_complex_abs(f: &Butterworth, w: f64) -> f64 {

@@ -14,6 +14,7 @@ pub mod com;
 pub mod error;
 pub mod force;
 pub mod fsio;
+pub mod manifest;
 pub mod markers;
 pub mod naming;
 pub mod plate;

@@ -51,17 +51,38 @@ fn gallery(files: &[String]) -> String {
         .collect()
 }
 
-/// The page: figures (SVG, relative links), grouping, failures and tables.
-pub fn index_html(
-    title: &str,
-    figures: &[String],
-    subject_figures: &[String],
-    grouping: &[GroupingOutcome],
-    subjects: &DataFrame,
-    failures: &[(String, String)],
-    warnings: &[(String, String)],
-    notes: &[String],
-) -> String {
+/// What the page shows.
+pub struct Page<'a> {
+    /// Title.
+    pub title: &'a str,
+    /// Condition figures (SVG paths relative to the page).
+    pub figures: &'a [String],
+    /// Per-subject figures.
+    pub subject_figures: &'a [String],
+    /// Grouping decisions.
+    pub grouping: &'a [GroupingOutcome],
+    /// The subjects table.
+    pub subjects: &'a DataFrame,
+    /// Failed trials: (trial, reason).
+    pub failures: &'a [(String, String)],
+    /// Trial warnings: (trial, warning).
+    pub warnings: &'a [(String, String)],
+    /// Notes on the run.
+    pub notes: &'a [String],
+}
+
+/// The page: figures (SVG, relative links), grouping, failures, warnings and tables.
+pub fn index_html(page: &Page) -> String {
+    let Page {
+        title,
+        figures,
+        subject_figures,
+        grouping,
+        subjects,
+        failures,
+        warnings,
+        notes,
+    } = *page;
     let mut h = format!(
         "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{t}</title><style>body{{font-family:sans-serif;margin:2em;max-width:1400px}}img{{width:440px;border:1px solid #ddd;margin:4px}}table{{border-collapse:collapse;font-size:12px}}td,th{{border:1px solid #ccc;padding:2px 5px;text-align:right}}th{{background:#f0f0f0}}.fail{{color:#a00}}</style></head><body><h1>{t}</h1>",
         t = esc(title)

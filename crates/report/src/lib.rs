@@ -97,16 +97,16 @@ pub fn write_report(
             })
         })
         .collect();
-    let page = html::index_html(
-        "legspring report",
-        &figs,
-        &subj_figs,
-        &t.grouping,
-        &t.subjects,
+    let page = html::index_html(&html::Page {
+        title: "legspring report",
+        figures: &figs,
+        subject_figures: &subj_figs,
+        grouping: &t.grouping,
+        subjects: &t.subjects,
         failures,
-        &warnings,
+        warnings: &warnings,
         notes,
-    );
+    });
     write::write_bytes(&out.join("index.html"), page.as_bytes())?;
     Ok(ReportSummary {
         grouping: t.grouping,

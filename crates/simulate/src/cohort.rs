@@ -148,14 +148,22 @@ pub fn write_cohort(
             }
         }
     }
-    let mut csv = String::from("subject,condition,trial,markers,force,mass_kg\n");
-    for r in &rows {
-        csv += &format!(
-            "{},{},{},{},{},{:.3}\n",
-            r.subject, r.condition, r.trial, r.markers, r.force, r.mass_kg
-        );
-    }
-    write_atomic(&out.join("trials.csv"), csv.as_bytes())?;
+    let manifest: Vec<ingest::manifest::ManifestRow> = rows
+        .iter()
+        .map(|r| ingest::manifest::ManifestRow {
+            line: 0,
+            subject: r.subject.clone(),
+            condition: r.condition.clone(),
+            trial: r.trial.to_string(),
+            markers: r.markers.clone(),
+            force: r.force.clone(),
+            mass_kg: Some((r.mass_kg * 1000.0).round() / 1000.0),
+        })
+        .collect();
+    write_atomic(
+        &out.join("trials.csv"),
+        ingest::manifest::write(&manifest).as_bytes(),
+    )?;
     Ok(rows)
 }
 
