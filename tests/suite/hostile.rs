@@ -487,3 +487,30 @@ fn a_bad_marker_value_is_blamed_on_the_marker_file() {
     assert!(!err.contains("S01_2.2_1.tsv: S01_2.2_1.tsv"), "{err}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[cfg(unix)]
+#[test]
+fn two_non_utf8_folders_stay_two_subjects() {
+    use std::os::unix::ffi::OsStrExt;
+    let d = tmp("nonutf8");
+    let c = small_cohort(&d);
+    let f = d.join("folder");
+    let a = f.join(std::ffi::OsStr::from_bytes(b"S\xff"));
+    let b = f.join(std::ffi::OsStr::from_bytes(b"S\xfe"));
+    copy_trial(&c.join("S01"), "S01_2.2_1", &a, "x_2.2_1");
+    copy_trial(&c.join("S02"), "S02_2.2_1", &b, "x_2.2_1");
+    let o = d.join("o");
+    let (code, err) = run(&["run", s(&f), "--out", s(&o)]);
+    assert_eq!(code, Some(0), "{err}");
+    let (h, rows) = read_csv(&o.join("subjects.csv"));
+    let subj = col(&h, "subject");
+    let mut names: Vec<&str> = rows.iter().map(|r| r[subj].as_str()).collect();
+    names.sort();
+    names.dedup();
+    assert_eq!(names.len(), 2, "{names:?}");
+    assert!(
+        names.iter().all(|n| n.starts_with("S\u{fffd}~")),
+        "{names:?}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
