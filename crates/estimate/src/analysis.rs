@@ -2,10 +2,8 @@
 
 use crate::filter::{Butterworth, FilterError, Padding};
 use crate::fit::{fit_pairs, linear_spring_fit, FitError, FitSettings, FitStatus, Pair, PairFit};
-use crate::stance::{
-    detect, normalised_times, refine, sample_at, Contact, EdgeDetection, Rejection,
-};
-use ingest::trial::median;
+use crate::stance::{detect, normalised_times, refine, Contact, EdgeDetection, Rejection};
+use ingest::numeric::median;
 use ingest::Trial;
 use serde::{Deserialize, Serialize};
 
@@ -327,10 +325,15 @@ impl TrialAnalysis {
     }
 }
 
+/// `x` (sampled at `rate_hz`) at time `t_s`, linearly interpolated, clamped to the samples.
+fn sample_at_s(x: &[f64], rate_hz: f64, t_s: f64) -> f64 {
+    ingest::numeric::interpolate_clamped(x, t_s * rate_hz)
+}
+
 /// Fills `None` runs by linear interpolation (held at the ends); returns the mask of real samples.
 fn fill(x: &[Option<f64>]) -> (Vec<f64>, Vec<bool>) {
     let mask: Vec<bool> = x.iter().map(|v| v.is_some()).collect();
-    let filled = ingest::trial::fill_linear(x, |a, b, u| a + (b - a) * u);
+    let filled = ingest::numeric::fill_linear(x);
     (filled.into_iter().map(|v| v.unwrap_or(0.0)).collect(), mask)
 }
 
@@ -529,13 +532,16 @@ fn stance_details(
     let times = normalised_times(c.touchdown_s, c.takeoff_s);
     let leg_length: Vec<f64> = times
         .iter()
-        .map(|&t| sample_at(lf, rate, t) / l_init)
+        .map(|&t| sample_at_s(lf, rate, t) / l_init)
         .collect();
-    let force: Vec<f64> = times.iter().map(|&t| sample_at(ff, rate, t) / bw).collect();
+    let force: Vec<f64> = times
+        .iter()
+        .map(|&t| sample_at_s(ff, rate, t) / bw)
+        .collect();
     let v0 = (g * l_init).sqrt();
     let e_kin: Vec<f64> = times
         .iter()
-        .map(|&t| 0.5 * (sample_at(dl, rate, t) / v0).powi(2))
+        .map(|&t| 0.5 * (sample_at_s(dl, rate, t) / v0).powi(2))
         .collect();
     let pairs: Vec<Pair> = (0..50)
         .map(|p| Pair {

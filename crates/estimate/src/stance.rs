@@ -2,6 +2,7 @@
 //! hysteresis and a minimum duration; touchdown and takeoff refined on the unfiltered force
 //! with a noise-aware threshold; rejection rules; time normalisation to 100 samples.
 
+use ingest::numeric::crossing_fraction;
 use serde::{Deserialize, Serialize};
 
 /// Where touchdown and takeoff are placed.
@@ -110,15 +111,13 @@ fn crossing(x: &[f64], i: usize, thr: f64, rising: bool) -> Option<f64> {
         if j == 0 {
             return Some(0.0);
         }
-        let (a, b) = (x[j - 1], x[j]);
-        Some(j as f64 - 1.0 + (thr - a) / (b - a))
+        Some(j as f64 - 1.0 + crossing_fraction(x[j - 1], x[j], thr))
     } else {
         let j = (0..=i).rev().find(|&j| x[j] >= thr)?;
         if j + 1 >= x.len() {
             return Some(j as f64);
         }
-        let (a, b) = (x[j], x[j + 1]);
-        Some(j as f64 + (a - thr) / (a - b))
+        Some(j as f64 + crossing_fraction(x[j], x[j + 1], thr))
     }
 }
 
@@ -147,25 +146,15 @@ pub fn refine(
         .find(|&j| raw[j + 1 - run..=j].iter().all(|&v| v >= thr_n) && raw[j + 1] < thr_n);
     let mut out = *c;
     if let Some(j) = td {
-        let (a, b) = (raw[j - 1], raw[j]);
-        out.touchdown_s = (j as f64 - 1.0 + (thr_n - a) / (b - a)) / rate_hz;
+        out.touchdown_s = (j as f64 - 1.0 + crossing_fraction(raw[j - 1], raw[j], thr_n)) / rate_hz;
     }
     if let Some(j) = to {
-        let (a, b) = (raw[j], raw[j + 1]);
-        out.takeoff_s = (j as f64 + (a - thr_n) / (a - b)) / rate_hz;
+        out.takeoff_s = (j as f64 + crossing_fraction(raw[j], raw[j + 1], thr_n)) / rate_hz;
     }
     if out.takeoff_s <= out.touchdown_s {
         return *c;
     }
     out
-}
-
-/// Linear interpolation of a uniformly sampled signal at time `t_s`.
-pub fn sample_at(x: &[f64], rate_hz: f64, t_s: f64) -> f64 {
-    let p = (t_s * rate_hz).clamp(0.0, (x.len() - 1) as f64);
-    let i = (p.floor() as usize).min(x.len().saturating_sub(2));
-    let u = p - i as f64;
-    x[i] + (x[i + 1] - x[i]) * u
 }
 
 /// The 100 normalised times from touchdown (0 %) to takeoff (100 %) inclusive.
@@ -213,12 +202,5 @@ mod tests {
         assert_eq!(t[0], 1.0);
         assert!((t[99] - 1.99).abs() < 1e-15);
         assert!((t[1] - 1.01).abs() < 1e-12);
-    }
-
-    #[test]
-    fn sample_at_interpolates() {
-        let x = [0.0, 10.0, 20.0];
-        assert_eq!(sample_at(&x, 100.0, 0.015), 15.0);
-        assert_eq!(sample_at(&x, 100.0, 1.0), 20.0);
     }
 }

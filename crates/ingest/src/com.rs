@@ -309,7 +309,7 @@ pub fn com_trajectory(
     let mut tracks: Vec<Vec<Option<Vec3>>> = Vec::with_capacity(17);
     for &idx in &columns {
         let mut track = data.positions_m[idx].clone();
-        for (start, len) in gaps(&track) {
+        for (start, len) in crate::numeric::missing_runs(&track) {
             let name = &data.names[idx];
             let at_edge = start == 0 || start + len == track.len();
             let gap = FilledGap {
@@ -318,12 +318,7 @@ pub fn com_trajectory(
                 frames: len,
             };
             if len <= max_frames && !at_edge {
-                let a = track[start - 1].unwrap_or_default();
-                let b = track[start + len].unwrap_or_default();
-                for k in 0..len {
-                    let w = (k + 1) as f64 / (len + 1) as f64;
-                    track[start + k] = Some(add(a, scale(sub(b, a), w)));
-                }
+                crate::numeric::fill_run(&mut track, start, len);
                 filled.push(gap);
             } else if policy == GapPolicy::Mask {
                 masked.push(gap);
@@ -355,24 +350,6 @@ pub fn com_trajectory(
         filled,
         masked,
     })
-}
-
-/// Runs of missing samples: (first index, length).
-fn gaps(track: &[Option<Vec3>]) -> Vec<(usize, usize)> {
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i < track.len() {
-        if track[i].is_none() {
-            let s = i;
-            while i < track.len() && track[i].is_none() {
-                i += 1;
-            }
-            out.push((s, i - s));
-        } else {
-            i += 1;
-        }
-    }
-    out
 }
 
 #[cfg(test)]

@@ -230,11 +230,8 @@ fn check_moment_unit(path: &Path, plate: &ForcePlate, unit: MomentUnit) -> Resul
     if err_cfg.len() < 10 {
         return Ok(());
     }
-    let med = |v: &mut Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
-    let (c, o) = (med(&mut err_cfg), med(&mut err_other));
+    let med = |v: &[f64]| crate::numeric::median(v).unwrap_or(0.0);
+    let (c, o) = (med(&err_cfg), med(&err_other));
     if c > 0.02 && o < 0.005 {
         let name = |u: MomentUnit| match u {
             MomentUnit::NewtonMetre => "N·m (newton_metre)",

@@ -17,6 +17,7 @@ pub mod fsio;
 pub mod manifest;
 pub mod markers;
 pub mod naming;
+pub mod numeric;
 pub mod plate;
 pub mod text;
 pub mod trial;

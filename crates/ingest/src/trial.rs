@@ -4,6 +4,7 @@
 use crate::com::{com_trajectory, FilledGap, GapPolicy, MarkerMap};
 use crate::error::{IngestError, Result};
 use crate::markers::MarkerData;
+use crate::numeric::{fill_linear, interpolate_masked, mean_sd, Lerp};
 use crate::plate::{dot, norm, scale, sub, ForcePlate, MomentUnit, Vec3};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -513,7 +514,8 @@ fn zero(
     // launch or landing.
     let median_of = |pick: fn(&(f64, Vec3, Vec3)) -> Vec3| -> Vec3 {
         std::array::from_fn(|k| {
-            median(&means.iter().map(|m| pick(m)[k]).collect::<Vec<_>>()).unwrap_or(0.0)
+            crate::numeric::median(&means.iter().map(|m| pick(m)[k]).collect::<Vec<_>>())
+                .unwrap_or(0.0)
         })
     };
     let rates = (slopes(&means, |m| m.1), slopes(&means, |m| m.2));
@@ -539,21 +541,6 @@ fn zero(
         flight_samples,
         subtracted: subtract,
     }
-}
-
-/// Median of a slice (mean of the two middle values for an even count); `None` when empty.
-pub fn median(v: &[f64]) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    let n = s.len();
-    Some(if n % 2 == 1 {
-        s[n / 2]
-    } else {
-        0.5 * (s[n / 2 - 1] + s[n / 2])
-    })
 }
 
 /// Least-squares slope per component of flight means against their sample time.
@@ -591,8 +578,7 @@ fn baseline(means: &[(f64, Vec3, Vec3)], rates: (Vec3, Vec3), t: f64) -> (Vec3, 
     for w in means.windows(2) {
         if t <= w[1].0 {
             let u = (t - w[0].0) / (w[1].0 - w[0].0);
-            let lerp = |a: Vec3, b: Vec3| crate::plate::add(a, scale(sub(b, a), u));
-            return (lerp(w[0].1, w[1].1), lerp(w[0].2, w[1].2));
+            return (Vec3::lerp(w[0].1, w[1].1, u), Vec3::lerp(w[0].2, w[1].2, u));
         }
     }
     extrapolate(last)
@@ -637,7 +623,9 @@ pub fn quiet_window(force: &[Vec3], rate_hz: f64, min_s: f64) -> Option<QuietWin
     let fz: Vec<f64> = force.iter().map(|f| f[2]).collect();
     let mut s = 0;
     while s + w <= fz.len() {
-        let (mean, sd) = mean_sd(&fz[s..s + w]);
+        let (Some(mean), Some(sd)) = mean_sd(&fz[s..s + w]) else {
+            break;
+        };
         if mean > 100.0 && sd < 0.02 * mean {
             let dev = (0.03 * mean).max(5.0 * sd);
             let ma = ((0.05 * rate_hz) as usize).max(1);
@@ -663,13 +651,6 @@ pub fn quiet_window(force: &[Vec3], rate_hz: f64, min_s: f64) -> Option<QuietWin
         }
     }
     None
-}
-
-fn mean_sd(x: &[f64]) -> (f64, f64) {
-    let n = x.len() as f64;
-    let mean = x.iter().sum::<f64>() / n;
-    let var = x.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (n - 1.0).max(1.0);
-    (mean, var.sqrt())
 }
 
 /// CoM on the force time base, leg vector CoP → CoM, L, F∥, F⊥ and l_init.
@@ -754,51 +735,13 @@ pub fn resample(x: &[Option<Vec3>], from_hz: f64, to_hz: f64, n: usize) -> Vec<O
         return x[..n].to_vec();
     }
     (0..n)
-        .map(|i| {
-            let t = i as f64 / to_hz * from_hz;
-            let j = t.floor() as usize;
-            let u = t - j as f64;
-            if j + 1 >= x.len() {
-                return x.last().copied().flatten();
-            }
-            let (a, b) = (x[j]?, x[j + 1]?);
-            Some(crate::plate::add(a, scale(sub(b, a), u)))
-        })
+        .map(|i| interpolate_masked(x, i as f64 / to_hz * from_hz))
         .collect()
 }
 
 /// CoP across unloaded samples: linear between the neighbouring loaded samples, held at ends.
 fn fill_cop(cop: &[Option<Vec3>]) -> Vec<Option<Vec3>> {
-    fill_linear(cop, |a, b, u| crate::plate::add(a, scale(sub(b, a), u)))
-}
-
-/// Fills every run of `None` by interpolating between its neighbours with `lerp(a, b, u)`,
-/// u ∈ (0, 1); runs at the ends take the nearest value; an all-`None` input stays `None`.
-pub fn fill_linear<T: Copy>(x: &[Option<T>], lerp: impl Fn(T, T, f64) -> T) -> Vec<Option<T>> {
-    let mut out = x.to_vec();
-    let mut last: Option<(usize, T)> = None;
-    let mut i = 0;
-    while i < x.len() {
-        if let Some(p) = x[i] {
-            last = Some((i, p));
-            i += 1;
-            continue;
-        }
-        let s = i;
-        while i < x.len() && x[i].is_none() {
-            i += 1;
-        }
-        let next = x.get(i).copied().flatten();
-        for (k, slot) in out.iter_mut().enumerate().take(i).skip(s) {
-            *slot = match (last, next) {
-                (Some((a, pa)), Some(pb)) => Some(lerp(pa, pb, (k - a) as f64 / (i - a) as f64)),
-                (Some((_, pa)), None) => Some(pa),
-                (None, Some(pb)) => Some(pb),
-                (None, None) => None,
-            };
-        }
-    }
-    out
+    fill_linear(cop)
 }
 
 #[cfg(test)]

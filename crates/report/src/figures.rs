@@ -361,11 +361,9 @@ pub fn subject_figures(records: &[TrialRecord]) -> Vec<FigureSpec> {
                     points: (0..100)
                         .map(|j| {
                             let v: Vec<f64> = ps.iter().map(|p| pick(p, j)).collect();
-                            let m = v.iter().sum::<f64>() / v.len() as f64;
-                            let sd = (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>()
-                                / (v.len().max(2) - 1) as f64)
-                                .sqrt();
-                            (pct(j), m, sd)
+                            // A single stance has no spread: its band has zero width.
+                            let (m, sd) = ingest::numeric::mean_sd(&v);
+                            (pct(j), m.unwrap_or(0.0), sd.unwrap_or(0.0))
                         })
                         .collect(),
                 })

@@ -7,6 +7,7 @@
 use crate::grouping::{decide, GroupingOutcome};
 use crate::model::{GroupingMode, PairSelection, ReportSettings, TrialRecord, Weighting};
 use estimate::{StanceAnalysis, StanceMetrics, StanceProfile};
+use ingest::numeric::mean_sd;
 use polars::prelude::*;
 use std::collections::BTreeMap;
 
@@ -56,20 +57,6 @@ fn col_s(name: &str, v: Vec<String>) -> Column {
 }
 fn col_u(name: &str, v: Vec<u32>) -> Column {
     Column::new(name.into(), v)
-}
-
-fn mean_sd(v: &[f64]) -> (Option<f64>, Option<f64>) {
-    if v.is_empty() {
-        return (None, None);
-    }
-    let n = v.len() as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let sd = if v.len() > 1 {
-        Some((v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0)).sqrt())
-    } else {
-        None
-    };
-    (Some(m), sd)
 }
 
 /// Accepted stances with their record.
