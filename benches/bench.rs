@@ -44,8 +44,10 @@ fn main() {
     let bytes = std::fs::metadata(&written.markers).unwrap().len()
         + std::fs::metadata(&written.force).unwrap().len();
     let (t_parse, _) = best_of(5, || {
-        let m = ingest::markers::read_markers(&written.markers).unwrap();
-        let f = ingest::force::read_force(&written.force, ingest::MomentUnit::NewtonMetre).unwrap();
+        let m = ingest::formats::qtm_3d::read_markers(&written.markers).unwrap();
+        let f =
+            ingest::formats::qtm_force::read_force(&written.force, ingest::MomentUnit::NewtonMetre)
+                .unwrap();
         (m.frames(), f.samples())
     });
     println!(
@@ -56,7 +58,11 @@ fn main() {
     );
     let files = ingest::TrialFiles::discover(&written.markers).unwrap();
     let (t_load, trial) = best_of(5, || {
-        ingest::load_trial(&files, &ingest::IngestSettings::default(), None).unwrap()
+        ingest::load(
+            &files,
+            &ingest::LoadOptions::new(&ingest::IngestSettings::default()),
+        )
+        .unwrap()
     });
     println!("parse + calibrate (CoM, CoP, leg): {:.1} ms", t_load * 1e3);
 

@@ -76,14 +76,20 @@ fn inspect(a: InspectArgs) -> Result<ExitCode> {
     let settings = build_settings(a.config.as_deref(), &[])?;
     let files = ingest::TrialFiles::discover(&a.trial)?;
     let mut notes = Vec::new();
-    let trial = match ingest::load_trial(&files, &settings.ingest, None) {
+    let trial = match ingest::load(&files, &ingest::LoadOptions::new(&settings.ingest)) {
         Ok(t) => t,
         // A C3D file whose markers do not fit the marker map can still be inspected force-only.
         Err(e @ ingest::IngestError::MissingMarker { .. })
             if matches!(files, ingest::TrialFiles::C3d(_)) =>
         {
             notes.push(format!("markers ignored: {e}"));
-            ingest::load_trial_force_only(&files, &settings.ingest, None)?
+            ingest::load(
+                &files,
+                &ingest::LoadOptions {
+                    markers: ingest::MarkerUse::Ignore,
+                    ..ingest::LoadOptions::new(&settings.ingest)
+                },
+            )?
         }
         Err(e) => return Err(e.into()),
     };
@@ -109,6 +115,7 @@ fn inspect(a: InspectArgs) -> Result<ExitCode> {
         "l_init_m": k.map(|k| k.l_init_m),
         "quiet_standing_s": [trial.quiet.start_s, trial.quiet.end_s],
         "plate_offset": trial.offset,
+        "events": trial.events,
         "warnings": trial.warnings.iter().chain(notes.iter()).collect::<Vec<_>>(),
     });
     if a.json {

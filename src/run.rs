@@ -222,7 +222,14 @@ fn analyse_job(job: &Job, settings: &Settings, contents: Contents) -> Result<Tri
             None => ingest::fsio::read_input(p, max_bytes),
         }
     };
-    let trial = ingest::load_trial_from(&job.files, &settings.ingest, job.mass_kg, &read)?;
+    let trial = ingest::load(
+        &job.files,
+        &ingest::LoadOptions {
+            mass_kg: job.mass_kg,
+            contents: Some(&read),
+            ..ingest::LoadOptions::new(&settings.ingest)
+        },
+    )?;
     let analysis = estimate::analyse(&trial, &settings.estimate)?;
     Ok(TrialRecord {
         subject: job.subject.clone(),

@@ -10,5 +10,5 @@ static HOOK: std::sync::Once = std::sync::Once::new();
 
 fuzz_target!(|data: &[u8]| {
     HOOK.call_once(|| std::panic::set_hook(Box::new(|_| {})));
-    let _ = ingest::c3d::parse_c3d(Path::new("fuzz.c3d"), data, Default::default());
+    let _ = ingest::formats::c3d::parse_c3d(Path::new("fuzz.c3d"), data, Default::default());
 });

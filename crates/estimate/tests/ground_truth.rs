@@ -12,7 +12,11 @@ fn run(spec: &TrialSpec, name: &str) -> (TrialAnalysis, Truth) {
     let syn = simulate(spec).unwrap();
     let w = write_trial(&syn, &dir, name, Compression::None).unwrap();
     let files = ingest::TrialFiles::discover(&w.markers).unwrap();
-    let trial = ingest::load_trial(&files, &ingest::IngestSettings::default(), None).unwrap();
+    let trial = ingest::load(
+        &files,
+        &ingest::LoadOptions::new(&ingest::IngestSettings::default()),
+    )
+    .unwrap();
     let a = analyse(&trial, &EstimateSettings::default()).unwrap();
     let _ = std::fs::remove_dir_all(&dir);
     (a, syn.truth)
@@ -207,13 +211,17 @@ fn a_contact_across_a_masked_marker_gap_is_rejected() {
     let w = write_trial(&syn, &dir, "gap", Compression::None).unwrap();
     let files = ingest::TrialFiles::discover(&w.markers).unwrap();
     // Refused by default…
-    assert!(ingest::load_trial(&files, &ingest::IngestSettings::default(), None).is_err());
+    assert!(ingest::load(
+        &files,
+        &ingest::LoadOptions::new(&ingest::IngestSettings::default())
+    )
+    .is_err());
     // …kept with gap_policy = mask, and the stances touching the gap are rejected.
     let set = ingest::IngestSettings {
         gap_policy: ingest::GapPolicy::Mask,
         ..Default::default()
     };
-    let trial = ingest::load_trial(&files, &set, None).unwrap();
+    let trial = ingest::load(&files, &ingest::LoadOptions::new(&set)).unwrap();
     let a = analyse(&trial, &EstimateSettings::default()).unwrap();
     let gap = a
         .stances

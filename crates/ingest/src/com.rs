@@ -2,7 +2,7 @@
 //! Table 4.1; docs/method.md §2), the configurable marker-to-landmark map, and marker gap filling.
 
 use crate::error::{IngestError, Result};
-use crate::markers::MarkerData;
+use crate::formats::MarkerData;
 use crate::plate::{add, scale, sub, Vec3};
 use serde::{Deserialize, Serialize};
 

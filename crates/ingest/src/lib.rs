@@ -8,23 +8,21 @@
 // `!(x > 0.0)` is deliberate: it also rejects NaN settings and forces.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-pub mod c3d;
 pub mod check;
 pub mod com;
 pub mod error;
-pub mod force;
+pub mod formats;
 pub mod fsio;
 pub mod manifest;
-pub mod markers;
 pub mod naming;
 pub mod numeric;
 pub mod plate;
-pub mod text;
 pub mod trial;
 
 pub use check::InvalidSetting;
 pub use com::{GapPolicy, MarkerMap};
 pub use error::{IngestError, Location, Result};
+pub use formats::{Event, MarkerData, MarkerUse, Recording};
 pub use plate::{ForcePlate, MomentUnit, PlateGeometry, Vec3};
 pub use trial::{IngestSettings, Kinematics, QuietWindow, Trial, Zeroing};
 
@@ -100,117 +98,48 @@ impl TrialFiles {
     }
 }
 
-/// Whether calibration uses the trial's markers.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum MarkerUse {
-    /// CoM, leg length and l_init from the markers (required for the spring fit).
-    Use,
-    /// Plates only: no kinematics.
-    Ignore,
+/// How a trial is loaded: its settings, the body mass from metadata, markers or not, and the
+/// files' bytes if the caller holds them.
+#[derive(Clone, Copy)]
+pub struct LoadOptions<'a> {
+    /// Settings of ingest and calibration.
+    pub settings: &'a IngestSettings,
+    /// Body mass from metadata (a manifest), kg: checked against BW/g.
+    pub mass_kg: Option<f64>,
+    /// Use the markers (CoM, leg) or the plates only.
+    pub markers: MarkerUse,
+    /// The bytes of each path, when the caller already read them; `None` reads the files.
+    pub contents: Option<&'a formats::Contents<'a>>,
 }
 
-/// Reads and calibrates a trial from its plates only (markers ignored: no kinematics).
-pub fn load_trial_force_only(
-    files: &TrialFiles,
-    settings: &IngestSettings,
-    metadata_mass_kg: Option<f64>,
-) -> Result<Trial> {
-    load(
+impl<'a> LoadOptions<'a> {
+    /// Markers used, files read, no metadata mass.
+    pub fn new(settings: &'a IngestSettings) -> Self {
+        LoadOptions {
+            settings,
+            mass_kg: None,
+            markers: MarkerUse::Use,
+            contents: None,
+        }
+    }
+}
+
+/// Reads and calibrates a trial: its files become a [`Recording`] (whatever the format), then
+/// a calibrated [`Trial`].
+pub fn load(files: &TrialFiles, opts: &LoadOptions) -> Result<Trial> {
+    let rec = formats::read_recording(
         files,
-        settings,
-        metadata_mass_kg,
-        MarkerUse::Ignore,
-        &read_file,
-    )
-}
-
-/// Reads and calibrates a trial.
-pub fn load_trial(
-    files: &TrialFiles,
-    settings: &IngestSettings,
-    metadata_mass_kg: Option<f64>,
-) -> Result<Trial> {
-    load(
-        files,
-        settings,
-        metadata_mass_kg,
-        MarkerUse::Use,
-        &read_file,
-    )
-}
-
-/// Reads and calibrates a trial whose file contents the caller already holds: `contents`
-/// returns the bytes of each path (so a caller that hashed the files need not read them again).
-pub fn load_trial_from(
-    files: &TrialFiles,
-    settings: &IngestSettings,
-    metadata_mass_kg: Option<f64>,
-    contents: &dyn Fn(&Path) -> Result<Vec<u8>>,
-) -> Result<Trial> {
-    load(files, settings, metadata_mass_kg, MarkerUse::Use, contents)
+        &formats::ReadOptions {
+            settings: opts.settings,
+            markers: opts.markers,
+            contents: opts.contents,
+        },
+    )?;
+    trial::calibrate(rec, opts.settings, opts.mass_kg)
 }
 
 /// Reads a whole regular file of at most [`fsio::DEFAULT_MAX_INPUT_BYTES`], with the path in
 /// the error (see [`fsio::read_input`]).
 pub fn read_file(path: &Path) -> Result<Vec<u8>> {
     fsio::read_input(path, fsio::DEFAULT_MAX_INPUT_BYTES)
-}
-
-fn load(
-    files: &TrialFiles,
-    settings: &IngestSettings,
-    metadata_mass_kg: Option<f64>,
-    use_markers: MarkerUse,
-    contents: &dyn Fn(&Path) -> Result<Vec<u8>>,
-) -> Result<Trial> {
-    let text =
-        |p: &Path| contents(p).and_then(|b| text::decode_text(p, b, settings.max_input_bytes()));
-    let (plates, force_path, markers) = match files {
-        TrialFiles::Qtm { markers, force } => {
-            let Some(first) = force.first() else {
-                let m = markers.clone().unwrap_or_default();
-                let name = naming::file_name(&m);
-                let stem = naming::trial_stem(&name).unwrap_or(&name).to_string();
-                return Err(IngestError::format(
-                    m,
-                    Location::File,
-                    format!("a force export `{stem}_f_1.tsv` beside the marker file"),
-                    "none",
-                ));
-            };
-            let plates = force
-                .iter()
-                .map(|p| force::parse_force(p, &text(p)?, settings.moment_unit))
-                .collect::<Result<Vec<_>>>()?;
-            let m = match use_markers {
-                MarkerUse::Use => markers
-                    .as_deref()
-                    .map(|p| markers::parse_markers(p, &text(p)?))
-                    .transpose()?,
-                MarkerUse::Ignore => None,
-            };
-            (plates, first.clone(), m)
-        }
-        TrialFiles::C3d(path) => {
-            let c = c3d::parse_c3d(
-                path,
-                &contents(path)?,
-                c3d::C3dOptions {
-                    zero: settings.c3d_zero,
-                },
-            )?;
-            let m = match use_markers {
-                MarkerUse::Use => c.markers,
-                MarkerUse::Ignore => None,
-            };
-            (c.plates, path.clone(), m)
-        }
-    };
-    trial::calibrate(
-        plates,
-        force_path,
-        markers.as_ref(),
-        settings,
-        metadata_mass_kg,
-    )
 }

@@ -66,6 +66,12 @@ pub struct PlateGeometry {
 }
 
 impl PlateGeometry {
+    /// The moment about the sensor origin of a force applied at a point in plate coordinates,
+    /// (p − origin) × F, N·m.
+    pub fn moment_about_origin(&self, point_plate_m: Vec3, force_n: Vec3) -> Vec3 {
+        cross(sub(point_plate_m, self.origin_m), force_n)
+    }
+
     /// Centre of the corners (the plate frame's origin) in the lab (m).
     pub fn centre_m(&self) -> Vec3 {
         let c = &self.corners_m;

@@ -3,7 +3,7 @@
 
 use crate::com::{com_trajectory, FilledGap, GapPolicy, MarkerMap};
 use crate::error::{IngestError, Result};
-use crate::markers::MarkerData;
+use crate::formats::{Event, MarkerData, Recording};
 use crate::numeric::{fill_linear, interpolate_masked, mean_sd, Lerp};
 use crate::plate::{dot, norm, scale, sub, ForcePlate, MomentUnit, Vec3};
 use serde::{Deserialize, Serialize};
@@ -65,7 +65,7 @@ pub struct IngestSettings {
     pub gravity_m_s2: f64,
     /// What to do with C3D `FORCE_PLATFORM:ZERO` (default `ignore`: hopping trials start
     /// loaded, so those frames hold the body weight; flight-phase zeroing removes offsets).
-    pub c3d_zero: crate::c3d::C3dZero,
+    pub c3d_zero: crate::formats::c3d::C3dZero,
     /// Largest input file, and largest size a compressed one may inflate to, MiB (default 256;
     /// a 30 s, 1 kHz QTM export of 17 markers is ≈ 15 MB). Bounds the memory one trial can take.
     pub max_input_mb: f64,
@@ -86,7 +86,7 @@ impl Default for IngestSettings {
             quiet_min_s: 1.0,
             mass_tolerance: 0.03,
             gravity_m_s2: 9.81,
-            c3d_zero: crate::c3d::C3dZero::Ignore,
+            c3d_zero: crate::formats::c3d::C3dZero::Ignore,
             max_input_mb: 256.0,
         }
     }
@@ -224,6 +224,8 @@ pub struct Trial {
     pub body_weight_n: f64,
     /// Body mass BW/g (kg).
     pub body_mass_kg: f64,
+    /// Events of the recording (C3D), in time order.
+    pub events: Vec<Event>,
     /// Kinematics when markers were given.
     pub kinematics: Option<Kinematics>,
     /// Non-fatal observations (mass mismatch, sign flip, …).
@@ -249,16 +251,21 @@ struct PlateSignals {
     flipped: bool,
 }
 
-/// Calibrates a trial from its plates and (optionally) its markers.
+/// Calibrates a recording: its plates and (when present) its markers, whatever the format.
 ///
 /// `metadata_mass_kg` is the mass from a manifest or file metadata, checked against BW/g.
 pub fn calibrate(
-    plates: Vec<ForcePlate>,
-    force_path: PathBuf,
-    markers: Option<&MarkerData>,
+    recording: Recording,
     settings: &IngestSettings,
     metadata_mass_kg: Option<f64>,
 ) -> Result<Trial> {
+    let Recording {
+        source: force_path,
+        points,
+        plates,
+        events,
+    } = recording;
+    let markers = points.as_ref();
     settings.validate().map_err(|e| IngestError::Setting {
         name: e.key.clone(),
         reason: format!("found {}, expected {}", e.value, e.expected),
@@ -440,6 +447,7 @@ pub fn calibrate(
     Ok(Trial {
         markers_path: markers.map(|m| m.path.clone()),
         force_path,
+        events,
         rate_hz,
         plates: plates_info,
         plates_used: used,
@@ -773,7 +781,7 @@ mod tests {
         );
         let local = g.to_plate(sub(point, g.centre_m()));
         let f = [0.0, 0.0, fz];
-        let m = crate::force::moment_about_origin(&g, local, f);
+        let m = g.moment_about_origin(local, f);
         ForcePlate {
             name: "p".into(),
             kind: "test".into(),
@@ -792,14 +800,13 @@ mod tests {
             plate_with_load(0.0, [0.2, 0.1, 0.0], 400.0),
             plate_with_load(0.5, [0.7, 0.3, 0.0], 300.0),
         ];
-        let t = calibrate(
-            plates.clone(),
-            PathBuf::from("two.tsv"),
-            None,
-            &IngestSettings::default(),
-            None,
-        )
-        .unwrap();
+        let rec = |plates: Vec<ForcePlate>| Recording {
+            source: PathBuf::from("two.tsv"),
+            points: None,
+            plates,
+            events: Vec::new(),
+        };
+        let t = calibrate(rec(plates.clone()), &IngestSettings::default(), None).unwrap();
         assert_eq!(t.plates_used, vec![0, 1]);
         assert!((t.body_weight_n - 700.0).abs() < 1e-9);
         let cop = t.cop_m[1500].unwrap();
@@ -815,7 +822,7 @@ mod tests {
             plates: PlateCombination::MostLoaded,
             ..IngestSettings::default()
         };
-        let t1 = calibrate(plates, PathBuf::from("two.tsv"), None, &one, None).unwrap();
+        let t1 = calibrate(rec(plates), &one, None).unwrap();
         assert_eq!(t1.plates_used, vec![0]);
         assert!((t1.body_weight_n - 400.0).abs() < 1e-9);
     }

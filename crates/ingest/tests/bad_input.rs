@@ -1,7 +1,7 @@
 //! One test per kind of bad input: each gives a typed error naming the file and the place, what
 //! was expected and what was found; and random corruption never panics.
 
-use ingest::{load_trial, IngestSettings, TrialFiles};
+use ingest::{load, IngestSettings, LoadOptions, TrialFiles};
 use std::path::{Path, PathBuf};
 
 fn dir(name: &str) -> PathBuf {
@@ -67,7 +67,7 @@ fn err_of(markers: &Path) -> String {
     let files = TrialFiles::discover(markers).map_err(|e| e.to_string());
     match files {
         Err(e) => e,
-        Ok(files) => match load_trial(&files, &IngestSettings::default(), None) {
+        Ok(files) => match load(&files, &LoadOptions::new(&IngestSettings::default())) {
             Ok(_) => panic!("{}: expected an error", markers.display()),
             Err(e) => e.to_string(),
         },
@@ -78,10 +78,9 @@ fn err_of(markers: &Path) -> String {
 fn valid_trial_loads() {
     let d = dir("valid");
     let (m, _) = write_trial(&d, 300, 100.0, 3.0);
-    let t = load_trial(
+    let t = load(
         &TrialFiles::discover(&m).unwrap(),
-        &IngestSettings::default(),
-        None,
+        &LoadOptions::new(&IngestSettings::default()),
     )
     .unwrap();
     assert!((t.body_weight_n - 701.5).abs() < 1.0, "{}", t.body_weight_n);
@@ -243,7 +242,7 @@ fn binary_file_with_tsv_name_and_broken_gzip() {
     .unwrap();
     let bytes = enc.finish().unwrap();
     std::fs::write(&gz, &bytes[..bytes.len() / 2]).unwrap();
-    let e = ingest::force::read_force(&gz, ingest::MomentUnit::NewtonMetre)
+    let e = ingest::formats::qtm_force::read_force(&gz, ingest::MomentUnit::NewtonMetre)
         .unwrap_err()
         .to_string();
     assert!(e.contains("g.tsv.gz") && e.contains("gzip"), "{e}");
@@ -322,10 +321,13 @@ fn random_corruption_never_panics() {
             std::fs::write(path, &b).unwrap();
             let r = std::panic::catch_unwind(|| {
                 if path.extension().unwrap() == "c3d" {
-                    let _ = ingest::c3d::read_c3d(path, Default::default());
+                    let _ = ingest::formats::c3d::read_c3d(path, Default::default());
                 } else {
-                    let _ = ingest::markers::read_markers(path);
-                    let _ = ingest::force::read_force(path, ingest::MomentUnit::NewtonMetre);
+                    let _ = ingest::formats::qtm_3d::read_markers(path);
+                    let _ = ingest::formats::qtm_force::read_force(
+                        path,
+                        ingest::MomentUnit::NewtonMetre,
+                    );
                 }
             });
             assert!(r.is_ok(), "round {round}: panic on {}", path.display());
@@ -344,7 +346,7 @@ fn absurd_header_counts_are_errors_not_aborts() {
         1,
     );
     std::fs::write(&f, text).unwrap();
-    let e = ingest::force::read_force(&f, ingest::MomentUnit::NewtonMetre)
+    let e = ingest::formats::qtm_force::read_force(&f, ingest::MomentUnit::NewtonMetre)
         .unwrap_err()
         .to_string();
     assert!(e.contains("NO_OF_SAMPLES"), "{e}");
@@ -365,7 +367,7 @@ fn c3d_plates_without_channel_parameter() {
     let d = dir("nochannel");
     let f = d.join("x.c3d");
     std::fs::write(&f, &bytes).unwrap();
-    let e = ingest::c3d::read_c3d(&f, Default::default())
+    let e = ingest::formats::c3d::read_c3d(&f, Default::default())
         .err()
         .unwrap()
         .to_string();

@@ -6,7 +6,7 @@
 //! origin's z as positive ezc3d negates the whole origin vector, which for TYPE-3 plates flips
 //! the signs of a and b (so of Mx, My and Mz).
 
-use ingest::c3d::{read_c3d, C3dOptions};
+use ingest::formats::c3d::{read_c3d, C3dOptions};
 use std::path::PathBuf;
 
 fn reference(rel: &str) -> PathBuf {

@@ -669,14 +669,11 @@ pub fn simulate(spec: &TrialSpec) -> Result<Synthetic, SimError> {
         let (y, _, fz, _) = state_at(t);
         com_m.push([0.3, 0.2, y]);
         let true_f = [0.0, 0.0, fz];
-        let mom = ingest::force::moment_about_origin(
-            &ingest::PlateGeometry {
-                corners_m: PLATE_CORNERS_M,
-                origin_m: PLATE_ORIGIN_M,
-            },
-            cop_plate,
-            true_f,
-        );
+        let mom = ingest::PlateGeometry {
+            corners_m: PLATE_CORNERS_M,
+            origin_m: PLATE_ORIGIN_M,
+        }
+        .moment_about_origin(cop_plate, true_f);
         let hum = r.hum_n * (2.0 * std::f64::consts::PI * 50.0 * t).sin();
         let noise = [rng.normal(), rng.normal(), rng.normal()];
         let f = [

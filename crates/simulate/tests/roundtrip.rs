@@ -60,8 +60,14 @@ fn ingest_recovers_body_weight_l_init_and_com() {
         let syn = simulate(s).unwrap();
         let w = write_trial(&syn, &dir, &format!("t{i}"), *c).unwrap();
         let files = ingest::TrialFiles::discover(&w.markers).unwrap();
-        let trial = ingest::load_trial(&files, &ingest::IngestSettings::default(), Some(s.mass_kg))
-            .unwrap();
+        let trial = ingest::load(
+            &files,
+            &ingest::LoadOptions {
+                mass_kg: Some(s.mass_kg),
+                ..ingest::LoadOptions::new(&ingest::IngestSettings::default())
+            },
+        )
+        .unwrap();
         let bw = syn.truth.body_weight_n;
         let err_bw = (trial.body_weight_n - bw).abs() / bw;
         assert!(
@@ -164,14 +170,17 @@ fn drifting_plate_needs_flight_interpolated_zeroing() {
     let w = write_trial(&syn, &dir, "drift", Compression::None).unwrap();
     let files = ingest::TrialFiles::discover(&w.markers).unwrap();
     let bw = syn.truth.body_weight_n;
-    let constant = ingest::load_trial(&files, &ingest::IngestSettings::default(), None).unwrap();
-    let interp = ingest::load_trial(
+    let constant = ingest::load(
         &files,
-        &ingest::IngestSettings {
+        &ingest::LoadOptions::new(&ingest::IngestSettings::default()),
+    )
+    .unwrap();
+    let interp = ingest::load(
+        &files,
+        &ingest::LoadOptions::new(&ingest::IngestSettings {
             zeroing: ingest::Zeroing::FlightInterpolated,
             ..Default::default()
-        },
-        None,
+        }),
     )
     .unwrap();
     let (e_c, e_i) = (

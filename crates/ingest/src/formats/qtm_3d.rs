@@ -1,38 +1,9 @@
 //! Reader of the Qualisys QTM TSV 3D export (`NAME.tsv`, `.tsv.gz`): marker trajectories in mm.
 
+use super::text::{data_rows, fields, parse_field, read_text, Header, RowOrder};
+use super::MarkerData;
 use crate::error::{IngestError, Location, Result};
-use crate::text::{data_rows, fields, parse_field, read_text, Header, RowOrder};
-use std::path::{Path, PathBuf};
-
-/// Marker trajectories as read (lab frame, metres, `None` where the sample is missing).
-#[derive(Debug, Clone)]
-pub struct MarkerData {
-    /// The file they came from.
-    pub path: PathBuf,
-    /// Frame rate in Hz.
-    pub rate_hz: f64,
-    /// Marker names in file order.
-    pub names: Vec<String>,
-    /// Per marker, per frame: position in metres, or `None` for a missing sample.
-    pub positions_m: Vec<Vec<Option<[f64; 3]>>>,
-}
-
-impl MarkerData {
-    /// Number of frames.
-    pub fn frames(&self) -> usize {
-        self.positions_m.first().map_or(0, |m| m.len())
-    }
-
-    /// Duration in seconds covered by the frames (`frames / rate`).
-    pub fn duration_s(&self) -> f64 {
-        self.frames() as f64 / self.rate_hz
-    }
-
-    /// Index of a marker by name.
-    pub fn index(&self, name: &str) -> Option<usize> {
-        self.names.iter().position(|n| n == name)
-    }
-}
+use std::path::Path;
 
 /// Reads a QTM 3D TSV export (with or without the column row and Frame/Time columns; CRLF ok).
 ///

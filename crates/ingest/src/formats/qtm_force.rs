@@ -5,9 +5,9 @@
 //! moments in the configured [`MomentUnit`] (checked against the exported COP), COP and
 //! geometry in mm.
 
+use super::text::{data_rows, fields, parse_field, read_text, Header, RowOrder};
 use crate::error::{IngestError, Location, Result};
-use crate::plate::{cross, sub, ForcePlate, MomentUnit, PlateGeometry, Vec3};
-use crate::text::{data_rows, fields, parse_field, read_text, Header, RowOrder};
+use crate::plate::{sub, ForcePlate, MomentUnit, PlateGeometry, Vec3};
 use std::path::Path;
 
 /// Coordinate system of a force export.
@@ -255,11 +255,6 @@ fn check_moment_unit(path: &Path, plate: &ForcePlate, unit: MomentUnit) -> Resul
     Ok(())
 }
 
-/// Writes the moment of a force applied at a surface point about the sensor origin (N·m).
-pub fn moment_about_origin(g: &PlateGeometry, point_plate_m: Vec3, force_n: Vec3) -> Vec3 {
-    cross(sub(point_plate_m, g.origin_m), force_n)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -294,7 +289,7 @@ mod tests {
         );
         let p = [0.05, -0.03, 0.0];
         let f = [10.0, 5.0, 700.0];
-        let m = moment_about_origin(&g, p, f);
+        let m = g.moment_about_origin(p, f);
         format!(
             "{i}\t{:.3}\t{}\t{}\t{}\t{}\t{}\t{}\t50.0\t-30.0\t0.0\n",
             i as f64 * 0.001,

@@ -17,8 +17,8 @@
 //! Forces are those the subject applies to the plate (C3D convention); calibration flips them
 //! to the ground-reaction force.
 
+use super::MarkerData;
 use crate::error::{IngestError, Location, Result};
-use crate::markers::MarkerData;
 use crate::plate::{ForcePlate, PlateGeometry, Vec3};
 use c3dio::{C3d, C3dParseError, ForcePlatformType};
 use std::path::Path;
@@ -29,6 +29,8 @@ pub struct C3dTrial {
     pub markers: Option<MarkerData>,
     /// Force platforms.
     pub plates: Vec<ForcePlate>,
+    /// Events (label, context, time), in time order.
+    pub events: Vec<super::Event>,
 }
 
 fn unit_factor(units: &str) -> f64 {
@@ -149,7 +151,21 @@ pub fn parse_c3d(path: &Path, bytes: &[u8], options: C3dOptions) -> Result<C3dTr
         analog_fallback(bytes).unwrap_or_default()
     };
     let plates = plates(path, &c3d, &analog, cal.as_ref(), options)?;
-    Ok(C3dTrial { markers, plates })
+    let mut events: Vec<super::Event> = (0..c3d.events.num_events())
+        .filter_map(|i| c3d.events.event(i))
+        .filter(|e| e.time.is_finite())
+        .map(|e| super::Event {
+            label: e.label.trim().to_string(),
+            context: e.context.trim().to_string(),
+            time_s: e.time as f64,
+        })
+        .collect();
+    events.sort_by(|a, b| a.time_s.total_cmp(&b.time_s));
+    Ok(C3dTrial {
+        markers,
+        plates,
+        events,
+    })
 }
 
 fn describe(e: &C3dParseError) -> String {

@@ -1,0 +1,167 @@
+//! Readers, one module per lab export format, each turning a file's bytes into the same
+//! [`Recording`]: marker trajectories, force plates and events, in SI units and the lab frame.
+//! Calibration, the CoM, the CoP and the leg (the rest of this crate) never ask which format a
+//! recording came from.
+//!
+//! | module | format |
+//! |---|---|
+//! | [`qtm_3d`] | Qualisys QTM TSV 3D export (`NAME.tsv[.gz]`) |
+//! | [`qtm_force`] | Qualisys QTM TSV force export (`NAME_f_N.tsv[.gz]`) |
+//! | [`c3d`] | C3D (points, force platforms TYPE 1–4, events) |
+//! | [`text`] | shared plumbing of the text readers |
+
+pub mod c3d;
+pub mod qtm_3d;
+pub mod qtm_force;
+pub mod text;
+
+use crate::error::Result;
+use crate::plate::ForcePlate;
+use crate::TrialFiles;
+use std::path::{Path, PathBuf};
+
+/// Marker trajectories as read (lab frame, metres, `None` where the sample is missing).
+#[derive(Debug, Clone)]
+pub struct MarkerData {
+    /// The file they came from.
+    pub path: PathBuf,
+    /// Frame rate in Hz.
+    pub rate_hz: f64,
+    /// Marker names in file order.
+    pub names: Vec<String>,
+    /// Per marker, per frame: position in metres, or `None` for a missing sample.
+    pub positions_m: Vec<Vec<Option<[f64; 3]>>>,
+}
+
+impl MarkerData {
+    /// Number of frames.
+    pub fn frames(&self) -> usize {
+        self.positions_m.first().map_or(0, |m| m.len())
+    }
+
+    /// Duration in seconds covered by the frames (`frames / rate`).
+    pub fn duration_s(&self) -> f64 {
+        self.frames() as f64 / self.rate_hz
+    }
+
+    /// Index of a marker by name.
+    pub fn index(&self, name: &str) -> Option<usize> {
+        self.names.iter().position(|n| n == name)
+    }
+}
+
+/// A labelled instant of a recording (a C3D event: foot strike, start of a trial, …).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Event {
+    /// The event's label.
+    pub label: String,
+    /// Its context (`Left`, `Right`, `General`, …; empty when not given).
+    pub context: String,
+    /// Time from the start of the recording, s.
+    pub time_s: f64,
+}
+
+/// What a lab export holds, whatever its format: the raw recording before calibration.
+#[derive(Debug, Clone)]
+pub struct Recording {
+    /// The file the plates came from (names the trial in messages).
+    pub source: PathBuf,
+    /// Marker trajectories, if the recording has (and the caller wants) them.
+    pub points: Option<MarkerData>,
+    /// Force plates, in plate coordinates with their geometry.
+    pub plates: Vec<ForcePlate>,
+    /// Events, in time order (C3D only; empty for the other formats).
+    pub events: Vec<Event>,
+}
+
+/// Whether calibration uses the trial's markers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum MarkerUse {
+    /// CoM, leg length and l_init from the markers (required for the spring fit).
+    #[default]
+    Use,
+    /// Plates only: no kinematics.
+    Ignore,
+}
+
+/// How a trial's files are read.
+#[derive(Clone, Copy)]
+pub struct ReadOptions<'a> {
+    /// Settings of ingest (moment unit, C3D ZERO handling, size bound).
+    pub settings: &'a crate::IngestSettings,
+    /// Read the markers, or the plates only.
+    pub markers: MarkerUse,
+    /// The bytes of each path, when the caller already holds them (it hashed them, say);
+    /// `None` reads the files.
+    pub contents: Option<&'a Contents<'a>>,
+}
+
+/// A source of file bytes by path (the caller's copy of the files it already read).
+pub type Contents<'a> = dyn Fn(&Path) -> Result<Vec<u8>> + 'a;
+
+impl ReadOptions<'_> {
+    fn bytes(&self, p: &Path) -> Result<Vec<u8>> {
+        match self.contents {
+            Some(f) => f(p),
+            None => crate::fsio::read_input(p, self.settings.max_input_bytes()),
+        }
+    }
+}
+
+/// Reads a trial's files into a [`Recording`], dispatching on the format.
+pub fn read_recording(files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
+    let max = opts.settings.max_input_bytes();
+    let text = |p: &Path| opts.bytes(p).and_then(|b| text::decode_text(p, b, max));
+    match files {
+        TrialFiles::Qtm { markers, force } => {
+            let Some(first) = force.first() else {
+                let m = markers.clone().unwrap_or_default();
+                let name = crate::naming::file_name(&m);
+                let stem = crate::naming::trial_stem(&name)
+                    .unwrap_or(&name)
+                    .to_string();
+                return Err(crate::IngestError::format(
+                    m,
+                    crate::Location::File,
+                    format!("a force export `{stem}_f_1.tsv` beside the marker file"),
+                    "none",
+                ));
+            };
+            let plates = force
+                .iter()
+                .map(|p| qtm_force::parse_force(p, &text(p)?, opts.settings.moment_unit))
+                .collect::<Result<Vec<_>>>()?;
+            let points = match opts.markers {
+                MarkerUse::Use => markers
+                    .as_deref()
+                    .map(|p| qtm_3d::parse_markers(p, &text(p)?))
+                    .transpose()?,
+                MarkerUse::Ignore => None,
+            };
+            Ok(Recording {
+                source: first.clone(),
+                points,
+                plates,
+                events: Vec::new(),
+            })
+        }
+        TrialFiles::C3d(path) => {
+            let c = c3d::parse_c3d(
+                path,
+                &opts.bytes(path)?,
+                c3d::C3dOptions {
+                    zero: opts.settings.c3d_zero,
+                },
+            )?;
+            Ok(Recording {
+                source: path.clone(),
+                points: match opts.markers {
+                    MarkerUse::Use => c.markers,
+                    MarkerUse::Ignore => None,
+                },
+                plates: c.plates,
+                events: c.events,
+            })
+        }
+    }
+}
