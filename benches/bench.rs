@@ -81,8 +81,8 @@ fn main() {
             let dl = (u() - 0.5) * 0.01;
             let f = 3.0 * u();
             Pair {
-                leg_length: [l, l + dl],
-                force: [f, f - 20.0 * dl + 0.02 * (u() - 0.5)],
+                leg_length_linit: [l, l + dl],
+                force_bw: [f, f - 20.0 * dl + 0.02 * (u() - 0.5)],
             }
         })
         .collect();

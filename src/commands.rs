@@ -387,7 +387,7 @@ fn model(a: ModelArgs) -> Result<ExitCode> {
             "stable": stable,
             "robustness": robustness,
             "hop_frequency": e.map(|e| 1.0 / e.hop_period),
-            "hop_frequency_hz_for_1m_leg": e.map(|e| 1.0 / (e.hop_period * (1.0f64 / 9.81).sqrt())),
+            "hop_frequency_hz_for_1m_leg": e.map(|e| 1.0 / (e.hop_period * (1.0f64 / ingest::trial::STANDARD_GRAVITY_M_S2).sqrt())),
             "contact_time": e.map(|e| e.contact_time),
             "peak_force_bw": e.map(|e| e.peak_force),
             "cost_of_movement": e.map(|e| e.cost_of_movement),

@@ -28,17 +28,6 @@ impl Settings {
         self.ingest.validate()?;
         self.estimate.validate()?;
         self.report.validate()?;
-        if self.ingest.gravity_m_s2 != self.estimate.gravity_m_s2 {
-            return Err(ingest::check::invalid(
-                ingest::check::Source::Setting,
-                "estimate.gravity_m_s2",
-                self.estimate.gravity_m_s2,
-                &format!(
-                    "the same value as ingest.gravity_m_s2 ({})",
-                    self.ingest.gravity_m_s2
-                ),
-            ));
-        }
         Ok(())
     }
 }

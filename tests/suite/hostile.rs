@@ -106,7 +106,6 @@ fn nonsense_settings_are_refused_once_before_any_trial() {
     let d = tmp("settings");
     let c = small_cohort(&d);
     for set in [
-        "estimate.gravity_m_s2=0",
         "ingest.gravity_m_s2=0",
         "estimate.fit.epsilon=1e308",
         "estimate.min_contact_s=1e308",

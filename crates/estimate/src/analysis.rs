@@ -41,8 +41,6 @@ pub struct EstimateSettings {
     pub peak_prominence_bw: f64,
     /// Pairwise fit settings.
     pub fit: FitSettings,
-    /// Gravitational acceleration, m/s² (default 9.81).
-    pub gravity_m_s2: f64,
 }
 
 impl EstimateSettings {
@@ -125,13 +123,6 @@ impl EstimateSettings {
         if let Some(m) = self.fit.max_rest_length {
             setting("estimate.fit.max_rest_length", m, 1.0, 100.0, "l_init")?;
         }
-        setting(
-            "estimate.gravity_m_s2",
-            self.gravity_m_s2,
-            1.0,
-            30.0,
-            "m/s²",
-        )?;
         Ok(())
     }
 }
@@ -152,7 +143,6 @@ impl Default for EstimateSettings {
             edge_guard_s: 0.02,
             peak_prominence_bw: 0.1,
             fit: FitSettings::default(),
-            gravity_m_s2: 9.81,
         }
     }
 }
@@ -207,30 +197,30 @@ pub enum EstimateError {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct StanceProfile {
     /// Leg length L/l_init.
-    pub leg_length: Vec<f64>,
+    pub leg_length_linit: Vec<f64>,
     /// Force F∥/BW.
-    pub force: Vec<f64>,
-    /// Pairwise stiffness K (both samples of a pair carry it; `None`: degenerate pair).
-    pub stiffness: Vec<Option<f64>>,
-    /// Pairwise rest length L0 (`None` for degenerate and stiffness-bound pairs, where L0 → ∞).
-    pub rest_length: Vec<Option<f64>>,
-    /// Compression ΔL = L0 − L.
-    pub compression: Vec<Option<f64>>,
+    pub force_bw: Vec<f64>,
+    /// Pairwise stiffness K, m g/l_init (both samples of a pair carry it; `None`: degenerate pair).
+    pub stiffness_dimless: Vec<Option<f64>>,
+    /// Pairwise rest length L0/l_init (`None` for degenerate and stiffness-bound pairs, where L0 → ∞).
+    pub rest_length_linit: Vec<Option<f64>>,
+    /// Leg compression ΔL = L0 − L (docs/method.md §6), l_init.
+    pub compression_linit: Vec<Option<f64>>,
     /// E_kin = ½V², V = (dL/dt)/√(g l_init).
-    pub e_kin: Vec<f64>,
+    pub e_kin_mgl: Vec<f64>,
     /// E_pot = L.
-    pub e_pot: Vec<f64>,
+    pub e_pot_mgl: Vec<f64>,
     /// E_CoM = E_kin + E_pot.
-    pub e_com: Vec<f64>,
+    pub e_com_mgl: Vec<f64>,
     /// E_spr = ½ K ΔL².
-    pub e_spr: Vec<Option<f64>>,
+    pub e_spr_mgl: Vec<Option<f64>>,
     /// E_tot = E_CoM + E_spr.
-    pub e_tot: Vec<Option<f64>>,
+    pub e_tot_mgl: Vec<Option<f64>>,
     /// The 50 pair fits.
     pub pairs: Vec<PairFit>,
-    /// Whether each pair is well-conditioned: |ΔL| large enough and away from the edges.
+    /// Whether each pair is well-conditioned: |L2 − L1| large enough and away from the edges.
     pub well_conditioned: Vec<bool>,
-    /// |ΔL| of each pair relative to the stance's mean pair |ΔL|.
+    /// |L2 − L1| of each pair relative to the stance's mean pair |L2 − L1|.
     pub conditioning: Vec<f64>,
 }
 
@@ -246,25 +236,25 @@ pub struct StanceMetrics {
     /// Number of force peaks (1 single, 2 double).
     pub force_peaks: usize,
     /// CoM displacement: vertical CoM at touchdown minus its stance minimum, m.
-    pub com_displacement_m: f64,
+    pub com_displacement_m: Option<f64>,
     /// Vertical stiffness F_max/ΔCoM, N/m.
-    pub vertical_stiffness_n_per_m: f64,
+    pub vertical_stiffness_n_per_m: Option<f64>,
     /// Linear-fit leg stiffness (dimensionless K = k l_init/(m g)).
-    pub linear_stiffness: f64,
+    pub linear_stiffness_dimless: Option<f64>,
     /// Linear-fit leg stiffness, kN/m.
-    pub linear_stiffness_kn_per_m: f64,
+    pub linear_stiffness_kn_per_m: Option<f64>,
     /// Linear-fit rest length L0/l_init.
-    pub linear_rest_length: f64,
+    pub linear_rest_length_linit: Option<f64>,
     /// R² of the linear fit.
-    pub linear_r2: f64,
+    pub linear_r2: Option<f64>,
     /// Fraction of pairs with an active constraint.
     pub constrained_pair_fraction: f64,
     /// Fraction of well-conditioned pairs.
     pub well_conditioned_fraction: f64,
     /// Leg length at touchdown, L/l_init.
-    pub leg_length_touchdown: f64,
+    pub leg_length_touchdown_linit: f64,
     /// Leg length at takeoff, L/l_init.
-    pub leg_length_takeoff: f64,
+    pub leg_length_takeoff_linit: f64,
     /// Mean F⊥ over the stance, BW.
     pub mean_perpendicular_force_bw: f64,
 }
@@ -370,7 +360,7 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
     })?;
     let rate = trial.rate_hz;
     let bw = trial.body_weight_n;
-    let g = s.gravity_m_s2;
+    let g = trial.gravity_m_s2;
     let l_init = kin.l_init_m;
     let filt = Butterworth::low_pass(s.filter_order, s.cutoff_hz, rate).map_err(|e| {
         EstimateError::Filter {
@@ -528,7 +518,7 @@ fn stance_details(
     l_init: f64,
 ) -> Result<(StanceMetrics, StanceProfile), FitError> {
     let rate = trial.rate_hz;
-    let g = s.gravity_m_s2;
+    let g = trial.gravity_m_s2;
     let times = normalised_times(c.touchdown_s, c.takeoff_s);
     let leg_length: Vec<f64> = times
         .iter()
@@ -545,17 +535,21 @@ fn stance_details(
         .collect();
     let pairs: Vec<Pair> = (0..50)
         .map(|p| Pair {
-            leg_length: [leg_length[2 * p], leg_length[2 * p + 1]],
-            force: [force[2 * p], force[2 * p + 1]],
+            leg_length_linit: [leg_length[2 * p], leg_length[2 * p + 1]],
+            force_bw: [force[2 * p], force[2 * p + 1]],
         })
         .collect();
     let fits = fit_pairs(&pairs, &s.fit)?;
-    let mean_dl = fits.iter().map(|f| f.delta_l.abs()).sum::<f64>() / 50.0;
+    let mean_dl = fits
+        .iter()
+        .map(|f| f.leg_length_step_linit.abs())
+        .sum::<f64>()
+        / 50.0;
     let conditioning: Vec<f64> = fits
         .iter()
         .map(|f| {
             if mean_dl > 0.0 {
-                f.delta_l.abs() / mean_dl
+                f.leg_length_step_linit.abs() / mean_dl
             } else {
                 0.0
             }
@@ -577,13 +571,13 @@ fn stance_details(
             cnd >= s.well_conditioned_min && f.status != FitStatus::Degenerate && away_from_edges(p)
         })
         .collect();
-    let stiffness: Vec<Option<f64>> = (0..100).map(|j| fits[j / 2].stiffness).collect();
+    let stiffness: Vec<Option<f64>> = (0..100).map(|j| fits[j / 2].stiffness_dimless).collect();
     // With the stiffness bound active the optimum is degenerate (K → 0, L0 → ∞): L0, ΔL and
     // E_spr = ½ F²/K are undefined there, so they are `None` (the pair keeps its status).
     let rest_length: Vec<Option<f64>> = (0..100)
         .map(|j| match fits[j / 2].status {
             FitStatus::StiffnessBound => None,
-            _ => fits[j / 2].rest_length,
+            _ => fits[j / 2].rest_length_linit,
         })
         .collect();
     let compression: Vec<Option<f64>> = (0..100)
@@ -601,12 +595,14 @@ fn stance_details(
             .map(|i| (i, ff[i]))
             .fold((a, f64::MIN), |m, x| if x.1 > m.1 { x } else { m });
     let peak_time_s = imax as f64 / rate - c.touchdown_s;
-    let z_td = kin.com_m[a].map(|p| p[2]).unwrap_or(f64::NAN);
-    let z_min = (a..=b)
-        .filter_map(|i| kin.com_m[i].map(|p| p[2]))
-        .fold(f64::INFINITY, f64::min);
-    let com_disp = z_td - z_min;
-    let (k_lin, l0_lin, r2) = linear_spring_fit(&leg_length, &force);
+    // CoM displacement from touchdown to its lowest point; none without a CoM at touchdown.
+    let com_disp = kin.com_m[a].map(|p| p[2]).map(|z_td| {
+        let z_min = (a..=b)
+            .filter_map(|i| kin.com_m[i].map(|p| p[2]))
+            .fold(f64::INFINITY, f64::min);
+        z_td - z_min
+    });
+    let lin = linear_spring_fit(&leg_length, &force);
     let perp: Vec<f64> = (a..=b)
         .filter_map(|i| kin.perpendicular_force_n[i])
         .collect();
@@ -616,29 +612,30 @@ fn stance_details(
         asymmetry: (peak_time_s - tc / 2.0) / (tc / 2.0),
         force_peaks: count_peaks(&force, s.peak_prominence_bw),
         com_displacement_m: com_disp,
-        vertical_stiffness_n_per_m: fmax / com_disp,
-        linear_stiffness: k_lin,
-        linear_stiffness_kn_per_m: k_lin * bw / l_init / 1000.0,
-        linear_rest_length: l0_lin,
-        linear_r2: r2,
+        // F_max/ΔCoM: none for a zero (or missing) displacement.
+        vertical_stiffness_n_per_m: com_disp.filter(|d| *d != 0.0).map(|d| fmax / d),
+        linear_stiffness_dimless: lin.map(|l| l.stiffness_dimless),
+        linear_stiffness_kn_per_m: lin.map(|l| l.stiffness_dimless * bw / l_init / 1000.0),
+        linear_rest_length_linit: lin.map(|l| l.rest_length_linit),
+        linear_r2: lin.map(|l| l.r2),
         constrained_pair_fraction: fits.iter().filter(|f| f.status.constrained()).count() as f64
             / 50.0,
         well_conditioned_fraction: well.iter().filter(|w| **w).count() as f64 / 50.0,
-        leg_length_touchdown: leg_length[0],
-        leg_length_takeoff: leg_length[99],
+        leg_length_touchdown_linit: leg_length[0],
+        leg_length_takeoff_linit: leg_length[99],
         mean_perpendicular_force_bw: perp.iter().sum::<f64>() / perp.len().max(1) as f64 / bw,
     };
     let profile = StanceProfile {
-        e_pot: leg_length.clone(),
-        leg_length,
-        force,
-        stiffness,
-        rest_length,
-        compression,
-        e_kin,
-        e_com,
-        e_spr,
-        e_tot,
+        e_pot_mgl: leg_length.clone(),
+        leg_length_linit: leg_length,
+        force_bw: force,
+        stiffness_dimless: stiffness,
+        rest_length_linit: rest_length,
+        compression_linit: compression,
+        e_kin_mgl: e_kin,
+        e_com_mgl: e_com,
+        e_spr_mgl: e_spr,
+        e_tot_mgl: e_tot,
         pairs: fits,
         well_conditioned: well,
         conditioning,

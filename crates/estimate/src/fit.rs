@@ -66,25 +66,25 @@ impl FitStatus {
 /// One pair's data (dimensionless: L/l_init, F/BW).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pair {
-    /// Leg lengths.
-    pub leg_length: [f64; 2],
-    /// Forces.
-    pub force: [f64; 2],
+    /// Leg lengths L/l_init.
+    pub leg_length_linit: [f64; 2],
+    /// Forces F∥/BW.
+    pub force_bw: [f64; 2],
 }
 
 /// Result of one pair fit.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PairFit {
-    /// Stiffness K (dimensionless); `None` when degenerate.
-    pub stiffness: Option<f64>,
-    /// Rest length L0 (dimensionless); `None` when degenerate.
-    pub rest_length: Option<f64>,
+    /// Stiffness K, m g/l_init; `None` when degenerate.
+    pub stiffness_dimless: Option<f64>,
+    /// Rest length L0/l_init; `None` when degenerate.
+    pub rest_length_linit: Option<f64>,
     /// Status.
     pub status: FitStatus,
     /// Root of the summed squared residuals (BW); `None` when degenerate.
     pub residual: Option<f64>,
-    /// ΔL = L2 − L1.
-    pub delta_l: f64,
+    /// The pair's leg-length step L2 − L1, l_init (not the compression ΔL = L0 − L).
+    pub leg_length_step_linit: f64,
     /// Condition number of the raw 2×2 system `[−L_j, 1]`; `None` when singular (L1 = L2).
     pub condition_number: Option<f64>,
 }
@@ -130,13 +130,13 @@ struct Scaled {
 }
 
 fn scaled(p: &Pair, set: &FitSettings) -> Option<Scaled> {
-    let lm = 0.5 * (p.leg_length[0] + p.leg_length[1]);
-    let h = 0.5 * (p.leg_length[1] - p.leg_length[0]);
+    let lm = 0.5 * (p.leg_length_linit[0] + p.leg_length_linit[1]);
+    let h = 0.5 * (p.leg_length_linit[1] - p.leg_length_linit[0]);
     if h == 0.0 || !h.is_finite() {
         return None;
     }
-    let s = p.force[0].abs().max(p.force[1].abs()).max(1e-9);
-    let phi = [p.force[0] / s, p.force[1] / s];
+    let s = p.force_bw[0].abs().max(p.force_bw[1].abs()).max(1e-9);
+    let phi = [p.force_bw[0] / s, p.force_bw[1] / s];
     let eps = set.epsilon;
     let sg = h.signum();
     // K ≥ ε  ⇔  sign(h)·u0 ≥ ε|h|/s ;  f1 = s(u1 + u0) ≥ ε ; f2 = s(u1 − u0) ≥ ε.
@@ -280,7 +280,7 @@ impl Scaled {
 
 fn condition_number(p: &Pair) -> Option<f64> {
     // Singular values of [[−L1, 1], [−L2, 1]] from the 2×2 Gram matrix.
-    let (l1, l2) = (p.leg_length[0], p.leg_length[1]);
+    let (l1, l2) = (p.leg_length_linit[0], p.leg_length_linit[1]);
     let g = [l1 * l1 + l2 * l2, -(l1 + l2), 2.0];
     let tr = g[0] + g[2];
     let det = (l2 - l1).powi(2);
@@ -295,29 +295,29 @@ fn finish(
     u: Option<[f64; 2]>,
     status: Option<FitStatus>,
 ) -> PairFit {
-    let delta_l = p.leg_length[1] - p.leg_length[0];
+    let delta_l = p.leg_length_linit[1] - p.leg_length_linit[0];
     let cond = condition_number(p);
     match (sc, u) {
         (Some(sc), Some(u)) => {
             let (k, l0) = sc.unscale(u);
             let r: f64 = (0..2)
-                .map(|j| (k * (l0 - p.leg_length[j]) - p.force[j]).powi(2))
+                .map(|j| (k * (l0 - p.leg_length_linit[j]) - p.force_bw[j]).powi(2))
                 .sum();
             PairFit {
-                stiffness: Some(k),
-                rest_length: Some(l0),
+                stiffness_dimless: Some(k),
+                rest_length_linit: Some(l0),
                 status: status.unwrap_or_else(|| sc.status(u)),
                 residual: Some(r.sqrt()),
-                delta_l,
+                leg_length_step_linit: delta_l,
                 condition_number: cond,
             }
         }
         _ => PairFit {
-            stiffness: None,
-            rest_length: None,
+            stiffness_dimless: None,
+            rest_length_linit: None,
             status: FitStatus::Degenerate,
             residual: None,
-            delta_l,
+            leg_length_step_linit: delta_l,
             condition_number: cond,
         },
     }
@@ -464,17 +464,31 @@ pub fn fit_pairs(pairs: &[Pair], set: &FitSettings) -> Result<Vec<PairFit>, FitE
         .collect())
 }
 
-/// Least-squares line through a stance's force-length points: F = K(L0 − L) = θ − K L.
-/// Returns (K, L0, R²).
-pub fn linear_spring_fit(leg_length: &[f64], force: &[f64]) -> (f64, f64, f64) {
-    let n = leg_length.len() as f64;
-    let ml = leg_length.iter().sum::<f64>() / n;
-    let mf = force.iter().sum::<f64>() / n;
+/// A least-squares straight line through a stance's force-length curve, F = K·(L0 − L).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinearFit {
+    /// K = −slope, m g/l_init.
+    pub stiffness_dimless: f64,
+    /// L0 = intercept/K, l_init.
+    pub rest_length_linit: f64,
+    /// Coefficient of determination (0 when the force is constant).
+    pub r2: f64,
+}
+
+/// Fits F = K·(L0 − L) by least squares over a stance; `None` when it has no answer: all L
+/// equal (no slope) or a zero slope (no rest length).
+pub fn linear_spring_fit(leg_length_linit: &[f64], force_bw: &[f64]) -> Option<LinearFit> {
+    let n = leg_length_linit.len() as f64;
+    let ml = leg_length_linit.iter().sum::<f64>() / n;
+    let mf = force_bw.iter().sum::<f64>() / n;
     let (mut sll, mut slf, mut sff) = (0.0, 0.0, 0.0);
-    for (l, f) in leg_length.iter().zip(force) {
+    for (l, f) in leg_length_linit.iter().zip(force_bw) {
         sll += (l - ml) * (l - ml);
         slf += (l - ml) * (f - mf);
         sff += (f - mf) * (f - mf);
+    }
+    if sll <= 0.0 || slf == 0.0 {
+        return None;
     }
     let slope = slf / sll;
     let k = -slope;
@@ -484,7 +498,11 @@ pub fn linear_spring_fit(leg_length: &[f64], force: &[f64]) -> (f64, f64, f64) {
     } else {
         0.0
     };
-    (k, theta / k, r2)
+    Some(LinearFit {
+        stiffness_dimless: k,
+        rest_length_linit: theta / k,
+        r2,
+    })
 }
 
 #[cfg(test)]
@@ -495,8 +513,8 @@ mod tests {
     fn hand_solved_interior_pair_is_the_secant() {
         // F = 20 (1.05 − L): L = 0.95 → 2.0, L = 0.94 → 2.2.
         let p = Pair {
-            leg_length: [0.95, 0.94],
-            force: [2.0, 2.2],
+            leg_length_linit: [0.95, 0.94],
+            force_bw: [2.0, 2.2],
         };
         for solver in [
             QpSolver::ActiveSet,
@@ -513,10 +531,10 @@ mod tests {
             .unwrap()[0];
             assert_eq!(f.status, FitStatus::Interior, "{solver:?}");
             assert!(
-                (f.stiffness.unwrap() - 20.0).abs() < 1e-6,
+                (f.stiffness_dimless.unwrap() - 20.0).abs() < 1e-6,
                 "{solver:?} {f:?}"
             );
-            assert!((f.rest_length.unwrap() - 1.05).abs() < 1e-8);
+            assert!((f.rest_length_linit.unwrap() - 1.05).abs() < 1e-8);
         }
     }
 
@@ -525,33 +543,33 @@ mod tests {
         // Force rises while the leg lengthens: secant K < 0, so K ≥ ε binds. Hand solution:
         // K = ε, θ minimises Σ(θ − εL − F)² → θ = mean(F) + ε·mean(L).
         let p = Pair {
-            leg_length: [0.95, 0.96],
-            force: [2.0, 2.2],
+            leg_length_linit: [0.95, 0.96],
+            force_bw: [2.0, 2.2],
         };
         let f = fit_pairs(&[p], &FitSettings::default()).unwrap()[0];
         assert_eq!(f.status, FitStatus::StiffnessBound);
-        let k = f.stiffness.unwrap();
+        let k = f.stiffness_dimless.unwrap();
         assert!((k - 1e-6).abs() < 1e-9, "{k}");
-        let theta = k * f.rest_length.unwrap();
+        let theta = k * f.rest_length_linit.unwrap();
         assert!((theta - (2.1 + 1e-6 * 0.955)).abs() < 1e-7, "{theta}");
     }
 
     #[test]
     fn equal_lengths_are_degenerate() {
         let p = Pair {
-            leg_length: [0.95, 0.95],
-            force: [2.0, 2.2],
+            leg_length_linit: [0.95, 0.95],
+            force_bw: [2.0, 2.2],
         };
         let f = fit_pairs(&[p], &FitSettings::default()).unwrap()[0];
         assert_eq!(f.status, FitStatus::Degenerate);
-        assert!(f.stiffness.is_none() && f.condition_number.is_none());
+        assert!(f.stiffness_dimless.is_none() && f.condition_number.is_none());
     }
 
     #[test]
     fn upper_bound_on_rest_length_binds() {
         let p = Pair {
-            leg_length: [0.95, 0.94],
-            force: [2.0, 2.2],
+            leg_length_linit: [0.95, 0.94],
+            force_bw: [2.0, 2.2],
         };
         let set = FitSettings {
             max_rest_length: Some(1.02),
@@ -560,7 +578,7 @@ mod tests {
         for solver in [QpSolver::ActiveSet, QpSolver::ClarabelBatched] {
             let f = fit_pairs(&[p], &FitSettings { solver, ..set }).unwrap()[0];
             assert_eq!(f.status, FitStatus::UpperBound, "{solver:?}");
-            assert!((f.rest_length.unwrap() - 1.02).abs() < 1e-7, "{f:?}");
+            assert!((f.rest_length_linit.unwrap() - 1.02).abs() < 1e-7, "{f:?}");
         }
     }
 
@@ -568,7 +586,21 @@ mod tests {
     fn linear_fit_recovers_a_line() {
         let l: Vec<f64> = (0..100).map(|i| 0.9 + 0.001 * i as f64).collect();
         let f: Vec<f64> = l.iter().map(|l| 25.0 * (1.02 - l)).collect();
-        let (k, l0, r2) = linear_spring_fit(&l, &f);
+        let fit = linear_spring_fit(&l, &f).unwrap();
+        let (k, l0, r2) = (fit.stiffness_dimless, fit.rest_length_linit, fit.r2);
         assert!((k - 25.0).abs() < 1e-9 && (l0 - 1.02).abs() < 1e-12 && (r2 - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn linear_fit_over_equal_lengths_or_constant_force_has_no_answer() {
+        assert_eq!(
+            linear_spring_fit(
+                &[1.0; 10],
+                &[2.0, 3.0, 1.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0, 2.0]
+            ),
+            None
+        );
+        let l: Vec<f64> = (0..10).map(|i| 0.9 + 0.01 * i as f64).collect();
+        assert_eq!(linear_spring_fit(&l, &[2.0; 10]), None);
     }
 }

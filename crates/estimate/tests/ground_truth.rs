@@ -83,12 +83,12 @@ fn slip_trials_recover_the_spring() {
         for st in a.accepted() {
             let p = st.profile.as_ref().unwrap();
             for j in 10..90 {
-                ks.push(p.stiffness[j].unwrap());
-                l0s.push(p.rest_length[j].unwrap());
+                ks.push(p.stiffness_dimless[j].unwrap());
+                l0s.push(p.rest_length_linit[j].unwrap());
             }
             let m = st.metrics.as_ref().unwrap();
-            klin.push(m.linear_stiffness);
-            r2min = r2min.min(m.linear_r2);
+            klin.push(m.linear_stiffness_dimless.expect("a linear fit"));
+            r2min = r2min.min(m.linear_r2.expect("a linear fit"));
         }
         let k = quantile(&mut ks, 0.5);
         let l0 = quantile(&mut l0s, 0.5);
@@ -129,7 +129,7 @@ fn vls_trials_match_the_secant_truth_on_well_conditioned_pairs() {
                     continue;
                 }
                 well += 1;
-                let k = p.stiffness[2 * pair].unwrap();
+                let k = p.stiffness_dimless[2 * pair].unwrap();
                 let kt = ts.secant_stiffness[2 * pair];
                 errs.push(((k - kt) / kt).abs());
             }
@@ -152,7 +152,7 @@ fn centre_of_mass_energy_matches_the_truth() {
         let p = st.profile.as_ref().unwrap();
         for j in 0..100 {
             let e_true = ts.e_kin[j] + ts.e_pot[j];
-            worst = worst.max(((p.e_com[j] - e_true) / e_true).abs());
+            worst = worst.max(((p.e_com_mgl[j] - e_true) / e_true).abs());
         }
     }
     eprintln!("E_CoM worst relative error {:.3} %", worst * 100.0);
@@ -191,9 +191,9 @@ fn exact_data_gives_realism_free_answers() {
     let ts = &truth.stances[2];
     let kt = ts.secant_stiffness[20];
     assert!(
-        ((p.stiffness[20].unwrap() - kt) / kt).abs() < 0.03,
+        ((p.stiffness_dimless[20].unwrap() - kt) / kt).abs() < 0.03,
         "{} vs {kt}",
-        p.stiffness[20].unwrap()
+        p.stiffness_dimless[20].unwrap()
     );
 }
 

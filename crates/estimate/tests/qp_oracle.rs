@@ -23,8 +23,8 @@ fn pairs() -> Vec<Pair> {
         let f1 = 4.0 * r.uniform();
         let f2 = f1 + (r.uniform() - 0.5) * 0.4;
         out.push(Pair {
-            leg_length: [l1, l1 + dl],
-            force: [f1, f2],
+            leg_length_linit: [l1, l1 + dl],
+            force_bw: [f1, f2],
         });
     }
     // Adversarial: tiny ΔL, negative and zero forces, equal forces, huge forces, both orders.
@@ -39,8 +39,8 @@ fn pairs() -> Vec<Pair> {
             (1e-9, 2e-9),
         ] {
             out.push(Pair {
-                leg_length: [0.95, 0.95 + dl],
-                force: [f1, f2],
+                leg_length_linit: [0.95, 0.95 + dl],
+                force_bw: [f1, f2],
             });
         }
     }
@@ -49,7 +49,10 @@ fn pairs() -> Vec<Pair> {
 
 fn fitted(p: &Pair, k: Option<f64>, l0: Option<f64>) -> [f64; 2] {
     let (k, l0) = (k.unwrap(), l0.unwrap());
-    [k * (l0 - p.leg_length[0]), k * (l0 - p.leg_length[1])]
+    [
+        k * (l0 - p.leg_length_linit[0]),
+        k * (l0 - p.leg_length_linit[1]),
+    ]
 }
 
 #[test]
@@ -83,10 +86,10 @@ fn clarabel_matches_the_exact_optimum() {
                 status_ties += 1;
             }
             let (fa, fb) = (
-                fitted(p, a.stiffness, a.rest_length),
-                fitted(p, b.stiffness, b.rest_length),
+                fitted(p, a.stiffness_dimless, a.rest_length_linit),
+                fitted(p, b.stiffness_dimless, b.rest_length_linit),
             );
-            let scale = p.force[0].abs().max(p.force[1].abs()).max(1.0);
+            let scale = p.force_bw[0].abs().max(p.force_bw[1].abs()).max(1.0);
             for j in 0..2 {
                 assert!(
                     (fa[j] - fb[j]).abs() <= 1e-8 * scale,
@@ -117,12 +120,12 @@ fn exact_solution_satisfies_kkt_on_random_pairs() {
     let fits = fit_exact(&ps[..500], &set);
     let obj = |p: &Pair, k: f64, th: f64| {
         (0..2)
-            .map(|j| (th - k * p.leg_length[j] - p.force[j]).powi(2))
+            .map(|j| (th - k * p.leg_length_linit[j] - p.force_bw[j]).powi(2))
             .sum::<f64>()
     };
     let mut r = Lcg(7);
     for (p, f) in ps[..500].iter().zip(&fits) {
-        let (k, l0) = (f.stiffness.unwrap(), f.rest_length.unwrap());
+        let (k, l0) = (f.stiffness_dimless.unwrap(), f.rest_length_linit.unwrap());
         let th = k * l0;
         let best = obj(p, k, th);
         for _ in 0..20 {
@@ -132,7 +135,7 @@ fn exact_solution_satisfies_kkt_on_random_pairs() {
             );
             let (k2, t2) = (k + dk, th + dt);
             let feasible =
-                k2 >= set.epsilon && (0..2).all(|j| t2 - k2 * p.leg_length[j] >= set.epsilon);
+                k2 >= set.epsilon && (0..2).all(|j| t2 - k2 * p.leg_length_linit[j] >= set.epsilon);
             if feasible {
                 assert!(obj(p, k2, t2) >= best - 1e-12, "{p:?}");
             }

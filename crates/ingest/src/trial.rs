@@ -9,6 +9,9 @@ use crate::plate::{dot, norm, scale, sub, ForcePlate, MomentUnit, Vec3};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
+/// The default gravitational acceleration, m/s² (the simulator uses it too).
+pub const STANDARD_GRAVITY_M_S2: f64 = 9.81;
+
 /// How the unloaded-plate offset is removed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -61,7 +64,9 @@ pub struct IngestSettings {
     pub quiet_min_s: f64,
     /// Warn when the metadata mass differs from BW/g by more than this fraction (default 0.03).
     pub mass_tolerance: f64,
-    /// Gravitational acceleration, m/s² (default 9.81).
+    /// Gravitational acceleration g, m/s² (default [`STANDARD_GRAVITY_M_S2`]): the one value of
+    /// g in the pipeline (m = BW/g here; jump heights, velocities and energies downstream use the
+    /// trial's copy).
     pub gravity_m_s2: f64,
     /// What to do with C3D `FORCE_PLATFORM:ZERO` (default `ignore`: hopping trials start
     /// loaded, so those frames hold the body weight; flight-phase zeroing removes offsets).
@@ -85,7 +90,7 @@ impl Default for IngestSettings {
             flight_fraction_bw: 0.1,
             quiet_min_s: 1.0,
             mass_tolerance: 0.03,
-            gravity_m_s2: 9.81,
+            gravity_m_s2: STANDARD_GRAVITY_M_S2,
             c3d_zero: crate::formats::c3d::C3dZero::Ignore,
             max_input_mb: 256.0,
         }
@@ -208,6 +213,8 @@ pub struct Trial {
     pub force_path: PathBuf,
     /// Force sample rate (the trial's time base), Hz.
     pub rate_hz: f64,
+    /// The g the trial was calibrated with (m = BW/g), m/s².
+    pub gravity_m_s2: f64,
     /// Plates in the recording.
     pub plates: Vec<PlateInfo>,
     /// Indices into `plates` of the plates whose forces were summed.
@@ -447,6 +454,7 @@ pub fn calibrate(
     Ok(Trial {
         markers_path: markers.map(|m| m.path.clone()),
         force_path,
+        gravity_m_s2: settings.gravity_m_s2,
         events,
         rate_hz,
         plates: plates_info,

@@ -344,13 +344,13 @@ pub fn subject_figures(records: &[TrialRecord]) -> Vec<FigureSpec> {
         for (what, pick, y) in [
             (
                 "force",
-                (|p: &estimate::StanceProfile, j: usize| p.force[j])
+                (|p: &estimate::StanceProfile, j: usize| p.force_bw[j])
                     as fn(&estimate::StanceProfile, usize) -> f64,
                 "leg force F∥ (BW)",
             ),
             (
                 "leg_length",
-                |p, j| p.leg_length[j],
+                |p, j| p.leg_length_linit[j],
                 "leg length L (l_init)",
             ),
         ] {

@@ -16,16 +16,20 @@ type Quantity = (&'static str, fn(&StanceProfile, usize) -> Option<f64>, bool);
 
 /// Profile quantities in output order.
 pub const QUANTITIES: [Quantity; 10] = [
-    ("leg_length_linit", |p, j| Some(p.leg_length[j]), false),
-    ("force_bw", |p, j| Some(p.force[j]), false),
-    ("stiffness_dimless", |p, j| p.stiffness[j], true),
-    ("rest_length_linit", |p, j| p.rest_length[j], true),
-    ("compression_linit", |p, j| p.compression[j], true),
-    ("e_kin_mgl", |p, j| Some(p.e_kin[j]), false),
-    ("e_pot_mgl", |p, j| Some(p.e_pot[j]), false),
-    ("e_com_mgl", |p, j| Some(p.e_com[j]), false),
-    ("e_spr_mgl", |p, j| p.e_spr[j], true),
-    ("e_tot_mgl", |p, j| p.e_tot[j], true),
+    (
+        "leg_length_linit",
+        |p, j| Some(p.leg_length_linit[j]),
+        false,
+    ),
+    ("force_bw", |p, j| Some(p.force_bw[j]), false),
+    ("stiffness_dimless", |p, j| p.stiffness_dimless[j], true),
+    ("rest_length_linit", |p, j| p.rest_length_linit[j], true),
+    ("compression_linit", |p, j| p.compression_linit[j], true),
+    ("e_kin_mgl", |p, j| Some(p.e_kin_mgl[j]), false),
+    ("e_pot_mgl", |p, j| Some(p.e_pot_mgl[j]), false),
+    ("e_com_mgl", |p, j| Some(p.e_com_mgl[j]), false),
+    ("e_spr_mgl", |p, j| p.e_spr_mgl[j], true),
+    ("e_tot_mgl", |p, j| p.e_tot_mgl[j], true),
 ];
 
 /// Percent of stance of normalised sample j (0..=99).
@@ -99,8 +103,8 @@ fn grouping(
                 .entry(r.subject.clone())
                 .or_insert((vec![0.0; 200], 0));
             for j in 0..100 {
-                e.0[j] += p.force[j];
-                e.0[100 + j] += 10.0 * (p.leg_length[j] - p.leg_length[0]);
+                e.0[j] += p.force_bw[j];
+                e.0[100 + j] += 10.0 * (p.leg_length_linit[j] - p.leg_length_linit[0]);
             }
             e.1 += 1;
         }
@@ -205,6 +209,12 @@ fn metric(s: &StanceAnalysis, f: fn(&StanceMetrics) -> f64) -> Option<f64> {
     s.metrics.as_ref().map(f)
 }
 
+/// A metric that may be undefined for an accepted stance (a fit over equal leg lengths, a zero
+/// CoM displacement): `None` then, as for rejected stances.
+fn metric_if(s: &StanceAnalysis, f: fn(&StanceMetrics) -> Option<f64>) -> Option<f64> {
+    s.metrics.as_ref().and_then(f)
+}
+
 /// Stance metrics in output order (shared by the stances and subjects tables).
 pub const METRICS: [Metric; 20] = [
     ("contact_time_s", |s| Some(s.contact_time_s)),
@@ -216,21 +226,21 @@ pub const METRICS: [Metric; 20] = [
     ("asymmetry", |s| metric(s, |m| m.asymmetry)),
     ("force_peaks", |s| metric(s, |m| m.force_peaks as f64)),
     ("com_displacement_m", |s| {
-        metric(s, |m| m.com_displacement_m)
+        metric_if(s, |m| m.com_displacement_m)
     }),
     ("vertical_stiffness_n_per_m", |s| {
-        metric(s, |m| m.vertical_stiffness_n_per_m)
+        metric_if(s, |m| m.vertical_stiffness_n_per_m)
     }),
     ("linear_stiffness_dimless", |s| {
-        metric(s, |m| m.linear_stiffness)
+        metric_if(s, |m| m.linear_stiffness_dimless)
     }),
     ("linear_stiffness_kn_per_m", |s| {
-        metric(s, |m| m.linear_stiffness_kn_per_m)
+        metric_if(s, |m| m.linear_stiffness_kn_per_m)
     }),
     ("linear_rest_length_linit", |s| {
-        metric(s, |m| m.linear_rest_length)
+        metric_if(s, |m| m.linear_rest_length_linit)
     }),
-    ("linear_r2", |s| metric(s, |m| m.linear_r2)),
+    ("linear_r2", |s| metric_if(s, |m| m.linear_r2)),
     ("constrained_pair_fraction", |s| {
         metric(s, |m| m.constrained_pair_fraction)
     }),
@@ -238,10 +248,10 @@ pub const METRICS: [Metric; 20] = [
         metric(s, |m| m.well_conditioned_fraction)
     }),
     ("leg_length_touchdown_linit", |s| {
-        metric(s, |m| m.leg_length_touchdown)
+        metric(s, |m| m.leg_length_touchdown_linit)
     }),
     ("leg_length_takeoff_linit", |s| {
-        metric(s, |m| m.leg_length_takeoff)
+        metric(s, |m| m.leg_length_takeoff_linit)
     }),
     ("mean_perpendicular_force_bw", |s| {
         metric(s, |m| m.mean_perpendicular_force_bw)

@@ -9,7 +9,7 @@ use ingest::plate::Vec3;
 use serde::{Deserialize, Serialize};
 
 /// Standard gravity used by the simulator, m/s².
-pub const G: f64 = 9.81;
+pub const G: f64 = ingest::trial::STANDARD_GRAVITY_M_S2;
 
 /// Family of stance profiles for the hops.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
