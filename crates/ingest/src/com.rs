@@ -3,7 +3,8 @@
 
 use crate::error::{IngestError, Result};
 use crate::formats::MarkerData;
-use crate::plate::{add, scale, sub, Vec3};
+use crate::plate::{v3, Vec3};
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 /// The 17 anatomical landmarks, in the order [`dempster_com`] expects.
@@ -145,7 +146,7 @@ impl Point {
     fn at(self, p: &[Vec3; 17]) -> Vec3 {
         match self {
             Point::One(i) => p[i],
-            Point::Mid(i, j) => scale(add(p[i], p[j]), 0.5),
+            Point::Mid(i, j) => ((v3(p[i]) + v3(p[j])) * 0.5).into(),
         }
     }
 }
@@ -242,16 +243,13 @@ const SEGMENTS: [Segment; 14] = [
 
 /// Whole-body CoM: `Σ m_s (p_s + c_s (d_s − p_s))` over Dempster's segments.
 pub fn dempster_com(p: &[Vec3; 17]) -> Vec3 {
-    let mut c = [0.0; 3];
+    let mut c = Vector3::zeros();
     for s in &SEGMENTS {
-        let a = s.proximal.at(p);
-        let b = s.distal.at(p);
-        c = add(
-            c,
-            scale(add(a, scale(sub(b, a), s.com_from_proximal)), s.mass),
-        );
+        let a = v3(s.proximal.at(p));
+        let b = v3(s.distal.at(p));
+        c += (a + (b - a) * s.com_from_proximal) * s.mass;
     }
-    c
+    c.into()
 }
 
 /// What to do with a gap longer than the fill limit.

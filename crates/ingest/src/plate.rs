@@ -7,32 +7,16 @@
 //!
 //! CoP on the surface: `px = a − (My + c·Fx)/Fz`, `py = b + (Mx − c·Fy)/Fz`.
 
+use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-/// 3-vector helpers.
+/// A 3-vector as stored in recordings (lab or plate frame, SI units). Geometry is done with
+/// nalgebra's [`Vector3`]: [`v3`] converts, `.into()` converts back.
 pub type Vec3 = [f64; 3];
 
-pub(crate) fn sub(a: Vec3, b: Vec3) -> Vec3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-pub(crate) fn add(a: Vec3, b: Vec3) -> Vec3 {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-pub(crate) fn scale(a: Vec3, s: f64) -> Vec3 {
-    [a[0] * s, a[1] * s, a[2] * s]
-}
-pub(crate) fn dot(a: Vec3, b: Vec3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-pub(crate) fn cross(a: Vec3, b: Vec3) -> Vec3 {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-pub(crate) fn norm(a: Vec3) -> f64 {
-    dot(a, a).sqrt()
+/// A stored 3-vector as an nalgebra vector.
+pub fn v3(a: Vec3) -> Vector3<f64> {
+    Vector3::from(a)
 }
 
 /// Units of exported moments (QTM versions differ).
@@ -69,13 +53,15 @@ impl PlateGeometry {
     /// The moment about the sensor origin of a force applied at a point in plate coordinates,
     /// (p − origin) × F, N·m.
     pub fn moment_about_origin(&self, point_plate_m: Vec3, force_n: Vec3) -> Vec3 {
-        cross(sub(point_plate_m, self.origin_m), force_n)
+        (v3(point_plate_m) - v3(self.origin_m))
+            .cross(&v3(force_n))
+            .into()
     }
 
     /// Centre of the corners (the plate frame's origin) in the lab (m).
     pub fn centre_m(&self) -> Vec3 {
-        let c = &self.corners_m;
-        scale(add(add(c[0], c[1]), add(c[2], c[3])), 0.25)
+        let c = self.corners_m.map(v3);
+        (((c[0] + c[1]) + (c[2] + c[3])) * 0.25).into()
     }
 
     /// Plate axes in lab coordinates: columns x, y, z of the rotation plate → lab.
@@ -83,29 +69,33 @@ impl PlateGeometry {
     /// As ezc3d: x along corner 2 → corner 1 (−x+y → +x+y), y along corner 4 → corner 1
     /// (+x−y → +x+y), z = x × y, then y = z × x, all normalised.
     pub fn axes(&self) -> [Vec3; 3] {
-        let c = &self.corners_m;
-        let ex = unit(sub(c[0], c[1]));
-        let y0 = sub(c[0], c[3]);
-        let ez = unit(cross(ex, y0));
-        let ey = cross(ez, ex);
-        [ex, ey, ez]
+        let r = self.rotation();
+        [0, 1, 2].map(|k| r.column(k).into_owned().into())
+    }
+
+    /// The rotation plate → lab, columns the plate axes x, y, z in lab coordinates (see
+    /// [`Self::axes`]).
+    pub fn rotation(&self) -> Matrix3<f64> {
+        let c = self.corners_m.map(v3);
+        let ex = unit(c[0] - c[1]);
+        let ez = unit(ex.cross(&(c[0] - c[3])));
+        let ey = ez.cross(&ex);
+        Matrix3::from_columns(&[ex, ey, ez])
     }
 
     /// Whether the plate's z axis points up in the lab (lab z up).
     pub fn z_up(&self) -> bool {
-        self.axes()[2][2] >= 0.0
+        self.rotation()[(2, 2)] >= 0.0
     }
 
     /// Rotates a plate-frame vector into lab axes.
     pub fn to_lab(&self, v: Vec3) -> Vec3 {
-        let [ex, ey, ez] = self.axes();
-        add(add(scale(ex, v[0]), scale(ey, v[1])), scale(ez, v[2]))
+        (self.rotation() * v3(v)).into()
     }
 
     /// Rotates a lab vector into plate axes.
     pub fn to_plate(&self, v: Vec3) -> Vec3 {
-        let [ex, ey, ez] = self.axes();
-        [dot(ex, v), dot(ey, v), dot(ez, v)]
+        self.rotation().tr_mul(&v3(v)).into()
     }
 
     /// Builds the sensor origin from a stored offset whose z sign varies between files.
@@ -135,14 +125,14 @@ impl PlateGeometry {
 
     /// Converts a plate-frame point to the lab (m).
     pub fn point_to_lab(&self, p: Vec3) -> Vec3 {
-        add(self.centre_m(), self.to_lab(p))
+        (v3(self.centre_m()) + v3(self.to_lab(p))).into()
     }
 }
 
-fn unit(v: Vec3) -> Vec3 {
-    let n = norm(v);
+fn unit(v: Vector3<f64>) -> Vector3<f64> {
+    let n = v.norm();
     if n > 0.0 {
-        scale(v, 1.0 / n)
+        v * (1.0 / n)
     } else {
         v
     }
@@ -213,7 +203,7 @@ mod tests {
         let g = level_plate();
         let p = [0.12, -0.07, 0.0];
         let f = [30.0, -20.0, 700.0];
-        let m = cross(sub(p, g.origin_m), f);
+        let m = g.moment_about_origin(p, f);
         let cop = g.cop_plate(f, m, 10.0).unwrap();
         assert!((cop[0] - 0.12).abs() < 1e-12 && (cop[1] + 0.07).abs() < 1e-12);
         assert!(g.cop_plate([0.0, 0.0, 5.0], m, 10.0).is_none());
@@ -237,7 +227,7 @@ mod tests {
         assert!((o_lab[2] + 0.04).abs() < 1e-12);
         let p = [0.1, 0.05, 0.0];
         let f = [5.0, 3.0, -600.0];
-        let m = cross(sub(p, g.origin_m), f);
+        let m = g.moment_about_origin(p, f);
         let cop = g.cop_plate(f, m, 10.0).unwrap();
         assert!((cop[0] - 0.1).abs() < 1e-12 && (cop[1] - 0.05).abs() < 1e-12);
     }

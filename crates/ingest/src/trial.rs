@@ -5,7 +5,7 @@ use crate::com::{com_trajectory, FilledGap, GapPolicy, MarkerMap};
 use crate::error::{IngestError, Result};
 use crate::formats::{Event, MarkerData, Recording};
 use crate::numeric::{fill_linear, interpolate_masked, mean_sd, Lerp};
-use crate::plate::{dot, norm, scale, sub, ForcePlate, MomentUnit, Vec3};
+use crate::plate::{v3, ForcePlate, MomentUnit, Vec3};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
@@ -343,7 +343,7 @@ pub fn calibrate(
         if flipped {
             warnings.push(format!("plate {} reports the force on the plate (negative vertical force): sign flipped to the ground-reaction force on the subject", i + 1));
             for f in lab.iter_mut() {
-                *f = scale(*f, -1.0);
+                *f = (-v3(*f)).into();
             }
         }
         per_plate.push(PlateSignals {
@@ -357,7 +357,7 @@ pub fn calibrate(
         (0..n)
             .map(|k| {
                 pp.iter()
-                    .fold([0.0; 3], |acc, q| crate::plate::add(acc, q.lab[k]))
+                    .fold([0.0; 3], |acc, q| (v3(acc) + v3(q.lab[k])).into())
             })
             .collect()
     };
@@ -380,7 +380,7 @@ pub fn calibrate(
             &plates[i],
             q.flipped,
         );
-        offset.residual_n = crate::plate::add(offset.residual_n, o.residual_n);
+        offset.residual_n = (v3(offset.residual_n) + v3(o.residual_n)).into();
         offset.subtracted |= o.subtracted;
     }
     let force_lab = total(&per_plate);
@@ -423,11 +423,11 @@ pub fn calibrate(
                     continue;
                 }
                 if let Some(p) = g.cop_plate(q.force[k], q.moment[k], 1e-9) {
-                    acc = crate::plate::add(acc, scale(g.point_to_lab(p), fz));
+                    acc = (v3(acc) + v3(g.point_to_lab(p)) * fz).into();
                     w += fz;
                 }
             }
-            (w > 0.0).then(|| scale(acc, 1.0 / w))
+            (w > 0.0).then(|| (v3(acc) * (1.0 / w)).into())
         })
         .collect();
     let kinematics = match markers {
@@ -519,10 +519,14 @@ fn zero(
             let mut fm = [0.0; 3];
             let mut mm = [0.0; 3];
             for i in a..b {
-                fm = crate::plate::add(fm, force_plate[i]);
-                mm = crate::plate::add(mm, moment_plate[i]);
+                fm = (v3(fm) + v3(force_plate[i])).into();
+                mm = (v3(mm) + v3(moment_plate[i])).into();
             }
-            ((a + b) as f64 / 2.0, scale(fm, 1.0 / k), scale(mm, 1.0 / k))
+            (
+                (a + b) as f64 / 2.0,
+                (v3(fm) * (1.0 / k)).into(),
+                (v3(mm) * (1.0 / k)).into(),
+            )
         })
         .collect();
     let sign = if flipped { -1.0 } else { 1.0 };
@@ -537,19 +541,19 @@ fn zero(
     let rates = (slopes(&means, |m| m.1), slopes(&means, |m| m.2));
     let residual_plate = median_of(|m| m.1);
     let residual_moment = median_of(|m| m.2);
-    let residual_n = scale(g.to_lab(residual_plate), sign);
+    let residual_n: Vec3 = (v3(g.to_lab(residual_plate)) * sign).into();
     let subtract = settings.zeroing != Zeroing::None
         && !means.is_empty()
-        && norm(residual_n) > settings.zero_threshold_n;
+        && v3(residual_n).norm() > settings.zero_threshold_n;
     if subtract {
         for i in 0..force_plate.len() {
             let (f0, m0) = match settings.zeroing {
                 Zeroing::FlightInterpolated => baseline(&means, rates, i as f64),
                 _ => (residual_plate, residual_moment),
             };
-            force_plate[i] = sub(force_plate[i], f0);
-            moment_plate[i] = sub(moment_plate[i], m0);
-            force_lab[i] = scale(g.to_lab(force_plate[i]), sign);
+            force_plate[i] = (v3(force_plate[i]) - v3(f0)).into();
+            moment_plate[i] = (v3(moment_plate[i]) - v3(m0)).into();
+            force_lab[i] = (v3(g.to_lab(force_plate[i])) * sign).into();
         }
     }
     PlateOffset {
@@ -584,8 +588,8 @@ fn baseline(means: &[(f64, Vec3, Vec3)], rates: (Vec3, Vec3), t: f64) -> (Vec3, 
     let extrapolate = |m: (f64, Vec3, Vec3)| {
         let dt = t - m.0;
         (
-            crate::plate::add(m.1, scale(rates.0, dt)),
-            crate::plate::add(m.2, scale(rates.1, dt)),
+            (v3(m.1) + v3(rates.0) * dt).into(),
+            (v3(m.2) + v3(rates.1) * dt).into(),
         )
     };
     if t <= first.0 {
@@ -705,13 +709,15 @@ fn kinematics(
     for i in 0..n {
         match (com_m[i], cop_filled[i]) {
             (Some(c), Some(p)) => {
-                let v = sub(c, p);
-                let l = norm(v);
-                let e = scale(v, 1.0 / l);
-                let fpar = dot(force[i], e);
+                // The leg CoP → CoM, its length and unit vector; F∥ = F·e, F⊥ = |F − F∥ e|.
+                let leg = v3(c) - v3(p);
+                let l = leg.norm();
+                let e = leg * (1.0 / l);
+                let f = v3(force[i]);
+                let fpar = f.dot(&e);
                 leg_length_m.push(Some(l));
                 leg_force_n.push(Some(fpar));
-                perpendicular_force_n.push(Some(norm(sub(force[i], scale(e, fpar)))));
+                perpendicular_force_n.push(Some((f - e * fpar).norm()));
             }
             _ => {
                 leg_length_m.push(None);
@@ -787,7 +793,7 @@ mod tests {
             ],
             [0.0, 0.0, 0.04],
         );
-        let local = g.to_plate(sub(point, g.centre_m()));
+        let local = g.to_plate((v3(point) - v3(g.centre_m())).into());
         let f = [0.0, 0.0, fz];
         let m = g.moment_about_origin(local, f);
         ForcePlate {

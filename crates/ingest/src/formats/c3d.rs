@@ -292,7 +292,7 @@ fn plates(
             ForcePlatformType::Type4 => (PlateGeometry::with_offset(corners_m, o), "C3D TYPE-4"),
         };
         // CAL_MATRIX(6, 6, n) in file order: element (row r, channel c) of matrix k at r + 6c + 36k.
-        let mut cal: Option<[[f64; 6]; 6]> = None;
+        let mut cal: Option<nalgebra::Matrix6<f64>> = None;
         if fp.plate_type == ForcePlatformType::Type4 {
             let k4 = type4_seen;
             type4_seen += 1;
@@ -303,8 +303,8 @@ fn plates(
                         && dims[1] == 6
                         && data.len() >= 36 * (k4 + 1) =>
                 {
-                    cal = Some(std::array::from_fn(|r| {
-                        std::array::from_fn(|c| data[36 * k4 + r + 6 * c] as f64)
+                    cal = Some(nalgebra::Matrix6::from_fn(|r, c| {
+                        data[36 * k4 + r + 6 * c] as f64
                     }));
                 }
                 other => {
@@ -358,11 +358,9 @@ fn plates(
                     ([ch[0], ch[1], ch[2]], [ch[3] * mf, ch[4] * mf, ch[5] * mf])
                 }
                 ForcePlatformType::Type4 => {
+                    // [F; M] = CAL_MATRIX · channels (M in N·mm).
                     let cal = cal.expect("checked above");
-                    let mut v = [0.0; 6];
-                    for (r, vr) in v.iter_mut().enumerate() {
-                        *vr = (0..6).map(|j| cal[r][j] * ch[j]).sum();
-                    }
+                    let v = cal * nalgebra::Vector6::from_column_slice(&ch[..6]);
                     ([v[0], v[1], v[2]], [v[3] * 1e-3, v[4] * 1e-3, v[5] * 1e-3])
                 }
             };

@@ -7,7 +7,7 @@
 
 use super::text::{data_rows, fields, parse_field, read_text, Header, RowOrder};
 use crate::error::{IngestError, Location, Result};
-use crate::plate::{sub, ForcePlate, MomentUnit, PlateGeometry, Vec3};
+use crate::plate::{v3, ForcePlate, MomentUnit, PlateGeometry, Vec3};
 use std::path::Path;
 
 /// Coordinate system of a force export.
@@ -166,7 +166,7 @@ pub fn parse_force(path: &Path, text: &str, moment_unit: MomentUnit) -> Result<F
             ForceFrame::Lab => {
                 force_n.push(geometry.to_plate(f));
                 moment_nm.push(geometry.to_plate(m));
-                cop.push(p.map(|p| geometry.to_plate(sub(p, geometry.centre_m()))));
+                cop.push(p.map(|p| geometry.to_plate((v3(p) - v3(geometry.centre_m())).into())));
             }
         }
     }
@@ -223,8 +223,8 @@ fn check_moment_unit(path: &Path, plate: &ForcePlate, unit: MomentUnit) -> Resul
             g.cop_plate(f, m, 50.0),
             g.cop_plate(f, [m[0] * ratio, m[1] * ratio, m[2] * ratio], 50.0),
         ) {
-            err_cfg.push(crate::plate::norm(sub(a, e)));
-            err_other.push(crate::plate::norm(sub(b, e)));
+            err_cfg.push((v3(a) - v3(e)).norm());
+            err_other.push((v3(b) - v3(e)).norm());
         }
     }
     if err_cfg.len() < 10 {
