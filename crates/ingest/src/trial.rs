@@ -9,6 +9,82 @@ use crate::plate::{v3, ForcePlate, MomentUnit, Vec3};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
+/// How the first quiet-standing window is found (docs/method.md §1): a seed window with a
+/// steady load, extended while a short moving mean stays in a band around the seed mean.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct QuietSettings {
+    /// Shortest window accepted, s (default 1.0).
+    pub min_s: f64,
+    /// Length of the seed window, s (default 0.5).
+    pub seed_s: f64,
+    /// Step between seed windows tried, s (default 0.1).
+    pub step_s: f64,
+    /// The seed's mean vertical force must exceed this, N (default 100).
+    pub min_load_n: f64,
+    /// The seed's SD must be below this fraction of its mean (default 0.02).
+    pub max_sd_fraction: f64,
+    /// The band half-width is the larger of this fraction of the seed mean (default 0.03) …
+    pub band_fraction: f64,
+    /// … and this many seed SDs (default 5).
+    pub band_sds: f64,
+    /// Length of the moving mean that must stay in the band, s (default 0.05).
+    pub moving_mean_s: f64,
+    /// Dropped from the end of the window (the lead-in to the first hop), s (default 0.1).
+    pub tail_s: f64,
+}
+
+impl Default for QuietSettings {
+    fn default() -> Self {
+        QuietSettings {
+            min_s: 1.0,
+            seed_s: 0.5,
+            step_s: 0.1,
+            min_load_n: 100.0,
+            max_sd_fraction: 0.02,
+            band_fraction: 0.03,
+            band_sds: 5.0,
+            moving_mean_s: 0.05,
+            tail_s: 0.1,
+        }
+    }
+}
+
+impl QuietSettings {
+    /// Checks every field's range; the error names `ingest.quiet.key`.
+    pub fn validate(&self) -> std::result::Result<(), crate::InvalidSetting> {
+        use crate::check::setting;
+        setting("ingest.quiet.min_s", self.min_s, 0.1, 60.0, "s")?;
+        setting("ingest.quiet.seed_s", self.seed_s, 0.01, 10.0, "s")?;
+        setting("ingest.quiet.step_s", self.step_s, 0.001, 10.0, "s")?;
+        setting("ingest.quiet.min_load_n", self.min_load_n, 0.0, 1e5, "N")?;
+        setting(
+            "ingest.quiet.max_sd_fraction",
+            self.max_sd_fraction,
+            0.0,
+            1.0,
+            "",
+        )?;
+        setting(
+            "ingest.quiet.band_fraction",
+            self.band_fraction,
+            0.0,
+            1.0,
+            "",
+        )?;
+        setting("ingest.quiet.band_sds", self.band_sds, 0.0, 100.0, "SDs")?;
+        setting(
+            "ingest.quiet.moving_mean_s",
+            self.moving_mean_s,
+            0.001,
+            1.0,
+            "s",
+        )?;
+        setting("ingest.quiet.tail_s", self.tail_s, 0.0, 10.0, "s")?;
+        Ok(())
+    }
+}
+
 /// The default gravitational acceleration, m/s² (the simulator uses it too).
 pub const STANDARD_GRAVITY_M_S2: f64 = 9.81;
 
@@ -60,8 +136,8 @@ pub struct IngestSettings {
     pub zero_threshold_n: f64,
     /// A flight phase for zeroing is a run below this fraction of body weight (default 0.1).
     pub flight_fraction_bw: f64,
-    /// Minimum quiet-standing duration, s (default 1.0).
-    pub quiet_min_s: f64,
+    /// How the quiet-standing window is found.
+    pub quiet: QuietSettings,
     /// Warn when the metadata mass differs from BW/g by more than this fraction (default 0.03).
     pub mass_tolerance: f64,
     /// Gravitational acceleration g, m/s² (default [`STANDARD_GRAVITY_M_S2`]): the one value of
@@ -88,7 +164,7 @@ impl Default for IngestSettings {
             zeroing: Zeroing::Constant,
             zero_threshold_n: 1.0,
             flight_fraction_bw: 0.1,
-            quiet_min_s: 1.0,
+            quiet: QuietSettings::default(),
             mass_tolerance: 0.03,
             gravity_m_s2: STANDARD_GRAVITY_M_S2,
             c3d_zero: crate::formats::c3d::C3dZero::Ignore,
@@ -128,7 +204,7 @@ impl IngestSettings {
             0.9,
             "BW",
         )?;
-        setting("ingest.quiet_min_s", self.quiet_min_s, 0.1, 60.0, "s")?;
+        self.quiet.validate()?;
         setting(
             "ingest.mass_tolerance",
             self.mass_tolerance,
@@ -260,6 +336,8 @@ struct PlateSignals {
 
 /// Calibrates a recording: its plates and (when present) its markers, whatever the format.
 ///
+/// Steps: [`select_plates`] → [`lab_signals`] → [`zero_plates`] → [`quiet_window`] and
+/// [`body_weight`] → [`combined_cop`] → [`kinematics`].
 /// `metadata_mass_kg` is the mass from a manifest or file metadata, checked against BW/g.
 pub fn calibrate(
     recording: Recording,
@@ -285,120 +363,20 @@ pub fn calibrate(
     }
     let mut warnings = Vec::new();
     check_plate_values(&plates, &force_path)?;
-    // A plate whose signals equal an earlier plate's is a copy (a stray export), not a second
-    // foot: summing it would double the body weight.
-    let copies: Vec<usize> = (0..plates.len())
-        .filter(|&i| {
-            (0..i).any(|j| {
-                plates[j].force_n == plates[i].force_n && plates[j].moment_nm == plates[i].moment_nm
-            })
-        })
-        .collect();
-    for &i in &copies {
-        warnings.push(format!(
-            "plate {} ({}) duplicates an earlier plate sample for sample: ignored (a copied force export?)",
-            i + 1,
-            plates[i].name
-        ));
-    }
-    let load = |p: &ForcePlate| {
-        p.force_n.iter().map(|f| f[2].abs()).sum::<f64>() / p.samples().max(1) as f64
-    };
-    let most = (0..plates.len())
-        .max_by(|&a, &b| load(&plates[a]).total_cmp(&load(&plates[b])))
-        .unwrap_or(0);
-    // Plates carrying the subject: all with at least 5 % of the largest mean load (summed), or
-    // only the most loaded one.
-    let used: Vec<usize> = match settings.plates {
-        PlateCombination::MostLoaded => vec![most],
-        PlateCombination::Sum => (0..plates.len())
-            .filter(|&i| !copies.contains(&i) && load(&plates[i]) >= 0.05 * load(&plates[most]))
-            .collect(),
-    };
-    let (rate_hz, n) = (plates[most].rate_hz, plates[most].samples());
-    if let Some(&bad) = used
-        .iter()
-        .find(|&&i| plates[i].samples() != n || plates[i].rate_hz != rate_hz)
-    {
-        return Err(IngestError::Calibration {
-            path: force_path,
-            reason: format!(
-                "plates {} and {} differ in rate or length ({} Hz × {} vs {} Hz × {}); set `plates = \"most_loaded\"` to use one plate",
-                most + 1,
-                bad + 1,
-                rate_hz,
-                n,
-                plates[bad].rate_hz,
-                plates[bad].samples()
-            ),
-        });
-    }
-    // Lab-frame GRF on the subject per plate: rotate; flip the sign of a plate that reports
-    // the force on the plate.
-    let mut per_plate: Vec<PlateSignals> = Vec::new();
-    for &i in &used {
-        let p = &plates[i];
-        let mut lab: Vec<Vec3> = p.force_n.iter().map(|&f| p.geometry.to_lab(f)).collect();
-        let flipped = lab.iter().map(|f| f[2]).sum::<f64>() < 0.0;
-        if flipped {
-            warnings.push(format!("plate {} reports the force on the plate (negative vertical force): sign flipped to the ground-reaction force on the subject", i + 1));
-            for f in lab.iter_mut() {
-                *f = (-v3(*f)).into();
-            }
-        }
-        per_plate.push(PlateSignals {
-            lab,
-            force: p.force_n.clone(),
-            moment: p.moment_nm.clone(),
-            flipped,
-        });
-    }
-    let total = |pp: &[PlateSignals]| -> Vec<Vec3> {
-        (0..n)
-            .map(|k| {
-                pp.iter()
-                    .fold([0.0; 3], |acc, q| (v3(acc) + v3(q.lab[k])).into())
-            })
-            .collect()
-    };
-    // Zeroing on the flight phases of the total force (docs/method.md §1), plate by plate.
-    let force_sum = total(&per_plate);
-    let start_bw = initial_load(&force_sum, rate_hz);
-    let flights = flight_runs(&force_sum, rate_hz, settings.flight_fraction_bw * start_bw);
-    let mut offset = PlateOffset {
-        residual_n: [0.0; 3],
-        flight_samples: flights.iter().map(|(a, b)| b - a).sum(),
-        subtracted: false,
-    };
-    for (q, &i) in per_plate.iter_mut().zip(&used) {
-        let o = zero(
-            &mut q.lab,
-            &mut q.force,
-            &mut q.moment,
-            &flights,
-            settings,
-            &plates[i],
-            q.flipped,
-        );
-        offset.residual_n = (v3(offset.residual_n) + v3(o.residual_n)).into();
-        offset.subtracted |= o.subtracted;
-    }
-    let force_lab = total(&per_plate);
-    // Quiet standing and body weight.
-    let quiet = quiet_window(&force_lab, rate_hz, settings.quiet_min_s).ok_or_else(|| {
+    let (used, rate_hz) = select_plates(&plates, settings.plates, &force_path, &mut warnings)?;
+    let mut per_plate = lab_signals(&plates, &used, &mut warnings);
+    let offset = zero_plates(&mut per_plate, &plates, &used, rate_hz, settings);
+    let force_lab = total_force(&per_plate);
+    let quiet = quiet_window(&force_lab, rate_hz, settings.quiet).ok_or_else(|| {
         IngestError::Calibration {
             path: force_path.clone(),
             reason: format!(
                 "no quiet-standing window of at least {:.1} s (steady load, small variance) was found; the trial must start with quiet standing on the plate",
-                settings.quiet_min_s
+                settings.quiet.min_s
             ),
         }
     })?;
-    let (qa, qb) = (
-        (quiet.start_s * rate_hz) as usize,
-        (quiet.end_s * rate_hz) as usize,
-    );
-    let body_weight_n = force_lab[qa..qb].iter().map(|f| f[2]).sum::<f64>() / (qb - qa) as f64;
+    let body_weight_n = body_weight(&force_lab, rate_hz, quiet);
     let body_mass_kg = body_weight_n / settings.gravity_m_s2;
     if let Some(m) = metadata_mass_kg {
         if ((m - body_mass_kg) / body_mass_kg).abs() > settings.mass_tolerance {
@@ -408,28 +386,13 @@ pub fn calibrate(
             ));
         }
     }
-    // CoP: per plate, then weighted by each plate's vertical force (plates in one plane).
-    let cop_m: Vec<Option<Vec3>> = (0..n)
-        .map(|k| {
-            if !(force_lab[k][2] >= settings.cop_min_force_n) {
-                return None;
-            }
-            let mut acc = [0.0; 3];
-            let mut w = 0.0;
-            for (q, &i) in per_plate.iter().zip(&used) {
-                let g = &plates[i].geometry;
-                let fz = q.lab[k][2];
-                if fz <= 0.0 {
-                    continue;
-                }
-                if let Some(p) = g.cop_plate(q.force[k], q.moment[k], 1e-9) {
-                    acc = (v3(acc) + v3(g.point_to_lab(p)) * fz).into();
-                    w += fz;
-                }
-            }
-            (w > 0.0).then(|| (v3(acc) * (1.0 / w)).into())
-        })
-        .collect();
+    let cop_m = combined_cop(
+        &per_plate,
+        &plates,
+        &used,
+        &force_lab,
+        settings.cop_min_force_n,
+    );
     let kinematics = match markers {
         Some(m) => Some(kinematics(
             m,
@@ -468,6 +431,177 @@ pub fn calibrate(
         kinematics,
         warnings,
     })
+}
+
+/// The plates that carry the subject, and their common rate: all with at least 5 % of the
+/// largest mean load (summed), or only the most loaded one. A plate whose signals equal an
+/// earlier plate's is a copy (a stray export), not a second foot: it is left out with a warning,
+/// since summing it would double the body weight. Used plates must share rate and length.
+fn select_plates(
+    plates: &[ForcePlate],
+    combination: PlateCombination,
+    force_path: &std::path::Path,
+    warnings: &mut Vec<String>,
+) -> Result<(Vec<usize>, f64)> {
+    let copies: Vec<usize> = (0..plates.len())
+        .filter(|&i| {
+            (0..i).any(|j| {
+                plates[j].force_n == plates[i].force_n && plates[j].moment_nm == plates[i].moment_nm
+            })
+        })
+        .collect();
+    for &i in &copies {
+        warnings.push(format!(
+            "plate {} ({}) duplicates an earlier plate sample for sample: ignored (a copied force export?)",
+            i + 1,
+            plates[i].name
+        ));
+    }
+    let load = |p: &ForcePlate| {
+        p.force_n.iter().map(|f| f[2].abs()).sum::<f64>() / p.samples().max(1) as f64
+    };
+    let most = (0..plates.len())
+        .max_by(|&a, &b| load(&plates[a]).total_cmp(&load(&plates[b])))
+        .unwrap_or(0);
+    let used: Vec<usize> = match combination {
+        PlateCombination::MostLoaded => vec![most],
+        PlateCombination::Sum => (0..plates.len())
+            .filter(|&i| !copies.contains(&i) && load(&plates[i]) >= 0.05 * load(&plates[most]))
+            .collect(),
+    };
+    let (rate_hz, n) = (plates[most].rate_hz, plates[most].samples());
+    if let Some(&bad) = used
+        .iter()
+        .find(|&&i| plates[i].samples() != n || plates[i].rate_hz != rate_hz)
+    {
+        return Err(IngestError::Calibration {
+            path: force_path.to_path_buf(),
+            reason: format!(
+                "plates {} and {} differ in rate or length ({} Hz × {} vs {} Hz × {}); set `plates = \"most_loaded\"` to use one plate",
+                most + 1,
+                bad + 1,
+                rate_hz,
+                n,
+                plates[bad].rate_hz,
+                plates[bad].samples()
+            ),
+        });
+    }
+    Ok((used, rate_hz))
+}
+
+/// Lab-frame GRF on the subject per used plate: rotated to the lab, the sign flipped (with a
+/// warning) on a plate that reports the force on the plate.
+fn lab_signals(
+    plates: &[ForcePlate],
+    used: &[usize],
+    warnings: &mut Vec<String>,
+) -> Vec<PlateSignals> {
+    used.iter()
+        .map(|&i| {
+            let p = &plates[i];
+            let mut lab: Vec<Vec3> = p.force_n.iter().map(|&f| p.geometry.to_lab(f)).collect();
+            let flipped = lab.iter().map(|f| f[2]).sum::<f64>() < 0.0;
+            if flipped {
+                warnings.push(format!("plate {} reports the force on the plate (negative vertical force): sign flipped to the ground-reaction force on the subject", i + 1));
+                for f in lab.iter_mut() {
+                    *f = (-v3(*f)).into();
+                }
+            }
+            PlateSignals {
+                lab,
+                force: p.force_n.clone(),
+                moment: p.moment_nm.clone(),
+                flipped,
+            }
+        })
+        .collect()
+}
+
+/// The summed lab-frame force of the used plates, sample by sample.
+fn total_force(per_plate: &[PlateSignals]) -> Vec<Vec3> {
+    let n = per_plate.first().map_or(0, |q| q.lab.len());
+    (0..n)
+        .map(|k| {
+            per_plate
+                .iter()
+                .fold([0.0; 3], |acc, q| (v3(acc) + v3(q.lab[k])).into())
+        })
+        .collect()
+}
+
+/// Zeroes each used plate on the flight phases of the total force (docs/method.md §1); returns
+/// the summed residual offset.
+fn zero_plates(
+    per_plate: &mut [PlateSignals],
+    plates: &[ForcePlate],
+    used: &[usize],
+    rate_hz: f64,
+    settings: &IngestSettings,
+) -> PlateOffset {
+    let force_sum = total_force(per_plate);
+    let start_bw = initial_load(&force_sum, rate_hz);
+    let flights = flight_runs(&force_sum, rate_hz, settings.flight_fraction_bw * start_bw);
+    let mut offset = PlateOffset {
+        residual_n: [0.0; 3],
+        flight_samples: flights.iter().map(|(a, b)| b - a).sum(),
+        subtracted: false,
+    };
+    for (q, &i) in per_plate.iter_mut().zip(used) {
+        let o = zero(
+            &mut q.lab,
+            &mut q.force,
+            &mut q.moment,
+            &flights,
+            settings,
+            &plates[i],
+            q.flipped,
+        );
+        offset.residual_n = (v3(offset.residual_n) + v3(o.residual_n)).into();
+        offset.subtracted |= o.subtracted;
+    }
+    offset
+}
+
+/// Body weight: the mean vertical force over the quiet-standing window, N.
+fn body_weight(force_lab: &[Vec3], rate_hz: f64, quiet: QuietWindow) -> f64 {
+    let (qa, qb) = (
+        (quiet.start_s * rate_hz) as usize,
+        (quiet.end_s * rate_hz) as usize,
+    );
+    force_lab[qa..qb].iter().map(|f| f[2]).sum::<f64>() / (qb - qa) as f64
+}
+
+/// The CoP of all used plates: each plate's CoP in the lab, weighted by its vertical force
+/// (plates in one plane); `None` below `min_force_n` of total vertical force.
+fn combined_cop(
+    per_plate: &[PlateSignals],
+    plates: &[ForcePlate],
+    used: &[usize],
+    force_lab: &[Vec3],
+    min_force_n: f64,
+) -> Vec<Option<Vec3>> {
+    (0..force_lab.len())
+        .map(|k| {
+            if !(force_lab[k][2] >= min_force_n) {
+                return None;
+            }
+            let mut acc = [0.0; 3];
+            let mut w = 0.0;
+            for (q, &i) in per_plate.iter().zip(used) {
+                let g = &plates[i].geometry;
+                let fz = q.lab[k][2];
+                if fz <= 0.0 {
+                    continue;
+                }
+                if let Some(p) = g.cop_plate(q.force[k], q.moment[k], 1e-9) {
+                    acc = (v3(acc) + v3(g.point_to_lab(p)) * fz).into();
+                    w += fz;
+                }
+            }
+            (w > 0.0).then(|| (v3(acc) * (1.0 / w)).into())
+        })
+        .collect()
 }
 
 /// Mean vertical force over the first 0.5 s (a first body-weight guess for thresholds).
@@ -633,22 +767,23 @@ fn check_plate_values(plates: &[ForcePlate], force_path: &std::path::Path) -> Re
     Ok(())
 }
 
-/// Finds the first quiet-standing window: a steady, loaded plate for at least `min_s`.
+/// Finds the first quiet-standing window: a steady, loaded plate for at least `q.min_s`.
 ///
-/// Seed: the first 0.5 s window with mean > 100 N and SD < 2 % of the mean; it extends while a
-/// 50 ms moving mean stays within max(3 % of the seed mean, 5 SD); the last 0.1 s is dropped.
-pub fn quiet_window(force: &[Vec3], rate_hz: f64, min_s: f64) -> Option<QuietWindow> {
-    let w = ((0.5 * rate_hz) as usize).max(2);
-    let step = ((0.1 * rate_hz) as usize).max(1);
+/// Seed: the first `seed_s` window with mean > `min_load_n` and SD < `max_sd_fraction` of the
+/// mean; it extends while a `moving_mean_s` moving mean stays within max(`band_fraction` of the
+/// seed mean, `band_sds` SD); the last `tail_s` is dropped.
+pub fn quiet_window(force: &[Vec3], rate_hz: f64, q: QuietSettings) -> Option<QuietWindow> {
+    let w = ((q.seed_s * rate_hz) as usize).max(2);
+    let step = ((q.step_s * rate_hz) as usize).max(1);
     let fz: Vec<f64> = force.iter().map(|f| f[2]).collect();
     let mut s = 0;
     while s + w <= fz.len() {
         let (Some(mean), Some(sd)) = mean_sd(&fz[s..s + w]) else {
             break;
         };
-        if mean > 100.0 && sd < 0.02 * mean {
-            let dev = (0.03 * mean).max(5.0 * sd);
-            let ma = ((0.05 * rate_hz) as usize).max(1);
+        if mean > q.min_load_n && sd < q.max_sd_fraction * mean {
+            let dev = (q.band_fraction * mean).max(q.band_sds * sd);
+            let ma = ((q.moving_mean_s * rate_hz) as usize).max(1);
             let mut sum: f64 = fz[s..s + ma].iter().sum();
             let mut end = s + ma;
             while end < fz.len() {
@@ -658,8 +793,8 @@ pub fn quiet_window(force: &[Vec3], rate_hz: f64, min_s: f64) -> Option<QuietWin
                 sum += fz[end] - fz[end - ma];
                 end += 1;
             }
-            let end = end.saturating_sub((0.1 * rate_hz) as usize + ma);
-            if end > s && (end - s) as f64 / rate_hz >= min_s {
+            let end = end.saturating_sub((q.tail_s * rate_hz) as usize + ma);
+            if end > s && (end - s) as f64 / rate_hz >= q.min_s {
                 return Some(QuietWindow {
                     start_s: s as f64 / rate_hz,
                     end_s: end as f64 / rate_hz,
@@ -769,6 +904,7 @@ fn fill_cop(cop: &[Option<Vec3>]) -> Vec<Option<Vec3>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::Path;
 
     #[test]
     fn quiet_window_finds_the_standing_part() {
@@ -779,8 +915,38 @@ mod tests {
         for (i, x) in f.iter_mut().enumerate().skip(2000) {
             x[2] = 700.0 + 400.0 * ((i - 2000) as f64 * 0.01).sin();
         }
-        let q = quiet_window(&f, rate, 1.0).unwrap();
+        let q = quiet_window(&f, rate, QuietSettings::default()).unwrap();
         assert!(q.start_s == 0.0 && q.end_s > 1.7 && q.end_s < 2.0, "{q:?}");
+    }
+
+    #[test]
+    fn a_copied_plate_is_left_out_with_a_warning() {
+        let a = plate_with_load(0.0, [0.2, 0.1, 0.0], 400.0);
+        let b = plate_with_load(0.5, [0.7, 0.3, 0.0], 300.0);
+        let mut w = Vec::new();
+        let plates = [a.clone(), b, a];
+        let (used, rate) =
+            select_plates(&plates, PlateCombination::Sum, Path::new("x.tsv"), &mut w).unwrap();
+        assert_eq!((used, rate), (vec![0, 1], 1000.0));
+        assert!(
+            w.len() == 1 && w[0].contains("plate 3") && w[0].contains("duplicates"),
+            "{w:?}"
+        );
+        // A plate at another rate cannot be summed: the error names both plates.
+        let mut slow = plates[1].clone();
+        slow.rate_hz = 500.0;
+        let e = select_plates(
+            &[plates[0].clone(), slow],
+            PlateCombination::Sum,
+            Path::new("x.tsv"),
+            &mut w,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("plates 1 and 2") && e.contains("most_loaded"),
+            "{e}"
+        );
     }
 
     fn plate_with_load(x0: f64, point: Vec3, fz: f64) -> ForcePlate {
