@@ -218,6 +218,142 @@ fn points(path: &Path, c: &C3d) -> Option<MarkerData> {
     })
 }
 
+/// How one platform's channels become force and moment (docs/method.md §3), per C3D TYPE.
+enum Conversion {
+    /// TYPE 1: Fx Fy Fz, CoP px py (point units) and the free moment Tz.
+    Type1 {
+        /// Point-unit → m factor of the CoP channels.
+        length_m: f64,
+        /// Unit → N·m factor of the Tz channel.
+        moment_nm: f64,
+    },
+    /// TYPE 2: Fx Fy Fz Mx My Mz about the sensor origin.
+    Type2 {
+        /// Unit → N·m factor of the moment channels.
+        moment_nm: f64,
+    },
+    /// TYPE 3: Kistler's eight channels; sensor offsets a, b (m).
+    Type3 {
+        /// Sensor offset a, m.
+        a: f64,
+        /// Sensor offset b, m.
+        b: f64,
+    },
+    /// TYPE 4: `[F; M] = CAL_MATRIX · channels`, M in N·mm.
+    Type4(nalgebra::Matrix6<f64>),
+}
+
+impl Conversion {
+    /// Force (N) and moment about the sensor origin (N·m), plate frame, from one sample's
+    /// zeroed channels.
+    fn apply(&self, ch: &[f64]) -> (Vec3, Vec3) {
+        match *self {
+            Conversion::Type1 {
+                length_m,
+                moment_nm,
+            } => {
+                let f = [ch[0], ch[1], ch[2]];
+                let (px, py) = (ch[3] * length_m, ch[4] * length_m);
+                (f, [py * f[2], -px * f[2], ch[5] * moment_nm])
+            }
+            Conversion::Type2 { moment_nm: mf } => {
+                ([ch[0], ch[1], ch[2]], [ch[3] * mf, ch[4] * mf, ch[5] * mf])
+            }
+            Conversion::Type3 { a, b } => {
+                let f = [ch[0] + ch[1], ch[2] + ch[3], ch[4] + ch[5] + ch[6] + ch[7]];
+                let m = [
+                    b * (ch[4] + ch[5] - ch[6] - ch[7]),
+                    a * (-ch[4] + ch[5] + ch[6] - ch[7]),
+                    b * (ch[1] - ch[0]) + a * (ch[2] - ch[3]),
+                ];
+                (f, m)
+            }
+            Conversion::Type4(cal) => {
+                let v = cal * nalgebra::Vector6::from_column_slice(&ch[..6]);
+                ([v[0], v[1], v[2]], [v[3] * 1e-3, v[4] * 1e-3, v[5] * 1e-3])
+            }
+        }
+    }
+}
+
+/// The 0-based analog columns of a platform's channels (6, or 8 for TYPE 3).
+fn plate_columns(
+    path: &Path,
+    fp: &c3dio::ForcePlatform,
+    n_ch: usize,
+    plate: usize,
+) -> Result<Vec<usize>> {
+    let n_used = match fp.plate_type {
+        ForcePlatformType::Type3 => 8,
+        _ => 6,
+    };
+    fp.channels[..n_used]
+        .iter()
+        .map(|&ch| {
+            if ch == 0 || ch as usize > n_ch {
+                Err(IngestError::format(
+                    path,
+                    Location::Parameter(format!("FORCE_PLATFORM:CHANNEL (plate {plate})")),
+                    format!("analog channel numbers 1..={n_ch}"),
+                    format!("{ch}"),
+                ))
+            } else {
+                Ok(ch as usize - 1)
+            }
+        })
+        .collect()
+}
+
+/// Per-channel baseline from `FORCE_PLATFORM:ZERO` (1-based frame range) when subtracting is
+/// asked for and the range is valid; zeros otherwise.
+fn zero_baseline(
+    analog: &[Vec<f64>],
+    cols: &[usize],
+    zero: [u16; 2],
+    samples_per_frame: usize,
+    mode: C3dZero,
+) -> Vec<f64> {
+    let (z0, z1) = (zero[0] as usize, zero[1] as usize);
+    if mode == C3dZero::Subtract && z0 >= 1 && z1 >= z0 && z1 * samples_per_frame <= analog.len() {
+        let (a, b) = ((z0 - 1) * samples_per_frame, z1 * samples_per_frame);
+        cols.iter()
+            .map(|&col| (a..b).map(|s| analog[s][col]).sum::<f64>() / (b - a) as f64)
+            .collect()
+    } else {
+        vec![0.0; cols.len()]
+    }
+}
+
+/// The `k4`-th TYPE-4 calibration matrix of `CAL_MATRIX(6, 6, n)`: element (row r, channel c)
+/// of matrix k at r + 6c + 36k in file order.
+fn cal_matrix(
+    path: &Path,
+    raw_cal: Option<&(Vec<usize>, Vec<f32>)>,
+    k4: usize,
+    plate: usize,
+) -> Result<nalgebra::Matrix6<f64>> {
+    match raw_cal {
+        Some((dims, data))
+            if dims.len() >= 2 && dims[0] == 6 && dims[1] == 6 && data.len() >= 36 * (k4 + 1) =>
+        {
+            Ok(nalgebra::Matrix6::from_fn(|r, c| {
+                data[36 * k4 + r + 6 * c] as f64
+            }))
+        }
+        other => Err(IngestError::format(
+            path,
+            Location::Parameter(format!("FORCE_PLATFORM:CAL_MATRIX (plate {plate})")),
+            format!("a 6×6 calibration matrix for TYPE-4 plate {}", k4 + 1),
+            match other {
+                Some((dims, data)) => format!("dimensions {dims:?} with {} values", data.len()),
+                None => "no CAL_MATRIX parameter".into(),
+            },
+        )),
+    }
+}
+
+/// The force platforms of a C3D file: geometry from corners and origin, force and moment per
+/// analog sample by the platform's TYPE ([`Conversion`]).
 fn plates(
     path: &Path,
     c: &C3d,
@@ -230,28 +366,10 @@ fn plates(
     let units: String = c.points.units.iter().collect();
     let k = unit_factor(&units);
     let spf = (c.analog.samples_per_channel_per_frame as usize).max(1);
-    let zero = c.forces.zero;
     let mut out = Vec::new();
     let mut type4_seen = 0;
     for (i, fp) in c.forces.force_platforms.iter().enumerate() {
-        let param =
-            |name: &str| Location::Parameter(format!("FORCE_PLATFORM:{name} (plate {})", i + 1));
-        let n_used = match fp.plate_type {
-            ForcePlatformType::Type3 => 8,
-            _ => 6,
-        };
-        let mut cols = Vec::with_capacity(n_used);
-        for &ch in &fp.channels[..n_used] {
-            if ch == 0 || ch as usize > n_ch {
-                return Err(IngestError::format(
-                    path,
-                    param("CHANNEL"),
-                    format!("analog channel numbers 1..={n_ch}"),
-                    format!("{ch}"),
-                ));
-            }
-            cols.push(ch as usize - 1);
-        }
+        let cols = plate_columns(path, fp, n_ch, i + 1)?;
         if samples == 0 || rate <= 0.0 {
             return Err(IngestError::format(
                 path,
@@ -260,68 +378,44 @@ fn plates(
                 format!("{samples} samples at {rate} Hz"),
             ));
         }
-        // Baseline from FORCE_PLATFORM:ZERO (1-based frame range), when it is valid.
-        let mut base = vec![0.0; n_used];
-        let (z0, z1) = (zero[0] as usize, zero[1] as usize);
-        if options.zero == C3dZero::Subtract && z0 >= 1 && z1 >= z0 && z1 * spf <= samples {
-            let (a, b) = ((z0 - 1) * spf, z1 * spf);
-            for (j, &col) in cols.iter().enumerate() {
-                base[j] = (a..b).map(|s| analog[s][col]).sum::<f64>() / (b - a) as f64;
-            }
-        }
+        let base = zero_baseline(analog, &cols, c.forces.zero, spf, options.zero);
         let corners_m: [Vec3; 4] = std::array::from_fn(|q| {
             let p = fp.corners[q];
             [p[0] as f64 * k, p[1] as f64 * k, p[2] as f64 * k]
         });
-        let o = [
-            fp.origin[0] as f64 * k,
-            fp.origin[1] as f64 * k,
-            fp.origin[2] as f64 * k,
-        ];
+        let o = fp.origin.map(|x| x as f64 * k);
         let unit_of = |col: usize| c.analog.units.get(col).map(|s| s.as_str()).unwrap_or("Nmm");
-        let (geometry, kind) = match fp.plate_type {
-            ForcePlatformType::Type3 => (
-                PlateGeometry::with_offset(corners_m, [0.0, 0.0, o[2]]),
-                "C3D TYPE-3 (Kistler 8-channel)",
-            ),
+        let (offset, kind, conversion) = match fp.plate_type {
             ForcePlatformType::Type1 => (
-                PlateGeometry::with_offset(corners_m, [0.0, 0.0, 0.0]),
+                [0.0; 3],
                 "C3D TYPE-1",
+                Conversion::Type1 {
+                    length_m: k,
+                    moment_nm: moment_factor(unit_of(cols[5])),
+                },
             ),
-            ForcePlatformType::Type2 => (PlateGeometry::with_offset(corners_m, o), "C3D TYPE-2"),
-            ForcePlatformType::Type4 => (PlateGeometry::with_offset(corners_m, o), "C3D TYPE-4"),
-        };
-        // CAL_MATRIX(6, 6, n) in file order: element (row r, channel c) of matrix k at r + 6c + 36k.
-        let mut cal: Option<nalgebra::Matrix6<f64>> = None;
-        if fp.plate_type == ForcePlatformType::Type4 {
-            let k4 = type4_seen;
-            type4_seen += 1;
-            match raw_cal {
-                Some((dims, data))
-                    if dims.len() >= 2
-                        && dims[0] == 6
-                        && dims[1] == 6
-                        && data.len() >= 36 * (k4 + 1) =>
-                {
-                    cal = Some(nalgebra::Matrix6::from_fn(|r, c| {
-                        data[36 * k4 + r + 6 * c] as f64
-                    }));
-                }
-                other => {
-                    return Err(IngestError::format(
-                        path,
-                        param("CAL_MATRIX"),
-                        format!("a 6×6 calibration matrix for TYPE-4 plate {}", k4 + 1),
-                        match other {
-                            Some((dims, data)) => {
-                                format!("dimensions {dims:?} with {} values", data.len())
-                            }
-                            None => "no CAL_MATRIX parameter".into(),
-                        },
-                    ))
-                }
+            ForcePlatformType::Type2 => (
+                o,
+                "C3D TYPE-2",
+                Conversion::Type2 {
+                    moment_nm: moment_factor(unit_of(cols[3])),
+                },
+            ),
+            ForcePlatformType::Type3 => (
+                [0.0, 0.0, o[2]],
+                "C3D TYPE-3 (Kistler 8-channel)",
+                Conversion::Type3 { a: o[0], b: o[1] },
+            ),
+            ForcePlatformType::Type4 => {
+                type4_seen += 1;
+                (
+                    o,
+                    "C3D TYPE-4",
+                    Conversion::Type4(cal_matrix(path, raw_cal, type4_seen - 1, i + 1)?),
+                )
             }
-        }
+        };
+        let geometry = PlateGeometry::with_offset(corners_m, offset);
         let mut force_n = Vec::with_capacity(samples);
         let mut moment_nm = Vec::with_capacity(samples);
         for (s, row) in analog.iter().enumerate() {
@@ -330,40 +424,7 @@ fn plates(
                 .zip(&base)
                 .map(|(&col, b)| row[col] - b)
                 .collect();
-            let (f, m) = match fp.plate_type {
-                ForcePlatformType::Type3 => {
-                    let (a, b) = (o[0], o[1]);
-                    let f = [ch[0] + ch[1], ch[2] + ch[3], ch[4] + ch[5] + ch[6] + ch[7]];
-                    let m = [
-                        b * (ch[4] + ch[5] - ch[6] - ch[7]),
-                        a * (-ch[4] + ch[5] + ch[6] - ch[7]),
-                        b * (ch[1] - ch[0]) + a * (ch[2] - ch[3]),
-                    ];
-                    (f, m)
-                }
-                ForcePlatformType::Type1 => {
-                    let f = [ch[0], ch[1], ch[2]];
-                    let (px, py) = (ch[3] * k, ch[4] * k);
-                    (
-                        f,
-                        [
-                            py * f[2],
-                            -px * f[2],
-                            ch[5] * moment_factor(unit_of(cols[5])),
-                        ],
-                    )
-                }
-                ForcePlatformType::Type2 => {
-                    let mf = moment_factor(unit_of(cols[3]));
-                    ([ch[0], ch[1], ch[2]], [ch[3] * mf, ch[4] * mf, ch[5] * mf])
-                }
-                ForcePlatformType::Type4 => {
-                    // [F; M] = CAL_MATRIX · channels (M in N·mm).
-                    let cal = cal.expect("checked above");
-                    let v = cal * nalgebra::Vector6::from_column_slice(&ch[..6]);
-                    ([v[0], v[1], v[2]], [v[3] * 1e-3, v[4] * 1e-3, v[5] * 1e-3])
-                }
-            };
+            let (f, m) = conversion.apply(&ch);
             if f.iter().chain(m.iter()).any(|x| !x.is_finite()) {
                 return Err(IngestError::format(
                     path,
@@ -669,4 +730,39 @@ fn analog_fallback(bytes: &[u8]) -> Option<Vec<Vec<f64>>> {
         }
     }
     Some(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: Vec3, b: Vec3) -> bool {
+        a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-12)
+    }
+
+    #[test]
+    fn channel_conversions_by_hand() {
+        // TYPE 3 (Kistler), a = 0.1 m, b = 0.2 m.
+        let ch = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0];
+        let (f, m) = Conversion::Type3 { a: 0.1, b: 0.2 }.apply(&ch);
+        assert!(
+            close(f, [3.0, 7.0, 26.0]) && close(m, [-0.8, 0.0, 0.1]),
+            "{f:?} {m:?}"
+        );
+        // TYPE 1: the CoP channels give back the CoP through M: px = −My/Fz, py = Mx/Fz.
+        let (f, m) = Conversion::Type1 {
+            length_m: 1.0,
+            moment_nm: 1.0,
+        }
+        .apply(&[1.0, 2.0, 100.0, 0.01, 0.02, 5.0]);
+        assert!(
+            close(f, [1.0, 2.0, 100.0]) && close(m, [2.0, -1.0, 5.0]),
+            "{f:?} {m:?}"
+        );
+        // TYPE 4: the identity calibration is TYPE 2 with moments in N·mm.
+        let ch6 = [1.0, 2.0, 3.0, 400.0, 500.0, 600.0];
+        let (f, m) = Conversion::Type4(nalgebra::Matrix6::identity()).apply(&ch6);
+        let (f2, m2) = Conversion::Type2 { moment_nm: 1e-3 }.apply(&ch6);
+        assert!(close(f, f2) && close(m, m2), "{m:?} {m2:?}");
+    }
 }
