@@ -240,7 +240,7 @@ enum Conversion {
         b: f64,
     },
     /// TYPE 4: `[F; M] = CAL_MATRIX · channels`, M in N·mm.
-    Type4(nalgebra::Matrix6<f64>),
+    Type4(Box<nalgebra::Matrix6<f64>>),
 }
 
 impl Conversion {
@@ -268,8 +268,8 @@ impl Conversion {
                 ];
                 (f, m)
             }
-            Conversion::Type4(cal) => {
-                let v = cal * nalgebra::Vector6::from_column_slice(&ch[..6]);
+            Conversion::Type4(ref cal) => {
+                let v = **cal * nalgebra::Vector6::from_column_slice(&ch[..6]);
                 ([v[0], v[1], v[2]], [v[3] * 1e-3, v[4] * 1e-3, v[5] * 1e-3])
             }
         }
@@ -411,7 +411,7 @@ fn plates(
                 (
                     o,
                     "C3D TYPE-4",
-                    Conversion::Type4(cal_matrix(path, raw_cal, type4_seen - 1, i + 1)?),
+                    Conversion::Type4(Box::new(cal_matrix(path, raw_cal, type4_seen - 1, i + 1)?)),
                 )
             }
         };
@@ -761,7 +761,7 @@ mod tests {
         );
         // TYPE 4: the identity calibration is TYPE 2 with moments in N·mm.
         let ch6 = [1.0, 2.0, 3.0, 400.0, 500.0, 600.0];
-        let (f, m) = Conversion::Type4(nalgebra::Matrix6::identity()).apply(&ch6);
+        let (f, m) = Conversion::Type4(Box::new(nalgebra::Matrix6::identity())).apply(&ch6);
         let (f2, m2) = Conversion::Type2 { moment_nm: 1e-3 }.apply(&ch6);
         assert!(close(f, f2) && close(m, m2), "{m:?} {m2:?}");
     }

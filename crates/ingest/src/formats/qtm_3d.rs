@@ -44,6 +44,36 @@ pub fn parse_markers(path: &Path, text: &str) -> Result<MarkerData> {
             format!("{rate_hz}"),
         ));
     }
+    let names = marker_names(path, &header, n_markers)?;
+    let mut rows = data_rows(text, &header).peekable();
+    let lead = leading_columns(&mut rows, n_markers);
+    let (positions_m, n_rows) = read_rows(path, text, rows, lead, n_markers, frames)?;
+    if n_rows != frames {
+        return Err(IngestError::format(
+            path,
+            Location::Parameter("NO_OF_FRAMES".into()),
+            format!("{frames} data rows (NO_OF_FRAMES)"),
+            format!("{n_rows} rows; the file may be truncated"),
+        ));
+    }
+    if frames == 0 {
+        return Err(IngestError::format(
+            path,
+            Location::File,
+            "at least one frame of marker data",
+            "none",
+        ));
+    }
+    Ok(MarkerData {
+        path: path.to_path_buf(),
+        rate_hz,
+        names,
+        positions_m,
+    })
+}
+
+/// MARKER_NAMES, checked against NO_OF_MARKERS.
+fn marker_names(path: &Path, header: &Header, n_markers: usize) -> Result<Vec<String>> {
     let names_line = header.required(path, "MARKER_NAMES")?;
     let names: Vec<String> = names_line
         .values
@@ -59,7 +89,15 @@ pub fn parse_markers(path: &Path, text: &str) -> Result<MarkerData> {
             format!("{} names", names.len()),
         ));
     }
-    let mut rows = data_rows(text, &header).peekable();
+    Ok(names)
+}
+
+/// How many leading columns (Frame, Time) the data rows have, consuming the optional column row
+/// (`Frame Time NAME X …` or `NAME X …`); without one, the first row's field count tells.
+fn leading_columns<'a>(
+    rows: &mut std::iter::Peekable<impl Iterator<Item = (usize, &'a str)>>,
+    n_markers: usize,
+) -> usize {
     // Optional column row: `Frame Time NAME X NAME Y …` or just `NAME X …`.
     let mut lead = None;
     if let Some(&(_, first)) = rows.peek() {
@@ -79,7 +117,7 @@ pub fn parse_markers(path: &Path, text: &str) -> Result<MarkerData> {
         }
     }
     // Without a column row, the field count of the first row tells whether Frame/Time are there.
-    let lead = match lead {
+    match lead {
         Some(l) => l,
         None => match rows.peek() {
             Some(&(_, first)) => {
@@ -92,7 +130,19 @@ pub fn parse_markers(path: &Path, text: &str) -> Result<MarkerData> {
             }
             None => 0,
         },
-    };
+    }
+}
+
+/// Marker positions per marker and frame (m), and the number of rows read: frames in order
+/// ([`RowOrder`]), missing samples as empty fields or all three coordinates 0.
+fn read_rows<'a>(
+    path: &Path,
+    text: &str,
+    rows: impl Iterator<Item = (usize, &'a str)>,
+    lead: usize,
+    n_markers: usize,
+    frames: usize,
+) -> Result<(Vec<Vec<Option<[f64; 3]>>>, usize)> {
     let width = lead + 3 * n_markers;
     // The header's counts are untrusted: no more values than the text can hold.
     let cap = frames.min(text.len() / (6 * n_markers.max(1)) + 1);
@@ -153,28 +203,7 @@ pub fn parse_markers(path: &Path, text: &str) -> Result<MarkerData> {
         }
         n_rows += 1;
     }
-    if n_rows != frames {
-        return Err(IngestError::format(
-            path,
-            Location::Parameter("NO_OF_FRAMES".into()),
-            format!("{frames} data rows (NO_OF_FRAMES)"),
-            format!("{n_rows} rows; the file may be truncated"),
-        ));
-    }
-    if frames == 0 {
-        return Err(IngestError::format(
-            path,
-            Location::File,
-            "at least one frame of marker data",
-            "none",
-        ));
-    }
-    Ok(MarkerData {
-        path: path.to_path_buf(),
-        rate_hz,
-        names,
-        positions_m,
-    })
+    Ok((positions_m, n_rows))
 }
 
 fn count_fields(row: &str) -> usize {

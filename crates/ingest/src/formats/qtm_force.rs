@@ -48,38 +48,8 @@ pub fn parse_force(path: &Path, text: &str, moment_unit: MomentUnit) -> Result<F
             format!("{rate_hz}"),
         ));
     }
-    let desc = header.required(path, "DESCRIPTION")?;
-    let desc_text = desc.values.join(" ").to_lowercase();
-    let frame = if desc_text.contains("local") || desc_text.contains("force plate coord") {
-        ForceFrame::Local
-    } else if desc_text.contains("world")
-        || desc_text.contains("lab")
-        || desc_text.contains("global")
-    {
-        ForceFrame::Lab
-    } else {
-        return Err(IngestError::format(
-            path,
-            Location::Line(desc.line),
-            "a DESCRIPTION saying `local` (force plate) or `world`/`lab` coordinates",
-            format!("`{}`", desc.values.join(" ")),
-        ));
-    };
-    let mut corners_m = [[0.0; 3]; 4];
-    for (i, c) in CORNERS.iter().enumerate() {
-        for (k, axis) in ["X", "Y", "Z"].iter().enumerate() {
-            corners_m[i][k] =
-                header.number(path, &format!("FORCE_PLATE_CORNER_{c}_{axis}"))? / 1000.0;
-        }
-    }
-    let mut offset_m = [0.0; 3];
-    for (k, axis) in ["X", "Y", "Z"].iter().enumerate() {
-        offset_m[k] = header
-            .optional_number(path, &format!("FORCE_PLATE_OFFSET_{axis}"))?
-            .unwrap_or(0.0)
-            / 1000.0;
-    }
-    let geometry = PlateGeometry::with_offset(corners_m, offset_m);
+    let frame = force_frame(path, &header)?;
+    let geometry = plate_geometry(path, &header)?;
     let text_of = |k: &str| {
         header
             .get(k)
@@ -94,8 +64,94 @@ pub fn parse_force(path: &Path, text: &str, moment_unit: MomentUnit) -> Result<F
     .trim()
     .to_string();
     let name = text_of("FORCE_PLATE_NAME");
+    let (force_n, moment_nm, cop) =
+        read_rows(path, text, &header, samples, moment_unit, frame, &geometry)?;
+    if force_n.len() != samples {
+        return Err(IngestError::format(
+            path,
+            Location::Parameter("NO_OF_SAMPLES".into()),
+            format!("{samples} data rows (NO_OF_SAMPLES)"),
+            format!("{} rows; the file may be truncated", force_n.len()),
+        ));
+    }
+    if samples == 0 {
+        return Err(IngestError::format(
+            path,
+            Location::File,
+            "at least one force sample",
+            "none",
+        ));
+    }
+    let plate = ForcePlate {
+        name,
+        kind,
+        rate_hz,
+        geometry,
+        force_n,
+        moment_nm,
+        exported_cop_m: cop,
+    };
+    check_moment_unit(path, &plate, moment_unit)?;
+    Ok(plate)
+}
 
-    let mut rows = data_rows(text, &header).peekable();
+/// The coordinate frame of the exported forces, from DESCRIPTION: `local` (force plate) or
+/// `world`/`lab`/`global`.
+fn force_frame(path: &Path, header: &Header) -> Result<ForceFrame> {
+    let desc = header.required(path, "DESCRIPTION")?;
+    let desc_text = desc.values.join(" ").to_lowercase();
+    if desc_text.contains("local") || desc_text.contains("force plate coord") {
+        Ok(ForceFrame::Local)
+    } else if desc_text.contains("world")
+        || desc_text.contains("lab")
+        || desc_text.contains("global")
+    {
+        Ok(ForceFrame::Lab)
+    } else {
+        Err(IngestError::format(
+            path,
+            Location::Line(desc.line),
+            "a DESCRIPTION saying `local` (force plate) or `world`/`lab` coordinates",
+            format!("`{}`", desc.values.join(" ")),
+        ))
+    }
+}
+
+/// The plate's corners (FORCE_PLATE_CORNER_*) and sensor offset (FORCE_PLATE_OFFSET_*, either
+/// z sign), mm in the header, m here.
+fn plate_geometry(path: &Path, header: &Header) -> Result<PlateGeometry> {
+    let mut corners_m = [[0.0; 3]; 4];
+    for (i, c) in CORNERS.iter().enumerate() {
+        for (k, axis) in ["X", "Y", "Z"].iter().enumerate() {
+            corners_m[i][k] =
+                header.number(path, &format!("FORCE_PLATE_CORNER_{c}_{axis}"))? / 1000.0;
+        }
+    }
+    let mut offset_m = [0.0; 3];
+    for (k, axis) in ["X", "Y", "Z"].iter().enumerate() {
+        offset_m[k] = header
+            .optional_number(path, &format!("FORCE_PLATE_OFFSET_{axis}"))?
+            .unwrap_or(0.0)
+            / 1000.0;
+    }
+    Ok(PlateGeometry::with_offset(corners_m, offset_m))
+}
+
+/// Force, moment and exported CoP of one plate, per row, in plate coordinates.
+type PlateRows = (Vec<Vec3>, Vec<Vec3>, Option<Vec<Option<Vec3>>>);
+
+/// Reads the data rows: 9 values (Force, Moment, COP) after an optional SAMPLE/TIME lead, in
+/// order ([`RowOrder`]); forces in the lab frame are rotated into the plate frame.
+fn read_rows(
+    path: &Path,
+    text: &str,
+    header: &Header,
+    samples: usize,
+    moment_unit: MomentUnit,
+    frame: ForceFrame,
+    geometry: &PlateGeometry,
+) -> Result<PlateRows> {
+    let mut rows = data_rows(text, header).peekable();
     let mut lead = None;
     if let Some(&(_, first)) = rows.peek() {
         let f0 = fields(first).next().unwrap_or("").trim();
@@ -170,33 +226,7 @@ pub fn parse_force(path: &Path, text: &str, moment_unit: MomentUnit) -> Result<F
             }
         }
     }
-    if force_n.len() != samples {
-        return Err(IngestError::format(
-            path,
-            Location::Parameter("NO_OF_SAMPLES".into()),
-            format!("{samples} data rows (NO_OF_SAMPLES)"),
-            format!("{} rows; the file may be truncated", force_n.len()),
-        ));
-    }
-    if samples == 0 {
-        return Err(IngestError::format(
-            path,
-            Location::File,
-            "at least one force sample",
-            "none",
-        ));
-    }
-    let plate = ForcePlate {
-        name,
-        kind,
-        rate_hz,
-        geometry,
-        force_n,
-        moment_nm,
-        exported_cop_m: any_cop.then_some(cop),
-    };
-    check_moment_unit(path, &plate, moment_unit)?;
-    Ok(plate)
+    Ok((force_n, moment_nm, any_cop.then_some(cop)))
 }
 
 /// Compares the CoP computed with the configured moment unit against the exported CoP.
