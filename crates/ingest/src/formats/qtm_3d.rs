@@ -133,6 +133,9 @@ fn leading_columns<'a>(
     }
 }
 
+/// Positions per marker, per frame (m; `None` where missing).
+type Tracks = Vec<Vec<Option<[f64; 3]>>>;
+
 /// Marker positions per marker and frame (m), and the number of rows read: frames in order
 /// ([`RowOrder`]), missing samples as empty fields or all three coordinates 0.
 fn read_rows<'a>(
@@ -142,7 +145,7 @@ fn read_rows<'a>(
     lead: usize,
     n_markers: usize,
     frames: usize,
-) -> Result<(Vec<Vec<Option<[f64; 3]>>>, usize)> {
+) -> Result<(Tracks, usize)> {
     let width = lead + 3 * n_markers;
     // The header's counts are untrusted: no more values than the text can hold.
     let cap = frames.min(text.len() / (6 * n_markers.max(1)) + 1);
