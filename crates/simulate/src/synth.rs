@@ -467,74 +467,210 @@ fn scale_stiffness(p: Profile, s: f64) -> Profile {
 
 /// Simulates a trial.
 pub fn simulate(spec: &TrialSpec) -> Result<Synthetic, SimError> {
-    let what = format!(
-        "{:.2} Hz, contact {:.3} s",
-        spec.frequency_hz, spec.contact_time_s
-    );
-    let no_hop = |reason: &str| SimError::NoPeriodicHop {
-        what: what.clone(),
-        reason: reason.into(),
-    };
-    let m = spec.mass_kg;
-    let body = Body {
-        height_m: spec.height_m,
-        cop_xy_m: [0.3, 0.2],
-    };
-    let l_init = body.height_at_extension(0.98);
-    let l_td = body.height_at_extension(0.965);
-    let t0 = (l_td / G).sqrt();
-    let (w, v_td) = slip_design(1.0 / spec.frequency_hz, spec.contact_time_s)
-        .ok_or_else(|| no_hop("contact time does not fit the period"))?;
-    let k_dimless = w * w * l_td / G;
-    let y_star = 1.0 + v_td * v_td / (2.0 * G * l_td);
-    let tau_c = spec.contact_time_s / t0;
-    let tol = Tolerances {
-        rtol: 1e-10,
-        atol: 1e-10,
-        max_step: 1e-2,
-    };
     let mut rng = Rng::new(spec.seed);
-    // Design each hop: vary stiffness, solve L0' for periodicity.
-    let solve = |p: Profile| -> Option<Profile> {
+    let design = Design::new(spec)?;
+    let motion = timeline(spec, &design, &mut rng)?;
+    let (force_n, moment_nm, com_m) = plate_signals(spec, &motion, &mut rng);
+    let (mut names, mut markers_m) = marker_tracks(spec, &design, &motion, &mut rng);
+    add_gaps(spec, &motion.contacts, &mut markers_m, &mut rng);
+    if let Some(missing) = &spec.realism.missing_marker {
+        if let Some(k) = names.iter().position(|n| n == missing) {
+            names.remove(k);
+            markers_m.remove(k);
+        }
+    }
+    let stances = truth_stances(&design, &motion);
+    let period = if stances.len() > 1 {
+        (stances[stances.len() - 1].touchdown_s - stances[0].touchdown_s)
+            / (stances.len() - 1) as f64
+    } else {
+        1.0 / spec.frequency_hz
+    };
+    Ok(Synthetic {
+        marker_names: names,
+        markers_m,
+        force_n,
+        moment_nm,
+        com_m,
+        truth: Truth {
+            spec: spec.clone(),
+            body_weight_n: design.m * G,
+            body_mass_kg: design.m,
+            l_init_m: design.l_init,
+            l_td_m: design.l_td,
+            hop_frequency_hz: 1.0 / period,
+            contacts: motion.contacts,
+            stances,
+        },
+    })
+}
+
+/// The hop design of a trial: body, lengths, the SLIP touchdown state and the nominal stance
+/// profile whose rest-length rate makes the hop periodic.
+struct Design<'a> {
+    spec: &'a TrialSpec,
+    what: String,
+    /// Body mass, kg.
+    m: f64,
+    body: Body,
+    /// Standing leg length, m.
+    l_init: f64,
+    /// Leg length at touchdown, m.
+    l_td: f64,
+    /// Time unit √(l_td/g), s.
+    t0: f64,
+    /// Touchdown speed, m/s.
+    v_td: f64,
+    /// Dimensionless apex height of the periodic hop.
+    y_star: f64,
+    tol: Tolerances,
+    nominal: Profile,
+}
+
+impl<'a> Design<'a> {
+    /// Designs the nominal hop: SLIP stiffness for the frequency and contact time, then the
+    /// profile family at full or (when that has no periodic hop) reduced strength.
+    fn new(spec: &'a TrialSpec) -> Result<Self, SimError> {
+        let what = format!(
+            "{:.2} Hz, contact {:.3} s",
+            spec.frequency_hz, spec.contact_time_s
+        );
+        let body = Body {
+            height_m: spec.height_m,
+            cop_xy_m: [0.3, 0.2],
+        };
+        let l_init = body.height_at_extension(0.98);
+        let l_td = body.height_at_extension(0.965);
+        let t0 = (l_td / G).sqrt();
+        let mut d = Design {
+            spec,
+            what,
+            m: spec.mass_kg,
+            body,
+            l_init,
+            l_td,
+            t0,
+            v_td: 0.0,
+            y_star: 0.0,
+            tol: Tolerances {
+                rtol: 1e-10,
+                atol: 1e-10,
+                max_step: 1e-2,
+            },
+            nominal: Profile::Linear {
+                stiffness: 0.0,
+                stiffness_rate: 0.0,
+                rest_length_rate: 0.0,
+            },
+        };
+        let (w, v_td) = slip_design(1.0 / spec.frequency_hz, spec.contact_time_s)
+            .ok_or_else(|| d.no_hop("contact time does not fit the period"))?;
+        let k_dimless = w * w * l_td / G;
+        d.v_td = v_td;
+        d.y_star = 1.0 + v_td * v_td / (2.0 * G * l_td);
+        let tau_c = spec.contact_time_s / t0;
+        d.nominal = [1.0, 0.85, 0.7, 0.55, 0.4]
+            .iter()
+            .find_map(|&strength| {
+                d.periodic(nominal_profile(
+                    spec.profile,
+                    spec.strategy,
+                    k_dimless,
+                    tau_c,
+                    strength,
+                ))
+            })
+            .ok_or_else(|| d.no_hop("no rest-length rate makes the hop periodic"))?;
+        Ok(d)
+    }
+
+    fn no_hop(&self, reason: &str) -> SimError {
+        SimError::NoPeriodicHop {
+            what: self.what.clone(),
+            reason: reason.into(),
+        }
+    }
+
+    /// The profile with the rest-length rate that makes its hop periodic (a constant SLIP
+    /// bounce is periodic as it is).
+    fn periodic(&self, p: Profile) -> Option<Profile> {
         if matches!(p, Profile::Linear { stiffness_rate, .. } if stiffness_rate == 0.0)
-            && spec.profile == ProfileKind::Slip
-            && spec.strategy == Strategy::Bounce
+            && self.spec.profile == ProfileKind::Slip
+            && self.spec.strategy == Strategy::Bounce
         {
             return Some(p);
         }
-        periodic_rest_length_rate(p, 0.0, y_star, tol).map(|r| p.with_rest_length_rate(r))
-    };
-    let mut nominal = None;
-    // Weaker variants when the full-strength profile has no periodic hop.
-    for strength in [1.0, 0.85, 0.7, 0.55, 0.4] {
-        if let Some(p) = solve(nominal_profile(
-            spec.profile,
-            spec.strategy,
-            k_dimless,
-            tau_c,
-            strength,
-        )) {
-            nominal = Some(p);
-            break;
-        }
+        periodic_rest_length_rate(p, 0.0, self.y_star, self.tol).map(|r| p.with_rest_length_rate(r))
     }
-    let nominal = nominal.ok_or_else(|| no_hop("no rest-length rate makes the hop periodic"))?;
-    let mk_hop = |p: Profile| -> Option<HopStance> {
+
+    /// The stance of a hop with profile `p`, from the periodic touchdown speed.
+    fn hop(&self, p: Profile) -> Option<HopStance> {
         let hopper = Hopper {
             profile: p,
             damping: 0.0,
         };
-        let stance = hopper.stance(-(2.0 * (y_star - 1.0)).sqrt(), tol)?;
+        let stance = hopper.stance(-(2.0 * (self.y_star - 1.0)).sqrt(), self.tol)?;
         Some(HopStance { hopper, stance })
-    };
-    // Timeline.
-    let v_si = |v: f64| v * l_td / t0;
+    }
+
+    /// Dimensionless velocity → m/s.
+    fn v_si(&self, v: f64) -> f64 {
+        v * self.l_td / self.t0
+    }
+}
+
+/// The trial's vertical motion: pieces of quiet standing, launch, flights, stances and landing.
+struct Motion {
+    pieces: Vec<Piece>,
+    contacts: Vec<TruthContact>,
+    hops: Vec<HopStance>,
+    m: f64,
+    l_td: f64,
+    t0: f64,
+}
+
+impl Motion {
+    /// Vertical state (y, v) and leg force at time t, SI, with the piece it lies in.
+    fn state_at(&self, t: f64) -> (f64, f64, f64, &Piece) {
+        let (m, l_td, t0) = (self.m, self.l_td, self.t0);
+        let i = self
+            .pieces
+            .partition_point(|p| p.t1 <= t)
+            .min(self.pieces.len() - 1);
+        let p = &self.pieces[i];
+        let s = t - p.t0;
+        match &p.phase {
+            Phase::Quiet { y } => (*y, 0.0, m * G, p),
+            Phase::Quintic { c } => {
+                let [y, v, a] = eval_quintic(c, s);
+                (y, v, m * (a + G), p)
+            }
+            Phase::Flight { y0, v0 } => (y0 + v0 * s - 0.5 * G * s * s, v0 - G * s, 0.0, p),
+            Phase::Stance { hop } => {
+                let h = &self.hops[*hop];
+                let tau = s / t0;
+                let st = h.stance.at(tau);
+                (
+                    st[0] * l_td,
+                    st[1] * l_td / t0,
+                    m * G * h.hopper.force(tau, st).max(0.0),
+                    p,
+                )
+            }
+        }
+    }
+}
+
+/// The timeline: quiet standing, a launch, hops (stiffness varied hop to hop by
+/// `hop_variability`) while they fit, a landing and quiet standing to the end.
+fn timeline(spec: &TrialSpec, d: &Design, rng: &mut Rng) -> Result<Motion, SimError> {
+    let (l_init, l_td, v_td) = (d.l_init, d.l_td, d.v_td);
     let fall_s = v_td / G;
     let p_stand = [l_init, 0.0, 0.0];
-    let (launch_c, launch_t) =
-        feasible_quintic(p_stand, [l_td, v_td, -G]).ok_or_else(|| no_hop("no feasible launch"))?;
+    let (launch_c, launch_t) = feasible_quintic(p_stand, [l_td, v_td, -G])
+        .ok_or_else(|| d.no_hop("no feasible launch"))?;
     let (land_c, land_t) = feasible_quintic([l_td, -v_td, -G], p_stand)
-        .ok_or_else(|| no_hop("no feasible landing"))?;
+        .ok_or_else(|| d.no_hop("no feasible landing"))?;
     let mut pieces = vec![Piece {
         t0: 0.0,
         t1: spec.quiet_s,
@@ -556,39 +692,27 @@ pub fn simulate(spec: &TrialSpec) -> Result<Synthetic, SimError> {
     loop {
         // Flight from the last takeoff (or the launch) to the next touchdown at l_td.
         let (y_from, v_from) = match hops.last() {
-            Some(h) => (h.stance.takeoff[0] * l_td, v_si(h.stance.takeoff[1])),
+            Some(h) => (h.stance.takeoff[0] * l_td, d.v_si(h.stance.takeoff[1])),
             None => (l_td, v_td),
         };
         let apex_y = y_from + v_from * v_from / (2.0 * G);
         let flight_s = v_from / G + ((2.0 * (apex_y - l_td) / G).max(0.0)).sqrt();
         let candidate = if spec.hop_variability > 0.0 {
-            solve(scale_stiffness(
-                nominal,
+            d.periodic(scale_stiffness(
+                d.nominal,
                 1.0 + spec.hop_variability * rng.normal(),
             ))
-            .unwrap_or(nominal)
+            .unwrap_or(d.nominal)
         } else {
-            nominal
+            d.nominal
         };
-        let hop = mk_hop(candidate)
-            .or_else(|| mk_hop(nominal))
-            .ok_or_else(|| no_hop("stance failed"))?;
-        let contact_s = hop.stance.duration * t0;
-        let next_up = v_si(hop.stance.takeoff[1]);
+        let hop = d
+            .hop(candidate)
+            .or_else(|| d.hop(d.nominal))
+            .ok_or_else(|| d.no_hop("stance failed"))?;
+        let contact_s = hop.stance.duration * d.t0;
+        let next_up = d.v_si(hop.stance.takeoff[1]);
         let next_flight = next_up / G + fall_s;
-        // Room for this hop, its flight, the landing and the final quiet standing?
-        if t + flight_s + contact_s + next_flight + land_t + spec.quiet_s > spec.seconds {
-            pieces.push(Piece {
-                t0: t,
-                t1: t + flight_s,
-                phase: Phase::Flight {
-                    y0: y_from,
-                    v0: v_from,
-                },
-            });
-            t += flight_s;
-            break;
-        }
         pieces.push(Piece {
             t0: t,
             t1: t + flight_s,
@@ -598,6 +722,10 @@ pub fn simulate(spec: &TrialSpec) -> Result<Synthetic, SimError> {
             },
         });
         t += flight_s;
+        // Room for this hop, its flight, the landing and the final quiet standing?
+        if t + contact_s + next_flight + land_t + spec.quiet_s > spec.seconds {
+            break;
+        }
         pieces.push(Piece {
             t0: t,
             t1: t + contact_s,
@@ -632,48 +760,38 @@ pub fn simulate(spec: &TrialSpec) -> Result<Synthetic, SimError> {
         t1: f64::INFINITY,
         phase: Phase::Quiet { y: l_init },
     });
+    Ok(Motion {
+        pieces,
+        contacts,
+        hops,
+        m: d.m,
+        l_td,
+        t0: d.t0,
+    })
+}
 
-    // Vertical state (y, v) and leg force at time t, SI.
-    let state_at = |t: f64| -> (f64, f64, f64, &Piece) {
-        let i = pieces.partition_point(|p| p.t1 <= t).min(pieces.len() - 1);
-        let p = &pieces[i];
-        let s = t - p.t0;
-        match &p.phase {
-            Phase::Quiet { y } => (*y, 0.0, m * G, p),
-            Phase::Quintic { c } => {
-                let [y, v, a] = eval_quintic(c, s);
-                (y, v, m * (a + G), p)
-            }
-            Phase::Flight { y0, v0 } => (y0 + v0 * s - 0.5 * G * s * s, v0 - G * s, 0.0, p),
-            Phase::Stance { hop } => {
-                let h = &hops[*hop];
-                let tau = s / t0;
-                let st = h.stance.at(tau);
-                (
-                    st[0] * l_td,
-                    v_si(st[1]),
-                    m * G * h.hopper.force(tau, st).max(0.0),
-                    p,
-                )
-            }
-        }
-    };
+/// Force-plate signals at the force rate: the true vertical force at the plate centre plus
+/// noise, 50 Hz hum, offset and drift; moments about the sensor origin; the true CoM.
+type PlateSignals = (Vec<Vec3>, Vec<Vec3>, Vec<Vec3>);
+
+/// See [`PlateSignals`].
+fn plate_signals(spec: &TrialSpec, motion: &Motion, rng: &mut Rng) -> PlateSignals {
     let r = &spec.realism;
     let n_force = (spec.seconds * r.force_rate_hz).round() as usize;
     let mut force_n = Vec::with_capacity(n_force);
     let mut moment_nm = Vec::with_capacity(n_force);
     let mut com_m = Vec::with_capacity(n_force);
     let cop_plate = [0.0, 0.0, 0.0]; // CoP at the plate centre = body.cop_xy_m
+    let plate = ingest::PlateGeometry {
+        corners_m: PLATE_CORNERS_M,
+        origin_m: PLATE_ORIGIN_M,
+    };
     for i in 0..n_force {
         let t = i as f64 / r.force_rate_hz;
-        let (y, _, fz, _) = state_at(t);
+        let (y, _, fz, _) = motion.state_at(t);
         com_m.push([0.3, 0.2, y]);
         let true_f = [0.0, 0.0, fz];
-        let mom = ingest::PlateGeometry {
-            corners_m: PLATE_CORNERS_M,
-            origin_m: PLATE_ORIGIN_M,
-        }
-        .moment_about_origin(cop_plate, true_f);
+        let mom = plate.moment_about_origin(cop_plate, true_f);
         let hum = r.hum_n * (2.0 * std::f64::consts::PI * 50.0 * t).sin();
         let noise = [rng.normal(), rng.normal(), rng.normal()];
         let f = [
@@ -689,7 +807,18 @@ pub fn simulate(spec: &TrialSpec) -> Result<Synthetic, SimError> {
             mom[2] + mn * rng.normal(),
         ]);
     }
-    // Markers.
+    (force_n, moment_nm, com_m)
+}
+
+/// The 17 markers at the marker rate, with noise: the body posed to the CoM height, feet on the
+/// ground except in flight, where the pose blends from takeoff to touchdown.
+fn marker_tracks(
+    spec: &TrialSpec,
+    d: &Design,
+    motion: &Motion,
+    rng: &mut Rng,
+) -> (Vec<String>, Vec<Vec<Option<Vec3>>>) {
+    let r = &spec.realism;
     let n_frames = (spec.seconds * r.marker_rate_hz).round() as usize;
     let names: Vec<String> = ingest::com::DEFAULT_MARKERS
         .iter()
@@ -697,21 +826,20 @@ pub fn simulate(spec: &TrialSpec) -> Result<Synthetic, SimError> {
         .collect();
     let mut markers_m: Vec<Vec<Option<Vec3>>> =
         (0..17).map(|_| Vec::with_capacity(n_frames)).collect();
-    let mut pose = body.solve(l_init, body.initial_pose());
+    let mut pose = d.body.solve(d.l_init, d.body.initial_pose());
     for j in 0..n_frames {
         let t = j as f64 / r.marker_rate_hz;
-        let (y, _, _, piece) = state_at(t);
-        // Feet on the ground except in flight, where the pose blends from takeoff to touchdown.
+        let (y, _, _, piece) = motion.state_at(t);
         let ground = match piece.phase {
             Phase::Flight { y0, .. } => {
                 let u = ((t - piece.t0) / (piece.t1 - piece.t0)).clamp(0.0, 1.0);
-                y0 + (l_td - y0) * u
+                y0 + (d.l_td - y0) * u
             }
             _ => y,
         };
-        pose = body.solve(ground.min(y), pose);
+        pose = d.body.solve(ground.min(y), pose);
         let lift = y - ground.min(y);
-        let pts = body.markers(pose);
+        let pts = d.body.markers(pose);
         for (k, p) in pts.iter().enumerate() {
             let n = r.marker_noise_m;
             markers_m[k].push(Some([
@@ -721,7 +849,19 @@ pub fn simulate(spec: &TrialSpec) -> Result<Synthetic, SimError> {
             ]));
         }
     }
-    // Gaps.
+    (names, markers_m)
+}
+
+/// Marker gaps: `short_gaps` 10 ms gaps at random markers and times within the hopping, and one
+/// long LKNE gap of `long_gap_s` mid-hopping.
+fn add_gaps(
+    spec: &TrialSpec,
+    contacts: &[TruthContact],
+    markers_m: &mut [Vec<Option<Vec3>>],
+    rng: &mut Rng,
+) {
+    let r = &spec.realism;
+    let n_frames = markers_m.first().map_or(0, |m| m.len());
     let hop_start = contacts[1].touchdown_s;
     let hop_end = contacts[contacts.len() - 2].takeoff_s;
     for _ in 0..r.short_gaps {
@@ -739,21 +879,20 @@ pub fn simulate(spec: &TrialSpec) -> Result<Synthetic, SimError> {
         let end = (start + len).min(n_frames - 1);
         markers_m[11][start.min(end)..end].fill(None);
     }
-    let (mut names, mut markers_m) = (names, markers_m);
-    if let Some(missing) = &r.missing_marker {
-        if let Some(k) = names.iter().position(|n| n == missing) {
-            names.remove(k);
-            markers_m.remove(k);
-        }
-    }
-    // Truth stances at the 100 normalised samples.
+}
+
+/// The truth of every hop at the 100 normalised stance samples: L, F, the model's k and l0,
+/// the secant K and L0 of exact data, energies.
+fn truth_stances(d: &Design, motion: &Motion) -> Vec<TruthStance> {
+    let (m, l_td, l_init) = (d.m, d.l_td, d.l_init);
     let bw = m * G;
-    let stances = contacts
+    motion
+        .contacts
         .iter()
         .filter(|c| c.kind == "hop")
         .enumerate()
         .map(|(hop, c)| {
-            let h = &hops[hop];
+            let h = &motion.hops[hop];
             let mut ts = TruthStance {
                 hop,
                 touchdown_s: c.touchdown_s,
@@ -775,7 +914,7 @@ pub fn simulate(spec: &TrialSpec) -> Result<Synthetic, SimError> {
                 let f = h.hopper.force(tau, st).max(0.0) * bw / bw;
                 let k = h.hopper.profile.stiffness(tau, st[1]) * (m * G / l_td) * l_init / bw;
                 let l0 = h.hopper.profile.rest_length(tau) * l_td / l_init;
-                let v = v_si(st[1]) / (G * l_init).sqrt();
+                let v = d.v_si(st[1]) / (G * l_init).sqrt();
                 ts.leg_length.push(l);
                 ts.force.push(f);
                 ts.stiffness.push(k);
@@ -792,30 +931,7 @@ pub fn simulate(spec: &TrialSpec) -> Result<Synthetic, SimError> {
             }
             ts
         })
-        .collect::<Vec<_>>();
-    let period = if stances.len() > 1 {
-        (stances[stances.len() - 1].touchdown_s - stances[0].touchdown_s)
-            / (stances.len() - 1) as f64
-    } else {
-        1.0 / spec.frequency_hz
-    };
-    Ok(Synthetic {
-        marker_names: names,
-        markers_m,
-        force_n,
-        moment_nm,
-        com_m,
-        truth: Truth {
-            spec: spec.clone(),
-            body_weight_n: bw,
-            body_mass_kg: m,
-            l_init_m: l_init,
-            l_td_m: l_td,
-            hop_frequency_hz: 1.0 / period,
-            contacts,
-            stances,
-        },
-    })
+        .collect()
 }
 
 #[cfg(test)]
