@@ -329,7 +329,9 @@ fn process_job(
     Ok((result.map(|r| (r, false)), None))
 }
 
-/// `legspring run` (and, with [`Mode::CacheOnly`], `legspring merge`).
+/// `legspring run` (and, with [`Mode::CacheOnly`], `legspring merge`): find the trials, take
+/// this run's shard, lock the output folder, analyse (or look up) every trial in parallel, then
+/// write the tables, figures, page and run.json.
 pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCode> {
     let t_start = Instant::now();
     let (found, source) = discover(&opts.path)?;
@@ -340,31 +342,10 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
     jobs.sort_by(|a, b| {
         (&a.subject, &a.condition, &a.trial).cmp(&(&b.subject, &b.condition, &b.trial))
     });
-    match &source {
-        Source::Manifest(p) => eprintln!(
-            "legspring: {} trials from manifest {}",
-            jobs.len(),
-            p.display()
-        ),
-        Source::Convention(p) => {
-            eprintln!("legspring: {} trials found under {} by the naming convention SUBJECT/…_CONDITION_TRIAL.tsv:", jobs.len(), p.display());
-            for j in &jobs {
-                eprintln!("  {}  ←  {}", j.id(), j.main_file().display());
-            }
-        }
-        Source::Single(p) => eprintln!("legspring: one trial {}", p.display()),
-    }
-    for d in &duplicates {
-        eprintln!("legspring: warning: {d}");
-    }
+    log_source(&source, &jobs, &duplicates);
     let total = jobs.len();
     if let Some((i, n)) = opts.shard {
-        jobs = jobs
-            .into_iter()
-            .enumerate()
-            .filter(|(k, _)| k % n == i - 1)
-            .map(|(_, j)| j)
-            .collect();
+        jobs = shard_of(jobs, i, n);
         eprintln!("legspring: shard {i}/{n}: {} of {total} trials", jobs.len());
     }
     std::fs::create_dir_all(opts.out.join("cache"))
@@ -376,15 +357,124 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
         None => Some(OutputLock::acquire(&opts.out)?),
     };
     if opts.mode == Mode::Analyse {
-        // Where the trials came from, so that `merge` can check the cache against them.
-        let origin = serde_json::json!({"input": opts.path});
-        ingest::fsio::write_atomic(
-            &opts.out.join("cache").join("input.json"),
-            serde_json::to_string_pretty(&origin)?.as_bytes(),
-        )
-        .with_context(|| format!("writing {}", opts.out.join("cache/input.json").display()))?;
+        record_input(&opts)?;
     }
-    let settings_json = serde_json::to_string(&settings)?;
+    let t_work = Instant::now();
+    let Processed {
+        outcomes,
+        mut inputs,
+        unusable,
+    } = process_all(&jobs, &opts, &settings)?;
+    refuse_unusable(&opts, jobs.len(), unusable)?;
+    let work_s = t_work.elapsed().as_secs_f64();
+    let mut records = Vec::new();
+    let mut failures = Vec::new();
+    let mut cached = 0;
+    for o in outcomes {
+        match o {
+            Outcome::Done(r, c) => {
+                cached += usize::from(c);
+                records.push(*r);
+            }
+            Outcome::Failed(f) => failures.push(f),
+        }
+    }
+    inputs.sort();
+    if let Some((i, n)) = opts.shard {
+        eprintln!("legspring: shard {i}/{n} done: {} analysed, {cached} unchanged, {} failed; run `legspring merge --out {}` (or `legspring run` without --shard) when all shards are done", records.len() - cached, failures.len(), opts.out.display());
+        report_failures(&failures);
+        return Ok(exit_code(&failures));
+    }
+    if records.is_empty() && !failures.is_empty() {
+        eprintln!("legspring: every trial failed; no tables written");
+    }
+    write_failures(&opts.out.join("failures.csv"), &failures)?;
+    let summary = write_outputs(&opts.out, &mut records, &settings, &failures, &duplicates)?;
+    let counts = serde_json::json!({
+        "trials": total,
+        "analysed": records.len() - cached,
+        "unchanged_cached": cached,
+        "failed": failures.len(),
+        "duplicates_skipped": duplicates.len(),
+        "stances_accepted": records.iter().map(|r| r.analysis.accepted().count()).sum::<usize>(),
+        "stances_rejected": records.iter().map(|r| r.analysis.stances.len() - r.analysis.accepted().count()).sum::<usize>(),
+    });
+    let timings = serde_json::json!({"read_and_estimate": work_s, "tables": summary.tables_s, "figures_and_page": summary.figures_s, "total": t_start.elapsed().as_secs_f64()});
+    write_run_json(&RunRecord {
+        opts: &opts,
+        settings: &settings,
+        inputs: &inputs,
+        records: &records,
+        failures: &failures,
+        duplicates: &duplicates,
+        counts,
+        summary: &summary,
+        timings,
+    })?;
+    eprintln!(
+        "legspring: {} trials ({} analysed, {cached} unchanged), {} failed; tables, figures and index.html in {} ({:.2} s)",
+        total,
+        records.len() - cached,
+        failures.len(),
+        opts.out.display(),
+        t_start.elapsed().as_secs_f64()
+    );
+    report_failures(&failures);
+    Ok(exit_code(&failures))
+}
+
+/// Says where the trials came from (and, found by the convention, which file is which trial),
+/// and the duplicates left out.
+fn log_source(source: &Source, jobs: &[Job], duplicates: &[String]) {
+    match source {
+        Source::Manifest(p) => eprintln!(
+            "legspring: {} trials from manifest {}",
+            jobs.len(),
+            p.display()
+        ),
+        Source::Convention(p) => {
+            eprintln!("legspring: {} trials found under {} by the naming convention SUBJECT/…_CONDITION_TRIAL.tsv:", jobs.len(), p.display());
+            for j in jobs {
+                eprintln!("  {}  ←  {}", j.id(), j.main_file().display());
+            }
+        }
+        Source::Single(p) => eprintln!("legspring: one trial {}", p.display()),
+    }
+    for d in duplicates {
+        eprintln!("legspring: warning: {d}");
+    }
+}
+
+/// Shard `i` of `n` (1-based) of the sorted jobs: those at positions k with k mod n = i − 1.
+fn shard_of(jobs: Vec<Job>, i: usize, n: usize) -> Vec<Job> {
+    jobs.into_iter()
+        .enumerate()
+        .filter(|(k, _)| k % n == i - 1)
+        .map(|(_, j)| j)
+        .collect()
+}
+
+/// Records where the trials came from (`cache/input.json`), so that `merge` can check the
+/// cache against them.
+fn record_input(opts: &RunOptions) -> Result<()> {
+    let path = opts.out.join("cache").join("input.json");
+    let origin = serde_json::json!({"input": opts.path});
+    ingest::fsio::write_atomic(&path, serde_json::to_string_pretty(&origin)?.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+/// What [`process_all`] returns: per-job outcomes in job order, the inputs' hashes, and the
+/// jobs whose cache entry `merge` could not use.
+struct Processed {
+    outcomes: Vec<Outcome>,
+    inputs: Vec<InputRecord>,
+    unusable: Vec<(String, Unusable)>,
+}
+
+/// Analyses (or looks up) every job on `opts.jobs` threads, with a progress bar on a terminal
+/// and a line per trial otherwise.
+fn process_all(jobs: &[Job], opts: &RunOptions, settings: &Settings) -> Result<Processed> {
+    let settings_json = serde_json::to_string(settings)?;
     let settings_hash = format!(
         "{:032x}",
         xxhash_rust::xxh3::xxh3_128(settings_json.as_bytes())
@@ -402,48 +492,27 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
         b
     });
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let t_work = Instant::now();
     let inputs = std::sync::Mutex::new(Vec::new());
     let unusable = std::sync::Mutex::new(Vec::new());
     let outcomes: Vec<Outcome> = pool.install(|| {
         jobs.par_iter()
             .map(|job| {
-                let res = match process_job(
-                    job,
-                    &opts,
-                    &settings,
-                    &settings_json,
-                    &settings_hash,
-                    &inputs,
-                ) {
-                    Ok((r, None)) => r,
-                    Ok((r, Some(why))) => {
-                        unusable
-                            .lock()
-                            .expect("no panics while holding the lock")
-                            .push((job.id(), why));
-                        r
-                    }
-                    Err(e) => Err(e),
-                };
-                let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-                let msg = match &res {
-                    Ok((r, cached)) => {
-                        let mut m = format!(
-                            "{}: {} stances, {} contacts rejected{}",
-                            job.id(),
-                            r.analysis.accepted().count(),
-                            r.analysis.stances.len() - r.analysis.accepted().count(),
-                            if *cached { " (unchanged, cached)" } else { "" }
-                        );
-                        for w in &r.analysis.warnings {
-                            m += &format!("\n  warning: {w}");
+                let res =
+                    match process_job(job, opts, settings, &settings_json, &settings_hash, &inputs)
+                    {
+                        Ok((r, None)) => r,
+                        Ok((r, Some(why))) => {
+                            unusable
+                                .lock()
+                                .expect("no panics while holding the lock")
+                                .push((job.id(), why));
+                            r
                         }
-                        m
-                    }
-                    Err(e) => format!("{}: FAILED: {e:#}", job.id()),
-                };
+                        Err(e) => Err(e),
+                    };
+                let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
                 if opts.mode == Mode::Analyse {
+                    let msg = progress_line(job, &res);
                     match &bar {
                         Some(b) => {
                             b.inc(1);
@@ -466,107 +535,115 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    let mut unusable = unusable
-        .into_inner()
-        .expect("no panics while holding the lock");
-    if !unusable.is_empty() {
-        unusable.sort_by(|a, b| a.0.cmp(&b.0));
-        let mut msg = format!(
-            "{}: {} of {} trials have no usable result in {}; run the missing shards (or `legspring run` without --shard) with the same settings first:",
-            opts.path.display(),
-            unusable.len(),
-            jobs.len(),
-            opts.out.join("cache").display()
-        );
-        for (id, why) in unusable.iter().take(50) {
-            msg += &format!(
-                "\n  {id}: {}",
-                match why {
-                    Unusable::Missing => "not analysed (shard missing or still running)",
-                    Unusable::OtherSettings => "stale: analysed with other settings",
-                    Unusable::OtherInputs => "stale: its input files changed since it was analysed",
-                }
+    Ok(Processed {
+        outcomes,
+        inputs: inputs
+            .into_inner()
+            .expect("no panics while holding the lock"),
+        unusable: unusable
+            .into_inner()
+            .expect("no panics while holding the lock"),
+    })
+}
+
+/// One trial's line in the run log: stances kept and rejected, cached or not, its warnings; or
+/// why it failed.
+fn progress_line(job: &Job, res: &Result<(TrialRecord, bool)>) -> String {
+    match res {
+        Ok((r, cached)) => {
+            let mut m = format!(
+                "{}: {} stances, {} contacts rejected{}",
+                job.id(),
+                r.analysis.accepted().count(),
+                r.analysis.stances.len() - r.analysis.accepted().count(),
+                if *cached { " (unchanged, cached)" } else { "" }
             );
-        }
-        if unusable.len() > 50 {
-            msg += &format!("\n  … and {} more", unusable.len() - 50);
-        }
-        bail!(msg);
-    }
-    let work_s = t_work.elapsed().as_secs_f64();
-    let mut records = Vec::new();
-    let mut failures = Vec::new();
-    let mut cached = 0;
-    for o in outcomes {
-        match o {
-            Outcome::Done(r, c) => {
-                cached += usize::from(c);
-                records.push(*r);
+            for w in &r.analysis.warnings {
+                m += &format!("\n  warning: {w}");
             }
-            Outcome::Failed(f) => failures.push(f),
+            m
         }
+        Err(e) => format!("{}: FAILED: {e:#}", job.id()),
     }
-    let mut inputs = inputs
-        .into_inner()
-        .expect("no panics while holding the lock");
-    inputs.sort();
-    if let Some((i, n)) = opts.shard {
-        eprintln!("legspring: shard {i}/{n} done: {} analysed, {cached} unchanged, {} failed; run `legspring merge --out {}` (or `legspring run` without --shard) when all shards are done", records.len() - cached, failures.len(), opts.out.display());
-        report_failures(&failures);
-        return Ok(exit_code(&failures));
+}
+
+/// Refuses (for `merge`) when any trial had no usable cache entry, naming up to 50 of them.
+fn refuse_unusable(
+    opts: &RunOptions,
+    n_jobs: usize,
+    mut unusable: Vec<(String, Unusable)>,
+) -> Result<()> {
+    if unusable.is_empty() {
+        return Ok(());
     }
-    if records.is_empty() && !failures.is_empty() {
-        eprintln!("legspring: every trial failed; no tables written");
+    unusable.sort_by(|a, b| a.0.cmp(&b.0));
+    let mut msg = format!(
+        "{}: {} of {} trials have no usable result in {}; run the missing shards (or `legspring run` without --shard) with the same settings first:",
+        opts.path.display(),
+        unusable.len(),
+        n_jobs,
+        opts.out.join("cache").display()
+    );
+    for (id, why) in unusable.iter().take(50) {
+        msg += &format!(
+            "\n  {id}: {}",
+            match why {
+                Unusable::Missing => "not analysed (shard missing or still running)",
+                Unusable::OtherSettings => "stale: analysed with other settings",
+                Unusable::OtherInputs => "stale: its input files changed since it was analysed",
+            }
+        );
     }
-    write_failures(&opts.out.join("failures.csv"), &failures)?;
-    let summary = write_outputs(&opts.out, &mut records, &settings, &failures, &duplicates)?;
-    let warnings: Vec<serde_json::Value> = records
+    if unusable.len() > 50 {
+        msg += &format!("\n  … and {} more", unusable.len() - 50);
+    }
+    bail!(msg)
+}
+
+/// What run.json records.
+struct RunRecord<'a> {
+    opts: &'a RunOptions,
+    settings: &'a Settings,
+    inputs: &'a [InputRecord],
+    records: &'a [TrialRecord],
+    failures: &'a [Failure],
+    duplicates: &'a [String],
+    counts: serde_json::Value,
+    summary: &'a report::ReportSummary,
+    timings: serde_json::Value,
+}
+
+/// Writes run.json: version, command, settings, every input with its hash, counts, failures,
+/// warnings, duplicates, grouping, filter, timings, peak memory.
+fn write_run_json(r: &RunRecord) -> Result<()> {
+    let warnings: Vec<serde_json::Value> = r
+        .records
         .iter()
-        .flat_map(|r| {
-            r.analysis.warnings.iter().map(move |w| {
-                serde_json::json!({"trial": format!("{}/{}/{}", r.subject, r.condition, r.trial), "warning": w})
+        .flat_map(|t| {
+            t.analysis.warnings.iter().map(move |w| {
+                serde_json::json!({"trial": format!("{}/{}/{}", t.subject, t.condition, t.trial), "warning": w})
             })
         })
         .collect();
     let run = serde_json::json!({
         "legspring_version": env!("CARGO_PKG_VERSION"),
-        "command": match opts.mode { Mode::Analyse => "run", Mode::CacheOnly => "merge" },
-        "input": opts.path,
-        "settings": settings,
-        "inputs": inputs.iter().map(|(id, files)| serde_json::json!({"trial": id, "files": files.iter().map(|(p, h)| serde_json::json!({"path": p, "xxh3_128": h})).collect::<Vec<_>>()})).collect::<Vec<_>>(),
-        "counts": {
-            "trials": total,
-            "analysed": records.len() - cached,
-            "unchanged_cached": cached,
-            "failed": failures.len(),
-            "duplicates_skipped": duplicates.len(),
-            "stances_accepted": records.iter().map(|r| r.analysis.accepted().count()).sum::<usize>(),
-            "stances_rejected": records.iter().map(|r| r.analysis.stances.len() - r.analysis.accepted().count()).sum::<usize>(),
-        },
-        "failures": failures,
+        "command": match r.opts.mode { Mode::Analyse => "run", Mode::CacheOnly => "merge" },
+        "input": r.opts.path,
+        "settings": r.settings,
+        "inputs": r.inputs.iter().map(|(id, files)| serde_json::json!({"trial": id, "files": files.iter().map(|(p, h)| serde_json::json!({"path": p, "xxh3_128": h})).collect::<Vec<_>>()})).collect::<Vec<_>>(),
+        "counts": r.counts,
+        "failures": r.failures,
         "warnings": warnings,
-        "duplicates": duplicates,
-        "grouping": summary.grouping,
-        "filter": records.first().map(|r| r.analysis.filter.clone()),
-        "timings_s": {"read_and_estimate": work_s, "tables": summary.tables_s, "figures_and_page": summary.figures_s, "total": t_start.elapsed().as_secs_f64()},
-        "jobs": opts.jobs,
+        "duplicates": r.duplicates,
+        "grouping": r.summary.grouping,
+        "filter": r.records.first().map(|t| t.analysis.filter.clone()),
+        "timings_s": r.timings,
+        "jobs": r.opts.jobs,
         "peak_rss_mb": peak_rss_mb(),
     });
-    ingest::fsio::write_atomic(
-        &opts.out.join("run.json"),
-        serde_json::to_string_pretty(&run)?.as_bytes(),
-    )
-    .with_context(|| format!("writing {}", opts.out.join("run.json").display()))?;
-    eprintln!(
-        "legspring: {} trials ({} analysed, {cached} unchanged), {} failed; tables, figures and index.html in {} ({:.2} s)",
-        total,
-        records.len() - cached,
-        failures.len(),
-        opts.out.display(),
-        t_start.elapsed().as_secs_f64()
-    );
-    report_failures(&failures);
-    Ok(exit_code(&failures))
+    let path = r.opts.out.join("run.json");
+    ingest::fsio::write_atomic(&path, serde_json::to_string_pretty(&run)?.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 /// A lock on an output folder (`.legspring.lock`, holding host and process id) for the
