@@ -2,6 +2,7 @@
 //! per condition (and group) with a ±1 SD band, axes labelled with units — the thesis's
 //! Fig. 4.2–4.8 — and a one-page overview per subject.
 
+use crate::means::ConditionMeans;
 use crate::tables::pct;
 use crate::write::WriteError;
 use crate::{Figures, TrialRecord};
@@ -24,8 +25,26 @@ fn register_font() {
 pub struct Curve {
     /// Legend label.
     pub label: String,
-    /// (x, y, spread) points.
-    pub points: Vec<(f64, f64, f64)>,
+    /// (x, y, spread) points; the spread is `None` where it is unknown (fewer than two values).
+    pub points: Vec<(f64, f64, Option<f64>)>,
+}
+
+/// What a figure shows, which sets its bands, axis ranges and legend place.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FigureKind {
+    /// A quantity over stance time with ±SD bands; legend upper right.
+    OverStance,
+    /// One mean against another (a force-length function), no bands; legend lower right.
+    Function,
+}
+
+/// The axis a range is taken over.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Axis {
+    /// x values.
+    X,
+    /// y values, widened by the ±SD bands when the figure has them.
+    Y(FigureKind),
 }
 
 /// A figure specification.
@@ -40,8 +59,8 @@ pub struct FigureSpec {
     pub y_label: String,
     /// Curves.
     pub curves: Vec<Curve>,
-    /// Draw ±SD bands.
-    pub bands: bool,
+    /// What the figure shows.
+    pub kind: FigureKind,
 }
 
 const COLOURS: [RGBColor; 8] = [
@@ -55,17 +74,17 @@ const COLOURS: [RGBColor; 8] = [
     RGBColor(127, 127, 127),
 ];
 
-fn range(curves: &[Curve], bands: bool, pick_x: bool) -> (f64, f64) {
+fn range(curves: &[Curve], axis: Axis) -> (f64, f64) {
     let mut lo = f64::INFINITY;
     let mut hi = f64::NEG_INFINITY;
     for c in curves {
         for &(x, y, s) in &c.points {
-            let (a, b) = if pick_x {
-                (x, x)
-            } else if bands {
-                (y - s, y + s)
-            } else {
-                (y, y)
+            let (a, b) = match (axis, s) {
+                (Axis::X, _) => (x, x),
+                (Axis::Y(FigureKind::OverStance), Some(s)) => (y - s, y + s),
+                // A band of unknown width: the point does not set the range.
+                (Axis::Y(FigureKind::OverStance), None) => continue,
+                (Axis::Y(FigureKind::Function), _) => (y, y),
             };
             if a.is_finite() && b.is_finite() {
                 lo = lo.min(a);
@@ -82,8 +101,9 @@ fn range(curves: &[Curve], bands: bool, pick_x: bool) -> (f64, f64) {
 
 /// The y (or x) range; when a few spikes (ill-conditioned mid-stance pairs) would flatten every curve,
 /// the 2nd–98th percentile range is used instead and the spikes run off the chart.
-fn robust_range(curves: &[Curve], bands: bool, pick_x: bool) -> (f64, f64) {
-    let full = range(curves, bands, pick_x);
+fn robust_range(curves: &[Curve], axis: Axis) -> (f64, f64) {
+    let full = range(curves, axis);
+    let pick_x = axis == Axis::X;
     let mut ys: Vec<f64> = curves
         .iter()
         .flat_map(|c| c.points.iter().map(|p| if pick_x { p.0 } else { p.1 }))
@@ -113,12 +133,11 @@ where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let (x0, x1) = if f.bands {
-        range(&f.curves, false, true)
-    } else {
-        robust_range(&f.curves, false, true)
+    let (x0, x1) = match f.kind {
+        FigureKind::OverStance => range(&f.curves, Axis::X),
+        FigureKind::Function => robust_range(&f.curves, Axis::X),
     };
-    let (y0, y1) = robust_range(&f.curves, f.bands, false);
+    let (y0, y1) = robust_range(&f.curves, Axis::Y(f.kind));
     let mut chart = ChartBuilder::on(&root)
         .caption(&f.title, ("sans-serif", 22))
         .margin(12)
@@ -137,22 +156,17 @@ where
         .map_err(|e| e.to_string())?;
     for (i, c) in f.curves.iter().enumerate() {
         let colour = COLOURS[i % COLOURS.len()];
-        let pts: Vec<(f64, f64, f64)> = c
+        let pts: Vec<(f64, f64, Option<f64>)> = c
             .points
             .iter()
             .copied()
             .filter(|p| p.0.is_finite() && p.1.is_finite())
             .collect();
-        if f.bands {
-            let mut poly: Vec<(f64, f64)> = pts
-                .iter()
-                .map(|p| (p.0, p.1 + if p.2.is_finite() { p.2 } else { 0.0 }))
-                .collect();
-            poly.extend(
-                pts.iter()
-                    .rev()
-                    .map(|p| (p.0, p.1 - if p.2.is_finite() { p.2 } else { 0.0 })),
-            );
+        if f.kind == FigureKind::OverStance {
+            // Where the SD is unknown the band has no width.
+            let sd = |p: &(f64, f64, Option<f64>)| p.2.filter(|s| s.is_finite()).unwrap_or(0.0);
+            let mut poly: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1 + sd(p))).collect();
+            poly.extend(pts.iter().rev().map(|p| (p.0, p.1 - sd(p))));
             chart
                 .draw_series(std::iter::once(Polygon::new(poly, colour.mix(0.15))))
                 .map_err(|e| e.to_string())?;
@@ -173,10 +187,9 @@ where
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .label_font(("sans-serif", 14))
-        .position(if f.bands {
-            SeriesLabelPosition::UpperRight
-        } else {
-            SeriesLabelPosition::LowerRight
+        .position(match f.kind {
+            FigureKind::OverStance => SeriesLabelPosition::UpperRight,
+            FigureKind::Function => SeriesLabelPosition::LowerRight,
         })
         .draw()
         .map_err(|e| e.to_string())?;
@@ -215,26 +228,55 @@ pub fn write_figure(dir: &Path, f: &FigureSpec, formats: Figures) -> Result<Path
     Ok(svg)
 }
 
-/// Mean ± SD curves per (condition, group), in legend order: label and
-/// `(pct, quantity → (mean, sd))` per normalised sample.
-pub type ConditionCurves = Vec<(String, Vec<(f64, BTreeMap<&'static str, (f64, f64)>)>)>;
+/// The condition means in legend order (by frequency, `preferred` at 2.2 Hz, then group), with
+/// their legend labels (`1.2 Hz`, `1.2 Hz I`).
+fn legend_order(means: &[ConditionMeans]) -> Vec<(String, &ConditionMeans)> {
+    let mut v: Vec<((u64, String, String), &ConditionMeans)> = means
+        .iter()
+        .map(|cm| {
+            let c = crate::condition_label(&cm.condition);
+            let label = if cm.group.is_empty() {
+                c
+            } else {
+                format!("{c} {}", cm.group)
+            };
+            (
+                (
+                    crate::condition_order(&cm.condition).to_bits(),
+                    cm.group.clone(),
+                    label,
+                ),
+                cm,
+            )
+        })
+        .collect();
+    v.sort_by(|a, b| a.0.cmp(&b.0));
+    v.into_iter()
+        .map(|((_, _, label), cm)| (label, cm))
+        .collect()
+}
 
-/// The thesis figures from per-condition means: `curves[label][j] = (pct, quantity → (mean, sd))`.
-pub fn condition_figures(curves: &ConditionCurves) -> Vec<FigureSpec> {
+/// The thesis figures (Fig. 4.2–4.8) from the per-condition means, one curve per condition.
+pub fn condition_figures(means: &[ConditionMeans]) -> Vec<FigureSpec> {
+    let curves = legend_order(means);
     let over_stance = |stem: &str, title: &str, q: &'static str, y: &str| FigureSpec {
         stem: stem.into(),
         title: title.into(),
         x_label: "stance time (% of contact)".into(),
         y_label: y.into(),
-        bands: true,
+        kind: FigureKind::OverStance,
         curves: curves
             .iter()
-            .map(|(label, pts)| Curve {
+            .map(|(label, cm)| Curve {
                 label: label.clone(),
-                points: pts
-                    .iter()
-                    .filter_map(|(p, m)| m.get(q).map(|(mu, sd)| (*p, *mu, *sd)))
-                    .collect(),
+                points: cm
+                    .quantity(q)
+                    .map(|m| {
+                        (0..100)
+                            .filter_map(|j| Some((pct(j), m.mean[j]?, m.sd[j])))
+                            .collect()
+                    })
+                    .unwrap_or_default(),
             })
             .collect(),
     };
@@ -244,15 +286,17 @@ pub fn condition_figures(curves: &ConditionCurves) -> Vec<FigureSpec> {
             title: title.into(),
             x_label: xl.into(),
             y_label: yl.into(),
-            bands: false,
+            kind: FigureKind::Function,
             curves: curves
                 .iter()
-                .map(|(label, pts)| Curve {
+                .map(|(label, cm)| Curve {
                     label: label.clone(),
-                    points: pts
-                        .iter()
-                        .filter_map(|(_, m)| Some((m.get(qx)?.0, m.get(qy)?.0, 0.0)))
-                        .collect(),
+                    points: match (cm.quantity(qx), cm.quantity(qy)) {
+                        (Some(x), Some(y)) => (0..100)
+                            .filter_map(|j| Some((x.mean[j]?, y.mean[j]?, None)))
+                            .collect(),
+                        _ => Vec::new(),
+                    },
                 })
                 .collect(),
         }
@@ -363,7 +407,7 @@ pub fn subject_figures(records: &[TrialRecord]) -> Vec<FigureSpec> {
                             let v: Vec<f64> = ps.iter().map(|p| pick(p, j)).collect();
                             // A single stance has no spread: its band has zero width.
                             let (m, sd) = ingest::numeric::mean_sd(&v);
-                            (pct(j), m.unwrap_or(0.0), sd.unwrap_or(0.0))
+                            (pct(j), m.unwrap_or(0.0), Some(sd.unwrap_or(0.0)))
                         })
                         .collect(),
                 })
@@ -374,7 +418,7 @@ pub fn subject_figures(records: &[TrialRecord]) -> Vec<FigureSpec> {
                 x_label: "stance time (% of contact)".into(),
                 y_label: y.into(),
                 curves,
-                bands: true,
+                kind: FigureKind::OverStance,
             });
         }
     }

@@ -3,6 +3,7 @@
 #![deny(missing_docs)]
 
 pub mod grouping;
+pub mod means;
 pub mod model;
 pub mod tables;
 pub mod write;
@@ -76,8 +77,7 @@ pub fn write_report(
             path: fig_dir.clone(),
             source,
         })?;
-        let curves = condition_curves(&t.conditions)?;
-        for spec in figures::condition_figures(&curves) {
+        for spec in figures::condition_figures(&t.condition_means) {
             figures::write_figure(&fig_dir, &spec, settings.figures)?;
             figs.push(format!("figures/{}.svg", spec.stem));
         }
@@ -115,47 +115,6 @@ pub fn write_report(
         tables_s,
         figures_s: t1.elapsed().as_secs_f64(),
     })
-}
-
-/// Reads the per-condition curves back out of the conditions table.
-fn condition_curves(
-    df: &polars::prelude::DataFrame,
-) -> polars::prelude::PolarsResult<figures::ConditionCurves> {
-    use std::collections::BTreeMap;
-    let cond = df.column("condition")?.str()?.clone();
-    let grp = df.column("group")?.str()?.clone();
-    let pct = df.column("pct_stance")?.f64()?.clone();
-    let mut cols = Vec::new();
-    for (q, _, _) in tables::QUANTITIES {
-        cols.push((
-            q,
-            df.column(&format!("{q}_mean"))?.f64()?.clone(),
-            df.column(&format!("{q}_sd"))?.f64()?.clone(),
-        ));
-    }
-    let mut out: BTreeMap<(u64, String, String), Vec<_>> = BTreeMap::new();
-    for i in 0..df.height() {
-        let c = cond.get(i).unwrap_or("");
-        let g = grp.get(i).unwrap_or("");
-        let label = if g.is_empty() {
-            condition_label(c)
-        } else {
-            format!("{} {g}", condition_label(c))
-        };
-        let mut m = BTreeMap::new();
-        for (q, mean, sd) in &cols {
-            if let Some(mu) = mean.get(i) {
-                m.insert(*q, (mu, sd.get(i).unwrap_or(f64::NAN)));
-            }
-        }
-        out.entry((condition_order(c).to_bits(), g.to_string(), label))
-            .or_default()
-            .push((pct.get(i).unwrap_or(0.0), m));
-    }
-    Ok(out
-        .into_iter()
-        .map(|((_, _, label), v)| (label, v))
-        .collect())
 }
 
 /// Sort key of a condition: its frequency; `preferred` sits at 2.2 Hz (the thesis's f_p).

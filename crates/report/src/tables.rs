@@ -5,9 +5,9 @@
 //! `_dimless` stiffness in units of m g / l_init, `_mgl` energies in units of m g l_init.
 
 use crate::grouping::{decide, GroupingOutcome};
-use crate::model::{GroupingMode, PairSelection, ReportSettings, TrialRecord, Weighting};
+use crate::means::{condition_means, subject_summaries, ConditionMeans, SubjectSummary};
+use crate::model::{GroupingMode, ReportSettings, TrialRecord};
 use estimate::{StanceAnalysis, StanceMetrics, StanceProfile};
-use ingest::numeric::mean_sd;
 use polars::prelude::*;
 use std::collections::BTreeMap;
 
@@ -47,6 +47,10 @@ pub struct Tables {
     pub conditions: DataFrame,
     /// Per subject and condition.
     pub subjects: DataFrame,
+    /// The condition means behind `conditions` (and the figures).
+    pub condition_means: Vec<ConditionMeans>,
+    /// The subject summaries behind `subjects`.
+    pub subject_summaries: Vec<SubjectSummary>,
     /// Grouping decisions per condition tried.
     pub grouping: Vec<GroupingOutcome>,
     /// Group label per (condition, subject): "I", "II" or "".
@@ -64,7 +68,7 @@ fn col_u(name: &str, v: Vec<u32>) -> Column {
 }
 
 /// Accepted stances with their record.
-fn accepted(
+pub(crate) fn accepted(
     records: &[TrialRecord],
 ) -> impl Iterator<Item = (&TrialRecord, &StanceAnalysis, &StanceProfile)> {
     records.iter().flat_map(|r| {
@@ -136,11 +140,15 @@ pub fn build(records: &[TrialRecord], settings: &ReportSettings) -> PolarsResult
             .cloned()
             .unwrap_or_default()
     };
+    let condition_means = condition_means(records, settings, &group_of);
+    let subject_summaries = subject_summaries(records, &group_of);
     Ok(Tables {
         profiles: profiles(records, &group_of)?,
         stances: stances(records, &group_of)?,
-        conditions: conditions(records, settings, &group_of)?,
-        subjects: subjects(records, &group_of)?,
+        conditions: conditions(&condition_means)?,
+        subjects: subjects(&subject_summaries)?,
+        condition_means,
+        subject_summaries,
         grouping,
         groups: groups.clone(),
     })
@@ -194,12 +202,6 @@ fn profiles(
     cols.push(col_f("fit_condition_number", cond_number));
     DataFrame::new(h, cols)
 }
-
-/// Stance profiles per subject, with their trial label.
-type BySubject<'a> = BTreeMap<String, Vec<(&'a str, &'a StanceProfile)>>;
-
-/// Mean and SD columns of one metric.
-type MeanSdColumns = (Vec<Option<f64>>, Vec<Option<f64>>);
 
 /// Per-stance metric columns: (name, accessor).
 type Metric = (&'static str, fn(&StanceAnalysis) -> Option<f64>);
@@ -301,79 +303,26 @@ fn stances(
     DataFrame::new(h, cols)
 }
 
-fn conditions(
-    records: &[TrialRecord],
-    settings: &ReportSettings,
-    group_of: &dyn Fn(&str, &str) -> String,
-) -> PolarsResult<DataFrame> {
-    // key (condition, group) → subject → list of stance profiles (with trial label)
-    let mut by: BTreeMap<(String, String), BySubject> = BTreeMap::new();
-    for (r, _, p) in accepted(records) {
-        by.entry((r.condition.clone(), group_of(&r.condition, &r.subject)))
-            .or_default()
-            .entry(r.subject.clone())
-            .or_default()
-            .push((r.trial.as_str(), p));
-    }
+/// The conditions table from the typed means: one row per (condition, group, sample).
+fn conditions(means: &[ConditionMeans]) -> PolarsResult<DataFrame> {
     let (mut cond, mut grp, mut pcts) = (vec![], vec![], vec![]);
     let (mut nsub, mut ntr, mut nst) = (vec![], vec![], vec![]);
-    let mut means: Vec<Vec<Option<f64>>> = vec![vec![]; QUANTITIES.len()];
-    let mut sds: Vec<Vec<Option<f64>>> = vec![vec![]; QUANTITIES.len()];
+    let mut mean_cols: Vec<Vec<Option<f64>>> = vec![vec![]; QUANTITIES.len()];
+    let mut sd_cols: Vec<Vec<Option<f64>>> = vec![vec![]; QUANTITIES.len()];
     let mut constrained = vec![];
-    for ((c, g), subjects) in &by {
-        let n_subjects = subjects.len() as u32;
-        let n_trials = subjects
-            .values()
-            .map(|v| {
-                let mut t: Vec<&str> = v.iter().map(|x| x.0).collect();
-                t.sort();
-                t.dedup();
-                t.len()
-            })
-            .sum::<usize>() as u32;
-        let n_stances = subjects.values().map(|v| v.len()).sum::<usize>() as u32;
+    for cm in means {
         for j in 0..100 {
-            // Spring-fit quantities of ill-conditioned pairs can be left out (`report.pairs`).
-            let keep = |p: &StanceProfile, k: usize| {
-                !QUANTITIES[k].2
-                    || settings.pairs == PairSelection::All
-                    || p.well_conditioned[j / 2]
-            };
-            cond.push(c.clone());
-            grp.push(g.clone());
+            cond.push(cm.condition.clone());
+            grp.push(cm.group.clone());
             pcts.push(Some(pct(j)));
-            nsub.push(n_subjects);
-            ntr.push(n_trials);
-            nst.push(n_stances);
-            for (k, (_, f, _)) in QUANTITIES.iter().enumerate() {
-                let values: Vec<f64> = match settings.weighting {
-                    Weighting::SubjectMeans => subjects
-                        .values()
-                        .filter_map(|v| {
-                            let xs: Vec<f64> = v
-                                .iter()
-                                .filter(|(_, p)| keep(p, k))
-                                .filter_map(|(_, p)| f(p, j))
-                                .collect();
-                            mean_sd(&xs).0
-                        })
-                        .collect(),
-                    Weighting::PooledStances => subjects
-                        .values()
-                        .flat_map(|v| v.iter().filter_map(|(_, p)| f(p, j)))
-                        .collect(),
-                };
-                let (m, s) = mean_sd(&values);
-                means[k].push(m);
-                sds[k].push(s);
+            nsub.push(cm.n_subjects);
+            ntr.push(cm.n_trials);
+            nst.push(cm.n_stances);
+            for (k, q) in cm.quantities.iter().enumerate() {
+                mean_cols[k].push(q.mean[j]);
+                sd_cols[k].push(q.sd[j]);
             }
-            let all: Vec<bool> = subjects
-                .values()
-                .flat_map(|v| v.iter().map(|(_, p)| p.pairs[j / 2].status.constrained()))
-                .collect();
-            constrained.push(Some(
-                all.iter().filter(|b| **b).count() as f64 / all.len().max(1) as f64,
-            ));
+            constrained.push(Some(cm.constrained_pair_fraction[j]));
         }
     }
     let h = cond.len();
@@ -388,87 +337,47 @@ fn conditions(
     for (k, (name, _, _)) in QUANTITIES.iter().enumerate() {
         cols.push(col_f(
             &format!("{name}_mean"),
-            std::mem::take(&mut means[k]),
+            std::mem::take(&mut mean_cols[k]),
         ));
-        cols.push(col_f(&format!("{name}_sd"), std::mem::take(&mut sds[k])));
+        cols.push(col_f(
+            &format!("{name}_sd"),
+            std::mem::take(&mut sd_cols[k]),
+        ));
     }
     cols.push(col_f("constrained_pair_fraction", constrained));
     DataFrame::new(h, cols)
 }
 
-fn subjects(
-    records: &[TrialRecord],
-    group_of: &dyn Fn(&str, &str) -> String,
-) -> PolarsResult<DataFrame> {
-    let mut by: BTreeMap<(String, String), Vec<&TrialRecord>> = BTreeMap::new();
-    for r in records {
-        by.entry((r.subject.clone(), r.condition.clone()))
-            .or_default()
-            .push(r);
-    }
-    let (mut subj, mut cond, mut grp) = (vec![], vec![], vec![]);
-    let (mut trials, mut used, mut rejected) = (vec![], vec![], vec![]);
-    let (mut mass, mut linit, mut freq, mut double) = (vec![], vec![], vec![], vec![]);
-    let mut stats: Vec<MeanSdColumns> = vec![(vec![], vec![]); METRICS.len()];
-    for ((s, c), rs) in &by {
-        subj.push(s.clone());
-        cond.push(c.clone());
-        grp.push(group_of(c, s));
-        trials.push(rs.len() as u32);
-        let acc: Vec<&StanceAnalysis> = rs.iter().flat_map(|r| r.analysis.accepted()).collect();
-        used.push(acc.len() as u32);
-        rejected.push(
-            rs.iter()
-                .map(|r| r.analysis.stances.len() - r.analysis.accepted().count())
-                .sum::<usize>() as u32,
-        );
-        mass.push(
-            mean_sd(
-                &rs.iter()
-                    .map(|r| r.analysis.body_mass_kg)
-                    .collect::<Vec<_>>(),
-            )
-            .0,
-        );
-        linit.push(mean_sd(&rs.iter().map(|r| r.analysis.l_init_m).collect::<Vec<_>>()).0);
-        let periods: Vec<f64> = acc.iter().filter_map(|s| s.hop_period_s).collect();
-        freq.push(mean_sd(&periods).0.map(|p| 1.0 / p));
-        double.push(if acc.is_empty() {
-            None
-        } else {
-            Some(
-                acc.iter()
-                    .filter(|s| s.metrics.as_ref().is_some_and(|m| m.force_peaks >= 2))
-                    .count() as f64
-                    / acc.len() as f64,
-            )
-        });
-        for (k, (_, f)) in METRICS.iter().enumerate() {
-            let (m, sd) = mean_sd(&acc.iter().filter_map(|s| f(s)).collect::<Vec<_>>());
-            stats[k].0.push(m);
-            stats[k].1.push(sd);
-        }
-    }
-    let h = subj.len();
+/// The subjects table from the typed summaries.
+fn subjects(summaries: &[SubjectSummary]) -> PolarsResult<DataFrame> {
+    let h = summaries.len();
+    let f = |g: fn(&SubjectSummary) -> Option<f64>| summaries.iter().map(g).collect::<Vec<_>>();
+    let u = |g: fn(&SubjectSummary) -> u32| summaries.iter().map(g).collect::<Vec<_>>();
+    let st = |g: fn(&SubjectSummary) -> &String| summaries.iter().map(|x| g(x).clone()).collect();
     let mut cols = vec![
-        col_s("subject", subj),
-        col_s("condition", cond),
-        col_s("group", grp),
-        col_u("trials", trials),
-        col_u("stances_used", used),
-        col_u("stances_rejected", rejected),
-        col_f("body_mass_kg", mass),
-        col_f("l_init_m", linit),
-        col_f("hop_frequency_hz", freq),
-        col_f("double_peak_fraction", double),
+        col_s("subject", st(|x| &x.subject)),
+        col_s("condition", st(|x| &x.condition)),
+        col_s("group", st(|x| &x.group)),
+        col_u("trials", u(|x| x.trials)),
+        col_u("stances_used", u(|x| x.stances_used)),
+        col_u("stances_rejected", u(|x| x.stances_rejected)),
+        col_f("body_mass_kg", f(|x| x.body_mass_kg)),
+        col_f("l_init_m", f(|x| x.l_init_m)),
+        col_f("hop_frequency_hz", f(|x| x.hop_frequency_hz)),
+        col_f("double_peak_fraction", f(|x| x.double_peak_fraction)),
     ];
     for (k, (name, _)) in METRICS.iter().enumerate() {
         if *name == "force_peaks" {
             continue;
         }
-        let (m, sd) = std::mem::take(&mut stats[k]);
-        cols.push(col_f(&format!("{name}_mean"), m));
-        cols.push(col_f(&format!("{name}_sd"), sd));
+        cols.push(col_f(
+            &format!("{name}_mean"),
+            summaries.iter().map(|x| x.metrics[k].0).collect(),
+        ));
+        cols.push(col_f(
+            &format!("{name}_sd"),
+            summaries.iter().map(|x| x.metrics[k].1).collect(),
+        ));
     }
     DataFrame::new(h, cols)
 }
