@@ -273,7 +273,7 @@ fn process_job(
     } = hash_inputs(job, settings_json, settings.ingest.max_input_bytes())?;
     inputs
         .lock()
-        .expect("no panics while holding the lock")
+        .unwrap_or_else(|e| e.into_inner())
         .push((job.id(), files));
     let cp = cache_path(&opts.out, job);
     let id = [
@@ -497,19 +497,31 @@ fn process_all(jobs: &[Job], opts: &RunOptions, settings: &Settings) -> Result<P
     let outcomes: Vec<Outcome> = pool.install(|| {
         jobs.par_iter()
             .map(|job| {
-                let res =
-                    match process_job(job, opts, settings, &settings_json, &settings_hash, &inputs)
-                    {
-                        Ok((r, None)) => r,
-                        Ok((r, Some(why))) => {
-                            unusable
-                                .lock()
-                                .expect("no panics while holding the lock")
-                                .push((job.id(), why));
-                            r
-                        }
-                        Err(e) => Err(e),
-                    };
+                // A panic (a bug) in one trial is that trial's failure, never the run's end.
+                let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    process_job(job, opts, settings, &settings_json, &settings_hash, &inputs)
+                }))
+                .unwrap_or_else(|p| {
+                    let what = p
+                        .downcast_ref::<String>()
+                        .cloned()
+                        .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                        .unwrap_or_default();
+                    Err(anyhow::anyhow!(
+                        "internal error while analysing this trial (please report it): {what}"
+                    ))
+                });
+                let res = match caught {
+                    Ok((r, None)) => r,
+                    Ok((r, Some(why))) => {
+                        unusable
+                            .lock()
+                            .unwrap_or_else(|e| e.into_inner())
+                            .push((job.id(), why));
+                        r
+                    }
+                    Err(e) => Err(e),
+                };
                 let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
                 if opts.mode == Mode::Analyse {
                     let msg = progress_line(job, &res);
@@ -537,12 +549,8 @@ fn process_all(jobs: &[Job], opts: &RunOptions, settings: &Settings) -> Result<P
     }
     Ok(Processed {
         outcomes,
-        inputs: inputs
-            .into_inner()
-            .expect("no panics while holding the lock"),
-        unusable: unusable
-            .into_inner()
-            .expect("no panics while holding the lock"),
+        inputs: inputs.into_inner().unwrap_or_else(|e| e.into_inner()),
+        unusable: unusable.into_inner().unwrap_or_else(|e| e.into_inner()),
     })
 }
 
