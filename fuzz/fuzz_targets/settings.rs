@@ -20,7 +20,7 @@ fuzz_target!(|data: &[u8]| {
     };
     if s.ingest.validate().is_ok() {
         let i = &s.ingest;
-        for v in [i.max_gap_s, i.cop_min_force_n, i.quiet_min_s, i.gravity_m_s2, i.max_input_mb] {
+        for v in [i.max_gap_s, i.cop_min_force_n, i.quiet.min_s, i.gravity_m_s2, i.max_input_mb] {
             assert!(v.is_finite() && v >= 0.0);
         }
         assert!(i.max_input_bytes() >= 1 << 20);

@@ -513,3 +513,34 @@ fn two_non_utf8_folders_stay_two_subjects() {
     );
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn condition_labels_with_units_are_still_the_1_2_hz_condition() {
+    let d = tmp("labels");
+    let c = d.join("cohort");
+    cohort(&c, "1.2,3.6", "10");
+    let m = std::fs::read_to_string(c.join("trials.csv")).unwrap();
+    std::fs::write(
+        c.join("trials.csv"),
+        m.replace(",1.2,", ",1.2 Hz,")
+            .replace(",3.6,", ",hop_3.6hz,"),
+    )
+    .unwrap();
+    let o = d.join("o");
+    let (code, err) = run(&["run", s(&c), "--out", s(&o)]);
+    assert_eq!(code, Some(0), "{err}");
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(o.join("run.json")).unwrap()).unwrap();
+    let tried: Vec<&str> = v["grouping"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|g| g["condition"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        tried,
+        vec!["1.2 Hz"],
+        "the default 1.2 Hz grouping finds `1.2 Hz`"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}

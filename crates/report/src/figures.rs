@@ -2,6 +2,7 @@
 //! per condition (and group) with a ±1 SD band, axes labelled with units — the thesis's
 //! Fig. 4.2–4.8 — and a one-page overview per subject.
 
+use crate::conditions::{legend_label, order_key};
 use crate::means::ConditionMeans;
 use crate::tables::pct;
 use crate::write::WriteError;
@@ -228,26 +229,23 @@ pub fn write_figure(dir: &Path, f: &FigureSpec, formats: Figures) -> Result<Path
     Ok(svg)
 }
 
-/// The condition means in legend order (by frequency, `preferred` at 2.2 Hz, then group), with
-/// their legend labels (`1.2 Hz`, `1.2 Hz I`).
-fn legend_order(means: &[ConditionMeans]) -> Vec<(String, &ConditionMeans)> {
+/// The condition means in legend order (by frequency, labels without one at their measured hop
+/// frequency, then group), with their legend labels (`1.2 Hz`, `1.2 Hz I`).
+fn legend_order<'a>(
+    means: &'a [ConditionMeans],
+    measured: &BTreeMap<String, f64>,
+) -> Vec<(String, &'a ConditionMeans)> {
     let mut v: Vec<((u64, String, String), &ConditionMeans)> = means
         .iter()
         .map(|cm| {
-            let c = crate::condition_label(&cm.condition);
+            let c = legend_label(&cm.condition);
             let label = if cm.group.is_empty() {
                 c
             } else {
                 format!("{c} {}", cm.group)
             };
-            (
-                (
-                    crate::condition_order(&cm.condition).to_bits(),
-                    cm.group.clone(),
-                    label,
-                ),
-                cm,
-            )
+            let frequency = order_key(&cm.condition, measured).0;
+            ((frequency, cm.group.clone(), label), cm)
         })
         .collect();
     v.sort_by(|a, b| a.0.cmp(&b.0));
@@ -257,8 +255,11 @@ fn legend_order(means: &[ConditionMeans]) -> Vec<(String, &ConditionMeans)> {
 }
 
 /// The thesis figures (Fig. 4.2–4.8) from the per-condition means, one curve per condition.
-pub fn condition_figures(means: &[ConditionMeans]) -> Vec<FigureSpec> {
-    let curves = legend_order(means);
+pub fn condition_figures(
+    means: &[ConditionMeans],
+    measured: &BTreeMap<String, f64>,
+) -> Vec<FigureSpec> {
+    let curves = legend_order(means, measured);
     let over_stance = |stem: &str, title: &str, q: &'static str, y: &str| FigureSpec {
         stem: stem.into(),
         title: title.into(),
@@ -370,7 +371,10 @@ pub fn condition_figures(means: &[ConditionMeans]) -> Vec<FigureSpec> {
 }
 
 /// Per-subject overview figures: mean force and leg length over stance, one curve per condition.
-pub fn subject_figures(records: &[TrialRecord]) -> Vec<FigureSpec> {
+pub fn subject_figures(
+    records: &[TrialRecord],
+    measured: &BTreeMap<String, f64>,
+) -> Vec<FigureSpec> {
     let mut by: BTreeMap<&str, BTreeMap<&str, Vec<&estimate::StanceProfile>>> = BTreeMap::new();
     for r in records {
         for s in r.analysis.accepted() {
@@ -385,6 +389,9 @@ pub fn subject_figures(records: &[TrialRecord]) -> Vec<FigureSpec> {
     }
     let mut out = Vec::new();
     for (subject, conds) in by {
+        // Curves in frequency order (labels without one at their measured frequency).
+        let mut conds: Vec<(&str, Vec<&estimate::StanceProfile>)> = conds.into_iter().collect();
+        conds.sort_by_key(|(c, _)| order_key(c, measured));
         for (what, pick, y) in [
             (
                 "force",
@@ -401,7 +408,7 @@ pub fn subject_figures(records: &[TrialRecord]) -> Vec<FigureSpec> {
             let curves = conds
                 .iter()
                 .map(|(c, ps)| Curve {
-                    label: format!("{c} ({} stances)", ps.len()),
+                    label: format!("{} ({} stances)", legend_label(c), ps.len()),
                     points: (0..100)
                         .map(|j| {
                             let v: Vec<f64> = ps.iter().map(|p| pick(p, j)).collect();

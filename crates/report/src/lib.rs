@@ -2,6 +2,7 @@
 //! Parquet via polars), figures (plotters) and an offline `index.html` (docs/method.md §8).
 #![deny(missing_docs)]
 
+pub mod conditions;
 pub mod grouping;
 pub mod means;
 pub mod model;
@@ -77,11 +78,12 @@ pub fn write_report(
             path: fig_dir.clone(),
             source,
         })?;
-        for spec in figures::condition_figures(&t.condition_means) {
+        let measured = conditions::measured_frequencies(records);
+        for spec in figures::condition_figures(&t.condition_means, &measured) {
             figures::write_figure(&fig_dir, &spec, settings.figures)?;
             figs.push(format!("figures/{}.svg", spec.stem));
         }
-        for spec in figures::subject_figures(records) {
+        for spec in figures::subject_figures(records, &measured) {
             figures::write_figure(&fig_dir, &spec, settings.figures)?;
             subj_figs.push(format!("figures/{}.svg", spec.stem));
         }
@@ -115,19 +117,4 @@ pub fn write_report(
         tables_s,
         figures_s: t1.elapsed().as_secs_f64(),
     })
-}
-
-/// Sort key of a condition: its frequency; `preferred` sits at 2.2 Hz (the thesis's f_p).
-pub fn condition_order(c: &str) -> f64 {
-    c.parse::<f64>()
-        .unwrap_or(if c == "preferred" { 2.2 } else { f64::MAX })
-}
-
-/// A legend label for a condition: `1.2 Hz`, `preferred`.
-pub fn condition_label(c: &str) -> String {
-    if c.parse::<f64>().is_ok() {
-        format!("{c} Hz")
-    } else {
-        c.to_string()
-    }
 }

@@ -93,7 +93,11 @@ fn grouping(
         GroupingMode::Auto => conditions.clone(),
         GroupingMode::Named => conditions
             .iter()
-            .filter(|c| g.conditions.iter().any(|n| n == *c))
+            .filter(|c| {
+                g.conditions
+                    .iter()
+                    .any(|n| crate::conditions::same_condition(n, c))
+            })
             .cloned()
             .collect(),
     };
