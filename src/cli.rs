@@ -17,6 +17,8 @@ pub struct Cli {
 pub enum Command {
     /// Read one trial and print what was found (rates, markers, plates, body weight, l_init).
     Inspect(InspectArgs),
+    /// Write a trial sample by sample as legspring sees it (plates, CoP, CoM, leg) to CSV or Parquet.
+    Export(ExportArgs),
     /// Write a synthetic cohort with ground truth (VLS hopper driving a 17-marker body).
     Simulate(SimulateArgs),
     /// Periodic solution, stability and energetics of the VLS hopper (dimensionless).
@@ -79,6 +81,19 @@ pub struct MergeArgs {
 /// `legspring settings`.
 #[derive(Debug, Args)]
 pub struct SettingsArgs {
+    /// Settings.
+    #[command(flatten)]
+    pub settings: SettingsSource,
+}
+
+/// `legspring export`.
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// A marker export (with its `_f_1.tsv` beside it), a force export or a C3D file.
+    pub trial: PathBuf,
+    /// Output file, `.csv` or `.parquet`.
+    #[arg(long)]
+    pub out: PathBuf,
     /// Settings.
     #[command(flatten)]
     pub settings: SettingsSource,

@@ -1,7 +1,8 @@
 //! Turns parsed flags into settings, calls the crates, and prints results.
 
 use crate::cli::{
-    Cli, Command, FlightControlArg, InspectArgs, ModelArgs, ProfileArg, RunArgs, SimulateArgs,
+    Cli, Command, ExportArgs, FlightControlArg, InspectArgs, ModelArgs, ProfileArg, RunArgs,
+    SimulateArgs,
 };
 use crate::run::{build_settings, RunOptions};
 use anyhow::{Context, Result};
@@ -11,6 +12,7 @@ use std::process::ExitCode;
 pub fn dispatch(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Inspect(a) => inspect(a),
+        Command::Export(a) => export(a),
         Command::Simulate(a) => simulate_cmd(a),
         Command::Model(a) => model(a),
         Command::Run(a) => run_cmd(a),
@@ -75,78 +77,178 @@ fn run_cmd(a: RunArgs) -> Result<ExitCode> {
 fn inspect(a: InspectArgs) -> Result<ExitCode> {
     let settings = build_settings(a.config.as_deref(), &[])?;
     let files = ingest::TrialFiles::discover(&a.trial)?;
-    let mut notes = Vec::new();
-    let trial = match ingest::load(&files, &ingest::LoadOptions::new(&settings.ingest)) {
-        Ok(t) => t,
-        // A C3D file whose markers do not fit the marker map can still be inspected force-only.
-        Err(e @ ingest::IngestError::MissingMarker { .. })
-            if matches!(files, ingest::TrialFiles::C3d(_)) =>
-        {
-            notes.push(format!("markers ignored: {e}"));
-            ingest::load(
-                &files,
-                &ingest::LoadOptions {
-                    markers: ingest::MarkerUse::Ignore,
-                    ..ingest::LoadOptions::new(&settings.ingest)
-                },
-            )?
-        }
-        Err(e) => return Err(e.into()),
-    };
-    let k = trial.kinematics.as_ref();
-    let plates: Vec<serde_json::Value> = trial
+    let ingest::describe::Inspection {
+        description,
+        calibration,
+        notes,
+    } = ingest::describe::inspect(&files, &settings.ingest)?;
+    let trial = calibration.as_ref().ok();
+    let k = trial.and_then(|t| t.kinematics.as_ref());
+    let plates: Vec<serde_json::Value> = description
         .plates
         .iter()
         .map(|p| serde_json::json!({"name": p.name, "type": p.kind, "rate_hz": p.rate_hz, "origin_m": p.origin_m}))
         .collect();
+    let calibration_json = trial.map(|t| {
+        serde_json::json!({
+            "body_weight_n": t.body_weight_n,
+            "body_mass_kg": t.body_mass_kg,
+            "l_init_m": k.map(|k| k.l_init_m),
+            "quiet_standing_s": [t.quiet.start_s, t.quiet.end_s],
+            "plate_offset": t.offset,
+            "plates_used": t.plates_used.iter().map(|i| i + 1).collect::<Vec<_>>(),
+        })
+    });
+    let warnings: Vec<&String> = description
+        .warnings
+        .iter()
+        .chain(trial.map(|t| t.warnings.as_slice()).unwrap_or(&[]))
+        .chain(notes.iter())
+        .collect();
+    let first_plate = description.plates.first();
     let json = serde_json::json!({
-        "force_file": trial.force_path,
-        "marker_file": trial.markers_path,
-        "force_rate_hz": trial.rate_hz,
-        "marker_rate_hz": k.map(|k| k.marker_rate_hz),
-        "duration_s": trial.duration_s(),
-        "markers": k.map(|k| k.markers.clone()).unwrap_or_default(),
+        "force_file": description.source,
+        "marker_file": trial.and_then(|t| t.markers_path.clone()),
+        "force_rate_hz": first_plate.map(|p| p.rate_hz),
+        "marker_rate_hz": description.points.as_ref().map(|p| p.rate_hz),
+        "duration_s": first_plate.map(|p| p.samples as f64 / p.rate_hz),
+        "markers": description.points.as_ref().map(|p| p.markers.iter().map(|m| m.label.clone()).collect::<Vec<_>>()).unwrap_or_default(),
         "gaps_filled": k.map(|k| k.filled_gaps.clone()).unwrap_or_default(),
         "gaps_masked": k.map(|k| k.masked_gaps.clone()).unwrap_or_default(),
         "plates": plates,
-        "plates_used": trial.plates_used.iter().map(|i| i + 1).collect::<Vec<_>>(),
-        "body_weight_n": trial.body_weight_n,
-        "body_mass_kg": trial.body_mass_kg,
+        "plates_used": trial.map(|t| t.plates_used.iter().map(|i| i + 1).collect::<Vec<_>>()),
+        "body_weight_n": trial.map(|t| t.body_weight_n),
+        "body_mass_kg": trial.map(|t| t.body_mass_kg),
         "l_init_m": k.map(|k| k.l_init_m),
-        "quiet_standing_s": [trial.quiet.start_s, trial.quiet.end_s],
-        "plate_offset": trial.offset,
-        "events": trial.events,
-        "warnings": trial.warnings.iter().chain(notes.iter()).collect::<Vec<_>>(),
+        "quiet_standing_s": trial.map(|t| [t.quiet.start_s, t.quiet.end_s]),
+        "plate_offset": trial.map(|t| t.offset.clone()),
+        "events": description.events,
+        "warnings": warnings,
+        "recording": description,
+        "calibration": calibration_json,
+        "calibration_unavailable": calibration.as_ref().err(),
     });
     if a.json {
         println!("{}", serde_json::to_string_pretty(&json)?);
         return Ok(ExitCode::SUCCESS);
     }
-    println!("force file      {}", trial.force_path.display());
-    if let Some(m) = &trial.markers_path {
-        println!("marker file     {}", m.display());
+    print_description(&description);
+    match &calibration {
+        Ok(t) => print_calibration(t),
+        Err(why) => println!("calibration     not possible: {why}"),
     }
-    println!(
-        "force rate      {} Hz, {} samples, {:.3} s",
-        trial.rate_hz,
-        trial.samples(),
-        trial.duration_s()
+    for w in &warnings {
+        println!("warning         {w}");
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `legspring export`: the recording sample by sample (and its calibration when possible).
+fn export(a: ExportArgs) -> Result<ExitCode> {
+    if report::export::ExportFormat::of(&a.out).is_none() {
+        anyhow::bail!(
+            "--out {}: expected a file name ending in .csv or .parquet",
+            a.out.display()
+        );
+    }
+    let settings = build_settings(a.settings.config.as_deref(), &a.settings.set)?;
+    let files = ingest::TrialFiles::discover(&a.trial)?;
+    let rec = ingest::formats::read_recording(
+        &files,
+        &ingest::formats::ReadOptions {
+            settings: &settings.ingest,
+            markers: ingest::MarkerUse::Use,
+            contents: None,
+        },
+    )?;
+    let trial = ingest::describe::inspect(&files, &settings.ingest)?.calibration;
+    if let Err(why) = &trial {
+        eprintln!("legspring: not calibrated ({why}); writing the plate signals as read");
+    }
+    let mut df = report::export::trial_frame(
+        &rec,
+        trial.as_ref().ok(),
+        settings.estimate.stance_threshold_bw,
+        settings.ingest.cop_min_force_n,
+    )?;
+    report::export::write_export(&a.out, &mut df)?;
+    eprintln!(
+        "legspring: {} samples × {} columns to {}",
+        df.height(),
+        df.width(),
+        a.out.display()
     );
-    for (i, p) in trial.plates.iter().enumerate() {
-        let used = if trial.plates_used.contains(&i) {
-            " (used)"
-        } else {
-            ""
-        };
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `inspect` as text: what the recording holds.
+fn print_description(d: &ingest::describe::Description) {
+    println!("file            {}", d.source.display());
+    for (i, p) in d.plates.iter().enumerate() {
         println!(
-            "plate {}         {} [{}] {} Hz, sensor origin {:?} m{used}",
+            "plate {}         {} [{}] {} Hz, {} samples ({:.3} s), sensor origin {:?} m, mean Fz {:.1} N",
             i + 1,
             p.name,
             p.kind,
             p.rate_hz,
-            p.origin_m
+            p.samples,
+            p.samples as f64 / p.rate_hz,
+            p.origin_m,
+            p.mean_vertical_force_n
         );
     }
+    if d.plates.is_empty() {
+        println!("plates          none");
+    }
+    match &d.points {
+        Some(p) => {
+            println!(
+                "points          {} at {} Hz, {} frames ({:.3} s), stored in {}",
+                p.markers.len(),
+                p.rate_hz,
+                p.frames,
+                p.duration_s,
+                if p.unit.is_empty() {
+                    "(unit not given)"
+                } else {
+                    &p.unit
+                }
+            );
+            for m in &p.markers {
+                println!(
+                    "                {:<12} {:5.1} % valid, {} gaps (longest {} frames)",
+                    m.label,
+                    100.0 * m.valid_fraction,
+                    m.gaps,
+                    m.longest_gap_frames
+                );
+            }
+        }
+        None => println!("points          none"),
+    }
+    if !d.analog.is_empty() {
+        println!(
+            "analog          {} channels at {} Hz: {}",
+            d.analog.len(),
+            d.analog[0].rate_hz,
+            d.analog
+                .iter()
+                .map(|c| format!("{} [{}]", c.label, c.unit))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    for e in &d.events {
+        println!(
+            "event           {:.3} s  {} {}",
+            e.time_s, e.label, e.context
+        );
+    }
+}
+
+/// `inspect` as text: the calibration.
+fn print_calibration(trial: &ingest::Trial) {
+    let k = trial.kinematics.as_ref();
     println!(
         "plate offset    residual in flight {:.2} N over {} samples{}",
         trial.offset.residual_n[2],
@@ -171,11 +273,6 @@ fn inspect(a: InspectArgs) -> Result<ExitCode> {
                 "marker rate     {} Hz (linearly interpolated to the force rate)",
                 k.marker_rate_hz
             );
-            println!(
-                "markers         {} ({})",
-                k.markers.len(),
-                k.markers.join(" ")
-            );
             println!("gaps filled     {}", k.filled_gaps.len());
             for g in &k.filled_gaps {
                 println!(
@@ -190,12 +287,8 @@ fn inspect(a: InspectArgs) -> Result<ExitCode> {
             }
             println!("l_init          {:.4} m", k.l_init_m);
         }
-        None => println!("markers         none (force-only trial: no CoM, leg length or l_init)"),
+        None => println!("kinematics      none (force-only: no CoM, leg length or l_init)"),
     }
-    for w in trial.warnings.iter().chain(notes.iter()) {
-        println!("warning         {w}");
-    }
-    Ok(ExitCode::SUCCESS)
 }
 
 fn simulate_cmd(a: SimulateArgs) -> Result<ExitCode> {

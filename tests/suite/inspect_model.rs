@@ -84,3 +84,197 @@ fn model_reproduces_the_thesis_fig_2_7_examples() {
         "{v}"
     );
 }
+
+#[test]
+fn inspect_describes_every_reference_file_calibrated_or_not() {
+    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/ingest/tests/data");
+    for rel in [
+        "c3d-org/TYPE-2.C3D",
+        "c3d-org/TYPE-3.c3d",
+        "c3d-org/TYPE-4.C3D",
+        "c3d-org/Capture0002.c3d",
+        "biomdp/kistler_CMJ_1plate.c3d",
+        "biomdp/kistler_COP.c3d",
+        "c3d-org-quirks/Walk1.c3d",
+    ] {
+        let f = data.join(rel);
+        let out = legspring(&["inspect", f.to_str().unwrap(), "--json"]);
+        assert!(
+            out.status.success(),
+            "{rel}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let plates = v["recording"]["plates"].as_array().unwrap();
+        assert!(!plates.is_empty(), "{rel}: no plates described");
+        assert_eq!(v["plates"].as_array().unwrap().len(), plates.len(), "{rel}");
+        // Either calibrated, or null with a reason; never both, never neither.
+        assert_ne!(
+            v["calibration"].is_null(),
+            v["calibration_unavailable"].is_null(),
+            "{rel}: {v}"
+        );
+    }
+    // A gait trial has no quiet standing: described, not calibrated, and it says why.
+    let out = legspring(&[
+        "inspect",
+        data.join("c3d-org/TYPE-2.C3D").to_str().unwrap(),
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["calibration"].is_null() && v["body_weight_n"].is_null());
+    assert!(
+        v["calibration_unavailable"]
+            .as_str()
+            .unwrap()
+            .contains("quiet-standing"),
+        "{v}"
+    );
+    let pts = &v["recording"]["points"];
+    assert_eq!(
+        pts["markers"].as_array().unwrap().len(),
+        13,
+        "13 markers at 60 Hz"
+    );
+    assert_eq!(pts["rate_hz"], 60.0);
+    // The Kistler standing trial calibrates: body weight near its BioWare mean.
+    let out = legspring(&[
+        "inspect",
+        data.join("biomdp/kistler_CMJ_1plate.c3d").to_str().unwrap(),
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let bw = v["calibration"]["body_weight_n"]
+        .as_f64()
+        .unwrap_or(f64::NAN);
+    assert!((bw - 665.83).abs() < 15.0, "BioWare says 665.83 N; {v}");
+}
+
+#[test]
+fn inspect_and_export_read_every_reference_c3d() {
+    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/ingest/tests/data");
+    let d = tmp("export-all");
+    // (file, points, frames): what ezc3d 1.7.2 reads from it.
+    for (rel, points, frames) in [
+        ("c3d-org/TYPE-2.C3D", 13, 199),
+        ("c3d-org/TYPE-3.c3d", 21, 515),
+        ("c3d-org/TYPE-4.C3D", 13, 199),
+        ("c3d-org/Capture0002.c3d", 18, 661),
+        ("biomdp/kistler_CMJ_1plate.c3d", 0, 0),
+        ("biomdp/kistler_COP.c3d", 0, 0),
+        ("c3d-org-quirks/TESTBPI.c3d", 26, 450),
+        ("c3d-org-quirks/FP1.C3D", 8, 480),
+        ("c3d-org-quirks/basketball.c3d", 22, 34),
+        ("c3d-org-quirks/type1.C3D", 28, 296),
+        ("c3d-org-quirks/Dance1.c3d", 40, 498),
+        ("c3d-org-quirks/Walk1.c3d", 49, 151),
+    ] {
+        let f = data.join(rel);
+        let out = legspring(&["inspect", f.to_str().unwrap(), "--json"]);
+        assert!(
+            out.status.success(),
+            "{rel}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        if points > 0 {
+            let p = &v["recording"]["points"];
+            assert_eq!(
+                p["markers"].as_array().map(|m| m.len()),
+                Some(points),
+                "{rel}"
+            );
+            assert_eq!(p["frames"].as_u64(), Some(frames), "{rel}");
+        }
+        let csv = d.join("t.csv");
+        let out = legspring(&[
+            "export",
+            f.to_str().unwrap(),
+            "--out",
+            csv.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "export {rel}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let (h, rows) = read_csv(&csv);
+        assert_eq!(h[0], "time_s", "{rel}");
+        let plates = v["recording"]["plates"].as_array().unwrap();
+        // One row per plate sample (or per frame where there is no plate).
+        let want = plates
+            .first()
+            .map_or(frames as usize, |p| p["samples"].as_u64().unwrap() as usize);
+        assert_eq!(rows.len(), want, "{rel}");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn export_writes_the_trial_sample_by_sample() {
+    let d = tmp("export");
+    let trial =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/sample/S01/S01_1.2_1.tsv.gz");
+    let csv = d.join("s01.csv");
+    let out = legspring(&[
+        "export",
+        trial.to_str().unwrap(),
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (h, rows) = read_csv(&csv);
+    for c in [
+        "time_s",
+        "plate1_fz_n",
+        "plate1_mx_nm",
+        "plate1_cop_x_m",
+        "grf_z_n",
+        "cop_x_m",
+        "com_z_m",
+        "leg_length_m",
+        "leg_force_n",
+        "perpendicular_force_n",
+        "in_contact",
+    ] {
+        col(&h, c);
+    }
+    // 20 s at 1 kHz, one row per force sample, time in steps of 1 ms.
+    assert_eq!(rows.len(), 20_000);
+    let t = col(&h, "time_s");
+    assert_eq!(rows[1][t].parse::<f64>().unwrap(), 0.001);
+    // The simulated plate offset is 6 N: the zeroed GRF is the stored Fz less about 6 N.
+    let (fz, grf) = (col(&h, "plate1_fz_n"), col(&h, "grf_z_n"));
+    let k = 1000;
+    let diff = rows[k][fz].parse::<f64>().unwrap() - rows[k][grf].parse::<f64>().unwrap();
+    assert!((diff - 6.0).abs() < 1.5, "offset removed: {diff}");
+    // Hopping at 1.2 Hz: in contact for a good part of the trial, not all of it.
+    let c = col(&h, "in_contact");
+    let frac = rows.iter().filter(|r| r[c] == "true").count() as f64 / rows.len() as f64;
+    assert!(frac > 0.4 && frac < 0.95, "{frac}");
+    // A recording that cannot be calibrated still comes out, plate signals only.
+    let gait = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("crates/ingest/tests/data/c3d-org/TYPE-2.C3D");
+    let pq = d.join("gait.parquet");
+    let out = legspring(&[
+        "export",
+        gait.to_str().unwrap(),
+        "--out",
+        pq.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not calibrated"));
+    let bytes = std::fs::read(&pq).unwrap();
+    assert!(bytes.starts_with(b"PAR1") && bytes.ends_with(b"PAR1"));
+    let out = legspring(&["export", gait.to_str().unwrap(), "--out", "x.txt"]);
+    assert_eq!(out.status.code(), Some(2));
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -10,6 +10,7 @@
 
 pub mod check;
 pub mod com;
+pub mod describe;
 pub mod error;
 pub mod formats;
 pub mod fsio;

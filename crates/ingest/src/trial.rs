@@ -349,6 +349,8 @@ pub fn calibrate(
         points,
         plates,
         events,
+        warnings: reader_warnings,
+        ..
     } = recording;
     let markers = points.as_ref();
     settings.validate().map_err(|e| IngestError::Setting {
@@ -361,7 +363,7 @@ pub fn calibrate(
             reason: "the recording has no force plate".into(),
         });
     }
-    let mut warnings = Vec::new();
+    let mut warnings = reader_warnings;
     check_plate_values(&plates, &force_path)?;
     let (used, rate_hz) = select_plates(&plates, settings.plates, &force_path, &mut warnings)?;
     let mut per_plate = lab_signals(&plates, &used, &mut warnings);
@@ -530,8 +532,12 @@ fn total_force(per_plate: &[PlateSignals]) -> Vec<Vec3> {
         .collect()
 }
 
-/// Zeroes each used plate on the flight phases of the total force (docs/method.md §1); returns
-/// the summed residual offset.
+/// Zeroes each used plate on its own unloaded samples (docs/method.md §1), before plates are
+/// summed: two plates that read 5 and 19 N unloaded would otherwise sum to 24 N in every flight.
+/// A plate's unloaded runs are those of its own vertical force below `flight_fraction_bw` of the
+/// first body-weight guess (from the sum); a plate with no such run inside the recording (one
+/// stepped onto or off, as in walking across) uses the runs at the recording's ends. Returns the
+/// summed residual offset; `flight_samples` counts the subject's flights (sum unloaded).
 fn zero_plates(
     per_plate: &mut [PlateSignals],
     plates: &[ForcePlate],
@@ -541,18 +547,23 @@ fn zero_plates(
 ) -> PlateOffset {
     let force_sum = total_force(per_plate);
     let start_bw = initial_load(&force_sum, rate_hz);
-    let flights = flight_runs(&force_sum, rate_hz, settings.flight_fraction_bw * start_bw);
+    let threshold_n = settings.flight_fraction_bw * start_bw;
+    let flights = flight_runs(&force_sum, rate_hz, threshold_n, RunEnds::Interior);
     let mut offset = PlateOffset {
         residual_n: [0.0; 3],
         flight_samples: flights.iter().map(|(a, b)| b - a).sum(),
         subtracted: false,
     };
     for (q, &i) in per_plate.iter_mut().zip(used) {
+        let mut unloaded = flight_runs(&q.lab, rate_hz, threshold_n, RunEnds::Interior);
+        if unloaded.is_empty() {
+            unloaded = flight_runs(&q.lab, rate_hz, threshold_n, RunEnds::Included);
+        }
         let o = zero(
             &mut q.lab,
             &mut q.force,
             &mut q.moment,
-            &flights,
+            &unloaded,
             settings,
             &plates[i],
             q.flipped,
@@ -610,8 +621,22 @@ fn initial_load(force: &[Vec3], rate_hz: f64) -> f64 {
     force[..k].iter().map(|f| f[2]).sum::<f64>() / k as f64
 }
 
+/// Whether runs that touch the recording's first or last sample count as unloaded runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum RunEnds {
+    /// Only runs with loaded samples on both sides (a flight).
+    Interior,
+    /// Runs at the ends too (before stepping on, after stepping off).
+    Included,
+}
+
 /// Central halves of runs of at least 40 ms below `threshold_n` (unloaded plate).
-fn flight_runs(force: &[Vec3], rate_hz: f64, threshold_n: f64) -> Vec<(usize, usize)> {
+fn flight_runs(
+    force: &[Vec3],
+    rate_hz: f64,
+    threshold_n: f64,
+    ends: RunEnds,
+) -> Vec<(usize, usize)> {
     let min_len = (0.040 * rate_hz).ceil() as usize;
     let mut out = Vec::new();
     let mut i = 0;
@@ -622,7 +647,8 @@ fn flight_runs(force: &[Vec3], rate_hz: f64, threshold_n: f64) -> Vec<(usize, us
                 i += 1;
             }
             let len = i - s;
-            if len >= min_len && s > 0 && i < force.len() {
+            let inside = s > 0 && i < force.len();
+            if len >= min_len.max(1) && (inside || ends == RunEnds::Included) {
                 out.push((s + len / 4, s + len - len / 4));
             }
         } else {
@@ -985,6 +1011,9 @@ mod tests {
             points: None,
             plates,
             events: Vec::new(),
+            analog: Vec::new(),
+            point_unit: String::new(),
+            warnings: Vec::new(),
         };
         let t = calibrate(rec(plates.clone()), &IngestSettings::default(), None).unwrap();
         assert_eq!(t.plates_used, vec![0, 1]);
@@ -1005,6 +1034,44 @@ mod tests {
         let t1 = calibrate(rec(plates), &one, None).unwrap();
         assert_eq!(t1.plates_used, vec![0]);
         assert!((t1.body_weight_n - 400.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn each_plate_is_zeroed_on_its_own_unloaded_samples() {
+        // Walking across two plates that read 5 and 19 N unloaded: the subject stands on plate
+        // 1 for 1.5 s, then on plate 2. Their sum never falls below any flight threshold, so
+        // only each plate's own unloaded samples can tell its offset.
+        let mut a = plate_with_load(0.0, [0.2, 0.1, 0.0], 700.0);
+        let mut b = plate_with_load(0.5, [0.7, 0.3, 0.0], 700.0);
+        for k in 0..3000 {
+            let (on_a, on_b) = if k < 1500 { (700.0, 0.0) } else { (0.0, 700.0) };
+            a.force_n[k][2] = on_a + 5.0;
+            b.force_n[k][2] = on_b + 19.0;
+        }
+        let rec = Recording {
+            source: PathBuf::from("walk.tsv"),
+            points: None,
+            plates: vec![a, b],
+            events: Vec::new(),
+            analog: Vec::new(),
+            point_unit: String::new(),
+            warnings: Vec::new(),
+        };
+        let t = calibrate(rec, &IngestSettings::default(), None).unwrap();
+        assert!(t.offset.subtracted);
+        // Each plate's offset is removed exactly; the total is the body weight throughout.
+        for k in [100, 1400, 1600, 2900] {
+            assert!(
+                (t.force_n[k][2] - 700.0).abs() < 1e-9,
+                "{k}: {:?}",
+                t.force_n[k]
+            );
+        }
+        assert!(
+            (t.offset.residual_n[2] - 24.0).abs() < 1e-9,
+            "{:?}",
+            t.offset
+        );
     }
 
     #[test]

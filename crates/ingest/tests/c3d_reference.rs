@@ -47,8 +47,9 @@ impl Table {
     }
 }
 
-/// Largest |ours − ezc3d| per quantity for each plate: (force N, CoP mm, moment N·mm).
-fn compare(c3d: &str, csv: &str, flip_ab: &[bool]) -> Vec<(f64, f64, f64)> {
+/// Largest |ours − ezc3d| per quantity for each plate: (force N, CoP and moment in the file's
+/// point unit: mm and N·mm, or m and N·m where `per_m` is 1).
+fn compare(c3d: &str, csv: &str, flip_ab: &[bool], per_m: f64) -> Vec<(f64, f64, f64)> {
     let t = read_c3d(&reference(c3d), C3dOptions::default()).unwrap();
     let r = read_csv(csv);
     let mut out = Vec::new();
@@ -91,13 +92,13 @@ fn compare(c3d: &str, csv: &str, flip_ab: &[bool]) -> Vec<(f64, f64, f64)> {
             let ml = g.to_lab(ms);
             for (k, axis) in ["Mx", "My", "Mz"].iter().enumerate() {
                 let e = row[r.col(&format!("fp{}_{axis}", p + 1))];
-                worst_m = worst_m.max((ml[k] * 1000.0 - e).abs());
+                worst_m = worst_m.max((ml[k] * per_m - e).abs());
             }
             if let Some(local) = g.cop_plate(fp, m, 50.0) {
                 let cop = g.point_to_lab(local);
                 for (k, axis) in ["CoPx", "CoPy"].iter().enumerate() {
                     let e = row[r.col(&format!("fp{}_{axis}", p + 1))];
-                    worst_cop = worst_cop.max((cop[k] * 1000.0 - e).abs());
+                    worst_cop = worst_cop.max((cop[k] * per_m - e).abs());
                 }
             }
         }
@@ -108,39 +109,59 @@ fn compare(c3d: &str, csv: &str, flip_ab: &[bool]) -> Vec<(f64, f64, f64)> {
 
 #[test]
 fn type2_type3_type4_plates_match_ezc3d() {
-    for (c3d, csv, flips) in [
+    for (c3d, csv, flips, per_m) in [
         (
             "c3d-org/TYPE-2.C3D",
             "ezc3d-outputs/TYPE-2_ezc3d_platforms.csv.gz",
             vec![false],
+            1000.0,
         ),
         (
             "c3d-org/TYPE-4.C3D",
             "ezc3d-outputs/TYPE-4_ezc3d_platforms.csv.gz",
             vec![false],
+            1000.0,
         ),
         (
             "c3d-org/TYPE-3.c3d",
             "ezc3d-outputs/TYPE-3_ezc3d_platforms.csv.gz",
             vec![false, false, false, false],
+            1000.0,
         ),
         (
             "c3d-org/Capture0002.c3d",
             "ezc3d-outputs/Capture0002_ezc3d_platforms.csv.gz",
             vec![true, true],
+            1000.0,
         ),
         (
             "biomdp/kistler_CMJ_1plate.c3d",
             "ezc3d-outputs/kistler_CMJ_1plate_ezc3d_platforms.csv.gz",
             vec![true],
+            1000.0,
         ),
         (
             "biomdp/kistler_COP.c3d",
             "ezc3d-outputs/kistler_COP_ezc3d_platforms.csv.gz",
             vec![true],
+            1000.0,
+        ),
+        // Parameters at block 11 and data at block 20 (c3dio refuses it; read directly).
+        (
+            "c3d-org-quirks/TESTBPI.c3d",
+            "ezc3d-outputs/TESTBPI_ezc3d_platforms.csv.gz",
+            vec![false, false],
+            1000.0,
+        ),
+        // Peak Performance's early TYPE-3 plate, POINT:UNITS `mete` (metres, truncated).
+        (
+            "c3d-org-quirks/FP1.C3D",
+            "ezc3d-outputs/FP1_ezc3d_platforms.csv.gz",
+            vec![false],
+            1.0,
         ),
     ] {
-        let res = compare(c3d, csv, &flips);
+        let res = compare(c3d, csv, &flips, per_m);
         eprintln!("{c3d}: max |ours − ezc3d| per plate (force N, CoP mm, moment N·mm): {res:?}");
         // ezc3d's CSV has 6 decimals: agreement to rounding means < 1e-6 (+ float32 noise).
         for (p, (f, cop, m)) in res.iter().enumerate() {
@@ -236,4 +257,210 @@ fn unknown_plate_type_is_named() {
         .to_string();
     assert!(e.contains("FORCE_PLATFORM:TYPE") && e.contains('7'), "{e}");
     let _ = std::fs::remove_dir_all(&d);
+}
+
+/// What each quirky c3d.org file holds, as ezc3d 1.7.2 reads it (values below were printed by
+/// ezc3d's Python bindings from the same files): points, frames, plates, plate samples and rate,
+/// and one value of point 1. Except type1.C3D: ezc3d reads no analog frames there (no
+/// ANALOG:RATE) and so strides its frames 6 words short, misreading every point after frame 1;
+/// its values below were read by hand (header: 28 float points + 6 analog words per frame,
+/// data from block 8).
+#[test]
+fn quirky_c3d_files_are_read() {
+    struct Expect {
+        file: &'static str,
+        points: usize,
+        frames: usize,
+        rate_hz: f64,
+        plates: usize,
+        plate_samples: usize,
+        plate_rate_hz: f64,
+        /// Point 1 at a frame (0-based), m.
+        point0_m: Option<(usize, [f64; 3])>,
+        warning: Option<&'static str>,
+    }
+    let expected = [
+        Expect {
+            file: "TESTBPI.c3d",
+            points: 26,
+            frames: 450,
+            rate_hz: 50.0,
+            plates: 2,
+            plate_samples: 1800,
+            plate_rate_hz: 200.0,
+            point0_m: Some((10, [0.25083334, 0.22583334, 0.03616667])),
+            warning: None,
+        },
+        Expect {
+            file: "FP1.C3D",
+            points: 8,
+            frames: 480,
+            rate_hz: 60.0,
+            plates: 1,
+            plate_samples: 4800,
+            plate_rate_hz: 600.0,
+            point0_m: Some((10, [0.72205997, 0.56123716, 0.81076199])),
+            warning: None,
+        },
+        Expect {
+            file: "basketball.c3d",
+            points: 22,
+            frames: 34,
+            rate_hz: 25.0,
+            plates: 0,
+            plate_samples: 0,
+            plate_rate_hz: 0.0,
+            point0_m: None,
+            warning: Some("POINT:UNITS"),
+        },
+        Expect {
+            file: "type1.C3D",
+            points: 28,
+            frames: 296,
+            rate_hz: 100.0,
+            plates: 1,
+            plate_samples: 296,
+            plate_rate_hz: 100.0,
+            point0_m: Some((11, [-1.05147046, 0.93023975, 0.33026791])),
+            warning: Some("ANALOG:RATE"),
+        },
+        Expect {
+            file: "Dance1.c3d",
+            points: 40,
+            frames: 498,
+            rate_hz: 65.03642,
+            plates: 0,
+            plate_samples: 0,
+            plate_rate_hz: 0.0,
+            point0_m: Some((10, [1.72551392, -0.38731561, -0.26763696])),
+            warning: None,
+        },
+        Expect {
+            file: "Walk1.c3d",
+            points: 49,
+            frames: 151,
+            rate_hz: 60.0,
+            plates: 2,
+            plate_samples: 2416,
+            plate_rate_hz: 960.0,
+            point0_m: Some((10, [-0.66968427, 0.22296526, 1.79440125])),
+            warning: Some("more than once"),
+        },
+    ];
+    for e in expected {
+        let path = reference(&format!("c3d-org-quirks/{}", e.file));
+        let t = read_c3d(&path, C3dOptions::default())
+            .unwrap_or_else(|err| panic!("{}: {err}", e.file));
+        let m = t
+            .markers
+            .as_ref()
+            .unwrap_or_else(|| panic!("{}: no points", e.file));
+        eprintln!(
+            "{}: {} points × {} frames at {} Hz, plates {:?}, {} analog channels, warnings {:?}",
+            e.file,
+            m.names.len(),
+            m.frames(),
+            m.rate_hz,
+            t.plates
+                .iter()
+                .map(|p| (p.kind.clone(), p.samples(), p.rate_hz))
+                .collect::<Vec<_>>(),
+            t.analog.len(),
+            t.warnings
+        );
+        assert_eq!(
+            (m.names.len(), m.frames()),
+            (e.points, e.frames),
+            "{}",
+            e.file
+        );
+        assert!(
+            (m.rate_hz - e.rate_hz).abs() < 1e-3,
+            "{}: {} Hz",
+            e.file,
+            m.rate_hz
+        );
+        assert_eq!(t.plates.len(), e.plates, "{}", e.file);
+        for p in &t.plates {
+            assert_eq!(p.samples(), e.plate_samples, "{}", e.file);
+            assert!(
+                (p.rate_hz - e.plate_rate_hz).abs() < 1e-6,
+                "{}: {} Hz",
+                e.file,
+                p.rate_hz
+            );
+        }
+        // Stored as float32 or scaled int16: 1e-6 m (a thousandth of a millimetre).
+        match e.point0_m {
+            Some((frame, want)) => {
+                let got = m.positions_m[0][frame].unwrap_or_else(|| panic!("{}: gap", e.file));
+                for k in 0..3 {
+                    assert!(
+                        (got[k] - want[k]).abs() < 1e-6,
+                        "{}: {got:?} vs {want:?}",
+                        e.file
+                    );
+                }
+            }
+            None => assert!(m.positions_m[0][10].is_none(), "{}", e.file),
+        }
+        if let Some(w) = e.warning {
+            assert!(
+                t.warnings.iter().any(|x| x.contains(w)),
+                "{}: {:?}",
+                e.file,
+                t.warnings
+            );
+        }
+    }
+    // SIMI's basketball file: every residual is −1, so every point is a gap.
+    let t = read_c3d(
+        &reference("c3d-org-quirks/basketball.c3d"),
+        C3dOptions::default(),
+    )
+    .unwrap();
+    let m = t.markers.unwrap();
+    assert!(m
+        .positions_m
+        .iter()
+        .all(|tr| tr.iter().all(|p| p.is_none())));
+    // BTS's TYPE-1 plate: force and CoP given directly. Frame 92 (index 91), read by hand:
+    // Fx1 Fy1 Fz1 = 117.1875, 31.12793, −731.2539 N; Px1 Py1 = 104.9631, −33.55374 mm
+    // (ANALOG:SCALE 1, OFFSET 0, ORIGIN 0, ZERO 1–1 on an all-zero first sample).
+    let t = read_c3d(
+        &reference("c3d-org-quirks/type1.C3D"),
+        C3dOptions::default(),
+    )
+    .unwrap();
+    let p = &t.plates[0];
+    assert!(p.kind.contains("TYPE-1"));
+    let f = p.force_n[91];
+    for (got, want) in f.iter().zip([117.1875, 31.12793, -731.2539]) {
+        assert!((got - want).abs() < 1e-3, "{f:?}");
+    }
+    let cop = p.geometry.cop_plate(f, p.moment_nm[91], 20.0).unwrap();
+    assert!(
+        (cop[0] - 0.1049631).abs() < 1e-6 && (cop[1] + 0.03355374).abs() < 1e-6,
+        "{cop:?}"
+    );
+    // Motion Analysis's Walk1: 8 events (EVENT:TIMES, seconds in row 2), in time order; and 11
+    // labels stored twice, kept apart.
+    let t = read_c3d(
+        &reference("c3d-org-quirks/Walk1.c3d"),
+        C3dOptions::default(),
+    )
+    .unwrap();
+    let times: Vec<f64> = t.events.iter().map(|e| e.time_s).collect();
+    assert_eq!(times.len(), 8, "{times:?}");
+    assert!(
+        (times[0] - 0.56666666).abs() < 1e-6 && (times[7] - 2.4666667).abs() < 1e-6,
+        "{times:?}"
+    );
+    assert!(times.windows(2).all(|w| w[0] <= w[1]));
+    let names = &t.markers.as_ref().unwrap().names;
+    assert!(names.iter().any(|n| n == "LKNE#2"), "{names:?}");
+    let mut unique = names.clone();
+    unique.sort();
+    unique.dedup();
+    assert_eq!(unique.len(), names.len());
 }

@@ -66,27 +66,35 @@ pub fn write_with(
     }
 }
 
-/// Writes `<dir>/<name>.csv` and `<dir>/<name>.parquet`.
-pub fn write_table(dir: &Path, name: &str, df: &mut DataFrame) -> Result<(), WriteError> {
-    let csv = dir.join(format!("{name}.csv"));
-    write_with(&csv, |f| {
+/// Writes a table as CSV (header included), atomically.
+pub fn write_csv(path: &Path, df: &mut DataFrame) -> Result<(), WriteError> {
+    write_with(path, |f| {
         CsvWriter::new(f)
             .include_header(true)
             .finish(df)
             .map_err(|source| WriteError::Polars {
-                path: csv.clone(),
+                path: path.to_path_buf(),
                 source,
             })
-    })?;
-    let pq = dir.join(format!("{name}.parquet"));
-    write_with(&pq, |f| {
+    })
+}
+
+/// Writes a table as Parquet (Snappy), atomically.
+pub fn write_parquet(path: &Path, df: &mut DataFrame) -> Result<(), WriteError> {
+    write_with(path, |f| {
         ParquetWriter::new(f)
             .with_compression(ParquetCompression::Snappy)
             .finish(df)
             .map(|_| ())
             .map_err(|source| WriteError::Polars {
-                path: pq.clone(),
+                path: path.to_path_buf(),
                 source,
             })
     })
+}
+
+/// Writes `<dir>/<name>.csv` and `<dir>/<name>.parquet`.
+pub fn write_table(dir: &Path, name: &str, df: &mut DataFrame) -> Result<(), WriteError> {
+    write_csv(&dir.join(format!("{name}.csv")), df)?;
+    write_parquet(&dir.join(format!("{name}.parquet")), df)
 }

@@ -31,12 +31,22 @@ pub struct C3dTrial {
     pub plates: Vec<ForcePlate>,
     /// Events (label, context, time), in time order.
     pub events: Vec<super::Event>,
+    /// Analog channel descriptions.
+    pub analog: Vec<super::AnalogChannel>,
+    /// POINT:UNITS as stored.
+    pub point_unit: String,
+    /// What the reader noticed.
+    pub warnings: Vec<String>,
 }
 
+/// Point unit → m: `m` (also `meter`, `metre` and their truncations such as `mete`), `cm`,
+/// else mm.
 fn unit_factor(units: &str) -> f64 {
-    match units.trim().trim_matches('\0').to_lowercase().as_str() {
+    let u = units.trim().trim_matches('\0').to_lowercase();
+    match u.as_str() {
         "m" => 1.0,
         "cm" => 0.01,
+        _ if u.len() >= 3 && ("meters".starts_with(&u) || "metres".starts_with(&u)) => 1.0,
         _ => 0.001,
     }
 }
@@ -49,6 +59,8 @@ fn moment_factor(units: &str) -> f64 {
         .replace(['.', '*', ' ', '·'], "");
     match u.as_str() {
         "nm" => 1.0,
+        // N·meter, truncated by writers that store 4 characters (`Nmete`).
+        _ if u.len() >= 4 && ("nmeters".starts_with(&u) || "nmetres".starts_with(&u)) => 1.0,
         _ => 0.001,
     }
 }
@@ -115,26 +127,25 @@ pub fn parse_c3d(path: &Path, bytes: &[u8], options: C3dOptions) -> Result<C3dTr
         ));
     }
     let parsed = std::panic::catch_unwind(|| C3d::from_bytes(bytes).map_err(Box::new));
+    // Where c3dio refuses or panics on a file ezc3d reads (parameters after an extra block, no
+    // POINT:UNITS, no ANALOG:RATE, …), read it from the parameter section and data directly.
     let c3d = match parsed {
         Ok(Ok(c)) => c,
-        Ok(Err(e)) => {
-            return Err(IngestError::format(
-                path,
-                Location::File,
-                "a readable C3D file",
-                describe(&e),
-            ))
-        }
+        Ok(Err(e)) => return parse_raw(path, bytes, proc_type, options, &describe(&e)),
         Err(_) => {
-            return Err(IngestError::format(
+            return parse_raw(
                 path,
-                Location::File,
-                "a readable C3D file",
+                bytes,
+                proc_type,
+                options,
                 "data the C3D parser could not handle",
-            ))
+            )
         }
     };
-    let markers = points(path, &c3d);
+    let (markers, point_warnings) = match points(path, &c3d) {
+        Some((m, w)) => (Some(m), w),
+        None => (None, Vec::new()),
+    };
     // c3dio 0.8 loses TYPE-4 calibration matrices (it appends them after a vector of `None`),
     // so CAL_MATRIX is read from the parameter section here.
     let cal = raw_parameter_f32(bytes, "FORCE_PLATFORM", "CAL_MATRIX");
@@ -150,21 +161,70 @@ pub fn parse_c3d(path: &Path, bytes: &[u8], options: C3dOptions) -> Result<C3dTr
     } else {
         analog_fallback(bytes).unwrap_or_default()
     };
-    let plates = plates(path, &c3d, &analog, cal.as_ref(), options)?;
-    let mut events: Vec<super::Event> = (0..c3d.events.num_events())
-        .filter_map(|i| c3d.events.event(i))
-        .filter(|e| e.time.is_finite())
-        .map(|e| super::Event {
-            label: e.label.trim().to_string(),
-            context: e.context.trim().to_string(),
-            time_s: e.time as f64,
+    let platforms: Vec<PlatformParams> = c3d
+        .forces
+        .force_platforms
+        .iter()
+        .map(|fp| PlatformParams {
+            kind: match fp.plate_type {
+                ForcePlatformType::Type1 => 1,
+                ForcePlatformType::Type2 => 2,
+                ForcePlatformType::Type3 => 3,
+                ForcePlatformType::Type4 => 4,
+            },
+            channels: fp.channels.iter().map(|&c| c as u16).collect(),
+            corners: fp.corners.map(|c| c.map(|x| x as f64)),
+            origin: fp.origin.map(|x| x as f64),
         })
         .collect();
-    events.sort_by(|a, b| a.time_s.total_cmp(&b.time_s));
+    let units: String = c3d.points.units.iter().collect();
+    let plates = plates(
+        path,
+        &platforms,
+        &PlateContext {
+            analog: &analog,
+            rate_hz: c3d.analog.rate as f64,
+            point_factor: unit_factor(&units),
+            samples_per_frame: c3d.analog.samples_per_channel_per_frame as usize,
+            zero: c3d.forces.zero,
+            units: &c3d.analog.units,
+        },
+        cal.as_ref(),
+        options,
+    )?;
+    // The EVENT group from the parameter section (c3dio 0.8 reads EVENT:TIMES as zeros where
+    // they are stored as a 2 × N array of minutes and seconds).
+    let events = raw_events(bytes, proc_type);
+    let analog_channels = c3d
+        .analog
+        .labels
+        .iter()
+        .enumerate()
+        .map(|(i, l)| super::AnalogChannel {
+            label: l.trim().trim_matches('\0').to_string(),
+            unit: c3d
+                .analog
+                .units
+                .get(i)
+                .map(|u| u.trim().trim_matches('\0').to_string())
+                .unwrap_or_default(),
+            rate_hz: c3d.analog.rate as f64,
+        })
+        .collect();
     Ok(C3dTrial {
         markers,
         plates,
         events,
+        analog: analog_channels,
+        point_unit: c3d
+            .points
+            .units
+            .iter()
+            .collect::<String>()
+            .trim()
+            .trim_matches('\0')
+            .to_string(),
+        warnings: point_warnings,
     })
 }
 
@@ -182,7 +242,9 @@ fn describe(e: &C3dParseError) -> String {
     }
 }
 
-fn points(path: &Path, c: &C3d) -> Option<MarkerData> {
+/// The points as marker trajectories (invalid points, residual < 0, are gaps); duplicate labels
+/// are kept apart as `LABEL#2`, … with a warning.
+fn points(path: &Path, c: &C3d) -> Option<(MarkerData, Vec<String>)> {
     let grid = &c.points.points;
     let (frames, n) = (grid.rows(), grid.cols());
     if frames == 0 || n == 0 {
@@ -210,12 +272,17 @@ fn points(path: &Path, c: &C3d) -> Option<MarkerData> {
         .map(|l| l.trim().trim_matches('\0').to_string())
         .collect();
     names.resize(n, String::new());
-    Some(MarkerData {
-        path: path.to_path_buf(),
-        rate_hz: c.points.frame_rate as f64,
-        names,
-        positions_m,
-    })
+    let mut warnings = Vec::new();
+    dedup_labels(&mut names, &mut warnings);
+    Some((
+        MarkerData {
+            path: path.to_path_buf(),
+            rate_hz: c.points.frame_rate as f64,
+            names,
+            positions_m,
+        },
+        warnings,
+    ))
 }
 
 /// How one platform's channels become force and moment (docs/method.md §3), per C3D TYPE.
@@ -276,17 +343,66 @@ impl Conversion {
     }
 }
 
+/// A force platform's parameters, whichever parser read them.
+#[derive(Debug, Clone)]
+struct PlatformParams {
+    /// FORCE_PLATFORM:TYPE (1–4).
+    kind: i16,
+    /// 1-based analog channels (6, or 8 for TYPE 3).
+    channels: Vec<u16>,
+    /// Corners in point units.
+    corners: [[f64; 3]; 4],
+    /// Sensor origin in point units.
+    origin: [f64; 3],
+}
+
+/// What the plates need from the rest of the file.
+struct PlateContext<'a> {
+    /// Analog samples × channels, in physical units.
+    analog: &'a [Vec<f64>],
+    /// Analog rate, Hz.
+    rate_hz: f64,
+    /// Point unit → m.
+    point_factor: f64,
+    /// Analog samples per point frame.
+    samples_per_frame: usize,
+    /// FORCE_PLATFORM:ZERO.
+    zero: [u16; 2],
+    /// ANALOG:UNITS.
+    units: &'a [String],
+}
+
+/// The sensor origin of a TYPE-2 or TYPE-4 plate relative to its surface centre, plate frame.
+/// Writers store FORCE_PLATFORM:ORIGIN in either direction (centre → sensor or sensor → centre);
+/// the sensor lies below the surface, so a z component pointing out of the surface (negative on
+/// a plate whose z points down, positive on one whose z points up) means the vector runs from
+/// the sensor to the centre, and the whole vector is negated (docs/method.md §3; this agrees
+/// with ezc3d on every reference file).
+fn sensor_offset(o: Vec3, z_up: bool) -> Vec3 {
+    let points_out = if z_up { o[2] > 0.0 } else { o[2] < 0.0 };
+    if points_out {
+        o.map(|x| -x)
+    } else {
+        o
+    }
+}
+
 /// The 0-based analog columns of a platform's channels (6, or 8 for TYPE 3).
 fn plate_columns(
     path: &Path,
-    fp: &c3dio::ForcePlatform,
+    fp: &PlatformParams,
     n_ch: usize,
     plate: usize,
 ) -> Result<Vec<usize>> {
-    let n_used = match fp.plate_type {
-        ForcePlatformType::Type3 => 8,
-        _ => 6,
-    };
+    let n_used = if fp.kind == 3 { 8 } else { 6 };
+    if fp.channels.len() < n_used {
+        return Err(IngestError::format(
+            path,
+            Location::Parameter(format!("FORCE_PLATFORM:CHANNEL (plate {plate})")),
+            format!("{n_used} analog channel numbers"),
+            format!("{}", fp.channels.len()),
+        ));
+    }
     fp.channels[..n_used]
         .iter()
         .map(|&ch| {
@@ -356,21 +472,21 @@ fn cal_matrix(
 /// analog sample by the platform's TYPE ([`Conversion`]).
 fn plates(
     path: &Path,
-    c: &C3d,
-    analog: &[Vec<f64>],
+    platforms: &[PlatformParams],
+    ctx: &PlateContext,
     raw_cal: Option<&(Vec<usize>, Vec<f32>)>,
     options: C3dOptions,
 ) -> Result<Vec<ForcePlate>> {
+    let analog = ctx.analog;
     let (samples, n_ch) = (analog.len(), analog.first().map_or(0, |r| r.len()));
-    let rate = c.analog.rate as f64;
-    let units: String = c.points.units.iter().collect();
-    let k = unit_factor(&units);
-    let spf = (c.analog.samples_per_channel_per_frame as usize).max(1);
+    let rate = ctx.rate_hz;
+    let k = ctx.point_factor;
+    let spf = ctx.samples_per_frame.max(1);
     let mut out = Vec::new();
     let mut type4_seen = 0;
-    for (i, fp) in c.forces.force_platforms.iter().enumerate() {
+    for (i, fp) in platforms.iter().enumerate() {
         let cols = plate_columns(path, fp, n_ch, i + 1)?;
-        if samples == 0 || rate <= 0.0 {
+        if samples == 0 || !(rate > 0.0) {
             return Err(IngestError::format(
                 path,
                 Location::Parameter("ANALOG:RATE".into()),
@@ -378,15 +494,13 @@ fn plates(
                 format!("{samples} samples at {rate} Hz"),
             ));
         }
-        let base = zero_baseline(analog, &cols, c.forces.zero, spf, options.zero);
-        let corners_m: [Vec3; 4] = std::array::from_fn(|q| {
-            let p = fp.corners[q];
-            [p[0] as f64 * k, p[1] as f64 * k, p[2] as f64 * k]
-        });
-        let o = fp.origin.map(|x| x as f64 * k);
-        let unit_of = |col: usize| c.analog.units.get(col).map(|s| s.as_str()).unwrap_or("Nmm");
-        let (offset, kind, conversion) = match fp.plate_type {
-            ForcePlatformType::Type1 => (
+        let base = zero_baseline(analog, &cols, ctx.zero, spf, options.zero);
+        let corners_m: [Vec3; 4] = fp.corners.map(|p| p.map(|x| x * k));
+        let o = fp.origin.map(|x| x * k);
+        let z_up = PlateGeometry::with_offset(corners_m, [0.0; 3]).z_up();
+        let unit_of = |col: usize| ctx.units.get(col).map(|s| s.as_str()).unwrap_or("Nmm");
+        let (offset, kind, conversion) = match fp.kind {
+            1 => (
                 [0.0; 3],
                 "C3D TYPE-1",
                 Conversion::Type1 {
@@ -394,25 +508,33 @@ fn plates(
                     moment_nm: moment_factor(unit_of(cols[5])),
                 },
             ),
-            ForcePlatformType::Type2 => (
-                o,
+            2 => (
+                sensor_offset(o, z_up),
                 "C3D TYPE-2",
                 Conversion::Type2 {
                     moment_nm: moment_factor(unit_of(cols[3])),
                 },
             ),
-            ForcePlatformType::Type3 => (
+            3 => (
                 [0.0, 0.0, o[2]],
                 "C3D TYPE-3 (Kistler 8-channel)",
                 Conversion::Type3 { a: o[0], b: o[1] },
             ),
-            ForcePlatformType::Type4 => {
+            4 => {
                 type4_seen += 1;
                 (
-                    o,
+                    sensor_offset(o, z_up),
                     "C3D TYPE-4",
                     Conversion::Type4(Box::new(cal_matrix(path, raw_cal, type4_seen - 1, i + 1)?)),
                 )
+            }
+            other => {
+                return Err(IngestError::format(
+                    path,
+                    Location::Parameter(format!("FORCE_PLATFORM:TYPE (plate {})", i + 1)),
+                    "a plate TYPE 1, 2, 3 or 4",
+                    format!("TYPE {other}"),
+                ))
             }
         };
         let geometry = PlateGeometry::with_offset(corners_m, offset);
@@ -445,14 +567,6 @@ fn plates(
             moment_nm,
             exported_cop_m: None,
         });
-    }
-    if out.is_empty() {
-        return Err(IngestError::format(
-            path,
-            Location::Parameter("FORCE_PLATFORM:USED".into()),
-            "at least one force platform",
-            "none",
-        ));
     }
     Ok(out)
 }
@@ -501,6 +615,301 @@ fn check_data_size(bytes: &[u8], proc_type: u8) -> std::result::Result<(), (Stri
     Ok(())
 }
 
+/// Reads a C3D file from its parameter section and data blocks alone (the header's pointers,
+/// not block 2, locate both). `why` is what the main parser said, reported if this fails too.
+fn parse_raw(
+    path: &Path,
+    bytes: &[u8],
+    proc: u8,
+    options: C3dOptions,
+    why: &str,
+) -> Result<C3dTrial> {
+    let refuse =
+        |found: String| IngestError::format(path, Location::File, "a readable C3D file", found);
+    let word = |w: usize| -> Option<u16> {
+        Some(i16_le_or_be(bytes.get(2 * (w - 1)..2 * w)?, proc) as u16)
+    };
+    let num = |g: &str, n: &str| raw_parameter(bytes, g, n).and_then(|p| p.number(proc));
+    let strings = |g: &str, n: &str| {
+        raw_parameter(bytes, g, n)
+            .map(|p| p.strings())
+            .unwrap_or_default()
+    };
+    let header_rate = bytes.get(20..24).map(|b| f32_of(b, proc) as f64);
+    let frame_rate = num("POINT", "RATE")
+        .or(header_rate)
+        .filter(|r| *r > 0.0)
+        .ok_or_else(|| refuse(format!("{why}; and no POINT:RATE or header frame rate")))?;
+    let mut warnings = Vec::new();
+    let (markers, point_unit) = raw_points(path, bytes, proc, frame_rate, &mut warnings);
+    let analog = analog_fallback(bytes).unwrap_or_default();
+    let analog_per_frame = word(3).unwrap_or(0) as usize;
+    // Channels from ANALOG:USED, else from the header (analog words per frame ÷ samples per
+    // channel per frame, word 10).
+    let header_spf = word(10).unwrap_or(0) as usize;
+    let used = match num("ANALOG", "USED") {
+        Some(n) if n >= 1.0 => n as usize,
+        _ => analog_per_frame.checked_div(header_spf).unwrap_or(0),
+    };
+    let spf = analog_per_frame.checked_div(used).unwrap_or(0);
+    let analog_rate = match num("ANALOG", "RATE") {
+        Some(r) if r > 0.0 => r,
+        _ => {
+            if used > 0 {
+                warnings.push(format!(
+                    "no ANALOG:RATE: {} Hz from the header's {spf} analog samples per frame",
+                    frame_rate * spf as f64
+                ));
+            }
+            frame_rate * spf as f64
+        }
+    };
+    let labels = strings("ANALOG", "LABELS");
+    let units = strings("ANALOG", "UNITS");
+    let analog_channels = (0..used)
+        .map(|i| super::AnalogChannel {
+            label: labels
+                .get(i)
+                .cloned()
+                .unwrap_or_else(|| format!("A{}", i + 1)),
+            unit: units.get(i).cloned().unwrap_or_default(),
+            rate_hz: analog_rate,
+        })
+        .collect();
+    let n_plates = num("FORCE_PLATFORM", "USED").unwrap_or(0.0).max(0.0) as usize;
+    let ints = |n: &str| {
+        raw_parameter(bytes, "FORCE_PLATFORM", n)
+            .and_then(|p| p.ints(proc))
+            .unwrap_or_default()
+    };
+    let floats = |n: &str| {
+        raw_parameter(bytes, "FORCE_PLATFORM", n)
+            .and_then(|p| p.floats(proc))
+            .unwrap_or_default()
+    };
+    let (types, channels, corners, origins) = (
+        ints("TYPE"),
+        ints("CHANNEL"),
+        floats("CORNERS"),
+        floats("ORIGIN"),
+    );
+    let per_plate = raw_parameter(bytes, "FORCE_PLATFORM", "CHANNEL")
+        .and_then(|p| p.dims.first().copied())
+        .unwrap_or(6)
+        .max(1);
+    let platforms: Vec<PlatformParams> = (0..n_plates)
+        .map(|i| PlatformParams {
+            kind: types.get(i).copied().unwrap_or(0),
+            channels: channels
+                .iter()
+                .skip(i * per_plate)
+                .take(per_plate)
+                .map(|&c| c.max(0) as u16)
+                .collect(),
+            corners: std::array::from_fn(|q| {
+                std::array::from_fn(|a| {
+                    corners.get(12 * i + 3 * q + a).copied().unwrap_or(0.0) as f64
+                })
+            }),
+            origin: std::array::from_fn(|a| origins.get(3 * i + a).copied().unwrap_or(0.0) as f64),
+        })
+        .collect();
+    let zero = ints("ZERO");
+    let zero = [
+        zero.first().copied().unwrap_or(0).max(0) as u16,
+        zero.get(1).copied().unwrap_or(0).max(0) as u16,
+    ];
+    let cal = raw_parameter_f32(bytes, "FORCE_PLATFORM", "CAL_MATRIX");
+    let plates = if platforms.is_empty() {
+        Vec::new()
+    } else {
+        plates(
+            path,
+            &platforms,
+            &PlateContext {
+                analog: &analog,
+                rate_hz: analog_rate,
+                point_factor: unit_factor(&point_unit),
+                samples_per_frame: spf,
+                zero,
+                units: &units,
+            },
+            cal.as_ref(),
+            options,
+        )?
+    };
+    if markers.is_none() && plates.is_empty() {
+        return Err(refuse(format!(
+            "{why}; and neither points nor force plates could be read"
+        )));
+    }
+    Ok(C3dTrial {
+        markers,
+        plates,
+        events: raw_events(bytes, proc),
+        analog: analog_channels,
+        point_unit,
+        warnings,
+    })
+}
+
+/// The points of a C3D file from its data blocks: int16 × POINT:SCALE or float32 values, the
+/// fourth word of each point negative where the point is invalid (a gap). A missing POINT:UNITS
+/// is inferred from the magnitude of the values, with a warning; duplicate labels are kept apart.
+fn raw_points(
+    path: &Path,
+    bytes: &[u8],
+    proc: u8,
+    rate_hz: f64,
+    warnings: &mut Vec<String>,
+) -> (Option<MarkerData>, String) {
+    let word = |w: usize| -> Option<u16> {
+        Some(i16_le_or_be(bytes.get(2 * (w - 1)..2 * w)?, proc) as u16)
+    };
+    let used = raw_parameter(bytes, "POINT", "USED")
+        .and_then(|p| p.number(proc))
+        .map(|n| n.max(0.0) as usize);
+    let n_points = used.unwrap_or(word(2).unwrap_or(0) as usize);
+    let stride_points = word(2).unwrap_or(0) as usize;
+    let analog_per_frame = word(3).unwrap_or(0) as usize;
+    let (first, last) = (word(4).unwrap_or(1) as usize, word(5).unwrap_or(0) as usize);
+    let data_start = word(9).unwrap_or(0) as usize;
+    let scale = bytes
+        .get(12..16)
+        .map(|b| f32_of(b, proc) as f64)
+        .unwrap_or(1.0);
+    if n_points == 0 || last < first || data_start == 0 {
+        return (None, String::new());
+    }
+    let frames = last - first + 1;
+    let size = if scale < 0.0 { 4 } else { 2 };
+    let frame_bytes = (stride_points * 4 + analog_per_frame) * size;
+    let value = |o: usize| -> Option<f64> {
+        let b = bytes.get(o..o + size)?;
+        Some(if size == 4 {
+            f32_of(b, proc) as f64
+        } else {
+            i16_le_or_be(b, proc) as f64 * scale.abs()
+        })
+    };
+    let mut raw: Vec<Vec<Option<[f64; 3]>>> = vec![Vec::with_capacity(frames); n_points];
+    let mut all_values = Vec::new();
+    for f in 0..frames {
+        let base = (data_start - 1) * 512 + f * frame_bytes;
+        for (p, track) in raw.iter_mut().enumerate() {
+            let o = base + p * 4 * size;
+            let (Some(x), Some(y), Some(z)) = (value(o), value(o + size), value(o + 2 * size))
+            else {
+                track.push(None);
+                continue;
+            };
+            let fourth = bytes.get(o + 3 * size..o + 4 * size).map(|b| {
+                if size == 4 {
+                    f32_of(b, proc) as f64
+                } else {
+                    i16_le_or_be(b, proc) as f64
+                }
+            });
+            if all_values.len() < 100_000 {
+                all_values.extend([x.abs(), y.abs(), z.abs()]);
+            }
+            let valid = fourth.is_some_and(|w| w >= 0.0) && [x, y, z] != [0.0; 3];
+            track.push(valid.then_some([x, y, z]));
+        }
+    }
+    let stored = raw_parameter(bytes, "POINT", "UNITS")
+        .map(|p| p.strings())
+        .and_then(|v| v.into_iter().next())
+        .unwrap_or_default();
+    let unit = if stored.is_empty() {
+        let typical = crate::numeric::median(&all_values).unwrap_or(0.0);
+        let guess = if typical > 20.0 { "mm" } else { "m" };
+        warnings.push(format!(
+            "no POINT:UNITS: the points' typical magnitude {typical:.3} reads as {guess}"
+        ));
+        guess.to_string()
+    } else {
+        stored
+    };
+    let k = unit_factor(&unit);
+    let positions_m = raw
+        .into_iter()
+        .map(|t| t.into_iter().map(|p| p.map(|v| v.map(|x| x * k))).collect())
+        .collect();
+    let mut names = raw_parameter(bytes, "POINT", "LABELS")
+        .map(|p| p.strings())
+        .unwrap_or_default();
+    names.resize(n_points, String::new());
+    for (i, n) in names.iter_mut().enumerate() {
+        if n.is_empty() {
+            *n = format!("P{}", i + 1);
+        }
+    }
+    dedup_labels(&mut names, warnings);
+    (
+        Some(MarkerData {
+            path: path.to_path_buf(),
+            rate_hz,
+            names,
+            positions_m,
+        }),
+        unit,
+    )
+}
+
+/// Keeps duplicate point labels apart: the second `X` becomes `X#2`, the third `X#3`, …, with
+/// a warning each.
+fn dedup_labels(names: &mut [String], warnings: &mut Vec<String>) {
+    let mut seen: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
+    let taken: std::collections::HashSet<String> = names.iter().cloned().collect();
+    for (i, name) in names.iter_mut().enumerate() {
+        if name.is_empty() {
+            continue;
+        }
+        let count = seen.entry(name.clone()).or_insert(0);
+        *count += 1;
+        if *count > 1 {
+            let base = name.clone();
+            let mut k = *count;
+            while taken.contains(&format!("{base}#{k}")) {
+                k += 1;
+            }
+            *name = format!("{base}#{k}");
+            warnings.push(format!(
+                "point label `{base}` appears more than once: point {} kept as `{name}`",
+                i + 1
+            ));
+        }
+    }
+}
+
+/// The C3D EVENT group: labels, contexts and times (minutes, seconds), in time order.
+fn raw_events(bytes: &[u8], proc: u8) -> Vec<super::Event> {
+    let Some(times) = raw_parameter(bytes, "EVENT", "TIMES").and_then(|p| p.floats(proc)) else {
+        return Vec::new();
+    };
+    let labels = raw_parameter(bytes, "EVENT", "LABELS")
+        .map(|p| p.strings())
+        .unwrap_or_default();
+    let contexts = raw_parameter(bytes, "EVENT", "CONTEXTS")
+        .map(|p| p.strings())
+        .unwrap_or_default();
+    let used = raw_parameter(bytes, "EVENT", "USED")
+        .and_then(|p| p.number(proc))
+        .map_or(times.len() / 2, |n| n.max(0.0) as usize)
+        .min(times.len() / 2);
+    let mut events: Vec<super::Event> = (0..used)
+        .map(|i| super::Event {
+            label: labels.get(i).cloned().unwrap_or_default(),
+            context: contexts.get(i).cloned().unwrap_or_default(),
+            time_s: 60.0 * times[2 * i] as f64 + times[2 * i + 1] as f64,
+        })
+        .filter(|e| e.time_s.is_finite())
+        .collect();
+    events.sort_by(|a, b| a.time_s.total_cmp(&b.time_s));
+    events
+}
+
 /// The processor type byte (0x54 Intel, 0x55 DEC, 0x56 MIPS) of a C3D file.
 fn processor(bytes: &[u8]) -> Option<u8> {
     let block = *bytes.first()? as usize;
@@ -525,6 +934,21 @@ fn f32_of(b: &[u8], proc_type: u8) -> f32 {
 }
 
 impl RawParameter {
+    /// A character parameter (type −1, dimensions [length, count]) as trimmed strings.
+    fn strings(&self) -> Vec<String> {
+        if self.ty != -1 {
+            return Vec::new();
+        }
+        let len = self.dims.first().copied().unwrap_or(self.data.len()).max(1);
+        self.data
+            .chunks(len)
+            .map(|c| {
+                String::from_utf8_lossy(c)
+                    .trim_matches(|ch: char| ch == '\0' || ch.is_whitespace())
+                    .to_string()
+            })
+            .collect()
+    }
     fn floats(&self, proc_type: u8) -> Option<Vec<f32>> {
         (self.ty == 4).then(|| {
             self.data
@@ -615,7 +1039,14 @@ fn validate_parameter_section(bytes: &[u8]) -> std::result::Result<(), String> {
         format!("a parameter section at byte {start}, beyond the end of the file")
     })?;
     let (n_blocks, proc_type) = (head[2] as usize, head[3]);
-    let end = start + n_blocks.max(1) * 512;
+    // Some writers store too small a block count; the section then runs up to the data (header
+    // word 9), as ezc3d reads it.
+    let data_block = bytes
+        .get(16..18)
+        .map(|b| i16_le_or_be(b, proc_type) as u16 as usize)
+        .unwrap_or(0);
+    let blocks = n_blocks.max(1).max(data_block.saturating_sub(block));
+    let end = (start + blocks * 512).min(bytes.len().max(start + 512));
     let sec = bytes.get(start..end).ok_or_else(|| {
         format!(
             "a parameter section of {n_blocks} blocks in a file of {} bytes",

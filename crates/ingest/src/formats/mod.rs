@@ -61,6 +61,17 @@ pub struct Event {
     pub time_s: f64,
 }
 
+/// One analog channel of a recording (its values live in the plates; this is its description).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct AnalogChannel {
+    /// Label as stored.
+    pub label: String,
+    /// Unit as stored (`N`, `Nmm`, `V`, …; empty when not given).
+    pub unit: String,
+    /// Sample rate, Hz.
+    pub rate_hz: f64,
+}
+
 /// What a lab export holds, whatever its format: the raw recording before calibration.
 #[derive(Debug, Clone)]
 pub struct Recording {
@@ -72,6 +83,12 @@ pub struct Recording {
     pub plates: Vec<ForcePlate>,
     /// Events, in time order (C3D only; empty for the other formats).
     pub events: Vec<Event>,
+    /// Analog channels as described by the file (C3D only; empty for the other formats).
+    pub analog: Vec<AnalogChannel>,
+    /// The point unit as stored (`mm`, `m`, …; empty when the file does not say).
+    pub point_unit: String,
+    /// What the reader noticed (duplicate labels, inferred units, …).
+    pub warnings: Vec<String>,
 }
 
 /// Whether calibration uses the trial's markers.
@@ -140,9 +157,16 @@ pub fn read_recording(files: &TrialFiles, opts: &ReadOptions) -> Result<Recordin
             };
             Ok(Recording {
                 source: first.clone(),
+                point_unit: if points.is_some() {
+                    "mm".into()
+                } else {
+                    String::new()
+                },
                 points,
                 plates,
                 events: Vec::new(),
+                analog: Vec::new(),
+                warnings: Vec::new(),
             })
         }
         TrialFiles::C3d(path) => {
@@ -161,6 +185,9 @@ pub fn read_recording(files: &TrialFiles, opts: &ReadOptions) -> Result<Recordin
                 },
                 plates: c.plates,
                 events: c.events,
+                analog: c.analog,
+                point_unit: c.point_unit,
+                warnings: c.warnings,
             })
         }
     }
