@@ -638,6 +638,7 @@ fn write_run_json(r: &RunRecord) -> Result<()> {
         "command": match r.opts.mode { Mode::Analyse => "run", Mode::CacheOnly => "merge" },
         "input": r.opts.path,
         "settings": r.settings,
+        "method": r.settings.estimate.method.name(),
         "inputs": r.inputs.iter().map(|(id, files)| serde_json::json!({"trial": id, "files": files.iter().map(|(p, h)| serde_json::json!({"path": p, "xxh3_128": h})).collect::<Vec<_>>()})).collect::<Vec<_>>(),
         "counts": r.counts,
         "failures": r.failures,

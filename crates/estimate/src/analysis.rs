@@ -2,6 +2,7 @@
 
 use crate::filter::{Butterworth, FilterError, Padding};
 use crate::fit::{fit_pairs, linear_spring_fit, FitError, FitSettings, FitStatus, Pair, PairFit};
+use crate::spring::{extrapolate_edge, fit_linear_vls, pinned, EdgeFit, LinearVls, Method};
 use crate::stance::{detect, normalised_times, refine, Contact, EdgeDetection, Rejection};
 use ingest::numeric::median;
 use ingest::Trial;
@@ -41,6 +42,14 @@ pub struct EstimateSettings {
     pub peak_prominence_bw: f64,
     /// Pairwise fit settings.
     pub fit: FitSettings,
+    /// Which spring estimator gives K and L0 (default `pinned_rest_length`; docs/method.md §6).
+    pub method: Method,
+    /// Model-based methods: K = F/(L0 − L) only where L0 − L is at least this, l_init
+    /// (default 0.005); below it K is left undefined (E_spr = ½F(L0 − L) stays defined).
+    pub min_compression_linit: f64,
+    /// Model-based methods: a contact edge is extrapolated to F = 0 from the unfiltered samples
+    /// below this fraction of the peak force (default 0.25).
+    pub edge_fit_fraction: f64,
 }
 
 impl EstimateSettings {
@@ -120,6 +129,20 @@ impl EstimateSettings {
             1e-2,
             "(dimensionless)",
         )?;
+        setting(
+            "estimate.min_compression_linit",
+            self.min_compression_linit,
+            1e-6,
+            0.2,
+            "l_init",
+        )?;
+        setting(
+            "estimate.edge_fit_fraction",
+            self.edge_fit_fraction,
+            0.02,
+            0.9,
+            "(fraction of peak force)",
+        )?;
         if let Some(m) = self.fit.max_rest_length {
             setting("estimate.fit.max_rest_length", m, 1.0, 100.0, "l_init")?;
         }
@@ -143,6 +166,9 @@ impl Default for EstimateSettings {
             edge_guard_s: 0.02,
             peak_prominence_bw: 0.1,
             fit: FitSettings::default(),
+            method: Method::default(),
+            min_compression_linit: 0.005,
+            edge_fit_fraction: 0.25,
         }
     }
 }
@@ -196,13 +222,17 @@ pub enum EstimateError {
 /// Normalised profiles of one stance (100 samples, touchdown 0 % to takeoff 100 %).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct StanceProfile {
+    /// The spring estimator behind stiffness, rest length, compression and E_spr.
+    pub method: Method,
     /// Leg length L/l_init.
     pub leg_length_linit: Vec<f64>,
     /// Force F∥/BW.
     pub force_bw: Vec<f64>,
-    /// Pairwise stiffness K, m g/l_init (both samples of a pair carry it; `None`: degenerate pair).
+    /// Stiffness K, m g/l_init, by `method` (pairwise: both samples of a pair carry it, `None`
+    /// for a degenerate pair; pinned: `None` where L0 − L is below the threshold).
     pub stiffness_dimless: Vec<Option<f64>>,
-    /// Pairwise rest length L0/l_init (`None` for degenerate and stiffness-bound pairs, where L0 → ∞).
+    /// Rest length L0/l_init, by `method` (pairwise: `None` for degenerate and stiffness-bound
+    /// pairs, where L0 → ∞).
     pub rest_length_linit: Vec<Option<f64>>,
     /// Leg compression ΔL = L0 − L (docs/method.md §6), l_init.
     pub compression_linit: Vec<Option<f64>>,
@@ -212,7 +242,7 @@ pub struct StanceProfile {
     pub e_pot_mgl: Vec<f64>,
     /// E_CoM = E_kin + E_pot.
     pub e_com_mgl: Vec<f64>,
-    /// E_spr = ½ K ΔL².
+    /// E_spr = ½ K ΔL² (= ½ F ΔL for the model-based methods).
     pub e_spr_mgl: Vec<Option<f64>>,
     /// E_tot = E_CoM + E_spr.
     pub e_tot_mgl: Vec<Option<f64>>,
@@ -257,6 +287,10 @@ pub struct StanceMetrics {
     pub leg_length_takeoff_linit: f64,
     /// Mean F⊥ over the stance, BW.
     pub mean_perpendicular_force_bw: f64,
+    /// The stance's linear variable leg spring (model-based methods; `None` for `pairwise` or
+    /// when the fit fails).
+    #[serde(default)]
+    pub linear_vls: Option<LinearVls>,
 }
 
 /// One contact: timing, rejection, metrics and profiles.
@@ -406,6 +440,12 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
             .map(|c| refine(&raw_f, c, thr, window, 3, rate))
             .collect();
     }
+    if s.method.model_based() {
+        contacts = contacts
+            .iter()
+            .map(|c| force_zero_events(&raw_f, &ff, c, s, rate))
+            .collect();
+    }
     let n = raw_f.len();
     let durations: Vec<f64> = contacts
         .iter()
@@ -456,12 +496,10 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
             profile: None,
         };
         if rejected.is_none() {
-            let (m, p) =
-                stance_details(trial, kin, c, &ff, &lf, &dl, s, bw, l_init).map_err(|e| {
-                    EstimateError::Fit {
-                        path: path.clone(),
-                        source: e,
-                    }
+            let (m, p) = stance_details(trial, kin, c, &ff, &raw_f, &lf, &dl, s, bw, l_init)
+                .map_err(|e| EstimateError::Fit {
+                    path: path.clone(),
+                    source: e,
                 })?;
             st.metrics = Some(m);
             st.profile = Some(p);
@@ -505,12 +543,111 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
     })
 }
 
+/// A contact's touchdown and takeoff moved to where the unfiltered force extrapolates to zero
+/// ([`extrapolate_edge`]), each kept at its threshold crossing when the fit finds no root within
+/// 10 ms.
+fn force_zero_events(
+    raw_f: &[f64],
+    ff: &[f64],
+    c: &Contact,
+    s: &EstimateSettings,
+    rate: f64,
+) -> Contact {
+    let n = raw_f.len();
+    if n == 0 || c.end < c.start {
+        return *c;
+    }
+    let peak = ff[c.start..=c.end.min(n - 1)]
+        .iter()
+        .cloned()
+        .fold(f64::MIN, f64::max);
+    let first = ((c.touchdown_s * rate).ceil() as usize).min(n - 1);
+    let last = ((c.takeoff_s * rate).floor() as usize).min(n - 1);
+    let mut out = *c;
+    let fit = EdgeFit {
+        peak_n: peak,
+        fraction: s.edge_fit_fraction,
+        rate_hz: rate,
+        max_shift_s: 0.01,
+    };
+    if let Some(e) = extrapolate_edge(raw_f, first, 1, c.touchdown_s, &fit) {
+        out.touchdown_s = e.time_s;
+    }
+    if let Some(e) = extrapolate_edge(raw_f, last, -1, c.takeoff_s, &fit) {
+        out.takeoff_s = e.time_s;
+    }
+    if out.takeoff_s <= out.touchdown_s {
+        return *c;
+    }
+    out
+}
+
+/// K, L0, compression and E_spr of a stance by a model-based method, from unfiltered force and
+/// leg length at the 100 samples between the force-zero events.
+struct ModelSpring {
+    stiffness: Vec<Option<f64>>,
+    rest_length: Vec<Option<f64>>,
+    compression: Vec<Option<f64>>,
+    e_spr: Vec<Option<f64>>,
+    linear_vls: Option<LinearVls>,
+}
+
+fn model_spring(
+    method: Method,
+    times: &[f64; 100],
+    leg_length: &[f64],
+    force: &[f64],
+    s: &EstimateSettings,
+    g: f64,
+    l_init: f64,
+) -> ModelSpring {
+    // L0 = L where F = 0: at the two events, the first and last samples.
+    let (l0_td, l0_to) = (leg_length[0], leg_length[99]);
+    let tau: Vec<f64> = times
+        .iter()
+        .map(|t| (t - times[0]) * (g / l_init).sqrt())
+        .collect();
+    let vls = fit_linear_vls(&tau, leg_length, force, l0_td, l0_to);
+    let (stiffness, rest_length): (Vec<Option<f64>>, Vec<f64>) = match method {
+        Method::LinearVls => match vls {
+            Some(v) => (
+                tau.iter().map(|&t| Some(v.stiffness(t))).collect(),
+                tau.iter().map(|&t| v.rest_length(t)).collect(),
+            ),
+            None => (vec![None; 100], vec![f64::NAN; 100]),
+        },
+        _ => pinned(force, leg_length, l0_td, l0_to, s.min_compression_linit),
+    };
+    let rest_length: Vec<Option<f64>> = rest_length
+        .into_iter()
+        .map(|v| v.is_finite().then_some(v))
+        .collect();
+    let compression: Vec<Option<f64>> = (0..100)
+        .map(|j| rest_length[j].map(|l0| l0 - leg_length[j]))
+        .collect();
+    let e_spr = (0..100)
+        .map(|j| match method {
+            Method::LinearVls => Some(0.5 * stiffness[j]? * compression[j]?.powi(2)),
+            // K·(L0 − L) = F, so ½K(L0 − L)² = ½F(L0 − L), defined even where K is not.
+            _ => Some(0.5 * force[j] * compression[j]?),
+        })
+        .collect();
+    ModelSpring {
+        stiffness,
+        rest_length,
+        compression,
+        e_spr,
+        linear_vls: vls,
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
 fn stance_details(
     trial: &Trial,
     kin: &ingest::Kinematics,
     c: &Contact,
     ff: &[f64],
+    raw_f: &[f64],
     lf: &[f64],
     dl: &[f64],
     s: &EstimateSettings,
@@ -524,9 +661,11 @@ fn stance_details(
         .iter()
         .map(|&t| sample_at_s(lf, rate, t) / l_init)
         .collect();
+    // The model-based methods read the unfiltered force: the filter smears the contact edges.
+    let force_source = if s.method.model_based() { raw_f } else { ff };
     let force: Vec<f64> = times
         .iter()
-        .map(|&t| sample_at_s(ff, rate, t) / bw)
+        .map(|&t| sample_at_s(force_source, rate, t) / bw)
         .collect();
     let v0 = (g * l_init).sqrt();
     let e_kin: Vec<f64> = times
@@ -571,21 +710,19 @@ fn stance_details(
             cnd >= s.well_conditioned_min && f.status != FitStatus::Degenerate && away_from_edges(p)
         })
         .collect();
-    let stiffness: Vec<Option<f64>> = (0..100).map(|j| fits[j / 2].stiffness_dimless).collect();
-    // With the stiffness bound active the optimum is degenerate (K → 0, L0 → ∞): L0, ΔL and
-    // E_spr = ½ F²/K are undefined there, so they are `None` (the pair keeps its status).
-    let rest_length: Vec<Option<f64>> = (0..100)
-        .map(|j| match fits[j / 2].status {
-            FitStatus::StiffnessBound => None,
-            _ => fits[j / 2].rest_length_linit,
-        })
-        .collect();
-    let compression: Vec<Option<f64>> = (0..100)
-        .map(|j| rest_length[j].map(|l0| l0 - leg_length[j]))
-        .collect();
-    let e_spr: Vec<Option<f64>> = (0..100)
-        .map(|j| Some(0.5 * stiffness[j]? * compression[j]?.powi(2)))
-        .collect();
+    let model = s
+        .method
+        .model_based()
+        .then(|| model_spring(s.method, &times, &leg_length, &force, s, g, l_init));
+    let (stiffness, rest_length, compression, e_spr) = match &model {
+        Some(m) => (
+            m.stiffness.clone(),
+            m.rest_length.clone(),
+            m.compression.clone(),
+            m.e_spr.clone(),
+        ),
+        None => pairwise_spring(&fits, &leg_length),
+    };
     let e_com: Vec<f64> = (0..100).map(|j| e_kin[j] + leg_length[j]).collect();
     let e_tot: Vec<Option<f64>> = (0..100).map(|j| e_spr[j].map(|e| e + e_com[j])).collect();
     // Peak on the filtered force at full rate.
@@ -624,8 +761,10 @@ fn stance_details(
         leg_length_touchdown_linit: leg_length[0],
         leg_length_takeoff_linit: leg_length[99],
         mean_perpendicular_force_bw: perp.iter().sum::<f64>() / perp.len().max(1) as f64 / bw,
+        linear_vls: model.as_ref().and_then(|m| m.linear_vls),
     };
     let profile = StanceProfile {
+        method: s.method,
         e_pot_mgl: leg_length.clone(),
         leg_length_linit: leg_length,
         force_bw: force,
@@ -641,6 +780,33 @@ fn stance_details(
         conditioning,
     };
     Ok((metrics, profile))
+}
+
+/// The pairwise fit's K, L0, compression and E_spr at the 100 samples.
+type SpringProfiles = (
+    Vec<Option<f64>>,
+    Vec<Option<f64>>,
+    Vec<Option<f64>>,
+    Vec<Option<f64>>,
+);
+
+fn pairwise_spring(fits: &[PairFit], leg_length: &[f64]) -> SpringProfiles {
+    let stiffness: Vec<Option<f64>> = (0..100).map(|j| fits[j / 2].stiffness_dimless).collect();
+    // With the stiffness bound active the optimum is degenerate (K → 0, L0 → ∞): L0, ΔL and
+    // E_spr = ½ F²/K are undefined there, so they are `None` (the pair keeps its status).
+    let rest_length: Vec<Option<f64>> = (0..100)
+        .map(|j| match fits[j / 2].status {
+            FitStatus::StiffnessBound => None,
+            _ => fits[j / 2].rest_length_linit,
+        })
+        .collect();
+    let compression: Vec<Option<f64>> = (0..100)
+        .map(|j| rest_length[j].map(|l0| l0 - leg_length[j]))
+        .collect();
+    let e_spr: Vec<Option<f64>> = (0..100)
+        .map(|j| Some(0.5 * stiffness[j]? * compression[j]?.powi(2)))
+        .collect();
+    (stiffness, rest_length, compression, e_spr)
 }
 
 #[cfg(test)]

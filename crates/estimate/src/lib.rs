@@ -21,9 +21,11 @@
 pub mod analysis;
 pub mod filter;
 pub mod fit;
+pub mod spring;
 pub mod stance;
 
 pub use analysis::{
     analyse, EstimateError, EstimateSettings, StanceAnalysis, StanceMetrics, StanceProfile,
     TrialAnalysis,
 };
+pub use spring::Method;

@@ -3,11 +3,23 @@
 //! Which truth each test checks is named: the model's k(t), l0(t) for constant-parameter
 //! (SLIP) trials, the secant values of exact data for time-varying (VLS) trials (docs/method.md §6).
 
-use estimate::{analyse, EstimateSettings, TrialAnalysis};
+use estimate::{analyse, EstimateSettings, Method, TrialAnalysis};
 use simulate::synth::{simulate, ProfileKind, Realism, Strategy, TrialSpec, Truth};
 use simulate::write::{write_trial, Compression};
 
+/// The thesis's pairwise method: the secant truth tests below are about it.
 fn run(spec: &TrialSpec, name: &str) -> (TrialAnalysis, Truth) {
+    run_with(
+        spec,
+        name,
+        &EstimateSettings {
+            method: Method::Pairwise,
+            ..EstimateSettings::default()
+        },
+    )
+}
+
+fn run_with(spec: &TrialSpec, name: &str, settings: &EstimateSettings) -> (TrialAnalysis, Truth) {
     let dir = std::env::temp_dir().join(format!("legspring-est-{}-{name}", std::process::id()));
     let syn = simulate(spec).unwrap();
     let w = write_trial(&syn, &dir, name, Compression::None).unwrap();
@@ -17,7 +29,7 @@ fn run(spec: &TrialSpec, name: &str) -> (TrialAnalysis, Truth) {
         &ingest::LoadOptions::new(&ingest::IngestSettings::default()),
     )
     .unwrap();
-    let a = analyse(&trial, &EstimateSettings::default()).unwrap();
+    let a = analyse(&trial, settings).unwrap();
     let _ = std::fs::remove_dir_all(&dir);
     (a, syn.truth)
 }
@@ -231,4 +243,210 @@ fn a_contact_across_a_masked_marker_gap_is_rejected() {
     assert!((1..=2).contains(&gap), "{gap} stances rejected for the gap");
     assert_eq!(a.accepted().count() + gap, syn.truth.stances.len());
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Per-sample |K − K_model|/K_model and |L0 − L0_model|/L0_model over 10–90 % of stance, and
+/// each stance's worst K sample, for a method on a trial; also the stances that failed (no K
+/// at some sample in 10–90 %).
+struct ModelErrors {
+    k: Vec<f64>,
+    l0: Vec<f64>,
+    worst: Vec<f64>,
+    failed: usize,
+    stances: usize,
+}
+
+fn model_errors(a: &TrialAnalysis, truth: &Truth) -> ModelErrors {
+    let mut e = ModelErrors {
+        k: vec![],
+        l0: vec![],
+        worst: vec![],
+        failed: 0,
+        stances: 0,
+    };
+    let hops: Vec<_> = truth.stances.iter().collect();
+    for st in a.accepted() {
+        // The truth stance whose touchdown is nearest.
+        let Some(ts) = hops.iter().min_by(|x, y| {
+            (x.touchdown_s - st.touchdown_s)
+                .abs()
+                .total_cmp(&(y.touchdown_s - st.touchdown_s).abs())
+        }) else {
+            continue;
+        };
+        if (ts.touchdown_s - st.touchdown_s).abs() > 0.02 {
+            continue;
+        }
+        e.stances += 1;
+        let p = st.profile.as_ref().unwrap();
+        let mut worst: f64 = 0.0;
+        let mut failed = false;
+        for j in 10..=90 {
+            match (p.stiffness_dimless[j], p.rest_length_linit[j]) {
+                (Some(k), Some(l0)) => {
+                    let ek = ((k - ts.stiffness[j]) / ts.stiffness[j]).abs();
+                    e.k.push(ek);
+                    worst = worst.max(ek);
+                    e.l0.push(((l0 - ts.rest_length[j]) / ts.rest_length[j]).abs());
+                }
+                _ => failed = true,
+            }
+        }
+        e.failed += failed as usize;
+        e.worst.push(worst);
+    }
+    e
+}
+
+/// Simulates and loads a trial once, for several analyses.
+fn load_trial(spec: &TrialSpec, name: &str) -> (ingest::Trial, Truth) {
+    let dir = std::env::temp_dir().join(format!("legspring-est-{}-{name}", std::process::id()));
+    let syn = simulate(spec).unwrap();
+    let w = write_trial(&syn, &dir, name, Compression::None).unwrap();
+    let files = ingest::TrialFiles::discover(&w.markers).unwrap();
+    let trial = ingest::load(
+        &files,
+        &ingest::LoadOptions::new(&ingest::IngestSettings::default()),
+    )
+    .unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    (trial, syn.truth)
+}
+
+/// The largest relative difference between the mean K profile over stances and the truth's
+/// mean, over 10–90 % of stance (samples a method leaves undefined are skipped).
+fn mean_profile_error(a: &TrialAnalysis, truth: &Truth) -> f64 {
+    let acc: Vec<_> = a.accepted().collect();
+    let mut worst: f64 = 0.0;
+    for j in 10..=90 {
+        let ks: Vec<f64> = acc
+            .iter()
+            .filter_map(|s| s.profile.as_ref().unwrap().stiffness_dimless[j])
+            .collect();
+        let kt: Vec<f64> = truth.stances.iter().map(|t| t.stiffness[j]).collect();
+        if ks.is_empty() {
+            return f64::INFINITY;
+        }
+        let (m, mt) = (
+            ks.iter().sum::<f64>() / ks.len() as f64,
+            kt.iter().sum::<f64>() / kt.len() as f64,
+        );
+        worst = worst.max(((m - mt) / mt).abs());
+    }
+    worst
+}
+
+/// Accuracy against the model truth (K_model, L0_model of the simulator), per method, on
+/// constant, linear, bell-shaped and mid-stance-dip stiffness at 1.2–3.6 Hz with 2–3 N force
+/// noise and 0.5–1 mm marker noise. Targets for the default method (issue: K median ≤ 0.5 %,
+/// p90 ≤ 1 %, worst sample per stance ≤ 5 % (median over stances), L0 p90 ≤ 0.1 %, < 1 % of
+/// stances failed, mean profile within 2 % of the truth's). `linear_vls` is exact for linear
+/// truth and biased for the others; `pairwise` is the secant, far off for any varying spring.
+#[test]
+fn model_based_methods_recover_the_model_spring() {
+    let noisy = Realism {
+        marker_noise_m: 0.001,
+        force_noise_n: 3.0,
+        ..Realism::default()
+    };
+    // (profile, strategy, frequency, contact time, realism).
+    let cases = [
+        (
+            ProfileKind::Slip,
+            Strategy::Bounce,
+            2.2,
+            0.29,
+            Realism::default(),
+        ),
+        (
+            ProfileKind::Linear,
+            Strategy::Bounce,
+            2.2,
+            0.29,
+            Realism::default(),
+        ),
+        (
+            ProfileKind::Linear,
+            Strategy::Bounce,
+            3.6,
+            0.18,
+            noisy.clone(),
+        ),
+        (
+            ProfileKind::Bell,
+            Strategy::Bounce,
+            1.8,
+            0.34,
+            Realism::default(),
+        ),
+        (
+            ProfileKind::Bell,
+            Strategy::Bounce,
+            2.8,
+            0.22,
+            noisy.clone(),
+        ),
+        (ProfileKind::Linear, Strategy::DoublePeak, 1.2, 0.40, noisy),
+    ];
+    assert_eq!(EstimateSettings::default().method, Method::PinnedRestLength);
+    for (n, (profile, strategy, f, tc, realism)) in cases.into_iter().enumerate() {
+        let s = TrialSpec {
+            strategy,
+            realism,
+            ..spec(f, tc, profile)
+        };
+        let (trial, truth) = load_trial(&s, &format!("model{n}"));
+        let label = format!("{profile:?} {strategy:?} {f} Hz");
+        let varying = profile != ProfileKind::Slip || strategy == Strategy::DoublePeak;
+        for method in [
+            Method::PinnedRestLength,
+            Method::LinearVls,
+            Method::Pairwise,
+        ] {
+            let settings = EstimateSettings {
+                method,
+                ..EstimateSettings::default()
+            };
+            let a = analyse(&trial, &settings).unwrap();
+            let mut e = model_errors(&a, &truth);
+            let (k50, k90) = (quantile(&mut e.k, 0.5), quantile(&mut e.k, 0.9));
+            let w50 = quantile(&mut e.worst, 0.5);
+            let l90 = quantile(&mut e.l0, 0.9);
+            let mean_err = mean_profile_error(&a, &truth);
+            eprintln!(
+                "{method:?} {label}: K median {:.2} % p90 {:.2} %, worst/stance median {:.1} %, L0 p90 {:.3} %, mean profile {:.2} %, failed {} of {}",
+                100.0 * k50, 100.0 * k90, 100.0 * w50, 100.0 * l90, 100.0 * mean_err, e.failed, e.stances
+            );
+            assert!(e.stances >= 10, "{method:?} {label}: {} stances", e.stances);
+            match method {
+                Method::PinnedRestLength => {
+                    assert!(
+                        k50 <= 0.005 && k90 <= 0.01 && w50 <= 0.05,
+                        "{method:?} {label}"
+                    );
+                    assert!(l90 <= 0.001, "{method:?} {label}: L0 p90 {l90}");
+                    assert!(
+                        e.failed * 100 < e.stances,
+                        "{method:?} {label}: {} failed",
+                        e.failed
+                    );
+                    assert!(
+                        mean_err <= 0.02,
+                        "{method:?} {label}: mean profile {mean_err}"
+                    );
+                }
+                Method::LinearVls
+                    if matches!(profile, ProfileKind::Slip | ProfileKind::Linear)
+                        && strategy == Strategy::Bounce =>
+                {
+                    assert!(k50 <= 0.005 && k90 <= 0.01, "{method:?} {label}");
+                }
+                // A bell or a dip is not linear: the four-parameter fit cannot follow it.
+                Method::LinearVls => assert!(k50 > 0.05, "{method:?} {label}: {k50}"),
+                // The secant: fine for a constant spring, far off for a varying one.
+                Method::Pairwise if varying => assert!(w50 > 0.5, "{method:?} {label}: {w50}"),
+                Method::Pairwise => assert!(k50 <= 0.02, "{method:?} {label}: {k50}"),
+            }
+        }
+    }
 }

@@ -27,6 +27,8 @@ pub struct Curve {
     /// Legend label.
     pub label: String,
     /// (x, y, spread) points; the spread is `None` where it is unknown (fewer than two values).
+    /// A point with a non-finite x or y is a missing value: the line breaks there and is never
+    /// joined across it.
     pub points: Vec<(f64, f64, Option<f64>)>,
 }
 
@@ -157,31 +159,36 @@ where
         .map_err(|e| e.to_string())?;
     for (i, c) in f.curves.iter().enumerate() {
         let colour = COLOURS[i % COLOURS.len()];
-        let pts: Vec<(f64, f64, Option<f64>)> = c
+        // Runs of defined points: a missing value breaks the line (and its band).
+        let runs: Vec<&[(f64, f64, Option<f64>)]> = c
             .points
-            .iter()
-            .copied()
-            .filter(|p| p.0.is_finite() && p.1.is_finite())
+            .split(|p| !(p.0.is_finite() && p.1.is_finite()))
+            .filter(|r| !r.is_empty())
             .collect();
         if f.kind == FigureKind::OverStance {
             // Where the SD is unknown the band has no width.
             let sd = |p: &(f64, f64, Option<f64>)| p.2.filter(|s| s.is_finite()).unwrap_or(0.0);
-            let mut poly: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1 + sd(p))).collect();
-            poly.extend(pts.iter().rev().map(|p| (p.0, p.1 - sd(p))));
-            chart
-                .draw_series(std::iter::once(Polygon::new(poly, colour.mix(0.15))))
-                .map_err(|e| e.to_string())?;
+            for pts in &runs {
+                let mut poly: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1 + sd(p))).collect();
+                poly.extend(pts.iter().rev().map(|p| (p.0, p.1 - sd(p))));
+                chart
+                    .draw_series(std::iter::once(Polygon::new(poly, colour.mix(0.15))))
+                    .map_err(|e| e.to_string())?;
+            }
         }
-        chart
-            .draw_series(LineSeries::new(
-                pts.iter().map(|p| (p.0, p.1)),
-                colour.stroke_width(2),
-            ))
-            .map_err(|e| e.to_string())?
-            .label(c.label.clone())
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3))
-            });
+        for (r, pts) in runs.iter().enumerate() {
+            let series = chart
+                .draw_series(LineSeries::new(
+                    pts.iter().map(|p| (p.0, p.1)),
+                    colour.stroke_width(2),
+                ))
+                .map_err(|e| e.to_string())?;
+            if r == 0 {
+                series.label(c.label.clone()).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3))
+                });
+            }
+        }
     }
     chart
         .configure_series_labels()
@@ -274,7 +281,7 @@ pub fn condition_figures(
                     .quantity(q)
                     .map(|m| {
                         (0..100)
-                            .filter_map(|j| Some((pct(j), m.mean[j]?, m.sd[j])))
+                            .map(|j| (pct(j), m.mean[j].unwrap_or(f64::NAN), m.sd[j]))
                             .collect()
                     })
                     .unwrap_or_default(),
@@ -294,7 +301,10 @@ pub fn condition_figures(
                     label: label.clone(),
                     points: match (cm.quantity(qx), cm.quantity(qy)) {
                         (Some(x), Some(y)) => (0..100)
-                            .filter_map(|j| Some((x.mean[j]?, y.mean[j]?, None)))
+                            .map(|j| match (x.mean[j], y.mean[j]) {
+                                (Some(a), Some(b)) => (a, b, None),
+                                _ => (f64::NAN, f64::NAN, None),
+                            })
                             .collect(),
                         _ => Vec::new(),
                     },
@@ -430,4 +440,57 @@ pub fn subject_figures(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn svg_of(points: Vec<(f64, f64, Option<f64>)>) -> String {
+        register_font();
+        let f = FigureSpec {
+            stem: "t".into(),
+            title: "t".into(),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            curves: vec![Curve {
+                label: "c".into(),
+                points,
+            }],
+            kind: FigureKind::OverStance,
+        };
+        let mut text = String::new();
+        {
+            let root = SVGBackend::with_string(&mut text, (300, 200)).into_drawing_area();
+            draw(root, &f).unwrap();
+        }
+        text
+    }
+
+    /// Data lines of the first colour (the legend's sample is 3 px wide, data lines 2 px).
+    fn data_lines(svg: &str) -> usize {
+        svg.match_indices("<polyline")
+            .filter(|(i, _)| {
+                let tag = &svg[*i..svg[*i..].find("/>").map_or(svg.len(), |e| i + e)];
+                tag.contains("#1F77B4") && tag.contains("stroke-width=\"2\"")
+            })
+            .count()
+    }
+
+    #[test]
+    fn a_missing_value_breaks_the_line() {
+        let full: Vec<(f64, f64, Option<f64>)> = (0..100)
+            .map(|j| (j as f64, (j as f64).sin(), Some(0.1)))
+            .collect();
+        assert_eq!(data_lines(&svg_of(full.clone())), 1);
+        let mut gap = full;
+        for p in &mut gap[40..45] {
+            p.1 = f64::NAN;
+        }
+        assert_eq!(
+            data_lines(&svg_of(gap)),
+            2,
+            "the line must not join across the gap"
+        );
+    }
 }

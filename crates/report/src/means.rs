@@ -85,8 +85,11 @@ pub fn condition_means(
             let mut constrained = Vec::with_capacity(100);
             for j in 0..100 {
                 let keep = |p: &StanceProfile, k: usize| {
+                    // The pair selection is about the pairwise fit; other methods have no pairs
+                    // to select.
                     !QUANTITIES[k].2
                         || settings.pairs == PairSelection::All
+                        || p.method != estimate::Method::Pairwise
                         || p.well_conditioned[j / 2]
                 };
                 for (k, (_, f, _)) in QUANTITIES.iter().enumerate() {

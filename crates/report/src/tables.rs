@@ -167,6 +167,7 @@ fn profiles(
     let mut pcts = vec![];
     let mut q: Vec<Vec<Option<f64>>> = vec![vec![]; QUANTITIES.len()];
     let (mut status, mut conditioning, mut well) = (vec![], vec![], vec![]);
+    let mut method = vec![];
     let (mut residual, mut cond_number) = (vec![], vec![]);
     for (r, s, p) in accepted(records) {
         let g = group_of(&r.condition, &r.subject);
@@ -180,6 +181,7 @@ fn profiles(
             for (k, (_, f, _)) in QUANTITIES.iter().enumerate() {
                 q[k].push(f(p, j));
             }
+            method.push(p.method.name().to_string());
             status.push(p.pairs[j / 2].status.name().to_string());
             conditioning.push(Some(p.conditioning[j / 2]));
             well.push(p.well_conditioned[j / 2]);
@@ -199,6 +201,7 @@ fn profiles(
     for (k, (name, _, _)) in QUANTITIES.iter().enumerate() {
         cols.push(col_f(name, std::mem::take(&mut q[k])));
     }
+    cols.push(col_s("method", method));
     cols.push(col_s("fit_status", status));
     cols.push(col_f("fit_delta_l_relative", conditioning));
     cols.push(Column::new("fit_well_conditioned".into(), well));
@@ -222,7 +225,7 @@ fn metric_if(s: &StanceAnalysis, f: fn(&StanceMetrics) -> Option<f64>) -> Option
 }
 
 /// Stance metrics in output order (shared by the stances and subjects tables).
-pub const METRICS: [Metric; 20] = [
+pub const METRICS: [Metric; 24] = [
     ("contact_time_s", |s| Some(s.contact_time_s)),
     ("flight_time_s", |s| s.flight_time_s),
     ("hop_period_s", |s| s.hop_period_s),
@@ -264,6 +267,19 @@ pub const METRICS: [Metric; 20] = [
     }),
     ("duty_factor", |s| {
         s.hop_period_s.map(|p| s.contact_time_s / p)
+    }),
+    // The stance's linear variable leg spring (thesis eq. 2.2; time in √(l_init/g)).
+    ("vls_stiffness_td_dimless", |s| {
+        metric_if(s, |m| m.linear_vls.map(|v| v.stiffness_td_dimless))
+    }),
+    ("vls_stiffness_rate_dimless", |s| {
+        metric_if(s, |m| m.linear_vls.map(|v| v.stiffness_rate_dimless))
+    }),
+    ("vls_rest_length_td_linit", |s| {
+        metric_if(s, |m| m.linear_vls.map(|v| v.rest_length_td_linit))
+    }),
+    ("vls_rest_length_rate_dimless", |s| {
+        metric_if(s, |m| m.linear_vls.map(|v| v.rest_length_rate_dimless))
     }),
 ];
 
