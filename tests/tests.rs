@@ -4,6 +4,8 @@
 mod common;
 #[path = "suite/determinism.rs"]
 mod determinism;
+#[path = "suite/estimates.rs"]
+mod estimates;
 #[path = "suite/failures.rs"]
 mod failures;
 #[path = "suite/hostile.rs"]

@@ -37,6 +37,16 @@ impl Method {
         }
     }
 
+    /// The assumption that picks this method's K and L0, and what it cannot see, in a sentence
+    /// for the report page.
+    pub fn assumption(self) -> &'static str {
+        match self {
+            Method::Pairwise => "pairwise (the thesis, ch. 4): K and L0 are assumed constant over each pair of the 100 stance samples of the 25 Hz-filtered data. This is the secant of the force-length curve: it equals the model's K only for a constant spring and spikes where the leg length turns at mid-stance.",
+            Method::PinnedRestLength => "pinned_rest_length: the spring is assumed unloaded at touchdown and takeoff (L0 = L where the unfiltered force extrapolates to zero) and L0 is assumed to change linearly in time between them; K = F/(L0 − L), left empty where L0 − L < estimate.min_compression_linit. A bump in L0 at mid-stance cannot be seen: it is read as a dip in K.",
+            Method::LinearVls => "linear_vls: K and L0 are both assumed linear in time over the stance (thesis eq. 2.2), four parameters fitted to the unfiltered force. Exact for a linear spring; it cannot follow a bell-shaped K or a mid-stance dip.",
+        }
+    }
+
     /// Whether the method reads the model from unfiltered force and force-zero events.
     pub fn model_based(self) -> bool {
         self != Method::Pairwise

@@ -69,6 +69,8 @@ pub struct Page<'a> {
     pub warnings: &'a [(String, String)],
     /// Notes on the run.
     pub notes: &'a [String],
+    /// The spring estimators behind the profiles (normally one).
+    pub methods: &'a [estimate::Method],
 }
 
 /// The page: figures (SVG, relative links), grouping, failures, warnings and tables.
@@ -82,6 +84,7 @@ pub fn index_html(page: &Page) -> String {
         failures,
         warnings,
         notes,
+        methods,
     } = *page;
     let mut h = format!(
         "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{t}</title><style>body{{font-family:sans-serif;margin:2em;max-width:1400px}}img{{width:440px;border:1px solid #ddd;margin:4px}}table{{border-collapse:collapse;font-size:12px}}td,th{{border:1px solid #ccc;padding:2px 5px;text-align:right}}th{{background:#f0f0f0}}.fail{{color:#a00}}</style></head><body><h1>{t}</h1>",
@@ -104,6 +107,11 @@ pub fn index_html(page: &Page) -> String {
         }
         h += "</ul>";
     }
+    h += "<h2>Spring estimate: what it assumes</h2>";
+    for m in methods {
+        h += &format!("<p>{}</p>", esc(m.assumption()));
+    }
+    h += "<p>From force and leg length alone, K(t) and L0(t) cannot be separated (one equation, F = K·(L0 − L), two unknowns): every estimate is the answer its assumption picks. Missing values break the lines of the figures. The CoM is Dempster's segment model from the markers.</p>";
     h += "<h2>Per-condition means (thesis Fig. 4.2–4.8)</h2><div>";
     h += &gallery(figures);
     h += "</div><h2>Grouping</h2><ul>";

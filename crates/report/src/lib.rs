@@ -100,6 +100,16 @@ pub fn write_report(
             })
         })
         .collect();
+    let mut methods: Vec<estimate::Method> = records
+        .iter()
+        .flat_map(|r| {
+            r.analysis
+                .accepted()
+                .filter_map(|s| s.profile.as_ref().map(|p| p.method))
+        })
+        .collect();
+    methods.sort_by_key(|m| m.name());
+    methods.dedup();
     let page = html::index_html(&html::Page {
         title: "legspring report",
         figures: &figs,
@@ -109,6 +119,7 @@ pub fn write_report(
         failures,
         warnings: &warnings,
         notes,
+        methods: &methods,
     });
     write::write_bytes(&out.join("index.html"), page.as_bytes())?;
     Ok(ReportSummary {

@@ -1,0 +1,160 @@
+//! The default spring estimate on the committed sample cohort against its simulated truth: the
+//! mean profiles of K and E_spr follow the model and contain no spike.
+
+use crate::common::{col, legspring, read_csv, tmp};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Per (subject, condition, trial): the truth's hops as (touchdown s, k[100], e_spr[100]).
+type TruthHops = Vec<(f64, Vec<f64>, Vec<f64>)>;
+
+fn truth_of(sample: &Path) -> BTreeMap<(String, String), TruthHops> {
+    let mut out = BTreeMap::new();
+    for subject in ["S01", "S02", "S03", "S04"] {
+        for condition in ["1.2", "preferred", "3.6"] {
+            let f = sample.join(format!("{subject}/{subject}_{condition}_1_truth.csv"));
+            let (h, rows) = read_csv(&f);
+            let (hop, td, k, l0, l) = (
+                col(&h, "hop"),
+                col(&h, "touchdown_s"),
+                col(&h, "stiffness"),
+                col(&h, "rest_length"),
+                col(&h, "leg_length"),
+            );
+            let mut hops: BTreeMap<u32, (f64, Vec<f64>, Vec<f64>)> = BTreeMap::new();
+            for r in &rows {
+                let num = |c: usize| r[c].parse::<f64>().unwrap();
+                let e = hops
+                    .entry(r[hop].parse().unwrap())
+                    .or_insert((num(td), vec![], vec![]));
+                e.1.push(num(k));
+                e.2.push(0.5 * num(k) * (num(l0) - num(l)).powi(2));
+            }
+            out.insert(
+                (subject.to_string(), condition.to_string()),
+                hops.into_values().collect(),
+            );
+        }
+    }
+    out
+}
+
+#[test]
+fn default_estimate_follows_the_model_without_spikes_on_the_sample() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let sample = root.join("data/sample");
+    let d = tmp("estimates");
+    let out = legspring(&[
+        "run",
+        sample.to_str().unwrap(),
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let truth = truth_of(&sample);
+    // Touchdown of every accepted stance.
+    let (sh, srows) = read_csv(&d.join("stances.csv"));
+    let (ss, sc, sn, std_, sr) = (
+        col(&sh, "subject"),
+        col(&sh, "condition"),
+        col(&sh, "stance"),
+        col(&sh, "touchdown_s"),
+        col(&sh, "rejected_reason"),
+    );
+    let touchdown: BTreeMap<(String, String, String), f64> = srows
+        .iter()
+        .filter(|r| r[sr].is_empty())
+        .map(|r| {
+            (
+                (r[ss].clone(), r[sc].clone(), r[sn].clone()),
+                r[std_].parse().unwrap(),
+            )
+        })
+        .collect();
+    // Sums per (condition, sample) of estimate and matched truth: K and E_spr.
+    let (ph, prows) = read_csv(&d.join("profiles.csv"));
+    let (ps, pc, pn, pk, pe, pm) = (
+        col(&ph, "subject"),
+        col(&ph, "condition"),
+        col(&ph, "stance"),
+        col(&ph, "stiffness_dimless"),
+        col(&ph, "e_spr_mgl"),
+        col(&ph, "method"),
+    );
+    type Sums = ([f64; 100], [f64; 100], [usize; 100], [f64; 100], [f64; 100]);
+    let mut sums: BTreeMap<String, Sums> = BTreeMap::new();
+    let mut sample_no: BTreeMap<(String, String, String), usize> = BTreeMap::new();
+    for r in &prows {
+        assert_eq!(r[pm], "pinned_rest_length");
+        let key = (r[ps].clone(), r[pc].clone(), r[pn].clone());
+        let j = *sample_no
+            .entry(key.clone())
+            .and_modify(|j| *j += 1)
+            .or_insert(0);
+        let td = touchdown[&key];
+        let hops = &truth[&(key.0.clone(), key.1.clone())];
+        let (ttd, tk, te) = hops
+            .iter()
+            .min_by(|a, b| (a.0 - td).abs().total_cmp(&(b.0 - td).abs()))
+            .unwrap();
+        assert!(
+            (ttd - td).abs() < 0.002,
+            "{key:?}: touchdown {td} vs truth {ttd}"
+        );
+        let s = sums
+            .entry(key.1.clone())
+            .or_insert(([0.0; 100], [0.0; 100], [0; 100], [0.0; 100], [0.0; 100]));
+        if let Ok(k) = r[pk].parse::<f64>() {
+            s.0[j] += k;
+            s.1[j] += tk[j];
+            s.2[j] += 1;
+        }
+        if let Ok(e) = r[pe].parse::<f64>() {
+            s.3[j] += e;
+            s.4[j] += te[j];
+        }
+    }
+    assert_eq!(sums.len(), 3);
+    for (condition, (k, kt, n, e, et)) in &sums {
+        let e_max = et.iter().cloned().fold(0.0, f64::max);
+        let (mut worst_k, mut worst_e) = (0.0f64, 0.0f64);
+        for j in 0..100 {
+            if (10..=90).contains(&j) {
+                assert!(n[j] > 0, "{condition}: no K at sample {j}");
+                worst_k = worst_k.max(((k[j] - kt[j]) / kt[j]).abs());
+            }
+            // E_spr against the truth's, relative to its peak (it is zero at the edges).
+            worst_e = worst_e.max((e[j] - et[j]).abs() / e_max);
+        }
+        eprintln!(
+            "{condition}: mean K within {:.2} % of the model over 10–90 % of stance; mean E_spr within {:.2} % of its peak",
+            100.0 * worst_k,
+            100.0 * worst_e
+        );
+        assert!(worst_k <= 0.02, "{condition}: mean K off by {worst_k}");
+        assert!(worst_e <= 0.02, "{condition}: mean E_spr off by {worst_e}");
+    }
+    // The condition means: no spike. K stays within the truth's range (8–81 m g/l_init on this
+    // sample) plus 5 %, and the total energy within 0.8–1.3 m g l_init.
+    let (ch, crows) = read_csv(&d.join("conditions.csv"));
+    let (ck, ct) = (
+        col(&ch, "stiffness_dimless_mean"),
+        col(&ch, "e_tot_mgl_mean"),
+    );
+    let k_max = truth
+        .values()
+        .flat_map(|h| h.iter().flat_map(|x| x.1.iter().cloned()))
+        .fold(0.0, f64::max);
+    for r in &crows {
+        if let Ok(k) = r[ck].parse::<f64>() {
+            assert!(k > 0.0 && k <= 1.05 * k_max, "K mean {k} beyond {k_max}");
+        }
+        let e: f64 = r[ct].parse().unwrap();
+        assert!((0.8..=1.3).contains(&e), "E_tot mean {e}");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
