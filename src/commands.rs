@@ -437,7 +437,6 @@ fn validate_model(a: &ModelArgs) -> Result<(), ingest::InvalidSetting> {
 fn model(a: ModelArgs) -> Result<ExitCode> {
     validate_model(&a)?;
     use simulate::hopper::{FlightControl, Hopper, Profile};
-    use simulate::ode::Tolerances;
     let profile = match a.stiffness_velocity {
         Some(k_v) => Profile::VelocityDependent {
             stiffness: a.stiffness,
@@ -458,12 +457,8 @@ fn model(a: ModelArgs) -> Result<ExitCode> {
         profile,
         damping: a.damping,
     };
-    let tol = Tolerances {
-        rtol: 1e-12,
-        atol: 1e-12,
-        max_step: 1e-2,
-    };
-    let fixed = h.fixed_points((a.stiffness / 2.0).clamp(1.5, 5.0), tol);
+    let tol = crate::predict::TOLERANCES;
+    let fixed = h.fixed_points(crate::predict::apex_bound(a.stiffness), tol);
     let mut out = Vec::new();
     for y in fixed {
         let lambda = h.eigenvalue(y, tol);

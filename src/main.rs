@@ -4,6 +4,7 @@
 mod cli;
 mod commands;
 mod discover;
+mod predict;
 mod run;
 
 use clap::Parser;

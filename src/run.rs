@@ -754,6 +754,7 @@ fn write_outputs(
         out,
         &fails,
         &notes,
+        Some(&crate::predict::predict),
     )?)
 }
 

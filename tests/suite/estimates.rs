@@ -156,5 +156,21 @@ fn default_estimate_follows_the_model_without_spikes_on_the_sample() {
         let e: f64 = r[ct].parse().unwrap();
         assert!((0.8..=1.3).contains(&e), "E_tot mean {e}");
     }
+    // The model's view of each subject × condition: a periodic hop above touchdown height for
+    // every row, stable at 3.6 Hz (falling K, rising L0), and the stability figure.
+    let (uh, urows) = read_csv(&d.join("subjects.csv"));
+    let (uc, ua, us) = (
+        col(&uh, "condition"),
+        col(&uh, "model_apex_height"),
+        col(&uh, "model_stable"),
+    );
+    for r in &urows {
+        let apex: f64 = r[ua].parse().unwrap();
+        assert!(apex > 1.0, "{r:?}");
+        if r[uc] == "3.6" {
+            assert_eq!(r[us], "true", "{r:?}");
+        }
+    }
+    assert!(d.join("figures/fig2_7_stability_map.svg").exists());
     let _ = std::fs::remove_dir_all(&d);
 }

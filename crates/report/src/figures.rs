@@ -204,10 +204,49 @@ where
     root.present().map_err(|e| e.to_string())
 }
 
+/// What one figure file holds.
+enum Plot<'a> {
+    /// Curves over stance or force-length functions.
+    Lines(&'a FigureSpec),
+    /// Measured hops on the VLS hopper's stability plane.
+    Stability(&'a StabilitySpec),
+}
+
+fn draw_plot<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    plot: &Plot,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    match plot {
+        Plot::Lines(f) => draw(root, f),
+        Plot::Stability(s) => draw_stability(root, s),
+    }
+}
+
 /// Writes one figure as SVG (and PNG); returns the SVG path.
 pub fn write_figure(dir: &Path, f: &FigureSpec, formats: Figures) -> Result<PathBuf, WriteError> {
+    write_plot(dir, &f.stem, &Plot::Lines(f), formats)
+}
+
+/// Writes the stability figure as SVG (and PNG); returns the SVG path.
+pub fn write_stability(
+    dir: &Path,
+    s: &StabilitySpec,
+    formats: Figures,
+) -> Result<PathBuf, WriteError> {
+    write_plot(dir, &s.stem, &Plot::Stability(s), formats)
+}
+
+fn write_plot(
+    dir: &Path,
+    stem: &str,
+    plot: &Plot,
+    formats: Figures,
+) -> Result<PathBuf, WriteError> {
     register_font();
-    let svg = dir.join(format!("{}.svg", f.stem));
+    let svg = dir.join(format!("{stem}.svg"));
     let fig_err = |path: &Path, message: String| WriteError::Figure {
         path: path.to_path_buf(),
         message,
@@ -215,15 +254,15 @@ pub fn write_figure(dir: &Path, f: &FigureSpec, formats: Figures) -> Result<Path
     let mut text = String::new();
     {
         let root = SVGBackend::with_string(&mut text, (900, 600)).into_drawing_area();
-        draw(root, f).map_err(|m| fig_err(&svg, m))?;
+        draw_plot(root, plot).map_err(|m| fig_err(&svg, m))?;
     }
     crate::write::write_bytes(&svg, text.as_bytes())?;
     if formats == Figures::SvgAndPng {
-        let png = dir.join(format!("{}.png", f.stem));
+        let png = dir.join(format!("{stem}.png"));
         let tmp = ingest::fsio::temp_path(&png);
         {
             let root = BitMapBackend::new(&tmp, (900, 600)).into_drawing_area();
-            draw(root, f).map_err(|m| fig_err(&png, m))?;
+            draw_plot(root, plot).map_err(|m| fig_err(&png, m))?;
         }
         std::fs::rename(&tmp, &png).map_err(|source| {
             let _ = std::fs::remove_file(&tmp);
@@ -234,6 +273,101 @@ pub fn write_figure(dir: &Path, f: &FigureSpec, formats: Figures) -> Result<Path
         })?;
     }
     Ok(svg)
+}
+
+/// One subject × condition on the stability plane.
+pub struct StabilityPoint {
+    /// Legend group (the condition's legend label).
+    pub group: String,
+    /// L0′ (thesis units).
+    pub rest_length_rate: f64,
+    /// K′ (thesis units).
+    pub stiffness_rate: f64,
+    /// Whether the VLS hopper's periodic hop for these parameters is stable (`None`: no
+    /// periodic hop found).
+    pub stable: Option<bool>,
+}
+
+/// The measured hops on the thesis's stability plane (Fig. 2.7 style: K′ against L0′), one
+/// colour per condition, filled where the model's hop is stable, hollow where it is not, a
+/// cross where it has no periodic hop.
+pub struct StabilitySpec {
+    /// File stem.
+    pub stem: String,
+    /// Points, in legend order of their groups.
+    pub points: Vec<StabilityPoint>,
+}
+
+fn draw_stability<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    s: &StabilitySpec,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let span = |v: Vec<f64>| {
+        let lo = v.iter().cloned().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        if !lo.is_finite() {
+            return (-1.0, 1.0);
+        }
+        let pad = ((hi - lo) * 0.1).max(1e-3);
+        (lo - pad, hi + pad)
+    };
+    let (x0, x1) = span(s.points.iter().map(|p| p.rest_length_rate).collect());
+    let (y0, y1) = span(s.points.iter().map(|p| p.stiffness_rate).collect());
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "Measured hops on the VLS stability plane (filled: model hop stable; hollow: unstable)",
+            ("sans-serif", 18),
+        )
+        .margin(12)
+        .x_label_area_size(48)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc("rest-length rate L0′ (l_TD per √(l_TD/g))")
+        .y_desc("stiffness rate K′ (m g/l_TD per √(l_TD/g))")
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 16))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    let mut groups: Vec<&str> = Vec::new();
+    for p in &s.points {
+        if !groups.contains(&p.group.as_str()) {
+            groups.push(&p.group);
+        }
+    }
+    for (i, g) in groups.iter().enumerate() {
+        let colour = COLOURS[i % COLOURS.len()];
+        let pts: Vec<&StabilityPoint> = s.points.iter().filter(|p| p.group == *g).collect();
+        let series = chart
+            .draw_series(pts.iter().map(|p| {
+                let at = (p.rest_length_rate, p.stiffness_rate);
+                let style = match p.stable {
+                    Some(true) => colour.filled(),
+                    _ => colour.stroke_width(2),
+                };
+                EmptyElement::at(at) + Circle::new((0, 0), 6, style)
+            }))
+            .map_err(|e| e.to_string())?;
+        series
+            .label(g.to_string())
+            .legend(move |(x, y)| Circle::new((x + 10, y), 5, colour.filled()));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(|e| e.to_string())?;
+    root.present().map_err(|e| e.to_string())
 }
 
 /// The condition means in legend order (by frequency, labels without one at their measured hop

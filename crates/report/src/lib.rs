@@ -7,11 +7,13 @@ pub mod export;
 pub mod grouping;
 pub mod means;
 pub mod model;
+pub mod predict;
 pub mod tables;
 pub mod write;
 
 pub use model::{
-    Figures, GroupingMode, GroupingSettings, PairSelection, ReportSettings, TrialRecord, Weighting,
+    Figures, GroupingMode, GroupingSettings, ModelPredictions, PairSelection, Predictor,
+    ReportSettings, TrialRecord, VlsParameters, VlsPrediction, Weighting,
 };
 pub mod figures;
 pub mod html;
@@ -54,12 +56,18 @@ pub fn write_report(
     out: &Path,
     failures: &[(String, String)],
     notes: &[String],
+    predictor: Option<Predictor>,
 ) -> Result<ReportSummary, ReportError> {
     records.sort_by(|a, b| {
         (&a.subject, &a.condition, &a.trial).cmp(&(&b.subject, &b.condition, &b.trial))
     });
     let t0 = std::time::Instant::now();
     let mut t = tables::build(records, settings)?;
+    let predictions =
+        predict::predict_all(&t.subject_summaries, predictor, settings.model_predictions);
+    if settings.model_predictions != ModelPredictions::None {
+        predict::add_columns(&mut t.subjects, &predictions)?;
+    }
     let names = ["profiles", "stances", "conditions", "subjects"];
     for (name, df) in names.iter().zip([
         &mut t.profiles,
@@ -82,6 +90,34 @@ pub fn write_report(
         let measured = conditions::measured_frequencies(records);
         for spec in figures::condition_figures(&t.condition_means, &measured) {
             figures::write_figure(&fig_dir, &spec, settings.figures)?;
+            figs.push(format!("figures/{}.svg", spec.stem));
+        }
+        let mut points: Vec<(u64, figures::StabilityPoint)> = t
+            .subject_summaries
+            .iter()
+            .zip(&predictions)
+            .filter_map(|(s, p)| {
+                let v = p.parameters?;
+                let prediction = p.prediction?;
+                Some((
+                    conditions::order_key(&s.condition, &measured).0,
+                    figures::StabilityPoint {
+                        group: conditions::legend_label(&s.condition),
+                        rest_length_rate: v.rest_length_rate,
+                        stiffness_rate: v.stiffness_rate,
+                        stable: prediction.apex_height.map(|_| prediction.stable),
+                    },
+                ))
+            })
+            .collect();
+        // Legend and colours by frequency, as in the other figures.
+        points.sort_by_key(|p| p.0);
+        if !points.is_empty() {
+            let spec = figures::StabilitySpec {
+                stem: "fig2_7_stability_map".into(),
+                points: points.into_iter().map(|p| p.1).collect(),
+            };
+            figures::write_stability(&fig_dir, &spec, settings.figures)?;
             figs.push(format!("figures/{}.svg", spec.stem));
         }
         for spec in figures::subject_figures(records, &measured) {

@@ -115,6 +115,50 @@ pub enum Figures {
     SvgAndPng,
 }
 
+/// How far the VLS hopper (thesis ch. 2–3) is asked about each subject × condition's mean
+/// linear-VLS parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelPredictions {
+    /// Not at all.
+    None,
+    /// Periodic hop (apex height), its eigenvalue λ and whether it is stable, 10–50 ms per row
+    /// (default).
+    #[default]
+    Stability,
+    /// Also the robustness (the range of apex heights that converge), about 0.4 s per stable row.
+    Robustness,
+}
+
+/// A stance's linear variable leg spring in the thesis's units (lengths in l_TD = L0 at
+/// touchdown, time in √(l_TD/g)): the model's inputs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VlsParameters {
+    /// Stiffness at touchdown K, m g/l_TD.
+    pub stiffness: f64,
+    /// K′ per √(l_TD/g).
+    pub stiffness_rate: f64,
+    /// L0′, l_TD per √(l_TD/g).
+    pub rest_length_rate: f64,
+}
+
+/// What the VLS hopper predicts for a set of parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VlsPrediction {
+    /// Apex height of the periodic hop, l_TD (`None`: no periodic hop).
+    pub apex_height: Option<f64>,
+    /// Eigenvalue λ of the apex return map at it.
+    pub eigenvalue: Option<f64>,
+    /// |λ| < 1.
+    pub stable: bool,
+    /// Robustness (with [`ModelPredictions::Robustness`] and a stable hop).
+    pub robustness: Option<f64>,
+}
+
+/// Asks the VLS hopper about parameters; supplied by the caller so that the report does not
+/// depend on the simulator.
+pub type Predictor<'a> = &'a (dyn Fn(VlsParameters, ModelPredictions) -> VlsPrediction + Sync);
+
 /// Report settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
@@ -127,4 +171,7 @@ pub struct ReportSettings {
     pub figures: Figures,
     /// Pairs whose spring values enter the condition means (default `all`).
     pub pairs: PairSelection,
+    /// VLS-hopper predictions for the subjects table and the stability figure (default
+    /// `stability`).
+    pub model_predictions: ModelPredictions,
 }
