@@ -20,18 +20,8 @@ fn run(spec: &TrialSpec, name: &str) -> (TrialAnalysis, Truth) {
 }
 
 fn run_with(spec: &TrialSpec, name: &str, settings: &EstimateSettings) -> (TrialAnalysis, Truth) {
-    let dir = std::env::temp_dir().join(format!("legspring-est-{}-{name}", std::process::id()));
-    let syn = simulate(spec).unwrap();
-    let w = write_trial(&syn, &dir, name, Compression::None).unwrap();
-    let files = ingest::TrialFiles::discover(&w.markers).unwrap();
-    let trial = ingest::load(
-        &files,
-        &ingest::LoadOptions::new(&ingest::IngestSettings::default()),
-    )
-    .unwrap();
-    let a = analyse(&trial, settings).unwrap();
-    let _ = std::fs::remove_dir_all(&dir);
-    (a, syn.truth)
+    let (trial, truth) = load_trial(spec, name);
+    (analyse(&trial, settings).unwrap(), truth)
 }
 
 fn spec(f: f64, tc: f64, profile: ProfileKind) -> TrialSpec {

@@ -128,6 +128,60 @@ fn robust_range(curves: &[Curve], axis: Axis) -> (f64, f64) {
     }
 }
 
+/// The axes every figure shares: title, ranges, labelled mesh in the house style.
+type Chart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+fn styled_chart<'a, DB: DrawingBackend + 'a>(
+    root: &'a DrawingArea<DB, plotters::coord::Shift>,
+    title: (&str, u32),
+    x: (f64, f64),
+    y: (f64, f64),
+    labels: (&str, &str),
+) -> Result<Chart<'a, DB>, String>
+where
+    DB::ErrorType: 'static,
+{
+    let mut chart = ChartBuilder::on(root)
+        .caption(title.0, ("sans-serif", title.1))
+        .margin(12)
+        .x_label_area_size(48)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x.0..x.1, y.0..y.1)
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc(labels.0)
+        .y_desc(labels.1)
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 16))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    Ok(chart)
+}
+
+/// The legend box, in the house style.
+fn styled_legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    position: SeriesLabelPosition,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .position(position)
+        .draw()
+        .map_err(|e| e.to_string())
+}
+
 fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, plotters::coord::Shift>,
     f: &FigureSpec,
@@ -141,22 +195,13 @@ where
         FigureKind::Function => robust_range(&f.curves, Axis::X),
     };
     let (y0, y1) = robust_range(&f.curves, Axis::Y(f.kind));
-    let mut chart = ChartBuilder::on(&root)
-        .caption(&f.title, ("sans-serif", 22))
-        .margin(12)
-        .x_label_area_size(48)
-        .y_label_area_size(70)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(|e| e.to_string())?;
-    chart
-        .configure_mesh()
-        .x_desc(&f.x_label)
-        .y_desc(&f.y_label)
-        .label_style(("sans-serif", 14))
-        .axis_desc_style(("sans-serif", 16))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(|e| e.to_string())?;
+    let mut chart = styled_chart(
+        &root,
+        (&f.title, 22),
+        (x0, x1),
+        (y0, y1),
+        (&f.x_label, &f.y_label),
+    )?;
     for (i, c) in f.curves.iter().enumerate() {
         let colour = COLOURS[i % COLOURS.len()];
         // Runs of defined points: a missing value breaks the line (and its band).
@@ -190,17 +235,13 @@ where
             }
         }
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .position(match f.kind {
+    styled_legend(
+        &mut chart,
+        match f.kind {
             FigureKind::OverStance => SeriesLabelPosition::UpperRight,
             FigureKind::Function => SeriesLabelPosition::LowerRight,
-        })
-        .draw()
-        .map_err(|e| e.to_string())?;
+        },
+    )?;
     root.present().map_err(|e| e.to_string())
 }
 
@@ -289,8 +330,8 @@ pub struct StabilityPoint {
 }
 
 /// The measured hops on the thesis's stability plane (Fig. 2.7 style: K′ against L0′), one
-/// colour per condition, filled where the model's hop is stable, hollow where it is not, a
-/// cross where it has no periodic hop.
+/// colour per condition, filled where the model's hop is stable, hollow where it is not or
+/// where there is none.
 pub struct StabilitySpec {
     /// File stem.
     pub stem: String,
@@ -317,25 +358,19 @@ where
     };
     let (x0, x1) = span(s.points.iter().map(|p| p.rest_length_rate).collect());
     let (y0, y1) = span(s.points.iter().map(|p| p.stiffness_rate).collect());
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
+    let mut chart = styled_chart(
+        &root,
+        (
             "Measured hops on the VLS stability plane (filled: model hop stable; hollow: unstable)",
-            ("sans-serif", 18),
-        )
-        .margin(12)
-        .x_label_area_size(48)
-        .y_label_area_size(70)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(|e| e.to_string())?;
-    chart
-        .configure_mesh()
-        .x_desc("rest-length rate L0′ (l_TD per √(l_TD/g))")
-        .y_desc("stiffness rate K′ (m g/l_TD per √(l_TD/g))")
-        .label_style(("sans-serif", 14))
-        .axis_desc_style(("sans-serif", 16))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(|e| e.to_string())?;
+            18,
+        ),
+        (x0, x1),
+        (y0, y1),
+        (
+            "rest-length rate L0′ (l_TD per √(l_TD/g))",
+            "stiffness rate K′ (m g/l_TD per √(l_TD/g))",
+        ),
+    )?;
     let mut groups: Vec<&str> = Vec::new();
     for p in &s.points {
         if !groups.contains(&p.group.as_str()) {
@@ -359,14 +394,7 @@ where
             .label(g.to_string())
             .legend(move |(x, y)| Circle::new((x + 10, y), 5, colour.filled()));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(|e| e.to_string())?;
+    styled_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     root.present().map_err(|e| e.to_string())
 }
 
