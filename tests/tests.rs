@@ -12,6 +12,8 @@ mod failures;
 mod hostile;
 #[path = "suite/inspect_model.rs"]
 mod inspect_model;
+#[path = "suite/report_pages.rs"]
+mod report_pages;
 #[path = "suite/run_cohort.rs"]
 mod run_cohort;
 #[path = "suite/snapshot.rs"]

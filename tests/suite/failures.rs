@@ -45,16 +45,28 @@ fn corrupted_trial_is_reported_and_the_rest_equals_a_clean_run() {
             .any(|r| r[e].contains("truncated") || r[e].contains("fields")),
         "{fails:?}"
     );
-    // Every other trial's rows are identical to the clean run's.
+    // Every other trial's rows are identical to the clean run's, except the outlier distance,
+    // which by definition is relative to the other stances of the condition.
     for t in ["stances.csv", "profiles.csv"] {
         let (hc, rc) = read_csv(&clean.join(t));
         let (_, ro) = read_csv(&o.join(t));
         let (s, cnd) = (col(&hc, "subject"), col(&hc, "condition"));
+        let relative: Vec<usize> = ["outlier_distance", "outlier"]
+            .iter()
+            .filter_map(|n| hc.iter().position(|h| h == n))
+            .collect();
+        let own = |r: &Vec<String>| -> Vec<String> {
+            r.iter()
+                .enumerate()
+                .filter(|(i, _)| !relative.contains(i))
+                .map(|(_, v)| v.clone())
+                .collect()
+        };
         let keep = |r: &&Vec<String>| {
             !((r[s] == "S02" && r[cnd] == "3.6") || (r[s] == "S03" && r[cnd] == "2.2"))
         };
-        let expected: Vec<&Vec<String>> = rc.iter().filter(keep).collect();
-        let got: Vec<&Vec<String>> = ro.iter().collect();
+        let expected: Vec<Vec<String>> = rc.iter().filter(keep).map(own).collect();
+        let got: Vec<Vec<String>> = ro.iter().map(own).collect();
         assert_eq!(expected, got, "{t}");
     }
     let _ = std::fs::remove_dir_all(&d);

@@ -4,6 +4,7 @@ use crate::filter::{Butterworth, FilterError, Padding};
 use crate::fit::{fit_pairs, linear_spring_fit, FitError, FitSettings, FitStatus, Pair, PairFit};
 use crate::spring::{extrapolate_edge, fit_linear_vls, pinned, EdgeFit, LinearVls, Method};
 use crate::stance::{detect, normalised_times, refine, Contact, EdgeDetection, Rejection};
+use crate::trace::{trace, TrialTrace};
 use ingest::numeric::median;
 use ingest::Trial;
 use serde::{Deserialize, Serialize};
@@ -340,6 +341,9 @@ pub struct TrialAnalysis {
     /// Warnings of calibration and analysis (mass mismatch, plate sign, duplicate plates, …).
     #[serde(default)]
     pub warnings: Vec<String>,
+    /// The whole recording, thinned, for the trial page.
+    #[serde(default)]
+    pub trace: TrialTrace,
 }
 
 impl TrialAnalysis {
@@ -523,7 +527,12 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
             },
         });
     }
+    let flights: Vec<(f64, f64)> = stances
+        .windows(2)
+        .map(|w| (w[0].takeoff_s, w[1].touchdown_s))
+        .collect();
     Ok(TrialAnalysis {
+        trace: trace(trial, &flights, 3000),
         body_weight_n: bw,
         body_mass_kg: trial.body_mass_kg,
         l_init_m: l_init,

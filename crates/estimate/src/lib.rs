@@ -23,6 +23,7 @@ pub mod filter;
 pub mod fit;
 pub mod spring;
 pub mod stance;
+pub mod trace;
 
 pub use analysis::{
     analyse, EstimateError, EstimateSettings, StanceAnalysis, StanceMetrics, StanceProfile,

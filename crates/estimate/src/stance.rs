@@ -33,6 +33,12 @@ pub enum Rejection {
         /// The trial's median contact time, s.
         median_s: f64,
     },
+    /// Its profiles sit far from the condition's others and the report excludes outliers
+    /// (`report.outliers.policy = "exclude"`).
+    ProfileOutlier {
+        /// Its robust distance (report::outliers).
+        distance: f64,
+    },
 }
 
 impl Rejection {
@@ -44,6 +50,7 @@ impl Rejection {
             Rejection::TrialEdge => "trial_edge",
             Rejection::MarkerGap => "marker_gap",
             Rejection::DurationOutlier { .. } => "duration_outlier",
+            Rejection::ProfileOutlier { .. } => "profile_outlier",
         }
     }
 }

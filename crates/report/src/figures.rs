@@ -15,7 +15,7 @@ use std::sync::Once;
 static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 static REGISTER: Once = Once::new();
 
-fn register_font() {
+pub(crate) fn register_font() {
     REGISTER.call_once(|| {
         // The embedded font is valid TrueType; registration only fails on malformed data.
         let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
@@ -66,15 +66,17 @@ pub struct FigureSpec {
     pub kind: FigureKind,
 }
 
+/// The Okabe–Ito palette (Okabe & Ito 2008), readable by colour-blind readers; ordered so that
+/// neighbouring curves also differ in lightness in greyscale (yellow, too light on white, last).
 const COLOURS: [RGBColor; 8] = [
-    RGBColor(31, 119, 180),
-    RGBColor(255, 127, 14),
-    RGBColor(44, 160, 44),
-    RGBColor(214, 39, 40),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(127, 127, 127),
+    RGBColor(0, 114, 178),
+    RGBColor(230, 159, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(213, 94, 0),
+    RGBColor(204, 121, 167),
+    RGBColor(86, 180, 233),
+    RGBColor(0, 0, 0),
+    RGBColor(240, 228, 66),
 ];
 
 fn range(curves: &[Curve], axis: Axis) -> (f64, f64) {
@@ -129,13 +131,13 @@ fn robust_range(curves: &[Curve], axis: Axis) -> (f64, f64) {
 }
 
 /// The axes every figure shares: title, ranges, labelled mesh in the house style.
-type Chart<'a, DB> = ChartContext<
+pub(crate) type Chart<'a, DB> = ChartContext<
     'a,
     DB,
     Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
 >;
 
-fn styled_chart<'a, DB: DrawingBackend + 'a>(
+pub(crate) fn styled_chart<'a, DB: DrawingBackend + 'a>(
     root: &'a DrawingArea<DB, plotters::coord::Shift>,
     title: (&str, u32),
     x: (f64, f64),
@@ -634,7 +636,7 @@ mod tests {
         svg.match_indices("<polyline")
             .filter(|(i, _)| {
                 let tag = &svg[*i..svg[*i..].find("/>").map_or(svg.len(), |e| i + e)];
-                tag.contains("#1F77B4") && tag.contains("stroke-width=\"2\"")
+                tag.contains("#0072B2") && tag.contains("stroke-width=\"2\"")
             })
             .count()
     }

@@ -3,12 +3,16 @@
 use crate::grouping::GroupingOutcome;
 use polars::prelude::*;
 
-fn esc(s: &str) -> String {
+pub(crate) fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
         .replace('"', "&quot;")
 }
+
+/// Sorts the subjects table by a clicked column (numbers numerically, empty cells last); plain
+/// inline script, no network.
+const SORT_SCRIPT: &str = "<script>(function(){var t=document.querySelector('#subjects table');if(!t)return;var hs=t.querySelectorAll('thead th');hs.forEach(function(h,i){var up=true;h.addEventListener('click',function(){var b=t.tBodies[0];var rows=Array.prototype.slice.call(b.rows);rows.sort(function(x,y){var a=x.cells[i].textContent,c=y.cells[i].textContent;if(a===''||c==='')return a===''?1:-1;var p=parseFloat(a),q=parseFloat(c);var r=(!isNaN(p)&&!isNaN(q))?p-q:a.localeCompare(c);return up?r:-r;});up=!up;rows.forEach(function(r){b.appendChild(r);});});});})();</script>";
 
 /// Renders a DataFrame as an HTML table (numbers to 4 significant digits).
 pub fn table_html(df: &DataFrame, max_rows: usize) -> String {
@@ -71,6 +75,8 @@ pub struct Page<'a> {
     pub notes: &'a [String],
     /// The spring estimators behind the profiles (normally one).
     pub methods: &'a [estimate::Method],
+    /// Trial pages: (trial, relative path, outlier trial).
+    pub trials: &'a [(String, String, bool)],
 }
 
 /// The page: figures (SVG, relative links), grouping, failures, warnings and tables.
@@ -85,9 +91,10 @@ pub fn index_html(page: &Page) -> String {
         warnings,
         notes,
         methods,
+        trials,
     } = *page;
     let mut h = format!(
-        "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{t}</title><style>body{{font-family:sans-serif;margin:2em;max-width:1400px}}img{{width:440px;border:1px solid #ddd;margin:4px}}table{{border-collapse:collapse;font-size:12px}}td,th{{border:1px solid #ccc;padding:2px 5px;text-align:right}}th{{background:#f0f0f0}}.fail{{color:#a00}}</style></head><body><h1>{t}</h1>",
+        "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{t}</title><style>body{{font-family:sans-serif;margin:2em;max-width:1400px}}img{{width:440px;border:1px solid #ddd;margin:4px}}table{{border-collapse:collapse;font-size:12px}}td,th{{border:1px solid #ccc;padding:2px 5px;text-align:right}}th{{background:#f0f0f0}}.fail{{color:#a00}}.wrap{{overflow-x:auto;max-width:100%}}.wrap th,.wrap td{{white-space:nowrap}}.wrap th{{cursor:pointer}}.wrap tr>*:nth-child(1),.wrap tr>*:nth-child(2),.wrap tr>*:nth-child(3){{position:sticky;background:#fff;z-index:1;min-width:70px;max-width:70px;overflow:hidden}}.wrap tr>*:nth-child(1){{left:0}}.wrap tr>*:nth-child(2){{left:81px}}.wrap tr>*:nth-child(3){{left:162px}}.wrap th:nth-child(-n+3){{background:#f0f0f0}}ul.trials{{columns:3}}</style></head><body><h1>{t}</h1>",
         t = esc(title)
     );
     for n in notes {
@@ -134,7 +141,26 @@ pub fn index_html(page: &Page) -> String {
         );
     }
     h += "</ul><h2>Subjects × conditions</h2>";
+    h += "<p>Click a column header to sort; subject, condition and group stay in view while the table scrolls sideways.</p><div class=\"wrap\" id=\"subjects\">";
     h += &table_html(subjects, 500);
+    h += "</div>";
+    h += SORT_SCRIPT;
+    if !trials.is_empty() {
+        h += "<h2>Trials</h2><p>One page per trial: its force and leg length over the recording, every contact with its fate, its stance profiles and its calibration.</p><ul class=\"trials\">";
+        for (who, path, outlier) in trials {
+            h += &format!(
+                "<li><a href=\"{}\">{}</a>{}</li>",
+                esc(path),
+                esc(who),
+                if *outlier {
+                    " <b class=\"fail\">outlier trial</b>"
+                } else {
+                    ""
+                }
+            );
+        }
+        h += "</ul>";
+    }
     h += "<h2>Subject overviews</h2><div>";
     h += &gallery(subject_figures);
     h += "</div><p>Tables: profiles, stances, conditions, subjects (.csv and .parquet); run.json records settings, inputs and timings.</p></body></html>\n";

@@ -7,13 +7,16 @@ pub mod export;
 pub mod grouping;
 pub mod means;
 pub mod model;
+pub mod outliers;
 pub mod predict;
 pub mod tables;
+pub mod trial_page;
 pub mod write;
 
 pub use model::{
-    Figures, GroupingMode, GroupingSettings, ModelPredictions, PairSelection, Predictor,
-    ReportSettings, TrialRecord, VlsParameters, VlsPrediction, Weighting,
+    Figures, GroupingMode, GroupingSettings, ModelPredictions, OutlierPolicy, OutlierSettings,
+    Pages, PairSelection, Predictor, ReportSettings, TrialRecord, VlsParameters, VlsPrediction,
+    Weighting,
 };
 pub mod figures;
 pub mod html;
@@ -62,7 +65,16 @@ pub fn write_report(
         (&a.subject, &a.condition, &a.trial).cmp(&(&b.subject, &b.condition, &b.trial))
     });
     let t0 = std::time::Instant::now();
-    let mut t = tables::build(records, settings)?;
+    let (_, groups) = tables::grouping(records, settings);
+    let group_of = |c: &str, s: &str| {
+        groups
+            .get(&(c.to_string(), s.to_string()))
+            .cloned()
+            .unwrap_or_default()
+    };
+    let found = outliers::find(records, &group_of, &settings.outliers);
+    outliers::apply(records, &found, &settings.outliers);
+    let mut t = tables::build(records, settings, &found)?;
     let predictions =
         predict::predict_all(&t.subject_summaries, predictor, settings.model_predictions);
     if settings.model_predictions != ModelPredictions::None {
@@ -88,10 +100,18 @@ pub fn write_report(
             source,
         })?;
         let measured = conditions::measured_frequencies(records);
-        for spec in figures::condition_figures(&t.condition_means, &measured) {
-            figures::write_figure(&fig_dir, &spec, settings.figures)?;
-            figs.push(format!("figures/{}.svg", spec.stem));
-        }
+        // Figures in parallel; the list keeps the specs' order.
+        use rayon::prelude::*;
+        let specs = figures::condition_figures(&t.condition_means, &measured);
+        specs
+            .par_iter()
+            .map(|spec| figures::write_figure(&fig_dir, spec, settings.figures).map(|_| ()))
+            .collect::<Result<Vec<()>, _>>()?;
+        figs.extend(
+            specs
+                .iter()
+                .map(|spec| format!("figures/{}.svg", spec.stem)),
+        );
         let mut points: Vec<(u64, figures::StabilityPoint)> = t
             .subject_summaries
             .iter()
@@ -120,11 +140,21 @@ pub fn write_report(
             figures::write_stability(&fig_dir, &spec, settings.figures)?;
             figs.push(format!("figures/{}.svg", spec.stem));
         }
-        for spec in figures::subject_figures(records, &measured) {
-            figures::write_figure(&fig_dir, &spec, settings.figures)?;
-            subj_figs.push(format!("figures/{}.svg", spec.stem));
-        }
+        let specs = figures::subject_figures(records, &measured);
+        specs
+            .par_iter()
+            .map(|spec| figures::write_figure(&fig_dir, spec, settings.figures).map(|_| ()))
+            .collect::<Result<Vec<()>, _>>()?;
+        subj_figs.extend(
+            specs
+                .iter()
+                .map(|spec| format!("figures/{}.svg", spec.stem)),
+        );
     }
+    let trial_pages = match settings.pages {
+        Pages::All => trial_page::write_all(out, records, &found)?,
+        Pages::IndexOnly => Vec::new(),
+    };
     let warnings: Vec<(String, String)> = records
         .iter()
         .flat_map(|r| {
@@ -156,6 +186,7 @@ pub fn write_report(
         warnings: &warnings,
         notes,
         methods: &methods,
+        trials: &trial_pages,
     });
     write::write_bytes(&out.join("index.html"), page.as_bytes())?;
     Ok(ReportSummary {

@@ -58,6 +58,13 @@ impl ReportSettings {
     pub fn validate(&self) -> Result<(), ingest::InvalidSetting> {
         use ingest::check::{invalid, setting, Source};
         setting(
+            "report.outliers.threshold",
+            self.outliers.threshold,
+            1.0,
+            100.0,
+            "(robust distance, MAD units)",
+        )?;
+        setting(
             "report.grouping.min_silhouette",
             self.grouping.min_silhouette,
             -1.0,
@@ -159,6 +166,36 @@ pub struct VlsPrediction {
 /// depend on the simulator.
 pub type Predictor<'a> = &'a (dyn Fn(VlsParameters, ModelPredictions) -> VlsPrediction + Sync);
 
+/// What happens to stances flagged as outliers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum OutlierPolicy {
+    /// Flag them (stances table, trial pages) and keep them in the means (default).
+    #[default]
+    Flag,
+    /// Flag them and leave them out of the means, as rejected contacts `profile_outlier`.
+    Exclude,
+}
+
+/// Outlier flagging (report::outliers).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OutlierSettings {
+    /// Flag or exclude (default `flag`).
+    pub policy: OutlierPolicy,
+    /// A stance is an outlier beyond this robust distance (MAD units; default 3.5).
+    pub threshold: f64,
+}
+
+impl Default for OutlierSettings {
+    fn default() -> Self {
+        OutlierSettings {
+            policy: OutlierPolicy::Flag,
+            threshold: 3.5,
+        }
+    }
+}
+
 /// Report settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
@@ -174,4 +211,19 @@ pub struct ReportSettings {
     /// VLS-hopper predictions for the subjects table and the stability figure (default
     /// `stability`).
     pub model_predictions: ModelPredictions,
+    /// Outlier flagging.
+    pub outliers: OutlierSettings,
+    /// Which pages to write (default `all`: the index and a page per trial).
+    pub pages: Pages,
+}
+
+/// Which HTML pages a run writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Pages {
+    /// `index.html` and a page per trial under `trials/` (default).
+    #[default]
+    All,
+    /// `index.html` only.
+    IndexOnly,
 }

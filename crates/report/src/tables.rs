@@ -80,7 +80,7 @@ pub(crate) fn accepted(
 }
 
 /// Decides the groups of every condition that grouping applies to.
-fn grouping(
+pub(crate) fn grouping(
     records: &[TrialRecord],
     settings: &ReportSettings,
 ) -> (Vec<GroupingOutcome>, BTreeMap<(String, String), String>) {
@@ -136,7 +136,11 @@ fn grouping(
 }
 
 /// Builds every table. `records` must be sorted (subject, condition, trial).
-pub fn build(records: &[TrialRecord], settings: &ReportSettings) -> PolarsResult<Tables> {
+pub fn build(
+    records: &[TrialRecord],
+    settings: &ReportSettings,
+    outliers: &crate::outliers::Outliers,
+) -> PolarsResult<Tables> {
     let (grouping, groups) = grouping(records, settings);
     let group_of = |cond: &str, subj: &str| {
         groups
@@ -148,7 +152,7 @@ pub fn build(records: &[TrialRecord], settings: &ReportSettings) -> PolarsResult
     let subject_summaries = subject_summaries(records, &group_of);
     Ok(Tables {
         profiles: profiles(records, &group_of)?,
-        stances: stances(records, &group_of)?,
+        stances: stances(records, &group_of, outliers)?,
         conditions: conditions(&condition_means)?,
         subjects: subjects(&subject_summaries)?,
         condition_means,
@@ -286,10 +290,12 @@ pub const METRICS: [Metric; 24] = [
 fn stances(
     records: &[TrialRecord],
     group_of: &dyn Fn(&str, &str) -> String,
+    outliers: &crate::outliers::Outliers,
 ) -> PolarsResult<DataFrame> {
     let (mut subj, mut cond, mut grp, mut trial, mut idx) =
         (vec![], vec![], vec![], vec![], vec![]);
     let (mut td, mut to, mut reason) = (vec![], vec![], vec![]);
+    let (mut distance, mut flagged) = (vec![], vec![]);
     let mut m: Vec<Vec<Option<f64>>> = vec![vec![]; METRICS.len()];
     for r in records {
         for s in &r.analysis.stances {
@@ -301,6 +307,12 @@ fn stances(
             td.push(Some(s.touchdown_s));
             to.push(Some(s.takeoff_s));
             reason.push(s.rejected.map(|x| x.name().to_string()).unwrap_or_default());
+            let d = match s.rejected {
+                Some(estimate::stance::Rejection::ProfileOutlier { distance }) => Some(distance),
+                _ => outliers.distance(r, s.index),
+            };
+            distance.push(d);
+            flagged.push(d.map(|d| d > outliers.threshold));
             for (k, (_, f)) in METRICS.iter().enumerate() {
                 m[k].push(f(s));
             }
@@ -320,6 +332,8 @@ fn stances(
         cols.push(col_f(name, std::mem::take(&mut m[k])));
     }
     cols.push(col_s("rejected_reason", reason));
+    cols.push(col_f("outlier_distance", distance));
+    cols.push(Column::new("outlier".into(), flagged));
     DataFrame::new(h, cols)
 }
 

@@ -1,0 +1,388 @@
+//! A page per trial (`trials/<subject>_<condition>_<trial>.html`): the vertical force over the
+//! whole recording with each contact shaded (kept, or rejected with its reason written on it),
+//! the quiet-standing window and the plate offset seen in flight; the leg length over time with
+//! marker gaps; the trial's stance profiles overlaid, outliers highlighted; and a calibration
+//! table. Static and offline: inline SVG, no script, no network.
+
+use crate::html::esc;
+use crate::model::TrialRecord;
+use crate::outliers::Outliers;
+use crate::write::WriteError;
+use plotters::prelude::*;
+use rayon::prelude::*;
+use std::path::Path;
+
+/// The page's file name (relative to `trials/`).
+pub fn file_name(r: &TrialRecord) -> String {
+    format!(
+        "{}.html",
+        ingest::fsio::safe_stem(&format!("{}_{}_{}", r.subject, r.condition, r.trial))
+    )
+}
+
+const KEPT: RGBColor = RGBColor(0, 158, 115);
+const REJECTED: RGBColor = RGBColor(213, 94, 0);
+const LINE: RGBColor = RGBColor(0, 114, 178);
+const QUIET: RGBColor = RGBColor(120, 120, 120);
+
+fn svg(
+    size: (u32, u32),
+    draw: impl FnOnce(DrawingArea<SVGBackend, plotters::coord::Shift>) -> Result<(), String>,
+) -> Result<String, String> {
+    crate::figures::register_font();
+    let mut text = String::new();
+    {
+        let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
+        draw(root)?;
+    }
+    Ok(text)
+}
+
+fn span(v: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = v
+        .filter(|x| x.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.05).max(1e-6);
+    (lo - pad, hi + pad)
+}
+
+/// The vertical force over the recording, contacts shaded and labelled.
+fn force_figure(r: &TrialRecord) -> Result<String, String> {
+    let a = &r.analysis;
+    let tr = &a.trace;
+    svg((1200, 360), |root| {
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let (x0, x1) = span(tr.force_time_s.iter().copied());
+        let (y0, y1) = span(tr.force_n.iter().copied());
+        let y1 = y1 + 0.12 * (y1 - y0);
+        let mut chart = crate::figures::styled_chart(
+            &root,
+            ("Vertical force over the recording", 18),
+            (x0, x1),
+            (y0, y1),
+            ("time (s)", "vertical GRF (N)"),
+        )?;
+        let band = |a: f64, b: f64, c: RGBColor, alpha: f64| {
+            Rectangle::new([(a, y0), (b, y1)], c.mix(alpha).filled())
+        };
+        chart
+            .draw_series(std::iter::once(band(
+                tr.quiet_s[0],
+                tr.quiet_s[1],
+                QUIET,
+                0.15,
+            )))
+            .map_err(|e| e.to_string())?;
+        for s in &a.stances {
+            let colour = if s.rejected.is_some() { REJECTED } else { KEPT };
+            chart
+                .draw_series(std::iter::once(band(
+                    s.touchdown_s,
+                    s.takeoff_s,
+                    colour,
+                    0.18,
+                )))
+                .map_err(|e| e.to_string())?;
+            if let Some(why) = s.rejected {
+                chart
+                    .draw_series(std::iter::once(Text::new(
+                        why.name().to_string(),
+                        (s.touchdown_s, y1 - 0.02 * (y1 - y0)),
+                        ("sans-serif", 12).into_font().color(&REJECTED),
+                    )))
+                    .map_err(|e| e.to_string())?;
+            }
+        }
+        chart
+            .draw_series(LineSeries::new(
+                tr.force_time_s
+                    .iter()
+                    .copied()
+                    .zip(tr.force_n.iter().copied()),
+                LINE.stroke_width(1),
+            ))
+            .map_err(|e| e.to_string())?;
+        chart
+            .draw_series(std::iter::once(Text::new(
+                format!(
+                    "quiet standing {:.2}–{:.2} s; plate reads {:.2} N in flight ({} samples, {})",
+                    tr.quiet_s[0],
+                    tr.quiet_s[1],
+                    tr.offset_residual_n,
+                    tr.flight_samples,
+                    if tr.offset_subtracted {
+                        "subtracted"
+                    } else {
+                        "left"
+                    }
+                ),
+                (x0 + 0.01 * (x1 - x0), y1 - 0.09 * (y1 - y0)),
+                ("sans-serif", 13).into_font().color(&QUIET),
+            )))
+            .map_err(|e| e.to_string())?;
+        root.present().map_err(|e| e.to_string())
+    })
+}
+
+/// The leg length over the recording, marker gaps shaded (filled: light, masked: dark).
+fn leg_figure(r: &TrialRecord) -> Result<String, String> {
+    let tr = &r.analysis.trace;
+    svg((1200, 300), |root| {
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let (x0, x1) = span(tr.leg_time_s.iter().copied());
+        let (y0, y1) = span(tr.leg_length_m.iter().flatten().copied());
+        let mut chart = crate::figures::styled_chart(
+            &root,
+            ("Leg length over the recording (marker gaps shaded)", 18),
+            (x0, x1),
+            (y0, y1),
+            ("time (s)", "leg length L (m)"),
+        )?;
+        for g in &tr.gaps {
+            let alpha = if g.filled { 0.25 } else { 0.5 };
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(g.start_s, y0), (g.end_s.max(g.start_s + 0.005), y1)],
+                    REJECTED.mix(alpha).filled(),
+                )))
+                .map_err(|e| e.to_string())?;
+        }
+        let pts: Vec<(f64, Option<f64>)> = tr
+            .leg_time_s
+            .iter()
+            .copied()
+            .zip(tr.leg_length_m.iter().copied())
+            .collect();
+        for run in pts.split(|p| p.1.is_none()).filter(|r| !r.is_empty()) {
+            chart
+                .draw_series(LineSeries::new(
+                    run.iter().map(|p| (p.0, p.1.unwrap_or(0.0))),
+                    LINE.stroke_width(1),
+                ))
+                .map_err(|e| e.to_string())?;
+        }
+        root.present().map_err(|e| e.to_string())
+    })
+}
+
+/// The trial's accepted stance profiles overlaid (force or stiffness), outliers in vermillion.
+fn profiles_figure(
+    r: &TrialRecord,
+    outliers: &Outliers,
+    title: &str,
+    y_label: &str,
+    pick: fn(&estimate::StanceProfile, usize) -> Option<f64>,
+) -> Result<String, String> {
+    let stances: Vec<(bool, &estimate::StanceProfile)> = r
+        .analysis
+        .stances
+        .iter()
+        .filter(|s| {
+            s.rejected.is_none()
+                || matches!(
+                    s.rejected,
+                    Some(estimate::stance::Rejection::ProfileOutlier { .. })
+                )
+        })
+        .filter_map(|s| Some((outliers.is_outlier(r, s.index), s.profile.as_ref()?)))
+        .collect();
+    svg((590, 340), |root| {
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let (y0, y1) = span(
+            stances
+                .iter()
+                .flat_map(|(_, p)| (0..100).filter_map(|j| pick(p, j))),
+        );
+        let mut chart = crate::figures::styled_chart(
+            &root,
+            (title, 16),
+            (0.0, 100.0),
+            (y0, y1),
+            ("stance time (% of contact)", y_label),
+        )?;
+        // Outliers last, on top.
+        for want in [false, true] {
+            for (out, p) in stances.iter().filter(|s| s.0 == want) {
+                let colour: RGBAColor = if *out {
+                    REJECTED.to_rgba()
+                } else {
+                    LINE.mix(0.35)
+                };
+                let pts: Vec<Option<(f64, f64)>> = (0..100)
+                    .map(|j| pick(p, j).map(|v| (crate::tables::pct(j), v)))
+                    .collect();
+                for run in pts.split(|p| p.is_none()).filter(|r| !r.is_empty()) {
+                    chart
+                        .draw_series(LineSeries::new(
+                            run.iter().flatten().copied(),
+                            colour.stroke_width(if *out { 2 } else { 1 }),
+                        ))
+                        .map_err(|e| e.to_string())?;
+                }
+            }
+        }
+        root.present().map_err(|e| e.to_string())
+    })
+}
+
+fn row(k: &str, v: &str) -> String {
+    format!("<tr><th>{}</th><td>{}</td></tr>", esc(k), esc(v))
+}
+
+/// The page of one trial.
+pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
+    let a = &r.analysis;
+    let tr = &a.trace;
+    let title = format!("{} · {} · trial {}", r.subject, r.condition, r.trial);
+    let mut h = format!(
+        "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{t}</title><style>body{{font-family:sans-serif;margin:2em;max-width:1250px}}table{{border-collapse:collapse;font-size:13px;margin:1em 0}}td,th{{border:1px solid #ccc;padding:2px 6px;text-align:left}}th{{background:#f0f0f0}}.out{{color:#d55e00;font-weight:bold}}svg{{max-width:100%;height:auto}}</style></head><body><p><a href=\"../index.html\">← report</a></p><h1>{t}</h1>",
+        t = esc(&title)
+    );
+    h += "<h2>Calibration</h2><table>";
+    h += &row(
+        "body weight",
+        &format!(
+            "{:.1} N ({:.2} kg), mean vertical force over quiet standing {:.2}–{:.2} s",
+            a.body_weight_n, a.body_mass_kg, tr.quiet_s[0], tr.quiet_s[1]
+        ),
+    );
+    h += &row(
+        "l_init",
+        &format!(
+            "{:.4} m (CoM height over the CoP in quiet standing)",
+            a.l_init_m
+        ),
+    );
+    h += &row("CoM source", "markers (Dempster segment model)");
+    h += &row(
+        "flight gravity test",
+        &match tr.flight_gravity_fraction {
+            Some(f) => format!(
+                "marker CoM accelerates at {:.3} g in flight (median over {} flights; 1 is ballistic)",
+                f, tr.flight_gravity_flights
+            ),
+            None => "not available (no markers or no flights)".into(),
+        },
+    );
+    h += &row(
+        "plate offset",
+        &format!(
+            "{:.2} N seen in flight over {} samples, {}",
+            tr.offset_residual_n,
+            tr.flight_samples,
+            if tr.offset_subtracted {
+                "subtracted"
+            } else {
+                "below the threshold, left"
+            }
+        ),
+    );
+    h += &row(
+        "force noise in flight",
+        &format!(
+            "{:.2} N (SD); edge threshold {:.1} N",
+            a.force_noise_n, a.edge_threshold_n
+        ),
+    );
+    h += &row(
+        "marker gaps",
+        &format!(
+            "{} filled, {} masked",
+            tr.gaps.iter().filter(|g| g.filled).count(),
+            tr.gaps.iter().filter(|g| !g.filled).count()
+        ),
+    );
+    if let Some(d) = outliers
+        .trial
+        .get(&(r.subject.clone(), r.condition.clone(), r.trial.clone()))
+    {
+        let flag = if *d > outliers.threshold {
+            " — outlier trial"
+        } else {
+            ""
+        };
+        h += &row(
+            "trial distance",
+            &format!("{d:.2} (outlier beyond {:.1}){flag}", outliers.threshold),
+        );
+    }
+    h += "</table>";
+    if !a.warnings.is_empty() {
+        h += "<h2>Warnings</h2><ul>";
+        for w in &a.warnings {
+            h += &format!("<li>{}</li>", esc(w));
+        }
+        h += "</ul>";
+    }
+    h += "<h2>Force</h2>";
+    h += &force_figure(r)?;
+    if !tr.leg_time_s.is_empty() {
+        h += "<h2>Leg length</h2>";
+        h += &leg_figure(r)?;
+    }
+    h += "<h2>Stance profiles (outliers in orange-red)</h2><div>";
+    h += &profiles_figure(r, outliers, "Leg force", "F∥ (BW)", |p, j| {
+        Some(p.force_bw[j])
+    })?;
+    h += &profiles_figure(r, outliers, "Leg stiffness", "K (m g / l_init)", |p, j| {
+        p.stiffness_dimless[j]
+    })?;
+    h += "</div><h2>Contacts</h2><table><tr><th>#</th><th>touchdown (s)</th><th>takeoff (s)</th><th>contact (s)</th><th>status</th><th>outlier distance</th></tr>";
+    for s in &a.stances {
+        let d = outliers.distance(r, s.index);
+        let out = d.is_some_and(|d| d > outliers.threshold);
+        let status = match s.rejected {
+            Some(why) => format!("rejected: {}", why.name()),
+            None if out => "kept, outlier".into(),
+            None => "kept".into(),
+        };
+        h += &format!(
+            "<tr{}><td>{}</td><td>{:.4}</td><td>{:.4}</td><td>{:.4}</td><td>{}</td><td>{}</td></tr>",
+            if out { " class=\"out\"" } else { "" },
+            s.index,
+            s.touchdown_s,
+            s.takeoff_s,
+            s.contact_time_s,
+            esc(&status),
+            d.map(|d| format!("{d:.2}")).unwrap_or_default()
+        );
+    }
+    h += "</table></body></html>";
+    Ok(h)
+}
+
+/// Writes every trial's page into `<out>/trials/` (in parallel); returns (trial label, page
+/// path relative to `out`, outlier trial) in record order.
+pub fn write_all(
+    out: &Path,
+    records: &[TrialRecord],
+    outliers: &Outliers,
+) -> Result<Vec<(String, String, bool)>, WriteError> {
+    let dir = out.join("trials");
+    std::fs::create_dir_all(&dir).map_err(|source| WriteError::Io {
+        path: dir.clone(),
+        source,
+    })?;
+    records
+        .par_iter()
+        .map(|r| {
+            let name = file_name(r);
+            let path = dir.join(&name);
+            let html = page(r, outliers).map_err(|message| WriteError::Figure {
+                path: path.clone(),
+                message,
+            })?;
+            crate::write::write_bytes(&path, html.as_bytes())?;
+            Ok((
+                format!("{}/{}/{}", r.subject, r.condition, r.trial),
+                format!("trials/{name}"),
+                outliers.trial_is_outlier(r),
+            ))
+        })
+        .collect()
+}

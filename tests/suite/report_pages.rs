@@ -1,0 +1,170 @@
+//! The report pages on the sample cohort: every page exists and is well-formed, every link and
+//! figure resolves, and each trial page names every rejected contact's reason.
+
+use crate::common::{col, legspring, read_csv, tmp};
+use std::path::Path;
+
+/// Every `href="…"` and `src="…"` target of a page (external and in-page links excluded).
+fn links(html: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    for attr in ["href=\"", "src=\""] {
+        let mut rest = html;
+        while let Some(i) = rest.find(attr) {
+            rest = &rest[i + attr.len()..];
+            let end = rest.find('"').unwrap();
+            let target = &rest[..end];
+            if !target.starts_with('#') && !target.contains("://") {
+                out.push(target.replace("&amp;", "&"));
+            }
+        }
+    }
+    out
+}
+
+/// Non-void elements open and close in order (a stack check over the tags, inline SVG and
+/// script bodies skipped).
+fn well_formed(html: &str) -> Result<(), String> {
+    let void = ["meta", "br", "img", "hr", "input", "link"];
+    let mut stack: Vec<String> = Vec::new();
+    let mut rest = html;
+    while let Some(i) = rest.find('<') {
+        rest = &rest[i + 1..];
+        let end = rest.find('>').ok_or("unclosed tag")?;
+        let tag = &rest[..end];
+        rest = &rest[end + 1..];
+        if tag.starts_with('!') {
+            continue;
+        }
+        let name: String = tag
+            .trim_start_matches('/')
+            .chars()
+            .take_while(|c| c.is_ascii_alphanumeric())
+            .collect::<String>()
+            .to_ascii_lowercase();
+        if name == "svg" || name == "script" {
+            // Skip to the element's end: its body is not HTML.
+            let close = format!("</{name}>");
+            let j = rest.find(&close).ok_or(format!("no {close}"))?;
+            rest = &rest[j + close.len()..];
+            continue;
+        }
+        if tag.starts_with('/') {
+            match stack.pop() {
+                Some(open) if open == name => {}
+                other => return Err(format!("</{name}> closes {other:?}")),
+            }
+        } else if !void.contains(&name.as_str()) && !tag.ends_with('/') {
+            stack.push(name);
+        }
+    }
+    if stack.is_empty() {
+        Ok(())
+    } else {
+        Err(format!("left open: {stack:?}"))
+    }
+}
+
+#[test]
+fn index_and_trial_pages_are_complete_and_consistent() {
+    let sample = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/sample");
+    let d = tmp("pages");
+    let out = legspring(&[
+        "run",
+        sample.to_str().unwrap(),
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let index = std::fs::read_to_string(d.join("index.html")).unwrap();
+    well_formed(&index).unwrap_or_else(|e| panic!("index.html: {e}"));
+    let index_links = links(&index);
+    for l in &index_links {
+        assert!(d.join(l).is_file(), "index.html links to missing {l}");
+    }
+    let trial_links: Vec<&String> = index_links
+        .iter()
+        .filter(|l| l.starts_with("trials/"))
+        .collect();
+    assert_eq!(trial_links.len(), 12, "one page per trial: {trial_links:?}");
+    // Every rejected contact's reason, per trial, from the stances table.
+    let (h, rows) = read_csv(&d.join("stances.csv"));
+    let (s, c, t, why) = (
+        col(&h, "subject"),
+        col(&h, "condition"),
+        col(&h, "trial"),
+        col(&h, "rejected_reason"),
+    );
+    for l in trial_links {
+        let page = std::fs::read_to_string(d.join(l)).unwrap();
+        well_formed(&page).unwrap_or_else(|e| panic!("{l}: {e}"));
+        for target in links(&page) {
+            assert!(
+                d.join("trials").join(&target).exists(),
+                "{l} links to missing {target}"
+            );
+        }
+        assert!(page.contains("<svg"), "{l}: no figure");
+        let stem = l.trim_start_matches("trials/").trim_end_matches(".html");
+        let reasons: Vec<&String> = rows
+            .iter()
+            .filter(|r| format!("{}_{}_{}", r[s], r[c], r[t]) == stem && !r[why].is_empty())
+            .map(|r| &r[why])
+            .collect();
+        assert!(
+            !reasons.is_empty(),
+            "{l}: the sample's first and last contacts are rejected"
+        );
+        for reason in reasons {
+            assert!(
+                page.contains(&format!("rejected: {reason}")),
+                "{l}: no {reason}"
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn outliers_are_flagged_and_excluded_only_when_asked() {
+    let sample = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/sample");
+    let d = tmp("outliers");
+    // A low threshold flags some stances of the (clean) sample.
+    let run = |dir: &Path, policy: &str| {
+        let out = legspring(&[
+            "run",
+            sample.to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+            "--set",
+            "report.outliers.threshold=1.5",
+            "--set",
+            &format!("report.outliers.policy={policy}"),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let (h, rows) = read_csv(&dir.join("stances.csv"));
+        let (o, why) = (col(&h, "outlier"), col(&h, "rejected_reason"));
+        let flagged = rows.iter().filter(|r| r[o] == "true").count();
+        let excluded = rows.iter().filter(|r| r[why] == "profile_outlier").count();
+        (flagged, excluded)
+    };
+    let (flagged, excluded) = run(&d.join("flag"), "flag");
+    assert!(
+        flagged > 0 && excluded == 0,
+        "flag: {flagged} flagged, {excluded} excluded"
+    );
+    let (flagged2, excluded2) = run(&d.join("exclude"), "exclude");
+    assert_eq!(
+        (flagged2, excluded2),
+        (flagged, flagged),
+        "exclude: the same stances, now rejected"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
