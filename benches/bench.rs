@@ -139,30 +139,36 @@ fn main() {
         .status()
         .unwrap();
     assert!(st.success());
-    let t = Instant::now();
-    let st = std::process::Command::new(env!("CARGO_BIN_EXE_legspring"))
-        .args([
-            "run",
-            cohort.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--jobs",
-            "2",
-        ])
-        .stderr(std::process::Stdio::null())
-        .status()
-        .unwrap();
-    let wall = t.elapsed().as_secs_f64();
-    assert!(st.success());
-    let run: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("run.json")).unwrap()).unwrap();
-    let tm = &run["timings_s"];
-    println!(
-        "run 30 trials × 30 s, --jobs 2: {wall:.2} s wall (read+estimate {:.2} s, tables {:.2} s, figures+page {:.2} s), peak RSS {} MB",
-        tm["read_and_estimate"].as_f64().unwrap_or(f64::NAN),
-        tm["tables"].as_f64().unwrap_or(f64::NAN),
-        tm["figures_and_page"].as_f64().unwrap_or(f64::NAN),
-        run["peak_rss_mb"].as_f64().map_or("n/a".into(), |m| format!("{m:.0}"))
-    );
+    // With the trial pages (default) and without them (`report.pages = "index_only"`).
+    for (label, pages) in [("with trial pages", "all"), ("index only", "index_only")] {
+        let _ = std::fs::remove_dir_all(&out);
+        let t = Instant::now();
+        let st = std::process::Command::new(env!("CARGO_BIN_EXE_legspring"))
+            .args([
+                "run",
+                cohort.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--jobs",
+                "2",
+                "--set",
+                &format!("report.pages={pages}"),
+            ])
+            .stderr(std::process::Stdio::null())
+            .status()
+            .unwrap();
+        let wall = t.elapsed().as_secs_f64();
+        assert!(st.success());
+        let run: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("run.json")).unwrap()).unwrap();
+        let tm = &run["timings_s"];
+        println!(
+            "run 30 trials × 30 s, --jobs 2, {label}: {wall:.2} s wall (read+estimate {:.2} s, tables {:.2} s, figures+pages {:.2} s), peak RSS {} MB",
+            tm["read_and_estimate"].as_f64().unwrap_or(f64::NAN),
+            tm["tables"].as_f64().unwrap_or(f64::NAN),
+            tm["figures_and_page"].as_f64().unwrap_or(f64::NAN),
+            run["peak_rss_mb"].as_f64().map_or("n/a".into(), |m| format!("{m:.0}"))
+        );
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -12,12 +12,12 @@ pub const TOLERANCES: Tolerances = Tolerances {
     max_step: 1e-2,
 };
 
-/// Looser tolerances for the report's per-row predictions (apex heights agree with
-/// [`TOLERANCES`] to about 1e-7).
+/// Looser tolerances for the report's per-row predictions: apex heights and eigenvalues agree
+/// with [`TOLERANCES`] to 3e-6 on the sample cohort, at a fraction of the cost.
 pub const REPORT_TOLERANCES: Tolerances = Tolerances {
-    rtol: 1e-9,
-    atol: 1e-9,
-    max_step: 5e-2,
+    rtol: 1e-7,
+    atol: 1e-7,
+    max_step: 0.1,
 };
 
 /// The apex-height bound of the fixed-point scan for a stiffness (as `legspring model`).
