@@ -29,6 +29,8 @@ pub enum Command {
     Merge(MergeArgs),
     /// Print the effective settings as TOML (defaults, then --config, then --set).
     Settings(SettingsArgs),
+    /// Print (or write) SLURM scripts for a cohort: an array job of shards and the merge after it.
+    Slurm(SlurmArgs),
 }
 
 /// Settings sources shared by run, merge and settings.
@@ -40,6 +42,41 @@ pub struct SettingsSource {
     /// Override one setting, e.g. `--set estimate.cutoff_hz=20` (repeatable; applied last).
     #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
     pub set: Vec<String>,
+}
+
+/// `legspring slurm`.
+#[derive(Debug, Args)]
+pub struct SlurmArgs {
+    /// The cohort (a folder, or one with trials.csv), as the cluster's nodes see it.
+    pub cohort: PathBuf,
+    /// Output folder on the shared file system.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Array tasks (shards).
+    #[arg(long)]
+    pub tasks: usize,
+    /// CPUs per task (each task's `--jobs`).
+    #[arg(long, default_value_t = 2)]
+    pub cpus_per_task: usize,
+    /// Wall-time limit per task, as sbatch takes it.
+    #[arg(long, default_value = "02:00:00")]
+    pub time: String,
+    /// Memory per task, as sbatch takes it.
+    #[arg(long, default_value = "4G")]
+    pub mem: String,
+    /// Partition (default: the cluster's default).
+    #[arg(long)]
+    pub partition: Option<String>,
+    /// The legspring binary the nodes run (default: this one).
+    #[arg(long)]
+    pub binary: Option<PathBuf>,
+    /// Write `analyse.sbatch`, `merge.sbatch` and `submit.sh` into this folder instead of
+    /// printing them.
+    #[arg(long)]
+    pub write: Option<PathBuf>,
+    /// Settings passed to every task and the merge.
+    #[command(flatten)]
+    pub settings: SettingsSource,
 }
 
 /// `legspring run`.
@@ -56,8 +93,9 @@ pub struct RunArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub jobs: Option<usize>,
-    /// Process only shard I of N (1-based), e.g. `--shard 2/8` for a cluster array job.
-    #[arg(long, value_name = "I/N")]
+    /// Process only shard I of N (1-based), e.g. `--shard 2/8`; `--shard auto` in a SLURM array
+    /// job takes it from SLURM_ARRAY_TASK_ID/MIN/MAX/COUNT.
+    #[arg(long, value_name = "I/N|auto")]
     pub shard: Option<String>,
     /// Redo trials whose inputs and settings have not changed.
     #[arg(long)]

@@ -16,6 +16,7 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Simulate(a) => simulate_cmd(a),
         Command::Model(a) => model(a),
         Command::Run(a) => run_cmd(a),
+        Command::Slurm(a) => crate::slurm::slurm_cmd(a),
         Command::Merge(a) => {
             let settings = build_settings(a.settings.config.as_deref(), &a.settings.set)?;
             crate::run::merge(&a.out, settings, jobs_flag(a.jobs)?)
@@ -28,13 +29,58 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
     }
 }
 
+/// `--shard I/N`, or `--shard auto` from a SLURM array job's environment.
 fn parse_shard(s: &str) -> Result<(usize, usize)> {
+    if s.trim() == "auto" {
+        return shard_from_slurm(&|k| std::env::var(k).ok());
+    }
     let parse = || -> Option<(usize, usize)> {
         let (i, n) = s.split_once('/')?;
         let (i, n) = (i.trim().parse().ok()?, n.trim().parse().ok()?);
         (n >= 1 && i >= 1 && i <= n).then_some((i, n))
     };
     parse().with_context(|| format!("--shard `{s}`: expected I/N with 1 ≤ I ≤ N, e.g. --shard 1/4"))
+}
+
+/// The shard of a SLURM array task: index i = (ID − MIN)/STEP + 1 of n = COUNT tasks (arrays
+/// may start at 0 or 1, or anywhere, and step). Outside an array job, or with inconsistent
+/// variables, an error says which variable is missing or wrong.
+fn shard_from_slurm(get: &dyn Fn(&str) -> Option<String>) -> Result<(usize, usize)> {
+    let num = |k: &str| -> Result<Option<i64>> {
+        match get(k) {
+            None => Ok(None),
+            Some(v) => v
+                .trim()
+                .parse::<i64>()
+                .map(Some)
+                .with_context(|| format!("--shard auto: {k}=`{v}` is not an integer")),
+        }
+    };
+    let id = num("SLURM_ARRAY_TASK_ID")?.context(
+        "--shard auto: SLURM_ARRAY_TASK_ID is not set: this is not a SLURM array task (submit with `sbatch --array=…`, or give --shard I/N)",
+    )?;
+    let min = num("SLURM_ARRAY_TASK_MIN")?
+        .context("--shard auto: SLURM_ARRAY_TASK_MIN is not set (SLURM sets it in array jobs)")?;
+    let max = num("SLURM_ARRAY_TASK_MAX")?
+        .context("--shard auto: SLURM_ARRAY_TASK_MAX is not set (SLURM sets it in array jobs)")?;
+    let step = num("SLURM_ARRAY_TASK_STEP")?.unwrap_or(1).max(1);
+    let count = match num("SLURM_ARRAY_TASK_COUNT")? {
+        Some(c) => c,
+        None => (max - min) / step + 1,
+    };
+    let offset = id - min;
+    if max < min || count < 1 || offset < 0 || offset % step != 0 || offset / step >= count {
+        anyhow::bail!(
+            "--shard auto: array task {id} does not fit the array {min}–{max} (step {step}, {count} tasks); an array with holes (e.g. --array=1,4,9) cannot be split evenly: use --array=MIN-MAX"
+        );
+    }
+    if (max - min) / step + 1 != count {
+        anyhow::bail!(
+            "--shard auto: SLURM_ARRAY_TASK_COUNT={count} but {min}–{max} step {step} has {} tasks: an array with holes cannot be split evenly: use --array=MIN-MAX",
+            (max - min) / step + 1
+        );
+    }
+    Ok(((offset / step) as usize + 1, count as usize))
 }
 
 /// Most worker threads `--jobs` accepts.
@@ -513,4 +559,63 @@ fn model(a: ModelArgs) -> Result<ExitCode> {
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::shard_from_slurm;
+
+    fn env<'a>(vars: &'a [(&'a str, &'a str)]) -> impl Fn(&str) -> Option<String> + 'a {
+        move |k| vars.iter().find(|v| v.0 == k).map(|v| v.1.to_string())
+    }
+
+    #[test]
+    fn arrays_from_zero_or_one_give_the_same_shards() {
+        for (min, max) in [(0i64, 3i64), (1, 4)] {
+            for id in min..=max {
+                let (id_s, min_s, max_s) = (id.to_string(), min.to_string(), max.to_string());
+                let vars = [
+                    ("SLURM_ARRAY_TASK_ID", id_s.as_str()),
+                    ("SLURM_ARRAY_TASK_MIN", min_s.as_str()),
+                    ("SLURM_ARRAY_TASK_MAX", max_s.as_str()),
+                    ("SLURM_ARRAY_TASK_COUNT", "4"),
+                ];
+                assert_eq!(
+                    shard_from_slurm(&env(&vars)).unwrap(),
+                    ((id - min + 1) as usize, 4)
+                );
+            }
+        }
+        // A stepped array 0-6:2 is 4 tasks.
+        let vars = [
+            ("SLURM_ARRAY_TASK_ID", "4"),
+            ("SLURM_ARRAY_TASK_MIN", "0"),
+            ("SLURM_ARRAY_TASK_MAX", "6"),
+            ("SLURM_ARRAY_TASK_STEP", "2"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+        ];
+        assert_eq!(shard_from_slurm(&env(&vars)).unwrap(), (3, 4));
+    }
+
+    #[test]
+    fn outside_an_array_or_with_holes_it_says_why() {
+        let e = shard_from_slurm(&env(&[])).unwrap_err().to_string();
+        assert!(
+            e.contains("SLURM_ARRAY_TASK_ID") && e.contains("not a SLURM array"),
+            "{e}"
+        );
+        let holes = [
+            ("SLURM_ARRAY_TASK_ID", "4"),
+            ("SLURM_ARRAY_TASK_MIN", "1"),
+            ("SLURM_ARRAY_TASK_MAX", "9"),
+            ("SLURM_ARRAY_TASK_COUNT", "3"),
+        ];
+        let e = shard_from_slurm(&env(&holes)).unwrap_err().to_string();
+        assert!(e.contains("holes"), "{e}");
+        let bad = [("SLURM_ARRAY_TASK_ID", "x")];
+        assert!(shard_from_slurm(&env(&bad))
+            .unwrap_err()
+            .to_string()
+            .contains("not an integer"));
+    }
 }

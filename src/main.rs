@@ -6,6 +6,7 @@ mod commands;
 mod discover;
 mod predict;
 mod run;
+mod slurm;
 
 use clap::Parser;
 

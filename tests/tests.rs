@@ -1,5 +1,7 @@
 //! End-to-end tests of the `legspring` binary, one test binary with themed modules.
 
+#[path = "suite/cluster.rs"]
+mod cluster;
 #[path = "suite/common.rs"]
 mod common;
 #[path = "suite/determinism.rs"]

@@ -1,0 +1,152 @@
+//! The cluster path without a cluster: `--shard auto` from SLURM's variables (arrays from 0 and
+//! from 1 give the same tables as a single run), its refusal outside an array, and the scripts
+//! `legspring slurm` writes. `.ci/slurm-test` runs the same on a real SLURM.
+
+use crate::common::{bin, legspring, tmp};
+use std::path::Path;
+
+const SLURM_VARS: [&str; 5] = [
+    "SLURM_ARRAY_TASK_ID",
+    "SLURM_ARRAY_TASK_MIN",
+    "SLURM_ARRAY_TASK_MAX",
+    "SLURM_ARRAY_TASK_COUNT",
+    "SLURM_ARRAY_TASK_STEP",
+];
+
+#[test]
+fn shard_auto_outside_an_array_exits_2_saying_why() {
+    let d = tmp("shard-auto-none");
+    let sample = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/sample");
+    let mut cmd = bin();
+    for v in SLURM_VARS {
+        cmd.env_remove(v);
+    }
+    let out = cmd
+        .args([
+            "run",
+            sample.to_str().unwrap(),
+            "--out",
+            d.to_str().unwrap(),
+            "--shard",
+            "auto",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("SLURM_ARRAY_TASK_ID") && err.contains("not a SLURM array"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn arrays_from_zero_and_from_one_merge_to_the_single_run() {
+    let sample = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/sample");
+    let d = tmp("shard-auto");
+    let single = d.join("single");
+    let out = legspring(&[
+        "run",
+        sample.to_str().unwrap(),
+        "--out",
+        single.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    for (min, max) in [(0, 2), (1, 3)] {
+        let o = d.join(format!("array{min}"));
+        for id in min..=max {
+            let out = bin()
+                .env("SLURM_ARRAY_TASK_ID", id.to_string())
+                .env("SLURM_ARRAY_TASK_MIN", min.to_string())
+                .env("SLURM_ARRAY_TASK_MAX", max.to_string())
+                .env("SLURM_ARRAY_TASK_COUNT", "3")
+                .env_remove("SLURM_ARRAY_TASK_STEP")
+                .args([
+                    "run",
+                    sample.to_str().unwrap(),
+                    "--out",
+                    o.to_str().unwrap(),
+                    "--shard",
+                    "auto",
+                ])
+                .output()
+                .unwrap();
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert!(out.status.success(), "{err}");
+            assert!(err.contains(&format!("shard {}/3", id - min + 1)), "{err}");
+        }
+        let out = legspring(&["merge", "--out", o.to_str().unwrap()]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        for t in [
+            "profiles.csv",
+            "stances.csv",
+            "conditions.csv",
+            "subjects.csv",
+            "subjects.parquet",
+        ] {
+            assert_eq!(
+                std::fs::read(single.join(t)).unwrap(),
+                std::fs::read(o.join(t)).unwrap(),
+                "array from {min}: {t}"
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn slurm_writes_an_array_and_a_dependent_merge() {
+    let d = tmp("slurm-scripts");
+    let jobs = d.join("jobs");
+    let out = legspring(&[
+        "slurm",
+        "data/sample",
+        "--out",
+        d.join("o'ut").to_str().unwrap(),
+        "--tasks",
+        "16",
+        "--cpus-per-task",
+        "4",
+        "--write",
+        jobs.to_str().unwrap(),
+        "--set",
+        "estimate.cutoff_hz=20",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let analyse = std::fs::read_to_string(jobs.join("analyse.sbatch")).unwrap();
+    let merge = std::fs::read_to_string(jobs.join("merge.sbatch")).unwrap();
+    let submit = std::fs::read_to_string(jobs.join("submit.sh")).unwrap();
+    assert!(analyse.contains("#SBATCH --array=1-16") && analyse.contains("--cpus-per-task=4"));
+    assert!(analyse.contains("--shard auto") && analyse.contains("${SLURM_CPUS_PER_TASK:-1}"));
+    // Paths are absolute and shell-quoted (a quote in a folder name survives).
+    assert!(analyse.contains(r"o'\''ut"), "{analyse}");
+    assert!(
+        analyse.contains("'estimate.cutoff_hz=20'") && merge.contains("'estimate.cutoff_hz=20'")
+    );
+    assert!(merge.contains(" merge --out "));
+    assert!(submit.contains("--dependency=afterok:"));
+    // A bad setting is refused here, not on the nodes.
+    let out = legspring(&[
+        "slurm",
+        "data/sample",
+        "--out",
+        "x",
+        "--tasks",
+        "2",
+        "--set",
+        "estimate.cutoff_hz=-1",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = legspring(&["slurm", "data/sample", "--out", "x", "--tasks", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+    let _ = std::fs::remove_dir_all(&d);
+}
