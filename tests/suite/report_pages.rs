@@ -85,6 +85,20 @@ fn index_and_trial_pages_are_complete_and_consistent() {
     for l in &index_links {
         assert!(d.join(l).is_file(), "index.html links to missing {l}");
     }
+    // The condition figures are inline: one checkbox per curve, every curve's elements classed
+    // for the toggle, every data line and hover point with a tooltip.
+    let figures = index.matches("<figure class=\"fig\"").count();
+    assert_eq!(figures, 10, "Fig. 4.2a–4.8 inline");
+    assert!(index.contains("data-curve=\"3\"") && index.contains("class=\"curve3\""));
+    let titled = index.matches("</title></polyline>").count();
+    assert!(
+        titled >= 11 * 4,
+        "each curve's line has a tooltip: {titled}"
+    );
+    assert!(
+        index.contains("</title></circle>"),
+        "hover points have tooltips"
+    );
     let trial_links: Vec<&String> = index_links
         .iter()
         .filter(|l| l.starts_with("trials/"))

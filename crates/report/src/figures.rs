@@ -30,6 +30,8 @@ pub struct Curve {
     /// A point with a non-finite x or y is a missing value: the line breaks there and is never
     /// joined across it.
     pub points: Vec<(f64, f64, Option<f64>)>,
+    /// What the curve's tooltip says besides its label (e.g. `4 subjects, 120 stances`).
+    pub note: String,
 }
 
 /// What a figure shows, which sets its bands, axis ranges and legend place.
@@ -223,6 +225,16 @@ where
                     .map_err(|e| e.to_string())?;
             }
         }
+        // Hover targets (transparent; their tooltips are added by `annotate`).
+        chart
+            .draw_series(
+                c.points
+                    .iter()
+                    .step_by(2)
+                    .filter(|p| p.0.is_finite() && p.1.is_finite())
+                    .map(|p| Circle::new((p.0, p.1), 5, colour.mix(0.01).filled())),
+            )
+            .map_err(|e| e.to_string())?;
         for (r, pts) in runs.iter().enumerate() {
             let series = chart
                 .draw_series(LineSeries::new(
@@ -245,6 +257,69 @@ where
         },
     )?;
     root.present().map_err(|e| e.to_string())
+}
+
+fn hex(c: RGBColor) -> String {
+    format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2)
+}
+
+/// Makes a curve figure explorable: every element drawn in curve k's colour gets
+/// `class="curve{k}"` (the page toggles them), each data line a `<title>` (label, note) and each
+/// hover point a `<title>` with its values. Curves beyond the palette share a class with the
+/// curve of the same colour.
+pub fn annotate(svg: &str, f: &FigureSpec) -> String {
+    let colours: Vec<String> = (0..f.curves.len().min(COLOURS.len()))
+        .map(|k| hex(COLOURS[k]))
+        .collect();
+    // Tooltips of the hover points, in drawing order.
+    let mut point_titles = f.curves.iter().flat_map(|c| {
+        c.points
+            .iter()
+            .step_by(2)
+            .filter(|p| p.0.is_finite() && p.1.is_finite())
+            .map(move |p| {
+                let sd = p.2.map(|s| format!(" ± {s:.3}")).unwrap_or_default();
+                format!("{}: x = {:.3}, y = {:.4}{sd}", c.label, p.0, p.1)
+            })
+            .collect::<Vec<_>>()
+    });
+    let mut out = String::with_capacity(svg.len() * 2);
+    for line in svg.lines() {
+        let curve = colours.iter().position(|h| {
+            line.contains(&format!("fill=\"{h}\"")) || line.contains(&format!("stroke=\"{h}\""))
+        });
+        let Some(k) = curve else {
+            out += line;
+            out.push('\n');
+            continue;
+        };
+        let tag_end = line.find(' ').unwrap_or(line.len());
+        let mut l = format!(
+            "{} class=\"curve{k}\"{}",
+            &line[..tag_end],
+            &line[tag_end..]
+        );
+        let esc = |s: &str| crate::html::esc(s);
+        let title = if line.starts_with("<circle") {
+            point_titles.next()
+        } else if line.starts_with("<polyline") && line.contains("stroke-width=\"2\"") {
+            let c = &f.curves[k];
+            Some(if c.note.is_empty() {
+                c.label.clone()
+            } else {
+                format!("{} ({})", c.label, c.note)
+            })
+        } else {
+            None
+        };
+        if let (Some(t), Some(stripped)) = (title, l.strip_suffix("/>")) {
+            let name = &line[1..tag_end];
+            l = format!("{stripped}><title>{}</title></{name}>", esc(&t));
+        }
+        out += &l;
+        out.push('\n');
+    }
+    out
 }
 
 /// What one figure file holds.
@@ -298,6 +373,9 @@ fn write_plot(
     {
         let root = SVGBackend::with_string(&mut text, (900, 600)).into_drawing_area();
         draw_plot(root, plot).map_err(|m| fig_err(&svg, m))?;
+    }
+    if let Plot::Lines(f) = plot {
+        text = annotate(&text, f);
     }
     crate::write::write_bytes(&svg, text.as_bytes())?;
     if formats == Figures::SvgAndPng {
@@ -441,6 +519,7 @@ pub fn condition_figures(
             .iter()
             .map(|(label, cm)| Curve {
                 label: label.clone(),
+                note: format!("{} subjects, {} stances", cm.n_subjects, cm.n_stances),
                 points: cm
                     .quantity(q)
                     .map(|m| {
@@ -463,6 +542,7 @@ pub fn condition_figures(
                 .iter()
                 .map(|(label, cm)| Curve {
                     label: label.clone(),
+                    note: format!("{} subjects, {} stances", cm.n_subjects, cm.n_stances),
                     points: match (cm.quantity(qx), cm.quantity(qy)) {
                         (Some(x), Some(y)) => (0..100)
                             .map(|j| match (x.mean[j], y.mean[j]) {
@@ -583,6 +663,7 @@ pub fn subject_figures(
                 .iter()
                 .map(|(c, ps)| Curve {
                     label: format!("{} ({} stances)", legend_label(c), ps.len()),
+                    note: String::new(),
                     points: (0..100)
                         .map(|j| {
                             let v: Vec<f64> = ps.iter().map(|p| pick(p, j)).collect();
@@ -619,6 +700,7 @@ mod tests {
             y_label: "y".into(),
             curves: vec![Curve {
                 label: "c".into(),
+                note: String::new(),
                 points,
             }],
             kind: FigureKind::OverStance,

@@ -59,8 +59,10 @@ fn gallery(files: &[String]) -> String {
 pub struct Page<'a> {
     /// Title.
     pub title: &'a str,
-    /// Condition figures (SVG paths relative to the page).
+    /// Further figures shown as images (SVG paths relative to the page).
     pub figures: &'a [String],
+    /// The condition figures, inline.
+    pub inline_figures: &'a [InlineFigure],
     /// Per-subject figures.
     pub subject_figures: &'a [String],
     /// Grouping decisions.
@@ -79,11 +81,55 @@ pub struct Page<'a> {
     pub trials: &'a [(String, String, bool)],
 }
 
+/// A condition figure shown inline, so that its curves can be toggled and hovered.
+pub struct InlineFigure {
+    /// Its SVG file, relative to the page.
+    pub path: String,
+    /// The SVG text (curves carry `class="curve{k}"`, see figures::annotate).
+    pub svg: String,
+    /// Curve labels, in curve order.
+    pub labels: Vec<String>,
+    /// Whether a PNG was written beside the SVG.
+    pub png: bool,
+}
+
+/// Shows or hides a curve of an inline figure when its checkbox changes; plain inline script.
+const TOGGLE_SCRIPT: &str = "<script>document.querySelectorAll('.toggles input').forEach(function(b){b.addEventListener('change',function(){var f=document.getElementById(b.dataset.fig);f.querySelectorAll('svg .curve'+b.dataset.curve).forEach(function(e){e.style.display=b.checked?'':'none';});});});</script>";
+
+fn inline_gallery(figs: &[InlineFigure]) -> String {
+    let mut h = String::new();
+    for (i, f) in figs.iter().enumerate() {
+        h += &format!("<figure class=\"fig\" id=\"fig{i}\"><div class=\"toggles\">");
+        for (k, l) in f.labels.iter().enumerate() {
+            h += &format!(
+                "<label><input type=\"checkbox\" checked data-fig=\"fig{i}\" data-curve=\"{k}\"> {}</label> ",
+                esc(l)
+            );
+        }
+        // The SVG as plotters wrote it, without its XML prologue if any.
+        let svg = f.svg.trim_start_matches(|c| c != '<');
+        let png = if f.png {
+            format!(
+                " · <a href=\"{}\">PNG</a>",
+                esc(&f.path.replace(".svg", ".png"))
+            )
+        } else {
+            String::new()
+        };
+        h += &format!(
+            "</div>{svg}<figcaption><a href=\"{p}\">SVG</a>{png}</figcaption></figure>",
+            p = esc(&f.path),
+        );
+    }
+    h
+}
+
 /// The page: figures (SVG, relative links), grouping, failures, warnings and tables.
 pub fn index_html(page: &Page) -> String {
     let Page {
         title,
         figures,
+        inline_figures,
         subject_figures,
         grouping,
         subjects,
@@ -94,7 +140,7 @@ pub fn index_html(page: &Page) -> String {
         trials,
     } = *page;
     let mut h = format!(
-        "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{t}</title><style>body{{font-family:sans-serif;margin:2em;max-width:1400px}}img{{width:440px;border:1px solid #ddd;margin:4px}}table{{border-collapse:collapse;font-size:12px}}td,th{{border:1px solid #ccc;padding:2px 5px;text-align:right}}th{{background:#f0f0f0}}.fail{{color:#a00}}.wrap{{overflow-x:auto;max-width:100%}}.wrap th,.wrap td{{white-space:nowrap}}.wrap th{{cursor:pointer}}.wrap tr>*:nth-child(1),.wrap tr>*:nth-child(2),.wrap tr>*:nth-child(3){{position:sticky;background:#fff;z-index:1;min-width:70px;max-width:70px;overflow:hidden}}.wrap tr>*:nth-child(1){{left:0}}.wrap tr>*:nth-child(2){{left:81px}}.wrap tr>*:nth-child(3){{left:162px}}.wrap th:nth-child(-n+3){{background:#f0f0f0}}ul.trials{{columns:3}}</style></head><body><h1>{t}</h1>",
+        "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{t}</title><style>body{{font-family:sans-serif;margin:2em;max-width:1900px}}img{{width:440px;border:1px solid #ddd;margin:4px}}table{{border-collapse:collapse;font-size:12px}}td,th{{border:1px solid #ccc;padding:2px 5px;text-align:right}}th{{background:#f0f0f0}}.fail{{color:#a00}}.wrap{{overflow-x:auto;max-width:100%}}.wrap th,.wrap td{{white-space:nowrap}}.wrap th{{cursor:pointer}}.wrap tr>*:nth-child(1),.wrap tr>*:nth-child(2),.wrap tr>*:nth-child(3){{position:sticky;background:#fff;z-index:1;min-width:70px;max-width:70px;overflow:hidden}}.wrap tr>*:nth-child(1){{left:0}}.wrap tr>*:nth-child(2){{left:81px}}.wrap tr>*:nth-child(3){{left:162px}}.wrap th:nth-child(-n+3){{background:#f0f0f0}}ul.trials{{columns:3}}figure.fig{{display:inline-block;width:440px;margin:4px;vertical-align:top;border:1px solid #ddd}}figure.fig svg{{width:100%;height:auto}}.toggles{{font-size:11px}}figcaption{{font-size:11px}}</style></head><body><h1>{t}</h1>",
         t = esc(title)
     );
     for n in notes {
@@ -119,7 +165,9 @@ pub fn index_html(page: &Page) -> String {
         h += &format!("<p>{}</p>", esc(m.assumption()));
     }
     h += "<p>From force and leg length alone, K(t) and L0(t) cannot be separated (one equation, F = K·(L0 − L), two unknowns): every estimate is the answer its assumption picks. Missing values break the lines of the figures. The CoM is Dempster's segment model from the markers.</p>";
-    h += "<h2>Per-condition means (thesis Fig. 4.2–4.8)</h2><div>";
+    h += "<h2>Per-condition means (thesis Fig. 4.2–4.8)</h2><p>Hover a curve for its condition and values; untick a condition to hide it.</p><div>";
+    h += &inline_gallery(inline_figures);
+    h += TOGGLE_SCRIPT;
     h += &gallery(figures);
     h += "</div><h2>Grouping</h2><ul>";
     for g in grouping {

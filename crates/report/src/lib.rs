@@ -92,6 +92,7 @@ pub fn write_report(
     let tables_s = t0.elapsed().as_secs_f64();
     let t1 = std::time::Instant::now();
     let mut figs = Vec::new();
+    let mut inline = Vec::new();
     let mut subj_figs = Vec::new();
     if settings.figures != Figures::None {
         let fig_dir = out.join("figures");
@@ -103,15 +104,24 @@ pub fn write_report(
         // Figures in parallel; the list keeps the specs' order.
         use rayon::prelude::*;
         let specs = figures::condition_figures(&t.condition_means, &measured);
-        specs
+        let written = specs
             .par_iter()
-            .map(|spec| figures::write_figure(&fig_dir, spec, settings.figures).map(|_| ()))
-            .collect::<Result<Vec<()>, _>>()?;
-        figs.extend(
-            specs
-                .iter()
-                .map(|spec| format!("figures/{}.svg", spec.stem)),
-        );
+            .map(|spec| figures::write_figure(&fig_dir, spec, settings.figures))
+            .collect::<Result<Vec<_>, _>>()?;
+        // The condition figures go inline into the page, where their curves can be toggled.
+        for (spec, svg_path) in specs.iter().zip(&written) {
+            let svg =
+                std::fs::read_to_string(svg_path).map_err(|source| write::WriteError::Io {
+                    path: svg_path.clone(),
+                    source,
+                })?;
+            inline.push(html::InlineFigure {
+                path: format!("figures/{}.svg", spec.stem),
+                svg,
+                labels: spec.curves.iter().map(|c| c.label.clone()).collect(),
+                png: settings.figures == Figures::SvgAndPng,
+            });
+        }
         let mut points: Vec<(u64, figures::StabilityPoint)> = t
             .subject_summaries
             .iter()
@@ -179,6 +189,7 @@ pub fn write_report(
     let page = html::index_html(&html::Page {
         title: "legspring report",
         figures: &figs,
+        inline_figures: &inline,
         subject_figures: &subj_figs,
         grouping: &t.grouping,
         subjects: &t.subjects,
@@ -192,7 +203,7 @@ pub fn write_report(
     Ok(ReportSummary {
         grouping: t.grouping,
         tables: names.iter().map(|s| s.to_string()).collect(),
-        figures: figs,
+        figures: inline.iter().map(|f| f.path.clone()).chain(figs).collect(),
         tables_s,
         figures_s: t1.elapsed().as_secs_f64(),
     })
