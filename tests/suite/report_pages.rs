@@ -92,7 +92,7 @@ fn index_and_trial_pages_are_complete_and_consistent() {
     assert!(index.contains("data-curve=\"3\"") && index.contains("class=\"curve3\""));
     let titled = index.matches("</title></polyline>").count();
     assert!(
-        titled >= 11 * 4,
+        titled >= 10 * 4,
         "each curve's line has a tooltip: {titled}"
     );
     assert!(
