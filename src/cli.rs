@@ -218,6 +218,10 @@ pub struct SimulateArgs {
     /// Force sample rate, Hz.
     #[arg(long, default_value_t = 1000.0)]
     pub force_rate_hz: f64,
+    /// SD of each segment's mass relative to Dempster's (0: the body is Dempster's; real
+    /// people differ by 0.1–0.2), per trial from the seed.
+    #[arg(long, default_value_t = 0.0)]
+    pub segment_mass_sd: f64,
 }
 
 /// Flight control for `model --stiffness-velocity`.

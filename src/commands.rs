@@ -371,6 +371,7 @@ fn simulate_cmd(a: SimulateArgs) -> Result<ExitCode> {
             missing_marker: a.missing_marker.clone(),
             marker_rate_hz: a.marker_rate_hz,
             force_rate_hz: a.force_rate_hz,
+            segment_mass_sd: a.segment_mass_sd,
         },
         compression: if a.gzip {
             simulate::write::Compression::Gzip
@@ -423,6 +424,14 @@ fn validate_simulate(a: &SimulateArgs, conditions: usize) -> Result<(), ingest::
         "N/s",
     )?;
     range(Flag, "--hum-n", a.hum_n, 0.0, 1000.0, "N")?;
+    range(
+        Flag,
+        "--segment-mass-sd",
+        a.segment_mass_sd,
+        0.0,
+        0.5,
+        "(fraction)",
+    )?;
     range(
         Flag,
         "--marker-rate-hz",

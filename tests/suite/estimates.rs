@@ -174,3 +174,88 @@ fn default_estimate_follows_the_model_without_spikes_on_the_sample() {
     assert!(d.join("figures/fig2_7_stability_map.svg").exists());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// A force-only cohort (the marker files removed, the manifest's markers column empty) goes
+/// through `run` with `ingest.com = "force"` and the standing CoM height: the tables have the
+/// usual columns, the CoM source is named, the cycle-fit body weight is within 0.05 % and the
+/// mean stiffness within 2 % of the simulator's model over 10–90 % of stance.
+#[test]
+fn a_force_only_cohort_is_analysed() {
+    let d = tmp("force-only");
+    let c = d.join("cohort");
+    let out = legspring(&[
+        "simulate",
+        "--out",
+        c.to_str().unwrap(),
+        "--subjects",
+        "2",
+        "--conditions",
+        "2.2",
+        "--seconds",
+        "10",
+        "--seed",
+        "3",
+    ]);
+    assert!(out.status.success());
+    for s in ["S01", "S02"] {
+        std::fs::remove_file(c.join(format!("{s}/{s}_2.2_1.tsv"))).unwrap();
+    }
+    let manifest = std::fs::read_to_string(c.join("trials.csv")).unwrap();
+    let manifest = manifest
+        .replace("S01/S01_2.2_1.tsv,", ",")
+        .replace("S02/S02_2.2_1.tsv,", ",");
+    std::fs::write(c.join("trials.csv"), manifest).unwrap();
+    // Both simulated subjects stand at their own height; one l_init per run here, so run each.
+    for s in ["S01", "S02"] {
+        let truth: serde_json::Value = serde_json::from_slice(
+            &std::fs::read(c.join(format!("{s}/{s}_2.2_1_truth.json"))).unwrap(),
+        )
+        .unwrap();
+        let l_init = truth["l_init_m"].as_f64().unwrap();
+        let bw = truth["body_weight_n"].as_f64().unwrap();
+        let o = d.join(format!("out-{s}"));
+        let trial = c.join(format!("{s}/{s}_2.2_1_f_1.tsv"));
+        let out = legspring(&[
+            "run",
+            trial.to_str().unwrap(),
+            "--out",
+            o.to_str().unwrap(),
+            "--set",
+            "ingest.com=force",
+            "--set",
+            &format!("ingest.l_init_m={l_init}"),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let (h, rows) = read_csv(&o.join("stances.csv"));
+        let (src, fit) = (col(&h, "com_source"), col(&h, "body_weight_fit_n"));
+        assert!(rows.iter().all(|r| r[src] == "force"), "{s}");
+        let bw_fit: f64 = rows[0][fit].parse().unwrap();
+        assert!(
+            ((bw_fit - bw) / bw).abs() < 5e-4,
+            "{s}: BW fit {bw_fit} vs {bw}"
+        );
+        // Mean K over the accepted stances against the truth's mean.
+        let (ph, prows) = read_csv(&o.join("profiles.csv"));
+        let (pk, pp) = (col(&ph, "stiffness_dimless"), col(&ph, "pct_stance"));
+        let (th, trows) = read_csv(&c.join(format!("{s}/{s}_2.2_1_truth.csv")));
+        let (tk, tp) = (col(&th, "stiffness"), col(&th, "pct"));
+        for j in (10..=90).step_by(10) {
+            let at = 100.0 * j as f64 / 99.0;
+            let mean = |rows: &[Vec<String>], k: usize, p: usize| {
+                let v: Vec<f64> = rows
+                    .iter()
+                    .filter(|r| (r[p].parse::<f64>().unwrap() - at).abs() < 1e-6)
+                    .filter_map(|r| r[k].parse::<f64>().ok())
+                    .collect();
+                v.iter().sum::<f64>() / v.len() as f64
+            };
+            let (k, kt) = (mean(&prows, pk, pp), mean(&trows, tk, tp));
+            assert!(((k - kt) / kt).abs() < 0.02, "{s} at {j} %: K {k} vs {kt}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}

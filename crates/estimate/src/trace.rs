@@ -45,6 +45,13 @@ pub struct TrialTrace {
     pub flight_gravity_fraction: Option<f64>,
     /// Number of flights that test used.
     pub flight_gravity_flights: usize,
+    /// Where the CoM came from (`markers`, `combined`, `force`; empty without kinematics).
+    #[serde(default)]
+    pub com_source: String,
+    /// Body weight fitted with the force-integrated CoM, N (a second calibration beside the
+    /// quiet-standing mean).
+    #[serde(default)]
+    pub body_weight_fit_n: Option<f64>,
 }
 
 /// Thins `n` samples into buckets of `k`, returning each bucket's index range.
@@ -141,6 +148,10 @@ pub fn trace(trial: &Trial, flights: &[(f64, f64)], max_points: usize) -> TrialT
         gaps,
         flight_gravity_fraction,
         flight_gravity_flights,
+        com_source: kin
+            .map(|k| k.com_source.name().to_string())
+            .unwrap_or_default(),
+        body_weight_fit_n: kin.and_then(|k| k.body_weight_fit_n),
     }
 }
 

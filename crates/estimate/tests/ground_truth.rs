@@ -399,6 +399,25 @@ fn model_based_methods_recover_the_model_spring() {
             };
             let a = analyse(&trial, &settings).unwrap();
             let mut e = model_errors(&a, &truth);
+            // K in N/m (K_dimless · BW / l_init, ours and the truth's): the dimensionless K also
+            // carries the l_init normalisation, which the markers set in every source.
+            let scale = (a.body_weight_n / a.l_init_m) / (truth.body_weight_n / truth.l_init_m);
+            e.k.clear();
+            for st in a.accepted() {
+                let Some(ts) = truth
+                    .stances
+                    .iter()
+                    .find(|t| (t.touchdown_s - st.touchdown_s).abs() < 0.005)
+                else {
+                    continue;
+                };
+                let p = st.profile.as_ref().unwrap();
+                for j in 10..=90 {
+                    if let Some(k) = p.stiffness_dimless[j] {
+                        e.k.push((k * scale / ts.stiffness[j] - 1.0).abs());
+                    }
+                }
+            }
             let (k50, k90) = (quantile(&mut e.k, 0.5), quantile(&mut e.k, 0.9));
             let w50 = quantile(&mut e.worst, 0.5);
             let l90 = quantile(&mut e.l0, 0.9);
@@ -437,6 +456,145 @@ fn model_based_methods_recover_the_model_spring() {
                 Method::Pairwise if varying => assert!(w50 > 0.5, "{method:?} {label}: {w50}"),
                 Method::Pairwise => assert!(k50 <= 0.02, "{method:?} {label}: {k50}"),
             }
+        }
+    }
+}
+
+/// Simulates and loads a trial with the given ingest settings.
+fn load_with(
+    spec: &TrialSpec,
+    name: &str,
+    ingest: &ingest::IngestSettings,
+) -> (ingest::Trial, Truth) {
+    let dir = std::env::temp_dir().join(format!("legspring-est-{}-{name}", std::process::id()));
+    let syn = simulate(spec).unwrap();
+    let w = write_trial(&syn, &dir, name, Compression::None).unwrap();
+    let files = ingest::TrialFiles::discover(&w.markers).unwrap();
+    let trial = ingest::load(&files, &ingest::LoadOptions::new(ingest)).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    (trial, syn.truth)
+}
+
+/// Leg compression (touchdown to minimum leg length) per accepted stance against the truth's,
+/// relative errors.
+fn compression_errors(a: &TrialAnalysis, truth: &Truth) -> Vec<f64> {
+    let mut out = Vec::new();
+    for st in a.accepted() {
+        let Some(ts) = truth
+            .stances
+            .iter()
+            .find(|t| (t.touchdown_s - st.touchdown_s).abs() < 0.005)
+        else {
+            continue;
+        };
+        let p = st.profile.as_ref().unwrap();
+        // In metres: the normalisation by l_init (which the markers set) is not the CoM's shape.
+        let c = (p.leg_length_linit[0]
+            - p.leg_length_linit
+                .iter()
+                .cloned()
+                .fold(f64::INFINITY, f64::min))
+            * a.l_init_m;
+        let ct = (ts.leg_length[0] - ts.leg_length.iter().cloned().fold(f64::INFINITY, f64::min))
+            * truth.l_init_m;
+        out.push(((c - ct) / ct).abs());
+    }
+    out
+}
+
+/// The CoM sources against the simulator's truth when the body's segment masses differ from
+/// Dempster's (15 % SD per segment), at 1.2, 2.2 and 3.6 Hz, markers at 200 Hz and 1 kHz.
+#[test]
+fn com_sources_against_the_truth_with_segment_errors() {
+    // The last case: a 10 N plate offset drifting 0.5 N/s, zeroed by flight interpolation.
+    for (n, (f, tc, marker_hz, drift)) in [
+        (1.2, 0.40, 1000.0, false),
+        (2.2, 0.29, 200.0, false),
+        (3.6, 0.18, 1000.0, false),
+        (2.2, 0.29, 1000.0, true),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let s = TrialSpec {
+            realism: Realism {
+                segment_mass_sd: 0.15,
+                marker_rate_hz: marker_hz,
+                plate_offset_n: if drift { 10.0 } else { 0.0 },
+                drift_n_per_s: if drift { 0.5 } else { 0.0 },
+                ..Realism::default()
+            },
+            seed: 7 + n as u64,
+            ..spec(f, tc, ProfileKind::Linear)
+        };
+        for com in [
+            ingest::ComSource::Markers,
+            ingest::ComSource::Combined,
+            ingest::ComSource::Force,
+        ] {
+            let ing = ingest::IngestSettings {
+                com,
+                zeroing: if drift {
+                    ingest::Zeroing::FlightInterpolated
+                } else {
+                    ingest::Zeroing::Constant
+                },
+                ..ingest::IngestSettings::default()
+            };
+            let (trial, truth) = load_with(&s, &format!("com{n}{com:?}"), &ing);
+            let a = analyse(&trial, &EstimateSettings::default()).unwrap();
+            let mut e = model_errors(&a, &truth);
+            // K in N/m (K_dimless · BW / l_init, ours and the truth's): the dimensionless K also
+            // carries the l_init normalisation, which the markers set in every source.
+            let scale = (a.body_weight_n / a.l_init_m) / (truth.body_weight_n / truth.l_init_m);
+            e.k.clear();
+            for st in a.accepted() {
+                let Some(ts) = truth
+                    .stances
+                    .iter()
+                    .find(|t| (t.touchdown_s - st.touchdown_s).abs() < 0.005)
+                else {
+                    continue;
+                };
+                let p = st.profile.as_ref().unwrap();
+                for j in 10..=90 {
+                    if let Some(k) = p.stiffness_dimless[j] {
+                        e.k.push((k * scale / ts.stiffness[j] - 1.0).abs());
+                    }
+                }
+            }
+            let mut c = compression_errors(&a, &truth);
+            let (k50, k90) = (quantile(&mut e.k, 0.5), quantile(&mut e.k, 0.9));
+            let c_mean = c.iter().sum::<f64>() / c.len().max(1) as f64;
+            let c95 = quantile(&mut c, 0.95);
+            let bw_fit = trial.kinematics.as_ref().and_then(|k| k.body_weight_fit_n);
+            eprintln!(
+                "{com:?} {f} Hz markers {marker_hz} Hz{}: k (N/m) median {:.2} % p90 {:.2} %; compression (m) mean {:.2} % p95 {:.2} %; BW quiet {:.2} fit {:?} truth {:.2}",
+                if drift { ", 10 N offset drifting 0.5 N/s" } else { "" },
+                100.0 * k50, 100.0 * k90, 100.0 * c_mean, 100.0 * c95, trial.body_weight_n, bw_fit, truth.body_weight_n
+            );
+            // Targets (issue: combined ≤ 0.5 % mean, ≤ 1 % p95 in compression; the cycle-fit
+            // body weight within 0.05 %); the marker CoM carries the segment model's error.
+            if com == ingest::ComSource::Combined {
+                assert!(
+                    c_mean <= 0.005 && c95 <= 0.01,
+                    "{f} Hz combined: compression {c_mean} / {c95}"
+                );
+                assert!(
+                    k50 <= 0.005 && k90 <= 0.01,
+                    "{f} Hz combined: k {k50} / {k90}"
+                );
+            }
+            if let Some(bw) = bw_fit {
+                assert!(
+                    ((bw - truth.body_weight_n) / truth.body_weight_n).abs() < 5e-4,
+                    "{com:?} {f} Hz: BW {bw}"
+                );
+            }
+            assert!(
+                !c.is_empty() && e.stances >= 10,
+                "{com:?} {f} Hz: too few stances"
+            );
         }
     }
 }

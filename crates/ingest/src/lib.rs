@@ -12,6 +12,7 @@ pub mod check;
 pub mod com;
 pub mod describe;
 pub mod error;
+pub mod force_com;
 pub mod formats;
 pub mod fsio;
 pub mod manifest;
@@ -25,7 +26,7 @@ pub use com::{GapPolicy, MarkerMap};
 pub use error::{IngestError, Location, Result};
 pub use formats::{Event, MarkerData, MarkerUse, Recording};
 pub use plate::{ForcePlate, MomentUnit, PlateGeometry, Vec3};
-pub use trial::{IngestSettings, Kinematics, QuietWindow, Trial, Zeroing};
+pub use trial::{ComSource, IngestSettings, Kinematics, QuietWindow, Trial, Zeroing};
 
 use std::path::{Path, PathBuf};
 

@@ -150,6 +150,39 @@ pub struct IngestSettings {
     /// Largest input file, and largest size a compressed one may inflate to, MiB (default 256;
     /// a 30 s, 1 kHz QTM export of 17 markers is ≈ 15 MB). Bounds the memory one trial can take.
     pub max_input_mb: f64,
+    /// Where the CoM comes from (docs/method.md §2b; default `markers`).
+    pub com: ComSource,
+    /// `combined`: how far the marker CoM at touchdown is trusted, m (default 0.005).
+    pub com_marker_sd_m: f64,
+    /// `force` without markers: the standing CoM height (l_init), m; the level of the
+    /// force-integrated CoM (default none: force-only trials cannot be analysed).
+    pub l_init_m: Option<f64>,
+}
+
+/// Where the centre of mass comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ComSource {
+    /// Dempster's segment model on the markers (the thesis's; default).
+    #[default]
+    Markers,
+    /// The force-integrated CoM (crate::force_com), its level from the marker CoM at touchdown
+    /// and in quiet standing (a trial without markers falls back to `force`).
+    Combined,
+    /// The force-integrated CoM alone, its level from quiet standing at l_init (the setting, or
+    /// the marker l_init when there are markers); horizontal position from the CoP.
+    Force,
+}
+
+impl ComSource {
+    /// Stable lower-case name (tables, run.json).
+    pub fn name(self) -> &'static str {
+        match self {
+            ComSource::Markers => "markers",
+            ComSource::Combined => "combined",
+            ComSource::Force => "force",
+        }
+    }
 }
 
 impl Default for IngestSettings {
@@ -169,6 +202,9 @@ impl Default for IngestSettings {
             gravity_m_s2: STANDARD_GRAVITY_M_S2,
             c3d_zero: crate::formats::c3d::C3dZero::Ignore,
             max_input_mb: 256.0,
+            com: ComSource::Markers,
+            com_marker_sd_m: 0.005,
+            l_init_m: None,
         }
     }
 }
@@ -220,6 +256,16 @@ impl IngestSettings {
             65536.0,
             "MiB",
         )?;
+        setting(
+            "ingest.com_marker_sd_m",
+            self.com_marker_sd_m,
+            1e-5,
+            1.0,
+            "m",
+        )?;
+        if let Some(l) = self.l_init_m {
+            setting("ingest.l_init_m", l, 0.2, 3.0, "m")?;
+        }
         Ok(())
     }
 }
@@ -278,6 +324,10 @@ pub struct Kinematics {
     pub perpendicular_force_n: Vec<Option<f64>>,
     /// Initial CoM height: mean leg length over the quiet window (m).
     pub l_init_m: f64,
+    /// Where the CoM came from.
+    pub com_source: ComSource,
+    /// Body weight fitted with the force-integrated CoM (g/s of crate::force_com), N.
+    pub body_weight_fit_n: Option<f64>,
 }
 
 /// A calibrated trial: everything estimate needs, in SI units on the force time base.
@@ -395,7 +445,7 @@ pub fn calibrate(
         &force_lab,
         settings.cop_min_force_n,
     );
-    let kinematics = match markers {
+    let marker_kinematics = match markers {
         Some(m) => Some(kinematics(
             m,
             &force_lab,
@@ -406,6 +456,20 @@ pub fn calibrate(
             &force_path,
         )?),
         None => None,
+    };
+    let kinematics = match settings.com {
+        ComSource::Markers => marker_kinematics,
+        source => force_kinematics(
+            marker_kinematics,
+            source,
+            &force_lab,
+            &cop_m,
+            rate_hz,
+            quiet,
+            body_weight_n,
+            settings,
+            &force_path,
+        )?,
     };
     let plates_info = plates
         .iter()
@@ -862,6 +926,39 @@ fn kinematics(
         settings.gap_policy,
     )?;
     let com_m = resample(&traj.com_m, markers.rate_hz, rate_hz, force.len());
+    let (leg_length_m, leg_force_n, perpendicular_force_n) = legs(&com_m, force, cop);
+    let (qa, qb) = (
+        (quiet.start_s * rate_hz) as usize,
+        (quiet.end_s * rate_hz) as usize,
+    );
+    let quiet_l: Vec<f64> = leg_length_m[qa..qb].iter().flatten().copied().collect();
+    if quiet_l.len() < (qb - qa) / 2 {
+        return Err(IngestError::Calibration {
+            path: markers.path.clone(),
+            reason: "the CoM is missing over most of the quiet-standing window, so l_init cannot be computed".into(),
+        });
+    }
+    let l_init_m = quiet_l.iter().sum::<f64>() / quiet_l.len() as f64;
+    Ok(Kinematics {
+        com_source: ComSource::Markers,
+        body_weight_fit_n: None,
+        marker_rate_hz: markers.rate_hz,
+        markers: markers.names.clone(),
+        filled_gaps: traj.filled,
+        masked_gaps: traj.masked,
+        com_m,
+        leg_length_m,
+        leg_force_n,
+        perpendicular_force_n,
+        l_init_m,
+    })
+}
+
+/// The leg CoP → CoM per sample: its length L, F∥ = F·e and F⊥ = |F − F∥ e| (e the unit leg
+/// vector); `None` where the CoM or the (flight-filled) CoP is missing.
+type Legs = (Vec<Option<f64>>, Vec<Option<f64>>, Vec<Option<f64>>);
+
+fn legs(com_m: &[Option<Vec3>], force: &[Vec3], cop: &[Option<Vec3>]) -> Legs {
     let cop_filled = fill_cop(cop);
     let n = force.len();
     let mut leg_length_m = Vec::with_capacity(n);
@@ -870,7 +967,6 @@ fn kinematics(
     for i in 0..n {
         match (com_m[i], cop_filled[i]) {
             (Some(c), Some(p)) => {
-                // The leg CoP → CoM, its length and unit vector; F∥ = F·e, F⊥ = |F − F∥ e|.
                 let leg = v3(c) - v3(p);
                 let l = leg.norm();
                 let e = leg * (1.0 / l);
@@ -887,29 +983,111 @@ fn kinematics(
             }
         }
     }
+    (leg_length_m, leg_force_n, perpendicular_force_n)
+}
+
+/// The force-integrated CoM (`combined` or `force`), replacing the marker CoM's height, with the
+/// leg recomputed from it; `None` for a force-only trial without `ingest.l_init_m`.
+#[allow(clippy::too_many_arguments)]
+fn force_kinematics(
+    markers: Option<Kinematics>,
+    source: ComSource,
+    force: &[Vec3],
+    cop: &[Option<Vec3>],
+    rate_hz: f64,
+    quiet: QuietWindow,
+    body_weight_n: f64,
+    settings: &IngestSettings,
+    force_path: &std::path::Path,
+) -> Result<Option<Kinematics>> {
+    let fz: Vec<f64> = force.iter().map(|f| f[2]).collect();
+    // Without markers the force CoM stands alone, whatever was asked.
+    let source = if markers.is_some() {
+        source
+    } else {
+        ComSource::Force
+    };
+    // Flight noise: robust SD of the vertical force where it is near zero.
+    let unloaded: Vec<f64> = fz
+        .iter()
+        .copied()
+        .filter(|v| v.abs() < 0.05 * body_weight_n)
+        .collect();
+    let noise_n = crate::numeric::median(&unloaded)
+        .and_then(|m| {
+            let dev: Vec<f64> = unloaded.iter().map(|v| (v - m).abs()).collect();
+            crate::numeric::median(&dev)
+        })
+        .map_or(2.0, |mad| 1.4826 * mad);
     let (qa, qb) = (
         (quiet.start_s * rate_hz) as usize,
         (quiet.end_s * rate_hz) as usize,
     );
+    let g = settings.gravity_m_s2;
+    let marker_z: Option<Vec<Option<f64>>> = markers
+        .as_ref()
+        .map(|k| k.com_m.iter().map(|c| c.map(|c| c[2])).collect());
+    let anchor = match (source, &marker_z) {
+        (ComSource::Combined, Some(z)) => crate::force_com::Anchor::Markers {
+            z_m: z,
+            sd_m: settings.com_marker_sd_m,
+            quiet_start: qa,
+            quiet_end: qb,
+        },
+        _ => {
+            let height_m = match (settings.l_init_m, &markers) {
+                (Some(h), _) => h,
+                (None, Some(k)) => k.l_init_m,
+                (None, None) => return Ok(None),
+            };
+            crate::force_com::Anchor::Standing {
+                start: qa,
+                end: qb,
+                height_m,
+            }
+        }
+    };
+    let fit = crate::force_com::vertical_com(&fz, rate_hz, g, body_weight_n, noise_n, &anchor)
+        .ok_or_else(|| IngestError::Calibration {
+            path: force_path.to_path_buf(),
+            reason: "the force-integrated CoM could not be fitted (no contact, or the quiet window is not inside a contact)".into(),
+        })?;
+    let horizontal: Vec<Option<Vec3>> = match (&markers, source) {
+        (Some(k), ComSource::Combined) => k.com_m.clone(),
+        // Force only: the leg stands vertically over the CoP.
+        _ => vec![None; fz.len()],
+    };
+    // With markers, a marker gap stays a gap (the horizontal CoM is unknown there); without,
+    // the leg stands over the CoP.
+    let cop_filled = fill_cop(cop);
+    let com_m = crate::force_com::with_height(
+        &horizontal,
+        &fit.z_m,
+        (source == ComSource::Force).then_some(cop_filled.as_slice()),
+    );
+    let (leg_length_m, leg_force_n, perpendicular_force_n) = legs(&com_m, force, cop);
     let quiet_l: Vec<f64> = leg_length_m[qa..qb].iter().flatten().copied().collect();
-    if quiet_l.len() < (qb - qa) / 2 {
-        return Err(IngestError::Calibration {
-            path: markers.path.clone(),
-            reason: "the CoM is missing over most of the quiet-standing window, so l_init cannot be computed".into(),
-        });
-    }
-    let l_init_m = quiet_l.iter().sum::<f64>() / quiet_l.len() as f64;
-    Ok(Kinematics {
-        marker_rate_hz: markers.rate_hz,
-        markers: markers.names.clone(),
-        filled_gaps: traj.filled,
-        masked_gaps: traj.masked,
+    let l_init_m = crate::numeric::mean(&quiet_l).ok_or_else(|| IngestError::Calibration {
+        path: force_path.to_path_buf(),
+        reason: "no leg length over the quiet-standing window".into(),
+    })?;
+    let (marker_rate_hz, names, filled_gaps, masked_gaps) = match markers {
+        Some(k) => (k.marker_rate_hz, k.markers, k.filled_gaps, k.masked_gaps),
+        None => (rate_hz, Vec::new(), Vec::new(), Vec::new()),
+    };
+    Ok(Some(Kinematics {
+        marker_rate_hz,
+        markers: names,
+        filled_gaps,
+        masked_gaps,
         com_m,
         leg_length_m,
         leg_force_n,
         perpendicular_force_n,
         l_init_m,
-    })
+        com_source: source,
+        body_weight_fit_n: Some(fit.body_weight_n),
+    }))
 }
 
 /// Linear interpolation of a marker-rate series to `n` samples at `to_hz`.

@@ -296,6 +296,7 @@ fn stances(
         (vec![], vec![], vec![], vec![], vec![]);
     let (mut td, mut to, mut reason) = (vec![], vec![], vec![]);
     let (mut distance, mut flagged) = (vec![], vec![]);
+    let (mut com_source, mut bw_fit) = (vec![], vec![]);
     let mut m: Vec<Vec<Option<f64>>> = vec![vec![]; METRICS.len()];
     for r in records {
         for s in &r.analysis.stances {
@@ -312,6 +313,8 @@ fn stances(
                 _ => outliers.distance(r, s.index),
             };
             distance.push(d);
+            com_source.push(r.analysis.trace.com_source.clone());
+            bw_fit.push(r.analysis.trace.body_weight_fit_n);
             flagged.push(d.map(|d| d > outliers.threshold));
             for (k, (_, f)) in METRICS.iter().enumerate() {
                 m[k].push(f(s));
@@ -334,6 +337,8 @@ fn stances(
     cols.push(col_s("rejected_reason", reason));
     cols.push(col_f("outlier_distance", distance));
     cols.push(Column::new("outlier".into(), flagged));
+    cols.push(col_s("com_source", com_source));
+    cols.push(col_f("body_weight_fit_n", bw_fit));
     DataFrame::new(h, cols)
 }
 

@@ -258,7 +258,23 @@ pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
             a.l_init_m
         ),
     );
-    h += &row("CoM source", "markers (Dempster segment model)");
+    h += &row(
+        "CoM source",
+        match tr.com_source.as_str() {
+            "combined" => "combined: the force integrated (constants fitted per trial), its level from the markers (Dempster)",
+            "force" => "force: the force integrated, its level from quiet standing at l_init",
+            _ => "markers (Dempster segment model)",
+        },
+    );
+    if let Some(bw) = tr.body_weight_fit_n {
+        h += &row(
+            "body weight from the cycle fit",
+            &format!(
+                "{bw:.1} N ({:+.3} % of the quiet-standing value)",
+                100.0 * (bw / a.body_weight_n - 1.0)
+            ),
+        );
+    }
     h += &row(
         "flight gravity test",
         &match tr.flight_gravity_fraction {

@@ -14,6 +14,9 @@ pub struct Body {
     pub height_m: f64,
     /// Where the CoP lies (and the CoM sits above in stance): lab x, y (m).
     pub cop_xy_m: [f64; 2],
+    /// This body's segment masses relative to Dempster's (`None`: exactly Dempster's). The
+    /// true CoM uses them; a marker-based analysis, assuming Dempster, then errs with posture.
+    pub mass_scales: Option<[f64; ingest::com::SEGMENT_COUNT]>,
 }
 
 /// A pose: knee/heel parameter `q` (hip height above the ankle, m, plus heel rise beyond full
@@ -102,9 +105,12 @@ impl Body {
         ]
     }
 
-    /// CoM (m) of a pose.
+    /// The true CoM (m) of a pose (Dempster's, or with this body's segment masses).
     pub fn com(&self, pose: Pose) -> Vec3 {
-        dempster_com(&self.markers(pose))
+        match &self.mass_scales {
+            None => dempster_com(&self.markers(pose)),
+            Some(k) => ingest::com::scaled_com(&self.markers(pose), k),
+        }
     }
 
     /// The pose whose CoM is at height `z` directly above the CoP (feet on the ground), by a
@@ -174,6 +180,7 @@ mod tests {
         let b = Body {
             height_m: 1.78,
             cop_xy_m: [0.3, 0.2],
+            mass_scales: None,
         };
         let mut pose = b.initial_pose();
         let top = b.height_at_extension(1.0) + 0.03;

@@ -55,6 +55,11 @@ pub struct Realism {
     pub missing_marker: Option<String>,
     /// Marker frame rate, Hz (default 1000).
     pub marker_rate_hz: f64,
+    /// SD of each segment's mass relative to Dempster's (default 0: the body is Dempster's).
+    /// Drawn per trial from the seed; the marker CoM then errs with posture, as in real people
+    /// (segment masses differ from Dempster's by 10–20 %).
+    #[serde(default)]
+    pub segment_mass_sd: f64,
     /// Force sample rate, Hz (default 1000).
     pub force_rate_hz: f64,
 }
@@ -72,6 +77,7 @@ impl Default for Realism {
             missing_marker: None,
             marker_rate_hz: 1000.0,
             force_rate_hz: 1000.0,
+            segment_mass_sd: 0.0,
         }
     }
 }
@@ -535,9 +541,17 @@ impl<'a> Design<'a> {
             "{:.2} Hz, contact {:.3} s",
             spec.frequency_hz, spec.contact_time_s
         );
+        // Segment masses off Dempster's, from a stream of their own (the other draws of the
+        // trial stay as they were).
+        let sd = spec.realism.segment_mass_sd;
+        let mass_scales = (sd > 0.0).then(|| {
+            let mut r = Rng::new(spec.seed ^ 0x5e9_3e47);
+            std::array::from_fn(|_| (1.0 + sd * r.normal()).clamp(0.5, 1.5))
+        });
         let body = Body {
             height_m: spec.height_m,
             cop_xy_m: [0.3, 0.2],
+            mass_scales,
         };
         let l_init = body.height_at_extension(0.98);
         let l_td = body.height_at_extension(0.965);
