@@ -288,19 +288,9 @@ fn model_errors(a: &TrialAnalysis, truth: &Truth) -> ModelErrors {
     e
 }
 
-/// Simulates and loads a trial once, for several analyses.
+/// Simulates and loads a trial once (default ingest settings), for several analyses.
 fn load_trial(spec: &TrialSpec, name: &str) -> (ingest::Trial, Truth) {
-    let dir = std::env::temp_dir().join(format!("legspring-est-{}-{name}", std::process::id()));
-    let syn = simulate(spec).unwrap();
-    let w = write_trial(&syn, &dir, name, Compression::None).unwrap();
-    let files = ingest::TrialFiles::discover(&w.markers).unwrap();
-    let trial = ingest::load(
-        &files,
-        &ingest::LoadOptions::new(&ingest::IngestSettings::default()),
-    )
-    .unwrap();
-    let _ = std::fs::remove_dir_all(&dir);
-    (trial, syn.truth)
+    load_with(spec, name, &ingest::IngestSettings::default())
 }
 
 /// The largest relative difference between the mean K profile over stances and the truth's
