@@ -207,7 +207,7 @@ fn export(a: ExportArgs) -> Result<ExitCode> {
             contents: None,
         },
     )?;
-    let trial = ingest::describe::inspect(&files, &settings.ingest)?.calibration;
+    let trial = ingest::describe::inspect_recording(rec.clone(), &settings.ingest).calibration;
     if let Err(why) = &trial {
         eprintln!("legspring: not calibrated ({why}); writing the plate signals as read");
     }

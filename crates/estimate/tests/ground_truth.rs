@@ -235,9 +235,9 @@ fn a_contact_across_a_masked_marker_gap_is_rejected() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Per-sample |K − K_model|/K_model and |L0 − L0_model|/L0_model over 10–90 % of stance, and
-/// each stance's worst K sample, for a method on a trial; also the stances that failed (no K
-/// at some sample in 10–90 %).
+/// Per-sample |k − k_model|/k_model (in N/m) and |L0 − L0_model|/L0_model over 10–90 % of
+/// stance, and each stance's worst K sample, for a method on a trial; also the stances that
+/// failed (no K at some sample in 10–90 %).
 struct ModelErrors {
     k: Vec<f64>,
     l0: Vec<f64>,
@@ -247,6 +247,9 @@ struct ModelErrors {
 }
 
 fn model_errors(a: &TrialAnalysis, truth: &Truth) -> ModelErrors {
+    // K compared in N/m (K_dimless · BW / l_init, ours and the truth's): the dimensionless K
+    // also carries the l_init normalisation, which the markers set whatever the CoM source.
+    let scale = (a.body_weight_n / a.l_init_m) / (truth.body_weight_n / truth.l_init_m);
     let mut e = ModelErrors {
         k: vec![],
         l0: vec![],
@@ -274,7 +277,7 @@ fn model_errors(a: &TrialAnalysis, truth: &Truth) -> ModelErrors {
         for j in 10..=90 {
             match (p.stiffness_dimless[j], p.rest_length_linit[j]) {
                 (Some(k), Some(l0)) => {
-                    let ek = ((k - ts.stiffness[j]) / ts.stiffness[j]).abs();
+                    let ek = (k * scale / ts.stiffness[j] - 1.0).abs();
                     e.k.push(ek);
                     worst = worst.max(ek);
                     e.l0.push(((l0 - ts.rest_length[j]) / ts.rest_length[j]).abs());
@@ -389,25 +392,6 @@ fn model_based_methods_recover_the_model_spring() {
             };
             let a = analyse(&trial, &settings).unwrap();
             let mut e = model_errors(&a, &truth);
-            // K in N/m (K_dimless · BW / l_init, ours and the truth's): the dimensionless K also
-            // carries the l_init normalisation, which the markers set in every source.
-            let scale = (a.body_weight_n / a.l_init_m) / (truth.body_weight_n / truth.l_init_m);
-            e.k.clear();
-            for st in a.accepted() {
-                let Some(ts) = truth
-                    .stances
-                    .iter()
-                    .find(|t| (t.touchdown_s - st.touchdown_s).abs() < 0.005)
-                else {
-                    continue;
-                };
-                let p = st.profile.as_ref().unwrap();
-                for j in 10..=90 {
-                    if let Some(k) = p.stiffness_dimless[j] {
-                        e.k.push((k * scale / ts.stiffness[j] - 1.0).abs());
-                    }
-                }
-            }
             let (k50, k90) = (quantile(&mut e.k, 0.5), quantile(&mut e.k, 0.9));
             let w50 = quantile(&mut e.worst, 0.5);
             let l90 = quantile(&mut e.l0, 0.9);
@@ -534,25 +518,6 @@ fn com_sources_against_the_truth_with_segment_errors() {
             let (trial, truth) = load_with(&s, &format!("com{n}{com:?}"), &ing);
             let a = analyse(&trial, &EstimateSettings::default()).unwrap();
             let mut e = model_errors(&a, &truth);
-            // K in N/m (K_dimless · BW / l_init, ours and the truth's): the dimensionless K also
-            // carries the l_init normalisation, which the markers set in every source.
-            let scale = (a.body_weight_n / a.l_init_m) / (truth.body_weight_n / truth.l_init_m);
-            e.k.clear();
-            for st in a.accepted() {
-                let Some(ts) = truth
-                    .stances
-                    .iter()
-                    .find(|t| (t.touchdown_s - st.touchdown_s).abs() < 0.005)
-                else {
-                    continue;
-                };
-                let p = st.profile.as_ref().unwrap();
-                for j in 10..=90 {
-                    if let Some(k) = p.stiffness_dimless[j] {
-                        e.k.push((k * scale / ts.stiffness[j] - 1.0).abs());
-                    }
-                }
-            }
             let mut c = compression_errors(&a, &truth);
             let (k50, k90) = (quantile(&mut e.k, 0.5), quantile(&mut e.k, 0.9));
             let c_mean = c.iter().sum::<f64>() / c.len().max(1) as f64;

@@ -141,6 +141,11 @@ pub fn inspect(files: &TrialFiles, settings: &IngestSettings) -> Result<Inspecti
             contents: None,
         },
     )?;
+    Ok(inspect_recording(rec, settings))
+}
+
+/// Describes a recording already read and tries to calibrate it.
+pub fn inspect_recording(rec: Recording, settings: &IngestSettings) -> Inspection {
     let description = describe_recording(&rec);
     let mut notes = Vec::new();
     let calibration = match crate::trial::calibrate(rec.clone(), settings, None) {
@@ -156,9 +161,9 @@ pub fn inspect(files: &TrialFiles, settings: &IngestSettings) -> Result<Inspecti
         }
         Err(e) => Err(e.to_string()),
     };
-    Ok(Inspection {
+    Inspection {
         description,
         calibration,
         notes,
-    })
+    }
 }
