@@ -288,7 +288,9 @@ fn long_gap_is_refused_with_marker_and_frames() {
     );
 }
 
-/// Random byte corruption of valid exports never panics: it parses or gives an error.
+/// Random byte corruption of valid exports never panics: it parses or gives an error. 300
+/// rounds by default; `FUZZ_SEED` and `FUZZ_ROUNDS` run others (3 seeds × 3000 rounds were
+/// clean when the raw C3D reader was added).
 #[test]
 fn random_corruption_never_panics() {
     let d = dir("fuzz");
@@ -298,17 +300,46 @@ fn random_corruption_never_panics() {
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/c3d-org/TYPE-2.C3D"),
     )
     .unwrap();
-    let mut s = 12345u64;
+    let mut s: u64 = std::env::var("FUZZ_SEED")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(12345);
     let mut next = || {
         s = s
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
         (s >> 33) as usize
     };
+    // Files that c3dio refuses, so that they go through the raw reader (header pointers,
+    // TYPE-1 plate without ANALOG:RATE, no POINT:UNITS).
+    let quirk = |name: &str| {
+        std::fs::read(
+            PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+                .join("tests/data/c3d-org-quirks")
+                .join(name),
+        )
+        .unwrap()
+    };
+    let (testbpi, type1, basketball) = (
+        quirk("TESTBPI.c3d"),
+        quirk("type1.C3D"),
+        quirk("basketball.c3d"),
+    );
     let pm = d.join("m.tsv");
     let pc = d.join("x.c3d");
-    for round in 0..300 {
-        for (src, path) in [(&mt, &pm), (&ft, &pm), (&c3d, &pc)] {
+    let rounds: usize = std::env::var("FUZZ_ROUNDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(300);
+    for round in 0..rounds {
+        for (src, path) in [
+            (&mt, &pm),
+            (&ft, &pm),
+            (&c3d, &pc),
+            (&testbpi, &pc),
+            (&type1, &pc),
+            (&basketball, &pc),
+        ] {
             let mut b = src.clone();
             for _ in 0..1 + next() % 8 {
                 let i = next() % b.len();

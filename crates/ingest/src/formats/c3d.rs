@@ -769,8 +769,16 @@ fn raw_points(
     let used = raw_parameter(bytes, "POINT", "USED")
         .and_then(|p| p.number(proc))
         .map(|n| n.max(0.0) as usize);
-    let n_points = used.unwrap_or(word(2).unwrap_or(0) as usize);
     let stride_points = word(2).unwrap_or(0) as usize;
+    // A frame stores the header's point count; POINT:USED cannot exceed it (points beyond it
+    // are not in the data, and counting them would only allocate).
+    let n_points = used.unwrap_or(stride_points).min(stride_points);
+    if used.is_some_and(|u| u > stride_points) {
+        warnings.push(format!(
+            "POINT:USED {} exceeds the header's {stride_points} points per frame; {stride_points} read",
+            used.unwrap_or(0)
+        ));
+    }
     let analog_per_frame = word(3).unwrap_or(0) as usize;
     let (first, last) = (word(4).unwrap_or(1) as usize, word(5).unwrap_or(0) as usize);
     let data_start = word(9).unwrap_or(0) as usize;
