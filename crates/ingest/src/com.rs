@@ -34,49 +34,72 @@ pub const DEFAULT_MARKERS: [&str; 17] = [
     "RKNE", "LANK", "RANK", "LTOE", "RTOE",
 ];
 
-/// Which marker serves each landmark. TOML: `head = "HEAD"`, `left_shoulder = "LSHO"`, ….
+/// The marker on one landmark, or several whose mean position is the landmark (e.g. the head
+/// centre from four head markers). TOML: `head = "HEAD"` or `head = ["LFHD", "RFHD", "LBHD",
+/// "RBHD"]`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Landmark {
+    /// One marker.
+    One(String),
+    /// The mean of several markers (a frame where any is missing is missing).
+    Mean(Vec<String>),
+}
+
+impl Landmark {
+    /// The markers it reads.
+    pub fn markers(&self) -> Vec<&str> {
+        match self {
+            Landmark::One(m) => vec![m.as_str()],
+            Landmark::Mean(v) => v.iter().map(String::as_str).collect(),
+        }
+    }
+}
+
+/// Which marker(s) serve each landmark. TOML: `head = "HEAD"`, `left_shoulder = "LSHO"`, …, or a
+/// list of markers whose mean is the landmark.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MarkerMap {
-    /// Marker on the head landmark.
-    pub head: String,
-    /// Marker on the left shoulder landmark.
-    pub left_shoulder: String,
-    /// Marker on the right shoulder landmark.
-    pub right_shoulder: String,
-    /// Marker on the left elbow landmark.
-    pub left_elbow: String,
-    /// Marker on the right elbow landmark.
-    pub right_elbow: String,
-    /// Marker on the left wrist landmark.
-    pub left_wrist: String,
-    /// Marker on the right wrist landmark.
-    pub right_wrist: String,
-    /// Marker on the left knuckle landmark.
-    pub left_knuckle: String,
-    /// Marker on the right knuckle landmark.
-    pub right_knuckle: String,
-    /// Marker on the left trochanter landmark.
-    pub left_trochanter: String,
-    /// Marker on the right trochanter landmark.
-    pub right_trochanter: String,
-    /// Marker on the left knee landmark.
-    pub left_knee: String,
-    /// Marker on the right knee landmark.
-    pub right_knee: String,
-    /// Marker on the left ankle landmark.
-    pub left_ankle: String,
-    /// Marker on the right ankle landmark.
-    pub right_ankle: String,
-    /// Marker on the left toe landmark.
-    pub left_toe: String,
-    /// Marker on the right toe landmark.
-    pub right_toe: String,
+    /// Marker(s) on the head landmark.
+    pub head: Landmark,
+    /// Marker(s) on the left shoulder landmark.
+    pub left_shoulder: Landmark,
+    /// Marker(s) on the right shoulder landmark.
+    pub right_shoulder: Landmark,
+    /// Marker(s) on the left elbow landmark.
+    pub left_elbow: Landmark,
+    /// Marker(s) on the right elbow landmark.
+    pub right_elbow: Landmark,
+    /// Marker(s) on the left wrist landmark.
+    pub left_wrist: Landmark,
+    /// Marker(s) on the right wrist landmark.
+    pub right_wrist: Landmark,
+    /// Marker(s) on the left knuckle landmark.
+    pub left_knuckle: Landmark,
+    /// Marker(s) on the right knuckle landmark.
+    pub right_knuckle: Landmark,
+    /// Marker(s) on the left trochanter landmark.
+    pub left_trochanter: Landmark,
+    /// Marker(s) on the right trochanter landmark.
+    pub right_trochanter: Landmark,
+    /// Marker(s) on the left knee landmark.
+    pub left_knee: Landmark,
+    /// Marker(s) on the right knee landmark.
+    pub right_knee: Landmark,
+    /// Marker(s) on the left ankle landmark.
+    pub left_ankle: Landmark,
+    /// Marker(s) on the right ankle landmark.
+    pub right_ankle: Landmark,
+    /// Marker(s) on the left toe landmark.
+    pub left_toe: Landmark,
+    /// Marker(s) on the right toe landmark.
+    pub right_toe: Landmark,
 }
 
 impl Default for MarkerMap {
     fn default() -> Self {
-        let d = DEFAULT_MARKERS.map(String::from);
+        let d = DEFAULT_MARKERS.map(|m| Landmark::One(m.to_string()));
         let [head, left_shoulder, right_shoulder, left_elbow, right_elbow, left_wrist, right_wrist, left_knuckle, right_knuckle, left_trochanter, right_trochanter, left_knee, right_knee, left_ankle, right_ankle, left_toe, right_toe] =
             d;
         MarkerMap {
@@ -102,8 +125,8 @@ impl Default for MarkerMap {
 }
 
 impl MarkerMap {
-    /// Marker names in [`LANDMARKS`] order.
-    pub fn names(&self) -> [&str; 17] {
+    /// The landmarks' markers in [`LANDMARKS`] order.
+    pub fn names(&self) -> [&Landmark; 17] {
         [
             &self.head,
             &self.left_shoulder,
@@ -123,7 +146,6 @@ impl MarkerMap {
             &self.left_toe,
             &self.right_toe,
         ]
-        .map(|s| s.as_str())
     }
 }
 
@@ -308,21 +330,38 @@ pub fn com_trajectory(
     max_gap_s: f64,
     policy: GapPolicy,
 ) -> Result<ComTrajectory> {
-    let mut columns = Vec::with_capacity(17);
-    for (landmark, name) in LANDMARKS.iter().zip(map.names()) {
-        let idx = data.index(name).ok_or_else(|| IngestError::MissingMarker {
-            path: data.path.clone(),
-            marker: name.to_string(),
-            landmark: landmark.to_string(),
-            available: data.names.join(", "),
-        })?;
+    let mut columns: Vec<Vec<usize>> = Vec::with_capacity(17);
+    for (landmark, spec) in LANDMARKS.iter().zip(map.names()) {
+        let markers = spec.markers();
+        if markers.is_empty() {
+            return Err(IngestError::MissingMarker {
+                path: data.path.clone(),
+                marker: "(an empty list)".into(),
+                landmark: landmark.to_string(),
+                available: data.names.join(", "),
+            });
+        }
+        let mut idx = Vec::with_capacity(markers.len());
+        for name in markers {
+            idx.push(data.index(name).ok_or_else(|| IngestError::MissingMarker {
+                path: data.path.clone(),
+                marker: name.to_string(),
+                landmark: landmark.to_string(),
+                available: data.names.join(", "),
+            })?);
+        }
         columns.push(idx);
     }
     let max_frames = (max_gap_s * data.rate_hz).round() as usize;
     let mut filled = Vec::new();
     let mut masked = Vec::new();
-    let mut tracks: Vec<Vec<Option<Vec3>>> = Vec::with_capacity(17);
-    for &idx in &columns {
+    // Each marker once, gap-filled (a marker may serve several landmarks).
+    let mut gap_filled: std::collections::BTreeMap<usize, Vec<Option<Vec3>>> =
+        std::collections::BTreeMap::new();
+    for &idx in columns.iter().flatten() {
+        if gap_filled.contains_key(&idx) {
+            continue;
+        }
         let mut track = data.positions_m[idx].clone();
         for (start, len) in crate::numeric::missing_runs(&track) {
             let name = &data.names[idx];
@@ -348,8 +387,30 @@ pub fn com_trajectory(
                 });
             }
         }
-        tracks.push(track);
+        gap_filled.insert(idx, track);
     }
+    // A landmark of several markers is their mean.
+    let tracks: Vec<Vec<Option<Vec3>>> = columns
+        .iter()
+        .map(|idx| {
+            if idx.len() == 1 {
+                return gap_filled[&idx[0]].clone();
+            }
+            let w = 1.0 / idx.len() as f64;
+            (0..data.frames())
+                .map(|f| {
+                    let mut acc = [0.0; 3];
+                    for i in idx {
+                        let p = gap_filled[i][f]?;
+                        for k in 0..3 {
+                            acc[k] += w * p[k];
+                        }
+                    }
+                    Some(acc)
+                })
+                .collect()
+        })
+        .collect();
     let frames = data.frames();
     let com_m = (0..frames)
         .map(|f| {
@@ -426,6 +487,65 @@ mod tests {
     }
 
     #[test]
+    fn a_landmark_can_be_the_mean_of_several_markers() {
+        // The head landmark from four head markers around it (Plug-in Gait style), the others
+        // as in the default map: the CoM equals that of the default body with the head at the
+        // four markers' mean, and a frame where one head marker is missing is missing.
+        let mut d = data_with_gap(0);
+        let head = d
+            .names
+            .iter()
+            .position(|n| *n == DEFAULT_MARKERS[0])
+            .unwrap();
+        let base = d.positions_m[head].clone();
+        for (k, (dx, dz)) in [(0.05, 0.02), (-0.05, 0.02), (0.05, -0.04), (-0.05, -0.04)]
+            .into_iter()
+            .enumerate()
+        {
+            d.names.push(format!("HD{k}"));
+            d.positions_m.push(
+                base.iter()
+                    .map(|p| p.map(|p| [p[0] + dx, p[1], p[2] + dz + 0.3]))
+                    .collect(),
+            );
+        }
+        d.positions_m[17][60] = None;
+        let map = MarkerMap {
+            head: Landmark::Mean((0..4).map(|k| format!("HD{k}")).collect()),
+            ..MarkerMap::default()
+        };
+        let t = com_trajectory(&d, &map, 0.0, GapPolicy::Mask).unwrap();
+        // The four markers' mean is the head marker raised by 0.3 − 0.01 m.
+        let mut moved = d.clone();
+        for p in moved.positions_m[head].iter_mut().flatten() {
+            p[2] += 0.29;
+        }
+        let t0 = com_trajectory(&moved, &MarkerMap::default(), 0.0, GapPolicy::Mask).unwrap();
+        for f in [0, 30, 99] {
+            let (a, b) = (t.com_m[f].unwrap(), t0.com_m[f].unwrap());
+            for k in 0..3 {
+                assert!((a[k] - b[k]).abs() < 1e-12, "frame {f}: {a:?} vs {b:?}");
+            }
+        }
+        assert!(t.com_m[60].is_none());
+        // A missing marker of the list is named.
+        let bad = MarkerMap {
+            head: Landmark::Mean(vec!["HD0".into(), "NOPE".into()]),
+            ..MarkerMap::default()
+        };
+        let e = com_trajectory(&d, &bad, 0.0, GapPolicy::Mask)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("NOPE") && e.contains("head"), "{e}");
+        // TOML: a string or a list.
+        let m: MarkerMap =
+            toml::from_str("head = [\"HD0\", \"HD1\"]\nleft_knee = \"LKNE\"").unwrap();
+        assert_eq!(m.head, Landmark::Mean(vec!["HD0".into(), "HD1".into()]));
+        assert_eq!(m.left_knee, Landmark::One("LKNE".into()));
+    }
+
+    #[test]
     fn short_gaps_are_filled_linearly() {
         let d = data_with_gap(5);
         let t = com_trajectory(&d, &MarkerMap::default(), 0.020, GapPolicy::Refuse).unwrap();
@@ -465,8 +585,8 @@ mod tests {
     #[test]
     fn marker_map_reads_from_toml_with_defaults() {
         let m: MarkerMap = toml::from_str("head = \"C7TOP\"").unwrap();
-        assert_eq!(m.head, "C7TOP");
-        assert_eq!(m.left_toe, "LTOE");
+        assert_eq!(m.head, Landmark::One("C7TOP".into()));
+        assert_eq!(m.left_toe, Landmark::One("LTOE".into()));
         assert!(toml::from_str::<MarkerMap>("nose = \"X\"").is_err());
     }
 }
