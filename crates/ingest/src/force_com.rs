@@ -171,7 +171,8 @@ pub fn vertical_com(
             sd: sd_v,
         });
     }
-    // z and v at sample i of phase k, as rows over the unknowns.
+    // z and v at sample i of phase k, as rows over the unknowns: (coefficients, the gravity
+    // term to add to the right-hand side).
     let z_row = |k: usize, i: usize| -> (Vec<(usize, f64)>, f64) {
         let tau = (i - phases[k].0) as f64 * dt;
         (
@@ -179,6 +180,30 @@ pub fn vertical_com(
             0.5 * g * tau * tau,
         )
     };
+    // At rest: v = 0 at sample i of phase k.
+    let rest_row = |k: usize, i: usize| -> Row {
+        let tau = (i - phases[k].0) as f64 * dt;
+        Row {
+            coef: vec![(2 * k + 1, 1.0), (s_index, q[i])],
+            rhs: g * tau,
+            sd: 1e-4,
+        }
+    };
+    // The mean of z over samples `idx` of phase k equals the mean marker height there.
+    let mean_marker_row = |k: usize, idx: &[usize], z_m: &[Option<f64>], sd: f64| -> Row {
+        let w = 1.0 / idx.len() as f64;
+        let mut coef = vec![(2 * k, 1.0), (2 * k + 1, 0.0), (s_index, 0.0)];
+        let mut rhs = 0.0;
+        for &i in idx {
+            let (c, gravity) = z_row(k, i);
+            for (j, (_, v)) in c.iter().enumerate().skip(1) {
+                coef[j].1 += w * v;
+            }
+            rhs += w * (z_m[i].unwrap_or(0.0) + gravity);
+        }
+        Row { coef, rhs, sd }
+    };
+    let ten_ms = ((0.010 * rate_hz).round() as usize).max(1);
     match anchor {
         Anchor::Markers {
             z_m,
@@ -186,39 +211,20 @@ pub fn vertical_com(
             quiet_start,
             quiet_end,
         } => {
+            let has_marker = |i: &usize| matches!(z_m.get(*i), Some(Some(_)));
             // Quiet standing: at rest, and at the markers' standing level (one averaged row:
             // the standing posture's marker error is its own constant).
             if let Some(k) = phases
                 .iter()
                 .position(|&(a, b)| a <= *quiet_start && *quiet_end <= b && quiet_start < quiet_end)
             {
-                let stride = ((0.010 * rate_hz).round() as usize).max(1);
                 let idx: Vec<usize> = (*quiet_start..*quiet_end)
-                    .step_by(stride)
-                    .filter(|&i| matches!(z_m.get(i), Some(Some(_))))
+                    .step_by(ten_ms)
+                    .filter(has_marker)
                     .collect();
-                for &i in &idx {
-                    let tau = (i - phases[k].0) as f64 * dt;
-                    rows.push(Row {
-                        coef: vec![(2 * k + 1, 1.0), (s_index, q[i])],
-                        rhs: g * tau,
-                        sd: 1e-4,
-                    });
-                }
+                rows.extend(idx.iter().map(|&i| rest_row(k, i)));
                 if !idx.is_empty() {
-                    let w = 1.0 / idx.len() as f64;
-                    let (mut cv, mut cs, mut rhs) = (0.0, 0.0, 0.0);
-                    for &i in &idx {
-                        let tau = (i - phases[k].0) as f64 * dt;
-                        cv += w * tau;
-                        cs += w * p[i];
-                        rhs += w * (z_m[i].unwrap_or(0.0) + 0.5 * g * tau * tau);
-                    }
-                    rows.push(Row {
-                        coef: vec![(2 * k, 1.0), (2 * k + 1, cv), (s_index, cs)],
-                        rhs,
-                        sd: *sd_m,
-                    });
+                    rows.push(mean_marker_row(k, &idx, z_m, *sd_m));
                 }
             }
             // One row per contact: the mean over its first 10 ms, where the posture (and so
@@ -227,32 +233,12 @@ pub fn vertical_com(
             // Only touchdowns (a contact after a flight): a trial's opening contact starts in
             // another posture (standing), whose marker error differs. With fewer than three
             // contacts, every contact anchors.
-            let window = ((0.010 * rate_hz).round() as usize).max(1);
             let first = usize::from(k_count >= 3);
             for (k, &(a, b)) in phases.iter().enumerate().skip(first) {
-                let idx: Vec<usize> = (a..b.min(a + window))
-                    .filter(|&i| matches!(z_m.get(i), Some(Some(_))))
-                    .collect();
-                if idx.is_empty() {
-                    continue;
+                let idx: Vec<usize> = (a..b.min(a + ten_ms)).filter(has_marker).collect();
+                if !idx.is_empty() {
+                    rows.push(mean_marker_row(k, &idx, z_m, *sd_m));
                 }
-                let w = 1.0 / idx.len() as f64;
-                let (mut coef, mut rhs) =
-                    (vec![(2 * k, 1.0), (2 * k + 1, 0.0), (s_index, 0.0)], 0.0);
-                for &i in &idx {
-                    let (c, g_term) = z_row(k, i);
-                    for (j, (_, v)) in c.iter().enumerate() {
-                        if j > 0 {
-                            coef[j].1 += w * v;
-                        }
-                    }
-                    rhs += w * (z_m[i].unwrap_or(0.0) + g_term);
-                }
-                rows.push(Row {
-                    coef,
-                    rhs,
-                    sd: *sd_m,
-                });
             }
         }
         Anchor::Standing {
@@ -261,20 +247,14 @@ pub fn vertical_com(
             height_m,
         } => {
             let k = phases.iter().position(|&(a, b)| a <= *start && *end <= b)?;
-            let stride = ((0.010 * rate_hz).round() as usize).max(1);
-            for i in (*start..*end).step_by(stride) {
+            for i in (*start..*end).step_by(ten_ms) {
                 let (coef, c) = z_row(k, i);
                 rows.push(Row {
                     coef,
                     rhs: height_m + c,
                     sd: 1e-4,
                 });
-                let tau = (i - phases[k].0) as f64 * dt;
-                rows.push(Row {
-                    coef: vec![(2 * k + 1, 1.0), (s_index, q[i])],
-                    rhs: g * tau,
-                    sd: 1e-4,
-                });
+                rows.push(rest_row(k, i));
             }
             // Steady hopping: successive touchdown heights about equal.
             for j in k + 1..k_count.saturating_sub(1) {
