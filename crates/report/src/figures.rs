@@ -343,17 +343,39 @@ where
     }
 }
 
-/// Writes one figure as SVG (and PNG); returns the SVG path.
-pub fn write_figure(dir: &Path, f: &FigureSpec, formats: Figures) -> Result<PathBuf, WriteError> {
+/// Renders a drawing into SVG text of `size` pixels.
+pub(crate) fn render_svg(
+    size: (u32, u32),
+    draw: impl FnOnce(DrawingArea<SVGBackend, plotters::coord::Shift>) -> Result<(), String>,
+) -> Result<String, String> {
+    register_font();
+    let mut text = String::new();
+    {
+        let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
+        draw(root)?;
+    }
+    Ok(text)
+}
+
+/// A figure written: its SVG file and the SVG text in it.
+pub struct Written {
+    /// The SVG file.
+    pub svg_path: PathBuf,
+    /// Its content.
+    pub svg: String,
+}
+
+/// Writes one figure as SVG (and PNG).
+pub fn write_figure(dir: &Path, f: &FigureSpec, formats: Figures) -> Result<Written, WriteError> {
     write_plot(dir, &f.stem, &Plot::Lines(f), formats)
 }
 
-/// Writes the stability figure as SVG (and PNG); returns the SVG path.
+/// Writes the stability figure as SVG (and PNG).
 pub fn write_stability(
     dir: &Path,
     s: &StabilitySpec,
     formats: Figures,
-) -> Result<PathBuf, WriteError> {
+) -> Result<Written, WriteError> {
     write_plot(dir, &s.stem, &Plot::Stability(s), formats)
 }
 
@@ -362,18 +384,14 @@ fn write_plot(
     stem: &str,
     plot: &Plot,
     formats: Figures,
-) -> Result<PathBuf, WriteError> {
-    register_font();
+) -> Result<Written, WriteError> {
     let svg = dir.join(format!("{stem}.svg"));
     let fig_err = |path: &Path, message: String| WriteError::Figure {
         path: path.to_path_buf(),
         message,
     };
-    let mut text = String::new();
-    {
-        let root = SVGBackend::with_string(&mut text, (900, 600)).into_drawing_area();
-        draw_plot(root, plot).map_err(|m| fig_err(&svg, m))?;
-    }
+    let mut text =
+        render_svg((900, 600), |root| draw_plot(root, plot)).map_err(|m| fig_err(&svg, m))?;
     if let Plot::Lines(f) = plot {
         text = annotate(&text, f);
     }
@@ -393,7 +411,10 @@ fn write_plot(
             }
         })?;
     }
-    Ok(svg)
+    Ok(Written {
+        svg_path: svg,
+        svg: text,
+    })
 }
 
 /// One subject × condition on the stability plane.
@@ -692,7 +713,6 @@ mod tests {
     use super::*;
 
     fn svg_of(points: Vec<(f64, f64, Option<f64>)>) -> String {
-        register_font();
         let f = FigureSpec {
             stem: "t".into(),
             title: "t".into(),
@@ -705,12 +725,7 @@ mod tests {
             }],
             kind: FigureKind::OverStance,
         };
-        let mut text = String::new();
-        {
-            let root = SVGBackend::with_string(&mut text, (300, 200)).into_drawing_area();
-            draw(root, &f).unwrap();
-        }
-        text
+        render_svg((300, 200), |root| draw(root, &f)).unwrap()
     }
 
     /// Data lines of the first colour (the legend's sample is 3 px wide, data lines 2 px).

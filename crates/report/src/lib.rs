@@ -109,15 +109,10 @@ pub fn write_report(
             .map(|spec| figures::write_figure(&fig_dir, spec, settings.figures))
             .collect::<Result<Vec<_>, _>>()?;
         // The condition figures go inline into the page, where their curves can be toggled.
-        for (spec, svg_path) in specs.iter().zip(&written) {
-            let svg =
-                std::fs::read_to_string(svg_path).map_err(|source| write::WriteError::Io {
-                    path: svg_path.clone(),
-                    source,
-                })?;
+        for (spec, w) in specs.iter().zip(written) {
             inline.push(html::InlineFigure {
                 path: format!("figures/{}.svg", spec.stem),
-                svg,
+                svg: w.svg,
                 labels: spec.curves.iter().map(|c| c.label.clone()).collect(),
                 png: settings.figures == Figures::SvgAndPng,
             });

@@ -25,19 +25,6 @@ const REJECTED: RGBColor = RGBColor(213, 94, 0);
 const LINE: RGBColor = RGBColor(0, 114, 178);
 const QUIET: RGBColor = RGBColor(120, 120, 120);
 
-fn svg(
-    size: (u32, u32),
-    draw: impl FnOnce(DrawingArea<SVGBackend, plotters::coord::Shift>) -> Result<(), String>,
-) -> Result<String, String> {
-    crate::figures::register_font();
-    let mut text = String::new();
-    {
-        let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
-        draw(root)?;
-    }
-    Ok(text)
-}
-
 fn span(v: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = v
         .filter(|x| x.is_finite())
@@ -55,7 +42,7 @@ fn span(v: impl Iterator<Item = f64>) -> (f64, f64) {
 fn force_figure(r: &TrialRecord) -> Result<String, String> {
     let a = &r.analysis;
     let tr = &a.trace;
-    svg((1200, 360), |root| {
+    crate::figures::render_svg((1200, 360), |root| {
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let (x0, x1) = span(tr.force_time_s.iter().copied());
         let (y0, y1) = span(tr.force_n.iter().copied());
@@ -132,7 +119,7 @@ fn force_figure(r: &TrialRecord) -> Result<String, String> {
 /// The leg length over the recording, marker gaps shaded (filled: light, masked: dark).
 fn leg_figure(r: &TrialRecord) -> Result<String, String> {
     let tr = &r.analysis.trace;
-    svg((1200, 300), |root| {
+    crate::figures::render_svg((1200, 300), |root| {
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let (x0, x1) = span(tr.leg_time_s.iter().copied());
         let (y0, y1) = span(tr.leg_length_m.iter().flatten().copied());
@@ -191,7 +178,7 @@ fn profiles_figure(
         })
         .filter_map(|s| Some((outliers.is_outlier(r, s.index), s.profile.as_ref()?)))
         .collect();
-    svg((590, 340), |root| {
+    crate::figures::render_svg((590, 340), |root| {
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let (y0, y1) = span(
             stances
