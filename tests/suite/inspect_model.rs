@@ -85,36 +85,10 @@ fn model_reproduces_the_thesis_fig_2_7_examples() {
     );
 }
 
+/// (Every reference file is inspected in `inspect_and_export_read_every_reference_c3d`.)
 #[test]
-fn inspect_describes_every_reference_file_calibrated_or_not() {
+fn inspect_says_why_a_trial_is_not_calibrated_and_calibrates_a_standing_one() {
     let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/ingest/tests/data");
-    for rel in [
-        "c3d-org/TYPE-2.C3D",
-        "c3d-org/TYPE-3.c3d",
-        "c3d-org/TYPE-4.C3D",
-        "c3d-org/Capture0002.c3d",
-        "biomdp/kistler_CMJ_1plate.c3d",
-        "biomdp/kistler_COP.c3d",
-        "c3d-org-quirks/Walk1.c3d",
-    ] {
-        let f = data.join(rel);
-        let out = legspring(&["inspect", f.to_str().unwrap(), "--json"]);
-        assert!(
-            out.status.success(),
-            "{rel}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-        let plates = v["recording"]["plates"].as_array().unwrap();
-        assert!(!plates.is_empty(), "{rel}: no plates described");
-        assert_eq!(v["plates"].as_array().unwrap().len(), plates.len(), "{rel}");
-        // Either calibrated, or null with a reason; never both, never neither.
-        assert_ne!(
-            v["calibration"].is_null(),
-            v["calibration_unavailable"].is_null(),
-            "{rel}: {v}"
-        );
-    }
     // A gait trial has no quiet standing: described, not calibrated, and it says why.
     let out = legspring(&[
         "inspect",
@@ -154,20 +128,20 @@ fn inspect_describes_every_reference_file_calibrated_or_not() {
 fn inspect_and_export_read_every_reference_c3d() {
     let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/ingest/tests/data");
     let d = tmp("export-all");
-    // (file, points, frames): what ezc3d 1.7.2 reads from it.
-    for (rel, points, frames) in [
-        ("c3d-org/TYPE-2.C3D", 13, 199),
-        ("c3d-org/TYPE-3.c3d", 21, 515),
-        ("c3d-org/TYPE-4.C3D", 13, 199),
-        ("c3d-org/Capture0002.c3d", 18, 661),
-        ("biomdp/kistler_CMJ_1plate.c3d", 0, 0),
-        ("biomdp/kistler_COP.c3d", 0, 0),
-        ("c3d-org-quirks/TESTBPI.c3d", 26, 450),
-        ("c3d-org-quirks/FP1.C3D", 8, 480),
-        ("c3d-org-quirks/basketball.c3d", 22, 34),
-        ("c3d-org-quirks/type1.C3D", 28, 296),
-        ("c3d-org-quirks/Dance1.c3d", 40, 498),
-        ("c3d-org-quirks/Walk1.c3d", 49, 151),
+    // (file, points, frames, has plates): what ezc3d 1.7.2 reads from it.
+    for (rel, points, frames, has_plates) in [
+        ("c3d-org/TYPE-2.C3D", 13, 199, true),
+        ("c3d-org/TYPE-3.c3d", 21, 515, true),
+        ("c3d-org/TYPE-4.C3D", 13, 199, true),
+        ("c3d-org/Capture0002.c3d", 18, 661, true),
+        ("biomdp/kistler_CMJ_1plate.c3d", 0, 0, true),
+        ("biomdp/kistler_COP.c3d", 0, 0, true),
+        ("c3d-org-quirks/TESTBPI.c3d", 26, 450, true),
+        ("c3d-org-quirks/FP1.C3D", 8, 480, true),
+        ("c3d-org-quirks/basketball.c3d", 22, 34, false),
+        ("c3d-org-quirks/type1.C3D", 28, 296, true),
+        ("c3d-org-quirks/Dance1.c3d", 40, 498, false),
+        ("c3d-org-quirks/Walk1.c3d", 49, 151, true),
     ] {
         let f = data.join(rel);
         let out = legspring(&["inspect", f.to_str().unwrap(), "--json"]);
@@ -177,6 +151,15 @@ fn inspect_and_export_read_every_reference_c3d() {
             String::from_utf8_lossy(&out.stderr)
         );
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let plates = v["recording"]["plates"].as_array().unwrap();
+        assert_eq!(!plates.is_empty(), has_plates, "{rel}: plates described");
+        assert_eq!(v["plates"].as_array().unwrap().len(), plates.len(), "{rel}");
+        // Either calibrated, or null with a reason; never both, never neither.
+        assert_ne!(
+            v["calibration"].is_null(),
+            v["calibration_unavailable"].is_null(),
+            "{rel}: {v}"
+        );
         if points > 0 {
             let p = &v["recording"]["points"];
             assert_eq!(
@@ -200,7 +183,6 @@ fn inspect_and_export_read_every_reference_c3d() {
         );
         let (h, rows) = read_csv(&csv);
         assert_eq!(h[0], "time_s", "{rel}");
-        let plates = v["recording"]["plates"].as_array().unwrap();
         // One row per plate sample (or per frame where there is no plate).
         let want = plates
             .first()
