@@ -2,7 +2,7 @@
 //! from 1 give the same tables as a single run), its refusal outside an array, and the scripts
 //! `legspring slurm` writes. `.ci/slurm-test` runs the same on a real SLURM.
 
-use crate::common::{bin, legspring, tmp};
+use crate::common::{bin, legspring, legspring_ok, tmp};
 use std::path::Path;
 
 const SLURM_VARS: [&str; 5] = [
@@ -76,12 +76,7 @@ fn arrays_from_zero_and_from_one_merge_to_the_single_run() {
             assert!(out.status.success(), "{err}");
             assert!(err.contains(&format!("shard {}/3", id - min + 1)), "{err}");
         }
-        let out = legspring(&["merge", "--out", o.to_str().unwrap()]);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        legspring_ok(&["merge", "--out", o.to_str().unwrap()]);
         for t in [
             "profiles.csv",
             "stances.csv",
@@ -103,7 +98,7 @@ fn arrays_from_zero_and_from_one_merge_to_the_single_run() {
 fn slurm_writes_an_array_and_a_dependent_merge() {
     let d = tmp("slurm-scripts");
     let jobs = d.join("jobs");
-    let out = legspring(&[
+    legspring_ok(&[
         "slurm",
         "data/sample",
         "--out",
@@ -117,11 +112,6 @@ fn slurm_writes_an_array_and_a_dependent_merge() {
         "--set",
         "estimate.cutoff_hz=20",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let analyse = std::fs::read_to_string(jobs.join("analyse.sbatch")).unwrap();
     let merge = std::fs::read_to_string(jobs.join("merge.sbatch")).unwrap();
     let submit = std::fs::read_to_string(jobs.join("submit.sh")).unwrap();

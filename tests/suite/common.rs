@@ -24,6 +24,18 @@ pub fn legspring(args: &[&str]) -> Output {
         .expect("the legspring binary runs")
 }
 
+/// Runs the binary and asserts it succeeded, showing its stderr when it did not.
+pub fn legspring_ok(args: &[&str]) -> Output {
+    let out = legspring(args);
+    assert!(
+        out.status.success(),
+        "legspring {}: {}",
+        args.join(" "),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 /// Simulates a small cohort: 4 subjects (2 strategies at 1.2 Hz) × the given conditions.
 pub fn cohort(dir: &Path, conditions: &str, seconds: &str) {
     let out = legspring(&[

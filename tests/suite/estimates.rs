@@ -1,7 +1,7 @@
 //! The default spring estimate on the committed sample cohort against its simulated truth: the
 //! mean profiles of K and E_spr follow the model and contain no spike.
 
-use crate::common::{col, legspring, read_csv, tmp};
+use crate::common::{col, legspring, legspring_ok, read_csv, tmp};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -44,17 +44,12 @@ fn default_estimate_follows_the_model_without_spikes_on_the_sample() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let sample = root.join("data/sample");
     let d = tmp("estimates");
-    let out = legspring(&[
+    legspring_ok(&[
         "run",
         sample.to_str().unwrap(),
         "--out",
         d.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let truth = truth_of(&sample);
     // Touchdown of every accepted stance.
     let (sh, srows) = read_csv(&d.join("stances.csv"));
@@ -215,7 +210,7 @@ fn a_force_only_cohort_is_analysed() {
         let bw = truth["body_weight_n"].as_f64().unwrap();
         let o = d.join(format!("out-{s}"));
         let trial = c.join(format!("{s}/{s}_2.2_1_f_1.tsv"));
-        let out = legspring(&[
+        legspring_ok(&[
             "run",
             trial.to_str().unwrap(),
             "--out",
@@ -225,11 +220,6 @@ fn a_force_only_cohort_is_analysed() {
             "--set",
             &format!("ingest.l_init_m={l_init}"),
         ]);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
         let (h, rows) = read_csv(&o.join("stances.csv"));
         let (src, fit) = (col(&h, "com_source"), col(&h, "body_weight_fit_n"));
         assert!(rows.iter().all(|r| r[src] == "force"), "{s}");

@@ -7,16 +7,11 @@ fn inspect_json_reports_calibration() {
     let d = tmp("inspect");
     let c = d.join("cohort");
     cohort(&c, "2.2", "8");
-    let out = legspring(&[
+    let out = legspring_ok(&[
         "inspect",
         c.join("S01/S01_2.2_1.tsv").to_str().unwrap(),
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     for k in [
         "body_weight_n",
@@ -45,7 +40,7 @@ fn inspect_json_reports_calibration() {
 
 #[test]
 fn model_reproduces_the_thesis_fig_2_7_examples() {
-    let out = legspring(&[
+    let out = legspring_ok(&[
         "model",
         "--stiffness",
         "25",
@@ -55,11 +50,6 @@ fn model_reproduces_the_thesis_fig_2_7_examples() {
         "0.022",
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let sols = v["periodic_solutions"].as_array().unwrap();
     assert!(
@@ -198,17 +188,12 @@ fn export_writes_the_trial_sample_by_sample() {
     let trial =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/sample/S01/S01_1.2_1.tsv.gz");
     let csv = d.join("s01.csv");
-    let out = legspring(&[
+    legspring_ok(&[
         "export",
         trial.to_str().unwrap(),
         "--out",
         csv.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let (h, rows) = read_csv(&csv);
     for c in [
         "time_s",
@@ -242,17 +227,12 @@ fn export_writes_the_trial_sample_by_sample() {
     let gait = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("crates/ingest/tests/data/c3d-org/TYPE-2.C3D");
     let pq = d.join("gait.parquet");
-    let out = legspring(&[
+    let out = legspring_ok(&[
         "export",
         gait.to_str().unwrap(),
         "--out",
         pq.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     assert!(String::from_utf8_lossy(&out.stderr).contains("not calibrated"));
     let bytes = std::fs::read(&pq).unwrap();
     assert!(bytes.starts_with(b"PAR1") && bytes.ends_with(b"PAR1"));

@@ -1,7 +1,7 @@
 //! The report pages on the sample cohort: every page exists and is well-formed, every link and
 //! figure resolves, and each trial page names every rejected contact's reason.
 
-use crate::common::{col, legspring, read_csv, tmp};
+use crate::common::{col, legspring_ok, read_csv, tmp};
 use std::path::Path;
 
 /// Every `href="…"` and `src="…"` target of a page (external and in-page links excluded).
@@ -68,17 +68,12 @@ fn well_formed(html: &str) -> Result<(), String> {
 fn index_and_trial_pages_are_complete_and_consistent() {
     let sample = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/sample");
     let d = tmp("pages");
-    let out = legspring(&[
+    legspring_ok(&[
         "run",
         sample.to_str().unwrap(),
         "--out",
         d.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let index = std::fs::read_to_string(d.join("index.html")).unwrap();
     well_formed(&index).unwrap_or_else(|e| panic!("index.html: {e}"));
     let index_links = links(&index);
@@ -148,7 +143,7 @@ fn outliers_are_flagged_and_excluded_only_when_asked() {
     let d = tmp("outliers");
     // A low threshold flags some stances of the (clean) sample.
     let run = |dir: &Path, policy: &str| {
-        let out = legspring(&[
+        legspring_ok(&[
             "run",
             sample.to_str().unwrap(),
             "--out",
@@ -158,11 +153,6 @@ fn outliers_are_flagged_and_excluded_only_when_asked() {
             "--set",
             &format!("report.outliers.policy={policy}"),
         ]);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
         let (h, rows) = read_csv(&dir.join("stances.csv"));
         let (o, why) = (col(&h, "outlier"), col(&h, "rejected_reason"));
         let flagged = rows.iter().filter(|r| r[o] == "true").count();
