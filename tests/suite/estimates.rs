@@ -171,9 +171,9 @@ fn default_estimate_follows_the_model_without_spikes_on_the_sample() {
 }
 
 /// A force-only cohort (the marker files removed, the manifest's markers column empty) goes
-/// through `run` with `ingest.com = "force"` and the standing CoM height: the tables have the
-/// usual columns, the CoM source is named, the cycle-fit body weight is within 0.05 % and the
-/// mean stiffness within 2 % of the simulator's model over 10–90 % of stance.
+/// through `run` with `ingest.com = "force"` and the standing CoM height: the CoM source is
+/// named in the stances table, the cycle-fit body weight is within 0.05 % and the mean
+/// stiffness within 2 % of the simulator's model over 10–90 % of stance.
 #[test]
 fn a_force_only_cohort_is_analysed() {
     let d = tmp("force-only");
