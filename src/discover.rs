@@ -27,12 +27,7 @@ impl Job {
     }
     /// Every input file.
     pub fn inputs(&self) -> Vec<PathBuf> {
-        match &self.files {
-            TrialFiles::Qtm { markers, force } => {
-                markers.iter().chain(force.iter()).cloned().collect()
-            }
-            TrialFiles::C3d(p) => vec![p.clone()],
-        }
+        self.files.paths()
     }
     /// The first input (for messages).
     pub fn main_file(&self) -> PathBuf {
@@ -137,14 +132,10 @@ pub fn read_manifest(path: &Path) -> Result<Vec<Job>> {
         .into_iter()
         .map(|r| {
             let force_p = base.join(&r.force);
-            let files = if ingest::naming::strip_suffix_ignore_case(&r.force, ".c3d").is_some() {
-                TrialFiles::C3d(force_p)
-            } else {
-                TrialFiles::Qtm {
-                    markers: (!r.markers.is_empty()).then(|| base.join(&r.markers)),
-                    force: vec![force_p],
-                }
-            };
+            let files = TrialFiles::from_pair(
+                (!r.markers.is_empty()).then(|| base.join(&r.markers)),
+                force_p,
+            );
             Job {
                 subject: r.subject,
                 condition: r.condition,
@@ -189,15 +180,11 @@ fn discover_all(path: &Path) -> Result<(Vec<Job>, Source)> {
     let mut jobs = Vec::new();
     for p in found {
         let (subject, condition, trial) = labels_from_name(&p);
-        let files = if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("c3d")) {
-            TrialFiles::C3d(p.clone())
-        } else {
-            // A marker file without a force export beside it is reported as a failed trial.
-            TrialFiles::discover(&p).unwrap_or(TrialFiles::Qtm {
-                markers: Some(p.clone()),
-                force: vec![],
-            })
-        };
+        // A marker file without a force file beside it is reported as a failed trial.
+        let files = TrialFiles::discover(&p).unwrap_or(TrialFiles::Qtm {
+            markers: Some(p.clone()),
+            force: vec![],
+        });
         jobs.push(Job {
             subject,
             condition,

@@ -24,7 +24,7 @@ pub mod trial;
 pub use check::InvalidSetting;
 pub use com::{GapPolicy, MarkerMap};
 pub use error::{IngestError, Location, Result};
-pub use formats::{Event, MarkerData, MarkerUse, Recording};
+pub use formats::{Event, MarkerData, MarkerUse, Recording, VerticalAxis};
 pub use plate::{ForcePlate, MomentUnit, PlateGeometry, Vec3};
 pub use trial::{ComSource, IngestSettings, Kinematics, QuietWindow, Trial, Zeroing};
 
@@ -42,11 +42,60 @@ pub enum TrialFiles {
     },
     /// A C3D file holding points and force platforms.
     C3d(PathBuf),
+    /// A Vicon Nexus CSV or TXT export (devices and trajectories in one file).
+    Nexus(PathBuf),
+    /// A force file (OpenSim `.mot` / `.sto` or Motion Analysis `.forces`) and the TRC marker
+    /// file of the same stem, if there is one.
+    Paired {
+        /// The TRC file.
+        markers: Option<PathBuf>,
+        /// The force file.
+        force: PathBuf,
+    },
 }
 
+/// Extensions of the force files a TRC is paired with, in the order they are looked for.
+pub const PAIRED_FORCE_EXTENSIONS: [&str; 3] = ["mot", "sto", "forces"];
+
 impl TrialFiles {
-    /// Works out the trial from one path: a C3D file, a force export, or a marker export with
-    /// its `_f_N.tsv` siblings.
+    /// Every input file, markers first.
+    pub fn paths(&self) -> Vec<PathBuf> {
+        match self {
+            TrialFiles::Qtm { markers, force } => {
+                markers.iter().chain(force.iter()).cloned().collect()
+            }
+            TrialFiles::C3d(p) | TrialFiles::Nexus(p) => vec![p.clone()],
+            TrialFiles::Paired { markers, force } => {
+                markers.iter().chain([force]).cloned().collect()
+            }
+        }
+    }
+
+    /// The trial a manifest row names: the force file's extension says the format (`.c3d`,
+    /// `.csv`/`.txt` Nexus, `.mot`/`.sto`/`.forces` with an optional `.trc`, else QTM).
+    pub fn from_pair(markers: Option<PathBuf>, force: PathBuf) -> TrialFiles {
+        let name = naming::file_name(&force);
+        let ext = |e: &str| naming::strip_suffix_ignore_case(&name, e).is_some();
+        if ext(".c3d") {
+            TrialFiles::C3d(force)
+        } else if ext(".csv") || ext(".txt") {
+            TrialFiles::Nexus(force)
+        } else if PAIRED_FORCE_EXTENSIONS
+            .iter()
+            .any(|e| ext(&format!(".{e}")))
+        {
+            TrialFiles::Paired { markers, force }
+        } else {
+            TrialFiles::Qtm {
+                markers,
+                force: vec![force],
+            }
+        }
+    }
+
+    /// Works out the trial from one path: a C3D file, a Nexus export, a TRC with its force file
+    /// (or a force file with its TRC), a QTM force export, or a QTM marker export with its
+    /// `_f_N.tsv` siblings.
     pub fn discover(path: &Path) -> Result<TrialFiles> {
         let name = naming::file_name(path);
         if !path.exists() {
@@ -55,16 +104,51 @@ impl TrialFiles {
                 std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
             ));
         }
-        if naming::strip_suffix_ignore_case(&name, ".c3d").is_some() {
+        let ext = |e: &str| naming::strip_suffix_ignore_case(&name, e);
+        if ext(".c3d").is_some() {
             return Ok(TrialFiles::C3d(path.to_path_buf()));
         }
-        let Some(base) = naming::strip_suffix_ignore_case(&name, ".tsv.gz")
-            .or_else(|| naming::strip_suffix_ignore_case(&name, ".tsv"))
-        else {
+        if ext(".csv").is_some() || ext(".txt").is_some() {
+            return Ok(TrialFiles::Nexus(path.to_path_buf()));
+        }
+        let dir = path.parent().unwrap_or(Path::new("."));
+        if let Some(stem) = ext(".trc") {
+            let force = PAIRED_FORCE_EXTENSIONS
+                .iter()
+                .flat_map(|e| [e.to_string(), e.to_ascii_uppercase()])
+                .map(|e| dir.join(format!("{stem}.{e}")))
+                .find(|p| p.is_file())
+                .ok_or_else(|| {
+                    IngestError::format(
+                        path,
+                        Location::File,
+                        format!("a force file `{stem}.mot`, `{stem}.sto` or `{stem}.forces` beside the TRC"),
+                        "none",
+                    )
+                })?;
+            return Ok(TrialFiles::Paired {
+                markers: Some(path.to_path_buf()),
+                force,
+            });
+        }
+        if let Some(stem) = PAIRED_FORCE_EXTENSIONS
+            .iter()
+            .find_map(|e| ext(&format!(".{e}")))
+        {
+            let markers = ["trc", "TRC"]
+                .map(|e| dir.join(format!("{stem}.{e}")))
+                .into_iter()
+                .find(|p| p.is_file());
+            return Ok(TrialFiles::Paired {
+                markers,
+                force: path.to_path_buf(),
+            });
+        }
+        let Some(base) = ext(".tsv.gz").or_else(|| ext(".tsv")) else {
             return Err(IngestError::format(
                 path,
                 Location::File,
-                "a .tsv, .tsv.gz or .c3d file",
+                "a .tsv, .tsv.gz, .c3d, .trc, .mot, .sto, .forces or Nexus .csv/.txt file",
                 format!("`{name}`"),
             ));
         };
@@ -74,7 +158,6 @@ impl TrialFiles {
                 force: vec![path.to_path_buf()],
             });
         }
-        let dir = path.parent().unwrap_or(Path::new("."));
         // One file per plate: `_f_k.tsv` or `_f_k.tsv.gz`, the marker file's form first when
         // both exist (the other is a copy, not a second plate).
         let gz_first = naming::strip_suffix_ignore_case(&name, ".gz").is_some();

@@ -9,7 +9,9 @@ use std::ffi::OsStr;
 use std::path::Path;
 
 /// The extensions of a trial's main file, longest first.
-pub const TRIAL_EXTENSIONS: [&str; 3] = [".tsv.gz", ".tsv", ".c3d"];
+pub const TRIAL_EXTENSIONS: [&str; 9] = [
+    ".tsv.gz", ".forces", ".tsv", ".c3d", ".trc", ".mot", ".sto", ".csv", ".txt",
+];
 
 /// `name` without `suffix`, matched ASCII case-insensitively; `None` if it does not end so.
 pub fn strip_suffix_ignore_case<'a>(name: &'a str, suffix: &str) -> Option<&'a str> {
@@ -52,15 +54,33 @@ pub fn is_force_stem(stem: &str) -> bool {
         .is_some_and(|(_, k)| !k.is_empty() && k.bytes().all(|c| c.is_ascii_digit()))
 }
 
-/// Whether `path` is a trial's main file: a C3D, or a QTM marker export (not a force export,
-/// not hidden).
+/// Whether `path` is a trial's main file (not hidden): a C3D, a TRC, a `.mot` / `.sto` /
+/// `.forces` file without a TRC of its stem beside it, a `.csv` / `.txt` whose first line is a
+/// Vicon Nexus section name, or a QTM marker export (not a force export).
 pub fn is_trial_file(path: &Path) -> bool {
     let name = file_name(path);
     if name.starts_with('.') {
         return false;
     }
-    if strip_suffix_ignore_case(&name, ".c3d").is_some() {
+    let ext = |e: &str| strip_suffix_ignore_case(&name, e);
+    if ext(".c3d").is_some() || ext(".trc").is_some() {
         return true;
+    }
+    if let Some(stem) = crate::PAIRED_FORCE_EXTENSIONS
+        .iter()
+        .find_map(|e| ext(&format!(".{e}")))
+    {
+        let dir = path.parent().unwrap_or(Path::new("."));
+        return !["trc", "TRC"]
+            .iter()
+            .any(|e| dir.join(format!("{stem}.{e}")).is_file());
+    }
+    if ext(".csv").is_some() || ext(".txt").is_some() {
+        let mut head = [0u8; 64];
+        let n = std::fs::File::open(path)
+            .and_then(|mut f| std::io::Read::read(&mut f, &mut head))
+            .unwrap_or(0);
+        return crate::formats::nexus::looks_like_nexus(&head[..n]);
     }
     match strip_suffix_ignore_case(&name, ".tsv.gz")
         .or_else(|| strip_suffix_ignore_case(&name, ".tsv"))

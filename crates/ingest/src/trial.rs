@@ -157,6 +157,8 @@ pub struct IngestSettings {
     /// `force` without markers: the standing CoM height (l_init), m; the level of the
     /// force-integrated CoM (default none: force-only trials cannot be analysed).
     pub l_init_m: Option<f64>,
+    /// Which lab axis is up (default `auto`: from the file; docs/method.md §1).
+    pub vertical_axis: crate::formats::VerticalAxis,
 }
 
 /// Where the centre of mass comes from.
@@ -205,6 +207,7 @@ impl Default for IngestSettings {
             com: ComSource::Markers,
             com_marker_sd_m: 0.005,
             l_init_m: None,
+            vertical_axis: crate::formats::VerticalAxis::Auto,
         }
     }
 }

@@ -8,12 +8,24 @@
 //! | [`qtm_3d`] | Qualisys QTM TSV 3D export (`NAME.tsv[.gz]`) |
 //! | [`qtm_force`] | Qualisys QTM TSV force export (`NAME_f_N.tsv[.gz]`) |
 //! | [`c3d`] | C3D (points, force platforms TYPE 1–4, events) |
-//! | [`text`] | shared plumbing of the text readers |
+//! | [`nexus`] | Vicon Nexus CSV / TXT export (devices and trajectories) |
+//! | [`trc`] | TRC markers (OpenSim, Motion Analysis) |
+//! | [`mot`] | OpenSim ground reactions (`.mot`, `.sto`) |
+//! | [`ma_forces`] | Motion Analysis `.forces` |
+//! | [`text`] | shared plumbing of the QTM text readers |
+//! | [`lab`] | shared plumbing of the formats without plate geometry, the vertical axis |
 
 pub mod c3d;
+pub mod lab;
+pub mod ma_forces;
+pub mod mot;
+pub mod nexus;
 pub mod qtm_3d;
 pub mod qtm_force;
 pub mod text;
+pub mod trc;
+
+pub use lab::VerticalAxis;
 
 use crate::error::Result;
 use crate::plate::ForcePlate;
@@ -133,6 +145,11 @@ pub fn read_recording(files: &TrialFiles, opts: &ReadOptions) -> Result<Recordin
         TrialFiles::Qtm { markers, force } => {
             let Some(first) = force.first() else {
                 let m = markers.clone().unwrap_or_default();
+                // A marker file of another format: its own discovery names what is missing.
+                TrialFiles::discover(&m).and_then(|f| match f {
+                    TrialFiles::Qtm { .. } => Ok(()),
+                    other => read_recording(&other, opts).map(|_| ()),
+                })?;
                 let name = crate::naming::file_name(&m);
                 let stem = crate::naming::trial_stem(&name)
                     .unwrap_or(&name)
@@ -155,19 +172,51 @@ pub fn read_recording(files: &TrialFiles, opts: &ReadOptions) -> Result<Recordin
                     .transpose()?,
                 MarkerUse::Ignore => None,
             };
-            Ok(Recording {
-                source: first.clone(),
-                point_unit: if points.is_some() {
-                    "mm".into()
-                } else {
-                    String::new()
+            Ok(set_vertical(
+                Recording {
+                    source: first.clone(),
+                    point_unit: if points.is_some() {
+                        "mm".into()
+                    } else {
+                        String::new()
+                    },
+                    points,
+                    plates,
+                    events: Vec::new(),
+                    analog: Vec::new(),
+                    warnings: Vec::new(),
                 },
+                opts.settings.vertical_axis,
+            ))
+        }
+        TrialFiles::Nexus(path) => {
+            let d = nexus::parse_nexus(path, &text(path)?)?;
+            Ok(lab_recording(
+                path, d.markers, "mm", d.plates, d.warnings, opts,
+            ))
+        }
+        TrialFiles::Paired { markers, force } => {
+            let body = text(force)?;
+            let plates = if is_forces_file(force) {
+                ma_forces::parse_forces(force, &body)?
+            } else {
+                mot::parse_mot(force, &body)?
+            };
+            let (points, unit) = match (opts.markers, markers) {
+                (MarkerUse::Use, Some(m)) => {
+                    let (d, u) = trc::parse_trc(m, &text(m)?)?;
+                    (Some(d), u)
+                }
+                _ => (None, String::new()),
+            };
+            Ok(lab_recording(
+                force,
                 points,
+                &unit,
                 plates,
-                events: Vec::new(),
-                analog: Vec::new(),
-                warnings: Vec::new(),
-            })
+                Vec::new(),
+                opts,
+            ))
         }
         TrialFiles::C3d(path) => {
             let c = c3d::parse_c3d(
@@ -177,18 +226,69 @@ pub fn read_recording(files: &TrialFiles, opts: &ReadOptions) -> Result<Recordin
                     zero: opts.settings.c3d_zero,
                 },
             )?;
-            Ok(Recording {
-                source: path.clone(),
-                points: match opts.markers {
-                    MarkerUse::Use => c.markers,
-                    MarkerUse::Ignore => None,
+            Ok(set_vertical(
+                Recording {
+                    source: path.clone(),
+                    points: match opts.markers {
+                        MarkerUse::Use => c.markers,
+                        MarkerUse::Ignore => None,
+                    },
+                    plates: c.plates,
+                    events: c.events,
+                    analog: c.analog,
+                    point_unit: c.point_unit,
+                    warnings: c.warnings,
                 },
-                plates: c.plates,
-                events: c.events,
-                analog: c.analog,
-                point_unit: c.point_unit,
-                warnings: c.warnings,
-            })
+                opts.settings.vertical_axis,
+            ))
         }
     }
+}
+
+/// Whether a force file is Motion Analysis `.forces` (else OpenSim `.mot` / `.sto`).
+pub fn is_forces_file(path: &Path) -> bool {
+    crate::naming::strip_suffix_ignore_case(&crate::naming::file_name(path), ".forces").is_some()
+}
+
+/// A recording of a format whose files carry no plate geometry: the vertical axis resolved
+/// (the setting, or the plates' largest mean force), markers and plates turned Z-up.
+fn lab_recording(
+    source: &Path,
+    points: Option<MarkerData>,
+    point_unit: &str,
+    plates: Vec<lab::LabPlate>,
+    mut warnings: Vec<String>,
+    opts: &ReadOptions,
+) -> Recording {
+    let axis = opts.settings.vertical_axis.resolve(&plates);
+    if opts.settings.vertical_axis == VerticalAxis::Auto && axis == VerticalAxis::Y {
+        warnings.push(format!(
+            "{}: Y is up (the plates' largest mean force is along Y): turned to legspring's Z-up lab; set ingest.vertical_axis to override",
+            source.display()
+        ));
+    }
+    Recording {
+        source: source.to_path_buf(),
+        points: points.map(|m| lab::markers_to_z_up(m, axis)),
+        plates: plates
+            .into_iter()
+            .map(|p| p.to_z_up(axis).into_plate())
+            .collect(),
+        events: Vec::new(),
+        analog: Vec::new(),
+        point_unit: point_unit.to_string(),
+        warnings,
+    }
+}
+
+/// A QTM or C3D recording turned Z-up when the setting says the lab is Y-up: markers and plate
+/// corners are mapped, plate-frame signals stay (the plate frame follows its corners).
+fn set_vertical(mut rec: Recording, axis: VerticalAxis) -> Recording {
+    if axis == VerticalAxis::Y {
+        rec.points = rec.points.map(|m| lab::markers_to_z_up(m, axis));
+        for p in rec.plates.iter_mut() {
+            p.geometry.corners_m = p.geometry.corners_m.map(|c| axis.to_z_up(c));
+        }
+    }
+    rec
 }

@@ -1,0 +1,193 @@
+//! Reader of the Motion Analysis (Cortex/EVaRT) `.forces` file: `[Force Data]`, then
+//! `NumberOfForcePlates=`, `SampleRate=`, `NumberOfSamples=` lines, a `#Sample FX1 FY1 FZ1 X1 Y1
+//! Z1 MZ1 …` label line and tab-separated rows. Forces in N, CoP in mm, the free moment `MZ` in
+//! N·mm about the vertical, all in the lab frame of the TRC beside it (usually Y up).
+
+use super::lab::{split_row, Delimiter, LabPlate, VerticalAxis};
+use super::text::parse_field;
+use crate::error::{IngestError, Location, Result};
+use std::path::Path;
+
+/// Parses the text of a `.forces` file into its plates.
+pub fn parse_forces(path: &Path, text: &str) -> Result<Vec<LabPlate>> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let lines: Vec<&str> = text.split('\n').collect();
+    let bad = |line: usize, expected: &str, found: String| {
+        IngestError::format(path, Location::Line(line), expected, found)
+    };
+    if !lines
+        .first()
+        .is_some_and(|l| l.trim().eq_ignore_ascii_case("[Force Data]"))
+    {
+        return Err(bad(
+            1,
+            "a Motion Analysis .forces file starting with `[Force Data]`",
+            format!(
+                "`{}`",
+                lines
+                    .first()
+                    .map_or("", |l| l.trim())
+                    .chars()
+                    .take(40)
+                    .collect::<String>()
+            ),
+        ));
+    }
+    let label_line = lines
+        .iter()
+        .position(|l| l.starts_with('#'))
+        .ok_or_else(|| bad(lines.len(), "a `#Sample FX1 …` label line", "none".into()))?;
+    let key = |name: &str| -> Result<f64> {
+        let (i, v) = lines[..label_line]
+            .iter()
+            .enumerate()
+            .find_map(|(i, l)| {
+                let (k, v) = l.split_once('=')?;
+                k.trim().eq_ignore_ascii_case(name).then_some((i, v.trim()))
+            })
+            .ok_or_else(|| {
+                IngestError::format(
+                    path,
+                    Location::Parameter(name.into()),
+                    format!("a `{name}=` line"),
+                    "none",
+                )
+            })?;
+        v.parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite() && *x > 0.0)
+            .ok_or_else(|| {
+                bad(
+                    i + 1,
+                    &format!("a positive number after `{name}=`"),
+                    format!("`{v}`"),
+                )
+            })
+    };
+    let rate_hz = key("SampleRate")?;
+    let samples = key("NumberOfSamples")? as usize;
+    let plates = key("NumberOfForcePlates")? as usize;
+    let labels = split_row(lines[label_line], Delimiter::Tab);
+    let col = |name: String| {
+        labels
+            .iter()
+            .position(|l| l.trim().eq_ignore_ascii_case(&name))
+            .ok_or_else(|| bad(label_line + 1, &format!("a `{name}` column"), "none".into()))
+    };
+    let mut groups = Vec::new();
+    for k in 1..=plates {
+        let f = [
+            col(format!("FX{k}"))?,
+            col(format!("FY{k}"))?,
+            col(format!("FZ{k}"))?,
+        ];
+        let p = [
+            col(format!("X{k}"))?,
+            col(format!("Y{k}"))?,
+            col(format!("Z{k}"))?,
+        ];
+        groups.push((f, p, col(format!("MZ{k}"))?));
+    }
+    let mut rows: Vec<Vec<f64>> = Vec::with_capacity(samples);
+    let last = lines
+        .iter()
+        .rposition(|l| !l.trim().is_empty())
+        .unwrap_or(0);
+    for (i, raw) in lines.iter().enumerate().take(last + 1).skip(label_line + 1) {
+        let f = split_row(raw, Delimiter::Tab);
+        if f.len() < labels.len() {
+            return Err(bad(
+                i + 1,
+                &format!("{} fields", labels.len()),
+                format!("{}", f.len()),
+            ));
+        }
+        let mut row = Vec::with_capacity(labels.len());
+        for (c, x) in f.iter().take(labels.len()).enumerate() {
+            row.push(parse_field(path, i + 1, c + 1, x)?.unwrap_or(0.0));
+        }
+        if let Some(prev) = rows.last() {
+            if row[0] != prev[0] + 1.0 {
+                return Err(bad(
+                    i + 1,
+                    &format!("sample {} after sample {}", prev[0] + 1.0, prev[0]),
+                    format!("sample {}: rows shuffled, duplicated or missing", row[0]),
+                ));
+            }
+        }
+        rows.push(row);
+    }
+    if rows.len() != samples {
+        return Err(IngestError::format(
+            path,
+            Location::Parameter("NumberOfSamples".into()),
+            format!("{samples} data rows (NumberOfSamples)"),
+            format!("{} rows; the file may be truncated", rows.len()),
+        ));
+    }
+    let mut out: Vec<LabPlate> = groups
+        .into_iter()
+        .enumerate()
+        .map(|(k, (f, p, mz))| LabPlate {
+            name: format!("plate {}", k + 1),
+            kind: "Motion Analysis (.forces)".into(),
+            rate_hz,
+            force_n: rows.iter().map(|r| f.map(|c| r[c])).collect(),
+            cop_m: rows
+                .iter()
+                .map(|r| Some(p.map(|c| r[c] / 1e3)).filter(|_| f.iter().any(|&c| r[c] != 0.0)))
+                .collect(),
+            torque_nm: rows.iter().map(|r| [0.0, 0.0, r[mz] / 1e3]).collect(),
+        })
+        .collect();
+    // MZ is about the vertical, which in these files is usually Y: put it on the axis the
+    // forces say is vertical.
+    if VerticalAxis::Auto.resolve(&out) == VerticalAxis::Y {
+        for p in out.iter_mut() {
+            for t in p.torque_nm.iter_mut() {
+                *t = [0.0, t[2], 0.0];
+            }
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const F: &str = "[Force Data]\nNumberOfForcePlates=1\nSampleRate=450.000000\nNumberOfSamples=2\n#Sample\tFX1\tFY1\tFZ1\tX1\tY1\tZ1\tMZ1\n1\t1.00\t700.00\t2.00\t300.00\t0.00\t200.00\t1000.0\n2\t0.00\t0.00\t0.00\t300.00\t0.00\t200.00\t0.00\n";
+
+    #[test]
+    fn reads_plates_in_si() {
+        let p = parse_forces(Path::new("x.forces"), F).unwrap();
+        assert_eq!(p.len(), 1);
+        assert_eq!(p[0].rate_hz, 450.0);
+        assert_eq!(p[0].force_n[0], [1.0, 700.0, 2.0]);
+        assert_eq!(p[0].cop_m[0], Some([0.3, 0.0, 0.2]));
+        assert_eq!(p[0].cop_m[1], None);
+        assert_eq!(p[0].torque_nm[0], [0.0, 1.0, 0.0]);
+    }
+
+    #[test]
+    fn bad_files_name_what_is_wrong() {
+        let p = Path::new("x.forces");
+        for (text, want) in [
+            (F.replace("[Force Data]", "[Forces]"), "line 1"),
+            (
+                F.replace("SampleRate=450.000000", "SampleRate=fast"),
+                "line 3",
+            ),
+            (
+                F.replace("NumberOfSamples=2", "NumberOfSamples=3"),
+                "3 data rows",
+            ),
+            (F.replace("\tMZ1", "\tM1"), "MZ1"),
+            (F.replace("2\t0.00\t0.00", "3\t0.00\t0.00"), "line 7"),
+            (F.replace("1\t1.00", "1\tone"), "column 2"),
+        ] {
+            let e = parse_forces(p, &text).unwrap_err().to_string();
+            assert!(e.contains(want) && e.contains("x.forces"), "{want}: {e}");
+        }
+    }
+}

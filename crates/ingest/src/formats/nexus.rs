@@ -1,0 +1,377 @@
+//! Reader of the Vicon Nexus CSV (and tab-separated TXT) export: sections such as `Devices`,
+//! `Model Outputs` and `Trajectories`, in any order, each of five header lines (the section's
+//! name, its rate in Hz, group names, column names, units) and rows `Frame, Sub Frame, …` up to
+//! a blank line. A force plate is three devices, `NAME - Force` (N), `NAME - Moment` and
+//! `NAME - CoP` (mm or m), in the lab frame; its force and CoP are read (the moment's reference
+//! point is not stated by the export, so the free moment is taken as zero). Markers are the
+//! `Trajectories` groups `Subject:Marker` with `X, Y, Z` columns; the `Subject:` prefix is
+//! dropped unless two subjects share a marker name. A BOM, trailing delimiters and `\r\n` are
+//! accepted. `Model Outputs` and other sections are skipped.
+
+use super::lab::{split_row, unit_divisor, Delimiter, LabPlate};
+use super::text::parse_field;
+use super::MarkerData;
+use crate::error::{IngestError, Location, Result};
+use std::path::Path;
+
+/// What a Nexus export holds.
+#[derive(Debug, Clone)]
+pub struct NexusData {
+    /// The trajectories, if the file has a `Trajectories` section.
+    pub markers: Option<MarkerData>,
+    /// The force plates of the `Devices` section.
+    pub plates: Vec<LabPlate>,
+    /// Sections that were skipped, and similar notes.
+    pub warnings: Vec<String>,
+}
+
+/// The section names a Nexus export starts a block with.
+pub const SECTIONS: [&str; 5] = [
+    "Devices",
+    "Trajectories",
+    "Model Outputs",
+    "Joints",
+    "Segments",
+];
+
+/// Whether text starts like a Nexus export (after a BOM: a section name alone on the line).
+pub fn looks_like_nexus(head: &[u8]) -> bool {
+    let head = head.strip_prefix(&[0xef, 0xbb, 0xbf]).unwrap_or(head);
+    let first = head.split(|&b| b == b'\n').next().unwrap_or(&[]);
+    let first: Vec<u8> = first
+        .iter()
+        .copied()
+        .take_while(|&b| b != b',' && b != b'\t' && b != b'\r')
+        .collect();
+    SECTIONS.iter().any(|s| s.as_bytes() == first.as_slice())
+}
+
+struct Section<'a> {
+    name: &'a str,
+    line: usize,
+    rate_hz: f64,
+    groups: Vec<(usize, &'a str)>,
+    columns: Vec<&'a str>,
+    units: Vec<&'a str>,
+    rows: Vec<(usize, Vec<&'a str>)>,
+}
+
+/// Parses the text of a Nexus CSV/TXT export.
+pub fn parse_nexus(path: &Path, text: &str) -> Result<NexusData> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let delim = if text.lines().next().is_some_and(|l| l.contains('\t')) {
+        Delimiter::Tab
+    } else {
+        Delimiter::Comma
+    };
+    let lines: Vec<&str> = text.split('\n').collect();
+    let bad = |line: usize, expected: &str, found: String| {
+        IngestError::format(path, Location::Line(line), expected, found)
+    };
+    let blank = |l: &str| split_row(l, delim).iter().all(|f| f.trim().is_empty());
+    let mut sections = Vec::new();
+    let mut i = 0;
+    while i < lines.len() {
+        if blank(lines[i]) {
+            i += 1;
+            continue;
+        }
+        let f = split_row(lines[i], delim);
+        let name = f[0].trim();
+        if !SECTIONS.contains(&name) || f[1..].iter().any(|x| !x.trim().is_empty()) {
+            return Err(bad(
+                i + 1,
+                &format!("a section name ({}) alone on its line", SECTIONS.join(", ")),
+                format!(
+                    "`{}`",
+                    lines[i].trim_end().chars().take(60).collect::<String>()
+                ),
+            ));
+        }
+        if i + 4 >= lines.len() {
+            return Err(bad(
+                i + 1,
+                &format!("the five header lines of section `{name}`"),
+                "the end of the file".into(),
+            ));
+        }
+        let rate_field = split_row(lines[i + 1], delim)[0].trim();
+        let rate_hz = rate_field
+            .parse::<f64>()
+            .ok()
+            .filter(|r| r.is_finite() && *r > 0.0)
+            .ok_or_else(|| {
+                bad(
+                    i + 2,
+                    &format!("the rate of section `{name}` in Hz"),
+                    format!("`{rate_field}`"),
+                )
+            })?;
+        let groups: Vec<(usize, &str)> = split_row(lines[i + 2], delim)
+            .into_iter()
+            .enumerate()
+            .map(|(c, g)| (c, g.trim()))
+            .filter(|(_, g)| !g.is_empty())
+            .collect();
+        let columns: Vec<&str> = split_row(lines[i + 3], delim)
+            .into_iter()
+            .map(str::trim)
+            .collect();
+        let units: Vec<&str> = split_row(lines[i + 4], delim)
+            .into_iter()
+            .map(str::trim)
+            .collect();
+        if !columns
+            .first()
+            .is_some_and(|c| c.eq_ignore_ascii_case("Frame"))
+        {
+            return Err(bad(
+                i + 4,
+                "column names starting with `Frame`",
+                format!("`{}`", columns.first().copied().unwrap_or("")),
+            ));
+        }
+        let mut rows = Vec::new();
+        let mut j = i + 5;
+        while j < lines.len() && !blank(lines[j]) {
+            rows.push((j + 1, split_row(lines[j], delim)));
+            j += 1;
+        }
+        sections.push(Section {
+            name,
+            line: i + 1,
+            rate_hz,
+            groups,
+            columns,
+            units,
+            rows,
+        });
+        i = j;
+    }
+    if sections.is_empty() {
+        return Err(IngestError::format(
+            path,
+            Location::File,
+            "a Vicon Nexus export (sections Devices, Trajectories, …)",
+            "no section",
+        ));
+    }
+    let mut out = NexusData {
+        markers: None,
+        plates: Vec::new(),
+        warnings: Vec::new(),
+    };
+    for s in &sections {
+        check_frames(path, s)?;
+        match s.name {
+            "Devices" => out.plates = plates(path, s)?,
+            "Trajectories" => out.markers = Some(markers(path, s)?),
+            other => out.warnings.push(format!(
+                "{}: section `{other}` (line {}) skipped",
+                path.display(),
+                s.line
+            )),
+        }
+    }
+    Ok(out)
+}
+
+/// Rows go `Frame, Sub Frame` in order: the sub-frame counts up within a frame, then the frame
+/// goes up by one.
+fn check_frames(path: &Path, s: &Section) -> Result<()> {
+    let mut prev: Option<(f64, f64)> = None;
+    for (line, f) in &s.rows {
+        let frame = parse_field(path, *line, 1, f[0])?.unwrap_or(f64::NAN);
+        let sub = parse_field(path, *line, 2, f.get(1).copied().unwrap_or(""))?.unwrap_or(0.0);
+        if let Some((pf, ps)) = prev {
+            let next_sub = frame == pf && sub == ps + 1.0;
+            let next_frame = frame == pf + 1.0 && sub == 0.0;
+            if !(next_sub || next_frame) {
+                return Err(IngestError::format(
+                    path,
+                    Location::Line(*line),
+                    format!(
+                        "frame {pf} sub-frame {} or frame {} sub-frame 0",
+                        ps + 1.0,
+                        pf + 1.0
+                    ),
+                    format!("frame {frame} sub-frame {sub}: rows shuffled, duplicated or missing"),
+                ));
+            }
+        }
+        prev = Some((frame, sub));
+    }
+    Ok(())
+}
+
+/// Three numbers starting at `col` of a row (`None` if any is empty).
+fn triplet(path: &Path, line: usize, f: &[&str], col: usize, div: f64) -> Result<Option<[f64; 3]>> {
+    let mut v = [0.0; 3];
+    for (k, x) in v.iter_mut().enumerate() {
+        match parse_field(
+            path,
+            line,
+            col + k + 1,
+            f.get(col + k).copied().unwrap_or(""),
+        )? {
+            Some(a) => *x = a / div,
+            None => return Ok(None),
+        }
+    }
+    Ok(Some(v))
+}
+
+/// The unit divisor of the three columns from `col`, checked against the names expected.
+fn columns_at(path: &Path, s: &Section, col: usize, names: [&str; 3], si: &str) -> Result<f64> {
+    for (k, n) in names.iter().enumerate() {
+        let found = s.columns.get(col + k).copied().unwrap_or("");
+        if !found.eq_ignore_ascii_case(n) {
+            return Err(IngestError::format(
+                path,
+                Location::Line(s.line + 3),
+                format!("column `{n}` in column {}", col + k + 1),
+                format!("`{found}`"),
+            ));
+        }
+    }
+    let unit = s.units.get(col).copied().unwrap_or("");
+    if unit == si {
+        return Ok(1.0);
+    }
+    unit_divisor(unit).filter(|_| si == "m").ok_or_else(|| {
+        IngestError::format(
+            path,
+            Location::Line(s.line + 4),
+            format!("a unit of {si} (or mm) in column {}", col + 1),
+            format!("`{unit}`"),
+        )
+    })
+}
+
+fn plates(path: &Path, s: &Section) -> Result<Vec<LabPlate>> {
+    let group = |name: &str, what: &str| {
+        s.groups
+            .iter()
+            .find(|(_, g)| {
+                g.strip_suffix(what)
+                    .is_some_and(|n| n.trim_end().trim_end_matches('-').trim_end() == name)
+            })
+            .map(|&(c, _)| c)
+    };
+    let mut names: Vec<&str> = s
+        .groups
+        .iter()
+        .filter_map(|(_, g)| g.strip_suffix("Force"))
+        .map(|n| n.trim_end().trim_end_matches('-').trim_end())
+        .collect();
+    names.dedup();
+    let mut out = Vec::new();
+    for name in names {
+        let f_col = group(name, "Force").expect("found above");
+        let Some(c_col) = group(name, "CoP") else {
+            return Err(IngestError::format(
+                path,
+                Location::Line(s.line + 2),
+                format!("a `{name} - CoP` device beside `{name} - Force`"),
+                "none",
+            ));
+        };
+        let f_scale = columns_at(path, s, f_col, ["Fx", "Fy", "Fz"], "N")?;
+        let c_scale = columns_at(path, s, c_col, ["Cx", "Cy", "Cz"], "m")?;
+        let mut force_n = Vec::with_capacity(s.rows.len());
+        let mut cop_m = Vec::with_capacity(s.rows.len());
+        for (line, f) in &s.rows {
+            let force = triplet(path, *line, f, f_col, f_scale)?.unwrap_or([0.0; 3]);
+            let cop = triplet(path, *line, f, c_col, c_scale)?.filter(|_| force != [0.0; 3]);
+            force_n.push(force);
+            cop_m.push(cop);
+        }
+        out.push(LabPlate {
+            name: name.to_string(),
+            kind: "Vicon Nexus device".into(),
+            rate_hz: s.rate_hz,
+            torque_nm: vec![[0.0; 3]; force_n.len()],
+            force_n,
+            cop_m,
+        });
+    }
+    Ok(out)
+}
+
+fn markers(path: &Path, s: &Section) -> Result<MarkerData> {
+    let mut labels = Vec::new();
+    let mut cols = Vec::new();
+    for &(c, g) in &s.groups {
+        let div = columns_at(path, s, c, ["X", "Y", "Z"], "m")?;
+        labels.push(g.to_string());
+        cols.push((c, div));
+    }
+    let short: Vec<String> = labels
+        .iter()
+        .map(|l| l.rsplit(':').next().unwrap_or(l).to_string())
+        .collect();
+    let unique = short
+        .iter()
+        .enumerate()
+        .all(|(i, a)| !short[..i].contains(a));
+    let names = if unique { short } else { labels };
+    let mut positions_m = vec![Vec::with_capacity(s.rows.len()); cols.len()];
+    for (line, f) in &s.rows {
+        for (track, &(c, div)) in positions_m.iter_mut().zip(&cols) {
+            track.push(triplet(path, *line, f, c, div)?);
+        }
+    }
+    Ok(MarkerData {
+        path: path.to_path_buf(),
+        rate_hz: s.rate_hz,
+        names,
+        positions_m,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const CSV: &str = "\u{feff}Trajectories,,,,\r\n100\r\n,,S:A,,,S:B,,,\r\nFrame,Sub Frame,X,Y,Z,X,Y,Z\r\n,,mm,mm,mm,mm,mm,mm\r\n1,0,1,2,3,,,\r\n2,0,4,5,6,7,8,9,\r\n\r\nDevices\r\n200\r\n,,P1 - Force,,,P1 - Moment,,,P1 - CoP,,,\r\nFrame,Sub Frame,Fx,Fy,Fz,Mx,My,Mz,Cx,Cy,Cz\r\n,,N,N,N,N.mm,N.mm,N.mm,mm,mm,mm\r\n1,0,0,0,-700,0,0,0,100,200,0\r\n1,1,0,0,0,0,0,0,100,200,0\r\n2,0,1,2,-710,0,0,0,110,200,0\r\n2,1,1,2,-710,0,0,0,110,200,0\r\n";
+
+    #[test]
+    fn reads_both_sections_in_any_order() {
+        assert!(looks_like_nexus(CSV.as_bytes()));
+        let d = parse_nexus(Path::new("x.csv"), CSV).unwrap();
+        let m = d.markers.unwrap();
+        assert_eq!(m.names, ["A", "B"]);
+        assert_eq!(m.positions_m[1], vec![None, Some([0.007, 0.008, 0.009])]);
+        assert_eq!(d.plates.len(), 1);
+        let p = &d.plates[0];
+        assert_eq!(
+            (p.name.as_str(), p.rate_hz, p.force_n.len()),
+            ("P1", 200.0, 4)
+        );
+        assert_eq!(p.force_n[2], [1.0, 2.0, -710.0]);
+        assert_eq!(p.cop_m[2], Some([0.11, 0.2, 0.0]));
+        assert_eq!(p.cop_m[1], None);
+        let tabs = CSV.replace(',', "\t");
+        assert_eq!(
+            parse_nexus(Path::new("x.txt"), &tabs).unwrap().plates[0].force_n[2],
+            [1.0, 2.0, -710.0]
+        );
+    }
+
+    #[test]
+    fn bad_files_name_what_is_wrong() {
+        let p = Path::new("x.csv");
+        for (text, want) in [
+            (CSV.replace("Trajectories", "Trajectory"), "line 1"),
+            (CSV.replace("\r\n100\r\n", "\r\nfast\r\n"), "line 2"),
+            (CSV.replace("2,0,4", "3,0,4"), "line 7"),
+            (CSV.replace("2,1,1,2", "2,2,1,2"), "line 17"),
+            (CSV.replace("P1 - CoP", "P1 - Centre"), "P1 - CoP"),
+            (CSV.replace(",,mm,mm,mm,mm", ",,in,mm,mm,mm"), "line 5"),
+            (CSV.replace("-710,0,0,0,110", "-7x10,0,0,0,110"), "column 5"),
+        ] {
+            let e = parse_nexus(p, &text).unwrap_err().to_string();
+            assert!(e.contains(want) && e.contains("x.csv"), "{want}: {e}");
+        }
+    }
+}

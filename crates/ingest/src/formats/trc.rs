@@ -1,0 +1,197 @@
+//! Reader of the TRC marker file (OpenSim, Motion Analysis Cortex/EVaRT): a `PathFileType`
+//! line, a line of keys (`DataRate`, `NumFrames`, `NumMarkers`, `Units`, …) and one of their
+//! values, the marker names (one per X/Y/Z triplet), the `X1 Y1 Z1 …` line, then tab-separated
+//! rows `Frame# Time x y z …` with empty fields for a missing marker. Values are returned in
+//! metres in the file's own frame (often Y up; see [`super::lab::VerticalAxis`]).
+
+use super::lab::{split_row, unit_divisor, Delimiter};
+use super::text::parse_field;
+use super::MarkerData;
+use crate::error::{IngestError, Location, Result};
+use std::path::Path;
+
+/// Parses the text of a TRC file: the trajectories and the unit the file states.
+pub fn parse_trc(path: &Path, text: &str) -> Result<(MarkerData, String)> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let lines: Vec<&str> = text.split('\n').collect();
+    let bad = |line: usize, expected: &str, found: String| {
+        IngestError::format(path, Location::Line(line), expected, found)
+    };
+    if !lines.first().is_some_and(|l| l.starts_with("PathFileType")) {
+        return Err(bad(
+            1,
+            "a TRC file starting with `PathFileType`",
+            format!(
+                "`{}`",
+                lines
+                    .first()
+                    .map_or("", |l| l.trim_end())
+                    .chars()
+                    .take(40)
+                    .collect::<String>()
+            ),
+        ));
+    }
+    if lines.len() < 5 {
+        return Err(bad(
+            lines.len(),
+            "the five TRC header lines",
+            "the end of the file".into(),
+        ));
+    }
+    let keys = split_row(lines[1], Delimiter::Tab);
+    let values = split_row(lines[2], Delimiter::Tab);
+    let value = |key: &str| -> Result<&str> {
+        let i = keys
+            .iter()
+            .position(|k| k.trim().eq_ignore_ascii_case(key))
+            .ok_or_else(|| bad(2, &format!("a `{key}` key"), format!("keys {:?}", keys)))?;
+        Ok(values.get(i).map_or("", |v| v.trim()))
+    };
+    let number = |key: &str| -> Result<f64> {
+        let v = value(key)?;
+        v.parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite() && *x >= 0.0)
+            .ok_or_else(|| {
+                bad(
+                    3,
+                    &format!("a non-negative number for `{key}`"),
+                    format!("`{v}`"),
+                )
+            })
+    };
+    let rate_hz = number("DataRate")?;
+    if !(rate_hz > 0.0) {
+        return Err(bad(3, "a positive `DataRate`", format!("{rate_hz}")));
+    }
+    let frames = number("NumFrames")? as usize;
+    let n = number("NumMarkers")? as usize;
+    let unit = value("Units")?.to_string();
+    let div = unit_divisor(&unit)
+        .filter(|_| !unit.to_ascii_lowercase().starts_with('n'))
+        .ok_or_else(|| bad(3, "`Units` mm, cm or m", format!("`{unit}`")))?;
+    let names: Vec<String> = split_row(lines[3], Delimiter::Tab)
+        .into_iter()
+        .skip(2)
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(String::from)
+        .collect();
+    if names.len() != n {
+        return Err(bad(
+            4,
+            &format!("{n} marker names (NumMarkers)"),
+            format!("{}", names.len()),
+        ));
+    }
+    // Data rows: after the `X1 Y1 Z1` line, blank lines skipped before the first row.
+    let mut positions_m: Vec<Vec<Option<[f64; 3]>>> = vec![Vec::with_capacity(frames); n];
+    let mut prev_frame: Option<f64> = None;
+    let body_end = lines
+        .iter()
+        .rposition(|l| !l.trim().is_empty())
+        .map_or(0, |i| i + 1);
+    let mut started = false;
+    for (i, raw) in lines.iter().enumerate().take(body_end).skip(5) {
+        let line_no = i + 1;
+        if !started && raw.trim().is_empty() {
+            continue;
+        }
+        started = true;
+        let f = split_row(raw, Delimiter::Tab);
+        if f.len() > 2 + 3 * n && f[2 + 3 * n..].iter().any(|x| !x.trim().is_empty()) {
+            return Err(bad(
+                line_no,
+                &format!(
+                    "at most {} fields (frame, time and {n} markers × 3)",
+                    2 + 3 * n
+                ),
+                format!("{}", f.len()),
+            ));
+        }
+        let frame = parse_field(path, line_no, 1, f[0])?.ok_or_else(|| {
+            bad(
+                line_no,
+                "a frame number in column 1",
+                "an empty field".into(),
+            )
+        })?;
+        if let Some(p) = prev_frame {
+            if frame != p + 1.0 {
+                return Err(bad(
+                    line_no,
+                    &format!("frame {} after frame {p}", p + 1.0),
+                    format!("frame {frame}: rows shuffled, duplicated or missing"),
+                ));
+            }
+        }
+        prev_frame = Some(frame);
+        for (m, track) in positions_m.iter_mut().enumerate() {
+            let mut p = [0.0; 3];
+            let mut ok = true;
+            for (k, pk) in p.iter_mut().enumerate() {
+                let col = 2 + 3 * m + k;
+                match f.get(col) {
+                    Some(x) => match parse_field(path, line_no, col + 1, x)? {
+                        Some(v) => *pk = v / div,
+                        None => ok = false,
+                    },
+                    None => ok = false,
+                }
+            }
+            track.push(ok.then_some(p));
+        }
+    }
+    let read = positions_m.first().map_or(0, Vec::len);
+    if n > 0 && read != frames {
+        return Err(IngestError::format(
+            path,
+            Location::Parameter("NumFrames".into()),
+            format!("{frames} data rows (NumFrames)"),
+            format!("{read} rows; the file may be truncated"),
+        ));
+    }
+    Ok((
+        MarkerData {
+            path: path.to_path_buf(),
+            rate_hz,
+            names,
+            positions_m,
+        },
+        unit,
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TRC: &str = "PathFileType\t4\t(X/Y/Z)\tx.trc\nDataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\n100.00\t100.00\t2\t2\tmm\nFrame#\tTime\tA\t\t\tB\t\t\nX1\tY1\tZ1\tX2\tY2\tZ2\n\n1\t0.000\t1\t2\t3\t\t\t\n2\t0.010\t4\t5\t6\t7\t8\t9\n";
+
+    #[test]
+    fn reads_names_units_and_gaps() {
+        let (m, unit) = parse_trc(Path::new("x.trc"), TRC).unwrap();
+        assert_eq!(unit, "mm");
+        assert_eq!(m.names, ["A", "B"]);
+        assert_eq!(m.rate_hz, 100.0);
+        assert_eq!(m.positions_m[0][1], Some([0.004, 0.005, 0.006]));
+        assert_eq!(m.positions_m[1][0], None);
+    }
+
+    #[test]
+    fn bad_files_name_the_line() {
+        let p = Path::new("x.trc");
+        for (text, want) in [
+            (TRC.replace("\tmm\n", "\tfeet\n"), "line 3"),
+            (TRC.replace("2\t0.010", "3\t0.010"), "line 8"),
+            (TRC.replace("\t7\t", "\tseven\t"), "column 6"),
+            (TRC.replace("2\t2\tmm", "3\t2\tmm"), "NumFrames"),
+            (TRC.replace("PathFileType", "Path"), "line 1"),
+            (TRC.replace("\tB\t", "\t\t"), "line 4"),
+        ] {
+            let e = parse_trc(p, &text).unwrap_err().to_string();
+            assert!(e.contains(want) && e.contains("x.trc"), "{want}: {e}");
+        }
+    }
+}
