@@ -140,7 +140,9 @@ fn inspect(a: InspectArgs) -> Result<ExitCode> {
             "body_weight_n": t.body_weight_n,
             "body_mass_kg": t.body_mass_kg,
             "l_init_m": k.map(|k| k.l_init_m),
-            "quiet_standing_s": [t.quiet.start_s, t.quiet.end_s],
+            "l_init_source": k.map(|k| k.l_init_source),
+            "quiet_standing_s": t.quiet.map(|q| [q.start_s, q.end_s]),
+            "body_weight_source": t.body_weight_source,
             "plate_offset": t.offset,
             "plates_used": t.plates_used.iter().map(|i| i + 1).collect::<Vec<_>>(),
         })
@@ -166,7 +168,10 @@ fn inspect(a: InspectArgs) -> Result<ExitCode> {
         "body_weight_n": trial.map(|t| t.body_weight_n),
         "body_mass_kg": trial.map(|t| t.body_mass_kg),
         "l_init_m": k.map(|k| k.l_init_m),
-        "quiet_standing_s": trial.map(|t| [t.quiet.start_s, t.quiet.end_s]),
+        "l_init_source": k.map(|k| k.l_init_source),
+        "quiet_standing_s": trial.and_then(|t| t.quiet.map(|q| [q.start_s, q.end_s])),
+        "body_weight_source": trial.map(|t| t.body_weight_source),
+        "marker_set": description.points.as_ref().map(|p| p.marker_set.clone()),
         "plate_offset": trial.map(|t| t.offset.clone()),
         "events": description.events,
         "warnings": warnings,
@@ -269,6 +274,13 @@ fn print_description(d: &ingest::describe::Description) {
                     m.longest_gap_frames
                 );
             }
+            match &p.marker_set.preset {
+                Some(name) => println!("marker set      fits `{name}` (--set ingest.marker_set={name})"),
+                None => println!(
+                    "marker set      no built-in set fits; the closest lacks {} (write [ingest.marker_map], see README)",
+                    p.marker_set.unserved.join("; ")
+                ),
+            }
         }
         None => println!("points          none"),
     }
@@ -305,13 +317,15 @@ fn print_calibration(trial: &ingest::Trial) {
             ", not subtracted"
         }
     );
+    match trial.quiet {
+        Some(q) => println!("quiet standing  {:.2}–{:.2} s", q.start_s, q.end_s),
+        None => println!("quiet standing  none"),
+    }
     println!(
-        "quiet standing  {:.2}–{:.2} s",
-        trial.quiet.start_s, trial.quiet.end_s
-    );
-    println!(
-        "body weight     {:.1} N, mass {:.2} kg",
-        trial.body_weight_n, trial.body_mass_kg
+        "body weight     {:.1} N, mass {:.2} kg (from {})",
+        trial.body_weight_n,
+        trial.body_mass_kg,
+        trial.body_weight_source.name()
     );
     match k {
         Some(k) => {
@@ -331,7 +345,11 @@ fn print_calibration(trial: &ingest::Trial) {
             if !k.masked_gaps.is_empty() {
                 println!("gaps masked     {}", k.masked_gaps.len());
             }
-            println!("l_init          {:.4} m", k.l_init_m);
+            println!(
+                "l_init          {:.4} m (from {})",
+                k.l_init_m,
+                k.l_init_source.name()
+            );
         }
         None => println!("kinematics      none (force-only: no CoM, leg length or l_init)"),
     }

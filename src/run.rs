@@ -621,7 +621,8 @@ struct RunRecord<'a> {
     timings: serde_json::Value,
 }
 
-/// Writes run.json: version, command, settings, every input with its hash, counts, failures,
+/// Writes run.json: version, command, settings, every input with its hash, counts, each trial's
+/// calibration sources (body weight, l_init, CoM), failures,
 /// warnings, duplicates, grouping, filter, timings, peak memory.
 fn write_run_json(r: &RunRecord) -> Result<()> {
     let warnings: Vec<serde_json::Value> = r
@@ -641,6 +642,7 @@ fn write_run_json(r: &RunRecord) -> Result<()> {
         "method": r.settings.estimate.method.name(),
         "inputs": r.inputs.iter().map(|(id, files)| serde_json::json!({"trial": id, "files": files.iter().map(|(p, h)| serde_json::json!({"path": p, "xxh3_128": h})).collect::<Vec<_>>()})).collect::<Vec<_>>(),
         "counts": r.counts,
+        "calibration": r.records.iter().map(|t| serde_json::json!({"trial": format!("{}/{}/{}", t.subject, t.condition, t.trial), "body_weight_source": t.analysis.trace.body_weight_source, "l_init_source": t.analysis.trace.l_init_source, "com_source": t.analysis.trace.com_source})).collect::<Vec<_>>(),
         "failures": r.failures,
         "warnings": warnings,
         "duplicates": r.duplicates,

@@ -30,8 +30,17 @@ pub struct TrialTrace {
     pub leg_time_s: Vec<f64>,
     /// Leg length, m (`None` inside masked gaps), the first sample of each bucket.
     pub leg_length_m: Vec<Option<f64>>,
-    /// The quiet-standing window that gave body weight and l_init, s.
-    pub quiet_s: [f64; 2],
+    /// The quiet-standing window that gave body weight and l_init, s (`None`: the trial has
+    /// none; see `body_weight_source` and `l_init_source`).
+    pub quiet_s: Option<[f64; 2]>,
+    /// Where the body weight came from (`quiet_standing`, `manifest_mass`, `setting_mass`,
+    /// `hop_cycles`).
+    #[serde(default)]
+    pub body_weight_source: String,
+    /// Where l_init came from (`quiet_standing`, `setting`, `touchdown`; empty without
+    /// kinematics).
+    #[serde(default)]
+    pub l_init_source: String,
     /// The vertical plate reading seen in flight before zeroing, N.
     pub offset_residual_n: f64,
     /// Flight samples it was seen over.
@@ -141,7 +150,11 @@ pub fn trace(trial: &Trial, flights: &[(f64, f64)], max_points: usize) -> TrialT
         force_n,
         leg_time_s,
         leg_length_m,
-        quiet_s: [trial.quiet.start_s, trial.quiet.end_s],
+        quiet_s: trial.quiet.map(|q| [q.start_s, q.end_s]),
+        body_weight_source: trial.body_weight_source.name().to_string(),
+        l_init_source: kin
+            .map(|k| k.l_init_source.name().to_string())
+            .unwrap_or_default(),
         offset_residual_n: trial.offset.residual_n[2],
         flight_samples: trial.offset.flight_samples,
         offset_subtracted: trial.offset.subtracted,

@@ -149,6 +149,87 @@ impl MarkerMap {
     }
 }
 
+/// A built-in marker set: a [`MarkerMap`] shipped as a TOML file in `crates/ingest/marker_sets/`,
+/// each file saying where its names come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum MarkerSet {
+    /// The thesis's 17 markers, one per landmark (default).
+    #[default]
+    #[serde(rename = "thesis17")]
+    Thesis17,
+    /// Vicon Plug-in Gait full body (head, wrists and trochanters from means of markers).
+    #[serde(rename = "plug-in-gait")]
+    PlugInGait,
+}
+
+impl MarkerSet {
+    /// Every preset, in the order `inspect` tries them.
+    pub const ALL: [MarkerSet; 2] = [MarkerSet::Thesis17, MarkerSet::PlugInGait];
+
+    /// The name used in settings (`ingest.marker_set`).
+    pub fn name(self) -> &'static str {
+        match self {
+            MarkerSet::Thesis17 => "thesis17",
+            MarkerSet::PlugInGait => "plug-in-gait",
+        }
+    }
+
+    /// The preset's map.
+    pub fn map(self) -> MarkerMap {
+        let text = match self {
+            MarkerSet::Thesis17 => include_str!("../marker_sets/thesis17.toml"),
+            MarkerSet::PlugInGait => include_str!("../marker_sets/plug-in-gait.toml"),
+        };
+        toml::from_str(text).expect("the shipped marker sets parse (tested)")
+    }
+}
+
+/// How well the preset marker sets fit a file's labels.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MarkerSetFit {
+    /// The first preset whose every marker is in the file, if any.
+    pub preset: Option<String>,
+    /// When none fits: the closest preset's landmarks that the file cannot serve, each with the
+    /// markers it lacks (`landmark: LFHD, RFHD`).
+    pub unserved: Vec<String>,
+}
+
+impl MarkerSetFit {
+    /// Checks every preset against the labels of a recording.
+    pub fn of(data: &MarkerData) -> MarkerSetFit {
+        let missing = |set: MarkerSet| -> Vec<String> {
+            LANDMARKS
+                .iter()
+                .zip(set.map().names())
+                .filter_map(|(landmark, spec)| {
+                    let lacking: Vec<&str> = spec
+                        .markers()
+                        .into_iter()
+                        .filter(|m| data.index(m).is_none())
+                        .collect();
+                    (!lacking.is_empty()).then(|| format!("{landmark}: {}", lacking.join(", ")))
+                })
+                .collect()
+        };
+        let fits: Vec<(MarkerSet, Vec<String>)> =
+            MarkerSet::ALL.iter().map(|&s| (s, missing(s))).collect();
+        match fits.iter().find(|(_, m)| m.is_empty()) {
+            Some((s, _)) => MarkerSetFit {
+                preset: Some(s.name().into()),
+                unserved: Vec::new(),
+            },
+            None => MarkerSetFit {
+                preset: None,
+                unserved: fits
+                    .into_iter()
+                    .min_by_key(|(_, m)| m.len())
+                    .map(|(_, m)| m)
+                    .unwrap_or_default(),
+            },
+        }
+    }
+}
+
 /// One Dempster segment: proximal and distal landmark, mass fraction, CoM fraction from proximal.
 struct Segment {
     proximal: Point,
@@ -580,6 +661,22 @@ mod tests {
             .err()
             .unwrap();
         assert!(e.to_string().contains("LWRI"), "{e}");
+    }
+
+    #[test]
+    fn presets_parse_and_the_default_is_the_thesis_set() {
+        assert_eq!(MarkerSet::Thesis17.map(), MarkerMap::default());
+        let pig = MarkerSet::PlugInGait.map();
+        assert_eq!(pig.head.markers(), ["LFHD", "RFHD", "LBHD", "RBHD"]);
+        assert_eq!(pig.right_trochanter.markers(), ["RASI", "RPSI", "RTHI"]);
+        let mut d = data_with_gap(0);
+        assert_eq!(MarkerSetFit::of(&d).preset.as_deref(), Some("thesis17"));
+        d.names[0] = "NOSE".into();
+        let fit = MarkerSetFit::of(&d);
+        assert_eq!(
+            (fit.preset, fit.unserved),
+            (None, vec!["head: HEAD".to_string()])
+        );
     }
 
     #[test]

@@ -33,6 +33,8 @@ pub struct PointsInfo {
     pub unit: String,
     /// Per marker, in file order.
     pub markers: Vec<MarkerInfo>,
+    /// The built-in marker set that fits the labels, or the landmarks none can serve.
+    pub marker_set: crate::com::MarkerSetFit,
 }
 
 /// One force plate as read.
@@ -93,6 +95,7 @@ pub fn describe_recording(rec: &Recording) -> Description {
                 }
             })
             .collect(),
+        marker_set: crate::com::MarkerSetFit::of(m),
     });
     Description {
         source: rec.source.clone(),

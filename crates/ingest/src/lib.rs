@@ -26,7 +26,10 @@ pub use com::{GapPolicy, MarkerMap};
 pub use error::{IngestError, Location, Result};
 pub use formats::{Event, MarkerData, MarkerUse, Recording, VerticalAxis};
 pub use plate::{ForcePlate, MomentUnit, PlateGeometry, Vec3};
-pub use trial::{ComSource, IngestSettings, Kinematics, QuietWindow, Trial, Zeroing};
+pub use trial::{
+    BodyWeightSource, ComSource, IngestSettings, Kinematics, LInitSource, QuietWindow, Trial,
+    Zeroing,
+};
 
 use std::path::{Path, PathBuf};
 

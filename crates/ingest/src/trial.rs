@@ -118,8 +118,11 @@ pub enum PlateCombination {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct IngestSettings {
-    /// Marker-to-landmark map (default: the 17-marker set).
-    pub marker_map: MarkerMap,
+    /// The built-in marker set (default `thesis17`; `plug-in-gait`), used unless a map is given.
+    pub marker_set: crate::com::MarkerSet,
+    /// Marker-to-landmark map of one's own (`[ingest.marker_map]`; landmarks left out keep the
+    /// thesis's names); when given it replaces the preset.
+    pub marker_map: Option<MarkerMap>,
     /// Longest marker gap filled by linear interpolation, s (default 0.020).
     pub max_gap_s: f64,
     /// What to do with longer gaps (default `refuse`).
@@ -159,6 +162,59 @@ pub struct IngestSettings {
     pub l_init_m: Option<f64>,
     /// Which lab axis is up (default `auto`: from the file; docs/method.md §1).
     pub vertical_axis: crate::formats::VerticalAxis,
+    /// Body mass for trials without quiet standing, kg, when the manifest gives none (default
+    /// none: body weight from whole hop cycles).
+    pub body_mass_kg: Option<f64>,
+}
+
+/// Where a trial's body weight came from (docs/method.md §1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BodyWeightSource {
+    /// The mean vertical force over quiet standing (the thesis's).
+    QuietStanding,
+    /// No quiet standing: the mass the manifest gives for the trial, times g.
+    ManifestMass,
+    /// No quiet standing: `ingest.body_mass_kg` times g.
+    SettingMass,
+    /// No quiet standing: the mean vertical force from the middle of the first flight to the
+    /// middle of the last (whole hop cycles: the momentum is the same at both ends).
+    HopCycles,
+}
+
+impl BodyWeightSource {
+    /// Stable lower-case name (tables, run.json).
+    pub fn name(self) -> &'static str {
+        match self {
+            BodyWeightSource::QuietStanding => "quiet_standing",
+            BodyWeightSource::ManifestMass => "manifest_mass",
+            BodyWeightSource::SettingMass => "setting_mass",
+            BodyWeightSource::HopCycles => "hop_cycles",
+        }
+    }
+}
+
+/// Where a trial's l_init came from (docs/method.md §2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LInitSource {
+    /// The mean leg length over quiet standing (the thesis's).
+    QuietStanding,
+    /// `ingest.l_init_m`.
+    Setting,
+    /// No quiet standing and no setting: the median leg length at the touchdowns.
+    Touchdown,
+}
+
+impl LInitSource {
+    /// Stable lower-case name (tables, run.json).
+    pub fn name(self) -> &'static str {
+        match self {
+            LInitSource::QuietStanding => "quiet_standing",
+            LInitSource::Setting => "setting",
+            LInitSource::Touchdown => "touchdown",
+        }
+    }
 }
 
 /// Where the centre of mass comes from.
@@ -190,7 +246,8 @@ impl ComSource {
 impl Default for IngestSettings {
     fn default() -> Self {
         IngestSettings {
-            marker_map: MarkerMap::default(),
+            marker_set: crate::com::MarkerSet::Thesis17,
+            marker_map: None,
             max_gap_s: 0.020,
             gap_policy: GapPolicy::Refuse,
             moment_unit: MomentUnit::NewtonMetre,
@@ -208,11 +265,19 @@ impl Default for IngestSettings {
             com_marker_sd_m: 0.005,
             l_init_m: None,
             vertical_axis: crate::formats::VerticalAxis::Auto,
+            body_mass_kg: None,
         }
     }
 }
 
 impl IngestSettings {
+    /// The map in use: [`Self::marker_map`] if given, else the preset [`Self::marker_set`].
+    pub fn landmark_map(&self) -> MarkerMap {
+        self.marker_map
+            .clone()
+            .unwrap_or_else(|| self.marker_set.map())
+    }
+
     /// [`Self::max_input_mb`] in bytes.
     pub fn max_input_bytes(&self) -> u64 {
         (self.max_input_mb * (1u64 << 20) as f64) as u64
@@ -268,6 +333,9 @@ impl IngestSettings {
         )?;
         if let Some(l) = self.l_init_m {
             setting("ingest.l_init_m", l, 0.2, 3.0, "m")?;
+        }
+        if let Some(m) = self.body_mass_kg {
+            setting("ingest.body_mass_kg", m, 10.0, 400.0, "kg")?;
         }
         Ok(())
     }
@@ -325,8 +393,10 @@ pub struct Kinematics {
     pub leg_force_n: Vec<Option<f64>>,
     /// F⊥ = |F − F∥ e| (N).
     pub perpendicular_force_n: Vec<Option<f64>>,
-    /// Initial CoM height: mean leg length over the quiet window (m).
+    /// Initial CoM height: mean leg length over the quiet window (m), or see `l_init_source`.
     pub l_init_m: f64,
+    /// Where l_init came from.
+    pub l_init_source: LInitSource,
     /// Where the CoM came from.
     pub com_source: ComSource,
     /// Body weight fitted with the force-integrated CoM (g/s of crate::force_com), N.
@@ -354,10 +424,12 @@ pub struct Trial {
     pub cop_m: Vec<Option<Vec3>>,
     /// Zeroing result.
     pub offset: PlateOffset,
-    /// Quiet-standing window.
-    pub quiet: QuietWindow,
-    /// Body weight: mean vertical GRF over the quiet window (N).
+    /// Quiet-standing window (`None`: the trial has none; see `body_weight_source`).
+    pub quiet: Option<QuietWindow>,
+    /// Body weight (N): mean vertical GRF over the quiet window, or see `body_weight_source`.
     pub body_weight_n: f64,
+    /// Where the body weight came from.
+    pub body_weight_source: BodyWeightSource,
     /// Body mass BW/g (kg).
     pub body_mass_kg: f64,
     /// Events of the recording (C3D), in time order.
@@ -422,18 +494,27 @@ pub fn calibrate(
     let mut per_plate = lab_signals(&plates, &used, &mut warnings);
     let offset = zero_plates(&mut per_plate, &plates, &used, rate_hz, settings);
     let force_lab = total_force(&per_plate);
-    let quiet = quiet_window(&force_lab, rate_hz, settings.quiet).ok_or_else(|| {
-        IngestError::Calibration {
-            path: force_path.clone(),
-            reason: format!(
-                "no quiet-standing window of at least {:.1} s (steady load, small variance) was found; the trial must start with quiet standing on the plate",
-                settings.quiet.min_s
-            ),
-        }
-    })?;
-    let body_weight_n = body_weight(&force_lab, rate_hz, quiet);
-    let body_mass_kg = body_weight_n / settings.gravity_m_s2;
-    if let Some(m) = metadata_mass_kg {
+    let quiet = quiet_window(&force_lab, rate_hz, settings.quiet);
+    let g = settings.gravity_m_s2;
+    let (body_weight_n, body_weight_source) = match (quiet, metadata_mass_kg, settings.body_mass_kg) {
+        (Some(q), _, _) => (body_weight(&force_lab, rate_hz, q), BodyWeightSource::QuietStanding),
+        (None, Some(m), _) => (m * g, BodyWeightSource::ManifestMass),
+        (None, None, Some(m)) => (m * g, BodyWeightSource::SettingMass),
+        (None, None, None) => match hop_cycle_weight(&force_lab, rate_hz, settings) {
+            Some(bw) => (bw, BodyWeightSource::HopCycles),
+            None => {
+                return Err(IngestError::Calibration {
+                    path: force_path.clone(),
+                    reason: format!(
+                        "no quiet-standing window of at least {:.1} s (steady load, small variance) and no whole hop cycles (two flights with contacts between) were found, and no body mass was given: give the trial's mass (manifest column mass_kg, or --set ingest.body_mass_kg=…), or record quiet standing at the start",
+                        settings.quiet.min_s
+                    ),
+                })
+            }
+        },
+    };
+    let body_mass_kg = body_weight_n / g;
+    if let (Some(m), Some(_)) = (metadata_mass_kg, quiet) {
         if ((m - body_mass_kg) / body_mass_kg).abs() > settings.mass_tolerance {
             warnings.push(format!(
                 "metadata mass {m:.1} kg differs from the force-plate mass {body_mass_kg:.1} kg by more than {:.0} %",
@@ -468,7 +549,13 @@ pub fn calibrate(
             &force_lab,
             &cop_m,
             rate_hz,
-            quiet,
+            quiet.ok_or_else(|| IngestError::Calibration {
+                path: force_path.clone(),
+                reason: format!(
+                    "ingest.com = \"{}\" levels the force-integrated CoM on quiet standing, and this trial has none: use ingest.com = \"markers\"",
+                    settings.com.name()
+                ),
+            })?,
             body_weight_n,
             settings,
             &force_path,
@@ -496,10 +583,55 @@ pub fn calibrate(
         offset,
         quiet,
         body_weight_n,
+        body_weight_source,
         body_mass_kg,
         kinematics,
         warnings,
     })
+}
+
+/// Body weight from whole hop cycles: the mean vertical force from the middle of the first
+/// flight to the middle of the last. At the middle of a flight the vertical velocity is zero,
+/// so the impulse over that span is m·g times its duration. Flights are runs below
+/// `flight_fraction_bw` of the estimate, starting from the whole recording's mean, refined
+/// once. `None` without two flights.
+fn hop_cycle_weight(force: &[Vec3], rate_hz: f64, settings: &IngestSettings) -> Option<f64> {
+    let fz: Vec<f64> = force.iter().map(|f| f[2]).collect();
+    let mut bw = crate::numeric::mean(&fz)?;
+    for _ in 0..2 {
+        let runs = flight_runs(
+            force,
+            rate_hz,
+            settings.flight_fraction_bw * bw,
+            RunEnds::Interior,
+        );
+        let (first, last) = (runs.first()?, runs.last()?);
+        let (a, b) = ((first.0 + first.1) / 2, (last.0 + last.1) / 2);
+        if b <= a {
+            return None;
+        }
+        bw = crate::numeric::mean(&fz[a..b])?;
+    }
+    (bw > 0.0).then_some(bw)
+}
+
+/// Touchdown samples: the first sample at or above `threshold_n` after a run of at least 40 ms
+/// below it.
+fn touchdowns(force: &[Vec3], rate_hz: f64, threshold_n: f64) -> Vec<usize> {
+    let min_len = ((0.040 * rate_hz).ceil() as usize).max(1);
+    let mut out = Vec::new();
+    let mut below = 0usize;
+    for (i, f) in force.iter().enumerate() {
+        if f[2] < threshold_n {
+            below += 1;
+        } else {
+            if below >= min_len && i > below {
+                out.push(i);
+            }
+            below = 0;
+        }
+    }
+    out
 }
 
 /// The plates that carry the subject, and their common rate: all with at least 5 % of the
@@ -901,13 +1033,14 @@ pub fn quiet_window(force: &[Vec3], rate_hz: f64, q: QuietSettings) -> Option<Qu
     None
 }
 
-/// CoM on the force time base, leg vector CoP → CoM, L, F∥, F⊥ and l_init.
+/// CoM on the force time base, leg vector CoP → CoM, L, F∥, F⊥ and l_init (over quiet standing;
+/// without it, `ingest.l_init_m` or the median leg length at the touchdowns).
 fn kinematics(
     markers: &MarkerData,
     force: &[Vec3],
     cop: &[Option<Vec3>],
     rate_hz: f64,
-    quiet: QuietWindow,
+    quiet: Option<QuietWindow>,
     settings: &IngestSettings,
     force_path: &std::path::Path,
 ) -> Result<Kinematics> {
@@ -924,25 +1057,56 @@ fn kinematics(
     }
     let traj = com_trajectory(
         markers,
-        &settings.marker_map,
+        &settings.landmark_map(),
         settings.max_gap_s,
         settings.gap_policy,
     )?;
     let com_m = resample(&traj.com_m, markers.rate_hz, rate_hz, force.len());
     let (leg_length_m, leg_force_n, perpendicular_force_n) = legs(&com_m, force, cop);
-    let (qa, qb) = (
-        (quiet.start_s * rate_hz) as usize,
-        (quiet.end_s * rate_hz) as usize,
-    );
-    let quiet_l: Vec<f64> = leg_length_m[qa..qb].iter().flatten().copied().collect();
-    if quiet_l.len() < (qb - qa) / 2 {
-        return Err(IngestError::Calibration {
-            path: markers.path.clone(),
-            reason: "the CoM is missing over most of the quiet-standing window, so l_init cannot be computed".into(),
-        });
-    }
-    let l_init_m = quiet_l.iter().sum::<f64>() / quiet_l.len() as f64;
+    let (l_init_m, l_init_source) = match (quiet, settings.l_init_m) {
+        (Some(quiet), _) => {
+            let (qa, qb) = (
+                (quiet.start_s * rate_hz) as usize,
+                (quiet.end_s * rate_hz) as usize,
+            );
+            let quiet_l: Vec<f64> = leg_length_m[qa..qb].iter().flatten().copied().collect();
+            if quiet_l.len() < (qb - qa) / 2 {
+                return Err(IngestError::Calibration {
+                    path: markers.path.clone(),
+                    reason: "the CoM is missing over most of the quiet-standing window, so l_init cannot be computed".into(),
+                });
+            }
+            (
+                quiet_l.iter().sum::<f64>() / quiet_l.len() as f64,
+                LInitSource::QuietStanding,
+            )
+        }
+        (None, Some(l)) => (l, LInitSource::Setting),
+        (None, None) => {
+            // The first leg length within 10 ms of each touchdown: the first sample at the
+            // CoP's force threshold, so the leg has barely begun to shorten.
+            let reach = (0.010 * rate_hz).ceil() as usize;
+            let at_touchdown: Vec<f64> = touchdowns(force, rate_hz, settings.cop_min_force_n)
+                .into_iter()
+                .filter_map(|i| {
+                    leg_length_m
+                        .iter()
+                        .skip(i)
+                        .take(reach + 1)
+                        .flatten()
+                        .next()
+                        .copied()
+                })
+                .collect();
+            let l = crate::numeric::median(&at_touchdown).ok_or_else(|| IngestError::Calibration {
+                path: markers.path.clone(),
+                reason: "no quiet standing and no touchdown with a leg length, so l_init cannot be computed: set it with --set ingest.l_init_m=…".into(),
+            })?;
+            (l, LInitSource::Touchdown)
+        }
+    };
     Ok(Kinematics {
+        l_init_source,
         com_source: ComSource::Markers,
         body_weight_fit_n: None,
         marker_rate_hz: markers.rate_hz,
@@ -1079,6 +1243,7 @@ fn force_kinematics(
         None => (rate_hz, Vec::new(), Vec::new(), Vec::new()),
     };
     Ok(Some(Kinematics {
+        l_init_source: LInitSource::QuietStanding,
         marker_rate_hz,
         markers: names,
         filled_gaps,

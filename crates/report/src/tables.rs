@@ -297,6 +297,7 @@ fn stances(
     let (mut td, mut to, mut reason) = (vec![], vec![], vec![]);
     let (mut distance, mut flagged) = (vec![], vec![]);
     let (mut com_source, mut bw_fit) = (vec![], vec![]);
+    let (mut bw_source, mut l_init_source) = (vec![], vec![]);
     let mut m: Vec<Vec<Option<f64>>> = vec![vec![]; METRICS.len()];
     for r in records {
         for s in &r.analysis.stances {
@@ -315,6 +316,8 @@ fn stances(
             distance.push(d);
             com_source.push(r.analysis.trace.com_source.clone());
             bw_fit.push(r.analysis.trace.body_weight_fit_n);
+            bw_source.push(r.analysis.trace.body_weight_source.clone());
+            l_init_source.push(r.analysis.trace.l_init_source.clone());
             flagged.push(d.map(|d| d > outliers.threshold));
             for (k, (_, f)) in METRICS.iter().enumerate() {
                 m[k].push(f(s));
@@ -339,6 +342,8 @@ fn stances(
     cols.push(Column::new("outlier".into(), flagged));
     cols.push(col_s("com_source", com_source));
     cols.push(col_f("body_weight_fit_n", bw_fit));
+    cols.push(col_s("body_weight_source", bw_source));
+    cols.push(col_s("l_init_source", l_init_source));
     DataFrame::new(h, cols)
 }
 

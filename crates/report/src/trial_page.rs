@@ -57,14 +57,11 @@ fn force_figure(r: &TrialRecord) -> Result<String, String> {
         let band = |a: f64, b: f64, c: RGBColor, alpha: f64| {
             Rectangle::new([(a, y0), (b, y1)], c.mix(alpha).filled())
         };
-        chart
-            .draw_series(std::iter::once(band(
-                tr.quiet_s[0],
-                tr.quiet_s[1],
-                QUIET,
-                0.15,
-            )))
-            .map_err(|e| e.to_string())?;
+        if let Some([qa, qb]) = tr.quiet_s {
+            chart
+                .draw_series(std::iter::once(band(qa, qb, QUIET, 0.15)))
+                .map_err(|e| e.to_string())?;
+        }
         for s in &a.stances {
             let colour = if s.rejected.is_some() { REJECTED } else { KEPT };
             chart
@@ -97,9 +94,11 @@ fn force_figure(r: &TrialRecord) -> Result<String, String> {
         chart
             .draw_series(std::iter::once(Text::new(
                 format!(
-                    "quiet standing {:.2}–{:.2} s; plate reads {:.2} N in flight ({} samples, {})",
-                    tr.quiet_s[0],
-                    tr.quiet_s[1],
+                    "{}; plate reads {:.2} N in flight ({} samples, {})",
+                    match tr.quiet_s {
+                        Some([qa, qb]) => format!("quiet standing {qa:.2}–{qb:.2} s"),
+                        None => "no quiet standing".to_string(),
+                    },
                     tr.offset_residual_n,
                     tr.flight_samples,
                     if tr.offset_subtracted {
@@ -234,15 +233,28 @@ pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
     h += &row(
         "body weight",
         &format!(
-            "{:.1} N ({:.2} kg), mean vertical force over quiet standing {:.2}–{:.2} s",
-            a.body_weight_n, a.body_mass_kg, tr.quiet_s[0], tr.quiet_s[1]
+            "{:.1} N ({:.2} kg), {}",
+            a.body_weight_n,
+            a.body_mass_kg,
+            match (tr.body_weight_source.as_str(), tr.quiet_s) {
+                ("manifest_mass", _) => "no quiet standing: the manifest's mass × g".to_string(),
+                ("setting_mass", _) => "no quiet standing: ingest.body_mass_kg × g".to_string(),
+                ("hop_cycles", _) => "no quiet standing: mean vertical force over whole hop cycles (first to last mid-flight)".to_string(),
+                (_, Some([qa, qb])) => format!("mean vertical force over quiet standing {qa:.2}–{qb:.2} s"),
+                (_, None) => String::new(),
+            }
         ),
     );
     h += &row(
         "l_init",
         &format!(
-            "{:.4} m (CoM height over the CoP in quiet standing)",
-            a.l_init_m
+            "{:.4} m ({})",
+            a.l_init_m,
+            match tr.l_init_source.as_str() {
+                "setting" => "ingest.l_init_m",
+                "touchdown" => "no quiet standing: the median leg length at touchdown",
+                _ => "CoM height over the CoP in quiet standing",
+            }
         ),
     );
     h += &row(

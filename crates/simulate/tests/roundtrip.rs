@@ -197,3 +197,79 @@ fn drifting_plate_needs_flight_interpolated_zeroing() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_trial_recorded_mid_hopping_is_calibrated_from_hop_cycles_or_a_given_mass() {
+    // 4 s of quiet standing, hopping, standing from ≈11.5 s; the recording keeps 6.3–10.5 s
+    // (it starts and ends mid-hopping), so no quiet-standing window exists.
+    let s = spec(2.2, 0.25, Strategy::Bounce, Realism::default());
+    let syn = simulate::synth::crop(&simulate(&s).unwrap(), 6.3, 10.5);
+    let dir = tmp("midhop");
+    let w = write_trial(&syn, &dir, "mid", Compression::None).unwrap();
+    let files = ingest::TrialFiles::discover(&w.markers).unwrap();
+    let settings = ingest::IngestSettings::default();
+    let cycles = ingest::load(&files, &ingest::LoadOptions::new(&settings)).unwrap();
+    assert!(cycles.quiet.is_none(), "{:?}", cycles.quiet);
+    assert_eq!(
+        cycles.body_weight_source,
+        ingest::BodyWeightSource::HopCycles
+    );
+    // Whole cycles: mid-flight to mid-flight, where the vertical velocity is zero. Force noise
+    // (2 N) and the threshold-based flight middles leave well under 0.2 %.
+    let bw = syn.truth.body_weight_n;
+    let err = (cycles.body_weight_n - bw) / bw;
+    assert!(err.abs() < 0.002, "hop-cycle body weight off by {err}");
+    // l_init from the touchdowns: the leg length there is the model's l_TD (within the 0.5 mm
+    // marker noise and the 20 N CoP threshold's delay).
+    let k = cycles.kinematics.as_ref().unwrap();
+    assert_eq!(k.l_init_source, ingest::LInitSource::Touchdown);
+    let err_l = k.l_init_m - syn.truth.l_td_m;
+    assert!(err_l.abs() < 2e-3, "touchdown l_init off by {err_l} m");
+    // A mass in the manifest comes first, then the setting; l_init from the setting.
+    let with_mass = ingest::load(
+        &files,
+        &ingest::LoadOptions {
+            mass_kg: Some(71.0),
+            ..ingest::LoadOptions::new(&ingest::IngestSettings {
+                body_mass_kg: Some(90.0),
+                l_init_m: Some(1.01),
+                ..Default::default()
+            })
+        },
+    )
+    .unwrap();
+    assert_eq!(
+        with_mass.body_weight_source,
+        ingest::BodyWeightSource::ManifestMass
+    );
+    assert!((with_mass.body_weight_n - 71.0 * settings.gravity_m_s2).abs() < 1e-9);
+    let k = with_mass.kinematics.as_ref().unwrap();
+    assert_eq!(
+        (k.l_init_m, k.l_init_source),
+        (1.01, ingest::LInitSource::Setting)
+    );
+    let from_setting = ingest::load(
+        &files,
+        &ingest::LoadOptions::new(&ingest::IngestSettings {
+            body_mass_kg: Some(90.0),
+            ..Default::default()
+        }),
+    )
+    .unwrap();
+    assert_eq!(
+        from_setting.body_weight_source,
+        ingest::BodyWeightSource::SettingMass
+    );
+    // The force-integrated CoM needs quiet standing: refused, naming the way out.
+    let e = ingest::load(
+        &files,
+        &ingest::LoadOptions::new(&ingest::IngestSettings {
+            com: ingest::ComSource::Combined,
+            ..Default::default()
+        }),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("quiet standing") && e.contains("markers"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

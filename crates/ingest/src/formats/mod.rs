@@ -56,9 +56,20 @@ impl MarkerData {
         self.frames() as f64 / self.rate_hz
     }
 
-    /// Index of a marker by name.
+    /// Index of a marker by name: the label itself, or else the one label `Subject:name` (Vicon
+    /// prefixes labels with the subject).
     pub fn index(&self, name: &str) -> Option<usize> {
-        self.names.iter().position(|n| n == name)
+        self.names.iter().position(|n| n == name).or_else(|| {
+            let mut hits = self
+                .names
+                .iter()
+                .enumerate()
+                .filter(|(_, n)| n.rsplit_once(':').is_some_and(|(_, m)| m == name));
+            match (hits.next(), hits.next()) {
+                (Some((i, _)), None) => Some(i),
+                _ => None,
+            }
+        })
     }
 }
 
