@@ -948,6 +948,43 @@ fn truth_stances(d: &Design, motion: &Motion) -> Vec<TruthStance> {
         .collect()
 }
 
+/// The part `from_s..to_s` of a trial's recording: one that begins and ends mid-hopping,
+/// without quiet standing. Both ends are rounded down to whole marker frames (markers and force
+/// stay together); the truth's contacts and stances are shifted to the new time origin, and
+/// those not wholly inside are dropped.
+pub fn crop(s: &Synthetic, from_s: f64, to_s: f64) -> Synthetic {
+    let r = &s.truth.spec.realism;
+    let frames = s.markers_m.first().map_or(0, |x| x.len());
+    let frame = |t: f64| ((t * r.marker_rate_hz).floor() as usize).min(frames);
+    let (m0, m1) = (frame(from_s), frame(to_s).max(frame(from_s)));
+    let (t0, t1) = (m0 as f64 / r.marker_rate_hz, m1 as f64 / r.marker_rate_hz);
+    let sample = |t: f64| ((t * r.force_rate_hz).round() as usize).min(s.force_n.len());
+    let (k, k1) = (sample(t0), sample(t1));
+    let mut truth = s.truth.clone();
+    truth
+        .contacts
+        .retain(|c| c.touchdown_s >= t0 && c.takeoff_s <= t1);
+    for c in truth.contacts.iter_mut() {
+        c.touchdown_s -= t0;
+        c.takeoff_s -= t0;
+    }
+    truth
+        .stances
+        .retain(|st| st.touchdown_s >= t0 && st.takeoff_s <= t1);
+    for st in truth.stances.iter_mut() {
+        st.touchdown_s -= t0;
+        st.takeoff_s -= t0;
+    }
+    Synthetic {
+        marker_names: s.marker_names.clone(),
+        markers_m: s.markers_m.iter().map(|x| x[m0..m1].to_vec()).collect(),
+        force_n: s.force_n[k..k1].to_vec(),
+        moment_nm: s.moment_nm[k..k1].to_vec(),
+        com_m: s.com_m[k..k1].to_vec(),
+        truth,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1019,39 +1056,3 @@ mod tests {
     }
 }
 
-/// The part `from_s..to_s` of a trial's recording: one that begins and ends mid-hopping,
-/// without quiet standing. Both ends are rounded down to whole marker frames (markers and force
-/// stay together); the truth's contacts and stances are shifted to the new time origin, and
-/// those not wholly inside are dropped.
-pub fn crop(s: &Synthetic, from_s: f64, to_s: f64) -> Synthetic {
-    let r = &s.truth.spec.realism;
-    let frames = s.markers_m.first().map_or(0, |x| x.len());
-    let frame = |t: f64| ((t * r.marker_rate_hz).floor() as usize).min(frames);
-    let (m0, m1) = (frame(from_s), frame(to_s).max(frame(from_s)));
-    let (t0, t1) = (m0 as f64 / r.marker_rate_hz, m1 as f64 / r.marker_rate_hz);
-    let sample = |t: f64| ((t * r.force_rate_hz).round() as usize).min(s.force_n.len());
-    let (k, k1) = (sample(t0), sample(t1));
-    let mut truth = s.truth.clone();
-    truth
-        .contacts
-        .retain(|c| c.touchdown_s >= t0 && c.takeoff_s <= t1);
-    for c in truth.contacts.iter_mut() {
-        c.touchdown_s -= t0;
-        c.takeoff_s -= t0;
-    }
-    truth
-        .stances
-        .retain(|st| st.touchdown_s >= t0 && st.takeoff_s <= t1);
-    for st in truth.stances.iter_mut() {
-        st.touchdown_s -= t0;
-        st.takeoff_s -= t0;
-    }
-    Synthetic {
-        marker_names: s.marker_names.clone(),
-        markers_m: s.markers_m.iter().map(|x| x[m0..m1].to_vec()).collect(),
-        force_n: s.force_n[k..k1].to_vec(),
-        moment_nm: s.moment_nm[k..k1].to_vec(),
-        com_m: s.com_m[k..k1].to_vec(),
-        truth,
-    }
-}
