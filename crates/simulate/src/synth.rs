@@ -156,6 +156,9 @@ pub enum SimError {
         /// Requested length.
         seconds: f64,
     },
+    /// The trial cannot be written in the format asked for.
+    #[error("cannot write this trial in that format: {0}")]
+    Format(String),
     /// Writing failed.
     #[error("{path}: cannot write")]
     Io {
@@ -1055,4 +1058,3 @@ mod tests {
         }
     }
 }
-

@@ -191,3 +191,241 @@ pub fn write_trial(
         truth_csv: truth_csv_path,
     })
 }
+
+/// The formats the simulator writes a trial in (each one ingest reads).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// QTM TSV 3D and force exports (`NAME.tsv`, `NAME_f_1.tsv`).
+    Qtm,
+    /// OpenSim TRC + MOT (`NAME.trc`, `NAME.mot`), Y up.
+    TrcMot,
+    /// Motion Analysis TRC + `.forces` (`NAME.trc`, `NAME.forces`), Y up.
+    TrcForces,
+    /// Vicon Nexus CSV (`NAME.csv`: devices and trajectories), Z up.
+    NexusCsv,
+}
+
+/// A lab (Z-up) vector in a Y-up file's axes: the inverse of ingest's (x, y, z) → (x, −z, y).
+fn y_up(v: [f64; 3]) -> [f64; 3] {
+    [v[0], v[2], -v[1]]
+}
+
+/// Per force sample: the lab force as recorded (N) and the CoP in the lab (m, `None` below
+/// 20 N), from the plate's force and moment (plate frame = lab axes here).
+fn lab_force_and_cop(s: &Synthetic) -> Vec<([f64; 3], Option<[f64; 3]>)> {
+    let g = ingest::PlateGeometry {
+        corners_m: PLATE_CORNERS_M,
+        origin_m: PLATE_ORIGIN_M,
+    };
+    s.force_n
+        .iter()
+        .zip(&s.moment_nm)
+        .map(|(&f, &m)| (f, g.cop_plate(f, m, 20.0).map(|p| g.point_to_lab(p))))
+        .collect()
+}
+
+fn push_fields(b: &mut Vec<u8>, sep: u8, values: &[f64], decimals: u32) {
+    for x in values {
+        b.push(sep);
+        push_fixed(b, *x, decimals);
+    }
+}
+
+/// The TRC text of a synthetic trial's markers, mm with 3 decimals, Y up (OpenSim's lab).
+pub fn trc(s: &Synthetic, stem: &str) -> Vec<u8> {
+    let r = &s.truth.spec.realism;
+    let frames = s.markers_m.first().map_or(0, |m| m.len());
+    let n = s.marker_names.len();
+    let mut b = Vec::with_capacity(frames * n * 30 + 4096);
+    write!(b, "PathFileType\t4\t(X/Y/Z)\t{stem}.trc\nDataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n{0:.2}\t{0:.2}\t{frames}\t{n}\tmm\t{0:.2}\t1\t{frames}\nFrame#\tTime", r.marker_rate_hz).expect("in memory");
+    for name in &s.marker_names {
+        write!(b, "\t{name}\t\t").expect("in memory");
+    }
+    b.extend_from_slice(b"\n\t");
+    for k in 1..=n {
+        write!(b, "\tX{k}\tY{k}\tZ{k}").expect("in memory");
+    }
+    b.extend_from_slice(b"\n\n");
+    for f in 0..frames {
+        push_uint(&mut b, f as u64 + 1);
+        b.push(b'\t');
+        push_fixed(&mut b, f as f64 / r.marker_rate_hz, 5);
+        for m in &s.markers_m {
+            match m[f] {
+                Some(p) => push_fields(&mut b, b'\t', &y_up(p).map(|x| x * 1000.0), 3),
+                None => b.extend_from_slice(b"\t\t\t"),
+            }
+        }
+        b.push(b'\n');
+    }
+    b
+}
+
+/// The OpenSim MOT text (old SIMM header) of the plate: force on the subject (N), CoP (m),
+/// Y up; no free moment.
+pub fn mot(s: &Synthetic, stem: &str) -> Vec<u8> {
+    let r = &s.truth.spec.realism;
+    let rows = lab_force_and_cop(s);
+    let n = rows.len();
+    let mut b = Vec::with_capacity(n * 120 + 1024);
+    write!(b, "name {stem}.mot\ndatacolumns 10\ndatarows {n}\nrange 0 {:.6}\nendheader\ntime\tground_force_vx\tground_force_vy\tground_force_vz\tground_force_px\tground_force_py\tground_force_pz\tground_torque_x\tground_torque_y\tground_torque_z\n", (n.max(1) - 1) as f64 / r.force_rate_hz).expect("in memory");
+    for (i, (f, cop)) in rows.iter().enumerate() {
+        push_fixed(&mut b, i as f64 / r.force_rate_hz, 6);
+        push_fields(&mut b, b'\t', &y_up(*f), 3);
+        push_fields(&mut b, b'\t', &y_up(cop.unwrap_or([0.0; 3])), 6);
+        b.extend_from_slice(b"\t0\t0\t0\n");
+    }
+    b
+}
+
+/// The Motion Analysis `.forces` text of the plate: N and mm, Y up, no free moment.
+pub fn forces(s: &Synthetic) -> Vec<u8> {
+    let r = &s.truth.spec.realism;
+    let rows = lab_force_and_cop(s);
+    let mut b = Vec::with_capacity(rows.len() * 80 + 512);
+    write!(b, "[Force Data]\nNumberOfForcePlates=1\nSampleRate={:.6}\nNumberOfSamples={}\n#Sample\tFX1\tFY1\tFZ1\tX1\tY1\tZ1\tMZ1\n", r.force_rate_hz, rows.len()).expect("in memory");
+    for (i, (f, cop)) in rows.iter().enumerate() {
+        push_uint(&mut b, i as u64 + 1);
+        push_fields(&mut b, b'\t', &y_up(*f), 3);
+        push_fields(
+            &mut b,
+            b'\t',
+            &y_up(cop.unwrap_or([0.0; 3])).map(|x| x * 1000.0),
+            3,
+        );
+        b.extend_from_slice(b"\t0.000\n");
+    }
+    b
+}
+
+/// The Vicon Nexus CSV text: the plate as Force / Moment / CoP devices at the force rate (sub-
+/// frames of the marker frames), then the trajectories `Subject:Marker`; Z up, mm.
+pub fn nexus_csv(s: &Synthetic) -> Result<Vec<u8>, SimError> {
+    let r = &s.truth.spec.realism;
+    let sub = r.force_rate_hz / r.marker_rate_hz;
+    if sub.fract() != 0.0 || sub < 1.0 {
+        return Err(SimError::Format(format!(
+            "a Nexus export needs the force rate to be a whole multiple of the marker rate ({} / {} Hz)",
+            r.force_rate_hz, r.marker_rate_hz
+        )));
+    }
+    let sub = sub as usize;
+    let rows = lab_force_and_cop(s);
+    let mut b = Vec::with_capacity(rows.len() * 120 + s.markers_m.len() * 40 * rows.len() / sub);
+    write!(b, "Devices\n{}\n,,Plate 1 - Force,,,Plate 1 - Moment,,,Plate 1 - CoP,,\nFrame,Sub Frame,Fx,Fy,Fz,Mx,My,Mz,Cx,Cy,Cz\n,,N,N,N,N.mm,N.mm,N.mm,mm,mm,mm\n", r.force_rate_hz).expect("in memory");
+    for (i, (f, cop)) in rows.iter().enumerate() {
+        write!(b, "{},{}", i / sub + 1, i % sub).expect("in memory");
+        push_fields(&mut b, b',', f, 3);
+        b.extend_from_slice(b",0,0,0");
+        push_fields(
+            &mut b,
+            b',',
+            &cop.unwrap_or([0.0; 3]).map(|x| x * 1000.0),
+            3,
+        );
+        b.push(b'\n');
+    }
+    write!(b, "\nTrajectories\n{}\n,", r.marker_rate_hz).expect("in memory");
+    for name in &s.marker_names {
+        write!(b, ",Sim:{name},,").expect("in memory");
+    }
+    b.extend_from_slice(b"\nFrame,Sub Frame");
+    b.extend_from_slice(",X,Y,Z".repeat(s.marker_names.len()).as_bytes());
+    b.extend_from_slice(b"\n,");
+    b.extend_from_slice(",mm,mm,mm".repeat(s.marker_names.len()).as_bytes());
+    b.push(b'\n');
+    let frames = s.markers_m.first().map_or(0, |m| m.len());
+    for f in 0..frames {
+        write!(b, "{},0", f + 1).expect("in memory");
+        for m in &s.markers_m {
+            match m[f] {
+                Some(p) => push_fields(&mut b, b',', &p.map(|x| x * 1000.0), 3),
+                None => b.extend_from_slice(b",,,"),
+            }
+        }
+        b.push(b'\n');
+    }
+    Ok(b)
+}
+
+/// Writes a trial in one of the [`Format`]s (plus the truth files, as [`write_trial`]); returns
+/// the trial's main file (the one to discover it by).
+pub fn write_trial_as(
+    s: &Synthetic,
+    dir: &Path,
+    stem: &str,
+    format: Format,
+) -> Result<PathBuf, SimError> {
+    match format {
+        Format::Qtm => return write_trial(s, dir, stem, Compression::None).map(|w| w.markers),
+        Format::TrcMot | Format::TrcForces | Format::NexusCsv => {}
+    }
+    std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+    let json = serde_json::to_vec(&s.truth).expect("truth serialises");
+    write_atomic(&dir.join(format!("{stem}_truth.json")), &json)?;
+    write_atomic(&dir.join(format!("{stem}_truth.csv")), &truth_csv(s))?;
+    let main = match format {
+        Format::NexusCsv => {
+            let p = dir.join(format!("{stem}.csv"));
+            write_atomic(&p, &nexus_csv(s)?)?;
+            p
+        }
+        _ => {
+            let p = dir.join(format!("{stem}.trc"));
+            write_atomic(&p, &trc(s, stem))?;
+            let (ext, body) = if format == Format::TrcMot {
+                ("mot", mot(s, stem))
+            } else {
+                ("forces", forces(s))
+            };
+            write_atomic(&dir.join(format!("{stem}.{ext}")), &body)?;
+            p
+        }
+    };
+    Ok(main)
+}
+
+/// The trial with its markers renamed and expanded to a built-in marker set: a landmark served
+/// by one marker keeps its track under the set's name; one served by the mean of k markers gets
+/// k markers on a 50 mm horizontal ring around it, so their mean is the landmark exactly. This
+/// tests the marker-set wiring, not anatomy (real Plug-in Gait markers sit elsewhere).
+pub fn with_marker_set(s: &Synthetic, set: ingest::com::MarkerSet) -> Synthetic {
+    let map = set.map();
+    let mut names = Vec::new();
+    let mut tracks = Vec::new();
+    for (landmark, spec) in map.names().iter().enumerate() {
+        // The simulator's marker on this landmark (one left out of the export stays out).
+        let Some(src) = s
+            .marker_names
+            .iter()
+            .position(|n| n == ingest::com::DEFAULT_MARKERS[landmark])
+        else {
+            continue;
+        };
+        let markers = spec.markers();
+        let k = markers.len();
+        for (j, name) in markers.iter().enumerate() {
+            let a = 2.0 * std::f64::consts::PI * j as f64 / k as f64;
+            let off = if k == 1 {
+                [0.0; 3]
+            } else {
+                [0.05 * a.cos(), 0.05 * a.sin(), 0.0]
+            };
+            names.push(name.to_string());
+            tracks.push(
+                s.markers_m[src]
+                    .iter()
+                    .map(|p| p.map(|p| [p[0] + off[0], p[1] + off[1], p[2] + off[2]]))
+                    .collect(),
+            );
+        }
+    }
+    Synthetic {
+        marker_names: names,
+        markers_m: tracks,
+        force_n: s.force_n.clone(),
+        moment_nm: s.moment_nm.clone(),
+        com_m: s.com_m.clone(),
+        truth: s.truth.clone(),
+    }
+}
