@@ -366,6 +366,69 @@ fn random_corruption_never_panics() {
     }
 }
 
+/// The same for the readers of other labs' formats (Nexus, TRC, MOT, `.forces`): the first 40
+/// lines of each real file in `tests/data/formats/`, corrupted at random, parse or give an error.
+#[test]
+fn random_corruption_of_other_formats_never_panics() {
+    use ingest::formats::{ma_forces, mot, nexus, trc};
+    let head = |name: &str| -> String {
+        let t = std::fs::read_to_string(
+            PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+                .join("tests/data/formats")
+                .join(name),
+        )
+        .unwrap();
+        t.split_inclusive('\n').take(40).collect()
+    };
+    let sources = [
+        head("nexus_abridged.csv"),
+        head("walk1.trc"),
+        head("grf_run.mot"),
+        head("walk1.forces"),
+    ];
+    let mut s: u64 = std::env::var("FUZZ_SEED")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(54321);
+    let mut next = || {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (s >> 33) as usize
+    };
+    let rounds: usize = std::env::var("FUZZ_ROUNDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(300);
+    for round in 0..rounds {
+        for (k, src) in sources.iter().enumerate() {
+            let mut b = src.as_bytes().to_vec();
+            for _ in 0..1 + next() % 8 {
+                if b.is_empty() {
+                    break;
+                }
+                let i = next() % b.len();
+                match next() % 4 {
+                    0 => b[i] = (next() % 128) as u8,
+                    1 => b.truncate(i.max(1)),
+                    2 => {
+                        b.remove(i);
+                    }
+                    _ => b.insert(i, b",\t\n0-.e9 "[next() % 9]),
+                }
+            }
+            let text = String::from_utf8_lossy(&b).into_owned();
+            let r = std::panic::catch_unwind(|| match k {
+                0 => drop(nexus::parse_nexus(Path::new("x.csv"), &text)),
+                1 => drop(trc::parse_trc(Path::new("x.trc"), &text)),
+                2 => drop(mot::parse_mot(Path::new("x.mot"), &text)),
+                _ => drop(ma_forces::parse_forces(Path::new("x.forces"), &text)),
+            });
+            assert!(r.is_ok(), "round {round}: panic on source {k}:\n{text}");
+        }
+    }
+}
+
 /// Fuzzer finding: an absurd sample count in the header must not reserve memory.
 #[test]
 fn absurd_header_counts_are_errors_not_aborts() {
