@@ -161,6 +161,30 @@ pub enum ProfileArg {
     Bell,
 }
 
+/// File format of simulated trials.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FormatArg {
+    /// QTM TSV 3D and force exports.
+    Qtm,
+    /// OpenSim TRC + MOT (Y up).
+    TrcMot,
+    /// Motion Analysis TRC + .forces (Y up).
+    TrcForces,
+    /// Vicon Nexus CSV.
+    Nexus,
+}
+
+/// Marker set of simulated trials.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MarkerSetArg {
+    /// The thesis's 17 markers.
+    #[value(name = "thesis17")]
+    Thesis17,
+    /// Vicon Plug-in Gait full body.
+    #[value(name = "plug-in-gait")]
+    PlugInGait,
+}
+
 /// `legspring simulate`.
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
@@ -185,9 +209,16 @@ pub struct SimulateArgs {
     /// Stance profile of the hops.
     #[arg(long, value_enum, default_value_t = ProfileArg::Linear)]
     pub profile: ProfileArg,
-    /// Write `.tsv.gz` instead of `.tsv`.
+    /// Write `.tsv.gz` instead of `.tsv` (QTM only).
     #[arg(long)]
     pub gzip: bool,
+    /// File format of the trials.
+    #[arg(long, value_enum, default_value_t = FormatArg::Qtm)]
+    pub format: FormatArg,
+    /// Marker names: the thesis's 17, or a built-in set's (the extra markers of a set are placed
+    /// so that each landmark is their mean).
+    #[arg(long, value_enum, default_value_t = MarkerSetArg::Thesis17)]
+    pub marker_set: MarkerSetArg,
     /// Marker noise SD, mm.
     #[arg(long, default_value_t = 0.5)]
     pub marker_noise_mm: f64,

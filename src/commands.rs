@@ -1,8 +1,8 @@
 //! Turns parsed flags into settings, calls the crates, and prints results.
 
 use crate::cli::{
-    Cli, Command, ExportArgs, FlightControlArg, InspectArgs, ModelArgs, ProfileArg, RunArgs,
-    SimulateArgs,
+    Cli, Command, ExportArgs, FlightControlArg, FormatArg, InspectArgs, MarkerSetArg, ModelArgs,
+    ProfileArg, RunArgs, SimulateArgs,
 };
 use crate::run::{build_settings, RunOptions};
 use anyhow::{Context, Result};
@@ -396,7 +396,20 @@ fn simulate_cmd(a: SimulateArgs) -> Result<ExitCode> {
         } else {
             simulate::write::Compression::None
         },
+        format: match a.format {
+            FormatArg::Qtm => simulate::write::Format::Qtm,
+            FormatArg::TrcMot => simulate::write::Format::TrcMot,
+            FormatArg::TrcForces => simulate::write::Format::TrcForces,
+            FormatArg::Nexus => simulate::write::Format::NexusCsv,
+        },
+        marker_set: match a.marker_set {
+            MarkerSetArg::Thesis17 => None,
+            MarkerSetArg::PlugInGait => Some(ingest::com::MarkerSet::PlugInGait),
+        },
     };
+    if a.gzip && a.format != FormatArg::Qtm {
+        anyhow::bail!("--gzip applies to --format qtm only");
+    }
     let rows = write_cohort(&spec, &a.out, |done, total| {
         eprintln!("simulated {done}/{total} trials")
     })?;

@@ -10,6 +10,8 @@ mod determinism;
 mod estimates;
 #[path = "suite/failures.rs"]
 mod failures;
+#[path = "suite/formats.rs"]
+mod formats;
 #[path = "suite/hostile.rs"]
 mod hostile;
 #[path = "suite/inspect_model.rs"]

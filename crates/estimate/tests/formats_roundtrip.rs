@@ -9,7 +9,7 @@
 
 use estimate::{analyse, EstimateSettings, TrialAnalysis};
 use simulate::synth::{simulate, Realism, Strategy, TrialSpec};
-use simulate::write::{with_marker_set, write_trial_as, Format};
+use simulate::write::{with_marker_set, write_trial_as, Compression, Format};
 
 fn analysed(
     main: &std::path::Path,
@@ -39,7 +39,16 @@ fn every_format_gives_the_qtm_exports_results() {
     let dir = std::env::temp_dir().join(format!("legspring-formats-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let defaults = ingest::IngestSettings::default();
-    let qtm = write_trial_as(&syn, &dir.join("qtm"), "S_2.2_1", Format::Qtm).unwrap();
+    let qtm = write_trial_as(
+        &syn,
+        &dir.join("qtm"),
+        "S_2.2_1",
+        Format::Qtm,
+        Compression::None,
+    )
+    .unwrap()
+    .main()
+    .to_path_buf();
     let (base, base_trial) = analysed(&qtm, &defaults);
     assert!(
         base.accepted().count() >= 8,
@@ -55,22 +64,58 @@ fn every_format_gives_the_qtm_exports_results() {
     let cases = [
         (
             "trc-mot",
-            write_trial_as(&syn, &dir.join("mot"), "S_2.2_1", Format::TrcMot).unwrap(),
+            write_trial_as(
+                &syn,
+                &dir.join("mot"),
+                "S_2.2_1",
+                Format::TrcMot,
+                Compression::None,
+            )
+            .unwrap()
+            .main()
+            .to_path_buf(),
             &defaults,
         ),
         (
             "trc-forces",
-            write_trial_as(&syn, &dir.join("forces"), "S_2.2_1", Format::TrcForces).unwrap(),
+            write_trial_as(
+                &syn,
+                &dir.join("forces"),
+                "S_2.2_1",
+                Format::TrcForces,
+                Compression::None,
+            )
+            .unwrap()
+            .main()
+            .to_path_buf(),
             &defaults,
         ),
         (
             "nexus",
-            write_trial_as(&syn, &dir.join("nexus"), "S_2.2_1", Format::NexusCsv).unwrap(),
+            write_trial_as(
+                &syn,
+                &dir.join("nexus"),
+                "S_2.2_1",
+                Format::NexusCsv,
+                Compression::None,
+            )
+            .unwrap()
+            .main()
+            .to_path_buf(),
             &defaults,
         ),
         (
             "plug-in-gait",
-            write_trial_as(&pig, &dir.join("pig"), "S_2.2_1", Format::Qtm).unwrap(),
+            write_trial_as(
+                &pig,
+                &dir.join("pig"),
+                "S_2.2_1",
+                Format::Qtm,
+                Compression::None,
+            )
+            .unwrap()
+            .main()
+            .to_path_buf(),
             &pig_settings,
         ),
     ];

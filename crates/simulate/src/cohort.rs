@@ -2,7 +2,7 @@
 
 use crate::rng::{mix, Rng};
 use crate::synth::{simulate, ProfileKind, Realism, SimError, Strategy, TrialSpec};
-use crate::write::{write_atomic, write_trial, Compression};
+use crate::write::{write_atomic, Compression};
 use std::path::Path;
 
 /// A hopping condition.
@@ -52,8 +52,12 @@ pub struct CohortSpec {
     pub profile: ProfileKind,
     /// Disturbances.
     pub realism: Realism,
-    /// File compression.
+    /// File compression (QTM only).
     pub compression: Compression,
+    /// File format.
+    pub format: crate::write::Format,
+    /// Marker names: the thesis's 17 (`None`) or a built-in set's ([`crate::write::with_marker_set`]).
+    pub marker_set: Option<ingest::com::MarkerSet>,
 }
 
 /// One row of `trials.csv`.
@@ -127,9 +131,18 @@ pub fn write_cohort(
         for (c, cond) in spec.conditions.iter().enumerate() {
             for t in 0..spec.trials {
                 let ts = trial_spec(spec, s, c, t);
-                let syn = simulate(&ts)?;
+                let mut syn = simulate(&ts)?;
+                if let Some(set) = spec.marker_set {
+                    syn = crate::write::with_marker_set(&syn, set);
+                }
                 let stem = format!("{id}_{}_{}", cond.label(), t + 1);
-                let w = write_trial(&syn, &out.join(&id), &stem, spec.compression)?;
+                let w = crate::write::write_trial_as(
+                    &syn,
+                    &out.join(&id),
+                    &stem,
+                    spec.format,
+                    spec.compression,
+                )?;
                 let rel = |p: &Path| {
                     p.strip_prefix(out)
                         .unwrap_or(p)
@@ -140,7 +153,7 @@ pub fn write_cohort(
                     subject: id.clone(),
                     condition: cond.label(),
                     trial: t + 1,
-                    markers: rel(&w.markers),
+                    markers: w.markers.as_deref().map(rel).unwrap_or_default(),
                     force: rel(&w.force),
                     mass_kg: ts.mass_kg,
                 });

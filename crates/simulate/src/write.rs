@@ -348,27 +348,52 @@ pub fn nexus_csv(s: &Synthetic) -> Result<Vec<u8>, SimError> {
     Ok(b)
 }
 
-/// Writes a trial in one of the [`Format`]s (plus the truth files, as [`write_trial`]); returns
-/// the trial's main file (the one to discover it by).
+/// The data files of a trial written by [`write_trial_as`].
+#[derive(Debug, Clone)]
+pub struct WrittenFiles {
+    /// The marker file (`None` where one file holds both, as a Nexus CSV).
+    pub markers: Option<PathBuf>,
+    /// The force file (the Nexus CSV itself).
+    pub force: PathBuf,
+}
+
+impl WrittenFiles {
+    /// The file to discover the trial by (the marker file, else the force file).
+    pub fn main(&self) -> &Path {
+        self.markers.as_deref().unwrap_or(&self.force)
+    }
+}
+
+/// Writes a trial in one of the [`Format`]s (plus the truth files, as [`write_trial`]).
+/// Compression applies to QTM only.
 pub fn write_trial_as(
     s: &Synthetic,
     dir: &Path,
     stem: &str,
     format: Format,
-) -> Result<PathBuf, SimError> {
+    c: Compression,
+) -> Result<WrittenFiles, SimError> {
     match format {
-        Format::Qtm => return write_trial(s, dir, stem, Compression::None).map(|w| w.markers),
+        Format::Qtm => {
+            return write_trial(s, dir, stem, c).map(|w| WrittenFiles {
+                markers: Some(w.markers),
+                force: w.force,
+            })
+        }
         Format::TrcMot | Format::TrcForces | Format::NexusCsv => {}
     }
     std::fs::create_dir_all(dir).map_err(io_err(dir))?;
     let json = serde_json::to_vec(&s.truth).expect("truth serialises");
     write_atomic(&dir.join(format!("{stem}_truth.json")), &json)?;
     write_atomic(&dir.join(format!("{stem}_truth.csv")), &truth_csv(s))?;
-    let main = match format {
+    Ok(match format {
         Format::NexusCsv => {
             let p = dir.join(format!("{stem}.csv"));
             write_atomic(&p, &nexus_csv(s)?)?;
-            p
+            WrittenFiles {
+                markers: None,
+                force: p,
+            }
         }
         _ => {
             let p = dir.join(format!("{stem}.trc"));
@@ -378,11 +403,14 @@ pub fn write_trial_as(
             } else {
                 ("forces", forces(s))
             };
-            write_atomic(&dir.join(format!("{stem}.{ext}")), &body)?;
-            p
+            let f = dir.join(format!("{stem}.{ext}"));
+            write_atomic(&f, &body)?;
+            WrittenFiles {
+                markers: Some(p),
+                force: f,
+            }
         }
-    };
-    Ok(main)
+    })
 }
 
 /// The trial with its markers renamed and expanded to a built-in marker set: a landmark served

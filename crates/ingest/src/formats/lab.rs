@@ -192,7 +192,8 @@ pub fn split_row(line: &str, d: Delimiter) -> Vec<&str> {
 }
 
 /// The sample rate of a time column, (n − 1)/(last − first), refused unless every step is
-/// within 1 % of the first (a time column with gaps or jitter is not one rate).
+/// within 1 % of the first (a time column with gaps or jitter is not one rate); within 1 ppm
+/// of a whole number it is taken as that number.
 pub fn rate_from_times(path: &Path, first_line: usize, t: &[f64]) -> Result<f64> {
     if t.len() < 2 {
         return Err(IngestError::format(
@@ -214,7 +215,14 @@ pub fn rate_from_times(path: &Path, first_line: usize, t: &[f64]) -> Result<f64>
             ));
         }
     }
-    Ok((t.len() - 1) as f64 / (t[t.len() - 1] - t[0]))
+    let rate = (t.len() - 1) as f64 / (t[t.len() - 1] - t[0]);
+    // Printed times carry a few decimals: a rate within 1 ppm of a whole number is that number.
+    let whole = rate.round();
+    Ok(if (rate - whole).abs() < 1e-6 * rate {
+        whole
+    } else {
+        rate
+    })
 }
 
 /// A length or moment unit as written in a file: what a value is divided by to give metres

@@ -185,8 +185,14 @@ mod tests {
             (F.replace("\tMZ1", "\tM1"), "MZ1"),
             (F.replace("2\t0.00\t0.00", "3\t0.00\t0.00"), "line 7"),
             (F.replace("1\t1.00", "1\tone"), "column 2"),
-            (F.replace("NumberOfSamples=2", "NumberOfSamples=1e300"), "data rows"),
-            (F.replace("NumberOfForcePlates=1", "NumberOfForcePlates=4000000000"), "FX2"),
+            (
+                F.replace("NumberOfSamples=2", "NumberOfSamples=1e300"),
+                "data rows",
+            ),
+            (
+                F.replace("NumberOfForcePlates=1", "NumberOfForcePlates=4000000000"),
+                "FX2",
+            ),
         ] {
             let e = parse_forces(p, &text).unwrap_err().to_string();
             assert!(e.contains(want) && e.contains("x.forces"), "{want}: {e}");

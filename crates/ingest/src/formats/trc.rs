@@ -87,7 +87,8 @@ pub fn parse_trc(path: &Path, text: &str) -> Result<(MarkerData, String)> {
         ));
     }
     // Data rows: after the `X1 Y1 Z1` line, blank lines skipped before the first row.
-    let mut positions_m: Vec<Vec<Option<[f64; 3]>>> = vec![Vec::with_capacity(frames.min(lines.len())); n];
+    let mut positions_m: Vec<Vec<Option<[f64; 3]>>> =
+        vec![Vec::with_capacity(frames.min(lines.len())); n];
     let mut prev_frame: Option<f64> = None;
     let body_end = lines
         .iter()
@@ -190,7 +191,10 @@ mod tests {
             (TRC.replace("2\t2\tmm", "3\t2\tmm"), "NumFrames"),
             (TRC.replace("PathFileType", "Path"), "line 1"),
             (TRC.replace("\tB\t", "\t\t"), "line 4"),
-            (TRC.replace("100.00\t2\t2", "100.00\t99999999999999\t2"), "NumFrames"),
+            (
+                TRC.replace("100.00\t2\t2", "100.00\t99999999999999\t2"),
+                "NumFrames",
+            ),
         ] {
             let e = parse_trc(p, &text).unwrap_err().to_string();
             assert!(e.contains(want) && e.contains("x.trc"), "{want}: {e}");
