@@ -172,6 +172,8 @@ pub enum FormatArg {
     TrcForces,
     /// Vicon Nexus CSV.
     Nexus,
+    /// C3D (points and one TYPE-2 plate).
+    C3d,
 }
 
 /// Marker set of simulated trials.

@@ -401,6 +401,7 @@ fn simulate_cmd(a: SimulateArgs) -> Result<ExitCode> {
             FormatArg::TrcMot => simulate::write::Format::TrcMot,
             FormatArg::TrcForces => simulate::write::Format::TrcForces,
             FormatArg::Nexus => simulate::write::Format::NexusCsv,
+            FormatArg::C3d => simulate::write::Format::C3d,
         },
         marker_set: match a.marker_set {
             MarkerSetArg::Thesis17 => None,

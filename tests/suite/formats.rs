@@ -1,5 +1,5 @@
 //! Other labs' formats end to end: one simulated cohort written as QTM, OpenSim TRC + MOT,
-//! Motion Analysis TRC + .forces, Vicon Nexus CSV, and QTM with Plug-in Gait markers; `run` on
+//! Motion Analysis TRC + .forces, Vicon Nexus CSV, C3D, and QTM with Plug-in Gait markers; `run` on
 //! each gives the QTM cohort's tables within the rounding of what each file stores (each number
 //! within 1e-4 of its column's scale; labels and sources identical), and the three formats that
 //! store the CoP itself give the same tables to 1e-9.
@@ -48,6 +48,7 @@ fn every_format_gives_the_qtm_cohorts_tables() {
         ("trc-mot", vec!["--format", "trc-mot"], None),
         ("trc-forces", vec!["--format", "trc-forces"], None),
         ("nexus", vec!["--format", "nexus"], None),
+        ("c3d", vec!["--format", "c3d"], None),
         (
             "pig",
             vec!["--marker-set", "plug-in-gait"],
@@ -98,7 +99,7 @@ fn every_format_gives_the_qtm_cohorts_tables() {
             }
             // The formats that store the CoP (MOT, .forces, Nexus) agree with each other to
             // 1e-9: they hold the same numbers.
-            if name != "pig" {
+            if !["pig", "c3d"].contains(&name) {
                 let first = root.join("out-trc-mot").join(table);
                 let (_, rf) = read_csv(&first);
                 for (a, b) in r1.iter().zip(&rf) {

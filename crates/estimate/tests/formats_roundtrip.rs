@@ -1,11 +1,13 @@
 //! One simulated trial written in every format the simulator writes (QTM TSV, OpenSim TRC +
-//! MOT, Motion Analysis TRC + .forces, Vicon Nexus CSV, and QTM with Plug-in Gait markers),
+//! MOT, Motion Analysis TRC + .forces, Vicon Nexus CSV, C3D, and QTM with Plug-in Gait markers),
 //! read and analysed with default settings (the Plug-in Gait one with `marker_set` alone):
 //! every format gives the QTM export's calibration, stances and metrics, within the rounding of
 //! what each file stores (forces to 1 mN in all; CoP to 1 µm in MOT, 1 µm in mm files, and from
 //! moments rounded to 1 mN·m in QTM, which is ≈ 2 µm at body weight). Measured: body weight
 //! identical, l_init within 3e-12 m, events within 1 ns, per-stance linear stiffness within
-//! 3e-7; the limits below (1e-9 m, 1 µs, 1e-5) leave room for other machines' rounding.
+//! 3e-7; the limits below (1e-9 m, 1 µs, 1e-5) leave room for other machines' rounding. C3D
+//! holds 32-bit floats: body weight within 2e-9, l_init 2e-9 m, linear stiffness 5e-7, against
+//! limits 100× looser.
 
 use estimate::{analyse, EstimateSettings, TrialAnalysis};
 use simulate::synth::{simulate, Realism, Strategy, TrialSpec};
@@ -105,6 +107,20 @@ fn every_format_gives_the_qtm_exports_results() {
             &defaults,
         ),
         (
+            "c3d",
+            write_trial_as(
+                &syn,
+                &dir.join("c3d"),
+                "S_2.2_1",
+                Format::C3d,
+                Compression::None,
+            )
+            .unwrap()
+            .main()
+            .to_path_buf(),
+            &defaults,
+        ),
+        (
             "plug-in-gait",
             write_trial_as(
                 &pig,
@@ -122,14 +138,16 @@ fn every_format_gives_the_qtm_exports_results() {
     for (name, main, settings) in cases {
         let (a, trial) = analysed(&main, settings);
         let rel = |x: f64, y: f64| ((x - y) / y).abs();
+        // C3D stores 32-bit floats (6e-8 relative): its limits are 100× looser.
+        let loose = if name == "c3d" { 100.0 } else { 1.0 };
         assert!(
-            rel(a.body_weight_n, base.body_weight_n) < 1e-9,
+            rel(a.body_weight_n, base.body_weight_n) < 1e-9 * loose,
             "{name}: BW {} vs {}",
             a.body_weight_n,
             base.body_weight_n
         );
         assert!(
-            (a.l_init_m - base.l_init_m).abs() < 1e-9,
+            (a.l_init_m - base.l_init_m).abs() < 1e-9 * loose,
             "{name}: l_init {} vs {}",
             a.l_init_m,
             base.l_init_m
@@ -139,8 +157,8 @@ fn every_format_gives_the_qtm_exports_results() {
         let mut worst_k: f64 = 0.0;
         for (s, b) in a.stances.iter().zip(&base.stances) {
             assert!(
-                (s.touchdown_s - b.touchdown_s).abs() < 1e-6
-                    && (s.takeoff_s - b.takeoff_s).abs() < 1e-6,
+                (s.touchdown_s - b.touchdown_s).abs() < 1e-6 * loose
+                    && (s.takeoff_s - b.takeoff_s).abs() < 1e-6 * loose,
                 "{name}: stance {} {} {} {} {}",
                 s.index,
                 s.touchdown_s,
@@ -168,7 +186,7 @@ fn every_format_gives_the_qtm_exports_results() {
             }
         }
         assert!(
-            worst_k < 1e-5,
+            worst_k < 1e-5 * loose,
             "{name}: linear stiffness differs by {worst_k}"
         );
         eprintln!(

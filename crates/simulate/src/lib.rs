@@ -3,6 +3,7 @@
 #![deny(missing_docs)]
 
 pub mod body;
+pub mod c3d;
 pub mod cohort;
 pub mod format;
 pub mod hopper;

@@ -203,6 +203,8 @@ pub enum Format {
     TrcForces,
     /// Vicon Nexus CSV (`NAME.csv`: devices and trajectories), Z up.
     NexusCsv,
+    /// C3D (`NAME.c3d`: points and one TYPE-2 plate, float data; [`crate::c3d`]).
+    C3d,
 }
 
 /// A lab (Z-up) vector in a Y-up file's axes: the inverse of ingest's (x, y, z) → (x, −z, y).
@@ -351,7 +353,7 @@ pub fn nexus_csv(s: &Synthetic) -> Result<Vec<u8>, SimError> {
 /// The data files of a trial written by [`write_trial_as`].
 #[derive(Debug, Clone)]
 pub struct WrittenFiles {
-    /// The marker file (`None` where one file holds both, as a Nexus CSV).
+    /// The marker file (`None` where one file holds both, as a Nexus CSV or a C3D).
     pub markers: Option<PathBuf>,
     /// The force file (the Nexus CSV itself).
     pub force: PathBuf,
@@ -380,13 +382,21 @@ pub fn write_trial_as(
                 force: w.force,
             })
         }
-        Format::TrcMot | Format::TrcForces | Format::NexusCsv => {}
+        Format::TrcMot | Format::TrcForces | Format::NexusCsv | Format::C3d => {}
     }
     std::fs::create_dir_all(dir).map_err(io_err(dir))?;
     let json = serde_json::to_vec(&s.truth).expect("truth serialises");
     write_atomic(&dir.join(format!("{stem}_truth.json")), &json)?;
     write_atomic(&dir.join(format!("{stem}_truth.csv")), &truth_csv(s))?;
     Ok(match format {
+        Format::C3d => {
+            let p = dir.join(format!("{stem}.c3d"));
+            write_atomic(&p, &crate::c3d::c3d(s)?)?;
+            WrittenFiles {
+                markers: None,
+                force: p,
+            }
+        }
         Format::NexusCsv => {
             let p = dir.join(format!("{stem}.csv"));
             write_atomic(&p, &nexus_csv(s)?)?;
