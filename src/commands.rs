@@ -4,8 +4,8 @@ use crate::cli::{
     Cli, Command, ExportArgs, FlightControlArg, FormatArg, InspectArgs, MarkerSetArg, ModelArgs,
     ProfileArg, RunArgs, SimulateArgs,
 };
-use crate::run::{build_settings, RunOptions};
 use anyhow::{Context, Result};
+use legspring::run::{build_settings, RunOptions};
 use std::process::ExitCode;
 
 /// Runs a command; `Ok` carries the exit code.
@@ -19,7 +19,7 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Slurm(a) => crate::slurm::slurm_cmd(a),
         Command::Merge(a) => {
             let settings = build_settings(a.settings.config.as_deref(), &a.settings.set)?;
-            crate::run::merge(&a.out, settings, jobs_flag(a.jobs)?)
+            legspring::run::merge(&a.out, settings, jobs_flag(a.jobs)?)
         }
         Command::Settings(a) => {
             let s = build_settings(a.settings.config.as_deref(), &a.settings.set)?;
@@ -107,14 +107,14 @@ fn run_cmd(a: RunArgs) -> Result<ExitCode> {
     let settings = build_settings(a.settings.config.as_deref(), &a.settings.set)?;
     let jobs = jobs_flag(a.jobs)?;
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
-    crate::run::run(
+    legspring::run::run(
         RunOptions {
             path: a.path,
             out: a.out,
             jobs,
             shard,
             force: a.force,
-            mode: crate::run::Mode::Analyse,
+            mode: legspring::run::Mode::Analyse,
         },
         settings,
     )
@@ -123,62 +123,24 @@ fn run_cmd(a: RunArgs) -> Result<ExitCode> {
 fn inspect(a: InspectArgs) -> Result<ExitCode> {
     let settings = build_settings(a.config.as_deref(), &[])?;
     let files = ingest::TrialFiles::discover(&a.trial)?;
+    let inspection = ingest::describe::inspect(&files, &settings.ingest)?;
+    let json = legspring::inspect::inspect_json(&inspection);
     let ingest::describe::Inspection {
         description,
         calibration,
         notes,
-    } = ingest::describe::inspect(&files, &settings.ingest)?;
-    let trial = calibration.as_ref().ok();
-    let k = trial.and_then(|t| t.kinematics.as_ref());
-    let plates: Vec<serde_json::Value> = description
-        .plates
-        .iter()
-        .map(|p| serde_json::json!({"name": p.name, "type": p.kind, "rate_hz": p.rate_hz, "origin_m": p.origin_m}))
-        .collect();
-    let calibration_json = trial.map(|t| {
-        serde_json::json!({
-            "body_weight_n": t.body_weight_n,
-            "body_mass_kg": t.body_mass_kg,
-            "l_init_m": k.map(|k| k.l_init_m),
-            "l_init_source": k.map(|k| k.l_init_source),
-            "quiet_standing_s": t.quiet.map(|q| [q.start_s, q.end_s]),
-            "body_weight_source": t.body_weight_source,
-            "plate_offset": t.offset,
-            "plates_used": t.plates_used.iter().map(|i| i + 1).collect::<Vec<_>>(),
-        })
-    });
+    } = inspection;
     let warnings: Vec<&String> = description
         .warnings
         .iter()
-        .chain(trial.map(|t| t.warnings.as_slice()).unwrap_or(&[]))
+        .chain(
+            calibration
+                .as_ref()
+                .map(|t| t.warnings.as_slice())
+                .unwrap_or(&[]),
+        )
         .chain(notes.iter())
         .collect();
-    let first_plate = description.plates.first();
-    let json = serde_json::json!({
-        "force_file": description.source,
-        "marker_file": trial.and_then(|t| t.markers_path.clone()),
-        "force_rate_hz": first_plate.map(|p| p.rate_hz),
-        "marker_rate_hz": description.points.as_ref().map(|p| p.rate_hz),
-        "duration_s": first_plate.map(|p| p.samples as f64 / p.rate_hz),
-        "markers": description.points.as_ref().map(|p| p.markers.iter().map(|m| m.label.clone()).collect::<Vec<_>>()).unwrap_or_default(),
-        "gaps_filled": k.map(|k| k.filled_gaps.clone()).unwrap_or_default(),
-        "gaps_masked": k.map(|k| k.masked_gaps.clone()).unwrap_or_default(),
-        "plates": plates,
-        "plates_used": trial.map(|t| t.plates_used.iter().map(|i| i + 1).collect::<Vec<_>>()),
-        "body_weight_n": trial.map(|t| t.body_weight_n),
-        "body_mass_kg": trial.map(|t| t.body_mass_kg),
-        "l_init_m": k.map(|k| k.l_init_m),
-        "l_init_source": k.map(|k| k.l_init_source),
-        "quiet_standing_s": trial.and_then(|t| t.quiet.map(|q| [q.start_s, q.end_s])),
-        "body_weight_source": trial.map(|t| t.body_weight_source),
-        "marker_set": description.points.as_ref().map(|p| p.marker_set.clone()),
-        "plate_offset": trial.map(|t| t.offset.clone()),
-        "events": description.events,
-        "warnings": warnings,
-        "recording": description,
-        "calibration": calibration_json,
-        "calibration_unavailable": calibration.as_ref().err(),
-    });
     if a.json {
         println!("{}", serde_json::to_string_pretty(&json)?);
         return Ok(ExitCode::SUCCESS);
@@ -544,8 +506,8 @@ fn model(a: ModelArgs) -> Result<ExitCode> {
         profile,
         damping: a.damping,
     };
-    let tol = crate::predict::TOLERANCES;
-    let fixed = h.fixed_points(crate::predict::apex_bound(a.stiffness), tol);
+    let tol = legspring::predict::TOLERANCES;
+    let fixed = h.fixed_points(legspring::predict::apex_bound(a.stiffness), tol);
     let mut out = Vec::new();
     for y in fixed {
         let lambda = h.eigenvalue(y, tol);

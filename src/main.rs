@@ -3,9 +3,6 @@
 
 mod cli;
 mod commands;
-mod discover;
-mod predict;
-mod run;
 mod slurm;
 
 use clap::Parser;

@@ -32,8 +32,27 @@ impl Settings {
     }
 }
 
-/// Builds settings: defaults, then the TOML file, then `--set section.key=value` overrides.
+/// Builds settings: defaults, then the TOML file, then `--set section.key=value` overrides (the
+/// value read as TOML, else as a string).
 pub fn build_settings(config: Option<&Path>, sets: &[String]) -> Result<Settings> {
+    let mut overrides = Vec::with_capacity(sets.len());
+    for s in sets {
+        let (key, raw) = s.split_once('=').with_context(|| {
+            format!("--set `{s}`: expected section.key=value, e.g. --set estimate.cutoff_hz=20")
+        })?;
+        let parsed: toml::Value = toml::from_str::<toml::Table>(&format!("v = {raw}"))
+            .map(|mut t| t.remove("v").unwrap_or(toml::Value::String(raw.into())))
+            .unwrap_or_else(|_| toml::Value::String(raw.into()));
+        overrides.push((key.trim().to_string(), parsed));
+    }
+    build_settings_with(config, &overrides)
+}
+
+/// Builds settings: defaults, then the TOML file, then each `section.key` set to its value.
+pub fn build_settings_with(
+    config: Option<&Path>,
+    overrides: &[(String, toml::Value)],
+) -> Result<Settings> {
     let mut value =
         toml::Value::try_from(Settings::default()).context("serialising default settings")?;
     if let Some(p) = config {
@@ -43,15 +62,9 @@ pub fn build_settings(config: Option<&Path>, sets: &[String]) -> Result<Settings
             toml::from_str(&text).with_context(|| format!("settings file {}", p.display()))?;
         merge_toml(&mut value, file);
     }
-    for s in sets {
-        let (key, raw) = s.split_once('=').with_context(|| {
-            format!("--set `{s}`: expected section.key=value, e.g. --set estimate.cutoff_hz=20")
-        })?;
-        let parsed: toml::Value = toml::from_str::<toml::Table>(&format!("v = {raw}"))
-            .map(|mut t| t.remove("v").unwrap_or(toml::Value::String(raw.into())))
-            .unwrap_or_else(|_| toml::Value::String(raw.into()));
-        let mut patch = parsed;
-        for part in key.trim().split('.').rev() {
+    for (key, parsed) in overrides {
+        let mut patch = parsed.clone();
+        for part in key.split('.').rev() {
             let mut t = toml::Table::new();
             t.insert(part.to_string(), patch);
             patch = toml::Value::Table(t);

@@ -108,7 +108,7 @@ pub fn scripts(a: &SlurmArgs) -> Result<(String, String, String)> {
 /// Prints the scripts, or writes them (atomically) into `--write`.
 pub fn slurm_cmd(a: SlurmArgs) -> Result<std::process::ExitCode> {
     // The settings the tasks will use are checked here, not on the nodes.
-    crate::run::build_settings(a.settings.config.as_deref(), &a.settings.set)?;
+    legspring::run::build_settings(a.settings.config.as_deref(), &a.settings.set)?;
     let (analyse, merge, submit) = scripts(&a)?;
     match &a.write {
         Some(dir) => {

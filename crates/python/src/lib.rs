@@ -1,0 +1,236 @@
+//! The native module `legspring._legspring`: thin bindings from Python to the same functions the
+//! `legspring` binary calls (ingest, estimate and the run pipeline). Arrays cross as lists and
+//! become numpy arrays in `python/legspring/__init__.py`; missing samples are NaN there.
+//! Errors raise `LegspringError` with the CLI's message (file, line or sample, expected, found).
+
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use std::path::PathBuf;
+
+pyo3::create_exception!(
+    _legspring,
+    LegspringError,
+    PyValueError,
+    "An input legspring cannot use, or a run that could not start: the message names the file, the place, what was expected and what was found."
+);
+
+/// An error of the pipeline as a Python exception, with its whole chain of context.
+fn py_err(e: impl Into<anyhow::Error>) -> PyErr {
+    LegspringError::new_err(format!("{:#}", e.into()))
+}
+
+/// A Python value as a TOML value (bool, int, float, str, list/tuple, dict).
+fn to_toml(key: &str, v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+    if v.is_instance_of::<PyBool>() {
+        return Ok(toml::Value::Boolean(v.extract()?));
+    }
+    if v.is_instance_of::<PyInt>() {
+        return Ok(toml::Value::Integer(v.extract()?));
+    }
+    if v.is_instance_of::<PyFloat>() {
+        return Ok(toml::Value::Float(v.extract()?));
+    }
+    if v.is_instance_of::<PyString>() {
+        return Ok(toml::Value::String(v.extract()?));
+    }
+    if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
+        let items: Vec<Bound<'_, PyAny>> = v.try_iter()?.collect::<PyResult<_>>()?;
+        return items
+            .iter()
+            .map(|x| to_toml(key, x))
+            .collect::<PyResult<Vec<_>>>()
+            .map(toml::Value::Array);
+    }
+    if let Ok(d) = v.cast::<PyDict>() {
+        let mut t = toml::Table::new();
+        for (k, x) in d.iter() {
+            t.insert(k.extract::<String>()?, to_toml(key, &x)?);
+        }
+        return Ok(toml::Value::Table(t));
+    }
+    Err(LegspringError::new_err(format!(
+        "setting `{key}`: expected a bool, number, string, list or dict, found {}",
+        v.get_type().name()?
+    )))
+}
+
+/// Settings from an optional dict of `section.key` → value (the CLI's `--set` names).
+fn settings(d: Option<&Bound<'_, PyDict>>) -> PyResult<legspring::run::Settings> {
+    let mut overrides = Vec::new();
+    if let Some(d) = d {
+        for (k, v) in d.iter() {
+            let key: String = k.extract()?;
+            overrides.push((key.clone(), to_toml(&key, &v)?));
+        }
+    }
+    legspring::run::build_settings_with(None, &overrides).map_err(py_err)
+}
+
+/// `inspect --json` of a trial, as JSON text.
+#[pyfunction]
+#[pyo3(signature = (path, settings=None))]
+fn inspect(
+    py: Python<'_>,
+    path: PathBuf,
+    settings: Option<&Bound<'_, PyDict>>,
+) -> PyResult<String> {
+    let s = self::settings(settings)?;
+    py.detach(move || {
+        let files = ingest::TrialFiles::discover(&path).map_err(py_err)?;
+        let inspection = ingest::describe::inspect(&files, &s.ingest).map_err(py_err)?;
+        Ok(legspring::inspect::inspect_json(&inspection).to_string())
+    })
+}
+
+/// A calibrated trial held on the Rust side, with the settings it was loaded with.
+#[pyclass(module = "legspring._legspring", frozen)]
+struct NativeTrial {
+    trial: ingest::Trial,
+    settings: legspring::run::Settings,
+}
+
+fn nan3(v: &[Option<[f64; 3]>]) -> Vec<[f64; 3]> {
+    v.iter().map(|p| p.unwrap_or([f64::NAN; 3])).collect()
+}
+
+fn nan(v: &[Option<f64>]) -> Vec<f64> {
+    v.iter().map(|p| p.unwrap_or(f64::NAN)).collect()
+}
+
+#[pymethods]
+impl NativeTrial {
+    /// Scalars and labels of the calibration, as a dict.
+    fn attributes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let t = &self.trial;
+        let k = t.kinematics.as_ref();
+        let d = PyDict::new(py);
+        d.set_item("rate_hz", t.rate_hz)?;
+        d.set_item("marker_rate_hz", k.map(|k| k.marker_rate_hz))?;
+        d.set_item("body_weight_n", t.body_weight_n)?;
+        d.set_item("body_mass_kg", t.body_mass_kg)?;
+        d.set_item("body_weight_source", t.body_weight_source.name())?;
+        d.set_item("l_init_m", k.map(|k| k.l_init_m))?;
+        d.set_item("l_init_source", k.map(|k| k.l_init_source.name()))?;
+        d.set_item("com_source", k.map(|k| k.com_source.name()))?;
+        d.set_item("gravity_m_s2", t.gravity_m_s2)?;
+        d.set_item("quiet_s", t.quiet.map(|q| (q.start_s, q.end_s)))?;
+        d.set_item("force_path", t.force_path.clone())?;
+        d.set_item("markers_path", t.markers_path.clone())?;
+        d.set_item(
+            "plates_used",
+            t.plates_used.iter().map(|i| i + 1).collect::<Vec<_>>(),
+        )?;
+        d.set_item("warnings", t.warnings.clone())?;
+        Ok(d)
+    }
+
+    /// The signals on the force time base, as lists (NaN where missing).
+    fn signals<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let t = &self.trial;
+        let d = PyDict::new(py);
+        let n = t.force_n.len();
+        d.set_item(
+            "time_s",
+            (0..n).map(|i| i as f64 / t.rate_hz).collect::<Vec<_>>(),
+        )?;
+        d.set_item("force_n", t.force_n.clone())?;
+        d.set_item("cop_m", nan3(&t.cop_m))?;
+        if let Some(k) = &t.kinematics {
+            d.set_item("com_m", nan3(&k.com_m))?;
+            d.set_item("leg_length_m", nan(&k.leg_length_m))?;
+            d.set_item("leg_force_n", nan(&k.leg_force_n))?;
+            d.set_item("perpendicular_force_n", nan(&k.perpendicular_force_n))?;
+        }
+        Ok(d)
+    }
+}
+
+/// Reads and calibrates one trial (any format legspring reads).
+#[pyfunction]
+#[pyo3(signature = (path, settings=None))]
+fn load_trial(
+    py: Python<'_>,
+    path: PathBuf,
+    settings: Option<&Bound<'_, PyDict>>,
+) -> PyResult<NativeTrial> {
+    let s = self::settings(settings)?;
+    py.detach(move || {
+        let files = ingest::TrialFiles::discover(&path).map_err(py_err)?;
+        let trial = ingest::load(&files, &ingest::LoadOptions::new(&s.ingest)).map_err(py_err)?;
+        Ok(NativeTrial { trial, settings: s })
+    })
+}
+
+/// Analyses a loaded trial: the `estimate` settings are the trial's, overridden by `settings`;
+/// returns the analysis as JSON text (stances, metrics, profiles).
+#[pyfunction]
+#[pyo3(signature = (trial, settings=None))]
+fn analyse(
+    py: Python<'_>,
+    trial: &Bound<'_, NativeTrial>,
+    settings: Option<&Bound<'_, PyDict>>,
+) -> PyResult<String> {
+    let t = trial.get();
+    let estimate = match settings {
+        Some(d) if !d.is_empty() => self::settings(Some(d))?.estimate,
+        _ => t.settings.estimate.clone(),
+    };
+    py.detach(|| {
+        let a = estimate::analyse(&t.trial, &estimate).map_err(py_err)?;
+        serde_json::to_string(&a).map_err(py_err)
+    })
+}
+
+/// Runs the cohort pipeline into `out` (as `legspring run`); returns the exit code (1 when some
+/// trials failed: they are listed in `out/run.json`).
+#[pyfunction]
+#[pyo3(signature = (path, out, settings=None, jobs=None, force=false))]
+fn run(
+    py: Python<'_>,
+    path: PathBuf,
+    out: PathBuf,
+    settings: Option<&Bound<'_, PyDict>>,
+    jobs: Option<usize>,
+    force: bool,
+) -> PyResult<u8> {
+    let s = self::settings(settings)?;
+    let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if jobs == 0 {
+        return Err(LegspringError::new_err(
+            "jobs: expected at least 1, found 0",
+        ));
+    }
+    py.detach(move || {
+        let code = legspring::run::run(
+            legspring::run::RunOptions {
+                path,
+                out,
+                jobs,
+                shard: None,
+                force,
+                mode: legspring::run::Mode::Analyse,
+            },
+            s,
+        )
+        .map_err(py_err)?;
+        Ok(if code == std::process::ExitCode::SUCCESS {
+            0
+        } else {
+            1
+        })
+    })
+}
+
+/// The native module.
+#[pymodule]
+fn _legspring(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("LegspringError", m.py().get_type::<LegspringError>())?;
+    m.add_class::<NativeTrial>()?;
+    m.add_function(wrap_pyfunction!(inspect, m)?)?;
+    m.add_function(wrap_pyfunction!(load_trial, m)?)?;
+    m.add_function(wrap_pyfunction!(analyse, m)?)?;
+    m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,294 @@
+"""legspring: leg-spring analysis of human hopping recordings (Riese 2013, ch. 4).
+
+The functions here call the Rust crates behind the ``legspring`` command; nothing of the
+method is written in Python. Units are SI and in the names (``_s``, ``_n``, ``_m``, ``_hz``,
+``_bw``, ``_linit``); missing samples are NaN. Settings are a dict with the CLI's
+``section.key`` names, e.g. ``{"ingest.com": "force", "estimate.method": "pairwise"}``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Dict, List, Mapping, Optional, Union
+
+import numpy as np
+import pandas as pd
+
+from . import _legspring
+from ._legspring import LegspringError
+
+__all__ = [
+    "LegspringError",
+    "Trial",
+    "Stance",
+    "Result",
+    "inspect",
+    "load_trial",
+    "analyse",
+    "profiles_frame",
+    "run",
+    "__version__",
+]
+
+__version__: str = _legspring.__version__
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+#: Columns of the output tables that are labels, read as text (a condition "1.2" stays "1.2").
+_LABELS = {"subject": str, "condition": str, "trial": str, "group": str}
+
+
+def _settings(settings: Optional[Mapping[str, Any]], kwargs: Mapping[str, Any]) -> Dict[str, Any]:
+    """One dict of ``section.key`` settings; keyword arguments may write ``section__key``."""
+    merged: Dict[str, Any] = dict(settings or {})
+    merged.update({k.replace("__", "."): v for k, v in kwargs.items()})
+    return merged
+
+
+def inspect(path: PathLike, settings: Optional[Mapping[str, Any]] = None, **kwargs: Any) -> Dict[str, Any]:
+    """What a trial's files hold and their calibration: the content of ``legspring inspect --json``.
+
+    Raises :class:`LegspringError` when the files cannot be read; a recording that cannot be
+    calibrated is still described (``calibration`` is None, ``calibration_unavailable`` says why).
+    """
+    return json.loads(_legspring.inspect(os.fspath(path), _settings(settings, kwargs)))
+
+
+@dataclass
+class Trial:
+    """A calibrated trial on the force time base (as ``legspring export`` writes it).
+
+    Arrays have one row per force sample; vectors are (n, 3) in the Z-up lab frame.
+    """
+
+    #: Time from the first force sample, s.
+    time_s: np.ndarray
+    #: Ground-reaction force on the subject, zeroed, N (n, 3).
+    force_n: np.ndarray
+    #: Centre of pressure, m (n, 3); NaN below the force threshold.
+    cop_m: np.ndarray
+    #: Centre of mass, m (n, 3); None without kinematics.
+    com_m: Optional[np.ndarray]
+    #: Leg length |CoM − CoP|, m.
+    leg_length_m: Optional[np.ndarray]
+    #: Force along the leg F∥, N.
+    leg_force_n: Optional[np.ndarray]
+    #: Force across the leg F⊥, N.
+    perpendicular_force_n: Optional[np.ndarray]
+    #: Force sample rate, Hz.
+    rate_hz: float
+    #: Marker rate, Hz (markers are interpolated to the force rate).
+    marker_rate_hz: Optional[float]
+    #: Body weight, N, and where it came from (quiet_standing, manifest_mass, setting_mass, hop_cycles).
+    body_weight_n: float
+    body_weight_source: str
+    #: Body mass BW/g, kg.
+    body_mass_kg: float
+    #: Standing CoM height l_init, m, and its source (quiet_standing, setting, touchdown).
+    l_init_m: Optional[float]
+    l_init_source: Optional[str]
+    #: Where the CoM came from (markers, combined, force).
+    com_source: Optional[str]
+    #: g used, m/s².
+    gravity_m_s2: float
+    #: Quiet-standing window (start, end), s, if any.
+    quiet_s: Optional[tuple]
+    #: The files.
+    force_path: str
+    markers_path: Optional[str]
+    #: 1-based plates summed.
+    plates_used: List[int]
+    #: What calibration noticed.
+    warnings: List[str]
+    _native: Any = field(repr=False, default=None)
+
+
+def load_trial(path: PathLike, settings: Optional[Mapping[str, Any]] = None, **kwargs: Any) -> Trial:
+    """Reads and calibrates one trial (QTM, C3D, Nexus CSV, TRC + MOT, TRC + .forces).
+
+    Raises :class:`LegspringError` naming the file, the line or sample, what was expected and
+    what was found.
+    """
+    native = _legspring.load_trial(os.fspath(path), _settings(settings, kwargs))
+    a = native.attributes()
+    s = native.signals()
+
+    def arr(name: str) -> Optional[np.ndarray]:
+        return np.asarray(s[name], dtype=float) if name in s else None
+
+    return Trial(
+        time_s=arr("time_s"),
+        force_n=arr("force_n"),
+        cop_m=arr("cop_m"),
+        com_m=arr("com_m"),
+        leg_length_m=arr("leg_length_m"),
+        leg_force_n=arr("leg_force_n"),
+        perpendicular_force_n=arr("perpendicular_force_n"),
+        rate_hz=a["rate_hz"],
+        marker_rate_hz=a["marker_rate_hz"],
+        body_weight_n=a["body_weight_n"],
+        body_weight_source=a["body_weight_source"],
+        body_mass_kg=a["body_mass_kg"],
+        l_init_m=a["l_init_m"],
+        l_init_source=a["l_init_source"],
+        com_source=a["com_source"],
+        gravity_m_s2=a["gravity_m_s2"],
+        quiet_s=a["quiet_s"],
+        force_path=str(a["force_path"]),
+        markers_path=None if a["markers_path"] is None else str(a["markers_path"]),
+        plates_used=list(a["plates_used"]),
+        warnings=list(a["warnings"]),
+        _native=native,
+    )
+
+
+@dataclass
+class Stance:
+    """One contact of a trial: timing, why it was rejected (if it was), metrics and profiles."""
+
+    #: Contact number in the trial (0-based, all contacts).
+    index: int
+    touchdown_s: float
+    takeoff_s: float
+    contact_time_s: float
+    flight_time_s: Optional[float]
+    hop_period_s: Optional[float]
+    jump_height_m: Optional[float]
+    #: None for an accepted stance, else the reason (first_contact, marker_gap, …).
+    rejected: Optional[str]
+    #: Per-stance metrics (peak_force_bw, linear_stiffness_kn_per_m, …); empty if rejected.
+    metrics: Dict[str, Any]
+    #: 100-sample profiles over stance (leg_length_linit, force_bw, stiffness_dimless, …), NaN
+    #: where a value is undefined; empty if rejected.
+    profile: Dict[str, np.ndarray]
+
+
+def _rejection(r: Any) -> Optional[str]:
+    if r is None:
+        return None
+    if isinstance(r, str):
+        return _snake(r)
+    return _snake(next(iter(r)))
+
+
+def _snake(name: str) -> str:
+    return "".join("_" + c.lower() if c.isupper() else c for c in name).lstrip("_")
+
+
+def analyse(trial: Trial, settings: Optional[Mapping[str, Any]] = None, **kwargs: Any) -> List[Stance]:
+    """Stances, metrics and profiles of a loaded trial (filter, stance detection, spring fit).
+
+    ``estimate.*`` settings default to those the trial was loaded with.
+    """
+    a = json.loads(_legspring.analyse(trial._native, _settings(settings, kwargs)))
+    out = []
+    for s in a["stances"]:
+        prof = s.get("profile") or {}
+        n = len(prof.get("leg_length_linit", []))
+        # The per-sample profiles (the pair fits and their conditioning are per pair, not kept).
+        profile = {
+            k: np.asarray([np.nan if x is None else x for x in v], dtype=float)
+            for k, v in prof.items()
+            if isinstance(v, list) and len(v) == n and n and not isinstance(v[0], (dict, bool))
+        }
+        out.append(
+            Stance(
+                index=s["index"],
+                touchdown_s=s["touchdown_s"],
+                takeoff_s=s["takeoff_s"],
+                contact_time_s=s["contact_time_s"],
+                flight_time_s=s["flight_time_s"],
+                hop_period_s=s["hop_period_s"],
+                jump_height_m=s["jump_height_m"],
+                rejected=_rejection(s["rejected"]),
+                metrics=s.get("metrics") or {},
+                profile=profile,
+            )
+        )
+    return out
+
+
+def profiles_frame(stances: List[Stance]) -> pd.DataFrame:
+    """The accepted stances' profiles as one tidy DataFrame: stance, sample (0–99), one column
+    per profile quantity."""
+    frames = []
+    for s in stances:
+        if s.rejected is None and s.profile:
+            n = len(next(iter(s.profile.values())))
+            frames.append(pd.DataFrame({"stance": s.index, "sample": np.arange(n), **s.profile}))
+    if not frames:
+        return pd.DataFrame(columns=["stance", "sample"])
+    return pd.concat(frames, ignore_index=True)
+
+
+class Result:
+    """What ``run`` wrote: the tables as pandas DataFrames (read on first use), ``run.json`` as a
+    dict, and the failed trials."""
+
+    def __init__(self, out: Path, exit_code: int) -> None:
+        #: The output folder.
+        self.out = out
+        #: 0 when every trial was analysed, 1 when some failed.
+        self.exit_code = exit_code
+        #: The content of run.json.
+        self.run: Dict[str, Any] = json.loads((out / "run.json").read_text(encoding="utf-8"))
+        #: Failed trials: dicts with trial, file and error.
+        self.failures: List[Dict[str, str]] = list(self.run.get("failures", []))
+        self._tables: Dict[str, pd.DataFrame] = {}
+
+    def _table(self, name: str) -> pd.DataFrame:
+        if name not in self._tables:
+            path = self.out / f"{name}.csv"
+            head = pd.read_csv(path, nrows=0).columns
+            self._tables[name] = pd.read_csv(path, dtype={c: t for c, t in _LABELS.items() if c in head}, keep_default_na=True)
+        return self._tables[name]
+
+    @property
+    def profiles(self) -> pd.DataFrame:
+        """Per-stance profiles (profiles.csv)."""
+        return self._table("profiles")
+
+    @property
+    def stances(self) -> pd.DataFrame:
+        """One row per contact (stances.csv)."""
+        return self._table("stances")
+
+    @property
+    def conditions(self) -> pd.DataFrame:
+        """Per condition, group and sample means (conditions.csv)."""
+        return self._table("conditions")
+
+    @property
+    def subjects(self) -> pd.DataFrame:
+        """Per subject and condition (subjects.csv)."""
+        return self._table("subjects")
+
+    def to_polars(self, name: str = "stances"):
+        """A table as a polars DataFrame, read from its Parquet file (needs polars installed)."""
+        import polars as pl
+
+        return pl.read_parquet(self.out / f"{name}.parquet")
+
+    def __repr__(self) -> str:
+        c = self.run.get("counts", {})
+        return f"Result(out={str(self.out)!r}, counts={c}, failures={len(self.failures)})"
+
+
+def run(
+    path: PathLike,
+    out: PathLike,
+    settings: Optional[Mapping[str, Any]] = None,
+    jobs: Optional[int] = None,
+    force: bool = False,
+) -> Result:
+    """Runs the cohort pipeline on a trial, a folder or a cohort with ``trials.csv`` into
+    ``out``, as ``legspring run`` does (cached per trial; ``force`` ignores the cache).
+
+    A trial that cannot be analysed is listed in ``Result.failures``; only a run that cannot
+    start (no trials, bad settings, a locked output folder) raises :class:`LegspringError`.
+    """
+    code = _legspring.run(os.fspath(path), os.fspath(out), dict(settings or {}), jobs, force)
+    return Result(Path(out), code)

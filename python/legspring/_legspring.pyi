@@ -1,0 +1,38 @@
+"""Type stubs of the native module (crates/python): the functions legspring/__init__.py wraps."""
+
+from os import PathLike
+from typing import Any, Dict, Mapping, Optional, Union
+
+_Path = Union[str, PathLike[str]]
+
+__version__: str
+
+class LegspringError(ValueError):
+    """An input legspring cannot use, or a run that could not start; the message names the file,
+    the place, what was expected and what was found."""
+
+class NativeTrial:
+    """A calibrated trial held on the Rust side."""
+
+    def attributes(self) -> Dict[str, Any]:
+        """Scalars and labels of the calibration."""
+    def signals(self) -> Dict[str, list]:
+        """Signals on the force time base as lists (NaN where missing)."""
+
+def inspect(path: _Path, settings: Optional[Mapping[str, Any]] = None) -> str:
+    """`legspring inspect --json` of a trial, as JSON text."""
+
+def load_trial(path: _Path, settings: Optional[Mapping[str, Any]] = None) -> NativeTrial:
+    """Reads and calibrates one trial."""
+
+def analyse(trial: NativeTrial, settings: Optional[Mapping[str, Any]] = None) -> str:
+    """The trial's analysis as JSON text."""
+
+def run(
+    path: _Path,
+    out: _Path,
+    settings: Optional[Mapping[str, Any]] = None,
+    jobs: Optional[int] = None,
+    force: bool = False,
+) -> int:
+    """Runs the cohort pipeline; returns the exit code (1 when some trials failed)."""

@@ -1,0 +1,112 @@
+"""The Python package against the CLI on data/sample: the same tables, errors that name the file,
+settings that take effect. Needs the `legspring` binary of the same checkout (LEGSPRING_BIN, or
+target/release/legspring) to compare with."""
+
+import json
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import legspring
+
+ROOT = Path(__file__).resolve().parents[2]
+SAMPLE = ROOT / "data" / "sample"
+TRIAL = SAMPLE / "S01" / "S01_1.2_1.tsv.gz"
+TABLES = ["profiles", "stances", "conditions", "subjects"]
+
+
+def cli() -> str:
+    b = os.environ.get("LEGSPRING_BIN") or str(
+        Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target")) / "release" / "legspring"
+    )
+    if not Path(b).exists():
+        pytest.fail(f"no legspring binary at {b}: build it (cargo build --release) or set LEGSPRING_BIN")
+    return b
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """data/sample run once by the CLI and once from Python."""
+    d = tmp_path_factory.mktemp("runs")
+    subprocess.run([cli(), "run", str(SAMPLE), "--out", str(d / "cli"), "--jobs", "2"], check=True, capture_output=True)
+    res = legspring.run(SAMPLE, d / "py", jobs=2)
+    return d / "cli", res
+
+
+def test_run_writes_the_clis_tables_byte_for_byte(runs):
+    out_cli, res = runs
+    assert res.exit_code == 0 and res.failures == []
+    for t in TABLES:
+        assert (out_cli / f"{t}.csv").read_bytes() == (res.out / f"{t}.csv").read_bytes(), t
+    # The DataFrames are those tables, labels kept as text (condition "1.2" stays "1.2").
+    cli_stances = pd.read_csv(out_cli / "stances.csv", dtype={"subject": str, "condition": str, "trial": str, "group": str})
+    pd.testing.assert_frame_equal(res.stances, cli_stances)
+    assert set(res.stances["condition"]) == {"1.2", "3.6", "preferred"}
+    assert res.run["counts"]["trials"] == 12 and res.run["counts"]["failed"] == 0
+    assert len(res.subjects) > 0 and len(res.conditions) > 0 and len(res.profiles) > 0
+
+
+def test_a_trial_loads_as_arrays_with_units_and_analyses_like_the_run(runs):
+    _, res = runs
+    tr = legspring.load_trial(TRIAL)
+    n = len(tr.time_s)
+    assert tr.force_n.shape == (n, 3) and tr.com_m.shape == (n, 3) and tr.leg_length_m.shape == (n,)
+    assert tr.rate_hz == 1000.0 and np.isclose(tr.time_s[1] - tr.time_s[0], 1e-3)
+    # Quiet standing at the start: the vertical force there is the body weight.
+    q0, q1 = tr.quiet_s
+    i0, i1 = int(q0 * tr.rate_hz), int(q1 * tr.rate_hz)
+    assert np.isclose(tr.force_n[i0:i1, 2].mean(), tr.body_weight_n, rtol=1e-9)
+    assert tr.body_weight_source == "quiet_standing" and tr.l_init_source == "quiet_standing"
+    assert np.isclose(tr.body_mass_kg, tr.body_weight_n / tr.gravity_m_s2)
+    info = legspring.inspect(TRIAL)
+    assert np.isclose(info["body_weight_n"], tr.body_weight_n) and info["marker_set"]["preset"] == "thesis17"
+    stances = legspring.analyse(tr)
+    rows = res.stances[(res.stances.subject == "S01") & (res.stances.condition == "1.2")]
+    assert len(stances) == len(rows)
+    accepted = [s for s in stances if s.rejected is None]
+    assert len(accepted) == int(rows["rejected_reason"].isna().sum())
+    peaks = np.array([s.metrics["peak_force_bw"] for s in accepted])
+    assert np.allclose(peaks, rows[rows["rejected_reason"].isna()]["peak_force_bw"].to_numpy(), rtol=1e-12)
+    prof = legspring.profiles_frame(stances)
+    assert len(prof) == 100 * len(accepted) and {"leg_length_linit", "force_bw", "stiffness_dimless"} <= set(prof)
+
+
+def test_settings_are_applied():
+    tr = legspring.load_trial(TRIAL)
+    default = legspring.analyse(tr)
+    pairwise = legspring.analyse(tr, {"estimate.method": "pairwise"})
+    k0 = default[2].profile["stiffness_dimless"]
+    k1 = pairwise[2].profile["stiffness_dimless"]
+    assert not np.allclose(np.nan_to_num(k0), np.nan_to_num(k1))
+    # Keyword form: section__key.
+    low = legspring.load_trial(TRIAL, ingest__mass_tolerance=0.5)
+    assert low.body_weight_n == tr.body_weight_n
+    with pytest.raises(legspring.LegspringError, match="estimate.cutoff_hz"):
+        legspring.load_trial(TRIAL, {"estimate.cutoff_hz": -3.0})
+    with pytest.raises(legspring.LegspringError, match="invalid settings"):
+        legspring.load_trial(TRIAL, {"ingest.no_such_key": 1})
+
+
+def test_a_bad_file_raises_with_its_name_and_a_bad_trial_in_a_run_is_a_failure(tmp_path):
+    bad = tmp_path / "S02" / "S02_1.2_1.tsv"
+    bad.parent.mkdir()
+    (tmp_path / "S02" / "S02_1.2_1_f_1.tsv").write_text("NO_OF_SAMPLES\t10\nFREQUENCY\tfast\n")
+    bad.write_text("NO_OF_FRAMES\t2\n")
+    with pytest.raises(legspring.LegspringError) as e:
+        legspring.load_trial(bad)
+    assert "S02_1.2_1" in str(e.value) and "FREQUENCY" in str(e.value)
+    good = tmp_path / "S01"
+    good.mkdir()
+    for f in (SAMPLE / "S01").glob("S01_1.2_1*"):
+        shutil.copy(f, good / f.name)
+    res = legspring.run(tmp_path, tmp_path / "out", jobs=1)
+    assert res.exit_code == 1
+    assert [f["trial"] for f in res.failures] == ["S02/1.2/1"]
+    assert set(res.stances["subject"]) == {"S01"}
+    with pytest.raises(legspring.LegspringError, match="no such file"):
+        legspring.run(tmp_path / "missing", tmp_path / "out2")

@@ -1,0 +1,65 @@
+//! The content of `legspring inspect --json`: what a recording holds and its calibration, as
+//! one JSON value (the CLI prints it; the Python package returns it as a dict).
+
+use ingest::describe::Inspection;
+
+/// The `inspect --json` value of an inspection.
+pub fn inspect_json(inspection: &Inspection) -> serde_json::Value {
+    let Inspection {
+        description,
+        calibration,
+        notes,
+    } = inspection;
+    let trial = calibration.as_ref().ok();
+    let k = trial.and_then(|t| t.kinematics.as_ref());
+    let plates: Vec<serde_json::Value> = description
+        .plates
+        .iter()
+        .map(|p| serde_json::json!({"name": p.name, "type": p.kind, "rate_hz": p.rate_hz, "origin_m": p.origin_m}))
+        .collect();
+    let calibration_json = trial.map(|t| {
+        serde_json::json!({
+            "body_weight_n": t.body_weight_n,
+            "body_mass_kg": t.body_mass_kg,
+            "l_init_m": k.map(|k| k.l_init_m),
+            "l_init_source": k.map(|k| k.l_init_source),
+            "quiet_standing_s": t.quiet.map(|q| [q.start_s, q.end_s]),
+            "body_weight_source": t.body_weight_source,
+            "plate_offset": t.offset,
+            "plates_used": t.plates_used.iter().map(|i| i + 1).collect::<Vec<_>>(),
+        })
+    });
+    let warnings: Vec<&String> = description
+        .warnings
+        .iter()
+        .chain(trial.map(|t| t.warnings.as_slice()).unwrap_or(&[]))
+        .chain(notes.iter())
+        .collect();
+    let first_plate = description.plates.first();
+    let json = serde_json::json!({
+        "force_file": description.source,
+        "marker_file": trial.and_then(|t| t.markers_path.clone()),
+        "force_rate_hz": first_plate.map(|p| p.rate_hz),
+        "marker_rate_hz": description.points.as_ref().map(|p| p.rate_hz),
+        "duration_s": first_plate.map(|p| p.samples as f64 / p.rate_hz),
+        "markers": description.points.as_ref().map(|p| p.markers.iter().map(|m| m.label.clone()).collect::<Vec<_>>()).unwrap_or_default(),
+        "gaps_filled": k.map(|k| k.filled_gaps.clone()).unwrap_or_default(),
+        "gaps_masked": k.map(|k| k.masked_gaps.clone()).unwrap_or_default(),
+        "plates": plates,
+        "plates_used": trial.map(|t| t.plates_used.iter().map(|i| i + 1).collect::<Vec<_>>()),
+        "body_weight_n": trial.map(|t| t.body_weight_n),
+        "body_mass_kg": trial.map(|t| t.body_mass_kg),
+        "l_init_m": k.map(|k| k.l_init_m),
+        "l_init_source": k.map(|k| k.l_init_source),
+        "quiet_standing_s": trial.and_then(|t| t.quiet.map(|q| [q.start_s, q.end_s])),
+        "body_weight_source": trial.map(|t| t.body_weight_source),
+        "marker_set": description.points.as_ref().map(|p| p.marker_set.clone()),
+        "plate_offset": trial.map(|t| t.offset.clone()),
+        "events": description.events,
+        "warnings": warnings,
+        "recording": description,
+        "calibration": calibration_json,
+        "calibration_unavailable": calibration.as_ref().err(),
+    });
+    json
+}
