@@ -18,8 +18,14 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum QpSolver {
-    /// clarabel, all pairs of a stance as one block-diagonal QP (default).
+    /// The optimality conditions directly (default): each pair's QP has two unknowns and a few
+    /// rows, so its optimum is the minimiser on no row, one row or two rows that is feasible
+    /// with non-negative multipliers; the first such subset (none, each row, each pair) gives
+    /// it. The same point clarabel's answer is polished to, without the interior-point
+    /// iterations (≈ 100× faster).
     #[default]
+    Kkt,
+    /// clarabel, all pairs of a stance as one block-diagonal QP.
     ClarabelBatched,
     /// clarabel, one solver per pair.
     ClarabelPerPair,
@@ -104,7 +110,7 @@ pub struct FitSettings {
 impl Default for FitSettings {
     fn default() -> Self {
         FitSettings {
-            solver: QpSolver::ClarabelBatched,
+            solver: QpSolver::Kkt,
             epsilon: 1e-6,
             max_rest_length: None,
         }
@@ -241,6 +247,20 @@ impl Scaled {
             _ => return None,
         };
         self.feasible(x, 1e-12, rows).then_some(x)
+    }
+
+    /// The QP's optimum from the KKT conditions: the first subset of rows — none, each row, each
+    /// pair of rows — whose minimiser is feasible with non-negative multipliers (the optimum is
+    /// unique, so any qualifying subset gives it); `None` only when rounding rejects them all.
+    fn solve_kkt(&self) -> Option<[f64; 2]> {
+        let n = self.rows.len();
+        if let Some(x) = self.kkt_point(&[]) {
+            return Some(x);
+        }
+        if let Some(x) = (0..n).find_map(|i| self.kkt_point(&[i])) {
+            return Some(x);
+        }
+        (0..n).find_map(|i| (i + 1..n).find_map(|j| self.kkt_point(&[i, j])))
     }
 
     /// Polishes an interior-point answer: among the subsets (≤ 2 rows) of the rows the solver
@@ -410,6 +430,21 @@ fn solve_block(block: &[&Scaled]) -> Result<Option<Vec<BlockAnswer>>, FitError> 
 pub fn fit_pairs(pairs: &[Pair], set: &FitSettings) -> Result<Vec<PairFit>, FitError> {
     if set.solver == QpSolver::ActiveSet {
         return Ok(fit_exact(pairs, set));
+    }
+    if set.solver == QpSolver::Kkt {
+        return Ok(pairs
+            .iter()
+            .map(|p| {
+                let sc = scaled(p, set);
+                match sc.as_ref().map(|s| s.solve_kkt().ok_or_else(|| s.exact())) {
+                    Some(Ok(u)) => finish(p, sc.as_ref(), Some(u), None),
+                    Some(Err(u)) => {
+                        finish(p, sc.as_ref(), Some(u), Some(FitStatus::SolverFallback))
+                    }
+                    None => finish(p, None, None, None),
+                }
+            })
+            .collect());
     }
     let scaled_pairs: Vec<Option<Scaled>> = pairs.iter().map(|p| scaled(p, set)).collect();
     let live: Vec<usize> = (0..pairs.len())

@@ -58,7 +58,11 @@ fn fitted(p: &Pair, k: Option<f64>, l0: Option<f64>) -> [f64; 2] {
 #[test]
 fn clarabel_matches_the_exact_optimum() {
     let ps = pairs();
-    for solver in [QpSolver::ClarabelBatched, QpSolver::ClarabelPerPair] {
+    for solver in [
+        QpSolver::Kkt,
+        QpSolver::ClarabelBatched,
+        QpSolver::ClarabelPerPair,
+    ] {
         let set = FitSettings {
             solver,
             ..FitSettings::default()
@@ -141,4 +145,41 @@ fn exact_solution_satisfies_kkt_on_random_pairs() {
             }
         }
     }
+}
+
+/// The default solver solves the optimality conditions directly; clarabel's answer is polished
+/// to the same conditions. On the oracle's pairs (random and adversarial) they give the same
+/// fits bit for bit, so switching the default kept every table byte-identical.
+#[test]
+fn kkt_gives_clarabels_polished_answer_bit_for_bit() {
+    let ps = pairs();
+    let fit = |solver| {
+        let set = FitSettings {
+            solver,
+            ..FitSettings::default()
+        };
+        ps.chunks(50)
+            .flat_map(|c| fit_pairs(c, &set).unwrap())
+            .collect::<Vec<_>>()
+    };
+    let (kkt, clarabel) = (fit(QpSolver::Kkt), fit(QpSolver::ClarabelBatched));
+    let differ: Vec<usize> = (0..ps.len())
+        .filter(|&i| {
+            let (a, b) = (&kkt[i], &clarabel[i]);
+            a.status != b.status
+                || a.stiffness_dimless.map(f64::to_bits) != b.stiffness_dimless.map(f64::to_bits)
+                || a.rest_length_linit.map(f64::to_bits) != b.rest_length_linit.map(f64::to_bits)
+        })
+        .collect();
+    assert!(
+        differ.is_empty(),
+        "{} of {} pairs differ, e.g. {:?}",
+        differ.len(),
+        ps.len(),
+        differ
+            .iter()
+            .take(5)
+            .map(|&i| (&ps[i], &kkt[i], &clarabel[i]))
+            .collect::<Vec<_>>()
+    );
 }

@@ -153,7 +153,8 @@ pub fn write_cohort(
                     subject: id.clone(),
                     condition: cond.label(),
                     trial: t + 1,
-                    markers: w.markers.as_deref().map(rel).unwrap_or_default(),
+                    // A file that holds both (C3D, Nexus) is named in both columns.
+                    markers: rel(w.main()),
                     force: rel(&w.force),
                     mass_kg: ts.mass_kg,
                 });

@@ -1,0 +1,83 @@
+//! Per-trial speed on one core (`cargo bench --bench split`): a 30 s, 1 kHz, 17-marker trial
+//! written as C3D and as QTM TSV; read, calibrate and estimate timed separately (best of 7).
+//! Prints its figures; nothing here is a test.
+
+use std::time::Instant;
+
+fn best_of<T>(n: usize, mut f: impl FnMut() -> T) -> (f64, T) {
+    let mut best = f64::INFINITY;
+    let mut last = None;
+    for _ in 0..n {
+        let t = Instant::now();
+        let r = f();
+        best = best.min(t.elapsed().as_secs_f64());
+        last = Some(r);
+    }
+    (best, last.expect("n ≥ 1"))
+}
+
+fn main() {
+    let dir = std::env::temp_dir().join(format!("legspring-split-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let spec = simulate::synth::TrialSpec {
+        seconds: 30.0,
+        ..Default::default()
+    };
+    let syn = simulate::synth::simulate(&spec).unwrap();
+    let settings = ingest::IngestSettings::default();
+    let c3d = simulate::write::write_trial_as(
+        &syn,
+        &dir,
+        "c3d",
+        simulate::write::Format::C3d,
+        simulate::write::Compression::None,
+    )
+    .unwrap();
+    let qtm = simulate::write::write_trial(&syn, &dir, "qtm", simulate::write::Compression::None)
+        .unwrap();
+    let c3d_bytes = std::fs::read(&c3d.force).unwrap();
+    let (t_c3d_parse, _) = best_of(7, || {
+        ingest::formats::c3d::parse_c3d(&c3d.force, &c3d_bytes, Default::default()).unwrap()
+    });
+    let files = ingest::TrialFiles::C3d(c3d.force.clone());
+    let (t_c3d_load, trial) = best_of(7, || {
+        ingest::load(&files, &ingest::LoadOptions::new(&settings)).unwrap()
+    });
+    println!(
+        "C3D ({:.1} MB): parse {:.1} ms, read + calibrate {:.1} ms (target ≤ 10 ms)",
+        c3d_bytes.len() as f64 / 1e6,
+        t_c3d_parse * 1e3,
+        t_c3d_load * 1e3
+    );
+    let mt = std::fs::read_to_string(&qtm.markers).unwrap();
+    let ft = std::fs::read_to_string(&qtm.force).unwrap();
+    let (t_tsv, _) = best_of(7, || {
+        let m = ingest::formats::qtm_3d::parse_markers(&qtm.markers, &mt).unwrap();
+        let f = ingest::formats::qtm_force::parse_force(
+            &qtm.force,
+            &ft,
+            ingest::MomentUnit::NewtonMetre,
+        )
+        .unwrap();
+        (m.frames(), f.samples())
+    });
+    let mb = (mt.len() + ft.len()) as f64 / 1e6;
+    println!(
+        "QTM TSV parse ({mb:.1} MB, text in memory): {:.1} ms = {:.0} MB/s (target ≥ 600 MB/s)",
+        t_tsv * 1e3,
+        mb / t_tsv
+    );
+    let qfiles = ingest::TrialFiles::discover(&qtm.markers).unwrap();
+    let (t_qtm_load, _) = best_of(7, || {
+        ingest::load(&qfiles, &ingest::LoadOptions::new(&settings)).unwrap()
+    });
+    println!("QTM TSV read + calibrate: {:.1} ms", t_qtm_load * 1e3);
+    let est = estimate::EstimateSettings::default();
+    let (t_est, a) = best_of(7, || estimate::analyse(&trial, &est).unwrap());
+    println!(
+        "estimate, default method ({} stances): {:.1} ms (target ≤ 15 ms)",
+        a.accepted().count(),
+        t_est * 1e3
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
