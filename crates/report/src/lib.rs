@@ -80,14 +80,20 @@ pub fn write_report(
     if settings.model_predictions != ModelPredictions::None {
         predict::add_columns(&mut t.subjects, &predictions)?;
     }
+    // The four tables, each as CSV and Parquet, written in parallel (each file atomically).
     let names = ["profiles", "stances", "conditions", "subjects"];
-    for (name, df) in names.iter().zip([
-        &mut t.profiles,
-        &mut t.stances,
-        &mut t.conditions,
-        &mut t.subjects,
-    ]) {
-        write::write_table(out, name, df)?;
+    {
+        use rayon::prelude::*;
+        let mut tables = [
+            (names[0], &mut t.profiles),
+            (names[1], &mut t.stances),
+            (names[2], &mut t.conditions),
+            (names[3], &mut t.subjects),
+        ];
+        tables
+            .par_iter_mut()
+            .map(|(name, df)| write::write_table(out, name, df))
+            .collect::<Result<Vec<()>, _>>()?;
     }
     let tables_s = t0.elapsed().as_secs_f64();
     let t1 = std::time::Instant::now();
