@@ -99,7 +99,7 @@ pub struct PairFit {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct FitSettings {
-    /// Solver (default `clarabel_batched`).
+    /// Solver (default `kkt`).
     pub solver: QpSolver,
     /// ε of the constraints K ≥ ε, K(L0 − L) ≥ ε (dimensionless, default 1e-6).
     pub epsilon: f64,
