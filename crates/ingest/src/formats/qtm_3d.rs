@@ -1,6 +1,6 @@
 //! Reader of the Qualisys QTM TSV 3D export (`NAME.tsv`, `.tsv.gz`): marker trajectories in mm.
 
-use super::text::{data_rows, fields, parse_field, read_text, Header, RowOrder};
+use super::text::{data_rows, fields, parse_field, read_text, tab_fields, Header, RowOrder};
 use super::MarkerData;
 use crate::error::{IngestError, Location, Result};
 use std::path::Path;
@@ -159,7 +159,7 @@ fn read_rows<'a>(
         let mut coords = [0.0f64; 3];
         let mut missing = false;
         let mut count = 0usize;
-        for (col, field) in row.split('\t').enumerate() {
+        for (col, field) in tab_fields(row).enumerate() {
             count += 1;
             if col < lead {
                 continue;

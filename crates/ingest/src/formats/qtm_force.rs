@@ -5,7 +5,7 @@
 //! moments in the configured [`MomentUnit`] (checked against the exported COP), COP and
 //! geometry in mm.
 
-use super::text::{data_rows, fields, parse_field, read_text, Header, RowOrder};
+use super::text::{data_rows, fields, parse_field, read_text, tab_fields, Header, RowOrder};
 use crate::error::{IngestError, Location, Result};
 use crate::plate::{v3, ForcePlate, MomentUnit, PlateGeometry, Vec3};
 use std::path::Path;
@@ -179,7 +179,7 @@ fn read_rows(
         let mut vals = [0.0f64; 9];
         let mut have = [false; 9];
         let mut n = 0;
-        for (col, field) in row.split('\t').enumerate() {
+        for (col, field) in tab_fields(row).enumerate() {
             n += 1;
             if col < lead || col >= width {
                 continue;

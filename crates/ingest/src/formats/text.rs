@@ -177,38 +177,76 @@ impl<'a> Header<'a> {
 /// Fast path for plain decimals (`-123.456`, at most 15 significant digits, no exponent):
 /// the integer mantissa divided by an exact power of ten is correctly rounded, so the result
 /// is bit-identical to `str::parse`. Anything else returns `None` for the general parser.
+#[inline]
 fn plain_decimal(t: &str) -> Option<f64> {
     const POW10: [f64; 16] = [
         1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
     ];
     let b = t.as_bytes();
-    let (neg, digits) = match b.first()? {
-        b'-' => (true, &b[1..]),
-        b'+' => (false, &b[1..]),
-        _ => (false, b),
+    let (neg, mut i) = match b.first()? {
+        b'-' => (true, 1),
+        b'+' => (false, 1),
+        _ => (false, 0),
     };
-    let (mut mantissa, mut count, mut frac, mut seen_point) = (0u64, 0usize, 0usize, false);
-    for &c in digits {
-        match c {
-            b'0'..=b'9' => {
-                mantissa = mantissa * 10 + (c - b'0') as u64;
-                count += 1;
-                if seen_point {
-                    frac += 1;
-                }
-            }
-            b'.' if !seen_point => seen_point = true,
-            _ => return None,
-        }
-        if count > 15 {
-            return None;
+    let (mut mantissa, mut count, mut frac) = (0u64, 0usize, 0usize);
+    // Integer digits, then the fraction's: two tight loops instead of one with a flag.
+    while let Some(d) = b.get(i).map(|c| c.wrapping_sub(b'0')).filter(|&d| d <= 9) {
+        mantissa = mantissa.wrapping_mul(10).wrapping_add(d as u64);
+        count += 1;
+        i += 1;
+    }
+    if b.get(i) == Some(&b'.') {
+        i += 1;
+        while let Some(d) = b.get(i).map(|c| c.wrapping_sub(b'0')).filter(|&d| d <= 9) {
+            mantissa = mantissa.wrapping_mul(10).wrapping_add(d as u64);
+            count += 1;
+            frac += 1;
+            i += 1;
         }
     }
-    if count == 0 {
+    if i != b.len() || count == 0 || count > 15 {
         return None;
     }
     let v = mantissa as f64 / POW10[frac];
     Some(if neg { -v } else { v })
+}
+
+/// The tab-separated fields of a row, as `str::split('\t')` gives them, by a plain byte scan:
+/// export fields are a few bytes long, where a `memchr` call per field costs more than it saves.
+pub fn tab_fields(row: &str) -> TabFields<'_> {
+    TabFields {
+        row,
+        pos: 0,
+        done: false,
+    }
+}
+
+/// Iterator of [`tab_fields`].
+pub struct TabFields<'a> {
+    row: &'a str,
+    pos: usize,
+    done: bool,
+}
+
+impl<'a> Iterator for TabFields<'a> {
+    type Item = &'a str;
+    fn next(&mut self) -> Option<&'a str> {
+        if self.done {
+            return None;
+        }
+        let b = self.row.as_bytes();
+        let start = self.pos;
+        let mut i = start;
+        while i < b.len() && b[i] != b'\t' {
+            i += 1;
+        }
+        if i == b.len() {
+            self.done = true;
+        }
+        self.pos = i + 1;
+        // A tab is ASCII, so both ends are char boundaries.
+        Some(&self.row[start..i])
+    }
 }
 
 /// Largest magnitude a text export's value may have (mm, N, N·mm, s alike): far beyond any
@@ -219,8 +257,15 @@ pub const MAX_MAGNITUDE: f64 = 1e9;
 ///
 /// Errors name the line and column; NaN, infinities and magnitudes above [`MAX_MAGNITUDE`] are
 /// rejected.
+#[inline]
 pub fn parse_field(path: &Path, line: usize, column: usize, field: &str) -> Result<Option<f64>> {
-    let t = field.trim();
+    // Most fields have no surrounding space: skip the (Unicode) trim for them.
+    let b = field.as_bytes();
+    let plain_ends = |c: u8| c.is_ascii() && !c.is_ascii_whitespace();
+    let t = match (b.first(), b.last()) {
+        (Some(&f), Some(&l)) if plain_ends(f) && plain_ends(l) => field,
+        _ => field.trim(),
+    };
     if t.is_empty() {
         return Ok(None);
     }
@@ -262,7 +307,7 @@ pub struct RowOrder {
 impl RowOrder {
     /// Checks one row whose first `lead` fields are index (and time).
     pub fn check(&mut self, path: &Path, line: usize, row: &str, lead: usize) -> Result<()> {
-        let mut f = row.split('\t');
+        let mut f = tab_fields(row);
         if lead >= 1 {
             if let Some(i) = parse_field(path, line, 1, f.next().unwrap_or(""))? {
                 if let Some(p) = self.prev_index {
@@ -367,6 +412,26 @@ mod tests {
         );
         assert_eq!(plain_decimal(".5"), Some(0.5));
         assert_eq!(plain_decimal("5."), Some(5.0));
+    }
+
+    #[test]
+    fn tab_fields_split_as_str_split_does() {
+        for row in [
+            "",
+            "\t",
+            "a",
+            "a\t",
+            "\ta",
+            "1\t2.5\t\t-3\t",
+            "x\t\t\ty",
+            "é\tü\t",
+        ] {
+            assert_eq!(
+                tab_fields(row).collect::<Vec<_>>(),
+                row.split('\t').collect::<Vec<_>>(),
+                "{row:?}"
+            );
+        }
     }
 
     #[test]
