@@ -8,17 +8,8 @@
 
 use std::time::Instant;
 
-fn best_of<T>(n: usize, mut f: impl FnMut() -> T) -> (f64, T) {
-    let mut best = f64::INFINITY;
-    let mut last = None;
-    for _ in 0..n {
-        let t = Instant::now();
-        let r = f();
-        best = best.min(t.elapsed().as_secs_f64());
-        last = Some(r);
-    }
-    (best, last.expect("n ≥ 1"))
-}
+mod common;
+use common::best_of;
 
 fn main() {
     let dir = std::env::temp_dir().join(format!("legspring-bench-{}", std::process::id()));

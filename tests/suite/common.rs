@@ -60,6 +60,26 @@ pub fn cohort(dir: &Path, conditions: &str, seconds: &str) {
     );
 }
 
+/// Simulates a small cohort: 2 subjects at 2.2 Hz, 10 s trials, with `seed` and any further
+/// `simulate` flags (a format, a marker set).
+pub fn small_cohort(dir: &Path, seed: &str, extra: &[&str]) {
+    let mut args = vec![
+        "simulate",
+        "--out",
+        dir.to_str().unwrap(),
+        "--subjects",
+        "2",
+        "--conditions",
+        "2.2",
+        "--seconds",
+        "10",
+        "--seed",
+        seed,
+    ];
+    args.extend_from_slice(extra);
+    legspring_ok(&args);
+}
+
 /// A CSV file as header + rows of strings.
 pub fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));

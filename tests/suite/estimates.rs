@@ -1,7 +1,7 @@
 //! The default spring estimate on the committed sample cohort against its simulated truth: the
 //! mean profiles of K and E_spr follow the model and contain no spike.
 
-use crate::common::{col, legspring, legspring_ok, read_csv, tmp};
+use crate::common::{col, legspring_ok, read_csv, small_cohort, tmp};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -178,20 +178,7 @@ fn default_estimate_follows_the_model_without_spikes_on_the_sample() {
 fn a_force_only_cohort_is_analysed() {
     let d = tmp("force-only");
     let c = d.join("cohort");
-    let out = legspring(&[
-        "simulate",
-        "--out",
-        c.to_str().unwrap(),
-        "--subjects",
-        "2",
-        "--conditions",
-        "2.2",
-        "--seconds",
-        "10",
-        "--seed",
-        "3",
-    ]);
-    assert!(out.status.success());
+    small_cohort(&c, "3", &[]);
     for s in ["S01", "S02"] {
         std::fs::remove_file(c.join(format!("{s}/{s}_2.2_1.tsv"))).unwrap();
     }

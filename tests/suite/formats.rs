@@ -4,26 +4,7 @@
 //! within 1e-4 of its column's scale; labels and sources identical), and the three formats that
 //! store the CoP itself give the same tables to 1e-9.
 
-use crate::common::{legspring_ok, read_csv, tmp};
-use std::path::Path;
-
-fn simulate_as(dir: &Path, extra: &[&str]) {
-    let mut args = vec![
-        "simulate",
-        "--out",
-        dir.to_str().unwrap(),
-        "--subjects",
-        "2",
-        "--conditions",
-        "2.2",
-        "--seconds",
-        "10",
-        "--seed",
-        "5",
-    ];
-    args.extend_from_slice(extra);
-    legspring_ok(&args);
-}
+use crate::common::{legspring_ok, read_csv, small_cohort, tmp};
 
 /// Numbers within `tol` (absolute), or identical text.
 fn close(a: &str, b: &str, tol: f64) -> bool {
@@ -37,7 +18,7 @@ fn close(a: &str, b: &str, tol: f64) -> bool {
 fn every_format_gives_the_qtm_cohorts_tables() {
     let root = tmp("formats-e2e");
     let base = root.join("qtm");
-    simulate_as(&base, &[]);
+    small_cohort(&base, "5", &[]);
     legspring_ok(&[
         "run",
         base.to_str().unwrap(),
@@ -56,7 +37,7 @@ fn every_format_gives_the_qtm_cohorts_tables() {
         ),
     ] {
         let dir = root.join(name);
-        simulate_as(&dir, &sim);
+        small_cohort(&dir, "5", &sim);
         let out = root.join(format!("out-{name}"));
         let mut args = vec!["run", dir.to_str().unwrap(), "--out", out.to_str().unwrap()];
         if let Some(s) = set {

@@ -288,6 +288,25 @@ fn long_gap_is_refused_with_marker_and_frames() {
     );
 }
 
+/// Corrupts `b` at 1–8 random places: a byte replaced by one below `max_byte`, the rest cut
+/// off, a byte removed, or one of `inserts` put in.
+fn corrupt(b: &mut Vec<u8>, next: &mut impl FnMut() -> usize, max_byte: usize, inserts: &[u8]) {
+    for _ in 0..1 + next() % 8 {
+        if b.is_empty() {
+            return;
+        }
+        let i = next() % b.len();
+        match next() % 4 {
+            0 => b[i] = (next() % max_byte) as u8,
+            1 => b.truncate(i.max(1)),
+            2 => {
+                b.remove(i);
+            }
+            _ => b.insert(i, inserts[next() % inserts.len()]),
+        }
+    }
+}
+
 /// Random byte corruption of valid exports never panics: it parses or gives an error. 300
 /// rounds by default; `FUZZ_SEED` and `FUZZ_ROUNDS` run others (3 seeds × 3000 rounds were
 /// clean when the raw C3D reader was added).
@@ -341,14 +360,7 @@ fn random_corruption_never_panics() {
             (&basketball, &pc),
         ] {
             let mut b = src.clone();
-            for _ in 0..1 + next() % 8 {
-                let i = next() % b.len();
-                match next() % 3 {
-                    0 => b[i] = (next() % 256) as u8,
-                    1 => b.truncate(i.max(1)),
-                    _ => b.insert(i, b"\t\n0-.e"[next() % 6]),
-                }
-            }
+            corrupt(&mut b, &mut next, 256, b"\t\n0-.e");
             std::fs::write(path, &b).unwrap();
             let r = std::panic::catch_unwind(|| {
                 if path.extension().unwrap() == "c3d" {
@@ -403,20 +415,7 @@ fn random_corruption_of_other_formats_never_panics() {
     for round in 0..rounds {
         for (k, src) in sources.iter().enumerate() {
             let mut b = src.as_bytes().to_vec();
-            for _ in 0..1 + next() % 8 {
-                if b.is_empty() {
-                    break;
-                }
-                let i = next() % b.len();
-                match next() % 4 {
-                    0 => b[i] = (next() % 128) as u8,
-                    1 => b.truncate(i.max(1)),
-                    2 => {
-                        b.remove(i);
-                    }
-                    _ => b.insert(i, b",\t\n0-.e9 "[next() % 9]),
-                }
-            }
+            corrupt(&mut b, &mut next, 128, b",\t\n0-.e9 ");
             let text = String::from_utf8_lossy(&b).into_owned();
             let r = std::panic::catch_unwind(|| match k {
                 0 => drop(nexus::parse_nexus(Path::new("x.csv"), &text)),

@@ -72,23 +72,17 @@ pub fn marker_tsv(s: &Synthetic) -> Vec<u8> {
         write!(b, "\t{name} X\t{name} Y\t{name} Z").expect("in memory");
     }
     b.push(b'\n');
-    for f in 0..frames {
-        push_uint(&mut b, f as u64 + 1);
-        b.push(b'\t');
-        push_fixed(&mut b, f as f64 / r.marker_rate_hz, 3);
-        for m in &s.markers_m {
-            match m[f] {
-                Some(p) => {
-                    for x in p {
-                        b.push(b'\t');
-                        push_fixed(&mut b, x * 1000.0, 3);
-                    }
-                }
-                None => b.extend_from_slice(b"\t\t\t"),
-            }
-        }
-        b.push(b'\n');
-    }
+    let rate = r.marker_rate_hz;
+    push_marker_rows(
+        &mut b,
+        s,
+        b'\t',
+        |b, f| {
+            b.push(b'\t');
+            push_fixed(b, f as f64 / rate, 3);
+        },
+        |p| p,
+    );
     b
 }
 
@@ -233,6 +227,30 @@ fn push_fields(b: &mut Vec<u8>, sep: u8, values: &[f64], decimals: u32) {
     }
 }
 
+/// One row per marker frame: the frame number (1-based), what `lead` writes (the time, or a
+/// sub-frame), then each marker's coordinates in mm (3 decimals) after `to_file`, or three empty
+/// fields where it is missing; fields separated by `sep`.
+fn push_marker_rows(
+    b: &mut Vec<u8>,
+    s: &Synthetic,
+    sep: u8,
+    lead: impl Fn(&mut Vec<u8>, usize),
+    to_file: impl Fn([f64; 3]) -> [f64; 3],
+) {
+    let frames = s.markers_m.first().map_or(0, |m| m.len());
+    for f in 0..frames {
+        push_uint(b, f as u64 + 1);
+        lead(b, f);
+        for m in &s.markers_m {
+            match m[f] {
+                Some(p) => push_fields(b, sep, &to_file(p).map(|x| x * 1000.0), 3),
+                None => b.extend_from_slice(&[sep; 3]),
+            }
+        }
+        b.push(b'\n');
+    }
+}
+
 /// The TRC text of a synthetic trial's markers, mm with 3 decimals, Y up (OpenSim's lab).
 pub fn trc(s: &Synthetic, stem: &str) -> Vec<u8> {
     let r = &s.truth.spec.realism;
@@ -248,18 +266,17 @@ pub fn trc(s: &Synthetic, stem: &str) -> Vec<u8> {
         write!(b, "\tX{k}\tY{k}\tZ{k}").expect("in memory");
     }
     b.extend_from_slice(b"\n\n");
-    for f in 0..frames {
-        push_uint(&mut b, f as u64 + 1);
-        b.push(b'\t');
-        push_fixed(&mut b, f as f64 / r.marker_rate_hz, 5);
-        for m in &s.markers_m {
-            match m[f] {
-                Some(p) => push_fields(&mut b, b'\t', &y_up(p).map(|x| x * 1000.0), 3),
-                None => b.extend_from_slice(b"\t\t\t"),
-            }
-        }
-        b.push(b'\n');
-    }
+    let rate = r.marker_rate_hz;
+    push_marker_rows(
+        &mut b,
+        s,
+        b'\t',
+        |b, f| {
+            b.push(b'\t');
+            push_fixed(b, f as f64 / rate, 5);
+        },
+        y_up,
+    );
     b
 }
 
@@ -336,17 +353,7 @@ pub fn nexus_csv(s: &Synthetic) -> Result<Vec<u8>, SimError> {
     b.extend_from_slice(b"\n,");
     b.extend_from_slice(",mm,mm,mm".repeat(s.marker_names.len()).as_bytes());
     b.push(b'\n');
-    let frames = s.markers_m.first().map_or(0, |m| m.len());
-    for f in 0..frames {
-        write!(b, "{},0", f + 1).expect("in memory");
-        for m in &s.markers_m {
-            match m[f] {
-                Some(p) => push_fields(&mut b, b',', &p.map(|x| x * 1000.0), 3),
-                None => b.extend_from_slice(b",,,"),
-            }
-        }
-        b.push(b'\n');
-    }
+    push_marker_rows(&mut b, s, b',', |b, _| b.extend_from_slice(b",0"), |p| p);
     Ok(b)
 }
 

@@ -239,6 +239,20 @@ pub fn unit_divisor(unit: &str) -> Option<f64> {
     }
 }
 
+/// Test helper of the readers: each corrupted text fails with a message that names the file
+/// and contains the expected phrase (a line, column, key or count).
+#[cfg(test)]
+pub(crate) fn assert_each_error<T: std::fmt::Debug>(
+    file: &str,
+    cases: &[(String, &str)],
+    parse: impl Fn(&str) -> Result<T>,
+) {
+    for (text, want) in cases {
+        let e = parse(text).unwrap_err().to_string();
+        assert!(e.contains(want) && e.contains(file), "{want}: {e}");
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -172,30 +172,31 @@ mod tests {
     #[test]
     fn bad_files_name_what_is_wrong() {
         let p = Path::new("x.forces");
-        for (text, want) in [
-            (F.replace("[Force Data]", "[Forces]"), "line 1"),
-            (
-                F.replace("SampleRate=450.000000", "SampleRate=fast"),
-                "line 3",
-            ),
-            (
-                F.replace("NumberOfSamples=2", "NumberOfSamples=3"),
-                "3 data rows",
-            ),
-            (F.replace("\tMZ1", "\tM1"), "MZ1"),
-            (F.replace("2\t0.00\t0.00", "3\t0.00\t0.00"), "line 7"),
-            (F.replace("1\t1.00", "1\tone"), "column 2"),
-            (
-                F.replace("NumberOfSamples=2", "NumberOfSamples=1e300"),
-                "data rows",
-            ),
-            (
-                F.replace("NumberOfForcePlates=1", "NumberOfForcePlates=4000000000"),
-                "FX2",
-            ),
-        ] {
-            let e = parse_forces(p, &text).unwrap_err().to_string();
-            assert!(e.contains(want) && e.contains("x.forces"), "{want}: {e}");
-        }
+        super::super::lab::assert_each_error(
+            "x.forces",
+            &[
+                (F.replace("[Force Data]", "[Forces]"), "line 1"),
+                (
+                    F.replace("SampleRate=450.000000", "SampleRate=fast"),
+                    "line 3",
+                ),
+                (
+                    F.replace("NumberOfSamples=2", "NumberOfSamples=3"),
+                    "3 data rows",
+                ),
+                (F.replace("\tMZ1", "\tM1"), "MZ1"),
+                (F.replace("2\t0.00\t0.00", "3\t0.00\t0.00"), "line 7"),
+                (F.replace("1\t1.00", "1\tone"), "column 2"),
+                (
+                    F.replace("NumberOfSamples=2", "NumberOfSamples=1e300"),
+                    "data rows",
+                ),
+                (
+                    F.replace("NumberOfForcePlates=1", "NumberOfForcePlates=4000000000"),
+                    "FX2",
+                ),
+            ],
+            |t| parse_forces(p, t),
+        );
     }
 }

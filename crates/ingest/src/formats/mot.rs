@@ -198,19 +198,20 @@ mod tests {
     #[test]
     fn bad_files_name_what_is_wrong() {
         let p = Path::new("x.mot");
-        for (text, want) in [
-            (OLD.replace("endheader", "end"), "endheader"),
-            (OLD.replace("datarows 2", "datarows 3"), "3 data rows"),
-            (OLD.replace("0.01 1 710", "0.01 1 x710"), "line 9"),
-            (OLD.replace(" 0.5 0\n0.01", " 0.5\n0.01"), "line 8"),
-            (OLD.replace("ground_force", "force"), "kinematics"),
-            (
-                OLD.replace("R_ground_force_pz", "R_ground_force_qz"),
-                "R_ground_force_pz",
-            ),
-        ] {
-            let e = parse_mot(p, &text).unwrap_err().to_string();
-            assert!(e.contains(want) && e.contains("x.mot"), "{want}: {e}");
-        }
+        super::super::lab::assert_each_error(
+            "x.mot",
+            &[
+                (OLD.replace("endheader", "end"), "endheader"),
+                (OLD.replace("datarows 2", "datarows 3"), "3 data rows"),
+                (OLD.replace("0.01 1 710", "0.01 1 x710"), "line 9"),
+                (OLD.replace(" 0.5 0\n0.01", " 0.5\n0.01"), "line 8"),
+                (OLD.replace("ground_force", "force"), "kinematics"),
+                (
+                    OLD.replace("R_ground_force_pz", "R_ground_force_qz"),
+                    "R_ground_force_pz",
+                ),
+            ],
+            |t| parse_mot(p, t),
+        );
     }
 }

@@ -361,17 +361,18 @@ mod tests {
     #[test]
     fn bad_files_name_what_is_wrong() {
         let p = Path::new("x.csv");
-        for (text, want) in [
-            (CSV.replace("Trajectories", "Trajectory"), "line 1"),
-            (CSV.replace("\r\n100\r\n", "\r\nfast\r\n"), "line 2"),
-            (CSV.replace("2,0,4", "3,0,4"), "line 7"),
-            (CSV.replace("2,1,1,2", "2,2,1,2"), "line 17"),
-            (CSV.replace("P1 - CoP", "P1 - Centre"), "P1 - CoP"),
-            (CSV.replace(",,mm,mm,mm,mm", ",,in,mm,mm,mm"), "line 5"),
-            (CSV.replace("-710,0,0,0,110", "-7x10,0,0,0,110"), "column 5"),
-        ] {
-            let e = parse_nexus(p, &text).unwrap_err().to_string();
-            assert!(e.contains(want) && e.contains("x.csv"), "{want}: {e}");
-        }
+        super::super::lab::assert_each_error(
+            "x.csv",
+            &[
+                (CSV.replace("Trajectories", "Trajectory"), "line 1"),
+                (CSV.replace("\r\n100\r\n", "\r\nfast\r\n"), "line 2"),
+                (CSV.replace("2,0,4", "3,0,4"), "line 7"),
+                (CSV.replace("2,1,1,2", "2,2,1,2"), "line 17"),
+                (CSV.replace("P1 - CoP", "P1 - Centre"), "P1 - CoP"),
+                (CSV.replace(",,mm,mm,mm,mm", ",,in,mm,mm,mm"), "line 5"),
+                (CSV.replace("-710,0,0,0,110", "-7x10,0,0,0,110"), "column 5"),
+            ],
+            |t| parse_nexus(p, t),
+        );
     }
 }

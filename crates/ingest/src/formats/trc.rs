@@ -184,20 +184,21 @@ mod tests {
     #[test]
     fn bad_files_name_the_line() {
         let p = Path::new("x.trc");
-        for (text, want) in [
-            (TRC.replace("\tmm\n", "\tfeet\n"), "line 3"),
-            (TRC.replace("2\t0.010", "3\t0.010"), "line 8"),
-            (TRC.replace("\t7\t", "\tseven\t"), "column 6"),
-            (TRC.replace("2\t2\tmm", "3\t2\tmm"), "NumFrames"),
-            (TRC.replace("PathFileType", "Path"), "line 1"),
-            (TRC.replace("\tB\t", "\t\t"), "line 4"),
-            (
-                TRC.replace("100.00\t2\t2", "100.00\t99999999999999\t2"),
-                "NumFrames",
-            ),
-        ] {
-            let e = parse_trc(p, &text).unwrap_err().to_string();
-            assert!(e.contains(want) && e.contains("x.trc"), "{want}: {e}");
-        }
+        super::super::lab::assert_each_error(
+            "x.trc",
+            &[
+                (TRC.replace("\tmm\n", "\tfeet\n"), "line 3"),
+                (TRC.replace("2\t0.010", "3\t0.010"), "line 8"),
+                (TRC.replace("\t7\t", "\tseven\t"), "column 6"),
+                (TRC.replace("2\t2\tmm", "3\t2\tmm"), "NumFrames"),
+                (TRC.replace("PathFileType", "Path"), "line 1"),
+                (TRC.replace("\tB\t", "\t\t"), "line 4"),
+                (
+                    TRC.replace("100.00\t2\t2", "100.00\t99999999999999\t2"),
+                    "NumFrames",
+                ),
+            ],
+            |t| parse_trc(p, t),
+        );
     }
 }
