@@ -61,6 +61,74 @@ pub struct TrialTrace {
     /// quiet-standing mean).
     #[serde(default)]
     pub body_weight_fit_n: Option<f64>,
+    /// The stance test of the CoM (docs/method.md §8): per stance between two flights, the
+    /// RMS difference between the CoM and the force's double integral with its start height
+    /// and velocity fitted, m; median over stances (`None` without kinematics or stances).
+    #[serde(default)]
+    pub stance_residual_m: Option<f64>,
+    /// Number of stances that test used.
+    #[serde(default)]
+    pub stance_residual_stances: usize,
+}
+
+/// The stance test of the CoM: for each stance between two flights, the vertical CoM the force
+/// implies — z_F, the double integral of Fz/m − g from touchdown (trapezoid rule) — plus a
+/// start height and velocity fitted by least squares to the CoM, and the RMS of the CoM's
+/// difference from that, m. A CoM that obeys the force leaves only its noise. Returns the
+/// median over stances and their number.
+fn stance_residual(
+    trial: &Trial,
+    com_m: &[Option<ingest::Vec3>],
+    flights: &[(f64, f64)],
+) -> (Option<f64>, usize) {
+    let (rate, m, g) = (trial.rate_hz, trial.body_mass_kg, trial.gravity_m_s2);
+    let dt = 1.0 / rate;
+    let n = trial.force_n.len().min(com_m.len());
+    let rms: Vec<f64> = flights
+        .windows(2)
+        .filter_map(|w| {
+            let (td, to) = (w[0].1, w[1].0);
+            let (a, b) = (
+                ((td * rate).ceil() as usize),
+                ((to * rate).floor() as usize).min(n),
+            );
+            if b < a + 10 {
+                return None;
+            }
+            // z_F from rest at touchdown; the fitted line absorbs the true start and velocity.
+            let (mut v, mut z) = (0.0, 0.0);
+            let mut pts = Vec::with_capacity(b - a);
+            let acc = |k: usize| trial.force_n[k][2] / m - g;
+            for (j, c) in com_m[a..b].iter().enumerate() {
+                if j > 0 {
+                    let v1 = v + 0.5 * (acc(a + j - 1) + acc(a + j)) * dt;
+                    z += 0.5 * (v + v1) * dt;
+                    v = v1;
+                }
+                if let Some(c) = c {
+                    pts.push((j as f64 * dt, c[2] - z));
+                }
+            }
+            if pts.len() < 10 {
+                return None;
+            }
+            let k = pts.len() as f64;
+            let (mu, my) = (
+                pts.iter().map(|p| p.0).sum::<f64>() / k,
+                pts.iter().map(|p| p.1).sum::<f64>() / k,
+            );
+            let (suu, suy) = pts.iter().fold((0.0, 0.0), |(suu, suy), p| {
+                (suu + (p.0 - mu) * (p.0 - mu), suy + (p.0 - mu) * (p.1 - my))
+            });
+            let slope = if suu > 0.0 { suy / suu } else { 0.0 };
+            let ss: f64 = pts
+                .iter()
+                .map(|p| (p.1 - my - slope * (p.0 - mu)).powi(2))
+                .sum();
+            Some((ss / k).sqrt())
+        })
+        .collect();
+    (ingest::numeric::median(&rms), rms.len())
 }
 
 /// Thins `n` samples into buckets of `k`, returning each bucket's index range.
@@ -112,6 +180,7 @@ pub fn trace(trial: &Trial, flights: &[(f64, f64)], max_points: usize) -> TrialT
     let mut gaps = Vec::new();
     let mut flight_gravity_fraction = None;
     let mut flight_gravity_flights = 0;
+    let (mut stance_residual_m, mut stance_residual_stances) = (None, 0);
     if let Some(k) = kin {
         for r in buckets(k.leg_length_m.len(), max_points) {
             leg_time_s.push(r.start as f64 / rate);
@@ -144,6 +213,7 @@ pub fn trace(trial: &Trial, flights: &[(f64, f64)], max_points: usize) -> TrialT
             .collect();
         flight_gravity_flights = fractions.len();
         flight_gravity_fraction = ingest::numeric::median(&fractions);
+        (stance_residual_m, stance_residual_stances) = stance_residual(trial, &k.com_m, flights);
     }
     TrialTrace {
         force_time_s,
@@ -165,6 +235,8 @@ pub fn trace(trial: &Trial, flights: &[(f64, f64)], max_points: usize) -> TrialT
             .map(|k| k.com_source.name().to_string())
             .unwrap_or_default(),
         body_weight_fit_n: kin.and_then(|k| k.body_weight_fit_n),
+        stance_residual_m,
+        stance_residual_stances,
     }
 }
 
@@ -177,6 +249,76 @@ mod tests {
         let b: Vec<_> = buckets(10, 4).collect();
         assert_eq!(b, vec![0..3, 3..6, 6..9, 9..10]);
         assert_eq!(buckets(0, 4).count(), 0);
+    }
+
+    /// A trial with only a vertical force, for the tests of the CoM checks.
+    fn test_trial(force_n: Vec<ingest::Vec3>, rate_hz: f64, m: f64, g: f64) -> Trial {
+        Trial {
+            markers_path: None,
+            force_path: "t.tsv".into(),
+            rate_hz,
+            gravity_m_s2: g,
+            plates: Vec::new(),
+            plates_used: Vec::new(),
+            cop_m: vec![None; force_n.len()],
+            force_n,
+            offset: ingest::trial::PlateOffset {
+                residual_n: [0.0; 3],
+                flight_samples: 0,
+                subtracted: false,
+            },
+            quiet: None,
+            body_weight_n: m * g,
+            body_weight_source: ingest::BodyWeightSource::SettingMass,
+            body_mass_kg: m,
+            events: Vec::new(),
+            kinematics: None,
+            warnings: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn the_stance_test_is_zero_for_a_com_that_obeys_the_force() {
+        // Fz = m g (1 + 0.8 sin(π u/T)) over a 0.3 s stance between two flights (u = t − td).
+        let (rate, m, g, tc) = (1000.0, 70.0, 9.81, 0.3);
+        let n = 1000;
+        let (td, to) = (0.2, 0.2 + tc);
+        let f = |t: f64| {
+            if t >= td && t <= to {
+                m * g * (1.0 + 0.8 * (std::f64::consts::PI * (t - td) / tc).sin())
+            } else {
+                0.0
+            }
+        };
+        // z'' = 0.8 g sin(π u/T) in stance (u = t − td): z = z0 + v0 u + 0.8 g (T/π)² (π u/T − sin(π u/T)).
+        let w = std::f64::consts::PI / tc;
+        let z = |t: f64| {
+            let u = t - td;
+            1.0 - 0.5 * u + 0.8 * g / (w * w) * (w * u - (w * u).sin())
+        };
+        let force: Vec<ingest::Vec3> = (0..n).map(|i| [0.0, 0.0, f(i as f64 / rate)]).collect();
+        let com: Vec<Option<ingest::Vec3>> = (0..n)
+            .map(|i| Some([0.0, 0.0, z(i as f64 / rate)]))
+            .collect();
+        let trial = test_trial(force, rate, m, g);
+        let flights = [(0.0, td), (to, 0.9)];
+        let (r, k) = stance_residual(&trial, &com, &flights);
+        assert_eq!(k, 1);
+        assert!(r.unwrap() < 1e-6, "{r:?}");
+        // A CoM 2 mm off in a bump at mid-stance leaves about its RMS.
+        let bumped: Vec<Option<ingest::Vec3>> = (0..n)
+            .map(|i| {
+                let t = i as f64 / rate;
+                let bump = if t >= td && t <= to {
+                    0.002 * (w * (t - td)).sin().powi(4)
+                } else {
+                    0.0
+                };
+                Some([0.0, 0.0, z(t) + bump])
+            })
+            .collect();
+        let (r, _) = stance_residual(&trial, &bumped, &flights);
+        assert!(r.unwrap() > 3e-4, "{r:?}");
     }
 
     #[test]

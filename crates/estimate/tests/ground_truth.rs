@@ -553,3 +553,35 @@ fn com_sources_against_the_truth_with_segment_errors() {
         }
     }
 }
+
+/// The stance test of the CoM (docs/method.md §8), on markers without noise: with Dempster's
+/// body the marker CoM obeys the force over each stance (what is left is the force noise and
+/// the marker interpolation); with segment masses 15 % off Dempster's it does not. (With the
+/// default 0.5 mm marker noise the same trials read 0.17 and 0.28 mm: the noise floor is
+/// close to this body's error.)
+#[test]
+fn the_stance_test_tells_a_com_that_disobeys_the_force() {
+    let residual = |sd: f64, name: &str| {
+        let s = TrialSpec {
+            realism: Realism {
+                segment_mass_sd: sd,
+                marker_noise_m: 0.0,
+                ..Realism::default()
+            },
+            seed: 21,
+            ..spec(2.2, 0.29, ProfileKind::Linear)
+        };
+        let (trial, truth) = load_trial(&s, name);
+        let a = analyse(&trial, &EstimateSettings::default()).unwrap();
+        assert!(a.trace.stance_residual_stances + 2 >= truth.stances.len());
+        a.trace.stance_residual_m.unwrap()
+    };
+    let (exact, off) = (
+        residual(0.0, "resid-exact"),
+        residual(0.15, "resid-segments"),
+    );
+    eprintln!("stance residual: exact body {exact:.2e} m, segments 15 % off {off:.2e} m");
+    // Measured: 5.8 µm and 0.22 mm.
+    assert!(exact < 2e-5, "exact body: {exact} m");
+    assert!(off > 1e-4, "segments off: {off} m vs exact {exact} m");
+}

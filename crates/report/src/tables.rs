@@ -298,6 +298,7 @@ fn stances(
     let (mut distance, mut flagged) = (vec![], vec![]);
     let (mut com_source, mut bw_fit) = (vec![], vec![]);
     let (mut bw_source, mut l_init_source) = (vec![], vec![]);
+    let mut stance_residual = vec![];
     let mut m: Vec<Vec<Option<f64>>> = vec![vec![]; METRICS.len()];
     for r in records {
         for s in &r.analysis.stances {
@@ -318,6 +319,7 @@ fn stances(
             bw_fit.push(r.analysis.trace.body_weight_fit_n);
             bw_source.push(r.analysis.trace.body_weight_source.clone());
             l_init_source.push(r.analysis.trace.l_init_source.clone());
+            stance_residual.push(r.analysis.trace.stance_residual_m);
             flagged.push(d.map(|d| d > outliers.threshold));
             for (k, (_, f)) in METRICS.iter().enumerate() {
                 m[k].push(f(s));
@@ -344,6 +346,7 @@ fn stances(
     cols.push(col_f("body_weight_fit_n", bw_fit));
     cols.push(col_s("body_weight_source", bw_source));
     cols.push(col_s("l_init_source", l_init_source));
+    cols.push(col_f("stance_residual_m", stance_residual));
     DataFrame::new(h, cols)
 }
 
