@@ -60,7 +60,8 @@ pub struct Tables {
 fn col_f(name: &str, v: Vec<Option<f64>>) -> Column {
     Column::new(name.into(), v)
 }
-fn col_s(name: &str, v: Vec<String>) -> Column {
+fn col_s<S: AsRef<str>>(name: &str, v: Vec<S>) -> Column {
+    let v: Vec<&str> = v.iter().map(AsRef::as_ref).collect();
     Column::new(name.into(), v)
 }
 fn col_u(name: &str, v: Vec<u32>) -> Column {
@@ -166,27 +167,41 @@ fn profiles(
     records: &[TrialRecord],
     group_of: &dyn Fn(&str, &str) -> String,
 ) -> PolarsResult<DataFrame> {
-    let (mut subj, mut cond, mut grp, mut trial) = (vec![], vec![], vec![], vec![]);
-    let mut stance = vec![];
-    let mut pcts = vec![];
-    let mut q: Vec<Vec<Option<f64>>> = vec![vec![]; QUANTITIES.len()];
-    let (mut status, mut conditioning, mut well) = (vec![], vec![], vec![]);
-    let mut method = vec![];
-    let (mut residual, mut cond_number) = (vec![], vec![]);
-    for (r, s, p) in accepted(records) {
-        let g = group_of(&r.condition, &r.subject);
+    // 100 rows per accepted stance: columns sized once, labels borrowed from the records (a
+    // 1 000-trial cohort has 4 million rows; an owned string per label cell was most of the
+    // run's peak memory).
+    let groups: Vec<String> = accepted(records)
+        .map(|(r, _, _)| group_of(&r.condition, &r.subject))
+        .collect();
+    let rows = 100 * groups.len();
+    let mut subj: Vec<&str> = Vec::with_capacity(rows);
+    let mut cond: Vec<&str> = Vec::with_capacity(rows);
+    let mut grp: Vec<&str> = Vec::with_capacity(rows);
+    let mut trial: Vec<&str> = Vec::with_capacity(rows);
+    let mut stance: Vec<u32> = Vec::with_capacity(rows);
+    let mut pcts: Vec<Option<f64>> = Vec::with_capacity(rows);
+    let mut q: Vec<Vec<Option<f64>>> = (0..QUANTITIES.len())
+        .map(|_| Vec::with_capacity(rows))
+        .collect();
+    let mut status: Vec<&str> = Vec::with_capacity(rows);
+    let mut conditioning: Vec<Option<f64>> = Vec::with_capacity(rows);
+    let mut well: Vec<bool> = Vec::with_capacity(rows);
+    let mut method: Vec<&str> = Vec::with_capacity(rows);
+    let mut residual: Vec<Option<f64>> = Vec::with_capacity(rows);
+    let mut cond_number: Vec<Option<f64>> = Vec::with_capacity(rows);
+    for ((r, s, p), g) in accepted(records).zip(&groups) {
         for j in 0..100 {
-            subj.push(r.subject.clone());
-            cond.push(r.condition.clone());
-            grp.push(g.clone());
-            trial.push(r.trial.clone());
+            subj.push(&r.subject);
+            cond.push(&r.condition);
+            grp.push(g);
+            trial.push(&r.trial);
             stance.push(s.index as u32);
             pcts.push(Some(pct(j)));
             for (k, (_, f, _)) in QUANTITIES.iter().enumerate() {
                 q[k].push(f(p, j));
             }
-            method.push(p.method.name().to_string());
-            status.push(p.pairs[j / 2].status.name().to_string());
+            method.push(p.method.name());
+            status.push(p.pairs[j / 2].status.name());
             conditioning.push(Some(p.conditioning[j / 2]));
             well.push(p.well_conditioned[j / 2]);
             residual.push(p.pairs[j / 2].residual);
