@@ -116,19 +116,16 @@ impl TrialFiles {
         }
         let dir = path.parent().unwrap_or(Path::new("."));
         if let Some(stem) = ext(".trc") {
-            let force = PAIRED_FORCE_EXTENSIONS
-                .iter()
-                .flat_map(|e| [e.to_string(), e.to_ascii_uppercase()])
-                .map(|e| dir.join(format!("{stem}.{e}")))
-                .find(|p| p.is_file())
-                .ok_or_else(|| {
-                    IngestError::format(
-                        path,
-                        Location::File,
-                        format!("a force file `{stem}.mot`, `{stem}.sto` or `{stem}.forces` beside the TRC"),
-                        "none",
-                    )
-                })?;
+            let force = naming::sibling(dir, stem, &PAIRED_FORCE_EXTENSIONS).ok_or_else(|| {
+                IngestError::format(
+                    path,
+                    Location::File,
+                    format!(
+                        "a force file `{stem}.mot`, `{stem}.sto` or `{stem}.forces` beside the TRC"
+                    ),
+                    "none",
+                )
+            })?;
             return Ok(TrialFiles::Paired {
                 markers: Some(path.to_path_buf()),
                 force,
@@ -138,10 +135,7 @@ impl TrialFiles {
             .iter()
             .find_map(|e| ext(&format!(".{e}")))
         {
-            let markers = ["trc", "TRC"]
-                .map(|e| dir.join(format!("{stem}.{e}")))
-                .into_iter()
-                .find(|p| p.is_file());
+            let markers = naming::sibling(dir, stem, &["trc"]);
             return Ok(TrialFiles::Paired {
                 markers,
                 force: path.to_path_buf(),

@@ -70,10 +70,7 @@ pub fn is_trial_file(path: &Path) -> bool {
         .iter()
         .find_map(|e| ext(&format!(".{e}")))
     {
-        let dir = path.parent().unwrap_or(Path::new("."));
-        return !["trc", "TRC"]
-            .iter()
-            .any(|e| dir.join(format!("{stem}.{e}")).is_file());
+        return sibling(path.parent().unwrap_or(Path::new(".")), stem, &["trc"]).is_none();
     }
     if ext(".csv").is_some() || ext(".txt").is_some() {
         let mut head = [0u8; 64];
@@ -88,6 +85,15 @@ pub fn is_trial_file(path: &Path) -> bool {
         Some(stem) => !is_force_stem(stem),
         None => false,
     }
+}
+
+/// The first existing file `dir/stem.ext` over `exts`, each tried in lower and then upper
+/// case (`.mot`, `.MOT`): the partner of a paired trial's file.
+pub fn sibling(dir: &Path, stem: &str, exts: &[&str]) -> Option<std::path::PathBuf> {
+    exts.iter()
+        .flat_map(|e| [e.to_ascii_lowercase(), e.to_ascii_uppercase()])
+        .map(|e| dir.join(format!("{stem}.{e}")))
+        .find(|p| p.is_file())
 }
 
 /// Subject, condition and trial labels of a trial file by the convention.

@@ -156,11 +156,9 @@ pub fn read_recording(files: &TrialFiles, opts: &ReadOptions) -> Result<Recordin
         TrialFiles::Qtm { markers, force } => {
             let Some(first) = force.first() else {
                 let m = markers.clone().unwrap_or_default();
-                // A marker file of another format: its own discovery names what is missing.
-                TrialFiles::discover(&m).and_then(|f| match f {
-                    TrialFiles::Qtm { .. } => Ok(()),
-                    other => read_recording(&other, opts).map(|_| ()),
-                })?;
+                // The marker file's own discovery names what is missing beside it (a QTM force
+                // export, or a TRC's `.mot`/`.sto`/`.forces`).
+                TrialFiles::discover(&m)?;
                 let name = crate::naming::file_name(&m);
                 let stem = crate::naming::trial_stem(&name)
                     .unwrap_or(&name)
