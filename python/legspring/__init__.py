@@ -166,18 +166,6 @@ class Stance:
     profile: Dict[str, np.ndarray]
 
 
-def _rejection(r: Any) -> Optional[str]:
-    if r is None:
-        return None
-    if isinstance(r, str):
-        return _snake(r)
-    return _snake(next(iter(r)))
-
-
-def _snake(name: str) -> str:
-    return "".join("_" + c.lower() if c.isupper() else c for c in name).lstrip("_")
-
-
 def analyse(trial: Trial, settings: Optional[Mapping[str, Any]] = None, **kwargs: Any) -> List[Stance]:
     """Stances, metrics and profiles of a loaded trial (filter, stance detection, spring fit).
 
@@ -203,7 +191,7 @@ def analyse(trial: Trial, settings: Optional[Mapping[str, Any]] = None, **kwargs
                 flight_time_s=s["flight_time_s"],
                 hop_period_s=s["hop_period_s"],
                 jump_height_m=s["jump_height_m"],
-                rejected=_rejection(s["rejected"]),
+                rejected=s["rejected_reason"],
                 metrics=s.get("metrics") or {},
                 profile=profile,
             )

@@ -70,6 +70,7 @@ def test_a_trial_loads_as_arrays_with_units_and_analyses_like_the_run(runs):
     assert len(stances) == len(rows)
     accepted = [s for s in stances if s.rejected is None]
     assert len(accepted) == int(rows["rejected_reason"].isna().sum())
+    assert [s.rejected for s in stances if s.rejected] == list(rows["rejected_reason"].dropna())
     peaks = np.array([s.metrics["peak_force_bw"] for s in accepted])
     assert np.allclose(peaks, rows[rows["rejected_reason"].isna()]["peak_force_bw"].to_numpy(), rtol=1e-12)
     prof = legspring.profiles_frame(stances)

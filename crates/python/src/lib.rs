@@ -163,7 +163,8 @@ fn load_trial(
 }
 
 /// Analyses a loaded trial: the `estimate` settings are the trial's, overridden by `settings`;
-/// returns the analysis as JSON text (stances, metrics, profiles).
+/// returns the analysis as JSON text (stances, metrics, profiles; each stance's
+/// `rejected_reason` as in the stances table).
 #[pyfunction]
 #[pyo3(signature = (trial, settings=None))]
 fn analyse(
@@ -178,7 +179,14 @@ fn analyse(
     };
     py.detach(|| {
         let a = estimate::analyse(&t.trial, &estimate).map_err(py_err)?;
-        serde_json::to_string(&a).map_err(py_err)
+        let mut v = serde_json::to_value(&a).map_err(py_err)?;
+        // Each stance's rejection by the name the tables use (`first_contact`, …).
+        if let Some(stances) = v.get_mut("stances").and_then(|s| s.as_array_mut()) {
+            for (j, s) in a.stances.iter().zip(stances) {
+                s["rejected_reason"] = j.rejected.map(|r| r.name()).into();
+            }
+        }
+        Ok(v.to_string())
     })
 }
 
