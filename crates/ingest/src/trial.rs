@@ -616,22 +616,12 @@ fn hop_cycle_weight(force: &[Vec3], rate_hz: f64, settings: &IngestSettings) -> 
 }
 
 /// Touchdown samples: the first sample at or above `threshold_n` after a run of at least 40 ms
-/// below it.
+/// below it (the end of each interior run of [`unloaded_runs`]).
 fn touchdowns(force: &[Vec3], rate_hz: f64, threshold_n: f64) -> Vec<usize> {
-    let min_len = ((0.040 * rate_hz).ceil() as usize).max(1);
-    let mut out = Vec::new();
-    let mut below = 0usize;
-    for (i, f) in force.iter().enumerate() {
-        if f[2] < threshold_n {
-            below += 1;
-        } else {
-            if below >= min_len && i > below {
-                out.push(i);
-            }
-            below = 0;
-        }
-    }
-    out
+    unloaded_runs(force, rate_hz, threshold_n, RunEnds::Interior)
+        .into_iter()
+        .map(|(_, end)| end)
+        .collect()
 }
 
 /// The plates that carry the subject, and their common rate: all with at least 5 % of the
@@ -836,7 +826,24 @@ fn flight_runs(
     threshold_n: f64,
     ends: RunEnds,
 ) -> Vec<(usize, usize)> {
-    let min_len = (0.040 * rate_hz).ceil() as usize;
+    unloaded_runs(force, rate_hz, threshold_n, ends)
+        .into_iter()
+        .map(|(s, e)| {
+            let len = e - s;
+            (s + len / 4, e - len / 4)
+        })
+        .collect()
+}
+
+/// Runs `[start, end)` of at least 40 ms with the vertical force below `threshold_n`; with
+/// `RunEnds::Interior`, only those with loaded samples on both sides.
+fn unloaded_runs(
+    force: &[Vec3],
+    rate_hz: f64,
+    threshold_n: f64,
+    ends: RunEnds,
+) -> Vec<(usize, usize)> {
+    let min_len = ((0.040 * rate_hz).ceil() as usize).max(1);
     let mut out = Vec::new();
     let mut i = 0;
     while i < force.len() {
@@ -845,10 +852,9 @@ fn flight_runs(
             while i < force.len() && force[i][2] < threshold_n {
                 i += 1;
             }
-            let len = i - s;
             let inside = s > 0 && i < force.len();
-            if len >= min_len.max(1) && (inside || ends == RunEnds::Included) {
-                out.push((s + len / 4, s + len - len / 4));
+            if i - s >= min_len && (inside || ends == RunEnds::Included) {
+                out.push((s, i));
             }
         } else {
             i += 1;
