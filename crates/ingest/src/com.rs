@@ -174,13 +174,17 @@ impl MarkerSet {
         }
     }
 
-    /// The preset's map.
+    /// The preset's map (its TOML parsed once per process).
     pub fn map(self) -> MarkerMap {
-        let text = match self {
-            MarkerSet::Thesis17 => include_str!("../marker_sets/thesis17.toml"),
-            MarkerSet::PlugInGait => include_str!("../marker_sets/plug-in-gait.toml"),
+        use std::sync::OnceLock;
+        static PARSED: [OnceLock<MarkerMap>; 2] = [OnceLock::new(), OnceLock::new()];
+        let (slot, text) = match self {
+            MarkerSet::Thesis17 => (0, include_str!("../marker_sets/thesis17.toml")),
+            MarkerSet::PlugInGait => (1, include_str!("../marker_sets/plug-in-gait.toml")),
         };
-        toml::from_str(text).expect("the shipped marker sets parse (tested)")
+        PARSED[slot]
+            .get_or_init(|| toml::from_str(text).expect("the shipped marker sets parse (tested)"))
+            .clone()
     }
 }
 
