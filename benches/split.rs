@@ -68,5 +68,38 @@ fn main() {
         a.accepted().count(),
         t_est * 1e3
     );
+    // The model inputs of the 10 subject × condition rows of the C3D cohort (2 subjects
+    // × 1.2, 1.8, preferred, 2.8, 3.6 Hz), thesis units; one is unstable (the full scan).
+    let rows: [[f64; 3]; 10] = [
+        [13.4515, -3.79417, 0.0401338],
+        [21.6189, -7.05843, 0.0223327],
+        [45.6272, -20.3351, 0.0126730],
+        [81.8299, -51.2234, 0.0108498],
+        [30.0828, -11.1082, 0.0165548],
+        [5.18852, 3.87416, -0.0975584],
+        [18.5963, -5.55953, 0.0230690],
+        [39.7098, -16.1939, 0.0129372],
+        [70.9338, -40.5782, 0.0111110],
+        [28.5721, -10.0550, 0.0158938],
+    ];
+    let (t_pred, stable) = best_of(5, || {
+        rows.iter()
+            .filter(|r| {
+                legspring::predict::predict(
+                    report::VlsParameters {
+                        stiffness: r[0],
+                        stiffness_rate: r[1],
+                        rest_length_rate: r[2],
+                    },
+                    report::ModelPredictions::Stability,
+                )
+                .stable
+            })
+            .count()
+    });
+    println!(
+        "model predictions, 10 subject × condition rows ({stable} stable): {:.1} ms on one core",
+        t_pred * 1e3
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -49,12 +49,15 @@ pub fn predict(v: VlsParameters, mode: ModelPredictions) -> VlsPrediction {
         },
         damping: 0.0,
     };
-    let solutions: Vec<(f64, Option<f64>)> = h
-        .fixed_points(apex_bound(v.stiffness), REPORT_TOLERANCES)
-        .into_iter()
-        .map(|y| (y, h.eigenvalue(y, REPORT_TOLERANCES)))
-        .collect();
     let stable_of = |l: Option<f64>| l.is_some_and(|l| l.abs() < 1.0);
+    // The scan stops at the first stable fixed point: the answer is that one, or the first
+    // found when none is stable, so the rest of the scan cannot change it.
+    let mut solutions: Vec<(f64, Option<f64>)> = Vec::new();
+    h.fixed_points_until(apex_bound(v.stiffness), REPORT_TOLERANCES, |y| {
+        let lambda = h.eigenvalue(y, REPORT_TOLERANCES);
+        solutions.push((y, lambda));
+        stable_of(lambda)
+    });
     let Some(&(y, lambda)) = solutions
         .iter()
         .find(|s| stable_of(s.1))

@@ -9,6 +9,7 @@
 
 use crate::ode::{integrate, State, Step, Stop, Tolerances};
 use serde::Serialize;
+use std::ops::ControlFlow;
 
 /// How stiffness and rest length evolve during stance (dimensionless).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -235,13 +236,16 @@ impl Hopper {
             },
             |s| {
                 let y = s.at(s.t1());
+                steps.push(*s);
+                // A fallen hopper stays fallen: stop here rather than integrate to τ = 50.
                 if y[0] <= 0.0
                     || self.profile.stiffness(s.t1(), y[1]) <= 0.0
                     || self.profile.rest_length(s.t1()) <= 0.0
                 {
                     failed = true;
+                    return ControlFlow::Break(());
                 }
-                steps.push(*s);
+                ControlFlow::Continue(())
             },
         );
         match stop {
@@ -296,6 +300,17 @@ impl Hopper {
 
     /// Scans apex heights in (1, y_max] (log-spaced) for sign changes of g and refines each with Newton.
     pub fn fixed_points(&self, y_max: f64, tol: Tolerances) -> Vec<f64> {
+        self.fixed_points_until(y_max, tol, |_| false)
+    }
+
+    /// The scan of [`Hopper::fixed_points`], stopped after the first fixed point (in scan
+    /// order) for which `stop` is true; the points found up to there are the same.
+    pub fn fixed_points_until(
+        &self,
+        y_max: f64,
+        tol: Tolerances,
+        mut stop: impl FnMut(f64) -> bool,
+    ) -> Vec<f64> {
         // Log-spaced offsets above 1: fixed points of small hops sit just above Y0 = 1.
         let n = 160;
         let (lo, hi) = (1e-4f64.ln(), (y_max - 1.0).ln());
@@ -309,6 +324,9 @@ impl Hopper {
                     if let Some(r) = self.fixed_point(0.5 * (yp + y), tol) {
                         if out.iter().all(|o| (o - r).abs() > 1e-6) {
                             out.push(r);
+                            if stop(r) {
+                                return out;
+                            }
                         }
                     }
                 }

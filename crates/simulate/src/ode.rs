@@ -1,6 +1,8 @@
 //! Dormand–Prince 5(4) integrator with Hairer's 4th-order dense output and event location,
 //! for the two-dimensional state (Y, Y') of the hopper.
 
+use std::ops::ControlFlow;
+
 /// State: position and velocity.
 pub type State = [f64; 2];
 
@@ -112,11 +114,13 @@ pub enum Stop {
     End(f64, State),
     /// The step size underflowed or the state became non-finite.
     Failed(f64),
+    /// The step callback asked to stop after the step ending at this time.
+    Aborted(f64),
 }
 
 /// Integrates `y' = f(t, y)` from `t0` until `event(t, y)` crosses from positive to ≤ 0, or
-/// `t_end`. Calls `on_step` with each accepted step (dense output). Events are located on the
-/// dense output by bisection to 1e-14 in time.
+/// `t_end`. Calls `on_step` with each accepted step (dense output); it may break to stop the
+/// integration there. Events are located on the dense output by bisection to 1e-14 in time.
 pub fn integrate<F, G, S>(
     f: F,
     t0: f64,
@@ -129,7 +133,7 @@ pub fn integrate<F, G, S>(
 where
     F: Fn(f64, State) -> State,
     G: Fn(f64, State) -> f64,
-    S: FnMut(&Step),
+    S: FnMut(&Step) -> ControlFlow<()>,
 {
     let mut t = t0;
     let mut y = y0;
@@ -203,10 +207,13 @@ where
                     h: h_try,
                     r: step.r,
                 };
-                on_step(&trunc);
+                // The event ends the integration whatever the callback answers.
+                let _ = on_step(&trunc);
                 return Stop::Event(te, step.at(te));
             }
-            on_step(&step);
+            if on_step(&step).is_break() {
+                return Stop::Aborted(t + h_try);
+            }
             g_prev = g_new;
             t += h_try;
             y = y_new;
@@ -248,6 +255,7 @@ mod tests {
                     let y = s.at(t);
                     worst = worst.max((y[0] - (w * t).cos()).abs());
                 }
+                ControlFlow::Continue(())
             },
         );
         assert!(matches!(stop, Stop::End(..)));
@@ -264,11 +272,36 @@ mod tests {
             10.0,
             Tolerances::default(),
             |_, y| y[0],
-            |_| {},
+            |_| ControlFlow::Continue(()),
         );
         let Stop::Event(t, _) = stop else {
             panic!("{stop:?}")
         };
         assert!((t - std::f64::consts::FRAC_PI_2 / w).abs() < 1e-10, "{t}");
+    }
+
+    #[test]
+    fn a_break_from_the_step_callback_stops_at_that_step() {
+        let mut steps = 0;
+        let mut last_end = 0.0;
+        let stop = integrate(
+            |_, y| [y[1], -y[0]],
+            0.0,
+            [1.0, 0.0],
+            10.0,
+            Tolerances::default(),
+            |_, _| 1.0,
+            |s| {
+                steps += 1;
+                last_end = s.t1();
+                if s.t1() > 1.0 {
+                    ControlFlow::Break(())
+                } else {
+                    ControlFlow::Continue(())
+                }
+            },
+        );
+        assert_eq!(stop, Stop::Aborted(last_end), "after {steps} steps");
+        assert!(last_end > 1.0 && last_end < 1.0 + Tolerances::default().max_step + 1e-12);
     }
 }
