@@ -329,7 +329,7 @@ fn random_corruption_never_panics() {
             .wrapping_add(1442695040888963407);
         (s >> 33) as usize
     };
-    // Files that c3dio refuses, so that they go through the raw reader (header pointers,
+    // Files that c3dio refuses, which stress our reader's quirk handling (header pointers,
     // TYPE-1 plate without ANALOG:RATE, no POINT:UNITS).
     let quirk = |name: &str| {
         std::fs::read(
@@ -466,6 +466,35 @@ fn c3d_plates_without_channel_parameter() {
         .to_string();
     assert!(
         e.contains("FORCE_PLATFORM:CHANNEL") && e.contains("x.c3d"),
+        "{e}"
+    );
+}
+
+/// Fuzzer finding: a parameter with ten dimensions of 255 has more elements than a `usize`
+/// holds; the product overflowed (a panic in debug builds). It is refused, naming the section.
+#[test]
+fn c3d_parameter_dimensions_that_overflow() {
+    let mut bytes = std::fs::read(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/c3d-org/TYPE-2.C3D"),
+    )
+    .unwrap();
+    let start = (bytes[0] as usize - 1) * 512;
+    let pos = (start..bytes.len() - 7)
+        .find(|&i| &bytes[i..i + 7] == b"CHANNEL")
+        .expect("CHANNEL parameter");
+    // name (7 bytes), offset to the next record (2), type (1), then the dimension count.
+    let p = pos + 7 + 2 + 1;
+    bytes[p] = 10;
+    bytes[p + 1..p + 11].fill(255);
+    let d = dir("dims");
+    let f = d.join("dims.c3d");
+    std::fs::write(&f, &bytes).unwrap();
+    let e = ingest::formats::c3d::read_c3d(&f, Default::default())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("dims.c3d") && e.contains("parameter section") && e.contains("dimensions"),
         "{e}"
     );
 }

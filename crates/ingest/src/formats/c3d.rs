@@ -1,6 +1,7 @@
-//! C3D reader (with the `c3dio` crate): points, analog channels (already offset-subtracted and
-//! scaled by c3dio), and force platforms of TYPE 1–4 with corners, origin and
-//! `FORCE_PLATFORM:ZERO`.
+//! C3D reader: points, analog channels (offset-subtracted and scaled), and force platforms of
+//! TYPE 1–4 with corners, origin and `FORCE_PLATFORM:ZERO`. Our own reader reads the data in
+//! place from the header's pointers; the `c3dio` crate reads what it refuses, and is its oracle
+//! in the tests.
 //!
 //! Plate frame: the C3D corners are numbered +x+y, −x+y, −x−y, +x−y in plate coordinates, the
 //! order [`PlateGeometry`] expects. Conventions per type (moments about the sensor origin):
@@ -126,21 +127,23 @@ pub fn parse_c3d(path: &Path, bytes: &[u8], options: C3dOptions) -> Result<C3dTr
             "no such parameter",
         ));
     }
-    let parsed = std::panic::catch_unwind(|| C3d::from_bytes(bytes).map_err(Box::new));
-    // Where c3dio refuses or panics on a file ezc3d reads (parameters after an extra block, no
-    // POINT:UNITS, no ANALOG:RATE, …), read it from the parameter section and data directly.
-    let c3d = match parsed {
+    // Our own reader first: it reads the data in place from the header's pointers (c3dio copies
+    // every value into a grid, and refuses files ezc3d reads: parameters after an extra block,
+    // no POINT:UNITS, no ANALOG:RATE, …). c3dio gets what ours refuses; if it refuses too, the
+    // error is ours, which names the parameter.
+    parse_raw(path, bytes, proc_type, options)
+        .or_else(|ours| parse_with_c3dio(path, bytes, options).map_err(|_| ours))
+}
+
+/// Parses a C3D file with c3dio (called behind `catch_unwind`).
+fn parse_with_c3dio(path: &Path, bytes: &[u8], options: C3dOptions) -> Result<C3dTrial> {
+    let proc_type = processor(bytes).unwrap_or(0x54);
+    let refuse =
+        |found: String| IngestError::format(path, Location::File, "a readable C3D file", found);
+    let c3d = match std::panic::catch_unwind(|| C3d::from_bytes(bytes).map_err(Box::new)) {
         Ok(Ok(c)) => c,
-        Ok(Err(e)) => return parse_raw(path, bytes, proc_type, options, &describe(&e)),
-        Err(_) => {
-            return parse_raw(
-                path,
-                bytes,
-                proc_type,
-                options,
-                "data the C3D parser could not handle",
-            )
-        }
+        Ok(Err(e)) => return Err(refuse(describe(&e))),
+        Err(_) => return Err(refuse("data the C3D parser could not handle".into())),
     };
     let (markers, point_warnings) = match points(path, &c3d) {
         Some((m, w)) => (Some(m), w),
@@ -150,16 +153,15 @@ pub fn parse_c3d(path: &Path, bytes: &[u8], options: C3dOptions) -> Result<C3dTr
     // so CAL_MATRIX is read from the parameter section here.
     let cal = raw_parameter_f32(bytes, "FORCE_PLATFORM", "CAL_MATRIX");
     let grid = &c3d.analog.analog;
-    let analog: Vec<Vec<f64>> = if grid.rows() > 0 {
-        (0..grid.rows())
-            .map(|r| {
-                (0..grid.cols())
-                    .map(|c| grid.get(r, c).copied().unwrap_or(0.0))
-                    .collect()
-            })
-            .collect()
+    let analog = if grid.rows() > 0 {
+        Analog {
+            channels: grid.cols(),
+            values: (0..grid.rows())
+                .flat_map(|r| (0..grid.cols()).map(move |c| grid.get(r, c).copied().unwrap_or(0.0)))
+                .collect(),
+        }
     } else {
-        analog_fallback(bytes).unwrap_or_default()
+        read_analog(bytes).unwrap_or_default()
     };
     let platforms: Vec<PlatformParams> = c3d
         .forces
@@ -252,7 +254,8 @@ fn points(path: &Path, c: &C3d) -> Option<(MarkerData, Vec<String>)> {
     }
     let units: String = c.points.units.iter().collect();
     let k = unit_factor(&units);
-    let mut positions_m = vec![Vec::with_capacity(frames); n];
+    let mut positions_m: Vec<Vec<Option<Vec3>>> =
+        (0..n).map(|_| Vec::with_capacity(frames)).collect();
     for f in 0..frames {
         for (m, track) in positions_m.iter_mut().enumerate() {
             let p = grid.get(f, m).copied().unwrap_or_default();
@@ -359,7 +362,7 @@ struct PlatformParams {
 /// What the plates need from the rest of the file.
 struct PlateContext<'a> {
     /// Analog samples × channels, in physical units.
-    analog: &'a [Vec<f64>],
+    analog: &'a Analog,
     /// Analog rate, Hz.
     rate_hz: f64,
     /// Point unit → m.
@@ -423,17 +426,21 @@ fn plate_columns(
 /// Per-channel baseline from `FORCE_PLATFORM:ZERO` (1-based frame range) when subtracting is
 /// asked for and the range is valid; zeros otherwise.
 fn zero_baseline(
-    analog: &[Vec<f64>],
+    analog: &Analog,
     cols: &[usize],
     zero: [u16; 2],
     samples_per_frame: usize,
     mode: C3dZero,
 ) -> Vec<f64> {
     let (z0, z1) = (zero[0] as usize, zero[1] as usize);
-    if mode == C3dZero::Subtract && z0 >= 1 && z1 >= z0 && z1 * samples_per_frame <= analog.len() {
+    if mode == C3dZero::Subtract
+        && z0 >= 1
+        && z1 >= z0
+        && z1 * samples_per_frame <= analog.samples()
+    {
         let (a, b) = ((z0 - 1) * samples_per_frame, z1 * samples_per_frame);
         cols.iter()
-            .map(|&col| (a..b).map(|s| analog[s][col]).sum::<f64>() / (b - a) as f64)
+            .map(|&col| (a..b).map(|s| analog.row(s)[col]).sum::<f64>() / (b - a) as f64)
             .collect()
     } else {
         vec![0.0; cols.len()]
@@ -478,7 +485,7 @@ fn plates(
     options: C3dOptions,
 ) -> Result<Vec<ForcePlate>> {
     let analog = ctx.analog;
-    let (samples, n_ch) = (analog.len(), analog.first().map_or(0, |r| r.len()));
+    let (samples, n_ch) = (analog.samples(), analog.channels);
     let rate = ctx.rate_hz;
     let k = ctx.point_factor;
     let spf = ctx.samples_per_frame.max(1);
@@ -540,13 +547,13 @@ fn plates(
         let geometry = PlateGeometry::with_offset(corners_m, offset);
         let mut force_n = Vec::with_capacity(samples);
         let mut moment_nm = Vec::with_capacity(samples);
-        for (s, row) in analog.iter().enumerate() {
-            let ch: Vec<f64> = cols
-                .iter()
-                .zip(&base)
-                .map(|(&col, b)| row[col] - b)
-                .collect();
-            let (f, m) = conversion.apply(&ch);
+        let mut ch = [0.0; 8];
+        for s in 0..samples {
+            let row = analog.row(s);
+            for ((c, &col), b) in ch.iter_mut().zip(&cols).zip(&base) {
+                *c = row[col] - b;
+            }
+            let (f, m) = conversion.apply(&ch[..cols.len()]);
             if f.iter().chain(m.iter()).any(|x| !x.is_finite()) {
                 return Err(IngestError::format(
                     path,
@@ -615,15 +622,29 @@ fn check_data_size(bytes: &[u8], proc_type: u8) -> std::result::Result<(), (Stri
     Ok(())
 }
 
+/// Analog data in physical units, sample-major: channel `c` of sample `s` at `s · channels + c`.
+#[derive(Debug, Default)]
+struct Analog {
+    /// Channels per sample.
+    channels: usize,
+    /// The values, sample by sample.
+    values: Vec<f64>,
+}
+
+impl Analog {
+    /// Number of samples.
+    fn samples(&self) -> usize {
+        self.values.len().checked_div(self.channels).unwrap_or(0)
+    }
+    /// The channels of sample `s`.
+    fn row(&self, s: usize) -> &[f64] {
+        &self.values[s * self.channels..(s + 1) * self.channels]
+    }
+}
+
 /// Reads a C3D file from its parameter section and data blocks alone (the header's pointers,
-/// not block 2, locate both). `why` is what the main parser said, reported if this fails too.
-fn parse_raw(
-    path: &Path,
-    bytes: &[u8],
-    proc: u8,
-    options: C3dOptions,
-    why: &str,
-) -> Result<C3dTrial> {
+/// not block 2, locate both), reading the values in place.
+fn parse_raw(path: &Path, bytes: &[u8], proc: u8, options: C3dOptions) -> Result<C3dTrial> {
     let refuse =
         |found: String| IngestError::format(path, Location::File, "a readable C3D file", found);
     let word = |w: usize| -> Option<u16> {
@@ -639,10 +660,10 @@ fn parse_raw(
     let frame_rate = num("POINT", "RATE")
         .or(header_rate)
         .filter(|r| *r > 0.0)
-        .ok_or_else(|| refuse(format!("{why}; and no POINT:RATE or header frame rate")))?;
+        .ok_or_else(|| refuse("no POINT:RATE or header frame rate".into()))?;
     let mut warnings = Vec::new();
     let (markers, point_unit) = raw_points(path, bytes, proc, frame_rate, &mut warnings);
-    let analog = analog_fallback(bytes).unwrap_or_default();
+    let analog = read_analog(bytes).unwrap_or_default();
     let analog_per_frame = word(3).unwrap_or(0) as usize;
     // Channels from ANALOG:USED, else from the header (analog words per frame ÷ samples per
     // channel per frame, word 10).
@@ -739,9 +760,9 @@ fn parse_raw(
         )?
     };
     if markers.is_none() && plates.is_empty() {
-        return Err(refuse(format!(
-            "{why}; and neither points nor force plates could be read"
-        )));
+        return Err(refuse(
+            "neither points nor force plates that could be read".into(),
+        ));
     }
     Ok(C3dTrial {
         markers,
@@ -792,43 +813,47 @@ fn raw_points(
     let frames = last - first + 1;
     let size = if scale < 0.0 { 4 } else { 2 };
     let frame_bytes = (stride_points * 4 + analog_per_frame) * size;
-    let value = |o: usize| -> Option<f64> {
-        let b = bytes.get(o..o + size)?;
-        Some(if size == 4 {
-            f32_of(b, proc) as f64
-        } else {
-            i16_le_or_be(b, proc) as f64 * scale.abs()
-        })
-    };
-    let mut raw: Vec<Vec<Option<[f64; 3]>>> = vec![Vec::with_capacity(frames); n_points];
-    let mut all_values = Vec::new();
-    for f in 0..frames {
-        let base = (data_start - 1) * 512 + f * frame_bytes;
-        for (p, track) in raw.iter_mut().enumerate() {
-            let o = base + p * 4 * size;
-            let (Some(x), Some(y), Some(z)) = (value(o), value(o + size), value(o + 2 * size))
-            else {
-                track.push(None);
-                continue;
-            };
-            let fourth = bytes.get(o + 3 * size..o + 4 * size).map(|b| {
-                if size == 4 {
-                    f32_of(b, proc) as f64
-                } else {
-                    i16_le_or_be(b, proc) as f64
-                }
-            });
-            if all_values.len() < 100_000 {
-                all_values.extend([x.abs(), y.abs(), z.abs()]);
-            }
-            let valid = fourth.is_some_and(|w| w >= 0.0) && [x, y, z] != [0.0; 3];
-            track.push(valid.then_some([x, y, z]));
-        }
-    }
+    let point_bytes = n_points * 4 * size;
     let stored = raw_parameter(bytes, "POINT", "UNITS")
         .map(|p| p.strings())
         .and_then(|v| v.into_iter().next())
         .unwrap_or_default();
+    // Values as c3dio reads them: float32 as stored, int16 times the scale in float32. A point
+    // is a gap where its fourth word (camera mask and residual) is negative.
+    let scale_f32 = scale.abs() as f32;
+    let point = |q: &[u8]| -> ([f64; 3], bool) {
+        if size == 4 {
+            let v = |i: usize| f32_of(&q[4 * i..4 * i + 4], proc);
+            ([v(0) as f64, v(1) as f64, v(2) as f64], v(3) >= 0.0)
+        } else {
+            let v = |i: usize| i16_le_or_be(&q[2 * i..2 * i + 2], proc);
+            let xyz = |i: usize| (v(i) as f32 * scale_f32) as f64;
+            ([xyz(0), xyz(1), xyz(2)], v(3) >= 0)
+        }
+    };
+    // The header's frame count is checked against the file's length before this is called
+    // (`check_data_size`), and a frame beyond the end is a gap, so neither sizes memory.
+    let capacity = frames.min(bytes.len() / frame_bytes.max(1) + 1);
+    // (`vec![v; n]` would clone the first track without its capacity.)
+    let mut raw: Vec<Vec<Option<[f64; 3]>>> = (0..n_points)
+        .map(|_| Vec::with_capacity(capacity))
+        .collect();
+    let mut all_values = Vec::new();
+    for f in 0..frames {
+        let base = (data_start - 1) * 512 + f * frame_bytes;
+        let Some(frame) = bytes.get(base..base + point_bytes) else {
+            raw.iter_mut().for_each(|t| t.push(None));
+            continue;
+        };
+        for (q, track) in frame.chunks_exact(4 * size).zip(raw.iter_mut()) {
+            let (v, fourth_ok) = point(q);
+            if stored.is_empty() && all_values.len() < 100_000 {
+                all_values.extend(v.map(f64::abs));
+            }
+            let valid = fourth_ok && v != [0.0; 3] && v.iter().all(|x| x.is_finite());
+            track.push(valid.then_some(v));
+        }
+    }
     let unit = if stored.is_empty() {
         let typical = crate::numeric::median(&all_values).unwrap_or(0.0);
         let guess = if typical > 20.0 { "mm" } else { "m" };
@@ -840,10 +865,12 @@ fn raw_points(
         stored
     };
     let k = unit_factor(&unit);
-    let positions_m = raw
-        .into_iter()
-        .map(|t| t.into_iter().map(|p| p.map(|v| v.map(|x| x * k))).collect())
-        .collect();
+    let mut positions_m = raw;
+    if k != 1.0 {
+        for v in positions_m.iter_mut().flatten().flatten() {
+            *v = v.map(|x| x * k);
+        }
+    }
     let mut names = raw_parameter(bytes, "POINT", "LABELS")
         .map(|p| p.strings())
         .unwrap_or_default();
@@ -1027,12 +1054,20 @@ fn raw_parameter(bytes: &[u8], group: &str, name: &str) -> Option<RawParameter> 
         .iter()
         .map(|&d| d as usize)
         .collect();
-    let count: usize = dims.iter().product::<usize>().max(1);
+    let count = element_count(&bytes[p + 2..p + 2 + ndims], bytes.len())?.max(1);
     let first = p + 2 + ndims;
     let data = bytes
         .get(first..first + count * (ty.unsigned_abs() as usize))?
         .to_vec();
     Some(RawParameter { ty, dims, data })
+}
+
+/// The number of elements of a parameter with these dimensions (one byte each), `None` when
+/// it exceeds `limit` (which also keeps the product from overflowing).
+fn element_count(dims: &[u8], limit: usize) -> Option<usize> {
+    dims.iter().try_fold(1usize, |n, &d| {
+        n.checked_mul(d as usize).filter(|&n| n <= limit)
+    })
 }
 
 /// Walks every group and parameter record of the parameter section with bounds checks, so that
@@ -1092,10 +1127,10 @@ fn validate_parameter_section(bytes: &[u8]) -> std::result::Result<(), String> {
             let dims = sec
                 .get(p + 2..p + 2 + ndims)
                 .ok_or_else(|| short("dimensions", pos))?;
-            let count: usize = dims
-                .iter()
-                .map(|&d| d as usize)
-                .product::<usize>()
+            // Up to 255 dimensions of up to 255 each: the product can overflow, and more
+            // elements than the section has bytes cannot be there.
+            let count = element_count(dims, sec.len())
+                .ok_or_else(|| short("data (its dimensions exceed the section)", pos))?
                 .max(if ndims == 0 { 1 } else { 0 });
             p += 2 + ndims + count * ty.unsigned_abs() as usize;
         }
@@ -1119,10 +1154,10 @@ pub fn raw_parameter_f32(bytes: &[u8], group: &str, name: &str) -> Option<(Vec<u
     Some((p.dims, v))
 }
 
-/// Analog data read directly from the data section, `[sample][channel]`, offset-subtracted and
-/// scaled: `(raw − OFFSET) · SCALE · GEN_SCALE`. Used when c3dio returns no analog data (it
-/// skips analog in files without points).
-fn analog_fallback(bytes: &[u8]) -> Option<Vec<Vec<f64>>> {
+/// Analog data read in place from the data section, offset-subtracted and scaled as c3dio
+/// scales it: `(raw − OFFSET) · (SCALE · GEN_SCALE)`; integers are unsigned where
+/// ANALOG:FORMAT says `UNSIGNED`.
+fn read_analog(bytes: &[u8]) -> Option<Analog> {
     let proc_type = processor(bytes)?;
     let word =
         |w: usize| -> Option<i16> { Some(i16_le_or_be(bytes.get(2 * (w - 1)..2 * w)?, proc_type)) };
@@ -1145,30 +1180,43 @@ fn analog_fallback(bytes: &[u8]) -> Option<Vec<Vec<f64>>> {
     let gen = raw_parameter(bytes, "ANALOG", "GEN_SCALE")
         .and_then(|p| p.number(proc_type))
         .unwrap_or(1.0);
+    let unsigned = raw_parameter(bytes, "ANALOG", "FORMAT")
+        .map(|p| p.strings())
+        .is_some_and(|v| {
+            v.first()
+                .is_some_and(|f| f.eq_ignore_ascii_case("UNSIGNED"))
+        });
     let float = scale < 0.0;
     let size = if float { 4 } else { 2 };
     let frame_bytes = (n_points * 4 + analog_per_frame) * size;
-    let mut out = Vec::with_capacity((last - first + 1) * spf);
-    for f in 0..=(last - first) {
+    // Per channel: the offset and SCALE · GEN_SCALE (in f64, as c3dio multiplies).
+    let factors: Vec<(f64, f64)> = (0..used)
+        .map(|ch| {
+            let o = offsets.get(ch).copied().unwrap_or(0);
+            let off = if unsigned { o as u16 as f64 } else { o as f64 };
+            let sc = scales.get(ch).copied().unwrap_or(1.0) as f64;
+            (off, sc * gen)
+        })
+        .collect();
+    let frames = last - first + 1;
+    let block = spf * used * size;
+    let mut values = Vec::with_capacity((frames * spf * used).min(bytes.len() / size));
+    for f in 0..frames {
         let base = (data_start - 1) * 512 + f * frame_bytes + n_points * 4 * size;
-        for s in 0..spf {
-            let mut row = Vec::with_capacity(used);
-            for ch in 0..used {
-                let o = base + (s * used + ch) * size;
-                let b = bytes.get(o..o + size)?;
-                let raw = if float {
-                    f32_of(b, proc_type) as f64
-                } else {
-                    i16_le_or_be(b, proc_type) as f64
-                };
-                let off = offsets.get(ch).copied().unwrap_or(0) as f64;
-                let sc = scales.get(ch).copied().unwrap_or(1.0) as f64;
-                row.push((raw - off) * sc * gen);
-            }
-            out.push(row);
+        let data = bytes.get(base..base + block)?;
+        for (b, &(off, k)) in data.chunks_exact(size).zip(factors.iter().cycle()) {
+            let raw = match (float, unsigned) {
+                (true, _) => f32_of(b, proc_type) as f64,
+                (false, false) => i16_le_or_be(b, proc_type) as f64,
+                (false, true) => i16_le_or_be(b, proc_type) as u16 as f64,
+            };
+            values.push((raw - off) * k);
         }
     }
-    Some(out)
+    Some(Analog {
+        channels: used,
+        values,
+    })
 }
 
 #[cfg(test)]
@@ -1177,6 +1225,58 @@ mod tests {
 
     fn close(a: Vec3, b: Vec3) -> bool {
         a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-12)
+    }
+
+    /// Every reference C3D file that c3dio reads: our reader gives the same markers, gaps,
+    /// plates, channels and events, bit for bit (c3dio is the oracle of the fast path).
+    #[test]
+    fn our_reader_agrees_with_c3dio_on_every_reference_file() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+        let mut compared = Vec::new();
+        for dir in ["c3d-org", "c3d-org-quirks", "biomdp"] {
+            let mut files: Vec<_> = std::fs::read_dir(root.join(dir))
+                .unwrap()
+                .map(|e| e.unwrap().path())
+                .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("c3d")))
+                .collect();
+            files.sort();
+            for f in files {
+                let bytes = std::fs::read(&f).unwrap();
+                let Ok(theirs) = parse_with_c3dio(&f, &bytes, C3dOptions::default()) else {
+                    continue;
+                };
+                let proc = processor(&bytes).unwrap();
+                let ours = parse_raw(&f, &bytes, proc, C3dOptions::default()).unwrap();
+                let name = f.display();
+                match (&ours.markers, &theirs.markers) {
+                    (Some(a), Some(b)) => {
+                        assert_eq!(a.rate_hz, b.rate_hz, "{name}");
+                        assert_eq!(a.names, b.names, "{name}");
+                        assert_eq!(a.positions_m, b.positions_m, "{name}");
+                    }
+                    (None, None) => {}
+                    (a, b) => panic!("{name}: markers {} vs {}", a.is_some(), b.is_some()),
+                }
+                assert_eq!(ours.plates.len(), theirs.plates.len(), "{name}");
+                for (a, b) in ours.plates.iter().zip(&theirs.plates) {
+                    assert_eq!(a.rate_hz, b.rate_hz, "{name}");
+                    assert_eq!(a.force_n, b.force_n, "{name}");
+                    assert_eq!(a.moment_nm, b.moment_nm, "{name}");
+                    assert_eq!(a.geometry, b.geometry, "{name}");
+                }
+                assert_eq!(ours.point_unit, theirs.point_unit, "{name}");
+                assert_eq!(ours.events.len(), theirs.events.len(), "{name}");
+                let chans = |t: &C3dTrial| {
+                    t.analog
+                        .iter()
+                        .map(|c| (c.label.clone(), c.unit.clone(), c.rate_hz))
+                        .collect::<Vec<_>>()
+                };
+                assert_eq!(chans(&ours), chans(&theirs), "{name}");
+                compared.push(f);
+            }
+        }
+        assert!(compared.len() >= 8, "{compared:?}");
     }
 
     #[test]
