@@ -6,6 +6,7 @@ use crate::formats::MarkerData;
 use crate::plate::{v3, Vec3};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
 
 /// The 17 anatomical landmarks, in the order [`dempster_com`] expects.
 pub const LANDMARKS: [&str; 17] = [
@@ -440,14 +441,15 @@ pub fn com_trajectory(
     let max_frames = (max_gap_s * data.rate_hz).round() as usize;
     let mut filled = Vec::new();
     let mut masked = Vec::new();
-    // Each marker once, gap-filled (a marker may serve several landmarks).
-    let mut gap_filled: std::collections::BTreeMap<usize, Vec<Option<Vec3>>> =
+    // Each marker once, gap-filled (a marker may serve several landmarks); a track is copied
+    // only when a gap in it is filled.
+    let mut gap_filled: std::collections::BTreeMap<usize, Cow<[Option<Vec3>]>> =
         std::collections::BTreeMap::new();
     for &idx in columns.iter().flatten() {
         if gap_filled.contains_key(&idx) {
             continue;
         }
-        let mut track = data.positions_m[idx].clone();
+        let mut track = Cow::Borrowed(&data.positions_m[idx][..]);
         for (start, len) in crate::numeric::missing_runs(&track) {
             let name = &data.names[idx];
             let at_edge = start == 0 || start + len == track.len();
@@ -457,7 +459,7 @@ pub fn com_trajectory(
                 frames: len,
             };
             if len <= max_frames && !at_edge {
-                crate::numeric::fill_run(&mut track, start, len);
+                crate::numeric::fill_run(track.to_mut(), start, len);
                 filled.push(gap);
             } else if policy == GapPolicy::Mask {
                 masked.push(gap);
@@ -475,11 +477,11 @@ pub fn com_trajectory(
         gap_filled.insert(idx, track);
     }
     // A landmark of several markers is their mean.
-    let tracks: Vec<Vec<Option<Vec3>>> = columns
+    let tracks: Vec<Cow<[Option<Vec3>]>> = columns
         .iter()
         .map(|idx| {
             if idx.len() == 1 {
-                return gap_filled[&idx[0]].clone();
+                return Cow::Borrowed(&gap_filled[&idx[0]][..]);
             }
             let w = 1.0 / idx.len() as f64;
             (0..data.frames())
@@ -493,7 +495,8 @@ pub fn com_trajectory(
                     }
                     Some(acc)
                 })
-                .collect()
+                .collect::<Vec<_>>()
+                .into()
         })
         .collect();
     let frames = data.frames();
