@@ -31,10 +31,22 @@ pub struct ReportSummary {
     pub tables: Vec<String>,
     /// Figures written (file names of SVGs).
     pub figures: Vec<String>,
-    /// Seconds spent on tables.
+    /// Seconds spent on tables: building them, then writing them (beside the figures).
     pub tables_s: f64,
-    /// Seconds spent on figures and the page.
+    /// Seconds spent on figures and trial pages (beside the table writes).
     pub figures_s: f64,
+}
+
+/// What the figure and page stage made, for the index page.
+struct Rendered {
+    /// Stand-alone figures (the stability map).
+    figs: Vec<String>,
+    /// The condition figures shown inline.
+    inline: Vec<html::InlineFigure>,
+    /// Per-subject figures.
+    subj_figs: Vec<String>,
+    /// The trial pages written (as [`trial_page::write_all`] lists them).
+    trial_pages: Vec<(String, String, bool)>,
 }
 
 /// Errors of the report stage.
@@ -80,92 +92,119 @@ pub fn write_report(
     if settings.model_predictions != ModelPredictions::None {
         predict::add_columns(&mut t.subjects, &predictions)?;
     }
-    // The four tables, each as CSV and Parquet, written in parallel (each file atomically).
+    let tables_built_s = t0.elapsed().as_secs_f64();
+    // The four tables, each as CSV and Parquet, are written in parallel (each file atomically),
+    // and beside them the figures and the trial pages, which do not read the files.
     let names = ["profiles", "stances", "conditions", "subjects"];
-    {
+    let mut tables = [
+        (names[0], &mut t.profiles),
+        (names[1], &mut t.stances),
+        (names[2], &mut t.conditions),
+        (names[3], &mut t.subjects),
+    ];
+    let write_tables = || -> Result<f64, ReportError> {
         use rayon::prelude::*;
-        let mut tables = [
-            (names[0], &mut t.profiles),
-            (names[1], &mut t.stances),
-            (names[2], &mut t.conditions),
-            (names[3], &mut t.subjects),
-        ];
+        let t = std::time::Instant::now();
         tables
             .par_iter_mut()
             .map(|(name, df)| write::write_table(out, name, df))
             .collect::<Result<Vec<()>, _>>()?;
-    }
-    let tables_s = t0.elapsed().as_secs_f64();
-    let t1 = std::time::Instant::now();
-    let mut figs = Vec::new();
-    let mut inline = Vec::new();
-    let mut subj_figs = Vec::new();
-    if settings.figures != Figures::None {
-        let fig_dir = out.join("figures");
-        std::fs::create_dir_all(&fig_dir).map_err(|source| write::WriteError::Io {
-            path: fig_dir.clone(),
-            source,
-        })?;
-        let measured = conditions::measured_frequencies(records);
-        // Figures in parallel; the list keeps the specs' order.
-        use rayon::prelude::*;
-        let specs = figures::condition_figures(&t.condition_means, &measured);
-        let written = specs
-            .par_iter()
-            .map(|spec| figures::write_figure(&fig_dir, spec, settings.figures))
-            .collect::<Result<Vec<_>, _>>()?;
-        // The condition figures go inline into the page, where their curves can be toggled.
-        for (spec, w) in specs.iter().zip(written) {
-            inline.push(html::InlineFigure {
-                path: format!("figures/{}.svg", spec.stem),
-                svg: w.svg,
-                labels: spec.curves.iter().map(|c| c.label.clone()).collect(),
-                png: settings.figures == Figures::SvgAndPng,
-            });
-        }
-        let mut points: Vec<(u64, figures::StabilityPoint)> = t
-            .subject_summaries
-            .iter()
-            .zip(&predictions)
-            .filter_map(|(s, p)| {
-                let v = p.parameters?;
-                let prediction = p.prediction?;
-                Some((
-                    conditions::order_key(&s.condition, &measured).0,
-                    figures::StabilityPoint {
-                        group: conditions::legend_label(&s.condition),
-                        rest_length_rate: v.rest_length_rate,
-                        stiffness_rate: v.stiffness_rate,
-                        stable: prediction.apex_height.map(|_| prediction.stable),
-                    },
-                ))
-            })
-            .collect();
-        // Legend and colours by frequency, as in the other figures.
-        points.sort_by_key(|p| p.0);
-        if !points.is_empty() {
-            let spec = figures::StabilitySpec {
-                stem: "fig2_7_stability_map".into(),
-                points: points.into_iter().map(|p| p.1).collect(),
-            };
-            figures::write_stability(&fig_dir, &spec, settings.figures)?;
-            figs.push(format!("figures/{}.svg", spec.stem));
-        }
-        let specs = figures::subject_figures(records, &measured);
-        specs
-            .par_iter()
-            .map(|spec| figures::write_figure(&fig_dir, spec, settings.figures).map(|_| ()))
-            .collect::<Result<Vec<()>, _>>()?;
-        subj_figs.extend(
-            specs
-                .iter()
-                .map(|spec| format!("figures/{}.svg", spec.stem)),
-        );
-    }
-    let trial_pages = match settings.pages {
-        Pages::All => trial_page::write_all(out, records, &found)?,
-        Pages::IndexOnly => Vec::new(),
+        Ok(t.elapsed().as_secs_f64())
     };
+    let (condition_means, summaries) = (&t.condition_means, &t.subject_summaries);
+    let records_ro: &[TrialRecord] = records;
+    let render = || -> Result<(Rendered, f64), ReportError> {
+        let t1 = std::time::Instant::now();
+        let records = records_ro;
+        let mut figs = Vec::new();
+        let mut inline = Vec::new();
+        let mut subj_figs = Vec::new();
+        if settings.figures != Figures::None {
+            let fig_dir = out.join("figures");
+            std::fs::create_dir_all(&fig_dir).map_err(|source| write::WriteError::Io {
+                path: fig_dir.clone(),
+                source,
+            })?;
+            let measured = conditions::measured_frequencies(records);
+            // Figures in parallel; the list keeps the specs' order.
+            use rayon::prelude::*;
+            let specs = figures::condition_figures(condition_means, &measured);
+            let written = specs
+                .par_iter()
+                .map(|spec| figures::write_figure(&fig_dir, spec, settings.figures))
+                .collect::<Result<Vec<_>, _>>()?;
+            // The condition figures go inline into the page, where their curves can be toggled.
+            for (spec, w) in specs.iter().zip(written) {
+                inline.push(html::InlineFigure {
+                    path: format!("figures/{}.svg", spec.stem),
+                    svg: w.svg,
+                    labels: spec.curves.iter().map(|c| c.label.clone()).collect(),
+                    png: settings.figures == Figures::SvgAndPng,
+                });
+            }
+            let mut points: Vec<(u64, figures::StabilityPoint)> = summaries
+                .iter()
+                .zip(&predictions)
+                .filter_map(|(s, p)| {
+                    let v = p.parameters?;
+                    let prediction = p.prediction?;
+                    Some((
+                        conditions::order_key(&s.condition, &measured).0,
+                        figures::StabilityPoint {
+                            group: conditions::legend_label(&s.condition),
+                            rest_length_rate: v.rest_length_rate,
+                            stiffness_rate: v.stiffness_rate,
+                            stable: prediction.apex_height.map(|_| prediction.stable),
+                        },
+                    ))
+                })
+                .collect();
+            // Legend and colours by frequency, as in the other figures.
+            points.sort_by_key(|p| p.0);
+            if !points.is_empty() {
+                let spec = figures::StabilitySpec {
+                    stem: "fig2_7_stability_map".into(),
+                    points: points.into_iter().map(|p| p.1).collect(),
+                };
+                figures::write_stability(&fig_dir, &spec, settings.figures)?;
+                figs.push(format!("figures/{}.svg", spec.stem));
+            }
+            let specs = figures::subject_figures(records, &measured);
+            specs
+                .par_iter()
+                .map(|spec| figures::write_figure(&fig_dir, spec, settings.figures).map(|_| ()))
+                .collect::<Result<Vec<()>, _>>()?;
+            subj_figs.extend(
+                specs
+                    .iter()
+                    .map(|spec| format!("figures/{}.svg", spec.stem)),
+            );
+        }
+        let trial_pages = match settings.pages {
+            Pages::All => trial_page::write_all(out, records, &found)?,
+            Pages::IndexOnly => Vec::new(),
+        };
+        Ok((
+            Rendered {
+                figs,
+                inline,
+                subj_figs,
+                trial_pages,
+            },
+            t1.elapsed().as_secs_f64(),
+        ))
+    };
+    let (tables_res, render_res) = rayon::join(write_tables, render);
+    let tables_s = tables_built_s + tables_res?;
+    let (
+        Rendered {
+            figs,
+            inline,
+            subj_figs,
+            trial_pages,
+        },
+        figures_s,
+    ) = render_res?;
     let warnings: Vec<(String, String)> = records
         .iter()
         .flat_map(|r| {
@@ -206,6 +245,6 @@ pub fn write_report(
         tables: names.iter().map(|s| s.to_string()).collect(),
         figures: inline.iter().map(|f| f.path.clone()).chain(figs).collect(),
         tables_s,
-        figures_s: t1.elapsed().as_secs_f64(),
+        figures_s,
     })
 }
