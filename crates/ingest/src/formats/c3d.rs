@@ -821,6 +821,12 @@ fn raw_points(
     // Values as c3dio reads them: float32 as stored, int16 times the scale in float32. A point
     // is a gap where its fourth word (camera mask and residual) is negative.
     let scale_f32 = scale.abs() as f32;
+    // Without POINT:UNITS the unit is inferred from the values after the loop.
+    let stored_k = if stored.is_empty() {
+        1.0
+    } else {
+        unit_factor(&stored)
+    };
     let point = |q: &[u8]| -> ([f64; 3], bool) {
         if size == 4 {
             let v = |i: usize| f32_of(&q[4 * i..4 * i + 4], proc);
@@ -851,10 +857,12 @@ fn raw_points(
                 all_values.extend(v.map(f64::abs));
             }
             let valid = fourth_ok && v != [0.0; 3] && v.iter().all(|x| x.is_finite());
-            track.push(valid.then_some(v));
+            // In metres at once when the unit is stored (one pass over the data, not two).
+            track.push(valid.then(|| v.map(|x| x * stored_k)));
         }
     }
-    let unit = if stored.is_empty() {
+    let inferred = stored.is_empty();
+    let unit = if inferred {
         let typical = crate::numeric::median(&all_values).unwrap_or(0.0);
         let guess = if typical > 20.0 { "mm" } else { "m" };
         warnings.push(format!(
@@ -866,7 +874,7 @@ fn raw_points(
     };
     let k = unit_factor(&unit);
     let mut positions_m = raw;
-    if k != 1.0 {
+    if inferred && k != 1.0 {
         for v in positions_m.iter_mut().flatten().flatten() {
             *v = v.map(|x| x * k);
         }
