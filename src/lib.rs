@@ -6,4 +6,5 @@
 pub mod discover;
 pub mod inspect;
 pub mod predict;
+pub mod reuse;
 pub mod run;

@@ -263,8 +263,9 @@ fn read_entry(path: &Path) -> Option<CacheEntry> {
         .and_then(|b| serde_json::from_slice::<CacheEntry>(&b).ok())
 }
 
-/// A trial's id and its (path, xxh3-128) input files, for run.json.
-type InputRecord = (String, Vec<(String, String)>);
+/// A trial's id, its (path, xxh3-128) input files (for run.json) and its cache key (for the
+/// report's).
+type InputRecord = (String, Vec<(String, String)>, String);
 
 /// A trial's outcome (its record and whether it came from the cache), and why `merge` could
 /// not use its cache entry, if so.
@@ -287,7 +288,7 @@ fn process_job(
     inputs
         .lock()
         .unwrap_or_else(|e| e.into_inner())
-        .push((job.id(), files));
+        .push((job.id(), files, hash.clone()));
     let cp = cache_path(&opts.out, job);
     let id = [
         job.subject.clone(),
@@ -402,13 +403,31 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
         eprintln!("legspring: every trial failed; no tables written");
     }
     write_failures(&opts.out.join("failures.csv"), &failures)?;
-    let summary = write_outputs(&opts.out, &mut records, &settings, &failures, &duplicates)?;
+    let key = {
+        let trial_keys: Vec<(String, String)> = inputs
+            .iter()
+            .map(|(id, _, k)| (id.clone(), k.clone()))
+            .collect();
+        let fails: Vec<(String, String, String)> = failures
+            .iter()
+            .map(|f| (f.trial.clone(), f.file.clone(), f.error.clone()))
+            .collect();
+        crate::reuse::report_key(
+            &serde_json::to_string(&settings)?,
+            &trial_keys,
+            &fails,
+            &duplicates,
+        )
+    };
+    let (summary, report_unchanged) =
+        write_outputs(&opts, &mut records, &settings, &failures, &duplicates, &key)?;
     let counts = serde_json::json!({
         "trials": total,
         "analysed": records.len() - cached,
         "unchanged_cached": cached,
         "failed": failures.len(),
         "duplicates_skipped": duplicates.len(),
+        "report_unchanged": report_unchanged,
         "stances_accepted": records.iter().map(|r| r.analysis.accepted().count()).sum::<usize>(),
         "stances_rejected": records.iter().map(|r| r.analysis.stances.len() - r.analysis.accepted().count()).sum::<usize>(),
     });
@@ -425,11 +444,12 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
         timings,
     })?;
     eprintln!(
-        "legspring: {} trials ({} analysed, {cached} unchanged), {} failed; tables, figures and index.html in {} ({:.2} s)",
+        "legspring: {} trials ({} analysed, {cached} unchanged), {} failed; tables, figures and index.html in {}{} ({:.2} s)",
         total,
         records.len() - cached,
         failures.len(),
         opts.out.display(),
+        if report_unchanged { " (unchanged: the inputs, settings and report files are those of the last run)" } else { "" },
         t_start.elapsed().as_secs_f64()
     );
     report_failures(&failures);
@@ -653,7 +673,7 @@ fn write_run_json(r: &RunRecord) -> Result<()> {
         "input": r.opts.path,
         "settings": r.settings,
         "method": r.settings.estimate.method.name(),
-        "inputs": r.inputs.iter().map(|(id, files)| serde_json::json!({"trial": id, "files": files.iter().map(|(p, h)| serde_json::json!({"path": p, "xxh3_128": h})).collect::<Vec<_>>()})).collect::<Vec<_>>(),
+        "inputs": r.inputs.iter().map(|(id, files, _)| serde_json::json!({"trial": id, "files": files.iter().map(|(p, h)| serde_json::json!({"path": p, "xxh3_128": h})).collect::<Vec<_>>()})).collect::<Vec<_>>(),
         "counts": r.counts,
         "calibration": r.records.iter().map(|t| serde_json::json!({"trial": format!("{}/{}/{}", t.subject, t.condition, t.trial), "body_weight_source": t.analysis.trace.body_weight_source, "l_init_source": t.analysis.trace.l_init_source, "com_source": t.analysis.trace.com_source})).collect::<Vec<_>>(),
         "failures": r.failures,
@@ -732,13 +752,24 @@ fn peak_rss_mb() -> Option<f64> {
     Some(kb / 1024.0)
 }
 
+/// Writes the report, unless (without `--force`) the one in the output folder was made from
+/// the same `key` and its files are unchanged; says which.
 fn write_outputs(
-    out: &Path,
+    opts: &RunOptions,
     records: &mut [TrialRecord],
     settings: &Settings,
     failures: &[Failure],
     duplicates: &[String],
-) -> Result<report::ReportSummary> {
+    key: &str,
+) -> Result<(report::ReportSummary, bool)> {
+    let out = opts.out.as_path();
+    let found = report::prepare(records, &settings.report);
+    if !opts.force {
+        if let Some(summary) = crate::reuse::reusable(out, key) {
+            return Ok((summary, true));
+        }
+    }
+    crate::reuse::forget(out)?;
     let fails: Vec<(String, String)> = failures
         .iter()
         .map(|f| (f.trial.clone(), format!("{} — {}", f.file, f.error)))
@@ -763,14 +794,17 @@ fn write_outputs(
             .iter()
             .map(|d| format!("Duplicate input skipped: {d}")),
     );
-    Ok(report::write_report(
+    let summary = report::write_report(
         records,
+        &found,
         &settings.report,
         out,
         &fails,
         &notes,
         Some(&crate::predict::predict),
-    )?)
+    )?;
+    crate::reuse::remember(out, key, &summary)?;
+    Ok((summary, false))
 }
 
 fn write_failures(path: &Path, failures: &[Failure]) -> Result<()> {

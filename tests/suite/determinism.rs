@@ -59,6 +59,60 @@ fn jobs_1_and_2_and_reruns_are_byte_identical() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
+/// A re-run whose trials, settings and report files are unchanged writes no report file; an
+/// edited report file or other settings bring the report back, byte-identical.
+#[test]
+fn an_unchanged_report_is_not_rewritten_and_an_edited_one_is() {
+    use std::os::unix::fs::MetadataExt;
+    let d = tmp("reuse");
+    let c = d.join("cohort");
+    cohort(&c, "1.2,3.6", "8");
+    let o = d.join("out");
+    let run = |extra: &[&str]| {
+        let mut args = vec!["run", c.to_str().unwrap(), "--out", o.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let out = legspring_ok(&args);
+        let run: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(o.join("run.json")).unwrap()).unwrap();
+        (
+            String::from_utf8_lossy(&out.stderr).to_string(),
+            run["counts"]["report_unchanged"].as_bool().unwrap(),
+        )
+    };
+    let inode = |f: &str| std::fs::metadata(o.join(f)).unwrap().ino();
+    let (_, unchanged) = run(&[]);
+    assert!(!unchanged);
+    let first: Vec<Vec<u8>> = TABLES
+        .iter()
+        .map(|t| std::fs::read(o.join(t)).unwrap())
+        .collect();
+    let before = [inode("profiles.csv"), inode("index.html")];
+    let (log, unchanged) = run(&[]);
+    assert!(unchanged && log.contains("unchanged: the inputs"), "{log}");
+    assert_eq!(
+        before,
+        [inode("profiles.csv"), inode("index.html")],
+        "rewritten"
+    );
+    // An edited table is noticed and written again, as it was.
+    let mut edited = first[0].clone();
+    edited.extend_from_slice(b"x\n");
+    std::fs::write(o.join(TABLES[0]), &edited).unwrap();
+    let (_, unchanged) = run(&[]);
+    assert!(!unchanged);
+    for (t, bytes) in TABLES.iter().zip(&first) {
+        assert_eq!(&std::fs::read(o.join(t)).unwrap(), bytes, "{t}");
+    }
+    // Other settings, or --force, write the report.
+    let (_, unchanged) = run(&["--set", "report.figures=svg"]);
+    assert!(!unchanged);
+    let (_, unchanged) = run(&["--set", "report.figures=svg"]);
+    assert!(unchanged);
+    let (_, unchanged) = run(&["--set", "report.figures=svg", "--force"]);
+    assert!(!unchanged);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
 #[test]
 fn killed_run_completes_on_rerun() {
     let d = tmp("kill");

@@ -1,10 +1,10 @@
 //! Splitting a condition's subjects into two groups ("I", "II") by 2-means clustering of their
 //! mean stance profiles, kept only when the silhouette score says the split is clear.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// The grouping decision for one condition.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GroupingOutcome {
     /// Condition.
     pub condition: String,

@@ -61,22 +61,13 @@ pub enum ReportError {
     Write(#[from] write::WriteError),
 }
 
-/// Builds and writes every table, figure and the index page into `out`.
-///
-/// `records` are sorted here (subject, condition, trial), so the order of the input does not
-/// matter; `failures` are (trial, reason) pairs shown on the page.
-pub fn write_report(
-    records: &mut [TrialRecord],
-    settings: &ReportSettings,
-    out: &Path,
-    failures: &[(String, String)],
-    notes: &[String],
-    predictor: Option<Predictor>,
-) -> Result<ReportSummary, ReportError> {
+/// Sorts the records (subject, condition, trial), so that the order of the input does not
+/// matter, finds the outlier stances and applies the outlier policy to them: the state that
+/// [`write_report`] and the run's counts start from.
+pub fn prepare(records: &mut [TrialRecord], settings: &ReportSettings) -> outliers::Outliers {
     records.sort_by(|a, b| {
         (&a.subject, &a.condition, &a.trial).cmp(&(&b.subject, &b.condition, &b.trial))
     });
-    let t0 = std::time::Instant::now();
     let (_, groups) = tables::grouping(records, settings);
     let group_of = |c: &str, s: &str| {
         groups
@@ -86,7 +77,23 @@ pub fn write_report(
     };
     let found = outliers::find(records, &group_of, &settings.outliers);
     outliers::apply(records, &found, &settings.outliers);
-    let mut t = tables::build(records, settings, &found)?;
+    found
+}
+
+/// Builds and writes every table, figure and the index page into `out`, from records that
+/// went through [`prepare`] (with the outliers it found); `failures` are (trial, reason)
+/// pairs shown on the page.
+pub fn write_report(
+    records: &[TrialRecord],
+    found: &outliers::Outliers,
+    settings: &ReportSettings,
+    out: &Path,
+    failures: &[(String, String)],
+    notes: &[String],
+    predictor: Option<Predictor>,
+) -> Result<ReportSummary, ReportError> {
+    let t0 = std::time::Instant::now();
+    let mut t = tables::build(records, settings, found)?;
     let predictions =
         predict::predict_all(&t.subject_summaries, predictor, settings.model_predictions);
     if settings.model_predictions != ModelPredictions::None {
@@ -112,10 +119,8 @@ pub fn write_report(
         Ok(t.elapsed().as_secs_f64())
     };
     let (condition_means, summaries) = (&t.condition_means, &t.subject_summaries);
-    let records_ro: &[TrialRecord] = records;
     let render = || -> Result<(Rendered, f64), ReportError> {
         let t1 = std::time::Instant::now();
-        let records = records_ro;
         let mut figs = Vec::new();
         let mut inline = Vec::new();
         let mut subj_figs = Vec::new();
@@ -181,7 +186,7 @@ pub fn write_report(
             );
         }
         let trial_pages = match settings.pages {
-            Pages::All => trial_page::write_all(out, records, &found)?,
+            Pages::All => trial_page::write_all(out, records, found)?,
             Pages::IndexOnly => Vec::new(),
         };
         Ok((
