@@ -289,6 +289,16 @@ fn print_calibration(trial: &ingest::Trial) {
         trial.body_mass_kg,
         trial.body_weight_source.name()
     );
+    if let Some(j) = ingest::first_jump(trial) {
+        println!(
+            "first jump      take-off {:.3} s at {:.3} m/s: {:.1} cm from the take-off velocity, {:.1} cm from the flight time ({:.3} s)",
+            j.takeoff_s,
+            j.takeoff_velocity_m_s,
+            1e2 * j.height_from_velocity_m,
+            1e2 * j.height_from_flight_time_m,
+            j.touchdown_s - j.takeoff_s
+        );
+    }
     match k {
         Some(k) => {
             println!(

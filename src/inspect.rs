@@ -27,6 +27,7 @@ pub fn inspect_json(inspection: &Inspection) -> serde_json::Value {
             "body_weight_source": t.body_weight_source,
             "plate_offset": t.offset,
             "plates_used": t.plates_used.iter().map(|i| i + 1).collect::<Vec<_>>(),
+            "first_jump": ingest::first_jump(t),
         })
     });
     let warnings: Vec<&String> = description

@@ -69,6 +69,10 @@ pub struct TrialTrace {
     /// Number of stances that test used.
     #[serde(default)]
     pub stance_residual_stances: usize,
+    /// The first jump after quiet standing, its height from the take-off velocity and from the
+    /// flight time (`None` without quiet standing or a flight after it).
+    #[serde(default)]
+    pub jump: Option<ingest::Jump>,
 }
 
 /// The stance test of the CoM: for each stance between two flights, the vertical CoM the force
@@ -237,6 +241,7 @@ pub fn trace(trial: &Trial, flights: &[(f64, f64)], max_points: usize) -> TrialT
         body_weight_fit_n: kin.and_then(|k| k.body_weight_fit_n),
         stance_residual_m,
         stance_residual_stances,
+        jump: ingest::first_jump(trial),
     }
 }
 

@@ -585,3 +585,38 @@ fn the_stance_test_tells_a_com_that_disobeys_the_force() {
     assert!(exact < 2e-5, "exact body: {exact} m");
     assert!(off > 1e-4, "segments off: {off} m vs exact {exact} m");
 }
+
+/// The first jump (the launch from quiet standing) against the simulator's launch: its flight
+/// time, and its height from the take-off velocity (impulse from quiet standing) beside the
+/// height from the flight time. The model flies ballistically and touches down at the height
+/// it took off from, so both must be g T²/8 of the true flight.
+#[test]
+fn the_launch_jump_matches_the_truth_both_ways() {
+    for (f, tc) in [(1.2, 0.4), (2.2, 0.3), (3.6, 0.2)] {
+        let s = TrialSpec {
+            seconds: 12.0,
+            quiet_s: 3.0,
+            ..spec(f, tc, ProfileKind::Linear)
+        };
+        let (trial, truth) = load_trial(&s, &format!("jump-{f}"));
+        let j = ingest::first_jump(&trial).expect("a launch after quiet standing");
+        let (to, td) = (truth.contacts[0].takeoff_s, truth.contacts[1].touchdown_s);
+        let h = trial.gravity_m_s2 * (td - to).powi(2) / 8.0;
+        eprintln!(
+            "{f} Hz: flight {:.4} s (true {:.4}), height {:.4} m from velocity, {:.4} from flight time, true {h:.4}",
+            j.touchdown_s - j.takeoff_s,
+            td - to,
+            j.height_from_velocity_m,
+            j.height_from_flight_time_m
+        );
+        // Events within 0.5 ms (the thresholds' extrapolation to zero); heights within 2 % plus
+        // 0.5 mm (2 N of force noise and the 6 N offset of the default realism).
+        assert!(
+            (j.takeoff_s - to).abs() < 5e-4 && (j.touchdown_s - td).abs() < 5e-4,
+            "{j:?}"
+        );
+        for got in [j.height_from_velocity_m, j.height_from_flight_time_m] {
+            assert!((got - h).abs() < 0.02 * h + 5e-4, "{f} Hz: {got} vs {h}");
+        }
+    }
+}

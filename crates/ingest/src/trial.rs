@@ -615,6 +615,75 @@ fn hop_cycle_weight(force: &[Vec3], rate_hz: f64, settings: &IngestSettings) -> 
     (bw > 0.0).then_some(bw)
 }
 
+/// The first jump after quiet standing, seen by the force alone (docs/method.md §8).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Jump {
+    /// Take-off, s: where the vertical force, falling through [`JUMP_THRESHOLD_N`], reaches
+    /// zero on the line through the two samples either side of that crossing.
+    pub takeoff_s: f64,
+    /// Touchdown after it, s (the rising crossing, extrapolated back to zero the same way).
+    pub touchdown_s: f64,
+    /// Vertical CoM velocity at take-off, m/s: the impulse of Fz − m g from the end of quiet
+    /// standing (at rest there), divided by m.
+    pub takeoff_velocity_m_s: f64,
+    /// Jump height from the take-off velocity, v²/(2g), m.
+    pub height_from_velocity_m: f64,
+    /// Jump height from the flight time T, g·T²/8, m (take-off and landing at one height).
+    pub height_from_flight_time_m: f64,
+}
+
+/// The force below which the plate counts as unloaded for [`first_jump`], N.
+pub const JUMP_THRESHOLD_N: f64 = 20.0;
+
+/// The first flight after the trial's quiet standing, with its height computed two ways; `None`
+/// without quiet standing, without such a flight (of at least 40 ms), or when the impulse
+/// gives no upward take-off velocity.
+pub fn first_jump(trial: &Trial) -> Option<Jump> {
+    jump_after(
+        &trial.force_n,
+        trial.rate_hz,
+        trial.body_mass_kg,
+        trial.gravity_m_s2,
+        trial.quiet?.end_s,
+    )
+}
+
+/// [`first_jump`] of a vertical force at `rate` for a body of `m` kg at rest at `from_s`.
+fn jump_after(force: &[Vec3], rate: f64, m: f64, g: f64, from_s: f64) -> Option<Jump> {
+    let fz = |i: usize| force[i][2];
+    let start = (from_s * rate).ceil() as usize;
+    let (off, on) = unloaded_runs(force, rate, JUMP_THRESHOLD_N, RunEnds::Interior)
+        .into_iter()
+        .find(|&(s, _)| s > start)?;
+    // Where the line through samples a and a + 1 (either side of the threshold) reaches
+    // zero, s; at most 3 samples away from them, however flat the line.
+    let zero_at = |a: usize| {
+        let (fa, fb) = (fz(a), fz(a + 1));
+        let frac = if fa != fb { fa / (fa - fb) } else { 0.0 };
+        (a as f64 + frac.clamp(-3.0, 4.0)) / rate
+    };
+    let (takeoff_s, touchdown_s) = (zero_at(off - 1), zero_at(on - 1));
+    // Trapezoid rule from rest up to the last loaded sample, then the linear fall to zero.
+    let dt = 1.0 / rate;
+    let acc = |i: usize| fz(i) / m - g;
+    let mut v = 0.0;
+    for i in start..off - 1 {
+        v += 0.5 * (acc(i) + acc(i + 1)) * dt;
+    }
+    let tail = takeoff_s - (off - 1) as f64 * dt;
+    v += (0.5 * fz(off - 1) / m - g) * tail;
+    (v > 0.0).then(|| {
+        let t = touchdown_s - takeoff_s;
+        Jump {
+            takeoff_s,
+            touchdown_s,
+            takeoff_velocity_m_s: v,
+            height_from_velocity_m: v * v / (2.0 * g),
+            height_from_flight_time_m: g * t * t / 8.0,
+        }
+    })
+}
+
 /// Touchdown samples: the first sample at or above `threshold_n` after a run of at least 40 ms
 /// below it (the end of each interior run of [`unloaded_runs`]).
 fn touchdowns(force: &[Vec3], rate_hz: f64, threshold_n: f64) -> Vec<usize> {
@@ -1283,6 +1352,49 @@ fn fill_cop(cop: &[Option<Vec3>]) -> Vec<Option<Vec3>> {
 mod tests {
     use super::*;
     use std::path::Path;
+
+    #[test]
+    fn a_jump_by_hand_has_its_height_both_ways() {
+        // At rest (m g) until 1 s, then over τ = 0.3 s: F = m g (1 − u/τ) + C sin(π u/τ), which
+        // ends at zero; the impulse gives v = −g τ/2 + 2 C τ/(π m) = 2.5 m/s. A ballistic flight
+        // of T = 2v/g follows, then a landing ramp of 50 kN/s. Both heights are v²/(2g).
+        let (rate, m, g, tau, v) = (1000.0, 70.0, 9.81, 0.3, 2.5);
+        let c = (v + g * tau / 2.0) * std::f64::consts::PI * m / (2.0 * tau);
+        let (t0, t_land) = (1.0, 1.0 + tau + 2.0 * v / g);
+        let f = |t: f64| {
+            if t < t0 {
+                m * g
+            } else if t < t0 + tau {
+                let u = (t - t0) / tau;
+                m * g * (1.0 - u) + c * (std::f64::consts::PI * u).sin()
+            } else if t < t_land {
+                0.0
+            } else {
+                (50_000.0 * (t - t_land)).min(2.0 * m * g)
+            }
+        };
+        let force: Vec<Vec3> = (0..2500).map(|i| [0.0, 0.0, f(i as f64 / rate)]).collect();
+        let j = jump_after(&force, rate, m, g, 0.8).unwrap();
+        let h = v * v / (2.0 * g);
+        assert!((j.takeoff_s - (t0 + tau)).abs() < 1e-4, "{j:?}");
+        assert!((j.touchdown_s - t_land).abs() < 1e-4, "{j:?}");
+        assert!((j.takeoff_velocity_m_s - v).abs() < 2e-3, "{j:?}");
+        assert!(
+            (j.height_from_velocity_m / h - 1.0).abs() < 2e-3,
+            "{j:?} vs {h}"
+        );
+        assert!(
+            (j.height_from_flight_time_m / h - 1.0).abs() < 2e-3,
+            "{j:?} vs {h}"
+        );
+        // A body weight 1 % too high shows as a lower velocity height (the flight time does
+        // not depend on it): the two are a check of the calibration.
+        let heavy = jump_after(&force, rate, m * 1.01, g, 0.8).unwrap();
+        assert!(heavy.height_from_velocity_m < 0.97 * h, "{heavy:?}");
+        assert_eq!(heavy.height_from_flight_time_m, j.height_from_flight_time_m);
+        // No flight after the window: none.
+        assert!(jump_after(&force[..1200], rate, m, g, 0.8).is_none());
+    }
 
     #[test]
     fn quiet_window_finds_the_standing_part() {

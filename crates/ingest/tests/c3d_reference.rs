@@ -7,7 +7,7 @@
 //! the signs of a and b (so of Mx, My and Mz).
 
 use ingest::formats::c3d::{read_c3d, C3dOptions};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 fn reference(rel: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -463,4 +463,59 @@ fn quirky_c3d_files_are_read() {
     unique.sort();
     unique.dedup();
     assert_eq!(unique.len(), names.len());
+}
+
+/// The real countermovement jump (Kistler 9287CA, 1 kHz, raw 8 channels): its height from the
+/// take-off velocity (impulse from quiet standing) and from the flight time agree, and the
+/// take-off velocity agrees with the one from Kistler BioWare's own Fz export of the recording.
+#[test]
+fn the_real_countermovement_jump_has_one_height_both_ways() {
+    let files = ingest::TrialFiles::C3d(reference("biomdp/kistler_CMJ_1plate.c3d"));
+    let settings = ingest::IngestSettings::default();
+    let trial = ingest::load(&files, &ingest::LoadOptions::new(&settings)).unwrap();
+    let j = ingest::first_jump(&trial).expect("a jump after quiet standing");
+    eprintln!("{j:?}, body weight {} N", trial.body_weight_n);
+    // BioWare's Fz (already summed and scaled by BioWare), with the same quiet window and the
+    // same rule (trapezoid from rest to the last sample above 20 N, then the fall to zero).
+    let t = read_bioware_fz(&reference("biomdp/kistler_CMJ_1plate.txt"));
+    let q = trial.quiet.unwrap();
+    let (a, b) = (
+        (q.start_s * 1000.0).ceil() as usize,
+        (q.end_s * 1000.0).ceil() as usize,
+    );
+    let bw = t[a..b].iter().sum::<f64>() / (b - a) as f64;
+    let (m, g) = (bw / trial.gravity_m_s2, trial.gravity_m_s2);
+    let off = (b..t.len()).find(|&i| t[i] < 20.0).unwrap();
+    let mut v = 0.0;
+    for i in b..off - 1 {
+        v += 0.5 * (t[i] + t[i + 1]) / m * 1e-3 - g * 1e-3;
+    }
+    let tail = (t[off - 1] / (t[off - 1] - t[off])).min(4.0) * 1e-3;
+    v += (0.5 * t[off - 1] / m - g) * tail;
+    eprintln!("BioWare: body weight {bw} N, take-off velocity {v} m/s");
+    assert!(
+        (j.takeoff_velocity_m_s / v - 1.0).abs() < 2e-3,
+        "{j:?} vs {v}"
+    );
+    assert!((0.1..0.6).contains(&j.height_from_velocity_m), "{j:?}");
+    assert!(
+        (j.height_from_velocity_m - j.height_from_flight_time_m).abs() < 0.02,
+        "{j:?}"
+    );
+}
+
+/// The Fz column of a Kistler BioWare export, N: the rows of four numbers (time, Fx, Fy, Fz).
+fn read_bioware_fz(path: &Path) -> Vec<f64> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .filter_map(|l| {
+            let v: Vec<f64> = l
+                .split('\t')
+                .map(|x| x.trim().parse::<f64>())
+                .collect::<Result<_, _>>()
+                .ok()?;
+            (v.len() == 4).then_some(v[3])
+        })
+        .collect()
 }

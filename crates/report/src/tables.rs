@@ -314,6 +314,7 @@ fn stances(
     let (mut com_source, mut bw_fit) = (vec![], vec![]);
     let (mut bw_source, mut l_init_source) = (vec![], vec![]);
     let mut stance_residual = vec![];
+    let (mut jump_v, mut jump_t) = (vec![], vec![]);
     let mut m: Vec<Vec<Option<f64>>> = vec![vec![]; METRICS.len()];
     for r in records {
         for s in &r.analysis.stances {
@@ -335,6 +336,9 @@ fn stances(
             bw_source.push(r.analysis.trace.body_weight_source.clone());
             l_init_source.push(r.analysis.trace.l_init_source.clone());
             stance_residual.push(r.analysis.trace.stance_residual_m);
+            let jump = r.analysis.trace.jump.as_ref();
+            jump_v.push(jump.map(|j| j.height_from_velocity_m));
+            jump_t.push(jump.map(|j| j.height_from_flight_time_m));
             flagged.push(d.map(|d| d > outliers.threshold));
             for (k, (_, f)) in METRICS.iter().enumerate() {
                 m[k].push(f(s));
@@ -362,6 +366,8 @@ fn stances(
     cols.push(col_s("body_weight_source", bw_source));
     cols.push(col_s("l_init_source", l_init_source));
     cols.push(col_f("stance_residual_m", stance_residual));
+    cols.push(col_f("jump_height_velocity_m", jump_v));
+    cols.push(col_f("jump_height_flight_time_m", jump_t));
     DataFrame::new(h, cols)
 }
 

@@ -296,6 +296,20 @@ pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
         },
     );
     h += &row(
+        "first jump",
+        &match &tr.jump {
+            Some(j) => format!(
+                "take-off at {:.3} s with {:.3} m/s: {:.1} cm from the take-off velocity (impulse from quiet standing), {:.1} cm from the flight time of {:.3} s",
+                j.takeoff_s,
+                j.takeoff_velocity_m_s,
+                1e2 * j.height_from_velocity_m,
+                1e2 * j.height_from_flight_time_m,
+                j.touchdown_s - j.takeoff_s
+            ),
+            None => "not available (no quiet standing or no flight after it)".into(),
+        },
+    );
+    h += &row(
         "plate offset",
         &format!(
             "{:.2} N seen in flight over {} samples, {}",
