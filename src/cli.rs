@@ -176,6 +176,18 @@ pub enum FormatArg {
     C3d,
 }
 
+/// The disturbances of simulated trials.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RealismArg {
+    /// Each disturbance as its flag says (defaults: 0.5 mm marker and 2 N force noise only).
+    Default,
+    /// A lab's: segment masses 15 % off Dempster's, sliding (5 mm per 10 % leg shortening) and
+    /// wobbling (3 mm) markers, 1 mm marker noise at 200 Hz, legs tucked 5 cm in flight, a 10 N
+    /// plate offset drifting 0.5 N/s, 1 N hum; a flag given with another value than its
+    /// default wins.
+    Lab,
+}
+
 /// Marker set of simulated trials.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum MarkerSetArg {
@@ -255,6 +267,21 @@ pub struct SimulateArgs {
     /// people differ by 0.1–0.2), per trial from the seed.
     #[arg(long, default_value_t = 0.0)]
     pub segment_mass_sd: f64,
+    /// The set of disturbances the other flags start from.
+    #[arg(long, value_enum, default_value_t = RealismArg::Default)]
+    pub realism: RealismArg,
+    /// Hip and knee markers slide down by this much per 10 % of leg shortening, mm (default 0;
+    /// 5 with --realism lab).
+    #[arg(long)]
+    pub posture_error_mm: Option<f64>,
+    /// Shoulder, hip and knee markers wobble after each touchdown with this amplitude, mm
+    /// (12 Hz, 40 ms decay; default 0; 3 with --realism lab).
+    #[arg(long)]
+    pub wobble_mm: Option<f64>,
+    /// Legs tuck in flight: hip-to-ankle shortened by up to this much mid-flight, mm (default 0;
+    /// 50 with --realism lab).
+    #[arg(long)]
+    pub tuck_mm: Option<f64>,
 }
 
 /// Flight control for `model --stiffness-velocity`.

@@ -2,7 +2,7 @@
 
 use crate::cli::{
     Cli, Command, ExportArgs, FlightControlArg, FormatArg, InspectArgs, MarkerSetArg, ModelArgs,
-    ProfileArg, RunArgs, SimulateArgs,
+    ProfileArg, RealismArg, RunArgs, SimulateArgs,
 };
 use anyhow::{Context, Result};
 use legspring::run::{build_settings, RunOptions};
@@ -350,19 +350,7 @@ fn simulate_cmd(a: SimulateArgs) -> Result<ExitCode> {
             ProfileArg::Linear => simulate::synth::ProfileKind::Linear,
             ProfileArg::Bell => simulate::synth::ProfileKind::Bell,
         },
-        realism: simulate::synth::Realism {
-            marker_noise_m: a.marker_noise_mm / 1000.0,
-            force_noise_n: a.force_noise_n,
-            plate_offset_n: a.plate_offset_n,
-            drift_n_per_s: a.drift_n_per_s,
-            hum_n: a.hum_n,
-            short_gaps: a.short_gaps,
-            long_gap_s: a.long_gap_ms / 1000.0,
-            missing_marker: a.missing_marker.clone(),
-            marker_rate_hz: a.marker_rate_hz,
-            force_rate_hz: a.force_rate_hz,
-            segment_mass_sd: a.segment_mass_sd,
-        },
+        realism: realism_of(&a),
         compression: if a.gzip {
             simulate::write::Compression::Gzip
         } else {
@@ -392,6 +380,41 @@ fn simulate_cmd(a: SimulateArgs) -> Result<ExitCode> {
         a.out.join("trials.csv").display()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// The simulated disturbances: the flags, starting from `--realism`'s preset; with `lab`, a flag
+/// left at its default takes the preset's value.
+fn realism_of(a: &SimulateArgs) -> simulate::synth::Realism {
+    use simulate::synth::Realism;
+    let base = match a.realism {
+        RealismArg::Default => Realism::default(),
+        RealismArg::Lab => Realism::lab(),
+    };
+    let d = Realism::default();
+    // The preset's value unless the flag says otherwise than the plain default.
+    let pick = |flag: f64, default: f64, preset: f64| if flag != default { flag } else { preset };
+    Realism {
+        marker_noise_m: pick(
+            a.marker_noise_mm / 1000.0,
+            d.marker_noise_m,
+            base.marker_noise_m,
+        ),
+        force_noise_n: pick(a.force_noise_n, d.force_noise_n, base.force_noise_n),
+        plate_offset_n: pick(a.plate_offset_n, d.plate_offset_n, base.plate_offset_n),
+        drift_n_per_s: pick(a.drift_n_per_s, d.drift_n_per_s, base.drift_n_per_s),
+        hum_n: pick(a.hum_n, d.hum_n, base.hum_n),
+        short_gaps: a.short_gaps,
+        long_gap_s: a.long_gap_ms / 1000.0,
+        missing_marker: a.missing_marker.clone(),
+        marker_rate_hz: pick(a.marker_rate_hz, d.marker_rate_hz, base.marker_rate_hz),
+        force_rate_hz: pick(a.force_rate_hz, d.force_rate_hz, base.force_rate_hz),
+        segment_mass_sd: pick(a.segment_mass_sd, d.segment_mass_sd, base.segment_mass_sd),
+        posture_marker_error_m: a
+            .posture_error_mm
+            .map_or(base.posture_marker_error_m, |v| v / 1000.0),
+        wobble_m: a.wobble_mm.map_or(base.wobble_m, |v| v / 1000.0),
+        tuck_m: a.tuck_mm.map_or(base.tuck_m, |v| v / 1000.0),
+    }
 }
 
 /// Every numeric flag of `simulate`, checked before any work (ranges bound time and disk).
@@ -428,6 +451,15 @@ fn validate_simulate(a: &SimulateArgs, conditions: usize) -> Result<(), ingest::
         "N/s",
     )?;
     range(Flag, "--hum-n", a.hum_n, 0.0, 1000.0, "N")?;
+    for (name, v, hi) in [
+        ("--posture-error-mm", a.posture_error_mm, 50.0),
+        ("--wobble-mm", a.wobble_mm, 50.0),
+        ("--tuck-mm", a.tuck_mm, 200.0),
+    ] {
+        if let Some(v) = v {
+            range(Flag, name, v, 0.0, hi, "mm")?;
+        }
+    }
     range(
         Flag,
         "--segment-mass-sd",

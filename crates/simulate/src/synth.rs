@@ -62,6 +62,18 @@ pub struct Realism {
     pub segment_mass_sd: f64,
     /// Force sample rate, Hz (default 1000).
     pub force_rate_hz: f64,
+    /// Skin markers sliding with posture: the hip and knee markers move down by this much per
+    /// 10 % of leg shortening from full extension, m (default 0).
+    #[serde(default)]
+    pub posture_marker_error_m: f64,
+    /// Soft-tissue wobble after each touchdown: the shoulder, hip and knee markers oscillate
+    /// vertically at 12 Hz with this amplitude, decaying in 40 ms, m (default 0).
+    #[serde(default)]
+    pub wobble_m: f64,
+    /// Legs tucked in flight: the hip-to-ankle length shortens by up to this much at mid-flight
+    /// (the CoM stays ballistic, the feet rise), m (default 0).
+    #[serde(default)]
+    pub tuck_m: f64,
 }
 
 impl Default for Realism {
@@ -78,11 +90,34 @@ impl Default for Realism {
             marker_rate_hz: 1000.0,
             force_rate_hz: 1000.0,
             segment_mass_sd: 0.0,
+            posture_marker_error_m: 0.0,
+            wobble_m: 0.0,
+            tuck_m: 0.0,
         }
     }
 }
 
 impl Realism {
+    /// A lab's disturbances (`legspring simulate --realism lab`): segment masses 15 % off
+    /// Dempster's, markers sliding 5 mm per 10 % of leg shortening and wobbling 3 mm after
+    /// impact, 1 mm marker noise at 200 Hz, legs tucked 5 cm in flight, a 10 N plate offset
+    /// drifting 0.5 N/s, 2 N noise and 1 N of hum.
+    pub fn lab() -> Self {
+        Realism {
+            marker_noise_m: 0.001,
+            force_noise_n: 2.0,
+            plate_offset_n: 10.0,
+            drift_n_per_s: 0.5,
+            hum_n: 1.0,
+            marker_rate_hz: 200.0,
+            segment_mass_sd: 0.15,
+            posture_marker_error_m: 0.005,
+            wobble_m: 0.003,
+            tuck_m: 0.05,
+            ..Realism::default()
+        }
+    }
+
     /// No noise and no disturbances at all (exact data).
     pub fn exact() -> Self {
         Realism {
@@ -844,19 +879,37 @@ fn marker_tracks(
     let mut markers_m: Vec<Vec<Option<Vec3>>> =
         (0..17).map(|_| Vec::with_capacity(n_frames)).collect();
     let mut pose = d.body.solve(d.l_init, d.body.initial_pose());
+    let touchdowns: Vec<f64> = motion.contacts[1..].iter().map(|c| c.touchdown_s).collect();
+    let q_ext = d.body.q_extended();
     for j in 0..n_frames {
         let t = j as f64 / r.marker_rate_hz;
         let (y, _, _, piece) = motion.state_at(t);
         let ground = match piece.phase {
             Phase::Flight { y0, .. } => {
                 let u = ((t - piece.t0) / (piece.t1 - piece.t0)).clamp(0.0, 1.0);
-                y0 + (d.l_td - y0) * u
+                y0 + (d.l_td - y0) * u - r.tuck_m * (std::f64::consts::PI * u).sin()
             }
             _ => y,
         };
         pose = d.body.solve(ground.min(y), pose);
         let lift = y - ground.min(y);
-        let pts = d.body.markers(pose);
+        let mut pts = d.body.markers(pose);
+        // Skin slide with posture (hip and knee markers) and wobble after the last touchdown
+        // (shoulders, hips, knees): errors of the markers, not of the body.
+        let slide = r.posture_marker_error_m * ((1.0 - pose.q / q_ext) / 0.1).max(0.0);
+        let since = touchdowns
+            .partition_point(|&td| td <= t)
+            .checked_sub(1)
+            .map(|k| t - touchdowns[k]);
+        let wobble = since.map_or(0.0, |s| {
+            r.wobble_m * (-s / 0.04).exp() * (2.0 * std::f64::consts::PI * 12.0 * s).sin()
+        });
+        for k in [9, 10, 11, 12] {
+            pts[k][2] -= slide;
+        }
+        for k in [1, 2, 9, 10, 11, 12] {
+            pts[k][2] += wobble;
+        }
         for (k, p) in pts.iter().enumerate() {
             let n = r.marker_noise_m;
             markers_m[k].push(Some([
@@ -1013,6 +1066,52 @@ mod tests {
         assert!((tc + 2.0 * v / G - 1.0 / 1.2).abs() < 1e-9);
         let k = 75.0 * w * w;
         assert!(k > 6000.0 && k < 9000.0, "{k}");
+    }
+
+    #[test]
+    fn marker_disturbances_move_the_markers_and_not_the_body() {
+        let base = TrialSpec {
+            realism: Realism::exact(),
+            seconds: 12.0,
+            quiet_s: 3.0,
+            ..TrialSpec::default()
+        };
+        let with = |f: fn(&mut Realism)| {
+            let mut s = base.clone();
+            f(&mut s.realism);
+            simulate(&s).unwrap()
+        };
+        let a = simulate(&base).unwrap();
+        let wobble = with(|r| r.wobble_m = 0.003);
+        let slide = with(|r| r.posture_marker_error_m = 0.005);
+        let tuck = with(|r| r.tuck_m = 0.05);
+        for s in [&wobble, &slide, &tuck] {
+            // The body (CoM, force) and its truth are the same.
+            assert_eq!(a.com_m, s.com_m);
+            assert_eq!(a.force_n, s.force_n);
+        }
+        let z = |s: &Synthetic, k: usize, j: usize| s.markers_m[k][j].unwrap()[2];
+        let (hop, next) = (&a.truth.contacts[2], &a.truth.contacts[3]);
+        // Wobble 10 ms after touchdown (frames at 1 kHz): the knee is off by exactly
+        // 3 mm · e^(−s/40 ms) · sin(2π · 12 Hz · s); the head neither slides nor wobbles.
+        let j = (hop.touchdown_s * 1000.0).ceil() as usize + 10;
+        let s = j as f64 / 1000.0 - hop.touchdown_s;
+        let want = 0.003 * (-s / 0.04).exp() * (2.0 * std::f64::consts::PI * 12.0 * s).sin();
+        assert!((z(&wobble, 11, j) - z(&a, 11, j) - want).abs() < 1e-12);
+        assert_eq!(z(&wobble, 0, j), z(&a, 0, j));
+        // Slide: at the deepest point of the stance the knee is lower, by more than at
+        // touchdown (the leg is shorter).
+        let mid = ((hop.touchdown_s + hop.takeoff_s) * 500.0) as usize;
+        let td = (hop.touchdown_s * 1000.0).ceil() as usize;
+        let (d_mid, d_td) = (
+            z(&slide, 11, mid) - z(&a, 11, mid),
+            z(&slide, 11, td) - z(&a, 11, td),
+        );
+        assert!(d_mid < d_td && d_mid < -1e-3, "slide {d_td} → {d_mid}");
+        // Tuck: mid-flight the ankles are higher, by most of the 5 cm.
+        let mid_flight = ((hop.takeoff_s + next.touchdown_s) * 500.0) as usize;
+        let rise = z(&tuck, 13, mid_flight) - z(&a, 13, mid_flight);
+        assert!(rise > 0.03 && rise < 0.06, "ankle rise {rise}");
     }
 
     #[test]
