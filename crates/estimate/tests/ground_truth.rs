@@ -678,12 +678,12 @@ fn com_sources_against_the_truth_with_lab_realism() {
                     assert!(a.trace.stance_residual_m.unwrap() > 5e-4);
                 }
                 // The targets (≤ 0.5 % mean, ≤ 1 % p95 in compression; k likewise);
-                // at 3.6 Hz with 200 Hz markers the compression misses them (measured 0.57 %
-                // / 1.58 %: a 2–3 cm compression read against a level set by two marker
+                // at 3.6 Hz with 200 Hz markers the compression's p95 misses them (measured
+                // 0.40 % / 1.07 %: a 2–3 cm compression read against a level set by two marker
                 // frames per touchdown), so that case has its own, looser bound.
                 ingest::ComSource::Combined => {
                     let (mean_max, p95_max) = if f > 3.0 && marker_hz < 500.0 {
-                        (0.008, 0.02)
+                        (0.006, 0.015)
                     } else {
                         (0.005, 0.01)
                     };

@@ -29,6 +29,9 @@ pub enum Anchor<'a> {
         quiet_start: usize,
         /// One past the last.
         quiet_end: usize,
+        /// Quiet standing at the end of the recording, `[start, end)`, if any: at rest too, and
+        /// in the opening's posture (so at the markers' level there).
+        closing: Option<(usize, usize)>,
     },
     /// Quiet standing over samples `[start, end)` at `height_m`, velocity zero.
     Standing {
@@ -38,6 +41,8 @@ pub enum Anchor<'a> {
         end: usize,
         /// CoM height over the CoP while standing (l_init), m.
         height_m: f64,
+        /// Quiet standing at the end of the recording, at the same height and at rest.
+        closing: Option<(usize, usize)>,
     },
 }
 
@@ -210,18 +215,22 @@ pub fn vertical_com(
             sd_m,
             quiet_start,
             quiet_end,
+            closing,
         } => {
             let has_marker = |i: &usize| matches!(z_m.get(*i), Some(Some(_)));
-            // Quiet standing: at rest, and at the markers' standing level (one averaged row:
-            // the standing posture's marker error is its own constant).
-            if let Some(k) = phases
-                .iter()
-                .position(|&(a, b)| a <= *quiet_start && *quiet_end <= b && quiet_start < quiet_end)
-            {
-                let idx: Vec<usize> = (*quiet_start..*quiet_end)
-                    .step_by(ten_ms)
-                    .filter(has_marker)
-                    .collect();
+            // Quiet standing, opening and closing: at rest, and at the markers' standing level
+            // (one averaged row each: the standing posture's marker error is its own constant).
+            // Without the closing rows, the seconds of standing after the landing integrate
+            // the fit's small velocity and weight errors into a drift (0.9 mm over 3 s on an
+            // exact simulated trial).
+            for (qs, qe) in std::iter::once((*quiet_start, *quiet_end)).chain(*closing) {
+                let Some(k) = phases
+                    .iter()
+                    .position(|&(a, b)| a <= qs && qe <= b && qs < qe)
+                else {
+                    continue;
+                };
+                let idx: Vec<usize> = (qs..qe).step_by(ten_ms).filter(has_marker).collect();
                 rows.extend(idx.iter().map(|&i| rest_row(k, i)));
                 if !idx.is_empty() {
                     rows.push(mean_marker_row(k, &idx, z_m, *sd_m));
@@ -245,16 +254,25 @@ pub fn vertical_com(
             start,
             end,
             height_m,
+            closing,
         } => {
             let k = phases.iter().position(|&(a, b)| a <= *start && *end <= b)?;
-            for i in (*start..*end).step_by(ten_ms) {
-                let (coef, c) = z_row(k, i);
-                rows.push(Row {
-                    coef,
-                    rhs: height_m + c,
-                    sd: 1e-4,
-                });
-                rows.push(rest_row(k, i));
+            let closing_phase = closing.and_then(|(cs, ce)| {
+                phases
+                    .iter()
+                    .position(|&(a, b)| a <= cs && ce <= b && cs < ce)
+                    .map(|j| (j, cs, ce))
+            });
+            for (j, qs, qe) in std::iter::once((k, *start, *end)).chain(closing_phase) {
+                for i in (qs..qe).step_by(ten_ms) {
+                    let (coef, c) = z_row(j, i);
+                    rows.push(Row {
+                        coef,
+                        rhs: height_m + c,
+                        sd: 1e-4,
+                    });
+                    rows.push(rest_row(j, i));
+                }
             }
             // Steady hopping: successive touchdown heights about equal.
             for j in k + 1..k_count.saturating_sub(1) {
@@ -419,6 +437,7 @@ mod tests {
                 sd_m: 0.005,
                 quiet_start: 200,
                 quiet_end: 1200,
+                closing: None,
             },
         )
         .unwrap();
@@ -466,6 +485,7 @@ mod tests {
                 start: 200,
                 end: 1200,
                 height_m: 1.0,
+                closing: None,
             },
         )
         .unwrap();

@@ -1265,6 +1265,21 @@ fn force_kinematics(
         (quiet.start_s * rate_hz) as usize,
         (quiet.end_s * rate_hz) as usize,
     );
+    // Quiet standing at the end (the quiet window of the recording read backwards), when it
+    // is another window than the opening one.
+    let closing = {
+        let reversed: Vec<Vec3> = force.iter().rev().copied().collect();
+        let n = force.len();
+        quiet_window(&reversed, rate_hz, settings.quiet)
+            .map(|w| {
+                let (s, e) = (
+                    ((w.start_s * rate_hz) as usize).min(n),
+                    ((w.end_s * rate_hz) as usize).min(n),
+                );
+                (n - e, n - s)
+            })
+            .filter(|&(a, b)| a > qb && b > a)
+    };
     let g = settings.gravity_m_s2;
     let marker_z: Option<Vec<Option<f64>>> = markers
         .as_ref()
@@ -1275,6 +1290,7 @@ fn force_kinematics(
             sd_m: settings.com_marker_sd_m,
             quiet_start: qa,
             quiet_end: qb,
+            closing,
         },
         _ => {
             let height_m = match (settings.l_init_m, &markers) {
@@ -1286,6 +1302,7 @@ fn force_kinematics(
                 start: qa,
                 end: qb,
                 height_m,
+                closing,
             }
         }
     };
