@@ -102,20 +102,32 @@ pub fn write_report(
     let tables_built_s = t0.elapsed().as_secs_f64();
     // The four tables, each as CSV and Parquet, are written in parallel (each file atomically),
     // and beside them the figures and the trial pages, which do not read the files.
+    // The profiles table (100 rows per stance) is built and written a row group at a time.
     let names = ["profiles", "stances", "conditions", "subjects"];
     let mut tables = [
-        (names[0], &mut t.profiles),
         (names[1], &mut t.stances),
         (names[2], &mut t.conditions),
         (names[3], &mut t.subjects),
     ];
+    let (groups, profile_rows) = (&t.groups, t.profile_rows);
     let write_tables = || -> Result<f64, ReportError> {
         use rayon::prelude::*;
         let t = std::time::Instant::now();
-        tables
-            .par_iter_mut()
-            .map(|(name, df)| write::write_table(out, name, df))
-            .collect::<Result<Vec<()>, _>>()?;
+        let (profiles, others) = rayon::join(
+            || {
+                write::write_table_batched(out, names[0], profile_rows, |range| {
+                    tables::profile_rows(records, groups, range)
+                })
+            },
+            || {
+                tables
+                    .par_iter_mut()
+                    .map(|(name, df)| write::write_table(out, name, df))
+                    .collect::<Result<Vec<()>, _>>()
+            },
+        );
+        profiles?;
+        others?;
         Ok(t.elapsed().as_secs_f64())
     };
     let (condition_means, summaries) = (&t.condition_means, &t.subject_summaries);

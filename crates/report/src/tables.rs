@@ -39,8 +39,9 @@ pub fn pct(j: usize) -> f64 {
 
 /// All tables of a run plus the grouping decisions.
 pub struct Tables {
-    /// One row per stance sample.
-    pub profiles: DataFrame,
+    /// Rows of the profiles table (one per stance sample), which is written in batches
+    /// ([`profile_rows`]).
+    pub profile_rows: usize,
     /// One row per contact (rejected ones included).
     pub stances: DataFrame,
     /// Per condition, group and percent of stance.
@@ -152,7 +153,7 @@ pub fn build(
     let condition_means = condition_means(records, settings, &group_of);
     let subject_summaries = subject_summaries(records, &group_of);
     Ok(Tables {
-        profiles: profiles(records, &group_of)?,
+        profile_rows: profile_row_count(records),
         stances: stances(records, &group_of, outliers)?,
         conditions: conditions(&condition_means)?,
         subjects: subjects(&subject_summaries)?,
@@ -163,17 +164,33 @@ pub fn build(
     })
 }
 
-fn profiles(
+/// Rows of the profiles table: 100 per accepted stance.
+pub fn profile_row_count(records: &[TrialRecord]) -> usize {
+    100 * accepted(records).count()
+}
+
+/// Rows `range` of the profiles table (100 per accepted stance, in record order). The table
+/// is built and written a batch of rows at a time (a 1 000-trial cohort has 4 million rows):
+/// columns sized once, labels borrowed from the records.
+pub fn profile_rows(
     records: &[TrialRecord],
-    group_of: &dyn Fn(&str, &str) -> String,
+    groups: &BTreeMap<(String, String), String>,
+    range: std::ops::Range<usize>,
 ) -> PolarsResult<DataFrame> {
-    // 100 rows per accepted stance: columns sized once, labels borrowed from the records (a
-    // 1 000-trial cohort has 4 million rows; an owned string per label cell was most of the
-    // run's peak memory).
-    let groups: Vec<String> = accepted(records)
-        .map(|(r, _, _)| group_of(&r.condition, &r.subject))
+    let (first, last) = (range.start / 100, range.end.div_ceil(100));
+    let stances: Vec<_> = accepted(records)
+        .skip(first)
+        .take(last.saturating_sub(first))
         .collect();
-    let rows = 100 * groups.len();
+    let groups: Vec<&str> = stances
+        .iter()
+        .map(|(r, _, _)| {
+            groups
+                .get(&(r.condition.clone(), r.subject.clone()))
+                .map_or("", String::as_str)
+        })
+        .collect();
+    let rows = range.len();
     let mut subj: Vec<&str> = Vec::with_capacity(rows);
     let mut cond: Vec<&str> = Vec::with_capacity(rows);
     let mut grp: Vec<&str> = Vec::with_capacity(rows);
@@ -189,8 +206,9 @@ fn profiles(
     let mut method: Vec<&str> = Vec::with_capacity(rows);
     let mut residual: Vec<Option<f64>> = Vec::with_capacity(rows);
     let mut cond_number: Vec<Option<f64>> = Vec::with_capacity(rows);
-    for ((r, s, p), g) in accepted(records).zip(&groups) {
-        for j in 0..100 {
+    for (k, ((r, s, p), g)) in stances.iter().zip(&groups).enumerate() {
+        let base = 100 * (first + k);
+        for j in range.start.max(base) - base..range.end.min(base + 100) - base {
             subj.push(&r.subject);
             cond.push(&r.condition);
             grp.push(g);

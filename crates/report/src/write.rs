@@ -93,8 +93,120 @@ pub fn write_parquet(path: &Path, df: &mut DataFrame) -> Result<(), WriteError> 
     })
 }
 
+/// The rows polars' Parquet writer puts in each row group of a single-chunk table of `rows`
+/// rows (`ParquetWriter::finish`, polars 0.55: groups of at most 512² rows are asked for; a
+/// table of n ≥ 2 such sizes is split into n groups of ⌊rows/n⌋, the last taking the rest).
+/// Writing a table in these batches gives the same file as writing it whole.
+pub fn row_groups(rows: usize) -> Vec<std::ops::Range<usize>> {
+    const ROW_GROUP: usize = 512 * 512;
+    let n = (rows / ROW_GROUP).max(1);
+    let size = (rows / n).max(1);
+    (0..n)
+        .map(|k| k * size..if k + 1 == n { rows } else { (k + 1) * size })
+        .collect()
+}
+
+/// Writes `<dir>/<name>.csv` and `<dir>/<name>.parquet` from a table built a batch of rows at a
+/// time (`batch` builds the rows of a range), one batch in memory at once; the files are the
+/// same as [`write_table`] writes for the whole table (each atomically).
+pub fn write_table_batched(
+    dir: &Path,
+    name: &str,
+    rows: usize,
+    batch: impl Fn(std::ops::Range<usize>) -> PolarsResult<DataFrame>,
+) -> Result<(), WriteError> {
+    let (csv_path, pq_path) = (
+        dir.join(format!("{name}.csv")),
+        dir.join(format!("{name}.parquet")),
+    );
+    let polars_err = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| WriteError::Polars { path, source }
+    };
+    write_with(&csv_path, |csv| {
+        write_with(&pq_path, |pq| {
+            let mut writer = None;
+            for (k, range) in row_groups(rows).into_iter().enumerate() {
+                let mut df = batch(range).map_err(polars_err(&csv_path))?;
+                CsvWriter::new(&mut *csv)
+                    .include_header(k == 0)
+                    .finish(&mut df)
+                    .map_err(polars_err(&csv_path))?;
+                if writer.is_none() {
+                    writer = Some(
+                        ParquetWriter::new(&mut *pq)
+                            .with_compression(ParquetCompression::Snappy)
+                            .batched(df.schema())
+                            .map_err(polars_err(&pq_path))?,
+                    );
+                }
+                if let Some(w) = writer.as_mut() {
+                    w.write_batch(&df).map_err(polars_err(&pq_path))?;
+                }
+            }
+            if let Some(w) = writer {
+                w.finish().map_err(polars_err(&pq_path))?;
+            }
+            Ok(())
+        })
+    })
+}
+
 /// Writes `<dir>/<name>.csv` and `<dir>/<name>.parquet`.
 pub fn write_table(dir: &Path, name: &str, df: &mut DataFrame) -> Result<(), WriteError> {
     write_csv(&dir.join(format!("{name}.csv")), df)?;
     write_parquet(&dir.join(format!("{name}.parquet")), df)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn row_groups_cover_the_rows_as_polars_splits_them() {
+        assert_eq!(row_groups(10), vec![0..10]);
+        assert_eq!(row_groups(524_287), vec![0..524_287]);
+        assert_eq!(row_groups(524_288), vec![0..262_144, 262_144..524_288]);
+        assert_eq!(
+            row_groups(800_001),
+            vec![0..266_667, 266_667..533_334, 533_334..800_001]
+        );
+    }
+
+    /// Written in batches, a table of three row groups gives the same CSV and Parquet bytes as
+    /// written whole.
+    #[test]
+    fn a_table_written_in_batches_is_the_table_written_whole() {
+        let rows = 800_001;
+        let table = |r: std::ops::Range<usize>| {
+            let x: Vec<Option<f64>> = r
+                .clone()
+                .map(|i| (i % 7 != 0).then(|| (i as f64).sqrt() / 3.0))
+                .collect();
+            let label: Vec<&str> = r.clone().map(|i| ["S01", "S02"][i % 2]).collect();
+            let n: Vec<u32> = r.clone().map(|i| i as u32).collect();
+            DataFrame::new(
+                r.len(),
+                vec![
+                    Column::new("label".into(), label),
+                    Column::new("n".into(), n),
+                    Column::new("x".into(), x),
+                ],
+            )
+        };
+        let d = std::env::temp_dir().join(format!("legspring-batched-{}", std::process::id()));
+        let (whole, parts) = (d.join("whole"), d.join("parts"));
+        std::fs::create_dir_all(&whole).unwrap();
+        std::fs::create_dir_all(&parts).unwrap();
+        write_table(&whole, "t", &mut table(0..rows).unwrap()).unwrap();
+        write_table_batched(&parts, "t", rows, table).unwrap();
+        for f in ["t.csv", "t.parquet"] {
+            let (a, b) = (
+                std::fs::read(whole.join(f)).unwrap(),
+                std::fs::read(parts.join(f)).unwrap(),
+            );
+            assert!(a == b, "{f}: {} vs {} bytes", a.len(), b.len());
+        }
+        let _ = std::fs::remove_dir_all(&d);
+    }
 }
