@@ -710,3 +710,38 @@ fn com_sources_against_the_truth_with_lab_realism() {
         }
     }
 }
+
+/// With exact data and Dempster's body the marker CoM is the true CoM, so the force-integrated
+/// (`combined`) one must agree with it over the whole trial, quiet standing at both ends
+/// included. Measured here: 0.064 mm at worst; 0.19 mm with the trapezoid across the touchdown
+/// and takeoff kinks. (On another exact 14 s trial, without the closing quiet standing in the
+/// fit, the drift reached 0.9 mm over the final standing.)
+#[test]
+fn the_combined_com_agrees_with_an_exact_marker_com_throughout() {
+    let s = TrialSpec {
+        realism: Realism::exact(),
+        seconds: 14.0,
+        seed: 5,
+        ..spec(2.2, 0.29, ProfileKind::Linear)
+    };
+    let z = |com| {
+        let ing = ingest::IngestSettings {
+            com,
+            ..ingest::IngestSettings::default()
+        };
+        let (trial, _) = load_with(&s, &format!("exact-{com:?}"), &ing);
+        let k = trial.kinematics.unwrap();
+        k.com_m.iter().map(|c| c.unwrap()[2]).collect::<Vec<f64>>()
+    };
+    let (m, c) = (
+        z(ingest::ComSource::Markers),
+        z(ingest::ComSource::Combined),
+    );
+    let worst = m
+        .iter()
+        .zip(&c)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    eprintln!("combined vs exact marker CoM: worst {:.4} mm", 1e3 * worst);
+    assert!(worst < 1e-4, "{worst} m");
+}

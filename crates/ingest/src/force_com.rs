@@ -135,10 +135,22 @@ pub fn vertical_com(
     // and the trapezoid at its ends; the double integral the trapezoid on that.
     let mut q = vec![0.0; n];
     let mut p = vec![0.0; n];
+    // The first and last intervals hold the touchdown and the takeoff: the force is zero on
+    // one side of the event and rises (falls) linearly on the other, so the trapezoid across
+    // the kink would overestimate each impulse by up to F′·dt²/8, the same way every hop. There
+    // the loaded part of the interval is found by extending the next interval's line to zero.
+    let kink = |edge: f64, inner: f64| -> Option<f64> {
+        let slope = inner - edge;
+        (edge > 0.0 && slope > 0.0).then(|| 0.5 * edge * (edge / slope).min(1.0))
+    };
     for &(a, b) in &phases {
         for i in a + 1..b {
             let step = if i >= a + 2 && i + 1 < b {
                 (-fz_n[i - 2] + 13.0 * fz_n[i - 1] + 13.0 * fz_n[i] - fz_n[i + 1]) / 24.0
+            } else if i == a + 1 && i + 1 < b && a > 0 {
+                kink(fz_n[i], fz_n[i + 1]).unwrap_or(0.5 * (fz_n[i - 1] + fz_n[i]))
+            } else if i + 1 == b && i >= a + 2 && b < n {
+                kink(fz_n[i - 1], fz_n[i - 2]).unwrap_or(0.5 * (fz_n[i - 1] + fz_n[i]))
             } else {
                 0.5 * (fz_n[i - 1] + fz_n[i])
             };
