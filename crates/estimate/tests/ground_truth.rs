@@ -476,6 +476,51 @@ fn compression_errors(a: &TrialAnalysis, truth: &Truth) -> Vec<f64> {
     out
 }
 
+/// One CoM source on one simulated trial against the truth: k (model, 10–90 % of stance) and
+/// compression errors, relative.
+struct ComErrors {
+    /// The analysis (for its flight and stance tests).
+    a: TrialAnalysis,
+    /// The quiet-standing and the cycle-fit body weight, N, and the truth's.
+    bw: (f64, Option<f64>, f64),
+    /// k: median, p90.
+    k: (f64, f64),
+    /// Compression: mean, p95, and how many stances.
+    compression: (f64, f64, usize),
+}
+
+/// Simulates `s`, loads it with CoM source `com` and `zeroing`, and measures [`ComErrors`].
+fn com_errors(
+    s: &TrialSpec,
+    name: &str,
+    com: ingest::ComSource,
+    zeroing: ingest::Zeroing,
+) -> ComErrors {
+    let ing = ingest::IngestSettings {
+        com,
+        zeroing,
+        ..ingest::IngestSettings::default()
+    };
+    let (trial, truth) = load_with(s, name, &ing);
+    let a = analyse(&trial, &EstimateSettings::default()).unwrap();
+    let mut e = model_errors(&a, &truth);
+    let mut c = compression_errors(&a, &truth);
+    let k = (quantile(&mut e.k, 0.5), quantile(&mut e.k, 0.9));
+    let c_mean = c.iter().sum::<f64>() / c.len().max(1) as f64;
+    let compression = (c_mean, quantile(&mut c, 0.95), c.len().min(e.stances));
+    let bw = (
+        trial.body_weight_n,
+        trial.kinematics.as_ref().and_then(|k| k.body_weight_fit_n),
+        truth.body_weight_n,
+    );
+    ComErrors {
+        a,
+        bw,
+        k,
+        compression,
+    }
+}
+
 /// The CoM sources against the simulator's truth when the body's segment masses differ from
 /// Dempster's (15 % SD per segment), at 1.2, 2.2 and 3.6 Hz, markers at 200 Hz and 1 kHz.
 #[test]
@@ -506,27 +551,21 @@ fn com_sources_against_the_truth_with_segment_errors() {
             ingest::ComSource::Combined,
             ingest::ComSource::Force,
         ] {
-            let ing = ingest::IngestSettings {
-                com,
-                zeroing: if drift {
-                    ingest::Zeroing::FlightInterpolated
-                } else {
-                    ingest::Zeroing::Constant
-                },
-                ..ingest::IngestSettings::default()
+            let zeroing = if drift {
+                ingest::Zeroing::FlightInterpolated
+            } else {
+                ingest::Zeroing::Constant
             };
-            let (trial, truth) = load_with(&s, &format!("com{n}{com:?}"), &ing);
-            let a = analyse(&trial, &EstimateSettings::default()).unwrap();
-            let mut e = model_errors(&a, &truth);
-            let mut c = compression_errors(&a, &truth);
-            let (k50, k90) = (quantile(&mut e.k, 0.5), quantile(&mut e.k, 0.9));
-            let c_mean = c.iter().sum::<f64>() / c.len().max(1) as f64;
-            let c95 = quantile(&mut c, 0.95);
-            let bw_fit = trial.kinematics.as_ref().and_then(|k| k.body_weight_fit_n);
+            let ComErrors {
+                bw: (bw_quiet, bw_fit, bw_true),
+                k: (k50, k90),
+                compression: (c_mean, c95, stances),
+                ..
+            } = com_errors(&s, &format!("com{n}{com:?}"), com, zeroing);
             eprintln!(
-                "{com:?} {f} Hz markers {marker_hz} Hz{}: k (N/m) median {:.2} % p90 {:.2} %; compression (m) mean {:.2} % p95 {:.2} %; BW quiet {:.2} fit {:?} truth {:.2}",
+                "{com:?} {f} Hz markers {marker_hz} Hz{}: k (N/m) median {:.2} % p90 {:.2} %; compression (m) mean {:.2} % p95 {:.2} %; BW quiet {bw_quiet:.2} fit {bw_fit:?} truth {bw_true:.2}",
                 if drift { ", 10 N offset drifting 0.5 N/s" } else { "" },
-                100.0 * k50, 100.0 * k90, 100.0 * c_mean, 100.0 * c95, trial.body_weight_n, bw_fit, truth.body_weight_n
+                100.0 * k50, 100.0 * k90, 100.0 * c_mean, 100.0 * c95
             );
             // Targets (issue: combined ≤ 0.5 % mean, ≤ 1 % p95 in compression; the cycle-fit
             // body weight within 0.05 %); the marker CoM carries the segment model's error.
@@ -542,14 +581,11 @@ fn com_sources_against_the_truth_with_segment_errors() {
             }
             if let Some(bw) = bw_fit {
                 assert!(
-                    ((bw - truth.body_weight_n) / truth.body_weight_n).abs() < 5e-4,
+                    ((bw - bw_true) / bw_true).abs() < 5e-4,
                     "{com:?} {f} Hz: BW {bw}"
                 );
             }
-            assert!(
-                !c.is_empty() && e.stances >= 10,
-                "{com:?} {f} Hz: too few stances"
-            );
+            assert!(stances >= 10, "{com:?} {f} Hz: too few stances");
         }
     }
 }
@@ -648,24 +684,21 @@ fn com_sources_against_the_truth_with_lab_realism() {
             ingest::ComSource::Combined,
             ingest::ComSource::Force,
         ] {
-            let ing = ingest::IngestSettings {
+            let ComErrors {
+                a,
+                bw: (bw_quiet, bw_fit, bw_true),
+                k: (k50, k90),
+                compression: (c_mean, c95, _),
+            } = com_errors(
+                &s,
+                &format!("lab{n}{com:?}"),
                 com,
-                zeroing: ingest::Zeroing::FlightInterpolated,
-                ..ingest::IngestSettings::default()
-            };
-            let (trial, truth) = load_with(&s, &format!("lab{n}{com:?}"), &ing);
-            let a = analyse(&trial, &EstimateSettings::default()).unwrap();
-            let mut e = model_errors(&a, &truth);
-            let mut c = compression_errors(&a, &truth);
-            let (k50, k90) = (quantile(&mut e.k, 0.5), quantile(&mut e.k, 0.9));
-            let c_mean = c.iter().sum::<f64>() / c.len().max(1) as f64;
-            let c95 = quantile(&mut c, 0.95);
-            let bw_fit = trial.kinematics.as_ref().and_then(|k| k.body_weight_fit_n);
+                ingest::Zeroing::FlightInterpolated,
+            );
             eprintln!(
-                "LAB {com:?} {f} Hz markers {marker_hz} Hz: k median {:.2} % p90 {:.2} %; compression mean {:.2} % p95 {:.2} %; flight test {:?} g; stance test {:?} m; BW quiet {:.2} fit {:?} truth {:.2}",
+                "LAB {com:?} {f} Hz markers {marker_hz} Hz: k median {:.2} % p90 {:.2} %; compression mean {:.2} % p95 {:.2} %; flight test {:?} g; stance test {:?} m; BW quiet {bw_quiet:.2} fit {bw_fit:?} truth {bw_true:.2}",
                 100.0 * k50, 100.0 * k90, 100.0 * c_mean, 100.0 * c95,
-                a.trace.flight_gravity_fraction, a.trace.stance_residual_m,
-                trial.body_weight_n, bw_fit, truth.body_weight_n
+                a.trace.flight_gravity_fraction, a.trace.stance_residual_m
             );
             match com {
                 // The disturbances bite: the marker CoM errs by percents (measured 2.3–4.3 %
@@ -703,7 +736,7 @@ fn com_sources_against_the_truth_with_lab_realism() {
             // The cycle-fit body weight within 0.05 % despite the drifting offset.
             if let Some(bw) = bw_fit {
                 assert!(
-                    ((bw - truth.body_weight_n) / truth.body_weight_n).abs() < 5e-4,
+                    ((bw - bw_true) / bw_true).abs() < 5e-4,
                     "{com:?} {f} Hz: BW {bw}"
                 );
             }

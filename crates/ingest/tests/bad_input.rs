@@ -445,9 +445,9 @@ fn absurd_header_counts_are_errors_not_aborts() {
     assert!(e.contains("NO_OF_SAMPLES"), "{e}");
 }
 
-/// Fuzzer finding: c3dio panics on plates without FORCE_PLATFORM:CHANNEL; we report it.
-#[test]
-fn c3d_plates_without_channel_parameter() {
+/// TYPE-2.C3D with its FORCE_PLATFORM:CHANNEL record changed by `patch` (given the bytes and
+/// the position of the record's name), read back: the error it gives, with the file's path.
+fn c3d_error_after_patching_channel(name: &str, patch: impl FnOnce(&mut [u8], usize)) -> String {
     let mut bytes = std::fs::read(
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/c3d-org/TYPE-2.C3D"),
     )
@@ -456,16 +456,21 @@ fn c3d_plates_without_channel_parameter() {
     let pos = (start..bytes.len() - 7)
         .find(|&i| &bytes[i..i + 7] == b"CHANNEL")
         .expect("CHANNEL parameter");
-    bytes[pos + 6] = b'X';
-    let d = dir("nochannel");
-    let f = d.join("x.c3d");
+    patch(&mut bytes, pos);
+    let f = dir(name).join(format!("{name}.c3d"));
     std::fs::write(&f, &bytes).unwrap();
-    let e = ingest::formats::c3d::read_c3d(&f, Default::default())
+    ingest::formats::c3d::read_c3d(&f, Default::default())
         .err()
-        .unwrap()
-        .to_string();
+        .expect("the patched file is refused")
+        .to_string()
+}
+
+/// Fuzzer finding: c3dio panics on plates without FORCE_PLATFORM:CHANNEL; we report it.
+#[test]
+fn c3d_plates_without_channel_parameter() {
+    let e = c3d_error_after_patching_channel("nochannel", |b, pos| b[pos + 6] = b'X');
     assert!(
-        e.contains("FORCE_PLATFORM:CHANNEL") && e.contains("x.c3d"),
+        e.contains("FORCE_PLATFORM:CHANNEL") && e.contains("nochannel.c3d"),
         "{e}"
     );
 }
@@ -474,25 +479,13 @@ fn c3d_plates_without_channel_parameter() {
 /// holds; the product overflowed (a panic in debug builds). It is refused, naming the section.
 #[test]
 fn c3d_parameter_dimensions_that_overflow() {
-    let mut bytes = std::fs::read(
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/c3d-org/TYPE-2.C3D"),
-    )
-    .unwrap();
-    let start = (bytes[0] as usize - 1) * 512;
-    let pos = (start..bytes.len() - 7)
-        .find(|&i| &bytes[i..i + 7] == b"CHANNEL")
-        .expect("CHANNEL parameter");
-    // name (7 bytes), offset to the next record (2), type (1), then the dimension count.
-    let p = pos + 7 + 2 + 1;
-    bytes[p] = 10;
-    bytes[p + 1..p + 11].fill(255);
-    let d = dir("dims");
-    let f = d.join("dims.c3d");
-    std::fs::write(&f, &bytes).unwrap();
-    let e = ingest::formats::c3d::read_c3d(&f, Default::default())
-        .err()
-        .unwrap()
-        .to_string();
+    // After the name (7 bytes): the offset to the next record (2), the type (1), then the
+    // dimension count and the dimensions.
+    let e = c3d_error_after_patching_channel("dims", |b, pos| {
+        let p = pos + 7 + 2 + 1;
+        b[p] = 10;
+        b[p + 1..p + 11].fill(255);
+    });
     assert!(
         e.contains("dims.c3d") && e.contains("parameter section") && e.contains("dimensions"),
         "{e}"
