@@ -710,16 +710,11 @@ fn com_sources_against_the_truth_with_lab_realism() {
                     );
                     assert!(a.trace.stance_residual_m.unwrap() > 5e-4);
                 }
-                // The targets (≤ 0.5 % mean, ≤ 1 % p95 in compression; k likewise);
-                // at 3.6 Hz with 200 Hz markers the compression's p95 misses them (measured
-                // 0.40 % / 1.07 %: a 2–3 cm compression read against a level set by two marker
-                // frames per touchdown), so that case has its own, looser bound.
+                // The targets: ≤ 0.5 % mean, ≤ 1 % p95 in compression; k likewise.
+                // (With the marker rows trusted to 5 mm instead of 1, the compression's p95 at
+                // 3.6 Hz with 200 Hz markers read 1.07 %.)
                 ingest::ComSource::Combined => {
-                    let (mean_max, p95_max) = if f > 3.0 && marker_hz < 500.0 {
-                        (0.006, 0.015)
-                    } else {
-                        (0.005, 0.01)
-                    };
+                    let (mean_max, p95_max) = (0.005, 0.01);
                     assert!(
                         c_mean <= mean_max && c95 <= p95_max,
                         "{f} Hz combined: compression {c_mean} / {c95}"
@@ -746,9 +741,9 @@ fn com_sources_against_the_truth_with_lab_realism() {
 
 /// With exact data and Dempster's body the marker CoM is the true CoM, so the force-integrated
 /// (`combined`) one must agree with it over the whole trial, quiet standing at both ends
-/// included. Measured here: 0.064 mm at worst; 0.19 mm with the trapezoid across the touchdown
-/// and takeoff kinks. (On another exact 14 s trial, without the closing quiet standing in the
-/// fit, the drift reached 0.9 mm over the final standing.)
+/// included. Measured here: 0.034 mm at worst; 0.064 mm with the marker rows trusted to 5 mm,
+/// 0.19 mm with the trapezoid across the touchdown and takeoff kinks as well. (On another exact
+/// 14 s trial, without the closing quiet standing in the fit, the drift reached 0.9 mm.)
 #[test]
 fn the_combined_com_agrees_with_an_exact_marker_com_throughout() {
     let s = TrialSpec {

@@ -155,7 +155,7 @@ pub struct IngestSettings {
     pub max_input_mb: f64,
     /// Where the CoM comes from (docs/method.md §2b; default `markers`).
     pub com: ComSource,
-    /// `combined`: how far the marker CoM at touchdown is trusted, m (default 0.005).
+    /// `combined`: how far the marker CoM at touchdown is trusted, m (default 0.001).
     pub com_marker_sd_m: f64,
     /// `force` without markers: the standing CoM height (l_init), m; the level of the
     /// force-integrated CoM (default none: force-only trials cannot be analysed).
@@ -262,7 +262,7 @@ impl Default for IngestSettings {
             c3d_zero: crate::formats::c3d::C3dZero::Ignore,
             max_input_mb: 256.0,
             com: ComSource::Markers,
-            com_marker_sd_m: 0.005,
+            com_marker_sd_m: 0.001,
             l_init_m: None,
             vertical_axis: crate::formats::VerticalAxis::Auto,
             body_mass_kg: None,
