@@ -2,7 +2,10 @@
 //! Motion Analysis TRC + .forces, Vicon Nexus CSV, C3D, and QTM with Plug-in Gait markers; `run` on
 //! each gives the QTM cohort's tables within the rounding of what each file stores (each number
 //! within 1e-4 of its column's scale; labels and sources identical), and the three formats that
-//! store the CoP itself give the same tables to 1e-9.
+//! store the CoP itself give the same tables to 1e-9. The CoM is the marker CoM here: this is
+//! a test of the readers, and the force-integrated CoM weights its rows by the force noise it
+//! sees in flight, which differs with what each file stores (C3D's 32-bit floats against QTM's
+//! decimals moved an outlier distance by 2e-4).
 
 use crate::common::{legspring_ok, read_csv, small_cohort, tmp};
 
@@ -24,6 +27,8 @@ fn every_format_gives_the_qtm_cohorts_tables() {
         base.to_str().unwrap(),
         "--out",
         root.join("out-qtm").to_str().unwrap(),
+        "--set",
+        "ingest.com=markers",
     ]);
     for (name, sim, set) in [
         ("trc-mot", vec!["--format", "trc-mot"], None),
@@ -39,7 +44,14 @@ fn every_format_gives_the_qtm_cohorts_tables() {
         let dir = root.join(name);
         small_cohort(&dir, "5", &sim);
         let out = root.join(format!("out-{name}"));
-        let mut args = vec!["run", dir.to_str().unwrap(), "--out", out.to_str().unwrap()];
+        let mut args = vec![
+            "run",
+            dir.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--set",
+            "ingest.com=markers",
+        ];
         if let Some(s) = set {
             args.extend_from_slice(&["--set", s]);
         }

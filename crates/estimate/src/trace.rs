@@ -61,8 +61,8 @@ pub struct TrialTrace {
     /// quiet-standing mean).
     #[serde(default)]
     pub body_weight_fit_n: Option<f64>,
-    /// The stance test of the CoM (docs/method.md §8): per stance between two flights, the
-    /// RMS difference between the CoM and the force's double integral with its start height
+    /// The stance test of the marker CoM (docs/method.md §8): per stance between two flights,
+    /// the RMS difference between the marker CoM and the force's double integral with its start height
     /// and velocity fitted, m; median over stances (`None` without kinematics or stances).
     #[serde(default)]
     pub stance_residual_m: Option<f64>,
@@ -198,6 +198,9 @@ pub fn trace(trial: &Trial, flights: &[(f64, f64)], max_points: usize) -> TrialT
         };
         gaps.extend(k.filled_gaps.iter().map(|g| span(g, true)));
         gaps.extend(k.masked_gaps.iter().map(|g| span(g, false)));
+        // The flight and stance tests examine the marker CoM, also when the trial's CoM is
+        // another (`combined`): they are the check of the segment model.
+        let tested = k.marker_com_m.as_deref().unwrap_or(&k.com_m);
         // The flight test: a parabola through the CoM's central half of each flight.
         let g = trial.gravity_m_s2;
         let fractions: Vec<f64> = flights
@@ -209,7 +212,7 @@ pub fn trace(trial: &Trial, flights: &[(f64, f64)], max_points: usize) -> TrialT
                     ((td - quarter) * rate).floor() as usize,
                 );
                 let pts: Vec<(f64, f64)> = (a..=b.min(n.saturating_sub(1)))
-                    .filter_map(|i| Some((i as f64 / rate, k.com_m.get(i).copied().flatten()?[2])))
+                    .filter_map(|i| Some((i as f64 / rate, tested.get(i).copied().flatten()?[2])))
                     .collect();
                 let (t, z): (Vec<f64>, Vec<f64>) = pts.into_iter().unzip();
                 parabola_acceleration(&t, &z).map(|acc| -acc / g)
@@ -217,7 +220,7 @@ pub fn trace(trial: &Trial, flights: &[(f64, f64)], max_points: usize) -> TrialT
             .collect();
         flight_gravity_flights = fractions.len();
         flight_gravity_fraction = ingest::numeric::median(&fractions);
-        (stance_residual_m, stance_residual_stances) = stance_residual(trial, &k.com_m, flights);
+        (stance_residual_m, stance_residual_stances) = stance_residual(trial, tested, flights);
     }
     TrialTrace {
         force_time_s,

@@ -221,11 +221,12 @@ impl LInitSource {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum ComSource {
-    /// Dempster's segment model on the markers (the thesis's; default).
-    #[default]
+    /// Dempster's segment model on the markers (the thesis's).
     Markers,
     /// The force-integrated CoM (crate::force_com), its level from the marker CoM at touchdown
-    /// and in quiet standing (a trial without markers falls back to `force`).
+    /// and in quiet standing (default; a trial without markers falls back to `force`, one
+    /// without quiet standing to `markers`).
+    #[default]
     Combined,
     /// The force-integrated CoM alone, its level from quiet standing at l_init (the setting, or
     /// the marker l_init when there are markers); horizontal position from the CoP.
@@ -261,7 +262,7 @@ impl Default for IngestSettings {
             gravity_m_s2: STANDARD_GRAVITY_M_S2,
             c3d_zero: crate::formats::c3d::C3dZero::Ignore,
             max_input_mb: 256.0,
-            com: ComSource::Markers,
+            com: ComSource::Combined,
             com_marker_sd_m: 0.001,
             l_init_m: None,
             vertical_axis: crate::formats::VerticalAxis::Auto,
@@ -401,6 +402,9 @@ pub struct Kinematics {
     pub com_source: ComSource,
     /// Body weight fitted with the force-integrated CoM (g/s of crate::force_com), N.
     pub body_weight_fit_n: Option<f64>,
+    /// The marker CoM when `com_m` is another (`combined`): what the flight and stance tests
+    /// examine (docs/method.md §8).
+    pub marker_com_m: Option<Vec<Option<Vec3>>>,
 }
 
 /// A calibrated trial: everything estimate needs, in SI units on the force time base.
@@ -541,9 +545,20 @@ pub fn calibrate(
         )?),
         None => None,
     };
-    let kinematics = match settings.com {
-        ComSource::Markers => marker_kinematics,
-        source => force_kinematics(
+    let kinematics = match (settings.com, quiet) {
+        (ComSource::Markers, _) => marker_kinematics,
+        // `combined` levels the force-integrated CoM on quiet standing; a trial without it keeps
+        // the marker CoM, and says so.
+        // (A force-only trial without it has no CoM at all, as with `markers`.)
+        (ComSource::Combined, None) => {
+            if marker_kinematics.is_some() {
+                warnings.push(
+                    "no quiet standing: the force-integrated CoM of ingest.com = \"combined\" needs it to be levelled, so this trial uses the marker CoM (com_source markers)".into(),
+                );
+            }
+            marker_kinematics
+        }
+        (source, _) => force_kinematics(
             marker_kinematics,
             source,
             &force_lab,
@@ -1184,6 +1199,7 @@ fn kinematics(
         l_init_source,
         com_source: ComSource::Markers,
         body_weight_fit_n: None,
+        marker_com_m: None,
         marker_rate_hz: markers.rate_hz,
         markers: markers.names.clone(),
         filled_gaps: traj.filled,
@@ -1330,9 +1346,15 @@ fn force_kinematics(
         path: force_path.to_path_buf(),
         reason: "no leg length over the quiet-standing window".into(),
     })?;
-    let (marker_rate_hz, names, filled_gaps, masked_gaps) = match markers {
-        Some(k) => (k.marker_rate_hz, k.markers, k.filled_gaps, k.masked_gaps),
-        None => (rate_hz, Vec::new(), Vec::new(), Vec::new()),
+    let (marker_rate_hz, names, filled_gaps, masked_gaps, marker_com_m) = match markers {
+        Some(k) => (
+            k.marker_rate_hz,
+            k.markers,
+            k.filled_gaps,
+            k.masked_gaps,
+            Some(k.com_m),
+        ),
+        None => (rate_hz, Vec::new(), Vec::new(), Vec::new(), None),
     };
     Ok(Some(Kinematics {
         l_init_source: LInitSource::QuietStanding,
@@ -1347,6 +1369,7 @@ fn force_kinematics(
         l_init_m,
         com_source: source,
         body_weight_fit_n: Some(fit.body_weight_n),
+        marker_com_m,
     }))
 }
 

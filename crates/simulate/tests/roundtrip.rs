@@ -62,9 +62,14 @@ fn ingest_recovers_body_weight_l_init_and_com() {
         let files = ingest::TrialFiles::discover(&w.markers).unwrap();
         let trial = ingest::load(
             &files,
+            // The marker CoM: what is checked here is the reading and the segment model (the
+            // force-integrated CoM has its own tests against the truth in estimate).
             &ingest::LoadOptions {
                 mass_kg: Some(s.mass_kg),
-                ..ingest::LoadOptions::new(&ingest::IngestSettings::default())
+                ..ingest::LoadOptions::new(&ingest::IngestSettings {
+                    com: ingest::ComSource::Markers,
+                    ..Default::default()
+                })
             },
         )
         .unwrap();
@@ -260,11 +265,31 @@ fn a_trial_recorded_mid_hopping_is_calibrated_from_hop_cycles_or_a_given_mass() 
         from_setting.body_weight_source,
         ingest::BodyWeightSource::SettingMass
     );
-    // The force-integrated CoM needs quiet standing: refused, naming the way out.
-    let e = ingest::load(
+    // The force-integrated CoM needs quiet standing: `combined` keeps the marker CoM and says
+    // so; `force` is refused, naming the way out.
+    let kept = ingest::load(
         &files,
         &ingest::LoadOptions::new(&ingest::IngestSettings {
             com: ingest::ComSource::Combined,
+            ..Default::default()
+        }),
+    )
+    .unwrap();
+    assert_eq!(
+        kept.kinematics.as_ref().unwrap().com_source,
+        ingest::ComSource::Markers
+    );
+    assert!(
+        kept.warnings
+            .iter()
+            .any(|w| w.contains("no quiet standing") && w.contains("marker CoM")),
+        "{:?}",
+        kept.warnings
+    );
+    let e = ingest::load(
+        &files,
+        &ingest::LoadOptions::new(&ingest::IngestSettings {
+            com: ingest::ComSource::Force,
             ..Default::default()
         }),
     )
