@@ -288,7 +288,7 @@ pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
         "stance test",
         &match tr.stance_residual_m {
             Some(r) => format!(
-                "the CoM differs from the force's double integral (start height and velocity fitted) by {:.2} mm RMS (median over {} stances; noise alone gives a fraction of a mm)",
+                "the marker CoM differs from the force's double integral (start height and velocity fitted) by {:.2} mm RMS (median over {} stances; noise alone gives a fraction of a mm)",
                 1e3 * r,
                 tr.stance_residual_stances
             ),
