@@ -1327,10 +1327,10 @@ fn force_kinematics(
             path: force_path.to_path_buf(),
             reason: "the force-integrated CoM could not be fitted (no contact, or the quiet window is not inside a contact)".into(),
         })?;
-    let horizontal: Vec<Option<Vec3>> = match (&markers, source) {
-        (Some(k), ComSource::Combined) => k.com_m.clone(),
+    let horizontal: std::borrow::Cow<[Option<Vec3>]> = match (&markers, source) {
+        (Some(k), ComSource::Combined) => std::borrow::Cow::Borrowed(&k.com_m),
         // Force only: the leg stands vertically over the CoP.
-        _ => vec![None; fz.len()],
+        _ => std::borrow::Cow::Owned(vec![None; fz.len()]),
     };
     // With markers, a marker gap stays a gap (the horizontal CoM is unknown there); without,
     // the leg stands over the CoP.
