@@ -63,13 +63,29 @@ fn fingerprint(out: &Path) -> Result<BTreeMap<String, String>> {
                     stack.push(path);
                 }
             } else if is_report_file(&rel) {
-                let bytes =
-                    std::fs::read(&path).with_context(|| format!("reading {}", path.display()))?;
-                files.insert(rel, format!("{:032x}", xxh3_128(&bytes)));
+                files.insert(rel, file_hash(&path)?);
             }
         }
     }
     Ok(files)
+}
+
+/// The xxh3-128 of a file, read in 1 MiB pieces (a 1 000-trial profiles table is ~1 GB).
+fn file_hash(path: &Path) -> Result<String> {
+    use std::io::Read;
+    let mut f = std::fs::File::open(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut h = xxhash_rust::xxh3::Xxh3::new();
+    let mut buf = vec![0u8; 1 << 20];
+    loop {
+        let n = f
+            .read(&mut buf)
+            .with_context(|| format!("reading {}", path.display()))?;
+        if n == 0 {
+            break;
+        }
+        h.update(&buf[..n]);
+    }
+    Ok(format!("{:032x}", h.digest128()))
 }
 
 /// The key of a report: what it is made from, in a fixed order.
@@ -151,6 +167,15 @@ mod tests {
         assert!(!is_report_file("failures.csv"));
         assert!(!is_report_file(".legspring.lock"));
         assert!(!is_report_file("figures/.fig.svg.tmp123"));
+    }
+
+    #[test]
+    fn a_file_is_hashed_in_pieces_as_in_one() {
+        let p = std::env::temp_dir().join(format!("legspring-hash-{}", std::process::id()));
+        let bytes: Vec<u8> = (0..3_000_001u32).map(|i| (i * 7 % 251) as u8).collect();
+        std::fs::write(&p, &bytes).unwrap();
+        assert_eq!(file_hash(&p).unwrap(), format!("{:032x}", xxh3_128(&bytes)));
+        let _ = std::fs::remove_file(&p);
     }
 
     #[test]
