@@ -987,7 +987,10 @@ fn zero(
                 .unwrap_or(0.0)
         })
     };
-    let rates = (slopes(&means, |m| m.1), slopes(&means, |m| m.2));
+    // The interpolated baseline leaves out runs far off the others' line: part of a slow launch
+    // or landing, still loaded (the constant baseline takes a median instead).
+    let line_means = on_the_line(&means);
+    let rates = (slopes(&line_means, |m| m.1), slopes(&line_means, |m| m.2));
     let residual_plate = median_of(|m| m.1);
     let residual_moment = median_of(|m| m.2);
     let residual_n: Vec3 = (v3(g.to_lab(residual_plate)) * sign).into();
@@ -997,7 +1000,7 @@ fn zero(
     if subtract {
         for i in 0..force_plate.len() {
             let (f0, m0) = match settings.zeroing {
-                Zeroing::FlightInterpolated => baseline(&means, rates, i as f64),
+                Zeroing::FlightInterpolated => baseline(&line_means, rates, i as f64),
                 _ => (residual_plate, residual_moment),
             };
             force_plate[i] = (v3(force_plate[i]) - v3(f0)).into();
@@ -1028,6 +1031,37 @@ fn slopes(means: &[(f64, Vec3, Vec3)], pick: fn(&(f64, Vec3, Vec3)) -> Vec3) -> 
             .sum::<f64>()
             / stt
     })
+}
+
+/// The flight means whose force lies within max(3 N, 5 × the median distance) of the
+/// least-squares line through all of them; all of them when fewer than three, or when fewer
+/// than two would remain. (On the committed sample, the launch's countermovement dips below
+/// the flight threshold for longer than 40 ms at 53 N: extrapolated from, it put the quiet
+/// standing 47 N low.)
+fn on_the_line(means: &[(f64, Vec3, Vec3)]) -> Vec<(f64, Vec3, Vec3)> {
+    if means.len() < 3 {
+        return means.to_vec();
+    }
+    let n = means.len() as f64;
+    let rate = slopes(means, |m| m.1);
+    let mt = means.iter().map(|m| m.0).sum::<f64>() / n;
+    let mean: Vec3 = std::array::from_fn(|k| means.iter().map(|m| m.1[k]).sum::<f64>() / n);
+    let dist: Vec<f64> = means
+        .iter()
+        .map(|m| (v3(m.1) - v3(mean) - v3(rate) * (m.0 - mt)).norm())
+        .collect();
+    let limit = (5.0 * crate::numeric::median(&dist).unwrap_or(0.0)).max(3.0);
+    let kept: Vec<_> = means
+        .iter()
+        .zip(&dist)
+        .filter(|(_, d)| **d <= limit)
+        .map(|(m, _)| *m)
+        .collect();
+    if kept.len() < 2 {
+        means.to_vec()
+    } else {
+        kept
+    }
 }
 
 /// The plate baseline at sample `t`: linear between flight means, and beyond the first and last
@@ -1392,6 +1426,28 @@ fn fill_cop(cop: &[Option<Vec3>]) -> Vec<Option<Vec3>> {
 mod tests {
     use super::*;
     use std::path::Path;
+
+    #[test]
+    fn a_still_loaded_run_is_left_out_of_the_interpolated_baseline() {
+        // Flights every 0.8 s reading a 6 N offset that drifts 0.5 N/s, and one early run at
+        // 53 N (a countermovement that dipped below the flight threshold).
+        let mut means: Vec<(f64, Vec3, Vec3)> = (0..20)
+            .map(|k| {
+                let t = 4000.0 + 800.0 * k as f64;
+                (t, [0.5, -0.5, 6.0 + 0.5e-3 * t], [0.0; 3])
+            })
+            .collect();
+        means.insert(0, (3438.0, [1.1, -0.3, 53.1], [0.0; 3]));
+        let kept = on_the_line(&means);
+        assert_eq!(kept.len(), 20);
+        assert!(kept.iter().all(|m| m.1[2] < 20.0));
+        // The drift survives: extrapolated back to the quiet standing at sample 1000.
+        let rates = (slopes(&kept, |m| m.1), slopes(&kept, |m| m.2));
+        let (f0, _) = baseline(&kept, rates, 1000.0);
+        assert!((f0[2] - 6.5).abs() < 1e-9, "{f0:?}");
+        // Fewer than three runs are taken as they are.
+        assert_eq!(on_the_line(&means[..2]).len(), 2);
+    }
 
     #[test]
     fn a_jump_by_hand_has_its_height_both_ways() {
