@@ -140,8 +140,9 @@ pub fn vertical_com(
     // the kink would overestimate each impulse by up to F′·dt²/8, the same way every hop. There
     // the loaded part of the interval is found by extending the next interval's line to zero.
     let kink = |edge: f64, inner: f64| -> Option<f64> {
-        let slope = inner - edge;
-        (edge > 0.0 && slope > 0.0).then(|| 0.5 * edge * (edge / slope).min(1.0))
+        // Samples from the edge, away from the inner one, to where their line reaches zero.
+        let beyond = -crate::numeric::crossing_fraction(edge, inner, 0.0);
+        (edge > 0.0 && inner > edge).then(|| 0.5 * edge * beyond.min(1.0))
     };
     for &(a, b) in &phases {
         for i in a + 1..b {

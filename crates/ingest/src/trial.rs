@@ -153,7 +153,7 @@ pub struct IngestSettings {
     /// Largest input file, and largest size a compressed one may inflate to, MiB (default 256;
     /// a 30 s, 1 kHz QTM export of 17 markers is ≈ 15 MB). Bounds the memory one trial can take.
     pub max_input_mb: f64,
-    /// Where the CoM comes from (docs/method.md §2b; default `markers`).
+    /// Where the CoM comes from (docs/method.md §2b; default `combined`).
     pub com: ComSource,
     /// `combined`: how far the marker CoM at touchdown is trusted, m (default 0.001).
     pub com_marker_sd_m: f64,
@@ -674,7 +674,11 @@ fn jump_after(force: &[Vec3], rate: f64, m: f64, g: f64, from_s: f64) -> Option<
     // zero, s; at most 3 samples away from them, however flat the line.
     let zero_at = |a: usize| {
         let (fa, fb) = (fz(a), fz(a + 1));
-        let frac = if fa != fb { fa / (fa - fb) } else { 0.0 };
+        let frac = if fa != fb {
+            crate::numeric::crossing_fraction(fa, fb, 0.0)
+        } else {
+            0.0
+        };
         (a as f64 + frac.clamp(-3.0, 4.0)) / rate
     };
     let (takeoff_s, touchdown_s) = (zero_at(off - 1), zero_at(on - 1));
