@@ -79,11 +79,15 @@ pub fn write_csv(path: &Path, df: &mut DataFrame) -> Result<(), WriteError> {
     })
 }
 
+/// The Parquet writer every table goes through (Snappy), so whole and batched tables agree.
+fn parquet_writer<W: std::io::Write>(w: W) -> ParquetWriter<W> {
+    ParquetWriter::new(w).with_compression(ParquetCompression::Snappy)
+}
+
 /// Writes a table as Parquet (Snappy), atomically.
 pub fn write_parquet(path: &Path, df: &mut DataFrame) -> Result<(), WriteError> {
     write_with(path, |f| {
-        ParquetWriter::new(f)
-            .with_compression(ParquetCompression::Snappy)
+        parquet_writer(f)
             .finish(df)
             .map(|_| ())
             .map_err(|source| WriteError::Polars {
@@ -134,8 +138,7 @@ pub fn write_table_batched(
                     .map_err(polars_err(&csv_path))?;
                 if writer.is_none() {
                     writer = Some(
-                        ParquetWriter::new(&mut *pq)
-                            .with_compression(ParquetCompression::Snappy)
+                        parquet_writer(&mut *pq)
                             .batched(df.schema())
                             .map_err(polars_err(&pq_path))?,
                     );
