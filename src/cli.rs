@@ -145,9 +145,9 @@ pub struct InspectArgs {
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
-    /// Settings TOML (the `[ingest]` table is used).
-    #[arg(long)]
-    pub config: Option<PathBuf>,
+    /// Settings (the `[ingest]` table, and `[estimate]` for the CoM checks).
+    #[command(flatten)]
+    pub settings: SettingsSource,
 }
 
 /// Profile family for `simulate`.

@@ -121,10 +121,11 @@ fn run_cmd(a: RunArgs) -> Result<ExitCode> {
 }
 
 fn inspect(a: InspectArgs) -> Result<ExitCode> {
-    let settings = build_settings(a.config.as_deref(), &[])?;
+    let settings = build_settings(a.settings.config.as_deref(), &a.settings.set)?;
     let files = ingest::TrialFiles::discover(&a.trial)?;
     let inspection = ingest::describe::inspect(&files, &settings.ingest)?;
-    let json = legspring::inspect::inspect_json(&inspection);
+    let diagnostics = legspring::inspect::diagnostics(&inspection, &settings.estimate);
+    let json = legspring::inspect::inspect_json(&inspection, diagnostics.as_ref());
     let ingest::describe::Inspection {
         description,
         calibration,
@@ -149,6 +150,11 @@ fn inspect(a: InspectArgs) -> Result<ExitCode> {
     match &calibration {
         Ok(t) => print_calibration(t),
         Err(why) => println!("calibration     not possible: {why}"),
+    }
+    match &diagnostics {
+        Some(Ok(d)) => print_diagnostics(d),
+        Some(Err(why)) => println!("checks          not possible: {why}"),
+        None => {}
     }
     for w in &warnings {
         println!("warning         {w}");
@@ -324,6 +330,35 @@ fn print_calibration(trial: &ingest::Trial) {
             );
         }
         None => println!("kinematics      none (force-only: no CoM, leg length or l_init)"),
+    }
+}
+
+/// `inspect` as text: the CoM and calibration checks (docs/method.md §8).
+fn print_diagnostics(d: &estimate::trace::Diagnostics) {
+    println!("CoM             {}", d.com_source);
+    if let Some(bw) = d.body_weight_fit_n {
+        println!(
+            "body weight fit {bw:.1} N from the force-integrated CoM ({:+.2} % of {:.1} N from {})",
+            100.0 * (bw / d.body_weight_n - 1.0),
+            d.body_weight_n,
+            d.body_weight_source
+        );
+    }
+    match (d.flight_test_g, d.flight_test_se_g) {
+        (Some(f), se) => println!(
+            "flight test     marker CoM accelerates at {f:.4}{} g in flight ({} flights; 1 = ballistic)",
+            se.map(|se| format!(" ± {se:.4}")).unwrap_or_default(),
+            d.flight_test_flights
+        ),
+        (None, _) => println!("flight test     none (no marker CoM or no flights)"),
+    }
+    match d.stance_residual_m {
+        Some(r) => println!(
+            "stance test     marker CoM strays {:.2} mm from the force's double integral ({} stances)",
+            1e3 * r,
+            d.stance_residual_stances
+        ),
+        None => println!("stance test     none (no marker CoM or no stances between flights)"),
     }
 }
 

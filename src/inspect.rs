@@ -3,8 +3,29 @@
 
 use ingest::describe::Inspection;
 
-/// The `inspect --json` value of an inspection.
-pub fn inspect_json(inspection: &Inspection) -> serde_json::Value {
+/// The CoM and calibration checks of an inspection's calibrated trial (docs/method.md §8),
+/// which need its stances: from an analysis with `settings`, or why there is none; `None` when
+/// the trial was not calibrated or has no kinematics (a force-only trial has no marker CoM to
+/// check).
+pub fn diagnostics(
+    inspection: &Inspection,
+    settings: &estimate::EstimateSettings,
+) -> Option<Result<estimate::trace::Diagnostics, String>> {
+    let trial = inspection.calibration.as_ref().ok()?;
+    trial.kinematics.as_ref()?;
+    Some(
+        estimate::analyse(trial, settings)
+            .map(|a| a.diagnostics())
+            .map_err(|e| e.to_string()),
+    )
+}
+
+/// The `inspect --json` value of an inspection; `diagnostics` are [`diagnostics`] of its
+/// calibrated trial.
+pub fn inspect_json(
+    inspection: &Inspection,
+    diagnostics: Option<&Result<estimate::trace::Diagnostics, String>>,
+) -> serde_json::Value {
     let Inspection {
         description,
         calibration,
@@ -61,6 +82,8 @@ pub fn inspect_json(inspection: &Inspection) -> serde_json::Value {
         "recording": description,
         "calibration": calibration_json,
         "calibration_unavailable": calibration.as_ref().err(),
+        "diagnostics": diagnostics.and_then(|d| d.as_ref().ok()),
+        "diagnostics_unavailable": diagnostics.and_then(|d| d.as_ref().err()),
     });
     json
 }

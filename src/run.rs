@@ -555,6 +555,7 @@ fn process_all(jobs: &[Job], opts: &RunOptions, settings: &Settings) -> Result<P
                     }
                     Err(e) => Err(e),
                 };
+                release_freed_memory();
                 let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
                 if opts.mode == Mode::Analyse {
                     let msg = progress_line(job, &res);
@@ -585,6 +586,17 @@ fn process_all(jobs: &[Job], opts: &RunOptions, settings: &Settings) -> Result<P
         inputs: inputs.into_inner().unwrap_or_else(|e| e.into_inner()),
         unusable: unusable.into_inner().unwrap_or_else(|e| e.into_inner()),
     })
+}
+
+/// Hands the pages freed by a finished trial back to the system (glibc's `malloc_trim`): a
+/// trial's buffers (≈ 100 MB for 30 s at 1 kHz) are freed between the records kept from earlier
+/// trials, and glibc would otherwise keep those holes resident.
+fn release_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: malloc_trim only returns free heap pages to the kernel; it takes no pointers.
+    unsafe {
+        libc::malloc_trim(0);
+    }
 }
 
 /// One trial's line in the run log: stances kept and rejected, cached or not, its warnings; or
@@ -675,7 +687,13 @@ fn write_run_json(r: &RunRecord) -> Result<()> {
         "method": r.settings.estimate.method.name(),
         "inputs": r.inputs.iter().map(|(id, files, _)| serde_json::json!({"trial": id, "files": files.iter().map(|(p, h)| serde_json::json!({"path": p, "xxh3_128": h})).collect::<Vec<_>>()})).collect::<Vec<_>>(),
         "counts": r.counts,
-        "calibration": r.records.iter().map(|t| serde_json::json!({"trial": format!("{}/{}/{}", t.subject, t.condition, t.trial), "body_weight_source": t.analysis.trace.body_weight_source, "l_init_source": t.analysis.trace.l_init_source, "com_source": t.analysis.trace.com_source})).collect::<Vec<_>>(),
+        "calibration": r.records.iter().map(|t| {
+            let mut c = serde_json::json!({"trial": format!("{}/{}/{}", t.subject, t.condition, t.trial), "l_init_source": t.analysis.trace.l_init_source});
+            if let (Some(c), serde_json::Value::Object(d)) = (c.as_object_mut(), serde_json::json!(t.analysis.diagnostics())) {
+                c.extend(d);
+            }
+            c
+        }).collect::<Vec<_>>(),
         "failures": r.failures,
         "warnings": warnings,
         "duplicates": r.duplicates,

@@ -72,13 +72,19 @@ fn every_format_gives_the_qtm_cohorts_tables() {
                     .filter_map(|r| r[k].parse::<f64>().ok())
                     .fold(0.0, |m: f64, v| m.max(v.abs()))
             };
+            // A force in N (such as the plate's small reading in flight, whose last digits
+            // follow C3D's 32-bit floats) is on the body weight's scale.
+            let bw = h0.iter().position(|h| h == "body_weight_n");
             let scale: Vec<f64> = (0..h0.len())
                 .map(|k| {
                     let mean = h0[k].strip_suffix("_sd").and_then(|base| {
                         let names = [format!("{base}_mean"), base.to_string()];
                         h0.iter().position(|h| names.contains(h))
                     });
-                    own(k).max(mean.map_or(0.0, own))
+                    let force = h0[k].ends_with("_n").then_some(bw).flatten();
+                    own(k)
+                        .max(mean.map_or(0.0, own))
+                        .max(force.map_or(0.0, own))
                 })
                 .collect();
             for (i, (a, b)) in r1.iter().zip(&r0).enumerate() {

@@ -27,7 +27,24 @@ fn inspect_json_reports_calibration() {
     }
     assert_eq!(v["markers"].as_array().unwrap().len(), 17);
     assert!((v["duration_s"].as_f64().unwrap() - 8.0).abs() < 1e-9);
-    // Force-only: no CoM.
+    // The CoM checks: the simulated body is Dempster's, so its marker CoM flies at 1 g (within
+    // three of the reported standard errors), stays within 1 mm of the force's integral, and
+    // the force-integrated body weight is the standing one to 0.1 %.
+    let dg = &v["diagnostics"];
+    let (f, se) = (
+        dg["flight_test_g"].as_f64().unwrap(),
+        dg["flight_test_se_g"].as_f64().unwrap(),
+    );
+    assert!((f - 1.0).abs() < 3.0 * se && se < 0.02, "{dg}");
+    assert!(dg["flight_test_flights"].as_u64().unwrap() >= 5, "{dg}");
+    assert!(dg["stance_residual_m"].as_f64().unwrap() < 1e-3, "{dg}");
+    let bw = v["body_weight_n"].as_f64().unwrap();
+    assert!(
+        (dg["body_weight_fit_n"].as_f64().unwrap() / bw - 1.0).abs() < 1e-3,
+        "{dg}"
+    );
+    assert_eq!(dg["com_source"], "combined");
+    // Force-only: no CoM, and no CoM to check.
     let out = legspring(&[
         "inspect",
         c.join("S01/S01_2.2_1_f_1.tsv").to_str().unwrap(),
@@ -35,6 +52,7 @@ fn inspect_json_reports_calibration() {
     ]);
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(v["l_init_m"].is_null() && v["body_weight_n"].as_f64().unwrap() > 400.0);
+    assert!(v["diagnostics"].is_null() && v["diagnostics_unavailable"].is_null());
     let _ = std::fs::remove_dir_all(&d);
 }
 

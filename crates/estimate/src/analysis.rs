@@ -351,6 +351,11 @@ impl TrialAnalysis {
     pub fn accepted(&self) -> impl Iterator<Item = &StanceAnalysis> {
         self.stances.iter().filter(|s| s.rejected.is_none())
     }
+
+    /// The trial's CoM and calibration checks.
+    pub fn diagnostics(&self) -> crate::trace::Diagnostics {
+        crate::trace::Diagnostics::of(&self.trace, self.body_weight_n)
+    }
 }
 
 /// `x` (sampled at `rate_hz`) at time `t_s`, linearly interpolated, clamped to the samples.

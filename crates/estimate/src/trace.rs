@@ -49,11 +49,16 @@ pub struct TrialTrace {
     pub offset_subtracted: bool,
     /// Marker gaps, filled and masked.
     pub gaps: Vec<GapSpan>,
-    /// The marker CoM's vertical acceleration over the central half of each flight, as a
-    /// fraction of −g (1 = ballistic), median over flights; `None` without markers or flights.
+    /// The marker CoM's vertical acceleration in flight, as a fraction of −g (1 = ballistic):
+    /// one curvature fitted to the central 80 % of every flight; `None` without markers or
+    /// flights.
     pub flight_gravity_fraction: Option<f64>,
     /// Number of flights that test used.
     pub flight_gravity_flights: usize,
+    /// The standard error of `flight_gravity_fraction` (jackknife over flights), fraction of g;
+    /// `None` below two flights.
+    #[serde(default)]
+    pub flight_gravity_se: Option<f64>,
     /// Where the CoM came from (`markers`, `combined`, `force`; empty without kinematics).
     #[serde(default)]
     pub com_source: String,
@@ -73,6 +78,50 @@ pub struct TrialTrace {
     /// flight time (`None` without quiet standing or a flight after it).
     #[serde(default)]
     pub jump: Option<ingest::Jump>,
+}
+
+/// The checks of a trial's CoM and calibration that a reader can verify on real data
+/// (docs/method.md §8): the same values in the stances table, run.json and `inspect`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Diagnostics {
+    /// Where the CoM came from (`markers`, `combined`, `force`; empty without kinematics).
+    pub com_source: String,
+    /// Body weight of the calibration (quiet standing unless `body_weight_source` says), N.
+    pub body_weight_n: f64,
+    /// Where it came from.
+    pub body_weight_source: String,
+    /// Body weight fitted with the force-integrated CoM, N.
+    pub body_weight_fit_n: Option<f64>,
+    /// The vertical plate reading seen in flight before zeroing, N.
+    pub plate_offset_flight_n: f64,
+    /// The marker CoM's acceleration in flight, fraction of −g ([`TrialTrace::flight_gravity_fraction`]).
+    pub flight_test_g: Option<f64>,
+    /// Its standard error, fraction of g.
+    pub flight_test_se_g: Option<f64>,
+    /// Flights it used.
+    pub flight_test_flights: usize,
+    /// The stance test of the marker CoM, m ([`TrialTrace::stance_residual_m`]).
+    pub stance_residual_m: Option<f64>,
+    /// Stances it used.
+    pub stance_residual_stances: usize,
+}
+
+impl Diagnostics {
+    /// A trial's diagnostics from its trace and calibrated body weight.
+    pub fn of(trace: &TrialTrace, body_weight_n: f64) -> Self {
+        Diagnostics {
+            com_source: trace.com_source.clone(),
+            body_weight_n,
+            body_weight_source: trace.body_weight_source.clone(),
+            body_weight_fit_n: trace.body_weight_fit_n,
+            plate_offset_flight_n: trace.offset_residual_n,
+            flight_test_g: trace.flight_gravity_fraction,
+            flight_test_se_g: trace.flight_gravity_se,
+            flight_test_flights: trace.flight_gravity_flights,
+            stance_residual_m: trace.stance_residual_m,
+            stance_residual_stances: trace.stance_residual_stances,
+        }
+    }
 }
 
 /// The stance test of the CoM: for each stance between two flights, the vertical CoM the force
@@ -141,23 +190,51 @@ fn buckets(n: usize, max_points: usize) -> impl Iterator<Item = std::ops::Range<
     (0..n.div_ceil(k)).map(move |b| b * k..((b + 1) * k).min(n))
 }
 
-/// Least-squares second derivative of z(t) over samples: the curvature of the best parabola,
-/// 2·c2 (m/s²); `None` below 5 samples.
-fn parabola_acceleration(t: &[f64], z: &[f64]) -> Option<f64> {
-    let n = t.len();
-    if n < 5 {
+/// The part of each flight left out at either end by the flight test (the segment model's CoM
+/// is least ballistic right after takeoff and before touchdown).
+const FLIGHT_EDGE: f64 = 0.1;
+
+/// One vertical acceleration fitted to several flights at once, m/s², and its standard error:
+/// each flight's heights z(t) are a parabola with its own start height and velocity and the
+/// common curvature ½·a (least squares, so each flight counts by how much it tells about the
+/// curvature: long flights more). The standard error is the jackknife's over flights, which
+/// holds however the samples within a flight are correlated (markers interpolated to the force
+/// rate); `None` below two flights. Flights below 5 samples are left out; `None` when none is
+/// left.
+fn flight_acceleration(flights: &[(Vec<f64>, Vec<f64>)]) -> Option<(f64, Option<f64>)> {
+    // Per flight: Σ r·z and Σ r², r = u² with the flight's own constant and slope projected out.
+    let sums: Vec<(f64, f64)> = flights
+        .iter()
+        .filter(|(t, _)| t.len() >= 5)
+        .map(|(t, z)| {
+            let n = t.len() as f64;
+            let t0 = t.iter().sum::<f64>() / n;
+            let u: Vec<f64> = t.iter().map(|&ti| ti - t0).collect();
+            let suu: f64 = u.iter().map(|u| u * u).sum();
+            let squ: f64 = u.iter().map(|u| u * u * u).sum();
+            u.iter().zip(z).fold((0.0, 0.0), |(num, den), (&ui, &zi)| {
+                let r = ui * ui - suu / n - squ / suu * ui;
+                (num + r * zi, den + r * r)
+            })
+        })
+        .collect();
+    let (num, den) = sums
+        .iter()
+        .fold((0.0, 0.0), |(a, b), (n, d)| (a + n, b + d));
+    if den <= 0.0 {
         return None;
     }
-    let t0 = t.iter().sum::<f64>() / n as f64;
-    let mut a = nalgebra::Matrix3::<f64>::zeros();
-    let mut b = nalgebra::Vector3::<f64>::zeros();
-    for (&ti, &zi) in t.iter().zip(z) {
-        let u = ti - t0;
-        let p = nalgebra::Vector3::new(1.0, u, u * u);
-        a += p * p.transpose();
-        b += p * zi;
-    }
-    a.lu().solve(&b).map(|c| 2.0 * c[2])
+    let a = 2.0 * num / den;
+    let k = sums.len() as f64;
+    let se = (sums.len() >= 2).then(|| {
+        let loo: Vec<f64> = sums
+            .iter()
+            .map(|(n, d)| 2.0 * (num - n) / (den - d))
+            .collect();
+        let mean = loo.iter().sum::<f64>() / k;
+        ((k - 1.0) / k * loo.iter().map(|x| (x - mean).powi(2)).sum::<f64>()).sqrt()
+    });
+    Some((a, se))
 }
 
 /// The trace of a trial, thinned to about `max_points` per signal; `flights` are the (takeoff,
@@ -184,6 +261,7 @@ pub fn trace(trial: &Trial, flights: &[(f64, f64)], max_points: usize) -> TrialT
     let mut gaps = Vec::new();
     let mut flight_gravity_fraction = None;
     let mut flight_gravity_flights = 0;
+    let mut flight_gravity_se = None;
     let (mut stance_residual_m, mut stance_residual_stances) = (None, 0);
     if let Some(k) = kin {
         for r in buckets(k.leg_length_m.len(), max_points) {
@@ -201,25 +279,28 @@ pub fn trace(trial: &Trial, flights: &[(f64, f64)], max_points: usize) -> TrialT
         // The flight and stance tests examine the marker CoM, also when the trial's CoM is
         // another (`combined`): they are the check of the segment model.
         let tested = k.marker_com_m.as_deref().unwrap_or(&k.com_m);
-        // The flight test: a parabola through the CoM's central half of each flight.
+        // The flight test: parabolas through the central 80 % of every flight, with one
+        // common curvature.
         let g = trial.gravity_m_s2;
-        let fractions: Vec<f64> = flights
+        let central: Vec<(Vec<f64>, Vec<f64>)> = flights
             .iter()
-            .filter_map(|&(to, td)| {
-                let quarter = (td - to) / 4.0;
+            .map(|&(to, td)| {
+                let edge = (td - to) * FLIGHT_EDGE;
                 let (a, b) = (
-                    ((to + quarter) * rate).ceil() as usize,
-                    ((td - quarter) * rate).floor() as usize,
+                    ((to + edge) * rate).ceil() as usize,
+                    ((td - edge) * rate).floor() as usize,
                 );
-                let pts: Vec<(f64, f64)> = (a..=b.min(n.saturating_sub(1)))
+                (a..=b.min(n.saturating_sub(1)))
                     .filter_map(|i| Some((i as f64 / rate, tested.get(i).copied().flatten()?[2])))
-                    .collect();
-                let (t, z): (Vec<f64>, Vec<f64>) = pts.into_iter().unzip();
-                parabola_acceleration(&t, &z).map(|acc| -acc / g)
+                    .unzip()
             })
+            .filter(|(t, _): &(Vec<f64>, Vec<f64>)| t.len() >= 5)
             .collect();
-        flight_gravity_flights = fractions.len();
-        flight_gravity_fraction = ingest::numeric::median(&fractions);
+        flight_gravity_flights = central.len();
+        if let Some((acc, se)) = flight_acceleration(&central) {
+            flight_gravity_fraction = Some(-acc / g);
+            flight_gravity_se = se.map(|se| se / g);
+        }
         (stance_residual_m, stance_residual_stances) = stance_residual(trial, tested, flights);
     }
     TrialTrace {
@@ -238,6 +319,7 @@ pub fn trace(trial: &Trial, flights: &[(f64, f64)], max_points: usize) -> TrialT
         gaps,
         flight_gravity_fraction,
         flight_gravity_flights,
+        flight_gravity_se,
         com_source: kin
             .map(|k| k.com_source.name().to_string())
             .unwrap_or_default(),
@@ -330,13 +412,35 @@ mod tests {
     }
 
     #[test]
-    fn a_ballistic_parabola_reads_minus_g() {
-        let t: Vec<f64> = (0..50).map(|i| i as f64 * 0.002).collect();
-        let z: Vec<f64> = t
-            .iter()
-            .map(|&t| 1.0 + 0.5 * t - 0.5 * 9.81 * t * t)
-            .collect();
-        assert!((parabola_acceleration(&t, &z).unwrap() + 9.81).abs() < 1e-9);
-        assert!(parabola_acceleration(&t[..4], &z[..4]).is_none());
+    fn ballistic_flights_read_minus_g_whatever_their_start() {
+        // Two flights of different lengths, heights and take-off velocities, one common −g.
+        let flight = |t0: f64, k: usize, z0: f64, v0: f64| -> (Vec<f64>, Vec<f64>) {
+            let t: Vec<f64> = (0..k).map(|i| t0 + i as f64 * 0.002).collect();
+            let z = t
+                .iter()
+                .map(|&t| z0 + v0 * (t - t0) - 0.5 * 9.81 * (t - t0).powi(2))
+                .collect();
+            (t, z)
+        };
+        let flights = vec![flight(1.0, 50, 1.0, 0.5), flight(3.0, 31, 1.1, 0.9)];
+        let (a, se) = flight_acceleration(&flights).unwrap();
+        assert!((a + 9.81).abs() < 1e-9 && se.unwrap() < 1e-9, "{a} {se:?}");
+        // A flight of 4 samples tells nothing; alone it leaves no answer.
+        let short = vec![flight(1.0, 4, 1.0, 0.5)];
+        assert!(flight_acceleration(&short).is_none());
+        // The long flight weighs more: −g on one, −0.9 g on the other, in between and nearer
+        // the long one's.
+        let mut mixed = flights.clone();
+        let (t, z) = &mut mixed[1];
+        for (ti, zi) in t.iter().zip(z.iter_mut()) {
+            *zi += 0.5 * 0.981 * (ti - 3.0).powi(2);
+        }
+        let (a, se) = flight_acceleration(&mixed).unwrap();
+        // Two flights 0.1 g apart: the jackknife's error is of that order.
+        assert!(
+            se.unwrap() > 0.02 * 9.81 && se.unwrap() < 0.2 * 9.81,
+            "{se:?}"
+        );
+        assert!(a < -0.9 * 9.81 && a > -9.81 && a < -0.95 * 9.81, "{a}");
     }
 }

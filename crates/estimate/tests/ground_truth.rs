@@ -773,3 +773,79 @@ fn the_combined_com_agrees_with_an_exact_marker_com_throughout() {
     eprintln!("combined vs exact marker CoM: worst {:.4} mm", 1e3 * worst);
     assert!(worst < 1e-4, "{worst} m");
 }
+
+/// The flight test of the marker CoM (docs/method.md §8) against its true value: the same fit
+/// on the same trial's markers without noise. With Dempster's body and no skin or tuck errors
+/// that true value is 1 g exactly; with `Realism::lab()`'s tucked legs and wobbling markers it
+/// is whatever the marker CoM really does. At 1.2, 2.2 and 3.6 Hz, markers at 200 Hz and 1 kHz,
+/// four seeds each: within 0.5 % g of the truth, or within three of its reported standard
+/// errors where the marker noise allows no better (1 mm at 200 Hz over 20 s of short flights);
+/// and those standard errors are the real spread (the errors over them have an RMS near 1).
+#[test]
+fn the_flight_test_reads_the_marker_coms_true_acceleration() {
+    let fraction = |s: &TrialSpec, name: &str| {
+        let ing = ingest::IngestSettings {
+            com: ingest::ComSource::Markers,
+            ..ingest::IngestSettings::default()
+        };
+        let (trial, _) = load_with(s, name, &ing);
+        let a = analyse(&trial, &EstimateSettings::default()).unwrap();
+        assert!(a.trace.flight_gravity_flights >= 10, "{name}: {a:?}");
+        (
+            a.trace.flight_gravity_fraction.unwrap(),
+            a.trace.flight_gravity_se.unwrap(),
+        )
+    };
+    let mut z = Vec::new();
+    for (n, (f, tc, marker_hz)) in [
+        (1.2, 0.40, 200.0),
+        (2.2, 0.29, 200.0),
+        (3.6, 0.18, 200.0),
+        (1.2, 0.40, 1000.0),
+        (2.2, 0.29, 1000.0),
+        (3.6, 0.18, 1000.0),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        for (body, realism) in [("dempster", Realism::default()), ("lab", Realism::lab())] {
+            for seed in 0..4 {
+                let noisy = TrialSpec {
+                    realism: Realism {
+                        marker_rate_hz: marker_hz,
+                        ..realism.clone()
+                    },
+                    seed: 61 + 10 * n as u64 + seed,
+                    ..spec(f, tc, ProfileKind::Linear)
+                };
+                let clean = TrialSpec {
+                    realism: Realism {
+                        marker_noise_m: 0.0,
+                        ..noisy.realism.clone()
+                    },
+                    ..noisy.clone()
+                };
+                let name = format!("flight-{n}-{body}-{seed}");
+                let (got, se) = fraction(&noisy, &name);
+                let (truth, _) = fraction(&clean, &format!("{name}-clean"));
+                eprintln!(
+                    "flight test {f} Hz, markers {marker_hz} Hz, {body}, seed {seed}: {got:.4} ± {se:.4} g, true {truth:.4} g"
+                );
+                if body == "dempster" {
+                    assert!((truth - 1.0).abs() < 1e-3, "{name}: {truth}");
+                }
+                assert!(
+                    (got - truth).abs() <= 0.005f64.max(3.0 * se),
+                    "{name}: {got} ± {se} g against {truth} g"
+                );
+                z.push((got - truth) / se);
+            }
+        }
+    }
+    let rms = (z.iter().map(|z| z * z).sum::<f64>() / z.len() as f64).sqrt();
+    eprintln!(
+        "flight test: RMS of error / standard error over {} trials {rms:.2}",
+        z.len()
+    );
+    assert!((0.6..1.6).contains(&rms), "{rms}");
+}

@@ -165,6 +165,9 @@ pub struct IngestSettings {
     /// Body mass for trials without quiet standing, kg, when the manifest gives none (default
     /// none: body weight from whole hop cycles).
     pub body_mass_kg: Option<f64>,
+    /// Sample rate of a force file that states none (a text of one column of vertical forces),
+    /// Hz (default none: such a file is refused, naming this setting).
+    pub force_rate_hz: Option<f64>,
 }
 
 /// Where a trial's body weight came from (docs/method.md §1).
@@ -267,6 +270,7 @@ impl Default for IngestSettings {
             l_init_m: None,
             vertical_axis: crate::formats::VerticalAxis::Auto,
             body_mass_kg: None,
+            force_rate_hz: None,
         }
     }
 }
@@ -337,6 +341,9 @@ impl IngestSettings {
         }
         if let Some(m) = self.body_mass_kg {
             setting("ingest.body_mass_kg", m, 10.0, 400.0, "kg")?;
+        }
+        if let Some(r) = self.force_rate_hz {
+            setting("ingest.force_rate_hz", r, 1.0, 1e6, "Hz")?;
         }
         Ok(())
     }

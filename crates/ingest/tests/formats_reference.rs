@@ -140,24 +140,75 @@ fn motion_analysis_trc_and_forces_pair_by_stem() {
 }
 
 #[test]
-fn a_force_only_two_column_text_is_refused_by_name() {
-    // `Time[s]  GRF[N]` is no lab format legspring reads: not a trial in a folder, and an error
-    // naming the file and the line when given directly.
+fn the_force_only_jump_texts_are_read_and_calibrated() {
+    // BMClab's `Time[s]  GRF[N]` at 450 Hz, and a column of forces at 600 Hz (rate from the
+    // setting). Neither is picked up as a trial in a folder: each is read when named.
     let p = data("jump1.txt");
     assert!(!ingest::naming::is_trial_file(&p));
     let settings = IngestSettings::default();
-    let e = read_recording(
-        &TrialFiles::discover(&p).unwrap(),
-        &ReadOptions {
-            settings: &settings,
-            markers: MarkerUse::Use,
-            contents: None,
-        },
-    )
-    .unwrap_err()
-    .to_string();
+    let read = |p: &std::path::Path, settings: &IngestSettings| {
+        read_recording(
+            &TrialFiles::discover(p).unwrap(),
+            &ReadOptions {
+                settings,
+                markers: MarkerUse::Use,
+                contents: None,
+            },
+        )
+    };
+    let rec = read(&p, &settings).unwrap();
+    assert_eq!(rec.plates.len(), 1);
+    assert!((rec.plates[0].rate_hz - 450.0).abs() < 1e-9);
+    assert_eq!(rec.plates[0].samples(), 4500);
+    let g = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/bmc/GRFZjump.txt");
+    let e = read(&g, &settings).unwrap_err().to_string();
     assert!(
-        e.contains("jump1.txt") && e.contains("line 1") && e.contains("section"),
+        e.contains("GRFZjump.txt") && e.contains("ingest.force_rate_hz"),
         "{e}"
+    );
+    let at_600 = IngestSettings {
+        force_rate_hz: Some(600.0),
+        ..IngestSettings::default()
+    };
+    let rec = read(&g, &at_600).unwrap();
+    assert_eq!(
+        (rec.plates[0].rate_hz, rec.plates[0].samples()),
+        (600.0, 1200)
+    );
+    // 2 s with 0.15 s of standing before the countermovement: too short a quiet window for the
+    // default (1 s), so the calibration asks for the mass.
+    let e = ingest::trial::calibrate(rec.clone(), &at_600, None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("GRFZjump.txt") && e.contains("ingest.body_mass_kg"),
+        "{e}"
+    );
+    // With a 0.1 s quiet window the standing is the body weight, and the jump's two heights
+    // agree to what 0.1 s of standing allows. Measured: 622.6 N; 24.2 cm from the take-off
+    // velocity, 21.9 cm from the 0.42 s flight (a body weight 1 % low adds about 10 % to the
+    // first, through the impulse).
+    let short_quiet = IngestSettings {
+        quiet: ingest::trial::QuietSettings {
+            min_s: 0.1,
+            seed_s: 0.1,
+            step_s: 0.02,
+            tail_s: 0.02,
+            ..Default::default()
+        },
+        ..at_600
+    };
+    let trial = ingest::trial::calibrate(rec, &short_quiet, None).unwrap();
+    let j = ingest::first_jump(&trial).unwrap();
+    eprintln!("GRFZjump: BW {:.1} N, jump {j:?}", trial.body_weight_n);
+    assert!(
+        (trial.body_weight_n - 625.0).abs() < 10.0,
+        "{}",
+        trial.body_weight_n
+    );
+    let (hv, ht) = (j.height_from_velocity_m, j.height_from_flight_time_m);
+    assert!(
+        (hv - ht).abs() < 0.15 * ht && (ht - 0.22).abs() < 0.01,
+        "{hv} vs {ht}"
     );
 }

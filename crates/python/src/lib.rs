@@ -79,7 +79,8 @@ fn inspect(
     py.detach(move || {
         let files = ingest::TrialFiles::discover(&path).map_err(py_err)?;
         let inspection = ingest::describe::inspect(&files, &s.ingest).map_err(py_err)?;
-        Ok(legspring::inspect::inspect_json(&inspection).to_string())
+        let diagnostics = legspring::inspect::diagnostics(&inspection, &s.estimate);
+        Ok(legspring::inspect::inspect_json(&inspection, diagnostics.as_ref()).to_string())
     })
 }
 

@@ -332,6 +332,7 @@ fn stances(
     let (mut com_source, mut bw_fit) = (vec![], vec![]);
     let (mut bw_source, mut l_init_source) = (vec![], vec![]);
     let mut stance_residual = vec![];
+    let (mut bw, mut offset, mut flight, mut flight_se) = (vec![], vec![], vec![], vec![]);
     let (mut jump_v, mut jump_t) = (vec![], vec![]);
     let mut m: Vec<Vec<Option<f64>>> = vec![vec![]; METRICS.len()];
     for r in records {
@@ -354,6 +355,10 @@ fn stances(
             bw_source.push(r.analysis.trace.body_weight_source.clone());
             l_init_source.push(r.analysis.trace.l_init_source.clone());
             stance_residual.push(r.analysis.trace.stance_residual_m);
+            bw.push(Some(r.analysis.body_weight_n));
+            offset.push(Some(r.analysis.trace.offset_residual_n));
+            flight.push(r.analysis.trace.flight_gravity_fraction);
+            flight_se.push(r.analysis.trace.flight_gravity_se);
             let jump = r.analysis.trace.jump.as_ref();
             jump_v.push(jump.map(|j| j.height_from_velocity_m));
             jump_t.push(jump.map(|j| j.height_from_flight_time_m));
@@ -380,9 +385,13 @@ fn stances(
     cols.push(col_f("outlier_distance", distance));
     cols.push(Column::new("outlier".into(), flagged));
     cols.push(col_s("com_source", com_source));
+    cols.push(col_f("body_weight_n", bw));
     cols.push(col_f("body_weight_fit_n", bw_fit));
     cols.push(col_s("body_weight_source", bw_source));
     cols.push(col_s("l_init_source", l_init_source));
+    cols.push(col_f("plate_offset_flight_n", offset));
+    cols.push(col_f("flight_test_g", flight));
+    cols.push(col_f("flight_test_se_g", flight_se));
     cols.push(col_f("stance_residual_m", stance_residual));
     cols.push(col_f("jump_height_velocity_m", jump_v));
     cols.push(col_f("jump_height_flight_time_m", jump_t));

@@ -12,6 +12,7 @@
 //! | [`trc`] | TRC markers (OpenSim, Motion Analysis) |
 //! | [`mot`] | OpenSim ground reactions (`.mot`, `.sto`) |
 //! | [`ma_forces`] | Motion Analysis `.forces` |
+//! | [`vertical`] | a text of vertical forces: time and force, or one column of forces |
 //! | [`text`] | shared plumbing of the QTM text readers |
 //! | [`lab`] | shared plumbing of the formats without plate geometry, the vertical axis |
 
@@ -24,6 +25,7 @@ pub mod qtm_3d;
 pub mod qtm_force;
 pub mod text;
 pub mod trc;
+pub mod vertical;
 
 pub use lab::VerticalAxis;
 
@@ -199,7 +201,12 @@ pub fn read_recording(files: &TrialFiles, opts: &ReadOptions) -> Result<Recordin
             ))
         }
         TrialFiles::Nexus(path) => {
-            let d = nexus::parse_nexus(path, &text(path)?)?;
+            let body = text(path)?;
+            if vertical::looks_like(&body) {
+                let plates = vertical::parse_vertical(path, &body, opts.settings.force_rate_hz)?;
+                return Ok(lab_recording(path, None, "", plates, Vec::new(), opts));
+            }
+            let d = nexus::parse_nexus(path, &body)?;
             Ok(lab_recording(
                 path, d.markers, "mm", d.plates, d.warnings, opts,
             ))

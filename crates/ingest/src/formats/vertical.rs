@@ -1,0 +1,205 @@
+//! Reader of a plain text of vertical ground reaction forces, the export of many force-only
+//! labs: either two columns, time (s) and force (N), under a header line such as
+//! `Time[s]<TAB>GRF[N]`, or one column of forces, one per line, whose rate the file does not
+//! state (`ingest.force_rate_hz`). Tab, comma, semicolon or space separated. The plate has no
+//! geometry and no CoP: such a trial is inspected, exported and (with `ingest.com = "force"`)
+//! analysed over a fixed point.
+
+use super::lab::{rate_from_times, LabPlate};
+use super::text::parse_field;
+use crate::error::{IngestError, Location, Result};
+use std::path::Path;
+
+/// The fields of a line: split at tabs, commas or semicolons, else at runs of spaces.
+fn fields(line: &str) -> Vec<&str> {
+    let line = line.trim_end_matches('\r');
+    let cut = [b'\t', b',', b';']
+        .into_iter()
+        .find(|c| line.as_bytes().contains(c));
+    match cut {
+        Some(c) => line.split(c as char).map(str::trim).collect(),
+        None => line.split_ascii_whitespace().collect(),
+    }
+}
+
+/// Whether a text looks like one: its first line is one or two numbers, or a header of one or
+/// two names followed by a line of as many numbers; a Vicon Nexus export (its first line a
+/// section name) is not one.
+pub fn looks_like(text: &str) -> bool {
+    if super::nexus::looks_like_nexus(text.as_bytes()) {
+        return false;
+    }
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let mut lines = text.lines().filter(|l| !l.trim().is_empty());
+    let number = |f: &str| f.parse::<f64>().is_ok();
+    let Some(first) = lines.next().map(fields) else {
+        return false;
+    };
+    if !(1..=2).contains(&first.len()) {
+        return false;
+    }
+    if first.iter().all(|f| number(f)) {
+        return true;
+    }
+    lines
+        .next()
+        .map(fields)
+        .is_some_and(|row| row.len() == first.len() && row.iter().all(|f| number(f)))
+}
+
+/// The unit in a column name's brackets (`GRF[N]` → `N`), if any.
+fn bracket_unit(name: &str) -> Option<&str> {
+    let (_, rest) = name.split_once(['[', '('])?;
+    rest.split_once([']', ')']).map(|(u, _)| u.trim())
+}
+
+/// Parses the text into its one plate (vertical force only); `rate_hz` is the setting used
+/// when the file has no time column.
+pub fn parse_vertical(path: &Path, text: &str, rate_hz: Option<f64>) -> Result<Vec<LabPlate>> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let bad = |line: usize, expected: &str, found: String| {
+        IngestError::format(path, Location::Line(line), expected, found)
+    };
+    let mut rows = text
+        .split('\n')
+        .enumerate()
+        .map(|(i, l)| (i + 1, l))
+        .filter(|(_, l)| !l.trim().is_empty())
+        .peekable();
+    let Some(&(first_line, first)) = rows.peek() else {
+        return Err(bad(
+            1,
+            "a column of vertical forces",
+            "an empty file".into(),
+        ));
+    };
+    let header = fields(first);
+    let has_header = header.iter().any(|f| f.parse::<f64>().is_err());
+    let columns = header.len();
+    if !(1..=2).contains(&columns) {
+        return Err(bad(
+            first_line,
+            "one column (force) or two (time, force)",
+            format!("{columns} fields"),
+        ));
+    }
+    let mut scale = 1.0;
+    if has_header {
+        rows.next();
+        match bracket_unit(header[columns - 1]) {
+            None | Some("N") => {}
+            Some("kN") => scale = 1e3,
+            Some(u) => {
+                return Err(bad(
+                    first_line,
+                    "a force column in N or kN",
+                    format!("`{}` ({u})", header[columns - 1]),
+                ))
+            }
+        }
+    }
+    let (mut time_s, mut fz_n) = (Vec::new(), Vec::new());
+    let data_line = rows.peek().map_or(first_line, |r| r.0);
+    for (line, l) in rows {
+        let f = fields(l);
+        if f.len() != columns {
+            return Err(bad(
+                line,
+                &format!("{columns} fields, as on line {first_line}"),
+                format!("{}", f.len()),
+            ));
+        }
+        let value = |k: usize| -> Result<f64> {
+            parse_field(path, line, k + 1, f[k])?
+                .ok_or_else(|| bad(line, "a number", "an empty field".into()))
+        };
+        if columns == 2 {
+            time_s.push(value(0)?);
+        }
+        fz_n.push(scale * value(columns - 1)?);
+    }
+    let rate_hz = if columns == 2 {
+        rate_from_times(path, data_line, &time_s)?
+    } else {
+        rate_hz.ok_or_else(|| {
+            IngestError::format(
+                path,
+                Location::File,
+                "a time column, or the rate given with --set ingest.force_rate_hz=…",
+                "one column of forces and no rate",
+            )
+        })?
+    };
+    if fz_n.len() < 2 {
+        return Err(bad(
+            data_line,
+            "at least two samples",
+            format!("{}", fz_n.len()),
+        ));
+    }
+    let n = fz_n.len();
+    Ok(vec![LabPlate {
+        name: "plate 1".into(),
+        kind: "vertical force text".into(),
+        rate_hz,
+        force_n: fz_n.into_iter().map(|f| [0.0, 0.0, f]).collect(),
+        cop_m: vec![None; n],
+        torque_nm: vec![[0.0; 3]; n],
+    }])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn two_columns_with_a_header_give_the_rate_from_the_time() {
+        let text = "Time[s]\tGRF[N]\n0.0\t-0.0\n0.002\t10.5\n0.004\t700\n";
+        assert!(looks_like(text));
+        let p = parse_vertical(Path::new("j.txt"), text, None).unwrap();
+        assert_eq!(p[0].rate_hz, 500.0);
+        assert_eq!(p[0].force_n[2], [0.0, 0.0, 700.0]);
+        assert!(p[0].cop_m.iter().all(Option::is_none));
+    }
+
+    #[test]
+    fn one_column_needs_the_rate_setting() {
+        let text = "633.21\n628.46\n640.51\n";
+        assert!(looks_like(text));
+        let e = parse_vertical(Path::new("g.txt"), text, None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("g.txt") && e.contains("ingest.force_rate_hz"),
+            "{e}"
+        );
+        let p = parse_vertical(Path::new("g.txt"), text, Some(600.0)).unwrap();
+        assert_eq!((p[0].rate_hz, p[0].force_n.len()), (600.0, 3));
+        assert_eq!(p[0].force_n[1][2], 628.46);
+    }
+
+    #[test]
+    fn kilonewtons_are_scaled_and_other_units_refused() {
+        let p =
+            parse_vertical(Path::new("k.csv"), "t (s),Fz (kN)\n0,0.5\n0.01,0.7\n", None).unwrap();
+        assert_eq!((p[0].rate_hz, p[0].force_n[1][2]), (100.0, 700.0));
+        let e = parse_vertical(Path::new("k.csv"), "t,Fz[BW]\n0,1\n0.01,1\n", None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 1") && e.contains("N or kN"), "{e}");
+    }
+
+    #[test]
+    fn a_bad_line_is_named() {
+        let e = parse_vertical(Path::new("b.txt"), "Time\tF\n0\t1\n0.1\tx\n0.2\t3\n", None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("b.txt") && e.contains("line 3"), "{e}");
+        let e = parse_vertical(Path::new("b.txt"), "Time\tF\n0\t1\n0.1\n", None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 3") && e.contains("2 fields"), "{e}");
+        assert!(!looks_like("Devices\n300\nFP1,,,\n"));
+        assert!(!looks_like("a,b,c\n1,2,3\n"));
+    }
+}
