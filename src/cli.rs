@@ -182,10 +182,19 @@ pub enum RealismArg {
     /// Each disturbance as its flag says (defaults: 0.5 mm marker and 2 N force noise only).
     Default,
     /// A lab's: segment masses 15 % off Dempster's, sliding (5 mm per 10 % leg shortening) and
-    /// wobbling (3 mm) markers, 1 mm marker noise at 200 Hz, legs tucked 5 cm in flight, a 10 N
-    /// plate offset drifting 0.5 N/s, 1 N hum; a flag given with another value than its
-    /// default wins.
+    /// wobbling (3 mm) markers, 1 mm marker noise at 200 Hz, legs tucked 5 cm in flight, one
+    /// foot on each of two plates reading 10 and 12 N in flight and drifting 0.5 and
+    /// 0.25 N/s, 1 N hum; a flag given with another value than its default wins.
     Lab,
+}
+
+/// The plates of simulated trials.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PlatesArg {
+    /// Both feet on one plate.
+    One,
+    /// One foot on each of two plates (QTM format only).
+    OneFootEach,
 }
 
 /// Marker set of simulated trials.
@@ -282,6 +291,10 @@ pub struct SimulateArgs {
     /// 50 with --realism lab).
     #[arg(long)]
     pub tuck_mm: Option<f64>,
+    /// One plate, or one foot on each of two (each with its own offset, drift and noise;
+    /// default one; one-foot-each with --realism lab).
+    #[arg(long, value_enum)]
+    pub plates: Option<PlatesArg>,
 }
 
 /// Flight control for `model --stiffness-velocity`.

@@ -2,7 +2,7 @@
 
 use crate::cli::{
     Cli, Command, ExportArgs, FlightControlArg, FormatArg, InspectArgs, MarkerSetArg, ModelArgs,
-    ProfileArg, RealismArg, RunArgs, SimulateArgs,
+    PlatesArg, ProfileArg, RealismArg, RunArgs, SimulateArgs,
 };
 use anyhow::{Context, Result};
 use legspring::run::{build_settings, RunOptions};
@@ -449,6 +449,10 @@ fn realism_of(a: &SimulateArgs) -> simulate::synth::Realism {
             .map_or(base.posture_marker_error_m, |v| v / 1000.0),
         wobble_m: a.wobble_mm.map_or(base.wobble_m, |v| v / 1000.0),
         tuck_m: a.tuck_mm.map_or(base.tuck_m, |v| v / 1000.0),
+        plates: a.plates.map_or(base.plates, |p| match p {
+            PlatesArg::One => simulate::synth::PlateLayout::One,
+            PlatesArg::OneFootEach => simulate::synth::PlateLayout::OneFootEach,
+        }),
     }
 }
 

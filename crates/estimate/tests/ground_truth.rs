@@ -657,7 +657,7 @@ fn the_launch_jump_matches_the_truth_both_ways() {
     }
 }
 
-/// The CoM sources against the truth under `Realism::lab()` (segment masses 15 % off,
+/// The CoM sources against the truth under `Realism::lab()` (segment masses 15 % off, one foot on each of two plates,
 /// sliding and wobbling markers, 1 mm marker noise, tucked legs in flight, a 10 N offset
 /// drifting 0.5 N/s), markers at 200 Hz and 1 kHz.
 #[test]
@@ -848,4 +848,64 @@ fn the_flight_test_reads_the_marker_coms_true_acceleration() {
         z.len()
     );
     assert!((0.6..1.6).contains(&rms), "{rms}");
+}
+
+/// One foot on each of two plates that read 12 and 14.4 N in flight: their sum never falls
+/// below the 20 N CoP threshold, so only plates zeroed one by one (docs/method.md §1) see the
+/// flights. With constant zeroing (offsets only) and with flight-interpolated zeroing (the
+/// plates also drifting 0.3 and 0.15 N/s), every contact is found within 0.5 ms of the truth
+/// and the body weight within 0.05 %; the plate reading seen in flight is the offsets' sum
+/// with their drift.
+#[test]
+fn two_plates_with_offsets_are_zeroed_one_by_one() {
+    for (zeroing, drift) in [
+        (ingest::Zeroing::Constant, 0.0),
+        (ingest::Zeroing::FlightInterpolated, 0.3),
+    ] {
+        let s = TrialSpec {
+            realism: Realism {
+                plates: simulate::synth::PlateLayout::OneFootEach,
+                plate_offset_n: 12.0,
+                drift_n_per_s: drift,
+                // 2 N of noise in the sum, as on one plate by default.
+                force_noise_n: 2.0 / std::f64::consts::SQRT_2,
+                ..Realism::default()
+            },
+            seed: 77,
+            ..spec(2.2, 0.29, ProfileKind::Linear)
+        };
+        let ing = ingest::IngestSettings {
+            zeroing,
+            ..ingest::IngestSettings::default()
+        };
+        let (trial, truth) = load_with(&s, &format!("two-plates-{zeroing:?}"), &ing);
+        assert_eq!(trial.plates_used, vec![0, 1]);
+        let seen = trial.offset.residual_n[2];
+        // 26.4 N plus up to 20 s of the drifts' 1.5 × 0.3 N/s.
+        assert!(
+            seen > 25.5 && seen < 27.0 + 1.5 * drift * 20.0,
+            "{zeroing:?}: {seen} N in flight"
+        );
+        let bw = trial.body_weight_n / truth.body_weight_n - 1.0;
+        let a = analyse(&trial, &EstimateSettings::default()).unwrap();
+        let hops: Vec<_> = truth.contacts.iter().filter(|c| c.kind == "hop").collect();
+        let acc: Vec<_> = a.accepted().collect();
+        assert_eq!(acc.len(), hops.len(), "{zeroing:?}: accepted stances");
+        let worst = acc.iter().zip(&hops).fold(0.0f64, |w, (st, h)| {
+            w.max((st.touchdown_s - h.touchdown_s).abs())
+                .max((st.takeoff_s - h.takeoff_s).abs())
+        });
+        let fit = a.trace.body_weight_fit_n.unwrap() / truth.body_weight_n - 1.0;
+        eprintln!(
+            "two plates, {zeroing:?}: {seen:.2} N in flight; events within {:.3} ms; BW quiet {:+.4} %, fit {:+.4} %",
+            1e3 * worst,
+            1e2 * bw,
+            1e2 * fit
+        );
+        assert!(worst < 5e-4, "{zeroing:?}: {worst} s");
+        assert!(
+            bw.abs() < 5e-4 && fit.abs() < 5e-4,
+            "{zeroing:?}: {bw} {fit}"
+        );
+    }
 }

@@ -33,6 +33,20 @@ pub enum Strategy {
     DoublePeak,
 }
 
+/// How the subject stands on the plates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum PlateLayout {
+    /// Both feet on one 600 × 400 mm plate (default).
+    #[default]
+    One,
+    /// One foot on each of two 600 × 400 mm plates side by side ([`SECOND_PLATE_CORNERS_M`]),
+    /// the feet 0.2 m apart and each carrying half the force; each plate has its own noise,
+    /// offset (plate 2: 1.2 × `plate_offset_n`) and drift (plate 2: 0.5 × `drift_n_per_s`), so
+    /// that only plates zeroed one by one sum to zero in flight. Written as QTM only.
+    OneFootEach,
+}
+
 /// Realism switches; zero switches a disturbance off.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -74,6 +88,9 @@ pub struct Realism {
     /// (the CoM stays ballistic, the feet rise), m (default 0).
     #[serde(default)]
     pub tuck_m: f64,
+    /// One plate, or one per foot (default one).
+    #[serde(default)]
+    pub plates: PlateLayout,
 }
 
 impl Default for Realism {
@@ -93,6 +110,7 @@ impl Default for Realism {
             posture_marker_error_m: 0.0,
             wobble_m: 0.0,
             tuck_m: 0.0,
+            plates: PlateLayout::One,
         }
     }
 }
@@ -100,12 +118,14 @@ impl Default for Realism {
 impl Realism {
     /// A lab's disturbances (`legspring simulate --realism lab`): segment masses 15 % off
     /// Dempster's, markers sliding 5 mm per 10 % of leg shortening and wobbling 3 mm after
-    /// impact, 1 mm marker noise at 200 Hz, legs tucked 5 cm in flight, a 10 N plate offset
-    /// drifting 0.5 N/s, 2 N noise and 1 N of hum.
+    /// impact, 1 mm marker noise at 200 Hz, legs tucked 5 cm in flight, one foot on each of two
+    /// plates reading 10 and 12 N in flight and drifting 0.5 and 0.25 N/s, 1.4 N noise on each
+    /// (2 N in their sum) and 1 N of hum.
     pub fn lab() -> Self {
         Realism {
             marker_noise_m: 0.001,
-            force_noise_n: 2.0,
+            // 2 N in the two plates' sum.
+            force_noise_n: 2.0 / std::f64::consts::SQRT_2,
             plate_offset_n: 10.0,
             drift_n_per_s: 0.5,
             hum_n: 1.0,
@@ -114,6 +134,7 @@ impl Realism {
             posture_marker_error_m: 0.005,
             wobble_m: 0.003,
             tuck_m: 0.05,
+            plates: PlateLayout::OneFootEach,
             ..Realism::default()
         }
     }
@@ -284,6 +305,9 @@ pub struct Synthetic {
     pub force_n: Vec<Vec3>,
     /// Moments about the sensor origin, N·m.
     pub moment_nm: Vec<Vec3>,
+    /// The second plate's force and moment readings ([`PlateLayout::OneFootEach`]; empty for
+    /// one plate), as `force_n` and `moment_nm`.
+    pub second_plate: Option<(Vec<Vec3>, Vec<Vec3>)>,
     /// Exact CoM per force sample, m.
     pub com_m: Vec<Vec3>,
     /// Ground truth.
@@ -299,6 +323,23 @@ pub const PLATE_CORNERS_M: [Vec3; 4] = [
 ];
 /// Sensor origin in plate coordinates (m).
 pub const PLATE_ORIGIN_M: Vec3 = [0.0, 0.0, -0.04];
+/// The second plate of [`PlateLayout::OneFootEach`]: beside the first, along +y (sensor origin
+/// as the first's).
+pub const SECOND_PLATE_CORNERS_M: [Vec3; 4] = [
+    [0.6, 0.8, 0.0],
+    [0.0, 0.8, 0.0],
+    [0.0, 0.4, 0.0],
+    [0.6, 0.4, 0.0],
+];
+
+/// Where the subject stands, m: above the plate's centre on one plate, above the seam between
+/// the two with a foot on each.
+fn body_offset_m(layout: PlateLayout) -> Vec3 {
+    match layout {
+        PlateLayout::One => [0.0; 3],
+        PlateLayout::OneFootEach => [0.0, 0.2, 0.0],
+    }
+}
 
 /// A piece of the CoM's vertical motion.
 #[derive(Debug, Clone)]
@@ -514,7 +555,7 @@ pub fn simulate(spec: &TrialSpec) -> Result<Synthetic, SimError> {
     let mut rng = Rng::new(spec.seed);
     let design = Design::new(spec)?;
     let motion = timeline(spec, &design, &mut rng)?;
-    let (force_n, moment_nm, com_m) = plate_signals(spec, &motion, &mut rng);
+    let (force_n, moment_nm, second_plate, com_m) = plate_signals(spec, &motion, &mut rng);
     let (mut names, mut markers_m) = marker_tracks(spec, &design, &motion, &mut rng);
     add_gaps(spec, &motion.contacts, &mut markers_m, &mut rng);
     if let Some(missing) = &spec.realism.missing_marker {
@@ -535,6 +576,7 @@ pub fn simulate(spec: &TrialSpec) -> Result<Synthetic, SimError> {
         markers_m,
         force_n,
         moment_nm,
+        second_plate,
         com_m,
         truth: Truth {
             spec: spec.clone(),
@@ -822,9 +864,15 @@ fn timeline(spec: &TrialSpec, d: &Design, rng: &mut Rng) -> Result<Motion, SimEr
     })
 }
 
-/// Force-plate signals at the force rate: the true vertical force at the plate centre plus
-/// noise, 50 Hz hum, offset and drift; moments about the sensor origin; the true CoM.
-type PlateSignals = (Vec<Vec3>, Vec<Vec3>, Vec<Vec3>);
+/// The plate readings per force sample: the vertical force of the motion with each plate's
+/// noise, 50 Hz hum, offset and drift, and moments about each sensor origin (the second plate
+/// for [`PlateLayout::OneFootEach`]); the true CoM.
+type PlateSignals = (
+    Vec<Vec3>,
+    Vec<Vec3>,
+    Option<(Vec<Vec3>, Vec<Vec3>)>,
+    Vec<Vec3>,
+);
 
 /// See [`PlateSignals`].
 fn plate_signals(spec: &TrialSpec, motion: &Motion, rng: &mut Rng) -> PlateSignals {
@@ -833,33 +881,63 @@ fn plate_signals(spec: &TrialSpec, motion: &Motion, rng: &mut Rng) -> PlateSigna
     let mut force_n = Vec::with_capacity(n_force);
     let mut moment_nm = Vec::with_capacity(n_force);
     let mut com_m = Vec::with_capacity(n_force);
-    let cop_plate = [0.0, 0.0, 0.0]; // CoP at the plate centre = body.cop_xy_m
-    let plate = ingest::PlateGeometry {
-        corners_m: PLATE_CORNERS_M,
+    let two = r.plates == PlateLayout::OneFootEach;
+    let mut second = two.then(|| (Vec::with_capacity(n_force), Vec::with_capacity(n_force)));
+    let geometry = |corners_m| ingest::PlateGeometry {
+        corners_m,
         origin_m: PLATE_ORIGIN_M,
     };
+    // (plate, CoP in plate coordinates, share of the force, offset and drift factors)
+    let feet = if two {
+        vec![
+            (geometry(PLATE_CORNERS_M), [0.0, 0.1, 0.0], 0.5, 1.0, 1.0),
+            (
+                geometry(SECOND_PLATE_CORNERS_M),
+                [0.0, -0.1, 0.0],
+                0.5,
+                1.2,
+                0.5,
+            ),
+        ]
+    } else {
+        // CoP at the plate centre = body.cop_xy_m
+        vec![(geometry(PLATE_CORNERS_M), [0.0; 3], 1.0, 1.0, 1.0)]
+    };
+    let at = body_offset_m(r.plates);
     for i in 0..n_force {
         let t = i as f64 / r.force_rate_hz;
         let (y, _, fz, _) = motion.state_at(t);
-        com_m.push([0.3, 0.2, y]);
-        let true_f = [0.0, 0.0, fz];
-        let mom = plate.moment_about_origin(cop_plate, true_f);
+        com_m.push([0.3 + at[0], 0.2 + at[1], y]);
         let hum = r.hum_n * (2.0 * std::f64::consts::PI * 50.0 * t).sin();
-        let noise = [rng.normal(), rng.normal(), rng.normal()];
-        let f = [
-            true_f[0] + r.force_noise_n * noise[0] + hum + 0.1 * r.plate_offset_n,
-            true_f[1] + r.force_noise_n * noise[1] + hum - 0.1 * r.plate_offset_n,
-            true_f[2] + r.force_noise_n * noise[2] + hum + r.plate_offset_n + r.drift_n_per_s * t,
-        ];
-        let mn = 0.05 * r.force_noise_n;
-        force_n.push(f);
-        moment_nm.push([
-            mom[0] + mn * rng.normal(),
-            mom[1] + mn * rng.normal(),
-            mom[2] + mn * rng.normal(),
-        ]);
+        for (k, (plate, cop_plate, share, offset, drift)) in feet.iter().enumerate() {
+            let true_f = [0.0, 0.0, share * fz];
+            let mom = plate.moment_about_origin(*cop_plate, true_f);
+            let noise = [rng.normal(), rng.normal(), rng.normal()];
+            let off = offset * r.plate_offset_n;
+            let f = [
+                true_f[0] + r.force_noise_n * noise[0] + hum + 0.1 * off,
+                true_f[1] + r.force_noise_n * noise[1] + hum - 0.1 * off,
+                true_f[2] + r.force_noise_n * noise[2] + hum + off + drift * r.drift_n_per_s * t,
+            ];
+            let mn = 0.05 * r.force_noise_n;
+            let m = [
+                mom[0] + mn * rng.normal(),
+                mom[1] + mn * rng.normal(),
+                mom[2] + mn * rng.normal(),
+            ];
+            match (k, second.as_mut()) {
+                (1, Some((f2, m2))) => {
+                    f2.push(f);
+                    m2.push(m);
+                }
+                _ => {
+                    force_n.push(f);
+                    moment_nm.push(m);
+                }
+            }
+        }
     }
-    (force_n, moment_nm, com_m)
+    (force_n, moment_nm, second, com_m)
 }
 
 /// The 17 markers at the marker rate, with noise: the body posed to the CoM height, feet on the
@@ -881,6 +959,7 @@ fn marker_tracks(
     let mut pose = d.body.solve(d.l_init, d.body.initial_pose());
     let touchdowns: Vec<f64> = motion.contacts[1..].iter().map(|c| c.touchdown_s).collect();
     let q_ext = d.body.q_extended();
+    let at = body_offset_m(r.plates);
     for j in 0..n_frames {
         let t = j as f64 / r.marker_rate_hz;
         let (y, _, _, piece) = motion.state_at(t);
@@ -913,8 +992,8 @@ fn marker_tracks(
         for (k, p) in pts.iter().enumerate() {
             let n = r.marker_noise_m;
             markers_m[k].push(Some([
-                p[0] + n * rng.normal(),
-                p[1] + n * rng.normal(),
+                p[0] + at[0] + n * rng.normal(),
+                p[1] + at[1] + n * rng.normal(),
                 p[2] + lift + n * rng.normal(),
             ]));
         }
@@ -1036,6 +1115,10 @@ pub fn crop(s: &Synthetic, from_s: f64, to_s: f64) -> Synthetic {
         markers_m: s.markers_m.iter().map(|x| x[m0..m1].to_vec()).collect(),
         force_n: s.force_n[k..k1].to_vec(),
         moment_nm: s.moment_nm[k..k1].to_vec(),
+        second_plate: s
+            .second_plate
+            .as_ref()
+            .map(|(f, m)| (f[k..k1].to_vec(), m[k..k1].to_vec())),
         com_m: s.com_m[k..k1].to_vec(),
         truth,
     }

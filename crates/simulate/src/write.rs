@@ -86,16 +86,27 @@ pub fn marker_tsv(s: &Synthetic) -> Vec<u8> {
     b
 }
 
-/// The QTM force export text (plate-local coordinates = lab axes here; N, N·m, mm).
+/// The QTM force export text of the (first) plate (plate-local coordinates = lab axes here;
+/// N, N·m, mm).
 pub fn force_tsv(s: &Synthetic) -> Vec<u8> {
+    plate_tsv(s, 1, PLATE_CORNERS_M, &s.force_n, &s.moment_nm)
+}
+
+/// The QTM force export text of plate `number` with these corners and readings.
+fn plate_tsv(
+    s: &Synthetic,
+    number: usize,
+    corners_m: [[f64; 3]; 4],
+    force_n: &[[f64; 3]],
+    moment_nm: &[[f64; 3]],
+) -> Vec<u8> {
     let r = &s.truth.spec.realism;
-    let n = s.force_n.len();
+    let n = force_n.len();
     let mut b = Vec::with_capacity(n * 90 + 4096);
-    write!(b, "NO_OF_SAMPLES\t{n}\nFREQUENCY\t{}\nTIME_STAMP\t2026-01-01, 10:00:00.000\t0.000\nFIRST_SAMPLE\t0\nDESCRIPTION\tForce data in local (force plate) coordinates\nDATA_INCLUDED\tForce\nFORCE_PLATE_TYPE\tKistler\nFORCE_PLATE_MODEL\t9281E\nFORCE_PLATE_NAME\tForce-plate 1\n", r.force_rate_hz).expect("in memory");
-    for (c, name) in
-        PLATE_CORNERS_M
-            .iter()
-            .zip(["POSX_POSY", "NEGX_POSY", "NEGX_NEGY", "POSX_NEGY"])
+    write!(b, "NO_OF_SAMPLES\t{n}\nFREQUENCY\t{}\nTIME_STAMP\t2026-01-01, 10:00:00.000\t0.000\nFIRST_SAMPLE\t0\nDESCRIPTION\tForce data in local (force plate) coordinates\nDATA_INCLUDED\tForce\nFORCE_PLATE_TYPE\tKistler\nFORCE_PLATE_MODEL\t9281E\nFORCE_PLATE_NAME\tForce-plate {number}\n", r.force_rate_hz).expect("in memory");
+    for (c, name) in corners_m
+        .iter()
+        .zip(["POSX_POSY", "NEGX_POSY", "NEGX_NEGY", "POSX_NEGY"])
     {
         for (k, axis) in ["X", "Y", "Z"].iter().enumerate() {
             writeln!(b, "FORCE_PLATE_CORNER_{name}_{axis}\t{:.3}", c[k] * 1000.0)
@@ -106,11 +117,11 @@ pub fn force_tsv(s: &Synthetic) -> Vec<u8> {
     write!(b, "FORCE_PLATE_LENGTH\t600\nFORCE_PLATE_WIDTH\t400\nFORCE_PLATE_OFFSET_X\t{:.3}\nFORCE_PLATE_OFFSET_Y\t{:.3}\nFORCE_PLATE_OFFSET_Z\t{:.3}\n", PLATE_ORIGIN_M[0] * 1e3, PLATE_ORIGIN_M[1] * 1e3, PLATE_ORIGIN_M[2].abs() * 1e3).expect("in memory");
     b.extend_from_slice(b"SAMPLE\tTIME\tForce_X\tForce_Y\tForce_Z\tMoment_X\tMoment_Y\tMoment_Z\tCOP_X\tCOP_Y\tCOP_Z\n");
     let g = ingest::PlateGeometry {
-        corners_m: PLATE_CORNERS_M,
+        corners_m,
         origin_m: PLATE_ORIGIN_M,
     };
     for i in 0..n {
-        let (f, m) = (s.force_n[i], s.moment_nm[i]);
+        let (f, m) = (force_n[i], moment_nm[i]);
         push_uint(&mut b, i as u64 + 1);
         b.push(b'\t');
         push_fixed(&mut b, i as f64 / r.force_rate_hz, 3);
@@ -157,7 +168,8 @@ pub fn truth_csv(s: &Synthetic) -> Vec<u8> {
     b
 }
 
-/// Writes `<stem>.tsv[.gz]`, `<stem>_f_1.tsv[.gz]`, `<stem>_truth.json` and `<stem>_truth.csv`.
+/// Writes `<stem>.tsv[.gz]`, `<stem>_f_1.tsv[.gz]` (and `<stem>_f_2.tsv[.gz]` for two plates),
+/// `<stem>_truth.json` and `<stem>_truth.csv`.
 pub fn write_trial(
     s: &Synthetic,
     dir: &Path,
@@ -175,6 +187,11 @@ pub fn write_trial(
     let truth_csv_path = dir.join(format!("{stem}_truth.csv"));
     write_atomic(&markers, &compress(marker_tsv(s), c))?;
     write_atomic(&force, &compress(force_tsv(s), c))?;
+    if let Some((f2, m2)) = &s.second_plate {
+        let second = dir.join(format!("{stem}_f_2.{ext}"));
+        let body = plate_tsv(s, 2, crate::synth::SECOND_PLATE_CORNERS_M, f2, m2);
+        write_atomic(&second, &compress(body, c))?;
+    }
     let json = serde_json::to_vec(&s.truth).expect("truth serialises");
     write_atomic(&truth_json, &json)?;
     write_atomic(&truth_csv_path, &truth_csv(s))?;
@@ -391,6 +408,11 @@ pub fn write_trial_as(
         }
         Format::TrcMot | Format::TrcForces | Format::NexusCsv | Format::C3d => {}
     }
+    if s.second_plate.is_some() {
+        return Err(SimError::Format(
+            "a trial on two plates (realism plates = one_foot_each) is written as QTM only".into(),
+        ));
+    }
     std::fs::create_dir_all(dir).map_err(io_err(dir))?;
     let json = serde_json::to_vec(&s.truth).expect("truth serialises");
     write_atomic(&dir.join(format!("{stem}_truth.json")), &json)?;
@@ -470,6 +492,7 @@ pub fn with_marker_set(s: &Synthetic, set: ingest::com::MarkerSet) -> Synthetic 
         markers_m: tracks,
         force_n: s.force_n.clone(),
         moment_nm: s.moment_nm.clone(),
+        second_plate: s.second_plate.clone(),
         com_m: s.com_m.clone(),
         truth: s.truth.clone(),
     }
