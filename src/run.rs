@@ -555,7 +555,6 @@ fn process_all(jobs: &[Job], opts: &RunOptions, settings: &Settings) -> Result<P
                     }
                     Err(e) => Err(e),
                 };
-                release_freed_memory();
                 let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
                 if opts.mode == Mode::Analyse {
                     let msg = progress_line(job, &res);
@@ -586,17 +585,6 @@ fn process_all(jobs: &[Job], opts: &RunOptions, settings: &Settings) -> Result<P
         inputs: inputs.into_inner().unwrap_or_else(|e| e.into_inner()),
         unusable: unusable.into_inner().unwrap_or_else(|e| e.into_inner()),
     })
-}
-
-/// Hands the pages freed by a finished trial back to the system (glibc's `malloc_trim`): a
-/// trial's buffers (≈ 100 MB for 30 s at 1 kHz) are freed between the records kept from earlier
-/// trials, and glibc would otherwise keep those holes resident.
-fn release_freed_memory() {
-    #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    // SAFETY: malloc_trim only returns free heap pages to the kernel; it takes no pointers.
-    unsafe {
-        libc::malloc_trim(0);
-    }
 }
 
 /// One trial's line in the run log: stances kept and rejected, cached or not, its warnings; or
