@@ -4,11 +4,27 @@
 use ingest::{load, IngestSettings, LoadOptions, TrialFiles};
 use std::path::{Path, PathBuf};
 
-fn dir(name: &str) -> PathBuf {
+/// A fresh folder for one test, removed when the test ends (also when it fails).
+struct TestDir(PathBuf);
+
+impl Drop for TestDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+impl std::ops::Deref for TestDir {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+fn dir(name: &str) -> TestDir {
     let d = std::env::temp_dir().join(format!("legspring-bad-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
-    d
+    TestDir(d)
 }
 
 const MARKERS: [&str; 17] = [
