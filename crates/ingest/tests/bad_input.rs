@@ -473,7 +473,8 @@ fn c3d_error_after_patching_channel(name: &str, patch: impl FnOnce(&mut [u8], us
         .find(|&i| &bytes[i..i + 7] == b"CHANNEL")
         .expect("CHANNEL parameter");
     patch(&mut bytes, pos);
-    let f = dir(name).join(format!("{name}.c3d"));
+    let d = dir(name);
+    let f = d.join(format!("{name}.c3d"));
     std::fs::write(&f, &bytes).unwrap();
     ingest::formats::c3d::read_c3d(&f, Default::default())
         .err()
