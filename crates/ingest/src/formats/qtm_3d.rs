@@ -1,6 +1,6 @@
 //! Reader of the Qualisys QTM TSV 3D export (`NAME.tsv`, `.tsv.gz`): marker trajectories in mm.
 
-use super::text::{data_rows, fields, parse_field, read_text, tab_fields, Header, RowOrder};
+use super::text::{data_rows, field_value, fields, read_text, tab_fields, Header, RowOrder};
 use super::MarkerData;
 use crate::error::{IngestError, Location, Result};
 use std::path::Path;
@@ -155,17 +155,15 @@ fn read_rows<'a>(
     let mut n_rows = 0usize;
     let mut order = RowOrder::default();
     for (line, row) in rows {
-        order.check(path, line, row, lead)?;
+        let mut fields = tab_fields(row);
+        let taken = order.check(path, line, &mut fields, lead)?;
         let mut coords = [0.0f64; 3];
         let mut missing = false;
-        let mut count = 0usize;
-        for (col, field) in tab_fields(row).enumerate() {
+        let mut count = taken;
+        for (col, scanned) in (lead..).zip(fields) {
             count += 1;
-            if col < lead {
-                continue;
-            }
             if col >= width {
-                if field.trim().is_empty() && col == width {
+                if scanned.0.trim().is_empty() && col == width {
                     continue; // a trailing tab
                 }
                 return Err(IngestError::format(
@@ -176,7 +174,7 @@ fn read_rows<'a>(
                 ));
             }
             let k = (col - lead) % 3;
-            match parse_field(path, line, col + 1, field)? {
+            match field_value(path, line, col + 1, scanned)? {
                 Some(x) => coords[k] = x,
                 None => missing = true,
             }

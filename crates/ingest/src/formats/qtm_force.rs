@@ -5,7 +5,7 @@
 //! moments in the configured [`MomentUnit`] (checked against the exported COP), COP and
 //! geometry in mm.
 
-use super::text::{data_rows, fields, parse_field, read_text, tab_fields, Header, RowOrder};
+use super::text::{data_rows, field_value, fields, read_text, tab_fields, Header, RowOrder};
 use crate::error::{IngestError, Location, Result};
 use crate::plate::{v3, ForcePlate, MomentUnit, PlateGeometry, Vec3};
 use std::path::Path;
@@ -175,16 +175,16 @@ fn read_rows(
     let mut order = RowOrder::default();
     for (line, row) in rows {
         let row = row.strip_suffix('\t').unwrap_or(row);
-        order.check(path, line, row, lead)?;
+        let mut fields = tab_fields(row);
+        let mut n = order.check(path, line, &mut fields, lead)?;
         let mut vals = [0.0f64; 9];
         let mut have = [false; 9];
-        let mut n = 0;
-        for (col, field) in tab_fields(row).enumerate() {
+        for (col, scanned) in (lead..).zip(fields) {
             n += 1;
-            if col < lead || col >= width {
+            if col >= width {
                 continue;
             }
-            if let Some(x) = parse_field(path, line, col + 1, field)? {
+            if let Some(x) = field_value(path, line, col + 1, scanned)? {
                 vals[col - lead] = x;
                 have[col - lead] = true;
             }

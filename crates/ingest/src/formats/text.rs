@@ -179,14 +179,27 @@ impl<'a> Header<'a> {
 /// is bit-identical to `str::parse`. Anything else returns `None` for the general parser.
 #[inline]
 fn plain_decimal(t: &str) -> Option<f64> {
+    let (end, v) = plain_prefix(t.as_bytes(), 0);
+    v.filter(|_| end == t.len())
+}
+
+/// The plain decimal (see [`plain_decimal`]) that starts at `b[i]`: the index after its last
+/// digit, and its value unless it has no digit or more than 15.
+#[inline(always)]
+fn plain_prefix(b: &[u8], mut i: usize) -> (usize, Option<f64>) {
     const POW10: [f64; 16] = [
         1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
     ];
-    let b = t.as_bytes();
-    let (neg, mut i) = match b.first()? {
-        b'-' => (true, 1),
-        b'+' => (false, 1),
-        _ => (false, 0),
+    let neg = match b.get(i) {
+        Some(b'-') => {
+            i += 1;
+            true
+        }
+        Some(b'+') => {
+            i += 1;
+            false
+        }
+        _ => false,
     };
     let (mut mantissa, mut count, mut frac) = (0u64, 0usize, 0usize);
     // Integer digits, then the fraction's: two tight loops instead of one with a flag.
@@ -204,15 +217,32 @@ fn plain_decimal(t: &str) -> Option<f64> {
             i += 1;
         }
     }
-    if i != b.len() || count == 0 || count > 15 {
-        return None;
+    if count == 0 || count > 15 {
+        return (i, None);
     }
     let v = mantissa as f64 / POW10[frac];
-    Some(if neg { -v } else { v })
+    (i, Some(if neg { -v } else { v }))
 }
 
-/// The tab-separated fields of a row, as `str::split('\t')` gives them, by a plain byte scan:
-/// export fields are a few bytes long, where a `memchr` call per field costs more than it saves.
+/// One tab-separated field of `row` from byte `start`, scanned and, when it is a plain decimal
+/// within [`MAX_MAGNITUDE`], parsed in the same pass: the index of the tab that ends it (or the
+/// row's length) and that value. `None` leaves the field (`&row[start..end]`) to
+/// [`parse_field`], which gives the same value for a plain decimal and handles everything else
+/// (empty, spaces, exponents, errors).
+#[inline(always)]
+fn scan_field(row: &str, start: usize) -> (usize, Option<f64>) {
+    let b = row.as_bytes();
+    let (end, v) = plain_prefix(b, start);
+    if end == b.len() || b[end] == b'\t' {
+        return (end, v.filter(|v| v.abs() <= MAX_MAGNITUDE));
+    }
+    let rest = b[end..].iter().position(|&c| c == b'\t');
+    (rest.map_or(b.len(), |k| end + k), None)
+}
+
+/// The tab-separated fields of a row, as `str::split('\t')` gives them, each with its value
+/// when it is a plain decimal ([`scan_field`]: scanned and parsed in one pass); a field whose
+/// value is `None` goes to [`parse_field`] (see [`field_value`]).
 pub fn tab_fields(row: &str) -> TabFields<'_> {
     TabFields {
         row,
@@ -229,23 +259,34 @@ pub struct TabFields<'a> {
 }
 
 impl<'a> Iterator for TabFields<'a> {
-    type Item = &'a str;
-    fn next(&mut self) -> Option<&'a str> {
+    type Item = (&'a str, Option<f64>);
+    // Inlined into the readers' row loops: a call per field costs a quarter of the parse.
+    #[inline(always)]
+    fn next(&mut self) -> Option<Self::Item> {
         if self.done {
             return None;
         }
-        let b = self.row.as_bytes();
         let start = self.pos;
-        let mut i = start;
-        while i < b.len() && b[i] != b'\t' {
-            i += 1;
-        }
-        if i == b.len() {
-            self.done = true;
-        }
-        self.pos = i + 1;
+        let (end, plain) = scan_field(self.row, start);
+        self.done = end == self.row.len();
+        self.pos = end + 1;
         // A tab is ASCII, so both ends are char boundaries.
-        Some(&self.row[start..i])
+        Some((&self.row[start..end], plain))
+    }
+}
+
+/// A field's value from [`tab_fields`]: the plain value it was scanned with, else
+/// [`parse_field`]'s.
+#[inline]
+pub fn field_value(
+    path: &Path,
+    line: usize,
+    column: usize,
+    (field, plain): (&str, Option<f64>),
+) -> Result<Option<f64>> {
+    match plain {
+        Some(x) => Ok(Some(x)),
+        None => parse_field(path, line, column, field),
     }
 }
 
@@ -305,11 +346,24 @@ pub struct RowOrder {
 }
 
 impl RowOrder {
-    /// Checks one row whose first `lead` fields are index (and time).
-    pub fn check(&mut self, path: &Path, line: usize, row: &str, lead: usize) -> Result<()> {
-        let mut f = tab_fields(row);
+    /// Checks one row whose first `lead` fields are index (and time), taking them from the
+    /// row's [`tab_fields`] (the caller goes on with the rest); returns how many it took (fewer
+    /// than `lead` when the row is that short).
+    pub fn check(
+        &mut self,
+        path: &Path,
+        line: usize,
+        f: &mut TabFields<'_>,
+        lead: usize,
+    ) -> Result<usize> {
+        let mut taken = 0;
+        let mut next = || {
+            let field = f.next();
+            taken += usize::from(field.is_some());
+            field.unwrap_or(("", None))
+        };
         if lead >= 1 {
-            if let Some(i) = parse_field(path, line, 1, f.next().unwrap_or(""))? {
+            if let Some(i) = field_value(path, line, 1, next())? {
                 if let Some(p) = self.prev_index {
                     if i != p + 1.0 {
                         return Err(IngestError::format(
@@ -327,7 +381,7 @@ impl RowOrder {
             }
         }
         if lead >= 2 {
-            if let Some(t) = parse_field(path, line, 2, f.next().unwrap_or(""))? {
+            if let Some(t) = field_value(path, line, 2, next())? {
                 if let Some(p) = self.prev_time {
                     if !(t > p) {
                         return Err(IngestError::format(
@@ -341,7 +395,7 @@ impl RowOrder {
                 self.prev_time = Some(t);
             }
         }
-        Ok(())
+        Ok(taken)
     }
 }
 
@@ -415,6 +469,30 @@ mod tests {
     }
 
     #[test]
+    fn scanned_values_are_parse_fields_bit_for_bit() {
+        let rows = [
+            "1\t0.005\t-12.5\t\t3e2\t 7 \t+4.25\t",
+            "",
+            "\t\t",
+            "12345678901234567\t1.0000000000000001\tx\t-0\t.5\t5.\t2000000000",
+        ];
+        for row in rows {
+            let fields: Vec<_> = tab_fields(row).collect();
+            assert_eq!(fields.len(), row.split('\t').count(), "{row:?}");
+            for (field, plain) in fields {
+                let slow = parse_field(Path::new("t"), 1, 1, field).ok().flatten();
+                if let Some(v) = plain {
+                    assert_eq!(Some(v.to_bits()), slow.map(f64::to_bits), "{field}");
+                }
+                let got = field_value(Path::new("t"), 1, 1, (field, plain))
+                    .ok()
+                    .flatten();
+                assert_eq!(got.map(f64::to_bits), slow.map(f64::to_bits), "{field}");
+            }
+        }
+    }
+
+    #[test]
     fn tab_fields_split_as_str_split_does() {
         for row in [
             "",
@@ -427,7 +505,7 @@ mod tests {
             "é\tü\t",
         ] {
             assert_eq!(
-                tab_fields(row).collect::<Vec<_>>(),
+                tab_fields(row).map(|f| f.0).collect::<Vec<_>>(),
                 row.split('\t').collect::<Vec<_>>(),
                 "{row:?}"
             );
