@@ -151,10 +151,11 @@ fn inspect(a: InspectArgs) -> Result<ExitCode> {
         Ok(t) => print_calibration(t),
         Err(why) => println!("calibration     not possible: {why}"),
     }
-    match &diagnostics {
-        Some(Ok(d)) => print_diagnostics(d),
-        Some(Err(why)) => println!("checks          not possible: {why}"),
-        None => {}
+    if let Some(c) = &diagnostics {
+        print_diagnostics(&c.diagnostics);
+        if let Some(why) = &c.missing {
+            println!("                (no flight or stance test: {why})");
+        }
     }
     for w in &warnings {
         println!("warning         {w}");

@@ -3,29 +3,43 @@
 
 use ingest::describe::Inspection;
 
-/// The CoM and calibration checks of an inspection's calibrated trial (docs/method.md §8),
-/// which need its stances: from an analysis with `settings`, or why there is none; `None` when
-/// the trial was not calibrated or has no kinematics (a force-only trial has no marker CoM to
-/// check).
+/// The CoM and calibration checks of an inspection's calibrated trial (docs/method.md §8).
+pub struct Checks {
+    /// The checks: all of them when the trial's stances could be analysed, else the
+    /// calibration's alone (both body weights, the plate's reading in flight).
+    pub diagnostics: estimate::trace::Diagnostics,
+    /// Why the flight and stance tests are missing, when the analysis failed (a jump has no
+    /// accepted stance).
+    pub missing: Option<String>,
+}
+
+/// The [`Checks`] of an inspection's calibrated trial, with its stances analysed with
+/// `settings`; `None` when the trial was not calibrated or has no kinematics (a force-only
+/// trial without `ingest.com = "force"` has no CoM to check).
 pub fn diagnostics(
     inspection: &Inspection,
     settings: &estimate::EstimateSettings,
-) -> Option<Result<estimate::trace::Diagnostics, String>> {
+) -> Option<Checks> {
     let trial = inspection.calibration.as_ref().ok()?;
     trial.kinematics.as_ref()?;
-    Some(
-        estimate::analyse(trial, settings)
-            .map(|a| a.diagnostics())
-            .map_err(|e| e.to_string()),
-    )
+    Some(match estimate::analyse(trial, settings) {
+        Ok(a) => Checks {
+            diagnostics: a.diagnostics(),
+            missing: None,
+        },
+        Err(e) => Checks {
+            diagnostics: estimate::trace::Diagnostics::of(
+                &estimate::trace::trace(trial, &[], 2),
+                trial.body_weight_n,
+            ),
+            missing: Some(e.to_string()),
+        },
+    })
 }
 
-/// The `inspect --json` value of an inspection; `diagnostics` are [`diagnostics`] of its
-/// calibrated trial.
-pub fn inspect_json(
-    inspection: &Inspection,
-    diagnostics: Option<&Result<estimate::trace::Diagnostics, String>>,
-) -> serde_json::Value {
+/// The `inspect --json` value of an inspection; `checks` are [`diagnostics`] of its calibrated
+/// trial.
+pub fn inspect_json(inspection: &Inspection, checks: Option<&Checks>) -> serde_json::Value {
     let Inspection {
         description,
         calibration,
@@ -82,8 +96,8 @@ pub fn inspect_json(
         "recording": description,
         "calibration": calibration_json,
         "calibration_unavailable": calibration.as_ref().err(),
-        "diagnostics": diagnostics.and_then(|d| d.as_ref().ok()),
-        "diagnostics_unavailable": diagnostics.and_then(|d| d.as_ref().err()),
+        "diagnostics": checks.map(|c| &c.diagnostics),
+        "diagnostics_unavailable": checks.and_then(|c| c.missing.as_ref()),
     });
     json
 }

@@ -130,6 +130,38 @@ fn inspect_says_why_a_trial_is_not_calibrated_and_calibrates_a_standing_one() {
         .as_f64()
         .unwrap_or(f64::NAN);
     assert!((bw - 665.83).abs() < 15.0, "BioWare says 665.83 N; {v}");
+    assert!(v["diagnostics"].is_null(), "force-only without a CoM: {v}");
+}
+
+/// Real force-only jumps with the force-integrated CoM: the body weight of the cycle fit is the
+/// quiet standing's to 0.2 % (measured: Kistler CMJ 664.3 against 664.7 N, BMClab `jump1.txt`
+/// 692.9 against 692.2 N), and inspect says why there is no flight or stance test (a jump has
+/// no accepted stance).
+#[test]
+fn inspect_gives_both_body_weights_of_real_force_only_jumps() {
+    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/ingest/tests/data");
+    for file in ["biomdp/kistler_CMJ_1plate.c3d", "formats/jump1.txt"] {
+        let out = legspring_ok(&[
+            "inspect",
+            data.join(file).to_str().unwrap(),
+            "--json",
+            "--set",
+            "ingest.com=force",
+            "--set",
+            "ingest.l_init_m=1.0",
+        ]);
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let d = &v["diagnostics"];
+        let (bw, fit) = (
+            d["body_weight_n"].as_f64().unwrap(),
+            d["body_weight_fit_n"].as_f64().unwrap(),
+        );
+        assert!((fit / bw - 1.0).abs() < 2e-3, "{file}: {bw} vs {fit}");
+        assert_eq!(d["com_source"], "force", "{file}");
+        assert!(d["flight_test_g"].is_null(), "{file}: {d}");
+        let why = v["diagnostics_unavailable"].as_str().unwrap();
+        assert!(why.contains("no usable stance"), "{file}: {why}");
+    }
 }
 
 #[test]
