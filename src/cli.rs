@@ -193,7 +193,7 @@ pub enum RealismArg {
 pub enum PlatesArg {
     /// Both feet on one plate.
     One,
-    /// One foot on each of two plates (QTM format only).
+    /// One foot on each of two plates (QTM and C3D formats only).
     OneFootEach,
 }
 

@@ -1,10 +1,11 @@
 //! A C3D writer for synthetic trials (Intel byte order, float data): the header block, one
 //! parameter section (POINT, ANALOG, FORCE_PLATFORM) and the frames, each frame's points
-//! followed by its analog samples. One TYPE-2 plate: channels Fx Fy Fz (N) and Mx My Mz (N·mm)
-//! in the plate frame, about the sensor origin 40 mm below the surface. Just enough of the
-//! standard for a round trip through ingest's reader; not a general C3D writer.
+//! followed by its analog samples. One TYPE-2 plate per plate of the trial (two for
+//! [`crate::synth::PlateLayout::OneFootEach`]): channels Fx Fy Fz (N) and Mx My Mz (N·mm) in the
+//! plate frame, about the sensor origin 40 mm below the surface. Just enough of the standard for
+//! a round trip through ingest's reader; not a general C3D writer.
 
-use crate::synth::{SimError, Synthetic, PLATE_CORNERS_M, PLATE_ORIGIN_M};
+use crate::synth::{SimError, Synthetic, PLATE_CORNERS_M, PLATE_ORIGIN_M, SECOND_PLATE_CORNERS_M};
 
 /// One parameter's value.
 enum Value {
@@ -75,7 +76,26 @@ pub fn c3d(s: &Synthetic) -> Result<Vec<u8>, SimError> {
     }
     let per_frame = per_frame as usize;
     let points = s.marker_names.len();
-    let channels = 6usize;
+    // (readings, moments, corners) per plate.
+    let mut plates = vec![(&s.force_n, &s.moment_nm, PLATE_CORNERS_M)];
+    if let Some((f, m)) = &s.second_plate {
+        plates.push((f, m, SECOND_PLATE_CORNERS_M));
+    }
+    let n_plates = plates.len();
+    let channels = 6 * n_plates;
+    let per_plate = |names: [&str; 6], numbered: bool| -> Vec<String> {
+        (1..=n_plates)
+            .flat_map(|k| {
+                names.map(|n| {
+                    if numbered {
+                        format!("{n}{k}")
+                    } else {
+                        n.to_string()
+                    }
+                })
+            })
+            .collect()
+    };
     // Parameters.
     let mut p = vec![0x01, 0x50, 0, 84]; // block count patched below; 84: Intel
     group(&mut p, -1, "POINT");
@@ -115,44 +135,47 @@ pub fn c3d(s: &Synthetic) -> Result<Vec<u8>, SimError> {
         (
             2,
             "LABELS",
-            Value::Text(
-                ["Fx1", "Fy1", "Fz1", "Mx1", "My1", "Mz1"]
-                    .map(String::from)
-                    .to_vec(),
-            ),
+            Value::Text(per_plate(["Fx", "Fy", "Fz", "Mx", "My", "Mz"], true)),
         ),
         (
             2,
             "UNITS",
-            Value::Text(
-                ["N", "N", "N", "Nmm", "Nmm", "Nmm"]
-                    .map(String::from)
-                    .to_vec(),
-            ),
+            Value::Text(per_plate(["N", "N", "N", "Nmm", "Nmm", "Nmm"], false)),
         ),
-        (3, "USED", Value::Int(vec![1], vec![])),
-        (3, "TYPE", Value::Int(vec![2], vec![1])),
+        (3, "USED", Value::Int(vec![n_plates as i16], vec![])),
+        (
+            3,
+            "TYPE",
+            Value::Int(vec![2; n_plates], vec![n_plates as u8]),
+        ),
         (3, "ZERO", Value::Int(vec![0, 0], vec![2])),
         (
             3,
             "CORNERS",
             Value::Float(
-                PLATE_CORNERS_M
+                plates
                     .iter()
-                    .flat_map(|c| c.map(|x| (x * 1000.0) as f32))
+                    .flat_map(|p| p.2.iter().flat_map(|c| c.map(|x| (x * 1000.0) as f32)))
                     .collect(),
-                vec![3, 4, 1],
+                vec![3, 4, n_plates as u8],
             ),
         ),
         (
             3,
             "ORIGIN",
             Value::Float(
-                PLATE_ORIGIN_M.map(|x| (x * 1000.0) as f32).to_vec(),
-                vec![3, 1],
+                plates
+                    .iter()
+                    .flat_map(|_| PLATE_ORIGIN_M.map(|x| (x * 1000.0) as f32))
+                    .collect(),
+                vec![3, n_plates as u8],
             ),
         ),
-        (3, "CHANNEL", Value::Int((1..=6).collect(), vec![6, 1])),
+        (
+            3,
+            "CHANNEL",
+            Value::Int((1..=channels as i16).collect(), vec![6, n_plates as u8]),
+        ),
     ];
     let build = |params: &[(i8, &str, Value)]| {
         let mut b = p.clone();
@@ -194,17 +217,18 @@ pub fn c3d(s: &Synthetic) -> Result<Vec<u8>, SimError> {
         }
         for k in 0..per_frame {
             let i = f * per_frame + k;
-            let (fz, m) = s
-                .force_n
-                .get(i)
-                .zip(s.moment_nm.get(i))
-                .map_or(([0.0; 3], [0.0; 3]), |(f, m)| (*f, *m));
-            for v in fz
-                .iter()
-                .map(|x| *x as f32)
-                .chain(m.iter().map(|x| (*x * 1000.0) as f32))
-            {
-                d.extend_from_slice(&v.to_le_bytes());
+            for (force, moment, _) in &plates {
+                let (fz, m) = force
+                    .get(i)
+                    .zip(moment.get(i))
+                    .map_or(([0.0; 3], [0.0; 3]), |(f, m)| (*f, *m));
+                for v in fz
+                    .iter()
+                    .map(|x| *x as f32)
+                    .chain(m.iter().map(|x| (*x * 1000.0) as f32))
+                {
+                    d.extend_from_slice(&v.to_le_bytes());
+                }
             }
         }
     }

@@ -43,7 +43,7 @@ pub enum PlateLayout {
     /// One foot on each of two 600 × 400 mm plates side by side ([`SECOND_PLATE_CORNERS_M`]),
     /// the feet 0.2 m apart and each carrying half the force; each plate has its own noise,
     /// offset (plate 2: 1.2 × `plate_offset_n`) and drift (plate 2: 0.5 × `drift_n_per_s`), so
-    /// that only plates zeroed one by one sum to zero in flight. Written as QTM only.
+    /// that only plates zeroed one by one sum to zero in flight. Written as QTM or C3D only.
     OneFootEach,
 }
 

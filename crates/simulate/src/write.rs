@@ -408,9 +408,10 @@ pub fn write_trial_as(
         }
         Format::TrcMot | Format::TrcForces | Format::NexusCsv | Format::C3d => {}
     }
-    if s.second_plate.is_some() {
+    if s.second_plate.is_some() && format != Format::C3d {
         return Err(SimError::Format(
-            "a trial on two plates (realism plates = one_foot_each) is written as QTM only".into(),
+            "a trial on two plates (realism plates = one_foot_each) is written as QTM or C3D only (`--plates one` for the other formats)"
+                .into(),
         ));
     }
     std::fs::create_dir_all(dir).map_err(io_err(dir))?;

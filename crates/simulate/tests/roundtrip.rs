@@ -298,3 +298,83 @@ fn a_trial_recorded_mid_hopping_is_calibrated_from_hop_cycles_or_a_given_mass() 
     assert!(e.contains("quiet standing") && e.contains("markers"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// One foot on each of two plates, written as QTM (`_f_1`, `_f_2`) and as C3D (two TYPE-2
+/// plates): both read back as the same two plates, each foot's half of the load on its own
+/// plate, summed to the same body weight; the other formats refuse such a trial by name.
+#[test]
+fn two_plates_round_trip_through_qtm_and_c3d() {
+    let s = TrialSpec {
+        seconds: 10.0,
+        quiet_s: 3.0,
+        realism: Realism {
+            plates: simulate::synth::PlateLayout::OneFootEach,
+            plate_offset_n: 8.0,
+            ..Realism::default()
+        },
+        ..TrialSpec::default()
+    };
+    let syn = simulate(&s).unwrap();
+    let dir = tmp("two-plates");
+    let mut weights = Vec::new();
+    for format in [simulate::write::Format::Qtm, simulate::write::Format::C3d] {
+        let w = simulate::write::write_trial_as(
+            &syn,
+            &dir,
+            &format!("{format:?}"),
+            format,
+            Compression::None,
+        )
+        .unwrap();
+        let files = ingest::TrialFiles::discover(w.main()).unwrap();
+        let t = ingest::load(
+            &files,
+            &ingest::LoadOptions::new(&ingest::IngestSettings::default()),
+        )
+        .unwrap();
+        assert_eq!(t.plates_used, vec![0, 1], "{format:?}");
+        // Each plate carries half the load (its mean over the trial is half the body weight, the
+        // hops' impulse being the weight's, plus its own offset).
+        let settings = ingest::IngestSettings::default();
+        let rec = ingest::formats::read_recording(
+            &files,
+            &ingest::formats::ReadOptions {
+                settings: &settings,
+                markers: ingest::MarkerUse::Ignore,
+                contents: None,
+            },
+        )
+        .unwrap();
+        assert_eq!(rec.plates.len(), 2, "{format:?}");
+        for p in &rec.plates {
+            let mean = p.force_n.iter().map(|f| f[2]).sum::<f64>() / p.samples() as f64;
+            let share = mean / syn.truth.body_weight_n;
+            assert!(
+                (share - 0.5).abs() < 0.03,
+                "{format:?}: {} carries {share}",
+                p.name
+            );
+        }
+        weights.push(t.body_weight_n);
+    }
+    let bw = syn.truth.body_weight_n;
+    for w in &weights {
+        assert!((w / bw - 1.0).abs() < 5e-4, "{weights:?} against {bw}");
+    }
+    assert!((weights[0] - weights[1]).abs() < 0.05, "{weights:?}");
+    let e = simulate::write::write_trial_as(
+        &syn,
+        &dir,
+        "mot",
+        simulate::write::Format::TrcMot,
+        Compression::None,
+    )
+    .err()
+    .unwrap()
+    .to_string();
+    assert!(
+        e.contains("two plates") && e.contains("--plates one"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
