@@ -356,6 +356,7 @@ mod tests {
                 residual_n: [0.0; 3],
                 flight_samples: 0,
                 subtracted: false,
+                drift_n_per_s: 0.0,
             },
             quiet: None,
             body_weight_n: m * g,

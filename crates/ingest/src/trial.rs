@@ -367,6 +367,9 @@ pub struct PlateOffset {
     pub flight_samples: usize,
     /// Whether an offset was subtracted.
     pub subtracted: bool,
+    /// How fast the vertical reading in flight drifts, N/s (least squares over the flights, the
+    /// used plates summed; 0 below two flights).
+    pub drift_n_per_s: f64,
 }
 
 /// Per-plate summary for reporting.
@@ -504,6 +507,20 @@ pub fn calibrate(
     let (used, rate_hz) = select_plates(&plates, settings.plates, &force_path, &mut warnings)?;
     let mut per_plate = lab_signals(&plates, &used, &mut warnings);
     let offset = zero_plates(&mut per_plate, &plates, &used, rate_hz, settings);
+    // A constant baseline under a drifting plate is off by half the drift over the recording
+    // at its ends, where quiet standing gives the body weight.
+    let duration_s = per_plate
+        .first()
+        .map_or(0.0, |q| q.lab.len() as f64 / rate_hz);
+    let half_drift_n = 0.5 * offset.drift_n_per_s.abs() * duration_s;
+    if settings.zeroing == Zeroing::Constant && offset.subtracted && half_drift_n > 1.0 {
+        warnings.push(format!(
+            "{}: the plate reading in flight drifts {:+.2} N/s, {:.1} N over the recording; the constant zero leaves up to {half_drift_n:.1} N in the body weight and the forces at the ends: set ingest.zeroing = \"flight_interpolated\"",
+            force_path.display(),
+            offset.drift_n_per_s,
+            2.0 * half_drift_n
+        ));
+    }
     let force_lab = total_force(&per_plate);
     let quiet = quiet_window(&force_lab, rate_hz, settings.quiet);
     let g = settings.gravity_m_s2;
@@ -837,13 +854,14 @@ fn zero_plates(
         residual_n: [0.0; 3],
         flight_samples: flights.iter().map(|(a, b)| b - a).sum(),
         subtracted: false,
+        drift_n_per_s: 0.0,
     };
     for (q, &i) in per_plate.iter_mut().zip(used) {
         let mut unloaded = flight_runs(&q.lab, rate_hz, threshold_n, RunEnds::Interior);
         if unloaded.is_empty() {
             unloaded = flight_runs(&q.lab, rate_hz, threshold_n, RunEnds::Included);
         }
-        let o = zero(
+        let (o, drift_per_sample) = zero(
             &mut q.lab,
             &mut q.force,
             &mut q.moment,
@@ -854,6 +872,7 @@ fn zero_plates(
         );
         offset.residual_n = (v3(offset.residual_n) + v3(o.residual_n)).into();
         offset.subtracted |= o.subtracted;
+        offset.drift_n_per_s += drift_per_sample * rate_hz;
     }
     offset
 }
@@ -958,7 +977,8 @@ fn unloaded_runs(
     out
 }
 
-/// Removes the unloaded-plate offset from lab force and plate-frame force/moment.
+/// Removes the unloaded-plate offset from lab force and plate-frame force/moment; returns what
+/// it found and the vertical reading's drift over the flights, N per sample.
 #[allow(clippy::too_many_arguments)]
 fn zero(
     force_lab: &mut [Vec3],
@@ -968,7 +988,7 @@ fn zero(
     settings: &IngestSettings,
     plate: &ForcePlate,
     flipped: bool,
-) -> PlateOffset {
+) -> (PlateOffset, f64) {
     let g = &plate.geometry;
     let flight_samples: usize = flights.iter().map(|(a, b)| b - a).sum();
     // Per-flight mean readings (plate frame, as recorded) and their centre sample.
@@ -1019,11 +1039,16 @@ fn zero(
             force_lab[i] = (v3(g.to_lab(force_plate[i])) * sign).into();
         }
     }
-    PlateOffset {
-        residual_n,
-        flight_samples,
-        subtracted: subtract,
-    }
+    let drift_per_sample = (v3(g.to_lab(rates.0)) * sign)[2];
+    (
+        PlateOffset {
+            residual_n,
+            flight_samples,
+            subtracted: subtract,
+            drift_n_per_s: 0.0,
+        },
+        drift_per_sample,
+    )
 }
 
 /// Least-squares slope per component of flight means against their sample time.

@@ -200,6 +200,21 @@ fn drifting_plate_needs_flight_interpolated_zeroing() {
         e_c.abs() > e_i.abs(),
         "constant {e_c} vs interpolated {e_i}"
     );
+    // The drift is measured (1 N/s) and the constant zero says what to set instead.
+    for t in [&constant, &interp] {
+        assert!(
+            (t.offset.drift_n_per_s - 1.0).abs() < 0.05,
+            "{:?}",
+            t.offset
+        );
+    }
+    let says = |t: &ingest::Trial| {
+        t.warnings
+            .iter()
+            .any(|w| w.contains("drifts") && w.contains("flight_interpolated"))
+    };
+    assert!(says(&constant), "{:?}", constant.warnings);
+    assert!(!says(&interp), "{:?}", interp.warnings);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
