@@ -278,8 +278,11 @@ pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
         "flight gravity test",
         &match tr.flight_gravity_fraction {
             Some(f) => format!(
-                "marker CoM accelerates at {:.3} g in flight (median over {} flights; 1 is ballistic)",
-                f, tr.flight_gravity_flights
+                "marker CoM accelerates at {f:.4}{} g in flight (one curvature fitted to the central 80 % of {} flights; 1 is ballistic)",
+                tr.flight_gravity_se
+                    .map(|se| format!(" ± {se:.4}"))
+                    .unwrap_or_default(),
+                tr.flight_gravity_flights
             ),
             None => "not available (no markers or no flights)".into(),
         },
