@@ -3,6 +3,7 @@
 #![deny(missing_docs)]
 
 pub mod conditions;
+pub mod csv;
 pub mod export;
 pub mod grouping;
 pub mod means;

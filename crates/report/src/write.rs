@@ -66,17 +66,32 @@ pub fn write_with(
     }
 }
 
+/// Writes `df` as CSV to `w` ([`crate::csv::write_csv`], or polars' writer for the column types
+/// it leaves), with the header line when `header`.
+fn put_csv(
+    w: &mut impl std::io::Write,
+    path: &Path,
+    df: &mut DataFrame,
+    header: bool,
+) -> Result<(), WriteError> {
+    if let Some(res) = crate::csv::write_csv(df, header, w) {
+        return res.map_err(|source| WriteError::Io {
+            path: path.to_path_buf(),
+            source,
+        });
+    }
+    CsvWriter::new(w)
+        .include_header(header)
+        .finish(df)
+        .map_err(|source| WriteError::Polars {
+            path: path.to_path_buf(),
+            source,
+        })
+}
+
 /// Writes a table as CSV (header included), atomically.
 pub fn write_csv(path: &Path, df: &mut DataFrame) -> Result<(), WriteError> {
-    write_with(path, |f| {
-        CsvWriter::new(f)
-            .include_header(true)
-            .finish(df)
-            .map_err(|source| WriteError::Polars {
-                path: path.to_path_buf(),
-                source,
-            })
-    })
+    write_with(path, |f| put_csv(f, path, df, true))
 }
 
 /// The Parquet writer every table goes through (Snappy), so whole and batched tables agree.
@@ -132,10 +147,7 @@ pub fn write_table_batched(
             let mut writer = None;
             for (k, range) in row_groups(rows).into_iter().enumerate() {
                 let mut df = batch(range).map_err(polars_err(&csv_path))?;
-                CsvWriter::new(&mut *csv)
-                    .include_header(k == 0)
-                    .finish(&mut df)
-                    .map_err(polars_err(&csv_path))?;
+                put_csv(csv, &csv_path, &mut df, k == 0)?;
                 if writer.is_none() {
                     writer = Some(
                         parquet_writer(&mut *pq)
