@@ -184,7 +184,8 @@ pub enum RealismArg {
     /// A lab's: segment masses 15 % off Dempster's, sliding (5 mm per 10 % leg shortening) and
     /// wobbling (3 mm) markers, 1 mm marker noise at 200 Hz, legs tucked 5 cm in flight, one
     /// foot on each of two plates reading 10 and 12 N in flight and drifting 0.5 and
-    /// 0.25 N/s, 1 N hum; a flag given with another value than its default wins.
+    /// 0.25 N/s, 1 N hum, a leg leaning 3° in stance; a flag given with another value than its
+    /// default wins.
     Lab,
 }
 
@@ -295,6 +296,10 @@ pub struct SimulateArgs {
     /// default one; one-foot-each with --realism lab).
     #[arg(long, value_enum)]
     pub plates: Option<PlatesArg>,
+    /// The leg leans sideways by this angle in hop stances, degrees: the CoP beside the CoM,
+    /// the force vertical, so F∥ ≠ Fz (default 0; 3 with --realism lab).
+    #[arg(long)]
+    pub lean_deg: Option<f64>,
 }
 
 /// Flight control for `model --stiffness-velocity`.

@@ -450,6 +450,7 @@ fn realism_of(a: &SimulateArgs) -> simulate::synth::Realism {
             .map_or(base.posture_marker_error_m, |v| v / 1000.0),
         wobble_m: a.wobble_mm.map_or(base.wobble_m, |v| v / 1000.0),
         tuck_m: a.tuck_mm.map_or(base.tuck_m, |v| v / 1000.0),
+        lean_deg: a.lean_deg.unwrap_or(base.lean_deg),
         plates: a.plates.map_or(base.plates, |p| match p {
             PlatesArg::One => simulate::synth::PlateLayout::One,
             PlatesArg::OneFootEach => simulate::synth::PlateLayout::OneFootEach,
@@ -499,6 +500,9 @@ fn validate_simulate(a: &SimulateArgs, conditions: usize) -> Result<(), ingest::
         if let Some(v) = v {
             range(Flag, name, v, 0.0, hi, "mm")?;
         }
+    }
+    if let Some(v) = a.lean_deg {
+        range(Flag, "--lean-deg", v, -30.0, 30.0, "degrees")?;
     }
     range(
         Flag,

@@ -719,13 +719,24 @@ fn com_sources_against_the_truth_with_lab_realism() {
                         c_mean <= mean_max && c95 <= p95_max,
                         "{f} Hz combined: compression {c_mean} / {c95}"
                     );
+                    // k's p90 misses 1 % at 3.6 Hz with the leg leaning 3° (measured 1.45 %;
+                    // 0.81 % upright; 0.39 % leaning without force noise and hum): a leaning
+                    // leg's length feels the CoP's noise, which is large where the force is
+                    // small, near the short stances' edges.
+                    let k90_max = if f > 3.0 { 0.015 } else { 0.01 };
                     assert!(
-                        k50 <= 0.005 && k90 <= 0.01,
+                        k50 <= 0.005 && k90 <= k90_max,
                         "{f} Hz combined: k {k50} / {k90}"
                     );
                 }
+                // The force-only leg stands upright over the CoP: the 3° lean costs it
+                // 1 − cos²3° = 0.27 % in k.
                 ingest::ComSource::Force => {
-                    assert!(k50 <= 0.005 && k90 <= 0.01, "{f} Hz force: k {k50} / {k90}");
+                    let k90_max = if f > 3.0 { 0.015 } else { 0.01 };
+                    assert!(
+                        k50 <= 0.005 && k90 <= k90_max,
+                        "{f} Hz force: k {k50} / {k90}"
+                    );
                 }
             }
             // The cycle-fit body weight within 0.05 % despite the drifting offset.
@@ -907,5 +918,43 @@ fn two_plates_with_offsets_are_zeroed_one_by_one() {
             bw.abs() < 5e-4 && fit.abs() < 5e-4,
             "{zeroing:?}: {bw} {fit}"
         );
+    }
+}
+
+/// A leg leaning 8° in every hop stance (the CoP 14 cm beside the CoM, the force vertical), on
+/// otherwise exact data: the leg force is F∥ = Fz·cos θ along a leg L = z/cos θ, so the spring
+/// along the leg is k·cos²θ (1.9 % softer than the vertical one) with rest length l0/cos θ. The
+/// marker and combined CoMs find that leg's spring (k median within 0.2 %); the force-only CoM,
+/// which stands the leg upright over the CoP, cannot.
+#[test]
+fn a_leaning_leg_is_the_leg_along_the_cop_to_com_line() {
+    let s = TrialSpec {
+        realism: Realism {
+            lean_deg: 8.0,
+            ..Realism::exact()
+        },
+        seed: 91,
+        ..spec(2.2, 0.29, ProfileKind::Linear)
+    };
+    for com in [
+        ingest::ComSource::Markers,
+        ingest::ComSource::Combined,
+        ingest::ComSource::Force,
+    ] {
+        let ComErrors {
+            k: (k50, k90),
+            compression: (c_mean, _, _),
+            ..
+        } = com_errors(&s, &format!("lean-{com:?}"), com, ingest::Zeroing::Constant);
+        eprintln!(
+            "lean 8°, {com:?}: k median {:.3} % p90 {:.3} %; compression mean {:.3} %",
+            100.0 * k50,
+            100.0 * k90,
+            100.0 * c_mean
+        );
+        match com {
+            ingest::ComSource::Force => assert!(k50 > 0.005, "{com:?}: {k50}"),
+            _ => assert!(k50 < 0.002 && c_mean < 0.005, "{com:?}: {k50} {c_mean}"),
+        }
     }
 }

@@ -91,6 +91,13 @@ pub struct Realism {
     /// One plate, or one per foot (default one).
     #[serde(default)]
     pub plates: PlateLayout,
+    /// The leg leans sideways by this angle in every hop stance, degrees (default 0): the CoP
+    /// sits CoM height × tan θ beside the CoM while the force stays vertical (the CoM moves
+    /// vertically only), so the leg force F∥ = Fz·cos θ ≠ Fz and F⊥ = Fz·sin θ. The truth is
+    /// the leg's: L = z/cos θ, F∥ = Fz·cos θ, k·cos²θ, l0/cos θ (quiet standing, launch and
+    /// landing stay upright).
+    #[serde(default)]
+    pub lean_deg: f64,
 }
 
 impl Default for Realism {
@@ -111,6 +118,7 @@ impl Default for Realism {
             wobble_m: 0.0,
             tuck_m: 0.0,
             plates: PlateLayout::One,
+            lean_deg: 0.0,
         }
     }
 }
@@ -120,7 +128,7 @@ impl Realism {
     /// Dempster's, markers sliding 5 mm per 10 % of leg shortening and wobbling 3 mm after
     /// impact, 1 mm marker noise at 200 Hz, legs tucked 5 cm in flight, one foot on each of two
     /// plates reading 10 and 12 N in flight and drifting 0.5 and 0.25 N/s, 1.4 N noise on each
-    /// (2 N in their sum) and 1 N of hum.
+    /// (2 N in their sum), 1 N of hum, and the leg leaning 3° in stance.
     pub fn lab() -> Self {
         Realism {
             marker_noise_m: 0.001,
@@ -135,6 +143,7 @@ impl Realism {
             wobble_m: 0.003,
             tuck_m: 0.05,
             plates: PlateLayout::OneFootEach,
+            lean_deg: 3.0,
             ..Realism::default()
         }
     }
@@ -904,14 +913,21 @@ fn plate_signals(spec: &TrialSpec, motion: &Motion, rng: &mut Rng) -> PlateSigna
         vec![(geometry(PLATE_CORNERS_M), [0.0; 3], 1.0, 1.0, 1.0)]
     };
     let at = body_offset_m(r.plates);
+    let tan_lean = r.lean_deg.to_radians().tan();
     for i in 0..n_force {
         let t = i as f64 / r.force_rate_hz;
-        let (y, _, fz, _) = motion.state_at(t);
+        let (y, _, fz, piece) = motion.state_at(t);
         com_m.push([0.3 + at[0], 0.2 + at[1], y]);
+        // The leaning leg: the CoP beside the CoM (along −x) in hop stances.
+        let lean_x = match piece.phase {
+            Phase::Stance { .. } => -y * tan_lean,
+            _ => 0.0,
+        };
         let hum = r.hum_n * (2.0 * std::f64::consts::PI * 50.0 * t).sin();
         for (k, (plate, cop_plate, share, offset, drift)) in feet.iter().enumerate() {
             let true_f = [0.0, 0.0, share * fz];
-            let mom = plate.moment_about_origin(*cop_plate, true_f);
+            let cop = [cop_plate[0] + lean_x, cop_plate[1], cop_plate[2]];
+            let mom = plate.moment_about_origin(cop, true_f);
             let noise = [rng.normal(), rng.normal(), rng.normal()];
             let off = offset * r.plate_offset_n;
             let f = [
@@ -1035,6 +1051,8 @@ fn add_gaps(
 fn truth_stances(d: &Design, motion: &Motion) -> Vec<TruthStance> {
     let (m, l_td, l_init) = (d.m, d.l_td, d.l_init);
     let bw = m * G;
+    // The leaning leg's lengths and force (see `Realism::lean_deg`).
+    let cos = d.spec.realism.lean_deg.to_radians().cos();
     motion
         .contacts
         .iter()
@@ -1059,11 +1077,12 @@ fn truth_stances(d: &Design, motion: &Motion) -> Vec<TruthStance> {
             for j in 0..100 {
                 let tau = h.stance.duration * j as f64 / 99.0;
                 let st = h.stance.at(tau);
-                let l = st[0] * l_td / l_init;
-                let f = h.hopper.force(tau, st).max(0.0) * bw / bw;
-                let k = h.hopper.profile.stiffness(tau, st[1]) * (m * G / l_td) * l_init / bw;
-                let l0 = h.hopper.profile.rest_length(tau) * l_td / l_init;
-                let v = d.v_si(st[1]) / (G * l_init).sqrt();
+                let l = st[0] * l_td / l_init / cos;
+                let f = h.hopper.force(tau, st).max(0.0) * bw / bw * cos;
+                let k = h.hopper.profile.stiffness(tau, st[1]) * (m * G / l_td) * l_init / bw
+                    * (cos * cos);
+                let l0 = h.hopper.profile.rest_length(tau) * l_td / l_init / cos;
+                let v = d.v_si(st[1]) / (G * l_init).sqrt() / cos;
                 ts.leg_length.push(l);
                 ts.force.push(f);
                 ts.stiffness.push(k);
