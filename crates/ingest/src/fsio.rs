@@ -147,23 +147,40 @@ pub fn host_name() -> String {
     }
 }
 
+/// When an atomically written file reaches the disk.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Durability {
+    /// Synced before it is renamed into place: after a power loss it is the old file or the
+    /// new one (results: the cache, run.json, simulated trials).
+    Synced,
+    /// Renamed into place unsynced; the writer syncs the file system once when it has written
+    /// them all ([`sync_filesystem`]). For files that are rebuilt from synced ones (the
+    /// report's): a power loss while they are written can leave one empty, which the next
+    /// run's report check finds and rewrites. One sync instead of one per file saves ≈ 1.5 ms a
+    /// file here.
+    Deferred,
+}
+
 /// Writes `bytes` to `path` atomically: a unique temporary file in the same folder, synced, then
 /// renamed into place. Readers see the old file or the new one, never a half-written one.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    write_atomic_with(path, |f| f.write_all(bytes))
+    write_atomic_with(path, Durability::Synced, |f| f.write_all(bytes))
 }
 
-/// Runs `write` on a unique temporary file beside `path`, syncs it and renames it into place; the
-/// temporary file is removed if anything fails.
+/// Runs `write` on a unique temporary file beside `path`, syncs it (as `durability` says) and
+/// renames it into place; the temporary file is removed if anything fails.
 pub fn write_atomic_with(
     path: &Path,
+    durability: Durability,
     write: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
 ) -> std::io::Result<()> {
     let tmp = temp_path(path);
     let res = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         write(&mut f)?;
-        f.sync_all()?;
+        if durability == Durability::Synced {
+            f.sync_all()?;
+        }
         drop(f);
         std::fs::rename(&tmp, path)
     })();
@@ -171,6 +188,36 @@ pub fn write_atomic_with(
         let _ = std::fs::remove_file(&tmp);
     }
     res
+}
+
+/// Syncs the file system that holds `dir` (Linux `syncfs`): what [`Durability::Deferred`]
+/// writes promise their writer does once. Elsewhere each file under `dir` is synced.
+pub fn sync_filesystem(dir: &Path) -> std::io::Result<()> {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::fd::AsRawFd;
+        let d = std::fs::File::open(dir)?;
+        // SAFETY: syncfs takes an open descriptor, which `d` holds until after the call.
+        if unsafe { libc::syncfs(d.as_raw_fd()) } != 0 {
+            return Err(std::io::Error::last_os_error());
+        }
+        Ok(())
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        fn each(dir: &Path) -> std::io::Result<()> {
+            for e in std::fs::read_dir(dir)? {
+                let p = e?.path();
+                if p.is_dir() {
+                    each(&p)?;
+                } else {
+                    std::fs::File::open(&p)?.sync_all()?;
+                }
+            }
+            Ok(())
+        }
+        each(dir)
+    }
 }
 
 /// A file-name-safe stem for names that are data: the name itself when it is short and made of
@@ -295,10 +342,17 @@ mod tests {
         write_atomic(&p, b"two").unwrap();
         assert_eq!(std::fs::read(&p).unwrap(), b"two");
         assert_eq!(std::fs::read_dir(&d).unwrap().count(), 1);
-        let err = write_atomic_with(&p, |_| Err(std::io::Error::other("boom")));
-        assert!(err.is_err());
-        assert_eq!(std::fs::read(&p).unwrap(), b"two");
-        assert_eq!(std::fs::read_dir(&d).unwrap().count(), 1);
+        for durability in [Durability::Synced, Durability::Deferred] {
+            let err = write_atomic_with(&p, durability, |_| Err(std::io::Error::other("boom")));
+            assert!(err.is_err());
+            assert_eq!(std::fs::read(&p).unwrap(), b"two");
+            assert_eq!(std::fs::read_dir(&d).unwrap().count(), 1);
+        }
+        // A deferred write is in place at once, and the one sync after it succeeds.
+        write_atomic_with(&p, Durability::Deferred, |f| f.write_all(b"three")).unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), b"three");
+        sync_filesystem(&d).unwrap();
+        assert!(sync_filesystem(&d.join("missing")).is_err());
         let _ = std::fs::remove_dir_all(&d);
     }
 }

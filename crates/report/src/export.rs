@@ -165,5 +165,6 @@ pub fn write_export(path: &Path, df: &mut DataFrame) -> Result<(), WriteError> {
             crate::write::write_parquet(&dir.join(format!("{stem}.parquet")), df)
         }
         None => write_table(dir, &stem, df),
-    }
+    }?;
+    crate::write::sync_written(dir)
 }

@@ -258,6 +258,8 @@ pub fn write_report(
         trials: &trial_pages,
     });
     write::write_bytes(&out.join("index.html"), page.as_bytes())?;
+    // Every report file is on disk before the run records it.
+    write::sync_written(out)?;
     Ok(ReportSummary {
         grouping: t.grouping,
         tables: names.iter().map(|s| s.to_string()).collect(),

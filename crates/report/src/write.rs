@@ -34,22 +34,35 @@ pub enum WriteError {
     },
 }
 
-/// Writes bytes atomically ([`ingest::fsio::write_atomic`]).
+/// Writes bytes atomically, the sync deferred to the end of the report
+/// ([`ingest::fsio::Durability::Deferred`]).
 pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
-    ingest::fsio::write_atomic(path, bytes).map_err(|source| WriteError::Io {
+    use std::io::Write;
+    ingest::fsio::write_atomic_with(path, ingest::fsio::Durability::Deferred, |f| {
+        f.write_all(bytes)
+    })
+    .map_err(|source| WriteError::Io {
         path: path.to_path_buf(),
         source,
     })
 }
 
-/// Runs `write` on a unique temporary file and renames it to `path`
-/// ([`ingest::fsio::write_atomic_with`]).
+/// Syncs what this module wrote under `dir` to disk, once ([`ingest::fsio::sync_filesystem`]).
+pub fn sync_written(dir: &Path) -> Result<(), WriteError> {
+    ingest::fsio::sync_filesystem(dir).map_err(|source| WriteError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })
+}
+
+/// Runs `write` on a unique temporary file and renames it to `path`, the sync deferred to the
+/// end of the report ([`ingest::fsio::write_atomic_with`]).
 pub fn write_with(
     path: &Path,
     write: impl FnOnce(&mut std::fs::File) -> Result<(), WriteError>,
 ) -> Result<(), WriteError> {
     let mut inner = None;
-    let res = ingest::fsio::write_atomic_with(path, |f| {
+    let res = ingest::fsio::write_atomic_with(path, ingest::fsio::Durability::Deferred, |f| {
         write(f).map_err(|e| {
             let msg = e.to_string();
             inner = Some(e);
