@@ -338,8 +338,13 @@ fn process_job(
         settings_hash: settings_hash.to_string(),
         outcome,
     };
-    ingest::fsio::write_atomic(&cp, &serde_json::to_vec(&entry)?)
-        .with_context(|| format!("writing {}", cp.display()))?;
+    // Synced once for all trials when they are done (`process_all`): an entry a power loss
+    // empties before then is read as missing and analysed again.
+    let bytes = serde_json::to_vec(&entry)?;
+    ingest::fsio::write_atomic_with(&cp, ingest::fsio::Durability::Deferred, |f| {
+        std::io::Write::write_all(f, &bytes)
+    })
+    .with_context(|| format!("writing {}", cp.display()))?;
     Ok((result.map(|r| (r, false)), None))
 }
 
@@ -579,6 +584,11 @@ fn process_all(jobs: &[Job], opts: &RunOptions, settings: &Settings) -> Result<P
     });
     if let Some(b) = bar {
         b.finish_and_clear();
+    }
+    let cache = opts.out.join("cache");
+    if cache.is_dir() {
+        ingest::fsio::sync_filesystem(&cache)
+            .with_context(|| format!("syncing {}", cache.display()))?;
     }
     Ok(Processed {
         outcomes,
