@@ -177,6 +177,8 @@ pub enum Delimiter {
     Tab,
     /// One comma between fields (empty fields allowed).
     Comma,
+    /// One semicolon between fields (empty fields allowed).
+    Semicolon,
     /// Runs of spaces or tabs (no empty fields).
     Whitespace,
 }
@@ -187,6 +189,7 @@ pub fn split_row(line: &str, d: Delimiter) -> Vec<&str> {
     match d {
         Delimiter::Tab => line.split('\t').collect(),
         Delimiter::Comma => line.split(',').collect(),
+        Delimiter::Semicolon => line.split(';').collect(),
         Delimiter::Whitespace => line.split_ascii_whitespace().collect(),
     }
 }

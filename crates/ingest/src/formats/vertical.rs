@@ -5,21 +5,23 @@
 //! geometry and no CoP: such a trial is inspected, exported and (with `ingest.com = "force"`)
 //! analysed over a fixed point.
 
-use super::lab::{rate_from_times, LabPlate};
+use super::lab::{rate_from_times, split_row, Delimiter, LabPlate};
 use super::text::parse_field;
 use crate::error::{IngestError, Location, Result};
 use std::path::Path;
 
-/// The fields of a line: split at tabs, commas or semicolons, else at runs of spaces.
-fn fields(line: &str) -> Vec<&str> {
-    let line = line.trim_end_matches('\r');
-    let cut = [b'\t', b',', b';']
-        .into_iter()
-        .find(|c| line.as_bytes().contains(c));
-    match cut {
-        Some(c) => line.split(c as char).map(str::trim).collect(),
-        None => line.split_ascii_whitespace().collect(),
-    }
+/// The file's delimiter, from its first line: a tab, comma or semicolon there, else runs of
+/// spaces.
+fn delimiter(first: &str) -> Delimiter {
+    let b = first.as_bytes();
+    [
+        (b'\t', Delimiter::Tab),
+        (b',', Delimiter::Comma),
+        (b';', Delimiter::Semicolon),
+    ]
+    .into_iter()
+    .find(|(c, _)| b.contains(c))
+    .map_or(Delimiter::Whitespace, |(_, d)| d)
 }
 
 /// Whether a text looks like one: its first line is one or two numbers, or a header of one or
@@ -31,20 +33,22 @@ pub fn looks_like(text: &str) -> bool {
     }
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut lines = text.lines().filter(|l| !l.trim().is_empty());
-    let number = |f: &str| f.parse::<f64>().is_ok();
-    let Some(first) = lines.next().map(fields) else {
+    let number = |f: &&str| f.trim().parse::<f64>().is_ok();
+    let Some(first) = lines.next() else {
         return false;
     };
+    let d = delimiter(first);
+    let first = split_row(first, d);
     if !(1..=2).contains(&first.len()) {
         return false;
     }
-    if first.iter().all(|f| number(f)) {
+    if first.iter().all(number) {
         return true;
     }
     lines
         .next()
-        .map(fields)
-        .is_some_and(|row| row.len() == first.len() && row.iter().all(|f| number(f)))
+        .map(|l| split_row(l, d))
+        .is_some_and(|row| row.len() == first.len() && row.iter().all(number))
 }
 
 /// The unit in a column name's brackets (`GRF[N]` → `N`), if any.
@@ -73,8 +77,9 @@ pub fn parse_vertical(path: &Path, text: &str, rate_hz: Option<f64>) -> Result<V
             "an empty file".into(),
         ));
     };
-    let header = fields(first);
-    let has_header = header.iter().any(|f| f.parse::<f64>().is_err());
+    let d = delimiter(first);
+    let header = split_row(first, d);
+    let has_header = header.iter().any(|f| f.trim().parse::<f64>().is_err());
     let columns = header.len();
     if !(1..=2).contains(&columns) {
         return Err(bad(
@@ -86,7 +91,7 @@ pub fn parse_vertical(path: &Path, text: &str, rate_hz: Option<f64>) -> Result<V
     let mut scale = 1.0;
     if has_header {
         rows.next();
-        match bracket_unit(header[columns - 1]) {
+        match bracket_unit(header[columns - 1].trim()) {
             None | Some("N") => {}
             Some("kN") => scale = 1e3,
             Some(u) => {
@@ -101,7 +106,7 @@ pub fn parse_vertical(path: &Path, text: &str, rate_hz: Option<f64>) -> Result<V
     let (mut time_s, mut fz_n) = (Vec::new(), Vec::new());
     let data_line = rows.peek().map_or(first_line, |r| r.0);
     for (line, l) in rows {
-        let f = fields(l);
+        let f = split_row(l, d);
         if f.len() != columns {
             return Err(bad(
                 line,
