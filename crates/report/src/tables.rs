@@ -336,6 +336,8 @@ fn stances(
     let (mut jump_v, mut jump_t) = (vec![], vec![]);
     let mut m: Vec<Vec<Option<f64>>> = vec![vec![]; METRICS.len()];
     for r in records {
+        // The trial's CoM and calibration checks, as run.json and `inspect` give them.
+        let checks = r.analysis.diagnostics();
         for s in &r.analysis.stances {
             subj.push(r.subject.clone());
             cond.push(r.condition.clone());
@@ -350,15 +352,15 @@ fn stances(
                 _ => outliers.distance(r, s.index),
             };
             distance.push(d);
-            com_source.push(r.analysis.trace.com_source.clone());
-            bw_fit.push(r.analysis.trace.body_weight_fit_n);
-            bw_source.push(r.analysis.trace.body_weight_source.clone());
+            com_source.push(checks.com_source.clone());
+            bw_fit.push(checks.body_weight_fit_n);
+            bw_source.push(checks.body_weight_source.clone());
             l_init_source.push(r.analysis.trace.l_init_source.clone());
-            stance_residual.push(r.analysis.trace.stance_residual_m);
-            bw.push(Some(r.analysis.body_weight_n));
-            offset.push(Some(r.analysis.trace.offset_residual_n));
-            flight.push(r.analysis.trace.flight_gravity_fraction);
-            flight_se.push(r.analysis.trace.flight_gravity_se);
+            stance_residual.push(checks.stance_residual_m);
+            bw.push(Some(checks.body_weight_n));
+            offset.push(Some(checks.plate_offset_flight_n));
+            flight.push(checks.flight_test_g);
+            flight_se.push(checks.flight_test_se_g);
             let jump = r.analysis.trace.jump.as_ref();
             jump_v.push(jump.map(|j| j.height_from_velocity_m));
             jump_t.push(jump.map(|j| j.height_from_flight_time_m));
