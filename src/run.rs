@@ -327,10 +327,10 @@ fn process_job(
         }
         (Mode::Analyse, _) => {}
     }
-    let result = analyse_job(job, settings, contents);
-    let outcome = match &result {
-        Ok(r) => CachedOutcome::Analysed(Box::new(r.clone())),
-        Err(e) => CachedOutcome::Failed(format!("{e:#}")),
+    // The record moves into the entry to be written and back out after (no copy of it).
+    let (outcome, error) = match analyse_job(job, settings, contents) {
+        Ok(r) => (CachedOutcome::Analysed(Box::new(r)), None),
+        Err(e) => (CachedOutcome::Failed(format!("{e:#}")), Some(e)),
     };
     let entry = CacheEntry {
         hash,
@@ -345,7 +345,12 @@ fn process_job(
         std::io::Write::write_all(f, &bytes)
     })
     .with_context(|| format!("writing {}", cp.display()))?;
-    Ok((result.map(|r| (r, false)), None))
+    let result = match (entry.outcome, error) {
+        (CachedOutcome::Analysed(r), _) => Ok((*r, false)),
+        (CachedOutcome::Failed(_), Some(e)) => Err(e),
+        (CachedOutcome::Failed(why), None) => Err(anyhow::anyhow!(why)),
+    };
+    Ok((result, None))
 }
 
 /// `legspring run` (and, with [`Mode::CacheOnly`], `legspring merge`): find the trials, take
