@@ -199,9 +199,9 @@ const FLIGHT_EDGE: f64 = 0.1;
 /// common curvature ½·a (least squares, so each flight counts by how much it tells about the
 /// curvature: long flights more). The standard error is the jackknife's over flights, which
 /// holds however the samples within a flight are correlated (markers interpolated to the force
-/// rate); `None` below two flights. Flights below 5 samples are left out; `None` when none is
-/// left.
-fn flight_acceleration(flights: &[(Vec<f64>, Vec<f64>)]) -> Option<(f64, Option<f64>)> {
+/// rate); `None` below two flights. Flights below 5 samples are left out; returned with the
+/// number of flights used (the fit `None` when none is left).
+fn flight_acceleration(flights: &[(Vec<f64>, Vec<f64>)]) -> (usize, Option<(f64, Option<f64>)>) {
     // Per flight: Σ r·z and Σ r², r = u² with the flight's own constant and slope projected out.
     let sums: Vec<(f64, f64)> = flights
         .iter()
@@ -222,7 +222,7 @@ fn flight_acceleration(flights: &[(Vec<f64>, Vec<f64>)]) -> Option<(f64, Option<
         .iter()
         .fold((0.0, 0.0), |(a, b), (n, d)| (a + n, b + d));
     if den <= 0.0 {
-        return None;
+        return (sums.len(), None);
     }
     let a = 2.0 * num / den;
     let k = sums.len() as f64;
@@ -234,7 +234,7 @@ fn flight_acceleration(flights: &[(Vec<f64>, Vec<f64>)]) -> Option<(f64, Option<
         let mean = loo.iter().sum::<f64>() / k;
         ((k - 1.0) / k * loo.iter().map(|x| (x - mean).powi(2)).sum::<f64>()).sqrt()
     });
-    Some((a, se))
+    (sums.len(), Some((a, se)))
 }
 
 /// The trace of a trial, thinned to about `max_points` per signal; `flights` are the (takeoff,
@@ -294,10 +294,10 @@ pub fn trace(trial: &Trial, flights: &[(f64, f64)], max_points: usize) -> TrialT
                     .filter_map(|i| Some((i as f64 / rate, tested.get(i).copied().flatten()?[2])))
                     .unzip()
             })
-            .filter(|(t, _): &(Vec<f64>, Vec<f64>)| t.len() >= 5)
             .collect();
-        flight_gravity_flights = central.len();
-        if let Some((acc, se)) = flight_acceleration(&central) {
+        let (used, fit) = flight_acceleration(&central);
+        flight_gravity_flights = used;
+        if let Some((acc, se)) = fit {
             flight_gravity_fraction = Some(-acc / g);
             flight_gravity_se = se.map(|se| se / g);
         }
@@ -424,11 +424,13 @@ mod tests {
             (t, z)
         };
         let flights = vec![flight(1.0, 50, 1.0, 0.5), flight(3.0, 31, 1.1, 0.9)];
-        let (a, se) = flight_acceleration(&flights).unwrap();
+        let (used, fit) = flight_acceleration(&flights);
+        let (a, se) = fit.unwrap();
+        assert_eq!(used, 2);
         assert!((a + 9.81).abs() < 1e-9 && se.unwrap() < 1e-9, "{a} {se:?}");
         // A flight of 4 samples tells nothing; alone it leaves no answer.
         let short = vec![flight(1.0, 4, 1.0, 0.5)];
-        assert!(flight_acceleration(&short).is_none());
+        assert_eq!(flight_acceleration(&short), (0, None));
         // The long flight weighs more: −g on one, −0.9 g on the other, in between and nearer
         // the long one's.
         let mut mixed = flights.clone();
@@ -436,7 +438,7 @@ mod tests {
         for (ti, zi) in t.iter().zip(z.iter_mut()) {
             *zi += 0.5 * 0.981 * (ti - 3.0).powi(2);
         }
-        let (a, se) = flight_acceleration(&mixed).unwrap();
+        let (a, se) = flight_acceleration(&mixed).1.unwrap();
         // Two flights 0.1 g apart: the jackknife's error is of that order.
         assert!(
             se.unwrap() > 0.02 * 9.81 && se.unwrap() < 0.2 * 9.81,
