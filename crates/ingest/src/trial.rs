@@ -507,12 +507,10 @@ pub fn calibrate(
     let (used, rate_hz) = select_plates(&plates, settings.plates, &force_path, &mut warnings)?;
     let mut per_plate = lab_signals(&plates, &used, &mut warnings);
     let offset = zero_plates(&mut per_plate, &plates, &used, rate_hz, settings);
+    let force_lab = total_force(&per_plate);
     // A constant baseline under a drifting plate is off by half the drift over the recording
     // at its ends, where quiet standing gives the body weight.
-    let duration_s = per_plate
-        .first()
-        .map_or(0.0, |q| q.lab.len() as f64 / rate_hz);
-    let half_drift_n = 0.5 * offset.drift_n_per_s.abs() * duration_s;
+    let half_drift_n = 0.5 * offset.drift_n_per_s.abs() * force_lab.len() as f64 / rate_hz;
     if settings.zeroing == Zeroing::Constant && offset.subtracted && half_drift_n > 1.0 {
         warnings.push(format!(
             "{}: the plate reading in flight drifts {:+.2} N/s, {:.1} N over the recording; the constant zero leaves up to {half_drift_n:.1} N in the body weight and the forces at the ends: set ingest.zeroing = \"flight_interpolated\"",
@@ -521,7 +519,6 @@ pub fn calibrate(
             2.0 * half_drift_n
         ));
     }
-    let force_lab = total_force(&per_plate);
     let quiet = quiet_window(&force_lab, rate_hz, settings.quiet);
     let g = settings.gravity_m_s2;
     let (body_weight_n, body_weight_source) = match (quiet, metadata_mass_kg, settings.body_mass_kg) {
@@ -861,7 +858,7 @@ fn zero_plates(
         if unloaded.is_empty() {
             unloaded = flight_runs(&q.lab, rate_hz, threshold_n, RunEnds::Included);
         }
-        let (o, drift_per_sample) = zero(
+        let o = zero(
             &mut q.lab,
             &mut q.force,
             &mut q.moment,
@@ -869,10 +866,11 @@ fn zero_plates(
             settings,
             &plates[i],
             q.flipped,
+            rate_hz,
         );
         offset.residual_n = (v3(offset.residual_n) + v3(o.residual_n)).into();
         offset.subtracted |= o.subtracted;
-        offset.drift_n_per_s += drift_per_sample * rate_hz;
+        offset.drift_n_per_s += o.drift_n_per_s;
     }
     offset
 }
@@ -977,8 +975,8 @@ fn unloaded_runs(
     out
 }
 
-/// Removes the unloaded-plate offset from lab force and plate-frame force/moment; returns what
-/// it found and the vertical reading's drift over the flights, N per sample.
+/// Removes the unloaded-plate offset from lab force and plate-frame force/moment (sampled at
+/// `rate_hz`); returns what it found.
 #[allow(clippy::too_many_arguments)]
 fn zero(
     force_lab: &mut [Vec3],
@@ -988,7 +986,8 @@ fn zero(
     settings: &IngestSettings,
     plate: &ForcePlate,
     flipped: bool,
-) -> (PlateOffset, f64) {
+    rate_hz: f64,
+) -> PlateOffset {
     let g = &plate.geometry;
     let flight_samples: usize = flights.iter().map(|(a, b)| b - a).sum();
     // Per-flight mean readings (plate frame, as recorded) and their centre sample.
@@ -1039,16 +1038,12 @@ fn zero(
             force_lab[i] = (v3(g.to_lab(force_plate[i])) * sign).into();
         }
     }
-    let drift_per_sample = (v3(g.to_lab(rates.0)) * sign)[2];
-    (
-        PlateOffset {
-            residual_n,
-            flight_samples,
-            subtracted: subtract,
-            drift_n_per_s: 0.0,
-        },
-        drift_per_sample,
-    )
+    PlateOffset {
+        residual_n,
+        flight_samples,
+        subtracted: subtract,
+        drift_n_per_s: (v3(g.to_lab(rates.0)) * sign)[2] * rate_hz,
+    }
 }
 
 /// Least-squares slope per component of flight means against their sample time.
