@@ -34,16 +34,14 @@ pub enum WriteError {
     },
 }
 
-/// Writes bytes atomically, the sync deferred to the end of the report
-/// ([`ingest::fsio::Durability::Deferred`]).
+/// Writes bytes atomically, as [`write_with`] does.
 pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     use std::io::Write;
-    ingest::fsio::write_atomic_with(path, ingest::fsio::Durability::Deferred, |f| {
-        f.write_all(bytes)
-    })
-    .map_err(|source| WriteError::Io {
-        path: path.to_path_buf(),
-        source,
+    write_with(path, |f| {
+        f.write_all(bytes).map_err(|source| WriteError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
     })
 }
 

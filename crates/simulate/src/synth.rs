@@ -314,8 +314,8 @@ pub struct Synthetic {
     pub force_n: Vec<Vec3>,
     /// Moments about the sensor origin, N·m.
     pub moment_nm: Vec<Vec3>,
-    /// The second plate's force and moment readings ([`PlateLayout::OneFootEach`]; empty for
-    /// one plate), as `force_n` and `moment_nm`.
+    /// The second plate's force and moment readings, as `force_n` and `moment_nm`
+    /// ([`PlateLayout::OneFootEach`]; `None` on one plate).
     pub second_plate: Option<(Vec<Vec3>, Vec<Vec3>)>,
     /// Exact CoM per force sample, m.
     pub com_m: Vec<Vec3>,
