@@ -151,13 +151,13 @@ pub fn host_name() -> String {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Durability {
     /// Synced before it is renamed into place: after a power loss it is the old file or the
-    /// new one (results: the cache, run.json, simulated trials).
+    /// new one (run.json, the report's reuse record, simulated trials).
     Synced,
     /// Renamed into place unsynced; the writer syncs the file system once when it has written
-    /// them all ([`sync_filesystem`]). For files that are rebuilt from synced ones (the
-    /// report's): a power loss while they are written can leave one empty, which the next
-    /// run's report check finds and rewrites. One sync instead of one per file saves ≈ 1.5 ms a
-    /// file here.
+    /// them all ([`sync_filesystem`]). For files a later run can rebuild: the report's (a power
+    /// loss while they are written can leave one empty, which the next run's report check
+    /// finds and rewrites) and the trials' cache entries (an empty one reads as missing and the
+    /// trial is analysed again). One sync instead of one per file saves ≈ 1.5 ms a file here.
     Deferred,
 }
 
