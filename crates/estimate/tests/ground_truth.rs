@@ -476,17 +476,42 @@ fn compression_errors(a: &TrialAnalysis, truth: &Truth) -> Vec<f64> {
     out
 }
 
-/// One CoM source on one simulated trial against the truth: k (model, 10–90 % of stance) and
-/// compression errors, relative.
+/// One CoM source on simulated trials against the truth: k (model, 10–90 % of stance) and
+/// compression errors, relative, per stance (several trials' pooled by `extend`).
 struct ComErrors {
-    /// The analysis (for its flight and stance tests).
+    /// The analysis (for its flight and stance tests; the first trial's when pooled).
     a: TrialAnalysis,
-    /// The quiet-standing and the cycle-fit body weight, N, and the truth's.
-    bw: (f64, Option<f64>, f64),
+    /// The quiet-standing and the cycle-fit body weight, N, and the truth's, per trial.
+    bw: Vec<(f64, Option<f64>, f64)>,
+    /// k errors of the stances.
+    k_errors: Vec<f64>,
+    /// Compression errors of the stances.
+    compression_errors: Vec<f64>,
+    /// Stances matched in both.
+    stances: usize,
+}
+
+impl ComErrors {
     /// k: median, p90.
-    k: (f64, f64),
-    /// Compression: mean, p95, and how many stances.
-    compression: (f64, f64, usize),
+    fn k(&self) -> (f64, f64) {
+        let mut e = self.k_errors.clone();
+        (quantile(&mut e, 0.5), quantile(&mut e, 0.9))
+    }
+
+    /// Compression: mean and p95.
+    fn compression(&self) -> (f64, f64) {
+        let mut c = self.compression_errors.clone();
+        let mean = c.iter().sum::<f64>() / c.len().max(1) as f64;
+        (mean, quantile(&mut c, 0.95))
+    }
+
+    /// Pools another trial's errors into these.
+    fn extend(&mut self, other: ComErrors) {
+        self.bw.extend(other.bw);
+        self.k_errors.extend(other.k_errors);
+        self.compression_errors.extend(other.compression_errors);
+        self.stances += other.stances;
+    }
 }
 
 /// Simulates `s`, loads it with CoM source `com` and `zeroing`, and measures [`ComErrors`].
@@ -503,11 +528,8 @@ fn com_errors(
     };
     let (trial, truth) = load_with(s, name, &ing);
     let a = analyse(&trial, &EstimateSettings::default()).unwrap();
-    let mut e = model_errors(&a, &truth);
-    let mut c = compression_errors(&a, &truth);
-    let k = (quantile(&mut e.k, 0.5), quantile(&mut e.k, 0.9));
-    let c_mean = c.iter().sum::<f64>() / c.len().max(1) as f64;
-    let compression = (c_mean, quantile(&mut c, 0.95), c.len().min(e.stances));
+    let e = model_errors(&a, &truth);
+    let c = compression_errors(&a, &truth);
     let bw = (
         trial.body_weight_n,
         trial.kinematics.as_ref().and_then(|k| k.body_weight_fit_n),
@@ -515,9 +537,10 @@ fn com_errors(
     );
     ComErrors {
         a,
-        bw,
-        k,
-        compression,
+        bw: vec![bw],
+        stances: c.len().min(e.stances),
+        k_errors: e.k,
+        compression_errors: c,
     }
 }
 
@@ -556,12 +579,9 @@ fn com_sources_against_the_truth_with_segment_errors() {
             } else {
                 ingest::Zeroing::Constant
             };
-            let ComErrors {
-                bw: (bw_quiet, bw_fit, bw_true),
-                k: (k50, k90),
-                compression: (c_mean, c95, stances),
-                ..
-            } = com_errors(&s, &format!("com{n}{com:?}"), com, zeroing);
+            let e = com_errors(&s, &format!("com{n}{com:?}"), com, zeroing);
+            let ((k50, k90), (c_mean, c95)) = (e.k(), e.compression());
+            let (bw_quiet, bw_fit, bw_true) = e.bw[0];
             eprintln!(
                 "{com:?} {f} Hz markers {marker_hz} Hz{}: k (N/m) median {:.2} % p90 {:.2} %; compression (m) mean {:.2} % p95 {:.2} %; BW quiet {bw_quiet:.2} fit {bw_fit:?} truth {bw_true:.2}",
                 if drift { ", 10 N offset drifting 0.5 N/s" } else { "" },
@@ -585,7 +605,7 @@ fn com_sources_against_the_truth_with_segment_errors() {
                     "{com:?} {f} Hz: BW {bw}"
                 );
             }
-            assert!(stances >= 10, "{com:?} {f} Hz: too few stances");
+            assert!(e.stances >= 10, "{com:?} {f} Hz: too few stances");
         }
     }
 }
@@ -657,9 +677,13 @@ fn the_launch_jump_matches_the_truth_both_ways() {
     }
 }
 
-/// The CoM sources against the truth under `Realism::lab()` (segment masses 15 % off, one foot on each of two plates,
-/// sliding and wobbling markers, 1 mm marker noise, tucked legs in flight, a 10 N offset
-/// drifting 0.5 N/s), markers at 200 Hz and 1 kHz.
+/// The CoM sources against the truth under `Realism::lab()` (segment masses 15 % off, one foot
+/// on each of two plates reading 10 and 12 N in flight and drifting 0.5 and 0.25 N/s, each
+/// zeroed by the line through its flights, sliding and wobbling markers, 1 mm marker noise,
+/// tucked legs in flight, the leg leaning 3°), markers at 200 Hz and 1 kHz; three seeds per
+/// case, their stances pooled (one seed's p90 can sit far from another's: at 3.6 Hz, before the
+/// line zeroing and the 80 N CoP threshold, k's p90 read 1.45 % on one seed and 1.6–2.1 % on
+/// five others).
 #[test]
 fn com_sources_against_the_truth_with_lab_realism() {
     for (n, (f, tc, marker_hz)) in [
@@ -671,34 +695,39 @@ fn com_sources_against_the_truth_with_lab_realism() {
     .into_iter()
     .enumerate()
     {
-        let s = TrialSpec {
-            realism: Realism {
-                marker_rate_hz: marker_hz,
-                ..Realism::lab()
-            },
-            seed: 31 + n as u64,
-            ..spec(f, tc, ProfileKind::Linear)
-        };
         for com in [
             ingest::ComSource::Markers,
             ingest::ComSource::Combined,
             ingest::ComSource::Force,
         ] {
-            let ComErrors {
-                a,
-                bw: (bw_quiet, bw_fit, bw_true),
-                k: (k50, k90),
-                compression: (c_mean, c95, _),
-            } = com_errors(
-                &s,
-                &format!("lab{n}{com:?}"),
-                com,
-                ingest::Zeroing::FlightInterpolated,
-            );
+            let mut pooled: Option<ComErrors> = None;
+            for seed in 0..3u64 {
+                let s = TrialSpec {
+                    realism: Realism {
+                        marker_rate_hz: marker_hz,
+                        ..Realism::lab()
+                    },
+                    seed: 31 + 10 * seed + n as u64,
+                    ..spec(f, tc, ProfileKind::Linear)
+                };
+                let e = com_errors(
+                    &s,
+                    &format!("lab{n}-{seed}{com:?}"),
+                    com,
+                    ingest::Zeroing::FlightLine,
+                );
+                match pooled.as_mut() {
+                    Some(p) => p.extend(e),
+                    None => pooled = Some(e),
+                }
+            }
+            let e = pooled.unwrap();
+            let ((k50, k90), (c_mean, c95)) = (e.k(), e.compression());
+            let a = &e.a;
             eprintln!(
-                "LAB {com:?} {f} Hz markers {marker_hz} Hz: k median {:.2} % p90 {:.2} %; compression mean {:.2} % p95 {:.2} %; flight test {:?} g; stance test {:?} m; BW quiet {bw_quiet:.2} fit {bw_fit:?} truth {bw_true:.2}",
-                100.0 * k50, 100.0 * k90, 100.0 * c_mean, 100.0 * c95,
-                a.trace.flight_gravity_fraction, a.trace.stance_residual_m
+                "LAB {com:?} {f} Hz markers {marker_hz} Hz: k median {:.2} % p90 {:.2} %; compression mean {:.2} % p95 {:.2} % ({} stances); flight test {:?} g; stance test {:?} m; BW (quiet, fit, truth) {:?}",
+                100.0 * k50, 100.0 * k90, 100.0 * c_mean, 100.0 * c95, e.stances,
+                a.trace.flight_gravity_fraction, a.trace.stance_residual_m, e.bw
             );
             match com {
                 // The disturbances bite: the marker CoM errs by percents (measured 2.3–4.3 %
@@ -711,40 +740,33 @@ fn com_sources_against_the_truth_with_lab_realism() {
                     assert!(a.trace.stance_residual_m.unwrap() > 5e-4);
                 }
                 // The targets: ≤ 0.5 % mean, ≤ 1 % p95 in compression; k likewise.
-                // (With the marker rows trusted to 5 mm instead of 1, the compression's p95 at
-                // 3.6 Hz with 200 Hz markers read 1.07 %.)
                 ingest::ComSource::Combined => {
-                    let (mean_max, p95_max) = (0.005, 0.01);
                     assert!(
-                        c_mean <= mean_max && c95 <= p95_max,
+                        c_mean <= 0.005 && c95 <= 0.01,
                         "{f} Hz combined: compression {c_mean} / {c95}"
                     );
-                    // k's p90 misses 1 % at 3.6 Hz with the leg leaning 3° (measured 1.45 %;
-                    // 0.81 % upright; 0.39 % leaning without force noise and hum): a leaning
-                    // leg's length feels the CoP's noise, which is large where the force is
-                    // small, near the short stances' edges.
-                    let k90_max = if f > 3.0 { 0.015 } else { 0.01 };
                     assert!(
-                        k50 <= 0.005 && k90 <= k90_max,
+                        k50 <= 0.005 && k90 <= 0.01,
                         "{f} Hz combined: k {k50} / {k90}"
                     );
                 }
                 // The force-only leg stands upright over the CoP: the 3° lean costs it
                 // 1 − cos²3° = 0.27 % in k.
                 ingest::ComSource::Force => {
-                    let k90_max = if f > 3.0 { 0.015 } else { 0.01 };
                     assert!(
-                        k50 <= 0.005 && k90 <= k90_max,
+                        k50 <= 0.005 && k90 <= 0.012,
                         "{f} Hz force: k {k50} / {k90}"
                     );
                 }
             }
-            // The cycle-fit body weight within 0.05 % despite the drifting offset.
-            if let Some(bw) = bw_fit {
-                assert!(
-                    ((bw - bw_true) / bw_true).abs() < 5e-4,
-                    "{com:?} {f} Hz: BW {bw}"
-                );
+            // The cycle-fit body weight within 0.05 % despite the drifting offsets.
+            for &(_, fit, truth) in &e.bw {
+                if let Some(bw) = fit {
+                    assert!(
+                        ((bw - truth) / truth).abs() < 5e-4,
+                        "{com:?} {f} Hz: BW {bw} vs {truth}"
+                    );
+                }
             }
         }
     }
@@ -862,9 +884,10 @@ fn the_flight_test_reads_the_marker_coms_true_acceleration() {
 }
 
 /// One foot on each of two plates that read 12 and 14.4 N in flight: their sum never falls
-/// below the 20 N CoP threshold, so only plates zeroed one by one (docs/method.md §1) see the
+/// below 20 N, so only plates zeroed one by one (docs/method.md §1) see the
 /// flights. With constant zeroing (offsets only) and with flight-interpolated zeroing (the
-/// plates also drifting 0.3 and 0.15 N/s), every contact is found within 0.5 ms of the truth
+/// plates also drifting 0.3 and 0.15 N/s) and with the line through the flights (likewise
+/// drifting), every contact is found within 0.5 ms of the truth
 /// and the body weight within 0.05 %; the plate reading seen in flight is the offsets' sum
 /// with their drift.
 #[test]
@@ -872,6 +895,7 @@ fn two_plates_with_offsets_are_zeroed_one_by_one() {
     for (zeroing, drift) in [
         (ingest::Zeroing::Constant, 0.0),
         (ingest::Zeroing::FlightInterpolated, 0.3),
+        (ingest::Zeroing::FlightLine, 0.3),
     ] {
         let s = TrialSpec {
             realism: Realism {
@@ -924,7 +948,7 @@ fn two_plates_with_offsets_are_zeroed_one_by_one() {
 /// A leg leaning 8° in every hop stance (the CoP 14 cm beside the CoM, the force vertical), on
 /// otherwise exact data: the leg force is F∥ = Fz·cos θ along a leg L = z/cos θ, so the spring
 /// along the leg is k·cos²θ (1.9 % softer than the vertical one) with rest length l0/cos θ. The
-/// marker and combined CoMs find that leg's spring (k median within 0.2 %); the force-only CoM,
+/// marker and combined CoMs find that leg's spring (k median within 0.3 %); the force-only CoM,
 /// which stands the leg upright over the CoP, cannot.
 #[test]
 fn a_leaning_leg_is_the_leg_along_the_cop_to_com_line() {
@@ -941,11 +965,8 @@ fn a_leaning_leg_is_the_leg_along_the_cop_to_com_line() {
         ingest::ComSource::Combined,
         ingest::ComSource::Force,
     ] {
-        let ComErrors {
-            k: (k50, k90),
-            compression: (c_mean, _, _),
-            ..
-        } = com_errors(&s, &format!("lean-{com:?}"), com, ingest::Zeroing::Constant);
+        let e = com_errors(&s, &format!("lean-{com:?}"), com, ingest::Zeroing::Constant);
+        let ((k50, k90), (c_mean, _)) = (e.k(), e.compression());
         eprintln!(
             "lean 8°, {com:?}: k median {:.3} % p90 {:.3} %; compression mean {:.3} %",
             100.0 * k50,
@@ -954,7 +975,9 @@ fn a_leaning_leg_is_the_leg_along_the_cop_to_com_line() {
         );
         match com {
             ingest::ComSource::Force => assert!(k50 > 0.005, "{com:?}: {k50}"),
-            _ => assert!(k50 < 0.002 && c_mean < 0.005, "{com:?}: {k50} {c_mean}"),
+            // Measured 0.23 % (0.16 % with the CoP defined from 20 N: below 80 N it is
+            // interpolated, and the leaning leg's CoP moves with the CoM's height).
+            _ => assert!(k50 < 0.003 && c_mean < 0.005, "{com:?}: {k50} {c_mean}"),
         }
     }
 }

@@ -98,8 +98,12 @@ pub enum Zeroing {
     #[default]
     Constant,
     /// Subtract a baseline interpolated linearly between the flight phases and extrapolated
-    /// with the fitted drift rate before the first and after the last (removes drift).
+    /// with the fitted drift rate before the first and after the last (follows a drift that is
+    /// not linear, and each flight's noise with it).
     FlightInterpolated,
+    /// Subtract one least-squares line per channel through the flight phases' mean readings: a
+    /// constant offset and a linear drift, with every flight's noise averaged out.
+    FlightLine,
 }
 
 /// Which plates make up the ground-reaction force.
@@ -129,7 +133,8 @@ pub struct IngestSettings {
     pub gap_policy: GapPolicy,
     /// Unit of moments in QTM force exports (default `newton_metre`).
     pub moment_unit: MomentUnit,
-    /// CoP is undefined below this vertical force, N (default 20).
+    /// CoP is undefined below this vertical force, N (default 80): below it the plate's noise
+    /// moves the CoP by millimetres, and a leaning leg's length with it.
     pub cop_min_force_n: f64,
     /// Which plates are summed (default `sum`).
     pub plates: PlateCombination,
@@ -245,6 +250,22 @@ impl ComSource {
             ComSource::Force => "force",
         }
     }
+
+    /// The source named `name` (see [`ComSource::name`]).
+    pub fn from_name(name: &str) -> Option<ComSource> {
+        [ComSource::Markers, ComSource::Combined, ComSource::Force]
+            .into_iter()
+            .find(|c| c.name() == name)
+    }
+
+    /// What the CoM from this source assumes, in a sentence for readers of the report.
+    pub fn assumption(self) -> &'static str {
+        match self {
+            ComSource::Markers => "CoM markers (the thesis's): Dempster's segment model over the markers; the subject's segment masses and centres are assumed to be Dempster's (real people differ by 10–20 %, which on simulated lab data errs by 2–4 % in compression and stiffness).",
+            ComSource::Combined => "CoM combined: the vertical force integrated twice, its constants fitted per trial (ballistic flights, continuous velocity, rest in quiet standing); the marker CoM gives only its level at each touchdown and in quiet standing, so the marker model's error is assumed to be the same at every touchdown.",
+            ComSource::Force => "CoM force: the vertical force integrated twice, levelled on quiet standing at l_init; the leg is assumed vertical over the CoP (a leg leaning θ reads k·cos²θ as k: 0.27 % at 3°).",
+        }
+    }
 }
 
 impl Default for IngestSettings {
@@ -255,7 +276,7 @@ impl Default for IngestSettings {
             max_gap_s: 0.020,
             gap_policy: GapPolicy::Refuse,
             moment_unit: MomentUnit::NewtonMetre,
-            cop_min_force_n: 20.0,
+            cop_min_force_n: 80.0,
             plates: PlateCombination::Sum,
             zeroing: Zeroing::Constant,
             zero_threshold_n: 1.0,
@@ -513,7 +534,7 @@ pub fn calibrate(
     let half_drift_n = 0.5 * offset.drift_n_per_s.abs() * force_lab.len() as f64 / rate_hz;
     if settings.zeroing == Zeroing::Constant && offset.subtracted && half_drift_n > 1.0 {
         warnings.push(format!(
-            "{}: the plate reading in flight drifts {:+.2} N/s, {:.1} N over the recording; the constant zero leaves up to {half_drift_n:.1} N in the body weight and the forces at the ends: set ingest.zeroing = \"flight_interpolated\"",
+            "{}: the plate reading in flight drifts {:+.2} N/s, {:.1} N over the recording; the constant zero leaves up to {half_drift_n:.1} N in the body weight and the forces at the ends: set ingest.zeroing = \"flight_line\"",
             force_path.display(),
             offset.drift_n_per_s,
             2.0 * half_drift_n
@@ -654,7 +675,7 @@ fn hop_cycle_weight(force: &[Vec3], rate_hz: f64, settings: &IngestSettings) -> 
 /// The first jump after quiet standing, seen by the force alone (docs/method.md §8).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Jump {
-    /// Take-off, s: where the vertical force, falling through [`JUMP_THRESHOLD_N`], reaches
+    /// Take-off, s: where the vertical force, falling through [`UNLOADED_N`], reaches
     /// zero on the line through the two samples either side of that crossing.
     pub takeoff_s: f64,
     /// Touchdown after it, s (the rising crossing, extrapolated back to zero the same way).
@@ -668,8 +689,10 @@ pub struct Jump {
     pub height_from_flight_time_m: f64,
 }
 
-/// The force below which the plate counts as unloaded for [`first_jump`], N.
-pub const JUMP_THRESHOLD_N: f64 = 20.0;
+/// The vertical force below which the plate counts as unloaded, N: for [`first_jump`], and where
+/// a touchdown's l_init is taken (the first sample at it after a flight, the CoP interpolated
+/// there across the flight up to where it is defined).
+pub const UNLOADED_N: f64 = 20.0;
 
 /// The first flight after the trial's quiet standing, with its height computed two ways; `None`
 /// without quiet standing, without such a flight (of at least 40 ms), or when the impulse
@@ -688,7 +711,7 @@ pub fn first_jump(trial: &Trial) -> Option<Jump> {
 fn jump_after(force: &[Vec3], rate: f64, m: f64, g: f64, from_s: f64) -> Option<Jump> {
     let fz = |i: usize| force[i][2];
     let start = (from_s * rate).ceil() as usize;
-    let (off, on) = unloaded_runs(force, rate, JUMP_THRESHOLD_N, RunEnds::Interior)
+    let (off, on) = unloaded_runs(force, rate, UNLOADED_N, RunEnds::Interior)
         .into_iter()
         .find(|&(s, _)| s > start)?;
     // Where the line through samples a and a + 1 (either side of the threshold) reaches
@@ -1021,6 +1044,7 @@ fn zero(
     // or landing, still loaded (the constant baseline takes a median instead).
     let line_means = on_the_line(&means);
     let rates = (slopes(&line_means, |m| m.1), slopes(&line_means, |m| m.2));
+    let centre = mean_reading(&line_means);
     let residual_plate = median_of(|m| m.1);
     let residual_moment = median_of(|m| m.2);
     let residual_n: Vec3 = (v3(g.to_lab(residual_plate)) * sign).into();
@@ -1031,6 +1055,13 @@ fn zero(
         for i in 0..force_plate.len() {
             let (f0, m0) = match settings.zeroing {
                 Zeroing::FlightInterpolated => baseline(&line_means, rates, i as f64),
+                Zeroing::FlightLine => {
+                    let dt = i as f64 - centre.0;
+                    (
+                        (v3(centre.1) + v3(rates.0) * dt).into(),
+                        (v3(centre.2) + v3(rates.1) * dt).into(),
+                    )
+                }
                 _ => (residual_plate, residual_moment),
             };
             force_plate[i] = (v3(force_plate[i]) - v3(f0)).into();
@@ -1044,6 +1075,20 @@ fn zero(
         subtracted: subtract,
         drift_n_per_s: (v3(g.to_lab(rates.0)) * sign)[2] * rate_hz,
     }
+}
+
+/// The mean sample time, force and moment of flight means (the point every least-squares line
+/// through them passes); zeros for none.
+fn mean_reading(means: &[(f64, Vec3, Vec3)]) -> (f64, Vec3, Vec3) {
+    let n = means.len().max(1) as f64;
+    let mean = |pick: fn(&(f64, Vec3, Vec3)) -> Vec3| -> Vec3 {
+        std::array::from_fn(|k| means.iter().map(|m| pick(m)[k]).sum::<f64>() / n)
+    };
+    (
+        means.iter().map(|m| m.0).sum::<f64>() / n,
+        mean(|m| m.1),
+        mean(|m| m.2),
+    )
 }
 
 /// Least-squares slope per component of flight means against their sample time.
@@ -1073,10 +1118,8 @@ fn on_the_line(means: &[(f64, Vec3, Vec3)]) -> Vec<(f64, Vec3, Vec3)> {
     if means.len() < 3 {
         return means.to_vec();
     }
-    let n = means.len() as f64;
     let rate = slopes(means, |m| m.1);
-    let mt = means.iter().map(|m| m.0).sum::<f64>() / n;
-    let mean: Vec3 = std::array::from_fn(|k| means.iter().map(|m| m.1[k]).sum::<f64>() / n);
+    let (mt, mean, _) = mean_reading(means);
     let dist: Vec<f64> = means
         .iter()
         .map(|m| (v3(m.1) - v3(mean) - v3(rate) * (m.0 - mt)).norm())
@@ -1241,7 +1284,7 @@ fn kinematics(
             // The first leg length within 10 ms of each touchdown: the first sample at the
             // CoP's force threshold, so the leg has barely begun to shorten.
             let reach = (0.010 * rate_hz).ceil() as usize;
-            let at_touchdown: Vec<f64> = touchdowns(force, rate_hz, settings.cop_min_force_n)
+            let at_touchdown: Vec<f64> = touchdowns(force, rate_hz, UNLOADED_N)
                 .into_iter()
                 .filter_map(|i| {
                     leg_length_m

@@ -77,6 +77,8 @@ pub struct Page<'a> {
     pub notes: &'a [String],
     /// The spring estimators behind the profiles (normally one).
     pub methods: &'a [estimate::Method],
+    /// The CoM sources of the trials (normally one).
+    pub com_sources: &'a [ingest::ComSource],
     /// Trial pages: (trial, relative path, outlier trial).
     pub trials: &'a [(String, String, bool)],
 }
@@ -137,6 +139,7 @@ pub fn index_html(page: &Page) -> String {
         warnings,
         notes,
         methods,
+        com_sources,
         trials,
     } = *page;
     let mut h = format!(
@@ -164,7 +167,11 @@ pub fn index_html(page: &Page) -> String {
     for m in methods {
         h += &format!("<p>{}</p>", esc(m.assumption()));
     }
-    h += "<p>From force and leg length alone, K(t) and L0(t) cannot be separated (one equation, F = K·(L0 − L), two unknowns): every estimate is the answer its assumption picks. Missing values break the lines of the figures. The CoM is Dempster's segment model from the markers.</p>";
+    h += "<p>From force and leg length alone, K(t) and L0(t) cannot be separated (one equation, F = K·(L0 − L), two unknowns): every estimate is the answer its assumption picks. Missing values break the lines of the figures.</p>";
+    h += "<h2>Leg and CoM: what they assume</h2><p>The leg runs from the CoP, taken where the vertical force is at least ingest.cop_min_force_n (80 N by default) and interpolated elsewhere, to the CoM.</p>";
+    for c in com_sources {
+        h += &format!("<p>{}</p>", esc(c.assumption()));
+    }
     h += "<h2>Per-condition means (thesis Fig. 4.2–4.8)</h2><p>Hover a curve for its condition and values; untick a condition to hide it.</p><div>";
     h += &inline_gallery(inline_figures);
     h += TOGGLE_SCRIPT;

@@ -244,6 +244,12 @@ pub fn write_report(
         .collect();
     methods.sort_by_key(|m| m.name());
     methods.dedup();
+    let mut com_sources: Vec<ingest::ComSource> = records
+        .iter()
+        .filter_map(|r| ingest::ComSource::from_name(&r.analysis.trace.com_source))
+        .collect();
+    com_sources.sort_by_key(|c| c.name());
+    com_sources.dedup();
     let page = html::index_html(&html::Page {
         title: "legspring report",
         figures: &figs,
@@ -255,6 +261,7 @@ pub fn write_report(
         warnings: &warnings,
         notes,
         methods: &methods,
+        com_sources: &com_sources,
         trials: &trial_pages,
     });
     write::write_bytes(&out.join("index.html"), page.as_bytes())?;

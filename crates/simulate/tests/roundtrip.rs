@@ -155,9 +155,10 @@ fn truth_secant_equals_model_parameters_for_a_linear_spring() {
 }
 
 #[test]
-fn drifting_plate_needs_flight_interpolated_zeroing() {
+fn drifting_plate_needs_zeroing_that_follows_the_drift() {
     // 10 N offset plus 1 N/s drift: the constant offset (median over flights, ≈ mid-trial value)
-    // over-corrects the quiet standing at the start; the interpolated baseline does not.
+    // over-corrects the quiet standing at the start; the interpolated baseline and the line
+    // through the flights do not.
     let s = TrialSpec {
         frequency_hz: 3.6,
         contact_time_s: 0.18,
@@ -175,46 +176,48 @@ fn drifting_plate_needs_flight_interpolated_zeroing() {
     let w = write_trial(&syn, &dir, "drift", Compression::None).unwrap();
     let files = ingest::TrialFiles::discover(&w.markers).unwrap();
     let bw = syn.truth.body_weight_n;
-    let constant = ingest::load(
-        &files,
-        &ingest::LoadOptions::new(&ingest::IngestSettings::default()),
-    )
-    .unwrap();
-    let interp = ingest::load(
-        &files,
-        &ingest::LoadOptions::new(&ingest::IngestSettings {
-            zeroing: ingest::Zeroing::FlightInterpolated,
-            ..Default::default()
-        }),
-    )
-    .unwrap();
-    let (e_c, e_i) = (
-        (constant.body_weight_n - bw) / bw,
-        (interp.body_weight_n - bw) / bw,
-    );
-    assert!(
-        e_i.abs() < 0.005,
-        "interpolated zeroing: body weight error {e_i}"
-    );
-    assert!(
-        e_c.abs() > e_i.abs(),
-        "constant {e_c} vs interpolated {e_i}"
-    );
+    let load = |zeroing| {
+        ingest::load(
+            &files,
+            &ingest::LoadOptions::new(&ingest::IngestSettings {
+                zeroing,
+                ..Default::default()
+            }),
+        )
+        .unwrap()
+    };
+    let constant = load(ingest::Zeroing::Constant);
+    let e_c = (constant.body_weight_n - bw) / bw;
     // The drift is measured (1 N/s) and the constant zero says what to set instead.
-    for t in [&constant, &interp] {
-        assert!(
-            (t.offset.drift_n_per_s - 1.0).abs() < 0.05,
-            "{:?}",
-            t.offset
-        );
-    }
     let says = |t: &ingest::Trial| {
         t.warnings
             .iter()
-            .any(|w| w.contains("drifts") && w.contains("flight_interpolated"))
+            .any(|w| w.contains("drifts") && w.contains("flight_line"))
     };
     assert!(says(&constant), "{:?}", constant.warnings);
-    assert!(!says(&interp), "{:?}", interp.warnings);
+    assert!(
+        (constant.offset.drift_n_per_s - 1.0).abs() < 0.05,
+        "{:?}",
+        constant.offset
+    );
+    for zeroing in [
+        ingest::Zeroing::FlightInterpolated,
+        ingest::Zeroing::FlightLine,
+    ] {
+        let t = load(zeroing);
+        let e = (t.body_weight_n - bw) / bw;
+        eprintln!("{zeroing:?}: body weight error {e:+.5} (constant {e_c:+.5})");
+        // Measured: constant −1.09 %, interpolated +0.029 %, the line +0.006 % (its
+        // quiet-standing value is the line's, not the first flight's noisy mean).
+        assert!(e.abs() < 0.005, "{zeroing:?}: body weight error {e}");
+        assert!(e_c.abs() > e.abs(), "constant {e_c} vs {zeroing:?} {e}");
+        assert!(
+            (t.offset.drift_n_per_s - 1.0).abs() < 0.05,
+            "{zeroing:?}: {:?}",
+            t.offset
+        );
+        assert!(!says(&t), "{zeroing:?}: {:?}", t.warnings);
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 
