@@ -134,8 +134,8 @@ fn inspect_says_why_a_trial_is_not_calibrated_and_calibrates_a_standing_one() {
 }
 
 /// Real force-only jumps with the force-integrated CoM: the body weight of the cycle fit is the
-/// quiet standing's to 0.2 % (measured: Kistler CMJ 664.3 against 664.7 N, BMClab `jump1.txt`
-/// 692.9 against 692.2 N), and inspect says why there is no flight or stance test (a jump has
+/// quiet standing's to 0.2 % (measured: Kistler CMJ 664.3 against 664.7 N, −0.06 %; BMClab
+/// `jump1.txt` 692.1 against 692.2 N, −0.02 %), and inspect says why there is no flight or stance test (a jump has
 /// no accepted stance).
 #[test]
 fn inspect_gives_both_body_weights_of_real_force_only_jumps() {

@@ -981,3 +981,56 @@ fn a_leaning_leg_is_the_leg_along_the_cop_to_com_line() {
         }
     }
 }
+
+/// The lab's force disturbances (two noisy, hummed, offset and drifting plates) with exact
+/// markers on Dempster's body, so that the marker CoM is the true CoM: the combined CoM follows
+/// it within 1.5 mm everywhere, the launch from quiet standing included, and the first hop's
+/// compression is as good as the others'. Measured: 0.33–0.88 mm at worst, the first hop
+/// within 0.83 %. (While the quiet standing was integrated as part of the launch's phase, the
+/// force noise's walk over those seconds bent the standing CoM into a parabola and the launch
+/// flight by up to 13 mm, and the first hop's compression erred by up to 7 %.)
+#[test]
+fn the_combined_com_follows_the_true_com_through_the_launch() {
+    for (f, tc) in [(1.2, 0.40), (2.2, 0.29), (3.6, 0.18)] {
+        for seed in [30u64, 33] {
+            let s = TrialSpec {
+                realism: Realism {
+                    marker_rate_hz: 200.0,
+                    posture_marker_error_m: 0.0,
+                    wobble_m: 0.0,
+                    tuck_m: 0.0,
+                    segment_mass_sd: 0.0,
+                    marker_noise_m: 0.0,
+                    ..Realism::lab()
+                },
+                seed,
+                ..spec(f, tc, ProfileKind::Linear)
+            };
+            let ing = ingest::IngestSettings {
+                com: ingest::ComSource::Combined,
+                zeroing: ingest::Zeroing::FlightLine,
+                ..ingest::IngestSettings::default()
+            };
+            let (trial, truth) = load_with(&s, &format!("launch-{f}-{seed}"), &ing);
+            let k = trial.kinematics.as_ref().unwrap();
+            let markers = k.marker_com_m.as_ref().unwrap();
+            let worst = k
+                .com_m
+                .iter()
+                .zip(markers)
+                .map(|(c, m)| (c.unwrap()[2] - m.unwrap()[2]).abs())
+                .fold(0.0, f64::max);
+            let a = analyse(&trial, &EstimateSettings::default()).unwrap();
+            let first = a.accepted().next().unwrap();
+            let first_error = compression_errors(&a, &truth)[0];
+            eprintln!(
+                "{f} Hz seed {seed}: combined vs true CoM worst {:.2} mm; first hop (touchdown {:.3} s) compression error {:.2} %",
+                1e3 * worst,
+                first.touchdown_s,
+                100.0 * first_error
+            );
+            assert!(worst < 1.5e-3, "{f} Hz seed {seed}: {worst} m");
+            assert!(first_error < 0.01, "{f} Hz seed {seed}: {first_error}");
+        }
+    }
+}

@@ -3,7 +3,9 @@
 //! the integration constants. They are fitted per trial by one least-squares problem:
 //!
 //! * unknowns: the CoM height z_k and velocity v_k at the start of every loaded phase k, and
-//!   s = 1/m (so the body weight g/s is fitted too);
+//!   s = 1/m (so the body weight g/s is fitted too); quiet standing is not integrated: the
+//!   first phase starts where the opening quiet window ends, the last ends where the closing
+//!   one starts, both at rest at the standing level;
 //! * across each loaded phase and the flight after it the motion is known exactly (double
 //!   integral of the force in stance, ballistic in flight, velocity continuous): two equations
 //!   per flight, weighted by what the force noise leaves uncertain;
@@ -123,11 +125,46 @@ pub fn vertical_com(
 ) -> Option<ForceCom> {
     let n = fz_n.len();
     let noise = noise_n.max(0.5);
-    let phases = loaded_phases(fz_n, rate_hz, (5.0 * noise).max(10.0), 1.5 * noise);
+    let mut phases = loaded_phases(fz_n, rate_hz, (5.0 * noise).max(10.0), 1.5 * noise);
     let k_count = phases.len();
     if k_count == 0 || !(bw_n > 0.0) {
         return None;
     }
+    // Quiet standing is rest, not an integral: integrated over seconds of standing, the force
+    // noise walks the velocity by millimetres per second, which "at rest" cannot absorb (it
+    // bent the standing CoM into a parabola and the launch flight by up to 13 mm). So the
+    // first phase's integral starts at the end of the opening quiet window, and the last
+    // phase's ends at the start of the closing one; the standing between is at rest at the
+    // level its anchor gives.
+    let (opening, closing) = match anchor {
+        Anchor::Markers {
+            quiet_start,
+            quiet_end,
+            closing,
+            ..
+        } => ((*quiet_start, *quiet_end), *closing),
+        Anchor::Standing {
+            start,
+            end,
+            closing,
+            ..
+        } => ((*start, *end), *closing),
+    };
+    let within = |(qs, qe): (usize, usize), (a, b): (usize, usize)| a <= qs && qe <= b && qs < qe;
+    let stand_open = within(opening, phases[0]).then(|| {
+        let a0 = phases[0].0;
+        phases[0].0 = opening.1 - 1;
+        (a0, opening)
+    });
+    let last = k_count - 1;
+    let stand_close = closing
+        .filter(|&w| (last > 0 || stand_open.is_none()) && within(w, phases[last]))
+        .filter(|&(cs, _)| cs > phases[last].0 + 1)
+        .map(|w| {
+            let b0 = phases[last].1;
+            phases[last].1 = w.0 + 1;
+            (b0, w)
+        });
     let dt = 1.0 / rate_hz;
     // Per phase: cumulative single and double integrals of F from the phase start. The single
     // integral uses the 4-point rule dt/24·(−F₋₁ + 13F₀ + 13F₁ − F₂) inside the phase (the
@@ -144,13 +181,16 @@ pub fn vertical_com(
         let beyond = -crate::numeric::crossing_fraction(edge, inner, 0.0);
         (edge > 0.0 && inner > edge).then(|| 0.5 * edge * beyond.min(1.0))
     };
-    for &(a, b) in &phases {
+    for (k, &(a, b)) in phases.iter().enumerate() {
+        // A phase cut at quiet standing has no touchdown or takeoff there.
+        let touchdown = a > 0 && !(k == 0 && stand_open.is_some());
+        let takeoff = b < n && !(k == last && stand_close.is_some());
         for i in a + 1..b {
             let step = if i >= a + 2 && i + 1 < b {
                 (-fz_n[i - 2] + 13.0 * fz_n[i - 1] + 13.0 * fz_n[i] - fz_n[i + 1]) / 24.0
-            } else if i == a + 1 && i + 1 < b && a > 0 {
+            } else if i == a + 1 && i + 1 < b && touchdown {
                 kink(fz_n[i], fz_n[i + 1]).unwrap_or(0.5 * (fz_n[i - 1] + fz_n[i]))
-            } else if i + 1 == b && i >= a + 2 && b < n {
+            } else if i + 1 == b && i >= a + 2 && takeoff {
                 kink(fz_n[i - 1], fz_n[i - 2]).unwrap_or(0.5 * (fz_n[i - 1] + fz_n[i]))
             } else {
                 0.5 * (fz_n[i - 1] + fz_n[i])
@@ -221,34 +261,47 @@ pub fn vertical_com(
         }
         Row { coef, rhs, sd }
     };
+    // z at sample i of phase k equals `height`, to `sd`.
+    let height_row = |k: usize, i: usize, height: f64, sd: f64| -> Row {
+        let (coef, gravity) = z_row(k, i);
+        Row {
+            coef,
+            rhs: height + gravity,
+            sd,
+        }
+    };
+    // The standing ends of the integral (see `stand_open`): at rest, at `level(window)`.
+    let standing_rows = |level: &dyn Fn((usize, usize)) -> Option<f64>, sd: f64| -> Vec<Row> {
+        let mut out = Vec::new();
+        let ends = stand_open
+            .map(|(_, w)| (0, phases[0].0, w))
+            .into_iter()
+            .chain(stand_close.map(|(_, w)| (last, phases[last].1 - 1, w)));
+        for (k, i, w) in ends {
+            out.push(rest_row(k, i));
+            if let Some(h) = level(w) {
+                out.push(height_row(k, i, h, sd));
+            }
+        }
+        out
+    };
     let ten_ms = ((0.010 * rate_hz).round() as usize).max(1);
     match anchor {
-        Anchor::Markers {
-            z_m,
-            sd_m,
-            quiet_start,
-            quiet_end,
-            closing,
-        } => {
+        Anchor::Markers { z_m, sd_m, .. } => {
             let has_marker = |i: &usize| matches!(z_m.get(*i), Some(Some(_)));
-            // Quiet standing, opening and closing: at rest, and at the markers' standing level
-            // (one averaged row each: the standing posture's marker error is its own constant).
+            // Quiet standing, opening and closing: at rest, and at the markers' mean standing
+            // level (one row each: the standing posture's marker error is its own constant).
             // Without the closing rows, the seconds of standing after the landing integrate
             // the fit's small velocity and weight errors into a drift (0.9 mm over 3 s on an
             // exact simulated trial).
-            for (qs, qe) in std::iter::once((*quiet_start, *quiet_end)).chain(*closing) {
-                let Some(k) = phases
-                    .iter()
-                    .position(|&(a, b)| a <= qs && qe <= b && qs < qe)
-                else {
-                    continue;
-                };
-                let idx: Vec<usize> = (qs..qe).step_by(ten_ms).filter(has_marker).collect();
-                rows.extend(idx.iter().map(|&i| rest_row(k, i)));
-                if !idx.is_empty() {
-                    rows.push(mean_marker_row(k, &idx, z_m, *sd_m));
-                }
-            }
+            let level = |(qs, qe): (usize, usize)| {
+                let zs: Vec<f64> = (qs..qe)
+                    .step_by(ten_ms)
+                    .filter_map(|i| z_m.get(i).copied().flatten())
+                    .collect();
+                (!zs.is_empty()).then(|| zs.iter().sum::<f64>() / zs.len() as f64)
+            };
+            rows.extend(standing_rows(&level, *sd_m));
             // One row per contact: the mean over its first 10 ms, where the posture (and so
             // the marker model's error) is about the same every hop; rows spread over the
             // stance would let an error at the hopping frequency bend the fit.
@@ -263,32 +316,12 @@ pub fn vertical_com(
                 }
             }
         }
-        Anchor::Standing {
-            start,
-            end,
-            height_m,
-            closing,
-        } => {
-            let k = phases.iter().position(|&(a, b)| a <= *start && *end <= b)?;
-            let closing_phase = closing.and_then(|(cs, ce)| {
-                phases
-                    .iter()
-                    .position(|&(a, b)| a <= cs && ce <= b && cs < ce)
-                    .map(|j| (j, cs, ce))
-            });
-            for (j, qs, qe) in std::iter::once((k, *start, *end)).chain(closing_phase) {
-                for i in (qs..qe).step_by(ten_ms) {
-                    let (coef, c) = z_row(j, i);
-                    rows.push(Row {
-                        coef,
-                        rhs: height_m + c,
-                        sd: 1e-4,
-                    });
-                    rows.push(rest_row(j, i));
-                }
-            }
+        Anchor::Standing { height_m, .. } => {
+            // Without markers the quiet standing is the only level: the first phase holds it.
+            stand_open?;
+            rows.extend(standing_rows(&|_| Some(*height_m), 1e-4));
             // Steady hopping: successive touchdown heights about equal.
-            for j in k + 1..k_count.saturating_sub(1) {
+            for j in 1..k_count.saturating_sub(1) {
                 rows.push(Row {
                     coef: vec![(2 * (j + 1), 1.0), (2 * j, -1.0)],
                     rhs: 0.0,
@@ -336,13 +369,23 @@ pub fn vertical_com(
         let (ze, ve) = (z_m[b - 1], v0 + s * q[b - 1] - g * t);
         let flight_end = phases.get(k + 1).map_or(n, |r| r.0);
         for (j, z) in z_m.iter_mut().enumerate().take(flight_end).skip(b) {
-            let tf = (j - (b - 1)) as f64 * dt;
-            *z = ze + ve * tf - 0.5 * g * tf * tf;
+            *z = if k == last && stand_close.is_some() {
+                // Standing after the landing, at rest.
+                ze
+            } else {
+                let tf = (j - (b - 1)) as f64 * dt;
+                ze + ve * tf - 0.5 * g * tf * tf
+            };
         }
         if k == 0 {
             for (j, z) in z_m.iter_mut().enumerate().take(a) {
-                let tf = (j as f64 - a as f64) * dt;
-                *z = z0 + v0 * tf - 0.5 * g * tf * tf;
+                *z = if stand_open.is_some() {
+                    // Standing before the integral starts, at rest.
+                    z0
+                } else {
+                    let tf = (j as f64 - a as f64) * dt;
+                    z0 + v0 * tf - 0.5 * g * tf * tf
+                };
             }
         }
     }
