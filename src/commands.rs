@@ -126,22 +126,15 @@ fn inspect(a: InspectArgs) -> Result<ExitCode> {
     let inspection = ingest::describe::inspect(&files, &settings.ingest)?;
     let diagnostics = legspring::inspect::diagnostics(&inspection, &settings.estimate);
     let json = legspring::inspect::inspect_json(&inspection, diagnostics.as_ref());
+    let warnings: Vec<String> = legspring::inspect::warnings(&inspection)
+        .into_iter()
+        .cloned()
+        .collect();
     let ingest::describe::Inspection {
         description,
         calibration,
-        notes,
+        ..
     } = inspection;
-    let warnings: Vec<&String> = description
-        .warnings
-        .iter()
-        .chain(
-            calibration
-                .as_ref()
-                .map(|t| t.warnings.as_slice())
-                .unwrap_or(&[]),
-        )
-        .chain(notes.iter())
-        .collect();
     if a.json {
         println!("{}", serde_json::to_string_pretty(&json)?);
         return Ok(ExitCode::SUCCESS);
@@ -154,7 +147,7 @@ fn inspect(a: InspectArgs) -> Result<ExitCode> {
     if let Some(c) = &diagnostics {
         print_diagnostics(&c.diagnostics);
         if let Some(why) = &c.missing {
-            println!("                (no flight or stance test: {why})");
+            println!("                (stances not analysed: {why})");
         }
     }
     for w in &warnings {

@@ -6,10 +6,11 @@ use ingest::describe::Inspection;
 /// The CoM and calibration checks of an inspection's calibrated trial (docs/method.md §8).
 pub struct Checks {
     /// The checks: all of them when the trial's stances could be analysed, else the
-    /// calibration's alone (both body weights, the plate's reading in flight).
+    /// calibration's (both body weights, the plate's reading in flight) and the flight test
+    /// over the flights the force shows ([`ingest::flights`]).
     pub diagnostics: estimate::trace::Diagnostics,
-    /// Why the flight and stance tests are missing, when the analysis failed (a jump has no
-    /// accepted stance).
+    /// Why the stance test is missing, when the analysis failed (a jump has no accepted
+    /// stance).
     pub missing: Option<String>,
 }
 
@@ -27,14 +28,34 @@ pub fn diagnostics(
             diagnostics: a.diagnostics(),
             missing: None,
         },
+        // No analysed stance (a jump, a run): the flight test on the flights the force shows.
         Err(e) => Checks {
             diagnostics: estimate::trace::Diagnostics::of(
-                &estimate::trace::trace(trial, &[], 2),
+                &estimate::trace::trace(trial, &ingest::flights(trial), 2),
                 trial.body_weight_n,
             ),
             missing: Some(e.to_string()),
         },
     })
+}
+
+/// An inspection's warnings: the recording's, the calibration's and the notes, each once (the
+/// calibration reads the files again, and meets the same things).
+pub fn warnings(inspection: &Inspection) -> Vec<&String> {
+    let mut out: Vec<&String> = Vec::new();
+    let calibration = inspection.calibration.as_ref().ok();
+    for w in inspection
+        .description
+        .warnings
+        .iter()
+        .chain(calibration.map(|t| t.warnings.as_slice()).unwrap_or(&[]))
+        .chain(inspection.notes.iter())
+    {
+        if !out.contains(&w) {
+            out.push(w);
+        }
+    }
+    out
 }
 
 /// The `inspect --json` value of an inspection; `checks` are [`diagnostics`] of its calibrated
@@ -43,7 +64,7 @@ pub fn inspect_json(inspection: &Inspection, checks: Option<&Checks>) -> serde_j
     let Inspection {
         description,
         calibration,
-        notes,
+        ..
     } = inspection;
     let trial = calibration.as_ref().ok();
     let k = trial.and_then(|t| t.kinematics.as_ref());
@@ -65,12 +86,7 @@ pub fn inspect_json(inspection: &Inspection, checks: Option<&Checks>) -> serde_j
             "first_jump": ingest::first_jump(t),
         })
     });
-    let warnings: Vec<&String> = description
-        .warnings
-        .iter()
-        .chain(trial.map(|t| t.warnings.as_slice()).unwrap_or(&[]))
-        .chain(notes.iter())
-        .collect();
+    let warnings = warnings(inspection);
     let first_plate = description.plates.first();
     let json = serde_json::json!({
         "force_file": description.source,

@@ -164,6 +164,80 @@ fn inspect_gives_both_body_weights_of_real_force_only_jumps() {
     }
 }
 
+/// The flight test on a real recording: the OpenSim running trial (78 markers at 150 Hz, two
+/// force plates at 300 Hz), its marker set mapped onto the 17 landmarks by hand (the head at
+/// C7, the trochanters at the mean of ASIS and PSIS, the hands at the wrists: offsets that are
+/// constant do not change an acceleration). Its one flight between the two contacts gives the
+/// marker CoM's acceleration, 1.131 g (one flight of 0.12 s: no standard error); the running
+/// stances are not analysed, which inspect says.
+#[test]
+fn inspect_gives_a_real_runs_flight_test() {
+    let data =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/ingest/tests/data/formats");
+    let d = tmp("run-flight");
+    std::fs::create_dir_all(&d).unwrap();
+    // Paired by stem, as discovery pairs a TRC with its .mot.
+    std::fs::copy(data.join("motion_capture_run.trc"), d.join("run.trc")).unwrap();
+    std::fs::copy(data.join("grf_run.mot"), d.join("run.mot")).unwrap();
+    let map = d.join("map.toml");
+    std::fs::write(
+        &map,
+        r#"[ingest]
+com = "markers"
+body_mass_kg = 70.0
+[ingest.marker_map]
+head = "C7"
+left_shoulder = "LACR"
+right_shoulder = "RACR"
+left_elbow = ["LLEL", "LMEL"]
+right_elbow = ["RLEL", "RMEL"]
+left_wrist = ["LFAradius", "LFAulna"]
+right_wrist = ["RFAradius", "RFAulna"]
+left_knuckle = ["LFAradius", "LFAulna"]
+right_knuckle = ["RFAradius", "RFAulna"]
+left_trochanter = ["LASI", "LPSI"]
+right_trochanter = ["RASI", "RPSI"]
+left_knee = ["LLFCv", "LMFCv"]
+right_knee = ["RLFCv", "RMFCv"]
+left_ankle = ["LLMALv", "LMMALv"]
+right_ankle = ["RLMALv", "RMMALv"]
+left_toe = "LTOE"
+right_toe = "RTOE"
+"#,
+    )
+    .unwrap();
+    let out = legspring_ok(&[
+        "inspect",
+        d.join("run.trc").to_str().unwrap(),
+        "--json",
+        "--config",
+        map.to_str().unwrap(),
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let diag = &v["diagnostics"];
+    assert_eq!(diag["flight_test_flights"], 1, "{diag}");
+    let g = diag["flight_test_g"].as_f64().unwrap();
+    // A marker CoM within a quarter of ballistic, as any sound set should be (measured 1.131).
+    assert!((0.75..1.25).contains(&g), "{g}");
+    assert!(diag["flight_test_se_g"].is_null(), "one flight: {diag}");
+    assert!(diag["stance_residual_m"].is_null(), "{diag}");
+    let why = v["diagnostics_unavailable"].as_str().unwrap();
+    assert!(why.contains("no usable stance"), "{why}");
+    // Each warning once (the calibration reads the files again and meets the same ones).
+    let w: Vec<&str> = v["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w.as_str().unwrap())
+        .collect();
+    assert_eq!(
+        w.iter().filter(|w| w.contains("Y is up")).count(),
+        1,
+        "{w:?}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
+
 #[test]
 fn inspect_and_export_read_every_reference_c3d() {
     let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/ingest/tests/data");

@@ -276,9 +276,16 @@ pub fn trace(trial: &Trial, flights: &[(f64, f64)], max_points: usize) -> TrialT
         };
         gaps.extend(k.filled_gaps.iter().map(|g| span(g, true)));
         gaps.extend(k.masked_gaps.iter().map(|g| span(g, false)));
-        // The flight and stance tests examine the marker CoM, also when the trial's CoM is
-        // another (`combined`): they are the check of the segment model.
-        let tested = k.marker_com_m.as_deref().unwrap_or(&k.com_m);
+    }
+    // The flight and stance tests examine the marker CoM, also when the trial's CoM is another
+    // (`combined`): they are the check of the segment model. A force-only trial has none (its
+    // force-integrated CoM passes both by construction).
+    let marker_com = kin.and_then(|k| match (&k.marker_com_m, k.com_source) {
+        (Some(m), _) => Some(m.as_slice()),
+        (None, ingest::ComSource::Markers) => Some(k.com_m.as_slice()),
+        (None, _) => None,
+    });
+    if let Some(tested) = marker_com {
         // The flight test: parabolas through the central 80 % of every flight, with one
         // common curvature.
         let g = trial.gravity_m_s2;

@@ -27,8 +27,8 @@ pub use error::{IngestError, Location, Result};
 pub use formats::{Event, MarkerData, MarkerUse, Recording, VerticalAxis};
 pub use plate::{ForcePlate, MomentUnit, PlateGeometry, Vec3};
 pub use trial::{
-    first_jump, BodyWeightSource, ComSource, IngestSettings, Jump, Kinematics, LInitSource,
-    QuietWindow, Trial, Zeroing,
+    first_jump, flights, BodyWeightSource, ComSource, IngestSettings, Jump, Kinematics,
+    LInitSource, QuietWindow, Trial, Zeroing,
 };
 
 use std::path::{Path, PathBuf};

@@ -707,15 +707,22 @@ pub fn first_jump(trial: &Trial) -> Option<Jump> {
     )
 }
 
-/// [`first_jump`] of a vertical force at `rate` for a body of `m` kg at rest at `from_s`.
-fn jump_after(force: &[Vec3], rate: f64, m: f64, g: f64, from_s: f64) -> Option<Jump> {
-    let fz = |i: usize| force[i][2];
-    let start = (from_s * rate).ceil() as usize;
-    let (off, on) = unloaded_runs(force, rate, UNLOADED_N, RunEnds::Interior)
+/// The trial's flights seen by the force alone: (take-off, touchdown) times, s, of the runs of
+/// at least 40 ms below [`UNLOADED_N`] between loaded samples, each end where the force reaches
+/// zero (as [`Jump`]'s). They serve the flight test of a trial whose stances cannot be
+/// analysed (a jump, a run).
+pub fn flights(trial: &Trial) -> Vec<(f64, f64)> {
+    unloaded_flights(&trial.force_n, trial.rate_hz)
         .into_iter()
-        .find(|&(s, _)| s > start)?;
-    // Where the line through samples a and a + 1 (either side of the threshold) reaches
-    // zero, s; at most 3 samples away from them, however flat the line.
+        .map(|(_, _, takeoff_s, touchdown_s)| (takeoff_s, touchdown_s))
+        .collect()
+}
+
+/// Unloaded runs (first sample below [`UNLOADED_N`], first loaded sample after it) with their
+/// take-off and touchdown times: where the line through the samples either side of the
+/// threshold reaches zero, at most 3 samples away from them however flat the line.
+fn unloaded_flights(force: &[Vec3], rate: f64) -> Vec<(usize, usize, f64, f64)> {
+    let fz = |i: usize| force[i][2];
     let zero_at = |a: usize| {
         let (fa, fb) = (fz(a), fz(a + 1));
         let frac = if fa != fb {
@@ -725,7 +732,19 @@ fn jump_after(force: &[Vec3], rate: f64, m: f64, g: f64, from_s: f64) -> Option<
         };
         (a as f64 + frac.clamp(-3.0, 4.0)) / rate
     };
-    let (takeoff_s, touchdown_s) = (zero_at(off - 1), zero_at(on - 1));
+    unloaded_runs(force, rate, UNLOADED_N, RunEnds::Interior)
+        .into_iter()
+        .map(|(off, on)| (off, on, zero_at(off - 1), zero_at(on - 1)))
+        .collect()
+}
+
+/// [`first_jump`] of a vertical force at `rate` for a body of `m` kg at rest at `from_s`.
+fn jump_after(force: &[Vec3], rate: f64, m: f64, g: f64, from_s: f64) -> Option<Jump> {
+    let fz = |i: usize| force[i][2];
+    let start = (from_s * rate).ceil() as usize;
+    let (off, _, takeoff_s, touchdown_s) = unloaded_flights(force, rate)
+        .into_iter()
+        .find(|&(s, ..)| s > start)?;
     // Trapezoid rule from rest up to the last loaded sample, then the linear fall to zero.
     let dt = 1.0 / rate;
     let acc = |i: usize| fz(i) / m - g;
