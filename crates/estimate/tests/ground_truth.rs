@@ -489,6 +489,8 @@ struct ComErrors {
     compression_errors: Vec<f64>,
     /// Stances matched in both.
     stances: usize,
+    /// The touchdown and takeoff time errors of the accepted stances, s.
+    event_errors_s: Vec<f64>,
 }
 
 impl ComErrors {
@@ -496,6 +498,12 @@ impl ComErrors {
     fn k(&self) -> (f64, f64) {
         let mut e = self.k_errors.clone();
         (quantile(&mut e, 0.5), quantile(&mut e, 0.9))
+    }
+
+    /// Touchdown and takeoff errors: p95 and worst, s.
+    fn events(&self) -> (f64, f64) {
+        let mut e = self.event_errors_s.clone();
+        (quantile(&mut e, 0.95), quantile(&mut e, 1.0))
     }
 
     /// Compression: mean and p95.
@@ -511,6 +519,7 @@ impl ComErrors {
         self.k_errors.extend(other.k_errors);
         self.compression_errors.extend(other.compression_errors);
         self.stances += other.stances;
+        self.event_errors_s.extend(other.event_errors_s);
     }
 }
 
@@ -535,9 +544,25 @@ fn com_errors(
         trial.kinematics.as_ref().and_then(|k| k.body_weight_fit_n),
         truth.body_weight_n,
     );
+    // Each accepted stance against the truth stance of its touchdown.
+    let event_errors_s = a
+        .accepted()
+        .filter_map(|st| {
+            let ts = truth
+                .stances
+                .iter()
+                .find(|t| (t.touchdown_s - st.touchdown_s).abs() < 0.005)?;
+            Some([
+                (st.touchdown_s - ts.touchdown_s).abs(),
+                (st.takeoff_s - ts.takeoff_s).abs(),
+            ])
+        })
+        .flatten()
+        .collect();
     ComErrors {
         a,
         bw: vec![bw],
+        event_errors_s,
         stances: c.len().min(e.stances),
         k_errors: e.k,
         compression_errors: c,
@@ -725,8 +750,8 @@ fn com_sources_against_the_truth_with_lab_realism() {
             let ((k50, k90), (c_mean, c95)) = (e.k(), e.compression());
             let a = &e.a;
             eprintln!(
-                "LAB {com:?} {f} Hz markers {marker_hz} Hz: k median {:.2} % p90 {:.2} %; compression mean {:.2} % p95 {:.2} % ({} stances); flight test {:?} g; stance test {:?} m; BW (quiet, fit, truth) {:?}",
-                100.0 * k50, 100.0 * k90, 100.0 * c_mean, 100.0 * c95, e.stances,
+                "LAB {com:?} {f} Hz markers {marker_hz} Hz: k median {:.2} % p90 {:.2} %; compression mean {:.2} % p95 {:.2} % ({} stances); events p95 {:.3} ms, worst {:.3} ms; flight test {:?} g; stance test {:?} m; BW (quiet, fit, truth) {:?}",
+                100.0 * k50, 100.0 * k90, 100.0 * c_mean, 100.0 * c95, e.stances, 1e3 * e.events().0, 1e3 * e.events().1,
                 a.trace.flight_gravity_fraction, a.trace.stance_residual_m, e.bw
             );
             match com {
@@ -759,6 +784,14 @@ fn com_sources_against_the_truth_with_lab_realism() {
                     );
                 }
             }
+            // Touchdown and takeoff within 0.5 ms (the events are the force's, whatever the CoM):
+            // measured p95 0.29–0.44 ms, worst 0.32–0.78 ms; the mains hum (2 N at 50 Hz in the
+            // sum) makes the worst: without it p95 0.18–0.32, worst 0.22–0.49 ms.
+            let (ev95, ev_worst) = e.events();
+            assert!(
+                ev95 < 5e-4 && ev_worst < 1e-3,
+                "{com:?} {f} Hz: events {ev95} / {ev_worst} s"
+            );
             // The cycle-fit body weight within 0.05 % despite the drifting offsets.
             for &(_, fit, truth) in &e.bw {
                 if let Some(bw) = fit {
