@@ -90,7 +90,15 @@ impl PlateGeometry {
 
     /// Rotates a plate-frame vector into lab axes.
     pub fn to_lab(&self, v: Vec3) -> Vec3 {
-        (self.rotation() * v3(v)).into()
+        self.frame().to_lab(v)
+    }
+
+    /// The plate frame in the lab, computed once for per-sample conversions.
+    pub fn frame(&self) -> PlateFrame {
+        PlateFrame {
+            rotation: self.rotation(),
+            centre: v3(self.centre_m()),
+        }
     }
 
     /// Rotates a lab vector into plate axes.
@@ -125,7 +133,28 @@ impl PlateGeometry {
 
     /// Converts a plate-frame point to the lab (m).
     pub fn point_to_lab(&self, p: Vec3) -> Vec3 {
-        (v3(self.centre_m()) + v3(self.to_lab(p))).into()
+        self.frame().point_to_lab(p)
+    }
+}
+
+/// A plate's rotation into the lab and its centre there ([`PlateGeometry::frame`]).
+#[derive(Debug, Clone, Copy)]
+pub struct PlateFrame {
+    /// Rotation plate → lab.
+    rotation: Matrix3<f64>,
+    /// The plate frame's origin in the lab, m.
+    centre: Vector3<f64>,
+}
+
+impl PlateFrame {
+    /// Rotates a plate-frame vector into lab axes.
+    pub fn to_lab(&self, v: Vec3) -> Vec3 {
+        (self.rotation * v3(v)).into()
+    }
+
+    /// Converts a plate-frame point to the lab (m).
+    pub fn point_to_lab(&self, p: Vec3) -> Vec3 {
+        (self.centre + v3(self.to_lab(p))).into()
     }
 }
 

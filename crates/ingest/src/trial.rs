@@ -842,7 +842,8 @@ fn lab_signals(
     used.iter()
         .map(|&i| {
             let p = &plates[i];
-            let mut lab: Vec<Vec3> = p.force_n.iter().map(|&f| p.geometry.to_lab(f)).collect();
+            let frame = p.geometry.frame();
+            let mut lab: Vec<Vec3> = p.force_n.iter().map(|&f| frame.to_lab(f)).collect();
             let flipped = lab.iter().map(|f| f[2]).sum::<f64>() < 0.0;
             if flipped {
                 warnings.push(format!("plate {} reports the force on the plate (negative vertical force): sign flipped to the ground-reaction force on the subject", i + 1));
@@ -935,6 +936,8 @@ fn combined_cop(
     force_lab: &[Vec3],
     min_force_n: f64,
 ) -> Vec<Option<Vec3>> {
+    let frames: Vec<crate::plate::PlateFrame> =
+        used.iter().map(|&i| plates[i].geometry.frame()).collect();
     (0..force_lab.len())
         .map(|k| {
             if !(force_lab[k][2] >= min_force_n) {
@@ -942,14 +945,14 @@ fn combined_cop(
             }
             let mut acc = [0.0; 3];
             let mut w = 0.0;
-            for (q, &i) in per_plate.iter().zip(used) {
+            for ((q, &i), frame) in per_plate.iter().zip(used).zip(&frames) {
                 let g = &plates[i].geometry;
                 let fz = q.lab[k][2];
                 if fz <= 0.0 {
                     continue;
                 }
                 if let Some(p) = g.cop_plate(q.force[k], q.moment[k], 1e-9) {
-                    acc = (v3(acc) + v3(g.point_to_lab(p)) * fz).into();
+                    acc = (v3(acc) + v3(frame.point_to_lab(p)) * fz).into();
                     w += fz;
                 }
             }
@@ -1071,6 +1074,7 @@ fn zero(
         && !means.is_empty()
         && v3(residual_n).norm() > settings.zero_threshold_n;
     if subtract {
+        let frame = g.frame();
         for i in 0..force_plate.len() {
             let (f0, m0) = match settings.zeroing {
                 Zeroing::FlightInterpolated => baseline(&line_means, rates, i as f64),
@@ -1085,7 +1089,7 @@ fn zero(
             };
             force_plate[i] = (v3(force_plate[i]) - v3(f0)).into();
             moment_plate[i] = (v3(moment_plate[i]) - v3(m0)).into();
-            force_lab[i] = (v3(g.to_lab(force_plate[i])) * sign).into();
+            force_lab[i] = (v3(frame.to_lab(force_plate[i])) * sign).into();
         }
     }
     PlateOffset {
