@@ -103,7 +103,7 @@ impl PlateGeometry {
 
     /// Rotates a lab vector into plate axes.
     pub fn to_plate(&self, v: Vec3) -> Vec3 {
-        self.rotation().tr_mul(&v3(v)).into()
+        self.frame().to_plate(v)
     }
 
     /// Builds the sensor origin from a stored offset whose z sign varies between files.
@@ -155,6 +155,16 @@ impl PlateFrame {
     /// Converts a plate-frame point to the lab (m).
     pub fn point_to_lab(&self, p: Vec3) -> Vec3 {
         (self.centre + v3(self.to_lab(p))).into()
+    }
+
+    /// Rotates a lab vector into plate axes.
+    pub fn to_plate(&self, v: Vec3) -> Vec3 {
+        self.rotation.tr_mul(&v3(v)).into()
+    }
+
+    /// Converts a lab point to plate coordinates (m).
+    pub fn point_to_plate(&self, p: Vec3) -> Vec3 {
+        self.to_plate((v3(p) - self.centre).into())
     }
 }
 

@@ -1642,7 +1642,7 @@ mod tests {
             ],
             [0.0, 0.0, 0.04],
         );
-        let local = g.to_plate((v3(point) - v3(g.centre_m())).into());
+        let local = g.frame().point_to_plate(point);
         let f = [0.0, 0.0, fz];
         let m = g.moment_about_origin(local, f);
         ForcePlate {

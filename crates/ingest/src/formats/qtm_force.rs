@@ -151,6 +151,7 @@ fn read_rows(
     frame: ForceFrame,
     geometry: &PlateGeometry,
 ) -> Result<PlateRows> {
+    let plate_frame = geometry.frame();
     let mut rows = data_rows(text, header).peekable();
     let mut lead = None;
     if let Some(&(_, first)) = rows.peek() {
@@ -220,9 +221,9 @@ fn read_rows(
                 cop.push(p);
             }
             ForceFrame::Lab => {
-                force_n.push(geometry.to_plate(f));
-                moment_nm.push(geometry.to_plate(m));
-                cop.push(p.map(|p| geometry.to_plate((v3(p) - v3(geometry.centre_m())).into())));
+                force_n.push(plate_frame.to_plate(f));
+                moment_nm.push(plate_frame.to_plate(m));
+                cop.push(p.map(|p| plate_frame.point_to_plate(p)));
             }
         }
     }
