@@ -815,6 +815,11 @@ fn write_outputs(
             .iter()
             .map(|d| format!("Duplicate input skipped: {d}")),
     );
+    if let Some(hz) = settings.estimate.mains_hum.frequency_hz() {
+        notes.push(format!(
+            "Mains hum at {hz} Hz taken out of the unfiltered force, fitted flight by flight, before the events were placed (estimate.mains_hum; assumes the hum's phase holds for half a stance)."
+        ));
+    }
     let summary = report::write_report(
         records,
         &found,

@@ -2,12 +2,17 @@
 
 use crate::filter::{Butterworth, FilterError, Padding};
 use crate::fit::{fit_pairs, linear_spring_fit, FitError, FitSettings, FitStatus, Pair, PairFit};
+use crate::hum::{remove_hum, MainsHum};
 use crate::spring::{extrapolate_edge, fit_linear_vls, pinned, EdgeFit, LinearVls, Method};
 use crate::stance::{detect, normalised_times, refine, Contact, EdgeDetection, Rejection};
 use crate::trace::{trace, TrialTrace};
 use ingest::numeric::median;
 use ingest::Trial;
 use serde::{Deserialize, Serialize};
+
+/// How far a flight's fitted hum is carried into the stances beside it, s (half the longest
+/// contact of slow hopping).
+const HUM_REACH_S: f64 = 0.25;
 
 /// Settings of the estimate stage; every field has a documented default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -51,6 +56,9 @@ pub struct EstimateSettings {
     /// Model-based methods: a contact edge is extrapolated to F = 0 from the unfiltered samples
     /// below this fraction of the peak force (default 0.25).
     pub edge_fit_fraction: f64,
+    /// Mains hum fitted flight by flight and taken out of the unfiltered F∥ before the contact
+    /// edges are placed (default `none`; `50_hz` or `60_hz`).
+    pub mains_hum: MainsHum,
 }
 
 impl EstimateSettings {
@@ -170,6 +178,7 @@ impl Default for EstimateSettings {
             method: Method::default(),
             min_compression_linit: 0.005,
             edge_fit_fraction: 0.25,
+            mains_hum: MainsHum::None,
         }
     }
 }
@@ -411,50 +420,45 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
             source: e,
         }
     })?;
-    let (raw_f, mask) = fill(&kin.leg_force_n);
+    let (mut raw_f, mask) = fill(&kin.leg_force_n);
     let (raw_l, _) = fill(&kin.leg_length_m);
-    let ff = filt
-        .filtfilt(&raw_f, s.padding, None)
-        .map_err(|e| EstimateError::Filter {
-            path: path.clone(),
-            source: e,
-        })?;
-    let lf = filt
-        .filtfilt(&raw_l, s.padding, None)
-        .map_err(|e| EstimateError::Filter {
-            path: path.clone(),
-            source: e,
-        })?;
-    // Flight noise: robust SD (MAD) of the unfiltered force where the filtered force is low.
-    let flight: Vec<f64> = (0..ff.len())
-        .filter(|&i| ff[i].abs() < 0.005 * bw)
-        .map(|i| raw_f[i])
-        .collect();
-    let noise = match median(&flight) {
-        Some(m) => {
-            let dev: Vec<f64> = flight.iter().map(|v| (v - m).abs()).collect();
-            1.4826 * median(&dev).unwrap_or(0.0)
-        }
-        None => 0.0,
+    let low_pass = |x: &[f64]| {
+        filt.filtfilt(x, s.padding, None)
+            .map_err(|e| EstimateError::Filter {
+                path: path.clone(),
+                source: e,
+            })
     };
-    let thr = (s.stance_threshold_bw * bw).max(s.noise_factor * noise);
-    let on = thr + s.hysteresis_bw * bw;
-    let off = (thr - s.hysteresis_bw * bw).max(0.5 * thr);
-    let min_samples = (s.min_contact_s * rate).ceil() as usize;
-    let mut contacts: Vec<Contact> = detect(&ff, on, off, min_samples, rate);
-    if s.edge_detection == EdgeDetection::Raw {
-        let window = (0.015 * rate).ceil() as usize;
-        contacts = contacts
-            .iter()
-            .map(|c| refine(&raw_f, c, thr, window, 3, rate))
-            .collect();
+    let lf = low_pass(&raw_l)?;
+    let mut ff = low_pass(&raw_f)?;
+    let mut found = contacts_in(&raw_f, &ff, s, bw, rate);
+    if let Some(mains_hz) = s.mains_hum.frequency_hz() {
+        if rate < 4.0 * mains_hz {
+            return Err(EstimateError::Setting {
+                name: "estimate.mains_hum".into(),
+                reason: format!(
+                    "found {} for a force sampled at {rate} Hz, expected a rate of at least {} Hz (four samples per mains period)",
+                    s.mains_hum.name(),
+                    4.0 * mains_hz
+                ),
+            });
+        }
+        // The flights between the contacts found with the hum; then everything again without.
+        let mut unloaded = vec![false; raw_f.len()];
+        for w in found.contacts.windows(2) {
+            let a = ((w[0].takeoff_s * rate).ceil() as usize).min(unloaded.len());
+            let b = ((w[1].touchdown_s * rate).floor() as usize).min(unloaded.len());
+            unloaded[a..b.max(a)].iter_mut().for_each(|u| *u = true);
+        }
+        remove_hum(&mut raw_f, &unloaded, mains_hz, rate, HUM_REACH_S);
+        ff = low_pass(&raw_f)?;
+        found = contacts_in(&raw_f, &ff, s, bw, rate);
     }
-    if s.method.model_based() {
-        contacts = contacts
-            .iter()
-            .map(|c| force_zero_events(&raw_f, &ff, c, s, rate))
-            .collect();
-    }
+    let Found {
+        contacts,
+        noise,
+        thr,
+    } = found;
     let n = raw_f.len();
     let durations: Vec<f64> = contacts
         .iter()
@@ -555,6 +559,55 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
         stances,
         warnings: trial.warnings.clone(),
     })
+}
+
+/// The contacts of a trial and the thresholds that placed them.
+struct Found {
+    contacts: Vec<Contact>,
+    /// Robust SD of the unfiltered force in flight, N.
+    noise: f64,
+    /// The raw-force edge threshold, N.
+    thr: f64,
+}
+
+/// Contacts on the filtered force `ff`, their edges placed on the unfiltered `raw_f` as the
+/// settings say (docs/method.md §5).
+fn contacts_in(raw_f: &[f64], ff: &[f64], s: &EstimateSettings, bw: f64, rate: f64) -> Found {
+    // Flight noise: robust SD (MAD) of the unfiltered force where the filtered force is low.
+    let flight: Vec<f64> = (0..ff.len())
+        .filter(|&i| ff[i].abs() < 0.005 * bw)
+        .map(|i| raw_f[i])
+        .collect();
+    let noise = match median(&flight) {
+        Some(m) => {
+            let dev: Vec<f64> = flight.iter().map(|v| (v - m).abs()).collect();
+            1.4826 * median(&dev).unwrap_or(0.0)
+        }
+        None => 0.0,
+    };
+    let thr = (s.stance_threshold_bw * bw).max(s.noise_factor * noise);
+    let on = thr + s.hysteresis_bw * bw;
+    let off = (thr - s.hysteresis_bw * bw).max(0.5 * thr);
+    let min_samples = (s.min_contact_s * rate).ceil() as usize;
+    let mut contacts: Vec<Contact> = detect(ff, on, off, min_samples, rate);
+    if s.edge_detection == EdgeDetection::Raw {
+        let window = (0.015 * rate).ceil() as usize;
+        contacts = contacts
+            .iter()
+            .map(|c| refine(raw_f, c, thr, window, 3, rate))
+            .collect();
+    }
+    if s.method.model_based() {
+        contacts = contacts
+            .iter()
+            .map(|c| force_zero_events(raw_f, ff, c, s, rate))
+            .collect();
+    }
+    Found {
+        contacts,
+        noise,
+        thr,
+    }
 }
 
 /// A contact's touchdown and takeoff moved to where the unfiltered force extrapolates to zero

@@ -21,6 +21,7 @@
 pub mod analysis;
 pub mod filter;
 pub mod fit;
+pub mod hum;
 pub mod spring;
 pub mod stance;
 pub mod trace;
@@ -29,4 +30,5 @@ pub use analysis::{
     analyse, EstimateError, EstimateSettings, StanceAnalysis, StanceMetrics, StanceProfile,
     TrialAnalysis,
 };
+pub use hum::MainsHum;
 pub use spring::Method;

@@ -536,7 +536,16 @@ fn com_errors(
         ..ingest::IngestSettings::default()
     };
     let (trial, truth) = load_with(s, name, &ing);
-    let a = analyse(&trial, &EstimateSettings::default()).unwrap();
+    // The simulator's hum is 50 Hz mains: a lab knows its mains and says so.
+    let settings = EstimateSettings {
+        mains_hum: if s.realism.hum_n > 0.0 {
+            estimate::MainsHum::Hz50
+        } else {
+            estimate::MainsHum::None
+        },
+        ..EstimateSettings::default()
+    };
+    let a = analyse(&trial, &settings).unwrap();
     let e = model_errors(&a, &truth);
     let c = compression_errors(&a, &truth);
     let bw = (
@@ -750,8 +759,9 @@ fn com_sources_against_the_truth_with_lab_realism() {
             let ((k50, k90), (c_mean, c95)) = (e.k(), e.compression());
             let a = &e.a;
             eprintln!(
-                "LAB {com:?} {f} Hz markers {marker_hz} Hz: k median {:.2} % p90 {:.2} %; compression mean {:.2} % p95 {:.2} % ({} stances); events p95 {:.3} ms, worst {:.3} ms; flight test {:?} g; stance test {:?} m; BW (quiet, fit, truth) {:?}",
+                "LAB {com:?} {f} Hz markers {marker_hz} Hz: k median {:.2} % p90 {:.2} %; compression mean {:.2} % p95 {:.2} % ({} stances); events p95 {:.3} ms, worst {:.3} ms, {} of {} over 0.5 ms; flight test {:?} g; stance test {:?} m; BW (quiet, fit, truth) {:?}",
                 100.0 * k50, 100.0 * k90, 100.0 * c_mean, 100.0 * c95, e.stances, 1e3 * e.events().0, 1e3 * e.events().1,
+                e.event_errors_s.iter().filter(|&&x| x > 5e-4).count(), e.event_errors_s.len(),
                 a.trace.flight_gravity_fraction, a.trace.stance_residual_m, e.bw
             );
             match com {
@@ -784,12 +794,13 @@ fn com_sources_against_the_truth_with_lab_realism() {
                     );
                 }
             }
-            // Touchdown and takeoff within 0.5 ms (the events are the force's, whatever the CoM):
-            // measured p95 0.29–0.44 ms, worst 0.32–0.78 ms; the mains hum (2 N at 50 Hz in the
-            // sum) makes the worst: without it p95 0.18–0.32, worst 0.22–0.49 ms.
+            // Touchdown and takeoff within 0.5 ms (the events are the force's, whatever the CoM),
+            // the 50 Hz hum taken out flight by flight: measured p95 0.18–0.33 ms, worst
+            // 0.22–0.52 ms, one event in 600 over 0.5 ms (2.2 Hz, 0.515 ms; the 2 N of noise
+            // in the sum). With the hum left in: p95 0.29–0.44 ms, worst 0.32–0.78 ms.
             let (ev95, ev_worst) = e.events();
             assert!(
-                ev95 < 5e-4 && ev_worst < 1e-3,
+                ev95 < 5e-4 && ev_worst < 6e-4,
                 "{com:?} {f} Hz: events {ev95} / {ev_worst} s"
             );
             // The cycle-fit body weight within 0.05 % despite the drifting offsets.
