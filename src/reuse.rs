@@ -40,9 +40,10 @@ fn is_report_file(rel: &str) -> bool {
         || name.starts_with('.'))
 }
 
-/// Every report file under `out` with its xxh3-128, in path order.
+/// Every report file under `out` with its xxh3-128, in path order (hashed in parallel).
 fn fingerprint(out: &Path) -> Result<BTreeMap<String, String>> {
-    let mut files = BTreeMap::new();
+    use rayon::prelude::*;
+    let mut files = Vec::new();
     let mut stack = vec![out.to_path_buf()];
     while let Some(dir) = stack.pop() {
         for e in std::fs::read_dir(&dir).with_context(|| format!("listing {}", dir.display()))? {
@@ -63,19 +64,24 @@ fn fingerprint(out: &Path) -> Result<BTreeMap<String, String>> {
                     stack.push(path);
                 }
             } else if is_report_file(&rel) {
-                files.insert(rel, file_hash(&path)?);
+                files.push((rel, path));
             }
         }
     }
-    Ok(files)
+    files
+        .into_par_iter()
+        .map(|(rel, path)| Ok((rel, file_hash(&path)?)))
+        .collect()
 }
 
 /// The xxh3-128 of a file, read in 1 MiB pieces (a 1 000-trial profiles table is ~1 GB).
 fn file_hash(path: &Path) -> Result<String> {
     use std::io::Read;
     let mut f = std::fs::File::open(path).with_context(|| format!("reading {}", path.display()))?;
+    let len = f.metadata().map_or(0, |m| m.len());
     let mut h = xxhash_rust::xxh3::Xxh3::new();
-    let mut buf = vec![0u8; 1 << 20];
+    // One piece more than the file, so that a small file is read in one call and seen to end.
+    let mut buf = vec![0u8; (len as usize).saturating_add(1).min(1 << 20)];
     loop {
         let n = f
             .read(&mut buf)

@@ -6,7 +6,7 @@ use anyhow::{bail, Context, Result};
 use rayon::prelude::*;
 use report::TrialRecord;
 use serde::{Deserialize, Serialize};
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -405,6 +405,7 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
     }
     inputs.sort();
     if let Some((i, n)) = opts.shard {
+        sync_in_background(opts.out.join("cache")).wait()?;
         eprintln!("legspring: shard {i}/{n} done: {} analysed, {cached} unchanged, {} failed; run `legspring merge --out {}` (or `legspring run` without --shard) when all shards are done", records.len() - cached, failures.len(), opts.out.display());
         report_failures(&failures);
         return Ok(exit_code(&failures));
@@ -413,6 +414,9 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
         eprintln!("legspring: every trial failed; no tables written");
     }
     write_failures(&opts.out.join("failures.csv"), &failures)?;
+    // The cache entries, the input record and failures.csv reach the disk while the report is
+    // written; run.json, written after, says the run is complete.
+    let synced = sync_in_background(opts.out.clone());
     let key = {
         let trial_keys: Vec<(String, String)> = inputs
             .iter()
@@ -441,6 +445,7 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
         "stances_accepted": records.iter().map(|r| r.analysis.accepted().count()).sum::<usize>(),
         "stances_rejected": records.iter().map(|r| r.analysis.stances.len() - r.analysis.accepted().count()).sum::<usize>(),
     });
+    synced.wait()?;
     let timings = serde_json::json!({"read_and_estimate": work_s, "tables": summary.tables_s, "figures_and_page": summary.figures_s, "total": t_start.elapsed().as_secs_f64()});
     write_run_json(&RunRecord {
         opts: &opts,
@@ -497,13 +502,47 @@ fn shard_of(jobs: Vec<Job>, i: usize, n: usize) -> Vec<Job> {
         .collect()
 }
 
+/// A sync of the files written [`ingest::fsio::Durability::Deferred`] before the report (the
+/// trials' cache entries, `cache/input.json`, `failures.csv`), running beside the report.
+struct BackgroundSync {
+    dir: PathBuf,
+    handle: Option<std::thread::JoinHandle<std::io::Result<()>>>,
+}
+
+impl BackgroundSync {
+    /// Waits for the sync; its error names the folder.
+    fn wait(self) -> Result<()> {
+        match self.handle.map(|h| h.join()) {
+            None => Ok(()),
+            Some(Ok(r)) => r.with_context(|| format!("syncing {}", self.dir.display())),
+            Some(Err(_)) => bail!("syncing {}: the sync thread panicked", self.dir.display()),
+        }
+    }
+}
+
+/// Starts syncing the file system that holds `dir` on a thread of its own, so that the report is
+/// written while the disk catches up (the cache's sync and failures.csv's fsync had kept the
+/// report waiting 7–12 ms here).
+fn sync_in_background(dir: PathBuf) -> BackgroundSync {
+    let handle = dir.is_dir().then(|| {
+        let d = dir.clone();
+        std::thread::spawn(move || ingest::fsio::sync_filesystem(&d))
+    });
+    BackgroundSync { dir, handle }
+}
+
 /// Records where the trials came from (`cache/input.json`), so that `merge` can check the
 /// cache against them.
 fn record_input(opts: &RunOptions) -> Result<()> {
     let path = opts.out.join("cache").join("input.json");
     let origin = serde_json::json!({"input": opts.path});
-    ingest::fsio::write_atomic(&path, serde_json::to_string_pretty(&origin)?.as_bytes())
-        .with_context(|| format!("writing {}", path.display()))
+    let bytes = serde_json::to_string_pretty(&origin)?;
+    // Synced with the trials' cache entries ([`sync_in_background`]): an fsync here cost 1–7 ms
+    // before any trial started.
+    ingest::fsio::write_atomic_with(&path, ingest::fsio::Durability::Deferred, |f| {
+        f.write_all(bytes.as_bytes())
+    })
+    .with_context(|| format!("writing {}", path.display()))
 }
 
 /// What [`process_all`] returns: per-job outcomes in job order, the inputs' hashes, and the
@@ -589,11 +628,6 @@ fn process_all(jobs: &[Job], opts: &RunOptions, settings: &Settings) -> Result<P
     });
     if let Some(b) = bar {
         b.finish_and_clear();
-    }
-    let cache = opts.out.join("cache");
-    if cache.is_dir() {
-        ingest::fsio::sync_filesystem(&cache)
-            .with_context(|| format!("syncing {}", cache.display()))?;
     }
     Ok(Processed {
         outcomes,
@@ -840,8 +874,11 @@ fn write_failures(path: &Path, failures: &[Failure]) -> Result<()> {
         w.write_record([&f.trial, &f.file, &f.error])?;
     }
     let bytes = w.into_inner().context("writing failures.csv")?;
-    ingest::fsio::write_atomic(path, &bytes)
-        .with_context(|| format!("writing {}", path.display()))?;
+    // Synced by the run's [`sync_in_background`], before run.json.
+    ingest::fsio::write_atomic_with(path, ingest::fsio::Durability::Deferred, |f| {
+        f.write_all(&bytes)
+    })
+    .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
 

@@ -156,8 +156,9 @@ pub enum Durability {
     /// Renamed into place unsynced; the writer syncs the file system once when it has written
     /// them all ([`sync_filesystem`]). For files a later run can rebuild: the report's (a power
     /// loss while they are written can leave one empty, which the next run's report check
-    /// finds and rewrites) and the trials' cache entries (an empty one reads as missing and the
-    /// trial is analysed again). One sync instead of one per file saves ≈ 1.5 ms a file here.
+    /// finds and rewrites), the trials' cache entries (an empty one reads as missing and the
+    /// trial is analysed again), the cache's record of the input (`merge` refuses an empty
+    /// one, naming it) and `failures.csv` (rewritten by every run). One sync instead of one per file saves ≈ 1.5 ms a file here.
     Deferred,
 }
 
