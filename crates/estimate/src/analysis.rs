@@ -444,13 +444,15 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
             });
         }
         // The flights between the contacts found with the hum; then everything again without.
-        let mut unloaded = vec![false; raw_f.len()];
-        for w in found.contacts.windows(2) {
-            let a = ((w[0].takeoff_s * rate).ceil() as usize).min(unloaded.len());
-            let b = ((w[1].touchdown_s * rate).floor() as usize).min(unloaded.len());
-            unloaded[a..b.max(a)].iter_mut().for_each(|u| *u = true);
-        }
-        remove_hum(&mut raw_f, &unloaded, mains_hz, rate, HUM_REACH_S);
+        let flights: Vec<(usize, usize)> = found
+            .contacts
+            .windows(2)
+            .map(|w| {
+                let a = (w[0].takeoff_s * rate).ceil() as usize;
+                (a, ((w[1].touchdown_s * rate).floor() as usize).max(a))
+            })
+            .collect();
+        remove_hum(&mut raw_f, &flights, mains_hz, rate, HUM_REACH_S);
         ff = low_pass(&raw_f)?;
         found = contacts_in(&raw_f, &ff, s, bw, rate);
     }

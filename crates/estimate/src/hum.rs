@@ -53,41 +53,33 @@ struct FlightHum {
     cos_n: f64,
 }
 
-/// Subtracts a hum of `freq_hz` from `force_n` in place. Every run of `unloaded` samples that
-/// lasts at least two periods once 3 ms are trimmed from each end gets its own least-squares
-/// `c + a·sin ωt + b·cos ωt`; each sample within `reach_s` of a fitted flight loses the
-/// `a·sin ωt + b·cos ωt` of the nearest one (the constant is the zeroing's and stays). Mains
-/// drifts by a tenth of a hertz, so one fit per flight, carried at most `reach_s` (a phase
-/// error of 2π·0.1·0.25 s ≈ 0.16 rad at 0.25 s), not one per trial. Returns the flights fitted.
+/// Subtracts a hum of `freq_hz` from `force_n` in place. Each flight (a sample range
+/// `start..end`, in time order) that lasts at least two periods once 3 ms are trimmed from each
+/// end gets its own least-squares `c + a·sin ωt + b·cos ωt`; each sample within `reach_s` of a
+/// fitted flight loses the `a·sin ωt + b·cos ωt` of the nearest one (the constant is the
+/// zeroing's and stays). Mains drifts by a tenth of a hertz, so one fit per flight, carried at
+/// most `reach_s` (a phase error of 2π·0.1·0.25 s ≈ 0.16 rad at 0.25 s), not one per trial.
+/// Returns the flights fitted.
 pub fn remove_hum(
     force_n: &mut [f64],
-    unloaded: &[bool],
+    flights: &[(usize, usize)],
     freq_hz: f64,
     rate_hz: f64,
     reach_s: f64,
 ) -> usize {
-    let n = force_n.len().min(unloaded.len());
+    let n = force_n.len();
     let w = 2.0 * std::f64::consts::PI * freq_hz / rate_hz;
     let trim = (TRIM_S * rate_hz).ceil() as usize;
     let min_len = (MIN_PERIODS * rate_hz / freq_hz).ceil() as usize;
-    let mut flights = Vec::new();
-    let mut i = 0;
-    while i < n {
-        if !unloaded[i] {
-            i += 1;
-            continue;
-        }
-        let s = i;
-        while i < n && unloaded[i] {
-            i += 1;
-        }
-        let (a, b) = (s + trim, i.saturating_sub(trim));
-        if b > a && b - a >= min_len {
-            if let Some(h) = fit_hum(&force_n[a..b], a, w) {
-                flights.push(h);
-            }
-        }
-    }
+    let flights: Vec<FlightHum> = flights
+        .iter()
+        .filter_map(|&(s, e)| {
+            let (a, b) = (s + trim, e.min(n).saturating_sub(trim));
+            (b > a && b - a >= min_len)
+                .then(|| fit_hum(&force_n[a..b], a, w))
+                .flatten()
+        })
+        .collect();
     let reach = (reach_s * rate_hz).round() as usize;
     for (k, h) in flights.iter().enumerate() {
         // This flight's share: half-way to its neighbours, and no further than `reach`.
@@ -139,7 +131,7 @@ mod tests {
     fn the_hum_of_each_flight_is_taken_out_and_the_force_left() {
         let rate = 1000.0;
         let n = 3000;
-        let (mut force, mut truth, mut unloaded) = (vec![0.0; n], vec![0.0; n], vec![false; n]);
+        let (mut force, mut truth) = (vec![0.0; n], vec![0.0; n]);
         for j in 0..n {
             let t = j as f64 / rate;
             let phase = t % 0.3;
@@ -152,9 +144,9 @@ mod tests {
             let hum = (2.0 + 0.2 * t) * (2.0 * std::f64::consts::PI * 50.08 * t + 0.7).sin();
             truth[j] = f + 3.0;
             force[j] = f + 3.0 + hum;
-            unloaded[j] = f < 1.0;
         }
-        let fitted = remove_hum(&mut force, &unloaded, 50.0, rate, 0.25);
+        let flights: Vec<(usize, usize)> = (0..10).map(|k| (300 * k, 300 * k + 100)).collect();
+        let fitted = remove_hum(&mut force, &flights, 50.0, rate, 0.25);
         assert_eq!(fitted, 10);
         // In flight and at the edges (the first and last 20 ms of each stance with a flight on
         // either side) the force is the true one to 0.15 N (what 0.08 Hz of mismatch leaves
@@ -168,12 +160,9 @@ mod tests {
             .fold(0.0, f64::max);
         eprintln!("hum left at the edges: {worst:.3} N");
         assert!(worst < 0.15, "worst {worst} N");
-        // With no unloaded run nothing is fitted and nothing changes.
+        // With no flight nothing is fitted and nothing changes.
         let mut untouched = force.clone();
-        assert_eq!(
-            remove_hum(&mut untouched, &[false; 3000], 50.0, rate, 0.25),
-            0
-        );
+        assert_eq!(remove_hum(&mut untouched, &[], 50.0, rate, 0.25), 0);
         assert_eq!(untouched, force);
     }
 
@@ -185,12 +174,13 @@ mod tests {
             .map(|j| (2.0 * std::f64::consts::PI * 50.0 * j as f64 / rate).sin())
             .collect();
         let before = force.clone();
-        let mut unloaded = vec![false; 2000];
-        unloaded[100..135].iter_mut().for_each(|u| *u = true); // 29 ms once trimmed
-        assert_eq!(remove_hum(&mut force, &unloaded, 50.0, rate, 0.25), 0);
+        let short = (100, 135); // 29 ms once trimmed
+        assert_eq!(remove_hum(&mut force, &[short], 50.0, rate, 0.25), 0);
         assert_eq!(force, before);
-        unloaded[1000..1100].iter_mut().for_each(|u| *u = true);
-        assert_eq!(remove_hum(&mut force, &unloaded, 50.0, rate, 0.25), 1);
+        assert_eq!(
+            remove_hum(&mut force, &[short, (1000, 1100)], 50.0, rate, 0.25),
+            1
+        );
         for j in (0..2000).filter(|j| !(747..1353).contains(j)) {
             assert_eq!(force[j], before[j], "sample {j}");
         }
