@@ -6,7 +6,7 @@ use anyhow::{bail, Context, Result};
 use rayon::prelude::*;
 use report::TrialRecord;
 use serde::{Deserialize, Serialize};
-use std::io::{IsTerminal, Write};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -338,13 +338,11 @@ fn process_job(
         settings_hash: settings_hash.to_string(),
         outcome,
     };
-    // Synced once for all trials when they are done (`process_all`): an entry a power loss
-    // empties before then is read as missing and analysed again.
+    // Synced once for all trials when they are done ([`sync_in_background`]): an entry a power
+    // loss empties before then is read as missing and analysed again.
     let bytes = serde_json::to_vec(&entry)?;
-    ingest::fsio::write_atomic_with(&cp, ingest::fsio::Durability::Deferred, |f| {
-        std::io::Write::write_all(f, &bytes)
-    })
-    .with_context(|| format!("writing {}", cp.display()))?;
+    ingest::fsio::write_atomic_deferred(&cp, &bytes)
+        .with_context(|| format!("writing {}", cp.display()))?;
     let result = match (entry.outcome, error) {
         (CachedOutcome::Analysed(r), _) => Ok((*r, false)),
         (CachedOutcome::Failed(_), Some(e)) => Err(e),
@@ -539,10 +537,8 @@ fn record_input(opts: &RunOptions) -> Result<()> {
     let bytes = serde_json::to_string_pretty(&origin)?;
     // Synced with the trials' cache entries ([`sync_in_background`]): an fsync here cost 1–7 ms
     // before any trial started.
-    ingest::fsio::write_atomic_with(&path, ingest::fsio::Durability::Deferred, |f| {
-        f.write_all(bytes.as_bytes())
-    })
-    .with_context(|| format!("writing {}", path.display()))
+    ingest::fsio::write_atomic_deferred(&path, bytes.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 /// What [`process_all`] returns: per-job outcomes in job order, the inputs' hashes, and the
@@ -875,10 +871,8 @@ fn write_failures(path: &Path, failures: &[Failure]) -> Result<()> {
     }
     let bytes = w.into_inner().context("writing failures.csv")?;
     // Synced by the run's [`sync_in_background`], before run.json.
-    ingest::fsio::write_atomic_with(path, ingest::fsio::Durability::Deferred, |f| {
-        f.write_all(&bytes)
-    })
-    .with_context(|| format!("writing {}", path.display()))?;
+    ingest::fsio::write_atomic_deferred(path, &bytes)
+        .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
 

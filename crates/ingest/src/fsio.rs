@@ -158,7 +158,8 @@ pub enum Durability {
     /// loss while they are written can leave one empty, which the next run's report check
     /// finds and rewrites), the trials' cache entries (an empty one reads as missing and the
     /// trial is analysed again), the cache's record of the input (`merge` refuses an empty
-    /// one, naming it) and `failures.csv` (rewritten by every run). One sync instead of one per file saves ≈ 1.5 ms a file here.
+    /// one, naming it) and `failures.csv` (rewritten by every run). One sync instead of one
+    /// per file saves ≈ 1.5 ms a file here.
     Deferred,
 }
 
@@ -166,6 +167,12 @@ pub enum Durability {
 /// renamed into place. Readers see the old file or the new one, never a half-written one.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     write_atomic_with(path, Durability::Synced, |f| f.write_all(bytes))
+}
+
+/// Writes `bytes` to `path` atomically like [`write_atomic`], but unsynced
+/// ([`Durability::Deferred`]): the writer syncs the file system once it has written them all.
+pub fn write_atomic_deferred(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    write_atomic_with(path, Durability::Deferred, |f| f.write_all(bytes))
 }
 
 /// Runs `write` on a unique temporary file beside `path`, syncs it (as `durability` says) and
@@ -350,7 +357,7 @@ mod tests {
             assert_eq!(std::fs::read_dir(&d).unwrap().count(), 1);
         }
         // A deferred write is in place at once, and the one sync after it succeeds.
-        write_atomic_with(&p, Durability::Deferred, |f| f.write_all(b"three")).unwrap();
+        write_atomic_deferred(&p, b"three").unwrap();
         assert_eq!(std::fs::read(&p).unwrap(), b"three");
         sync_filesystem(&d).unwrap();
         assert!(sync_filesystem(&d.join("missing")).is_err());
