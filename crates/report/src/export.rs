@@ -67,12 +67,13 @@ pub fn trial_frame(
                 (0..n).map(|i| get(&p.moment_nm, i, c)).collect(),
             ));
         }
+        let frame = p.geometry.frame();
         let cop: Vec<Option<[f64; 3]>> = (0..n)
             .map(|i| {
                 let (fo, mo) = (p.force_n.get(i)?, p.moment_nm.get(i)?);
                 p.geometry
                     .cop_plate(*fo, *mo, cop_min_force_n)
-                    .map(|c| p.geometry.point_to_lab(c))
+                    .map(|c| frame.point_to_lab(c))
             })
             .collect();
         for (c, axis) in ["x", "y"].iter().enumerate() {

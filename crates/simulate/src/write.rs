@@ -230,10 +230,11 @@ fn lab_force_and_cop(s: &Synthetic) -> Vec<([f64; 3], Option<[f64; 3]>)> {
         corners_m: PLATE_CORNERS_M,
         origin_m: PLATE_ORIGIN_M,
     };
+    let frame = g.frame();
     s.force_n
         .iter()
         .zip(&s.moment_nm)
-        .map(|(&f, &m)| (f, g.cop_plate(f, m, 20.0).map(|p| g.point_to_lab(p))))
+        .map(|(&f, &m)| (f, g.cop_plate(f, m, 20.0).map(|p| frame.point_to_lab(p))))
         .collect()
 }
 
