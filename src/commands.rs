@@ -329,13 +329,16 @@ fn print_calibration(trial: &ingest::Trial) {
 
 /// `inspect` as text: the CoM and calibration checks (docs/method.md §8).
 fn print_diagnostics(d: &estimate::trace::Diagnostics) {
-    println!("CoM             {}", d.com_source);
+    println!(
+        "CoM             {}",
+        d.com_source.map_or("none", |c| c.name())
+    );
     if let Some(bw) = d.body_weight_fit_n {
         println!(
             "body weight fit {bw:.1} N from the force-integrated CoM ({:+.2} % of {:.1} N from {})",
             100.0 * (bw / d.body_weight_n - 1.0),
             d.body_weight_n,
-            d.body_weight_source
+            d.body_weight_source.name()
         );
     }
     match (d.flight_test_g, d.flight_test_se_g) {

@@ -33,14 +33,10 @@ pub struct TrialTrace {
     /// The quiet-standing window that gave body weight and l_init, s (`None`: the trial has
     /// none; see `body_weight_source` and `l_init_source`).
     pub quiet_s: Option<[f64; 2]>,
-    /// Where the body weight came from (`quiet_standing`, `manifest_mass`, `setting_mass`,
-    /// `hop_cycles`).
-    #[serde(default)]
-    pub body_weight_source: String,
-    /// Where l_init came from (`quiet_standing`, `setting`, `touchdown`; empty without
-    /// kinematics).
-    #[serde(default)]
-    pub l_init_source: String,
+    /// Where the body weight came from.
+    pub body_weight_source: ingest::BodyWeightSource,
+    /// Where l_init came from (`None` without kinematics).
+    pub l_init_source: Option<ingest::LInitSource>,
     /// The vertical plate reading seen in flight before zeroing, N.
     pub offset_residual_n: f64,
     /// Flight samples it was seen over.
@@ -59,9 +55,8 @@ pub struct TrialTrace {
     /// `None` below two flights.
     #[serde(default)]
     pub flight_gravity_se: Option<f64>,
-    /// Where the CoM came from (`markers`, `combined`, `force`; empty without kinematics).
-    #[serde(default)]
-    pub com_source: String,
+    /// Where the CoM came from (`None` without kinematics).
+    pub com_source: Option<ingest::ComSource>,
     /// Body weight fitted with the force-integrated CoM, N (a second calibration beside the
     /// quiet-standing mean).
     #[serde(default)]
@@ -84,12 +79,12 @@ pub struct TrialTrace {
 /// (docs/method.md §8): the same values in the stances table, run.json and `inspect`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Diagnostics {
-    /// Where the CoM came from (`markers`, `combined`, `force`; empty without kinematics).
-    pub com_source: String,
+    /// Where the CoM came from (`None` without kinematics).
+    pub com_source: Option<ingest::ComSource>,
     /// Body weight of the calibration (quiet standing unless `body_weight_source` says), N.
     pub body_weight_n: f64,
     /// Where it came from.
-    pub body_weight_source: String,
+    pub body_weight_source: ingest::BodyWeightSource,
     /// Body weight fitted with the force-integrated CoM, N.
     pub body_weight_fit_n: Option<f64>,
     /// The vertical plate reading seen in flight before zeroing, N.
@@ -110,9 +105,9 @@ impl Diagnostics {
     /// A trial's diagnostics from its trace and calibrated body weight.
     pub fn of(trace: &TrialTrace, body_weight_n: f64) -> Self {
         Diagnostics {
-            com_source: trace.com_source.clone(),
+            com_source: trace.com_source,
             body_weight_n,
-            body_weight_source: trace.body_weight_source.clone(),
+            body_weight_source: trace.body_weight_source,
             body_weight_fit_n: trace.body_weight_fit_n,
             plate_offset_flight_n: trace.offset_residual_n,
             flight_test_g: trace.flight_gravity_fraction,
@@ -316,10 +311,8 @@ pub fn trace(trial: &Trial, flights: &[(f64, f64)], max_points: usize) -> TrialT
         leg_time_s,
         leg_length_m,
         quiet_s: trial.quiet.map(|q| [q.start_s, q.end_s]),
-        body_weight_source: trial.body_weight_source.name().to_string(),
-        l_init_source: kin
-            .map(|k| k.l_init_source.name().to_string())
-            .unwrap_or_default(),
+        body_weight_source: trial.body_weight_source,
+        l_init_source: kin.map(|k| k.l_init_source),
         offset_residual_n: trial.offset.residual_n[2],
         flight_samples: trial.offset.flight_samples,
         offset_subtracted: trial.offset.subtracted,
@@ -327,9 +320,7 @@ pub fn trace(trial: &Trial, flights: &[(f64, f64)], max_points: usize) -> TrialT
         flight_gravity_fraction,
         flight_gravity_flights,
         flight_gravity_se,
-        com_source: kin
-            .map(|k| k.com_source.name().to_string())
-            .unwrap_or_default(),
+        com_source: kin.map(|k| k.com_source),
         body_weight_fit_n: kin.and_then(|k| k.body_weight_fit_n),
         stance_residual_m,
         stance_residual_stances,

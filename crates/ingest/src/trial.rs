@@ -176,10 +176,11 @@ pub struct IngestSettings {
 }
 
 /// Where a trial's body weight came from (docs/method.md §1).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum BodyWeightSource {
     /// The mean vertical force over quiet standing (the thesis's).
+    #[default]
     QuietStanding,
     /// No quiet standing: the mass the manifest gives for the trial, times g.
     ManifestMass,
@@ -249,13 +250,6 @@ impl ComSource {
             ComSource::Combined => "combined",
             ComSource::Force => "force",
         }
-    }
-
-    /// The source named `name` (see [`ComSource::name`]).
-    pub fn from_name(name: &str) -> Option<ComSource> {
-        [ComSource::Markers, ComSource::Combined, ComSource::Force]
-            .into_iter()
-            .find(|c| c.name() == name)
     }
 
     /// What the CoM from this source assumes, in a sentence for readers of the report.

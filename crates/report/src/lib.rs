@@ -246,7 +246,7 @@ pub fn write_report(
     methods.dedup();
     let mut com_sources: Vec<ingest::ComSource> = records
         .iter()
-        .filter_map(|r| ingest::ComSource::from_name(&r.analysis.trace.com_source))
+        .filter_map(|r| r.analysis.trace.com_source)
         .collect();
     com_sources.sort_by_key(|c| c.name());
     com_sources.dedup();

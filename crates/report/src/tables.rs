@@ -352,10 +352,10 @@ fn stances(
                 _ => outliers.distance(r, s.index),
             };
             distance.push(d);
-            com_source.push(checks.com_source.clone());
+            com_source.push(checks.com_source.map_or("", |c| c.name()));
             bw_fit.push(checks.body_weight_fit_n);
-            bw_source.push(checks.body_weight_source.clone());
-            l_init_source.push(r.analysis.trace.l_init_source.clone());
+            bw_source.push(checks.body_weight_source.name());
+            l_init_source.push(r.analysis.trace.l_init_source.map_or("", |l| l.name()));
             stance_residual.push(checks.stance_residual_m);
             bw.push(Some(checks.body_weight_n));
             offset.push(Some(checks.plate_offset_flight_n));

@@ -8,6 +8,7 @@ use crate::html::esc;
 use crate::model::TrialRecord;
 use crate::outliers::Outliers;
 use crate::write::WriteError;
+use ingest::{BodyWeightSource, ComSource, LInitSource};
 use plotters::prelude::*;
 use rayon::prelude::*;
 use std::path::Path;
@@ -236,12 +237,12 @@ pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
             "{:.1} N ({:.2} kg), {}",
             a.body_weight_n,
             a.body_mass_kg,
-            match (tr.body_weight_source.as_str(), tr.quiet_s) {
-                ("manifest_mass", _) => "no quiet standing: the manifest's mass × g".to_string(),
-                ("setting_mass", _) => "no quiet standing: ingest.body_mass_kg × g".to_string(),
-                ("hop_cycles", _) => "no quiet standing: mean vertical force over whole hop cycles (first to last mid-flight)".to_string(),
-                (_, Some([qa, qb])) => format!("mean vertical force over quiet standing {qa:.2}–{qb:.2} s"),
-                (_, None) => String::new(),
+            match (tr.body_weight_source, tr.quiet_s) {
+                (BodyWeightSource::ManifestMass, _) => "no quiet standing: the manifest's mass × g".to_string(),
+                (BodyWeightSource::SettingMass, _) => "no quiet standing: ingest.body_mass_kg × g".to_string(),
+                (BodyWeightSource::HopCycles, _) => "no quiet standing: mean vertical force over whole hop cycles (first to last mid-flight)".to_string(),
+                (BodyWeightSource::QuietStanding, Some([qa, qb])) => format!("mean vertical force over quiet standing {qa:.2}–{qb:.2} s"),
+                (BodyWeightSource::QuietStanding, None) => String::new(),
             }
         ),
     );
@@ -250,19 +251,21 @@ pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
         &format!(
             "{:.4} m ({})",
             a.l_init_m,
-            match tr.l_init_source.as_str() {
-                "setting" => "ingest.l_init_m",
-                "touchdown" => "no quiet standing: the median leg length at touchdown",
-                _ => "CoM height over the CoP in quiet standing",
+            match tr.l_init_source {
+                Some(LInitSource::Setting) => "ingest.l_init_m",
+                Some(LInitSource::Touchdown) =>
+                    "no quiet standing: the median leg length at touchdown",
+                Some(LInitSource::QuietStanding) | None =>
+                    "CoM height over the CoP in quiet standing",
             }
         ),
     );
     h += &row(
         "CoM source",
-        match tr.com_source.as_str() {
-            "combined" => "combined: the force integrated (constants fitted per trial), its level from the markers (Dempster)",
-            "force" => "force: the force integrated, its level from quiet standing at l_init",
-            _ => "markers (Dempster segment model)",
+        match tr.com_source {
+            Some(ComSource::Combined) => "combined: the force integrated (constants fitted per trial), its level from the markers (Dempster)",
+            Some(ComSource::Force) => "force: the force integrated, its level from quiet standing at l_init",
+            Some(ComSource::Markers) | None => "markers (Dempster segment model)",
         },
     );
     if let Some(bw) = tr.body_weight_fit_n {
