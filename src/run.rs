@@ -826,7 +826,7 @@ fn write_outputs(
         .map(|f| (f.trial.clone(), format!("{} — {}", f.file, f.error)))
         .collect();
     let mut notes = vec![format!(
-        "{} trials, {} subjects; weighting {:?}; filter: {}",
+        "{} trials, {} subjects; weighting {}; filter: {}",
         records.len(),
         {
             let mut s: Vec<&str> = records.iter().map(|r| r.subject.as_str()).collect();
@@ -834,7 +834,7 @@ fn write_outputs(
             s.dedup();
             s.len()
         },
-        settings.report.weighting,
+        settings.report.weighting.describe(),
         records
             .first()
             .map(|r| r.analysis.filter.as_str())

@@ -27,6 +27,16 @@ pub enum Weighting {
     PooledStances,
 }
 
+impl Weighting {
+    /// The setting's value as written (`subject_means`, `pooled_stances`), with what it means.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Weighting::SubjectMeans => "subject_means (each subject counts once)",
+            Weighting::PooledStances => "pooled_stances (subjects with more stances weigh more)",
+        }
+    }
+}
+
 /// When conditions are split into groups of subjects.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
