@@ -403,7 +403,9 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
     }
     inputs.sort();
     if let Some((i, n)) = opts.shard {
-        sync_in_background(opts.out.join("cache")).wait()?;
+        let cache = opts.out.join("cache");
+        ingest::fsio::sync_filesystem(&cache)
+            .with_context(|| format!("syncing {}", cache.display()))?;
         eprintln!("legspring: shard {i}/{n} done: {} analysed, {cached} unchanged, {} failed; run `legspring merge --out {}` (or `legspring run` without --shard) when all shards are done", records.len() - cached, failures.len(), opts.out.display());
         report_failures(&failures);
         return Ok(exit_code(&failures));
