@@ -429,20 +429,21 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
                 source: e,
             })
     };
+    let mains_hz = s.mains_hum.frequency_hz();
+    if let Some(hz) = mains_hz.filter(|&hz| rate < 4.0 * hz) {
+        return Err(EstimateError::Setting {
+            name: "estimate.mains_hum".into(),
+            reason: format!(
+                "found {} for a force sampled at {rate} Hz, expected a rate of at least {} Hz (four samples per mains period)",
+                s.mains_hum.name(),
+                4.0 * hz
+            ),
+        });
+    }
     let lf = low_pass(&raw_l)?;
     let mut ff = low_pass(&raw_f)?;
     let mut found = contacts_in(&raw_f, &ff, s, bw, rate);
-    if let Some(mains_hz) = s.mains_hum.frequency_hz() {
-        if rate < 4.0 * mains_hz {
-            return Err(EstimateError::Setting {
-                name: "estimate.mains_hum".into(),
-                reason: format!(
-                    "found {} for a force sampled at {rate} Hz, expected a rate of at least {} Hz (four samples per mains period)",
-                    s.mains_hum.name(),
-                    4.0 * mains_hz
-                ),
-            });
-        }
+    if let Some(mains_hz) = mains_hz {
         // The flights between the contacts found with the hum; then everything again without.
         let flights: Vec<(usize, usize)> = found
             .contacts
