@@ -644,6 +644,34 @@ fn com_sources_against_the_truth_with_segment_errors() {
     }
 }
 
+/// A mains hum the force's rate cannot resolve (fewer than four samples a period) is refused,
+/// naming the setting and the rate it needs; one it can is taken out.
+#[test]
+fn a_mains_hum_above_the_force_rate_is_refused() {
+    let (mut trial, _) = load_trial(&spec(2.2, 0.29, ProfileKind::Linear), "hum-rate");
+    let with = |hum| EstimateSettings {
+        mains_hum: hum,
+        ..EstimateSettings::default()
+    };
+    assert!(analyse(&trial, &with(estimate::MainsHum::Hz60)).is_ok());
+    // The same samples read as 200 Hz: 50 Hz has four samples a period, 60 Hz fewer.
+    trial.rate_hz = 200.0;
+    assert!(analyse(&trial, &with(estimate::MainsHum::Hz50)).is_ok());
+    match analyse(&trial, &with(estimate::MainsHum::Hz60)) {
+        Err(estimate::EstimateError::Setting { name, reason }) => {
+            assert_eq!(name, "estimate.mains_hum");
+            assert!(
+                reason.contains("60_hz") && reason.contains("240 Hz"),
+                "{reason}"
+            );
+        }
+        other => panic!(
+            "expected the setting refused, got {:?}",
+            other.map(|a| a.stances.len())
+        ),
+    }
+}
+
 /// The stance test of the CoM (docs/method.md §8), on markers without noise: with Dempster's
 /// body the marker CoM obeys the force over each stance (what is left is the force noise and
 /// the marker interpolation); with segment masses 15 % off Dempster's it does not. (With the
