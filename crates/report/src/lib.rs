@@ -32,7 +32,8 @@ pub struct ReportSummary {
     pub tables: Vec<String>,
     /// Figures written (file names of SVGs).
     pub figures: Vec<String>,
-    /// Seconds spent on tables: building them, then writing them (beside the figures).
+    /// Seconds from the report's start until every table is written (the profiles table is
+    /// written beside the building of the others, and all of them beside the figures).
     pub tables_s: f64,
     /// Seconds spent on figures and trial pages (beside the table writes).
     pub figures_s: f64,
@@ -94,135 +95,134 @@ pub fn write_report(
     predictor: Option<Predictor>,
 ) -> Result<ReportSummary, ReportError> {
     let t0 = std::time::Instant::now();
-    let mut t = tables::build(records, settings, found)?;
-    let predictions =
-        predict::predict_all(&t.subject_summaries, predictor, settings.model_predictions);
-    if settings.model_predictions != ModelPredictions::None {
-        predict::add_columns(&mut t.subjects, &predictions)?;
-    }
-    let tables_built_s = t0.elapsed().as_secs_f64();
-    // The four tables, each as CSV and Parquet, are written in parallel (each file atomically),
-    // and beside them the figures and the trial pages, which do not read the files.
-    // The profiles table (100 rows per stance) is built and written a row group at a time.
-    let names = ["profiles", "stances", "conditions", "subjects"];
-    let mut tables = [
-        (names[1], &mut t.stances),
-        (names[2], &mut t.conditions),
-        (names[3], &mut t.subjects),
-    ];
-    let (groups, profile_rows) = (&t.groups, t.profile_rows);
-    let write_tables = || -> Result<f64, ReportError> {
-        use rayon::prelude::*;
-        let t = std::time::Instant::now();
-        let (profiles, others) = rayon::join(
-            || {
-                write::write_table_batched(out, names[0], profile_rows, |range| {
-                    tables::profile_rows(records, groups, range)
-                })
-            },
-            || {
-                tables
-                    .par_iter_mut()
-                    .map(|(name, df)| write::write_table(out, name, df))
-                    .collect::<Result<Vec<()>, _>>()
-            },
-        );
-        profiles?;
-        others?;
-        Ok(t.elapsed().as_secs_f64())
+    let (grouping, groups) = tables::grouping(records, settings);
+    // The profiles table (100 rows per stance, the largest by far) needs only the records and
+    // the groups: it is written, a row group at a time, beside everything else, the building of
+    // the other tables included.
+    let profile_rows = tables::profile_row_count(records);
+    let write_profiles = || -> Result<f64, ReportError> {
+        write::write_table_batched(out, "profiles", profile_rows, |range| {
+            tables::profile_rows(records, &groups, range)
+        })?;
+        Ok(t0.elapsed().as_secs_f64())
     };
-    let (condition_means, summaries) = (&t.condition_means, &t.subject_summaries);
-    let render = || -> Result<(Rendered, f64), ReportError> {
-        let t1 = std::time::Instant::now();
-        let mut figs = Vec::new();
-        let mut inline = Vec::new();
-        let mut subj_figs = Vec::new();
-        if settings.figures != Figures::None {
-            let fig_dir = out.join("figures");
-            std::fs::create_dir_all(&fig_dir).map_err(|source| write::WriteError::Io {
-                path: fig_dir.clone(),
-                source,
-            })?;
-            let measured = conditions::measured_frequencies(records);
-            // Figures in parallel; the list keeps the specs' order.
-            use rayon::prelude::*;
-            let specs = figures::condition_figures(condition_means, &measured);
-            let written = specs
-                .par_iter()
-                .map(|spec| figures::write_figure(&fig_dir, spec, settings.figures))
-                .collect::<Result<Vec<_>, _>>()?;
-            // The condition figures go inline into the page, where their curves can be toggled.
-            for (spec, w) in specs.iter().zip(written) {
-                inline.push(html::InlineFigure {
-                    path: format!("figures/{}.svg", spec.stem),
-                    svg: w.svg,
-                    labels: spec.curves.iter().map(|c| c.label.clone()).collect(),
-                    png: settings.figures == Figures::SvgAndPng,
-                });
-            }
-            let mut points: Vec<(u64, figures::StabilityPoint)> = summaries
-                .iter()
-                .zip(&predictions)
-                .filter_map(|(s, p)| {
-                    let v = p.parameters?;
-                    let prediction = p.prediction?;
-                    Some((
-                        conditions::order_key(&s.condition, &measured).0,
-                        figures::StabilityPoint {
-                            group: conditions::legend_label(&s.condition),
-                            rest_length_rate: v.rest_length_rate,
-                            stiffness_rate: v.stiffness_rate,
-                            stable: prediction.apex_height.map(|_| prediction.stable),
-                        },
-                    ))
-                })
-                .collect();
-            // Legend and colours by frequency, as in the other figures.
-            points.sort_by_key(|p| p.0);
-            if !points.is_empty() {
-                let spec = figures::StabilitySpec {
-                    stem: "fig2_7_stability_map".into(),
-                    points: points.into_iter().map(|p| p.1).collect(),
-                };
-                figures::write_stability(&fig_dir, &spec, settings.figures)?;
-                figs.push(format!("figures/{}.svg", spec.stem));
-            }
-            let specs = figures::subject_figures(records, &measured);
-            specs
-                .par_iter()
-                .map(|spec| figures::write_figure(&fig_dir, spec, settings.figures).map(|_| ()))
-                .collect::<Result<Vec<()>, _>>()?;
-            subj_figs.extend(
-                specs
-                    .iter()
-                    .map(|spec| format!("figures/{}.svg", spec.stem)),
-            );
+    let the_rest = || -> Result<_, ReportError> {
+        let mut t = tables::build_grouped(records, settings, found, (grouping, groups.clone()))?;
+        let predictions =
+            predict::predict_all(&t.subject_summaries, predictor, settings.model_predictions);
+        if settings.model_predictions != ModelPredictions::None {
+            predict::add_columns(&mut t.subjects, &predictions)?;
         }
-        let trial_pages = match settings.pages {
-            Pages::All => trial_page::write_all(out, records, found)?,
-            Pages::IndexOnly => Vec::new(),
+        // The other three tables, each as CSV and Parquet, are written in parallel (each file
+        // atomically), and beside them the figures and the trial pages, which do not read the
+        // files.
+        let mut tables = [
+            ("stances", &mut t.stances),
+            ("conditions", &mut t.conditions),
+            ("subjects", &mut t.subjects),
+        ];
+        let write_tables = || -> Result<f64, ReportError> {
+            use rayon::prelude::*;
+            tables
+                .par_iter_mut()
+                .map(|(name, df)| write::write_table(out, name, df))
+                .collect::<Result<Vec<()>, _>>()?;
+            Ok(t0.elapsed().as_secs_f64())
         };
-        Ok((
-            Rendered {
-                figs,
-                inline,
-                subj_figs,
-                trial_pages,
-            },
-            t1.elapsed().as_secs_f64(),
-        ))
+        let (condition_means, summaries) = (&t.condition_means, &t.subject_summaries);
+        let render = || -> Result<(Rendered, f64), ReportError> {
+            let t1 = std::time::Instant::now();
+            let mut figs = Vec::new();
+            let mut inline = Vec::new();
+            let mut subj_figs = Vec::new();
+            if settings.figures != Figures::None {
+                let fig_dir = out.join("figures");
+                std::fs::create_dir_all(&fig_dir).map_err(|source| write::WriteError::Io {
+                    path: fig_dir.clone(),
+                    source,
+                })?;
+                let measured = conditions::measured_frequencies(records);
+                // Figures in parallel; the list keeps the specs' order.
+                use rayon::prelude::*;
+                let specs = figures::condition_figures(condition_means, &measured);
+                let written = specs
+                    .par_iter()
+                    .map(|spec| figures::write_figure(&fig_dir, spec, settings.figures))
+                    .collect::<Result<Vec<_>, _>>()?;
+                // The condition figures go inline into the page, where their curves can be toggled.
+                for (spec, w) in specs.iter().zip(written) {
+                    inline.push(html::InlineFigure {
+                        path: format!("figures/{}.svg", spec.stem),
+                        svg: w.svg,
+                        labels: spec.curves.iter().map(|c| c.label.clone()).collect(),
+                        png: settings.figures == Figures::SvgAndPng,
+                    });
+                }
+                let mut points: Vec<(u64, figures::StabilityPoint)> = summaries
+                    .iter()
+                    .zip(&predictions)
+                    .filter_map(|(s, p)| {
+                        let v = p.parameters?;
+                        let prediction = p.prediction?;
+                        Some((
+                            conditions::order_key(&s.condition, &measured).0,
+                            figures::StabilityPoint {
+                                group: conditions::legend_label(&s.condition),
+                                rest_length_rate: v.rest_length_rate,
+                                stiffness_rate: v.stiffness_rate,
+                                stable: prediction.apex_height.map(|_| prediction.stable),
+                            },
+                        ))
+                    })
+                    .collect();
+                // Legend and colours by frequency, as in the other figures.
+                points.sort_by_key(|p| p.0);
+                if !points.is_empty() {
+                    let spec = figures::StabilitySpec {
+                        stem: "fig2_7_stability_map".into(),
+                        points: points.into_iter().map(|p| p.1).collect(),
+                    };
+                    figures::write_stability(&fig_dir, &spec, settings.figures)?;
+                    figs.push(format!("figures/{}.svg", spec.stem));
+                }
+                let specs = figures::subject_figures(records, &measured);
+                specs
+                    .par_iter()
+                    .map(|spec| figures::write_figure(&fig_dir, spec, settings.figures).map(|_| ()))
+                    .collect::<Result<Vec<()>, _>>()?;
+                subj_figs.extend(
+                    specs
+                        .iter()
+                        .map(|spec| format!("figures/{}.svg", spec.stem)),
+                );
+            }
+            let trial_pages = match settings.pages {
+                Pages::All => trial_page::write_all(out, records, found)?,
+                Pages::IndexOnly => Vec::new(),
+            };
+            Ok((
+                Rendered {
+                    figs,
+                    inline,
+                    subj_figs,
+                    trial_pages,
+                },
+                t1.elapsed().as_secs_f64(),
+            ))
+        };
+        let (tables_res, render_res) = rayon::join(write_tables, render);
+        let (rendered, figures_s) = render_res?;
+        Ok((tables_res?, rendered, figures_s, t))
     };
-    let (tables_res, render_res) = rayon::join(write_tables, render);
-    let tables_s = tables_built_s + tables_res?;
-    let (
-        Rendered {
-            figs,
-            inline,
-            subj_figs,
-            trial_pages,
-        },
-        figures_s,
-    ) = render_res?;
+    let (profiles_res, rest_res) = rayon::join(write_profiles, the_rest);
+    let (others_done_s, rendered, figures_s, t) = rest_res?;
+    let tables_s = profiles_res?.max(others_done_s);
+    let Rendered {
+        figs,
+        inline,
+        subj_figs,
+        trial_pages,
+    } = rendered;
     let warnings: Vec<(String, String)> = records
         .iter()
         .flat_map(|r| {
@@ -269,7 +269,10 @@ pub fn write_report(
     write::sync_written(out)?;
     Ok(ReportSummary {
         grouping: t.grouping,
-        tables: names.iter().map(|s| s.to_string()).collect(),
+        tables: ["profiles", "stances", "conditions", "subjects"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
         figures: inline.iter().map(|f| f.path.clone()).chain(figs).collect(),
         tables_s,
         figures_s,

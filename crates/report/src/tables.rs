@@ -143,7 +143,16 @@ pub fn build(
     settings: &ReportSettings,
     outliers: &crate::outliers::Outliers,
 ) -> PolarsResult<Tables> {
-    let (grouping, groups) = grouping(records, settings);
+    build_grouped(records, settings, outliers, grouping(records, settings))
+}
+
+/// [`build`] with the grouping already decided ([`grouping`]).
+pub(crate) fn build_grouped(
+    records: &[TrialRecord],
+    settings: &ReportSettings,
+    outliers: &crate::outliers::Outliers,
+    (grouping, groups): (Vec<GroupingOutcome>, BTreeMap<(String, String), String>),
+) -> PolarsResult<Tables> {
     let group_of = |cond: &str, subj: &str| {
         groups
             .get(&(cond.to_string(), subj.to_string()))
@@ -160,7 +169,7 @@ pub fn build(
         condition_means,
         subject_summaries,
         grouping,
-        groups: groups.clone(),
+        groups,
     })
 }
 
