@@ -51,6 +51,48 @@ struct Rendered {
     trial_pages: Vec<(String, String, bool)>,
 }
 
+/// The figures drawn: [`Rendered`] without the trial pages.
+#[derive(Default)]
+struct Drawn {
+    /// Stand-alone figures (the stability map).
+    figs: Vec<String>,
+    /// The condition figures shown inline.
+    inline: Vec<html::InlineFigure>,
+    /// Per-subject figures.
+    subj_figs: Vec<String>,
+}
+
+/// The stability map's points, one per subject × condition whose model parameters and periodic
+/// hop are known, legend and colours by frequency as in the other figures (`None`: no point).
+fn stability_spec(
+    summaries: &[means::SubjectSummary],
+    predictions: &[predict::SubjectPrediction],
+    measured: &std::collections::BTreeMap<String, f64>,
+) -> Option<figures::StabilitySpec> {
+    let mut points: Vec<(u64, figures::StabilityPoint)> = summaries
+        .iter()
+        .zip(predictions)
+        .filter_map(|(s, p)| {
+            let v = p.parameters?;
+            let prediction = p.prediction?;
+            Some((
+                conditions::order_key(&s.condition, measured).0,
+                figures::StabilityPoint {
+                    group: conditions::legend_label(&s.condition),
+                    rest_length_rate: v.rest_length_rate,
+                    stiffness_rate: v.stiffness_rate,
+                    stable: prediction.apex_height.map(|_| prediction.stable),
+                },
+            ))
+        })
+        .collect();
+    points.sort_by_key(|p| p.0);
+    (!points.is_empty()).then(|| figures::StabilitySpec {
+        stem: "fig2_7_stability_map".into(),
+        points: points.into_iter().map(|p| p.1).collect(),
+    })
+}
+
 /// Errors of the report stage.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -80,6 +122,22 @@ pub fn prepare(records: &mut [TrialRecord], settings: &ReportSettings) -> outlie
     let found = outliers::find(records, &group_of, &settings.outliers);
     outliers::apply(records, &found, &settings.outliers);
     found
+}
+
+/// Runs `a` on a thread of its own beside `b` on this one, and returns both results (a panic in
+/// `a` goes on in this thread). The table writes go this way rather than through `rayon::join`:
+/// polars' Parquet writer, run on a rayon worker, waits for its own parallel parts by taking
+/// other rayon work, and a figure (≈ 30 ms) taken so kept each small table's write waiting long
+/// after its bytes were done, 15–18 ms past the figures on the 10-trial cohort.
+fn beside<RA: Send, RB>(a: impl FnOnce() -> RA + Send, b: impl FnOnce() -> RB) -> (RA, RB) {
+    std::thread::scope(|s| {
+        let handle = s.spawn(a);
+        let rb = b();
+        match handle.join() {
+            Ok(ra) => (ra, rb),
+            Err(panic) => std::panic::resume_unwind(panic),
+        }
+    })
 }
 
 /// Builds and writes every table, figure and the index page into `out`, from records that
@@ -113,108 +171,120 @@ pub fn write_report(
         if settings.model_predictions != ModelPredictions::None {
             predict::add_columns(&mut t.subjects, &predictions)?;
         }
-        // The other three tables, each as CSV and Parquet, are written in parallel (each file
-        // atomically), and beside them the figures and the trial pages, which do not read the
-        // files.
-        let mut tables = [
+        // The other three tables (small), each as CSV and Parquet, one after the other (each
+        // file atomically), beside the figures and the trial pages, which do not read them.
+        let tables = [
             ("stances", &mut t.stances),
             ("conditions", &mut t.conditions),
             ("subjects", &mut t.subjects),
         ];
         let write_tables = || -> Result<f64, ReportError> {
-            use rayon::prelude::*;
-            tables
-                .par_iter_mut()
-                .map(|(name, df)| write::write_table(out, name, df))
-                .collect::<Result<Vec<()>, _>>()?;
+            for (name, df) in tables {
+                write::write_table(out, name, df)?;
+            }
             Ok(t0.elapsed().as_secs_f64())
         };
         let (condition_means, summaries) = (&t.condition_means, &t.subject_summaries);
         let render = || -> Result<(Rendered, f64), ReportError> {
             let t1 = std::time::Instant::now();
-            let mut figs = Vec::new();
-            let mut inline = Vec::new();
-            let mut subj_figs = Vec::new();
-            if settings.figures != Figures::None {
+            // Every figure and every trial page is one task, all of them in parallel: the
+            // condition figures, the stability map, the subject figures and the pages.
+            let draw = || -> Result<Drawn, ReportError> {
+                if settings.figures == Figures::None {
+                    return Ok(Drawn::default());
+                }
                 let fig_dir = out.join("figures");
                 std::fs::create_dir_all(&fig_dir).map_err(|source| write::WriteError::Io {
                     path: fig_dir.clone(),
                     source,
                 })?;
                 let measured = conditions::measured_frequencies(records);
-                // Figures in parallel; the list keeps the specs' order.
+                let condition_specs = figures::condition_figures(condition_means, &measured);
+                let subject_specs = figures::subject_figures(records, &measured);
+                let stability = stability_spec(summaries, &predictions, &measured);
                 use rayon::prelude::*;
-                let specs = figures::condition_figures(condition_means, &measured);
-                let written = specs
-                    .par_iter()
-                    .map(|spec| figures::write_figure(&fig_dir, spec, settings.figures))
-                    .collect::<Result<Vec<_>, _>>()?;
-                // The condition figures go inline into the page, where their curves can be toggled.
-                for (spec, w) in specs.iter().zip(written) {
-                    inline.push(html::InlineFigure {
+                let (written, (stability_res, subjects_res)) = rayon::join(
+                    || {
+                        condition_specs
+                            .par_iter()
+                            .map(|spec| figures::write_figure(&fig_dir, spec, settings.figures))
+                            .collect::<Result<Vec<_>, _>>()
+                    },
+                    || {
+                        rayon::join(
+                            || {
+                                stability
+                                    .as_ref()
+                                    .map(|spec| {
+                                        figures::write_stability(&fig_dir, spec, settings.figures)
+                                    })
+                                    .transpose()
+                            },
+                            || {
+                                subject_specs
+                                    .par_iter()
+                                    .map(|spec| {
+                                        figures::write_figure(&fig_dir, spec, settings.figures)
+                                            .map(|_| ())
+                                    })
+                                    .collect::<Result<Vec<()>, _>>()
+                            },
+                        )
+                    },
+                );
+                // The list keeps the specs' order; the condition figures go inline into the
+                // page, where their curves can be toggled.
+                let inline = condition_specs
+                    .iter()
+                    .zip(written?)
+                    .map(|(spec, w)| html::InlineFigure {
                         path: format!("figures/{}.svg", spec.stem),
                         svg: w.svg,
                         labels: spec.curves.iter().map(|c| c.label.clone()).collect(),
                         png: settings.figures == Figures::SvgAndPng,
-                    });
-                }
-                let mut points: Vec<(u64, figures::StabilityPoint)> = summaries
-                    .iter()
-                    .zip(&predictions)
-                    .filter_map(|(s, p)| {
-                        let v = p.parameters?;
-                        let prediction = p.prediction?;
-                        Some((
-                            conditions::order_key(&s.condition, &measured).0,
-                            figures::StabilityPoint {
-                                group: conditions::legend_label(&s.condition),
-                                rest_length_rate: v.rest_length_rate,
-                                stiffness_rate: v.stiffness_rate,
-                                stable: prediction.apex_height.map(|_| prediction.stable),
-                            },
-                        ))
                     })
                     .collect();
-                // Legend and colours by frequency, as in the other figures.
-                points.sort_by_key(|p| p.0);
-                if !points.is_empty() {
-                    let spec = figures::StabilitySpec {
-                        stem: "fig2_7_stability_map".into(),
-                        points: points.into_iter().map(|p| p.1).collect(),
-                    };
-                    figures::write_stability(&fig_dir, &spec, settings.figures)?;
-                    figs.push(format!("figures/{}.svg", spec.stem));
-                }
-                let specs = figures::subject_figures(records, &measured);
-                specs
-                    .par_iter()
-                    .map(|spec| figures::write_figure(&fig_dir, spec, settings.figures).map(|_| ()))
-                    .collect::<Result<Vec<()>, _>>()?;
-                subj_figs.extend(
-                    specs
-                        .iter()
-                        .map(|spec| format!("figures/{}.svg", spec.stem)),
-                );
-            }
-            let trial_pages = match settings.pages {
-                Pages::All => trial_page::write_all(out, records, found)?,
-                Pages::IndexOnly => Vec::new(),
+                let figs = stability_res?
+                    .map(|_| stability.map(|spec| format!("figures/{}.svg", spec.stem)))
+                    .into_iter()
+                    .flatten()
+                    .collect();
+                subjects_res?;
+                let subj_figs = subject_specs
+                    .iter()
+                    .map(|spec| format!("figures/{}.svg", spec.stem))
+                    .collect();
+                Ok(Drawn {
+                    figs,
+                    inline,
+                    subj_figs,
+                })
             };
+            let pages = || match settings.pages {
+                Pages::All => trial_page::write_all(out, records, found),
+                Pages::IndexOnly => Ok(Vec::new()),
+            };
+            let (drawn, trial_pages) = rayon::join(draw, pages);
+            let Drawn {
+                figs,
+                inline,
+                subj_figs,
+            } = drawn?;
             Ok((
                 Rendered {
                     figs,
                     inline,
                     subj_figs,
-                    trial_pages,
+                    trial_pages: trial_pages?,
                 },
                 t1.elapsed().as_secs_f64(),
             ))
         };
-        let (tables_res, render_res) = rayon::join(write_tables, render);
+        let (tables_res, render_res) = beside(write_tables, render);
         let (rendered, figures_s) = render_res?;
         Ok((tables_res?, rendered, figures_s, t))
     };
-    let (profiles_res, rest_res) = rayon::join(write_profiles, the_rest);
+    let (profiles_res, rest_res) = beside(write_profiles, the_rest);
     let (others_done_s, rendered, figures_s, t) = rest_res?;
     let tables_s = profiles_res?.max(others_done_s);
     let Rendered {
