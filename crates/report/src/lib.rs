@@ -35,7 +35,8 @@ pub struct ReportSummary {
     /// Seconds from the report's start until every table is written (the profiles table is
     /// written beside the building of the others, and all of them beside the figures).
     pub tables_s: f64,
-    /// Seconds spent on figures and trial pages (beside the table writes).
+    /// Seconds from the report's start until every figure and trial page is written (beside
+    /// the tables).
     pub figures_s: f64,
 }
 
@@ -49,17 +50,6 @@ struct Rendered {
     subj_figs: Vec<String>,
     /// The trial pages written (as [`trial_page::write_all`] lists them).
     trial_pages: Vec<(String, String, bool)>,
-}
-
-/// The figures drawn: [`Rendered`] without the trial pages.
-#[derive(Default)]
-struct Drawn {
-    /// Stand-alone figures (the stability map).
-    figs: Vec<String>,
-    /// The condition figures shown inline.
-    inline: Vec<html::InlineFigure>,
-    /// Per-subject figures.
-    subj_figs: Vec<String>,
 }
 
 /// The stability map's points, one per subject × condition whose model parameters and periodic
@@ -165,45 +155,76 @@ pub fn write_report(
         Ok(t0.elapsed().as_secs_f64())
     };
     let the_rest = || -> Result<_, ReportError> {
-        let mut t = tables::build_grouped(records, settings, found, (grouping, groups.clone()))?;
-        let predictions =
-            predict::predict_all(&t.subject_summaries, predictor, settings.model_predictions);
-        if settings.model_predictions != ModelPredictions::None {
-            predict::add_columns(&mut t.subjects, &predictions)?;
+        let drawing = settings.figures != Figures::None;
+        let fig_dir = out.join("figures");
+        if drawing {
+            std::fs::create_dir_all(&fig_dir).map_err(|source| write::WriteError::Io {
+                path: fig_dir.clone(),
+                source,
+            })?;
         }
-        // The other three tables (small), each as CSV and Parquet, one after the other (each
-        // file atomically), beside the figures and the trial pages, which do not read them.
-        let tables = [
-            ("stances", &mut t.stances),
-            ("conditions", &mut t.conditions),
-            ("subjects", &mut t.subjects),
-        ];
-        let write_tables = || -> Result<f64, ReportError> {
-            for (name, df) in tables {
-                write::write_table(out, name, df)?;
-            }
-            Ok(t0.elapsed().as_secs_f64())
+        let measured = conditions::measured_frequencies(records);
+        // What needs the records alone, the subject figures and the trial pages, is drawn at
+        // once, beside the building of the other tables; the condition figures and the
+        // stability map follow the build. Every figure and page is a task of its own.
+        let independent = || -> Result<(Vec<String>, Vec<(String, String, bool)>), ReportError> {
+            use rayon::prelude::*;
+            let subject_specs = if drawing {
+                figures::subject_figures(records, &measured)
+            } else {
+                Vec::new()
+            };
+            let (subjects_res, trial_pages) = rayon::join(
+                || {
+                    subject_specs
+                        .par_iter()
+                        .map(|spec| {
+                            figures::write_figure(&fig_dir, spec, settings.figures).map(|_| ())
+                        })
+                        .collect::<Result<Vec<()>, _>>()
+                },
+                || match settings.pages {
+                    Pages::All => trial_page::write_all(out, records, found),
+                    Pages::IndexOnly => Ok(Vec::new()),
+                },
+            );
+            subjects_res?;
+            let subj_figs = subject_specs
+                .iter()
+                .map(|spec| format!("figures/{}.svg", spec.stem))
+                .collect();
+            Ok((subj_figs, trial_pages?))
         };
-        let (condition_means, summaries) = (&t.condition_means, &t.subject_summaries);
-        let render = || -> Result<(Rendered, f64), ReportError> {
-            let t1 = std::time::Instant::now();
-            // Every figure and every trial page is one task, all of them in parallel: the
-            // condition figures, the stability map, the subject figures and the pages.
-            let draw = || -> Result<Drawn, ReportError> {
-                if settings.figures == Figures::None {
-                    return Ok(Drawn::default());
+        let dependent = || -> Result<_, ReportError> {
+            let mut t =
+                tables::build_grouped(records, settings, found, (grouping, groups.clone()))?;
+            let predictions =
+                predict::predict_all(&t.subject_summaries, predictor, settings.model_predictions);
+            if settings.model_predictions != ModelPredictions::None {
+                predict::add_columns(&mut t.subjects, &predictions)?;
+            }
+            // The other three tables (small), each as CSV and Parquet, one after the other
+            // (each file atomically), beside the figures, which do not read them.
+            let tables = [
+                ("stances", &mut t.stances),
+                ("conditions", &mut t.conditions),
+                ("subjects", &mut t.subjects),
+            ];
+            let write_tables = || -> Result<f64, ReportError> {
+                for (name, df) in tables {
+                    write::write_table(out, name, df)?;
                 }
-                let fig_dir = out.join("figures");
-                std::fs::create_dir_all(&fig_dir).map_err(|source| write::WriteError::Io {
-                    path: fig_dir.clone(),
-                    source,
-                })?;
-                let measured = conditions::measured_frequencies(records);
-                let condition_specs = figures::condition_figures(condition_means, &measured);
-                let subject_specs = figures::subject_figures(records, &measured);
-                let stability = stability_spec(summaries, &predictions, &measured);
+                Ok(t0.elapsed().as_secs_f64())
+            };
+            let (condition_means, summaries) = (&t.condition_means, &t.subject_summaries);
+            let draw = || -> Result<(Vec<html::InlineFigure>, Vec<String>), ReportError> {
+                if !drawing {
+                    return Ok((Vec::new(), Vec::new()));
+                }
                 use rayon::prelude::*;
-                let (written, (stability_res, subjects_res)) = rayon::join(
+                let condition_specs = figures::condition_figures(condition_means, &measured);
+                let stability = stability_spec(summaries, &predictions, &measured);
+                let (written, stability_res) = rayon::join(
                     || {
                         condition_specs
                             .par_iter()
@@ -211,25 +232,10 @@ pub fn write_report(
                             .collect::<Result<Vec<_>, _>>()
                     },
                     || {
-                        rayon::join(
-                            || {
-                                stability
-                                    .as_ref()
-                                    .map(|spec| {
-                                        figures::write_stability(&fig_dir, spec, settings.figures)
-                                    })
-                                    .transpose()
-                            },
-                            || {
-                                subject_specs
-                                    .par_iter()
-                                    .map(|spec| {
-                                        figures::write_figure(&fig_dir, spec, settings.figures)
-                                            .map(|_| ())
-                                    })
-                                    .collect::<Result<Vec<()>, _>>()
-                            },
-                        )
+                        stability
+                            .as_ref()
+                            .map(|spec| figures::write_stability(&fig_dir, spec, settings.figures))
+                            .transpose()
                     },
                 );
                 // The list keeps the specs' order; the condition figures go inline into the
@@ -245,44 +251,30 @@ pub fn write_report(
                     })
                     .collect();
                 let figs = stability_res?
-                    .map(|_| stability.map(|spec| format!("figures/{}.svg", spec.stem)))
-                    .into_iter()
-                    .flatten()
-                    .collect();
-                subjects_res?;
-                let subj_figs = subject_specs
-                    .iter()
+                    .and(stability)
                     .map(|spec| format!("figures/{}.svg", spec.stem))
+                    .into_iter()
                     .collect();
-                Ok(Drawn {
-                    figs,
-                    inline,
-                    subj_figs,
-                })
+                Ok((inline, figs))
             };
-            let pages = || match settings.pages {
-                Pages::All => trial_page::write_all(out, records, found),
-                Pages::IndexOnly => Ok(Vec::new()),
-            };
-            let (drawn, trial_pages) = rayon::join(draw, pages);
-            let Drawn {
+            let (tables_res, drawn) = beside(write_tables, draw);
+            let (inline, figs) = drawn?;
+            Ok((tables_res?, inline, figs, t))
+        };
+        let (dependent_res, independent_res) = rayon::join(dependent, independent);
+        let (others_done_s, inline, figs, t) = dependent_res?;
+        let (subj_figs, trial_pages) = independent_res?;
+        Ok((
+            others_done_s,
+            Rendered {
                 figs,
                 inline,
                 subj_figs,
-            } = drawn?;
-            Ok((
-                Rendered {
-                    figs,
-                    inline,
-                    subj_figs,
-                    trial_pages: trial_pages?,
-                },
-                t1.elapsed().as_secs_f64(),
-            ))
-        };
-        let (tables_res, render_res) = beside(write_tables, render);
-        let (rendered, figures_s) = render_res?;
-        Ok((tables_res?, rendered, figures_s, t))
+                trial_pages,
+            },
+            t0.elapsed().as_secs_f64(),
+            t,
+        ))
     };
     let (profiles_res, rest_res) = beside(write_profiles, the_rest);
     let (others_done_s, rendered, figures_s, t) = rest_res?;
