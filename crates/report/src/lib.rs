@@ -40,6 +40,9 @@ pub struct ReportSummary {
     pub figures_s: f64,
 }
 
+/// The trial pages as [`trial_page::write_all`] lists them: (trial, page path, outlier trial).
+type TrialPages = Vec<(String, String, bool)>;
+
 /// What the figure and page stage made, for the index page.
 struct Rendered {
     /// Stand-alone figures (the stability map).
@@ -48,8 +51,8 @@ struct Rendered {
     inline: Vec<html::InlineFigure>,
     /// Per-subject figures.
     subj_figs: Vec<String>,
-    /// The trial pages written (as [`trial_page::write_all`] lists them).
-    trial_pages: Vec<(String, String, bool)>,
+    /// The trial pages written.
+    trial_pages: TrialPages,
 }
 
 /// The stability map's points, one per subject × condition whose model parameters and periodic
@@ -167,7 +170,7 @@ pub fn write_report(
         // What needs the records alone, the subject figures and the trial pages, is drawn at
         // once, beside the building of the other tables; the condition figures and the
         // stability map follow the build. Every figure and page is a task of its own.
-        let independent = || -> Result<(Vec<String>, Vec<(String, String, bool)>), ReportError> {
+        let independent = || -> Result<(Vec<String>, TrialPages), ReportError> {
             use rayon::prelude::*;
             let subject_specs = if drawing {
                 figures::subject_figures(records, &measured)
