@@ -189,6 +189,17 @@ fn hash_inputs(job: &Job, settings_json: &str, max_bytes: u64) -> Result<HashedI
     })
 }
 
+/// The extension of a trial's cache entry: MessagePack with field names ([`encode_entry`]).
+pub const CACHE_EXTENSION: &str = "msgpack";
+
+/// A cache entry's bytes: MessagePack, each struct a map keyed by its field names (so that an
+/// entry of a build whose fields differ is refused, and the trial analysed again, rather than
+/// read into the wrong fields), floats as their 8 bytes. JSON text had cost 0.7–3.3 ms a trial
+/// on the 10-trial C3D cohort, most of it writing floats as decimals.
+fn encode_entry(entry: &CacheEntry) -> Result<Vec<u8>> {
+    rmp_serde::to_vec_named(entry).context("encoding the cache entry")
+}
+
 /// The cache file of a trial: a readable stand-in for the identity plus a hash of the whole
 /// identity, so that names differing only in unsafe characters (`S 1`, `S_1`) never share a file.
 fn cache_path(out: &Path, job: &Job) -> PathBuf {
@@ -206,8 +217,10 @@ fn cache_path(out: &Path, job: &Job) -> PathBuf {
         })
         .take(60)
         .collect();
-    out.join("cache")
-        .join(format!("{readable}~{:016x}.json", xxh3_64(id.as_bytes())))
+    out.join("cache").join(format!(
+        "{readable}~{:016x}.{CACHE_EXTENSION}",
+        xxh3_64(id.as_bytes())
+    ))
 }
 
 fn analyse_job(job: &Job, settings: &Settings, contents: Contents) -> Result<TrialRecord> {
@@ -260,7 +273,7 @@ enum Unusable {
 fn read_entry(path: &Path) -> Option<CacheEntry> {
     std::fs::read(path)
         .ok()
-        .and_then(|b| serde_json::from_slice::<CacheEntry>(&b).ok())
+        .and_then(|b| rmp_serde::from_slice::<CacheEntry>(&b).ok())
 }
 
 /// A trial's id, its (path, xxh3-128) input files (for run.json) and its cache key (for the
@@ -340,7 +353,7 @@ fn process_job(
     };
     // Synced once for all trials when they are done ([`sync_in_background`]): an entry a power
     // loss empties before then is read as missing and analysed again.
-    let bytes = serde_json::to_vec(&entry)?;
+    let bytes = encode_entry(&entry)?;
     ingest::fsio::write_atomic_deferred(&cp, &bytes)
         .with_context(|| format!("writing {}", cp.display()))?;
     let result = match (entry.outcome, error) {

@@ -148,8 +148,11 @@ fn killed_run_completes_on_rerun() {
         let n = std::fs::read_dir(o.join("cache"))
             .map(|d| {
                 d.filter(|e| {
-                    e.as_ref()
-                        .is_ok_and(|e| e.path().extension().is_some_and(|x| x == "json"))
+                    e.as_ref().is_ok_and(|e| {
+                        e.path()
+                            .extension()
+                            .is_some_and(|x| x == legspring::run::CACHE_EXTENSION)
+                    })
                 })
                 .count()
             })
