@@ -1,6 +1,7 @@
 //! Byte-identical tables across thread counts and re-runs, and after an interrupted run.
 
 use crate::common::*;
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 #[test]
@@ -61,6 +62,48 @@ fn jobs_1_and_2_and_reruns_are_byte_identical() {
 
 /// A re-run whose trials, settings and report files are unchanged writes no report file; an
 /// edited report file or other settings bring the report back, byte-identical.
+#[test]
+fn a_report_from_cache_entries_is_byte_identical_and_a_damaged_entry_is_analysed_again() {
+    let d = tmp("cache-entries");
+    let c = d.join("cohort");
+    cohort(&c, "1.2,3.6", "8");
+    let (fresh, o) = (d.join("fresh"), d.join("cached"));
+    for out in [&fresh, &o] {
+        legspring_ok(&["run", c.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    }
+    let entries: Vec<PathBuf> = std::fs::read_dir(o.join("cache"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            p.extension()
+                .is_some_and(|x| x == legspring::run::CACHE_EXTENSION)
+        })
+        .collect();
+    assert_eq!(entries.len(), 8, "one entry per trial: {entries:?}");
+    // Without the report's record the report is rebuilt, from the entries alone; one entry is
+    // cut short and one is garbage: those two trials are analysed again, the six others read.
+    std::fs::remove_file(o.join("cache").join("report.json")).unwrap();
+    let bytes = std::fs::read(&entries[0]).unwrap();
+    std::fs::write(&entries[0], &bytes[..bytes.len() / 2]).unwrap();
+    std::fs::write(&entries[1], b"\x93\xff not MessagePack").unwrap();
+    let out = legspring_ok(&["run", c.to_str().unwrap(), "--out", o.to_str().unwrap()]);
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(log.contains("(2 analysed, 6 unchanged)"), "{log}");
+    for t in TABLES {
+        assert_eq!(
+            std::fs::read(fresh.join(t)).unwrap(),
+            std::fs::read(o.join(t)).unwrap(),
+            "{t}: from the cache entries"
+        );
+    }
+    assert_eq!(
+        std::fs::read(&entries[0]).unwrap(),
+        bytes,
+        "entry rewritten"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
+
 #[test]
 fn an_unchanged_report_is_not_rewritten_and_an_edited_one_is() {
     use std::os::unix::fs::MetadataExt;
