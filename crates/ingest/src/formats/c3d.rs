@@ -845,7 +845,26 @@ fn raw_points(
         .map(|_| Vec::with_capacity(capacity))
         .collect();
     let mut all_values = Vec::new();
-    for f in 0..frames {
+    // The common case (float32 in Intel order, POINT:UNITS stored) in a loop of its own: the
+    // same values as the general loop below, which decodes each word through the processor
+    // type (the split took the whole parse of a 30 s, 17-point, 1 kHz trial from 4.3–5.3 ms to
+    // 3.7–4.3 ms, `cargo bench --bench split`, alternating).
+    let fast = size == 4 && proc != 0x55 && proc != 0x56 && !stored.is_empty();
+    for f in (0..frames).filter(|_| fast) {
+        let base = (data_start - 1) * 512 + f * frame_bytes;
+        let Some(frame) = bytes.get(base..base + point_bytes) else {
+            raw.iter_mut().for_each(|t| t.push(None));
+            continue;
+        };
+        for (q, track) in frame.chunks_exact(16).zip(raw.iter_mut()) {
+            let w =
+                |i: usize| f32::from_le_bytes([q[4 * i], q[4 * i + 1], q[4 * i + 2], q[4 * i + 3]]);
+            let v = [w(0) as f64, w(1) as f64, w(2) as f64];
+            let valid = w(3) >= 0.0 && v != [0.0; 3] && v.iter().all(|x| x.is_finite());
+            track.push(valid.then(|| v.map(|x| x * stored_k)));
+        }
+    }
+    for f in (0..frames).filter(|_| !fast) {
         let base = (data_start - 1) * 512 + f * frame_bytes;
         let Some(frame) = bytes.get(base..base + point_bytes) else {
             raw.iter_mut().for_each(|t| t.push(None));
