@@ -40,6 +40,9 @@ pub struct ReportSummary {
     pub figures_s: f64,
 }
 
+/// The tables' file stems, each written as CSV and Parquet.
+const TABLES: [&str; 4] = ["profiles", "stances", "conditions", "subjects"];
+
 /// The trial pages as [`trial_page::write_all`] lists them: (trial, page path, outlier trial).
 type TrialPages = Vec<(String, String, bool)>;
 
@@ -152,7 +155,7 @@ pub fn write_report(
     // the other tables included.
     let profile_rows = tables::profile_row_count(records);
     let write_profiles = || -> Result<f64, ReportError> {
-        write::write_table_batched(out, "profiles", profile_rows, |range| {
+        write::write_table_batched(out, TABLES[0], profile_rows, |range| {
             tables::profile_rows(records, &groups, range)
         })?;
         Ok(t0.elapsed().as_secs_f64())
@@ -170,7 +173,7 @@ pub fn write_report(
         // What needs the records alone, the subject figures and the trial pages, is drawn at
         // once, beside the building of the other tables; the condition figures and the
         // stability map follow the build. Every figure and page is a task of its own.
-        let independent = || -> Result<(Vec<String>, TrialPages), ReportError> {
+        let independent = || -> Result<(Vec<String>, TrialPages, f64), ReportError> {
             use rayon::prelude::*;
             let subject_specs = if drawing {
                 figures::subject_figures(records, &measured)
@@ -196,11 +199,10 @@ pub fn write_report(
                 .iter()
                 .map(|spec| format!("figures/{}.svg", spec.stem))
                 .collect();
-            Ok((subj_figs, trial_pages?))
+            Ok((subj_figs, trial_pages?, t0.elapsed().as_secs_f64()))
         };
         let dependent = || -> Result<_, ReportError> {
-            let mut t =
-                tables::build_grouped(records, settings, found, (grouping, groups.clone()))?;
+            let mut t = tables::build(records, settings, found, grouping, &groups)?;
             let predictions =
                 predict::predict_all(&t.subject_summaries, predictor, settings.model_predictions);
             if settings.model_predictions != ModelPredictions::None {
@@ -209,9 +211,9 @@ pub fn write_report(
             // The other three tables (small), each as CSV and Parquet, one after the other
             // (each file atomically), beside the figures, which do not read them.
             let tables = [
-                ("stances", &mut t.stances),
-                ("conditions", &mut t.conditions),
-                ("subjects", &mut t.subjects),
+                (TABLES[1], &mut t.stances),
+                (TABLES[2], &mut t.conditions),
+                (TABLES[3], &mut t.subjects),
             ];
             let write_tables = || -> Result<f64, ReportError> {
                 for (name, df) in tables {
@@ -220,9 +222,9 @@ pub fn write_report(
                 Ok(t0.elapsed().as_secs_f64())
             };
             let (condition_means, summaries) = (&t.condition_means, &t.subject_summaries);
-            let draw = || -> Result<(Vec<html::InlineFigure>, Vec<String>), ReportError> {
+            let draw = || -> Result<(Vec<html::InlineFigure>, Vec<String>, f64), ReportError> {
                 if !drawing {
-                    return Ok((Vec::new(), Vec::new()));
+                    return Ok((Vec::new(), Vec::new(), t0.elapsed().as_secs_f64()));
                 }
                 use rayon::prelude::*;
                 let condition_specs = figures::condition_figures(condition_means, &measured);
@@ -258,15 +260,15 @@ pub fn write_report(
                     .map(|spec| format!("figures/{}.svg", spec.stem))
                     .into_iter()
                     .collect();
-                Ok((inline, figs))
+                Ok((inline, figs, t0.elapsed().as_secs_f64()))
             };
             let (tables_res, drawn) = beside(write_tables, draw);
-            let (inline, figs) = drawn?;
-            Ok((tables_res?, inline, figs, t))
+            let (inline, figs, drawn_s) = drawn?;
+            Ok((tables_res?, inline, figs, drawn_s, t))
         };
         let (dependent_res, independent_res) = rayon::join(dependent, independent);
-        let (others_done_s, inline, figs, t) = dependent_res?;
-        let (subj_figs, trial_pages) = independent_res?;
+        let (others_done_s, inline, figs, drawn_s, t) = dependent_res?;
+        let (subj_figs, trial_pages, independent_s) = independent_res?;
         Ok((
             others_done_s,
             Rendered {
@@ -275,7 +277,7 @@ pub fn write_report(
                 subj_figs,
                 trial_pages,
             },
-            t0.elapsed().as_secs_f64(),
+            drawn_s.max(independent_s),
             t,
         ))
     };
@@ -334,10 +336,7 @@ pub fn write_report(
     write::sync_written(out)?;
     Ok(ReportSummary {
         grouping: t.grouping,
-        tables: ["profiles", "stances", "conditions", "subjects"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect(),
+        tables: TABLES.iter().map(|s| s.to_string()).collect(),
         figures: inline.iter().map(|f| f.path.clone()).chain(figs).collect(),
         tables_s,
         figures_s,

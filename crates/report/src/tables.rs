@@ -37,11 +37,9 @@ pub fn pct(j: usize) -> f64 {
     100.0 * j as f64 / 99.0
 }
 
-/// All tables of a run plus the grouping decisions.
+/// The tables of a run built whole (the profiles table is built a batch at a time,
+/// [`profile_rows`]) plus the grouping decisions.
 pub struct Tables {
-    /// Rows of the profiles table (one per stance sample), which is written in batches
-    /// ([`profile_rows`]).
-    pub profile_rows: usize,
     /// One row per contact (rejected ones included).
     pub stances: DataFrame,
     /// Per condition, group and percent of stance.
@@ -54,8 +52,6 @@ pub struct Tables {
     pub subject_summaries: Vec<SubjectSummary>,
     /// Grouping decisions per condition tried.
     pub grouping: Vec<GroupingOutcome>,
-    /// Group label per (condition, subject): "I", "II" or "".
-    pub groups: BTreeMap<(String, String), String>,
 }
 
 fn col_f(name: &str, v: Vec<Option<f64>>) -> Column {
@@ -137,21 +133,15 @@ pub(crate) fn grouping(
     (outcomes, labels)
 }
 
-/// Builds every table. `records` must be sorted (subject, condition, trial).
+/// Builds the tables but the profiles table, with the grouping decided by [`grouping`] (its
+/// decisions and its group label per (condition, subject)). `records` must be sorted (subject,
+/// condition, trial).
 pub fn build(
     records: &[TrialRecord],
     settings: &ReportSettings,
     outliers: &crate::outliers::Outliers,
-) -> PolarsResult<Tables> {
-    build_grouped(records, settings, outliers, grouping(records, settings))
-}
-
-/// [`build`] with the grouping already decided ([`grouping`]).
-pub(crate) fn build_grouped(
-    records: &[TrialRecord],
-    settings: &ReportSettings,
-    outliers: &crate::outliers::Outliers,
-    (grouping, groups): (Vec<GroupingOutcome>, BTreeMap<(String, String), String>),
+    grouping: Vec<GroupingOutcome>,
+    groups: &BTreeMap<(String, String), String>,
 ) -> PolarsResult<Tables> {
     let group_of = |cond: &str, subj: &str| {
         groups
@@ -162,14 +152,12 @@ pub(crate) fn build_grouped(
     let condition_means = condition_means(records, settings, &group_of);
     let subject_summaries = subject_summaries(records, &group_of);
     Ok(Tables {
-        profile_rows: profile_row_count(records),
         stances: stances(records, &group_of, outliers)?,
         conditions: conditions(&condition_means)?,
         subjects: subjects(&subject_summaries)?,
         condition_means,
         subject_summaries,
         grouping,
-        groups,
     })
 }
 
