@@ -845,40 +845,46 @@ fn raw_points(
         .map(|_| Vec::with_capacity(capacity))
         .collect();
     let mut all_values = Vec::new();
-    // The common case (float32 in Intel order, POINT:UNITS stored) in a loop of its own: the
-    // same values as the general loop below, which decodes each word through the processor
-    // type (the split took the whole parse of a 30 s, 17-point, 1 kHz trial from 4.3–5.3 ms to
-    // 3.7–4.3 ms, `cargo bench --bench split`, alternating).
-    let fast = size == 4 && proc != 0x55 && proc != 0x56 && !stored.is_empty();
-    for f in (0..frames).filter(|_| fast) {
-        let base = (data_start - 1) * 512 + f * frame_bytes;
-        let Some(frame) = bytes.get(base..base + point_bytes) else {
-            raw.iter_mut().for_each(|t| t.push(None));
-            continue;
-        };
-        for (q, track) in frame.chunks_exact(16).zip(raw.iter_mut()) {
-            let w =
-                |i: usize| f32::from_le_bytes([q[4 * i], q[4 * i + 1], q[4 * i + 2], q[4 * i + 3]]);
-            let v = [w(0) as f64, w(1) as f64, w(2) as f64];
-            let valid = w(3) >= 0.0 && v != [0.0; 3] && v.iter().all(|x| x.is_finite());
-            track.push(valid.then(|| v.map(|x| x * stored_k)));
-        }
-    }
-    for f in (0..frames).filter(|_| !fast) {
-        let base = (data_start - 1) * 512 + f * frame_bytes;
-        let Some(frame) = bytes.get(base..base + point_bytes) else {
-            raw.iter_mut().for_each(|t| t.push(None));
-            continue;
-        };
-        for (q, track) in frame.chunks_exact(4 * size).zip(raw.iter_mut()) {
-            let (v, fourth_ok) = point(q);
-            if stored.is_empty() && all_values.len() < 100_000 {
-                all_values.extend(v.map(f64::abs));
-            }
-            let valid = fourth_ok && v != [0.0; 3] && v.iter().all(|x| x.is_finite());
-            // In metres at once when the unit is stored (one pass over the data, not two).
-            track.push(valid.then(|| v.map(|x| x * stored_k)));
-        }
+    let first = (data_start - 1) * 512;
+    // The common case (float32 in Intel order, POINT:UNITS stored) gets a decoder of its own:
+    // the same values as the general one, which decodes each word through the processor type
+    // and keeps values for the unit's inference (the split took the whole parse of a 30 s,
+    // 17-point, 1 kHz trial from 4.3–5.3 ms to 3.7–4.3 ms, `cargo bench --bench split`).
+    if size == 4 && proc != 0x55 && proc != 0x56 && !stored.is_empty() {
+        push_points(
+            &mut raw,
+            bytes,
+            first,
+            frames,
+            frame_bytes,
+            point_bytes,
+            16,
+            stored_k,
+            |q| {
+                let w = |i: usize| {
+                    f32::from_le_bytes([q[4 * i], q[4 * i + 1], q[4 * i + 2], q[4 * i + 3]])
+                };
+                ([w(0) as f64, w(1) as f64, w(2) as f64], w(3) >= 0.0)
+            },
+        );
+    } else {
+        push_points(
+            &mut raw,
+            bytes,
+            first,
+            frames,
+            frame_bytes,
+            point_bytes,
+            4 * size,
+            stored_k,
+            |q| {
+                let (v, fourth_ok) = point(q);
+                if stored.is_empty() && all_values.len() < 100_000 {
+                    all_values.extend(v.map(f64::abs));
+                }
+                (v, fourth_ok)
+            },
+        );
     }
     let inferred = stored.is_empty();
     let unit = if inferred {
@@ -917,6 +923,37 @@ fn raw_points(
         }),
         unit,
     )
+}
+
+/// Pushes each frame's points, `point_len` bytes each from byte `first + f · frame_bytes`, to
+/// their tracks, in metres (× `to_m`): `point` decodes a point's coordinates and whether its
+/// fourth word allows it; a point also invalid when at the origin or not finite is a gap, and so
+/// is every point of a frame beyond the end of the file.
+#[allow(clippy::too_many_arguments)]
+fn push_points(
+    raw: &mut [Vec<Option<[f64; 3]>>],
+    bytes: &[u8],
+    first: usize,
+    frames: usize,
+    frame_bytes: usize,
+    point_bytes: usize,
+    point_len: usize,
+    to_m: f64,
+    mut point: impl FnMut(&[u8]) -> ([f64; 3], bool),
+) {
+    for f in 0..frames {
+        let base = first + f * frame_bytes;
+        let Some(frame) = bytes.get(base..base + point_bytes) else {
+            raw.iter_mut().for_each(|t| t.push(None));
+            continue;
+        };
+        for (q, track) in frame.chunks_exact(point_len).zip(raw.iter_mut()) {
+            let (v, fourth_ok) = point(q);
+            let valid = fourth_ok && v != [0.0; 3] && v.iter().all(|x| x.is_finite());
+            // In metres at once when the unit is stored (one pass over the data, not two).
+            track.push(valid.then(|| v.map(|x| x * to_m)));
+        }
+    }
 }
 
 /// Keeps duplicate point labels apart: the second `X` becomes `X#2`, the third `X#3`, …, with
