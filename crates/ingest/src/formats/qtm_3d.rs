@@ -156,38 +156,36 @@ fn read_rows<'a>(
     let mut order = RowOrder::default();
     for (line, row) in rows {
         let mut fields = tab_fields(row);
-        let taken = order.check(path, line, &mut fields, lead)?;
-        let mut coords = [0.0f64; 3];
-        let mut missing = false;
-        let mut count = taken;
-        for (col, scanned) in (lead..).zip(fields) {
-            count += 1;
-            if col >= width {
-                if scanned.0.trim().is_empty() && col == width {
-                    continue; // a trailing tab
+        let mut count = order.check(path, line, &mut fields, lead)?;
+        // Three fields a marker (x, y, z in mm; 1-based columns after the leading ones), read
+        // as a triple so that the coordinates stay in registers.
+        'markers: for (m, track) in positions_m.iter_mut().enumerate() {
+            let mut xyz = [None; 3];
+            for (k, v) in xyz.iter_mut().enumerate() {
+                let Some(scanned) = fields.next() else {
+                    break 'markers; // too few fields: counted below
+                };
+                count += 1;
+                *v = field_value(path, line, lead + 3 * m + k + 1, scanned)?;
+            }
+            track.push(match xyz {
+                [Some(x), Some(y), Some(z)] if [x, y, z] != [0.0; 3] => {
+                    Some([x / 1000.0, y / 1000.0, z / 1000.0])
                 }
-                return Err(IngestError::format(
-                    path,
-                    Location::Line(line),
-                    format!("{width} tab-separated fields"),
-                    format!("{} fields", row.split('\t').count()),
-                ));
+                _ => None,
+            });
+        }
+        for (col, scanned) in (width..).zip(fields) {
+            count += 1;
+            if scanned.0.trim().is_empty() && col == width {
+                continue; // a trailing tab
             }
-            let k = (col - lead) % 3;
-            match field_value(path, line, col + 1, scanned)? {
-                Some(x) => coords[k] = x,
-                None => missing = true,
-            }
-            if k == 2 {
-                let m = (col - lead) / 3;
-                let all_zero = coords == [0.0; 3];
-                positions_m[m].push(if missing || all_zero {
-                    None
-                } else {
-                    Some([coords[0] / 1000.0, coords[1] / 1000.0, coords[2] / 1000.0])
-                });
-                missing = false;
-            }
+            return Err(IngestError::format(
+                path,
+                Location::Line(line),
+                format!("{width} tab-separated fields"),
+                format!("{} fields", row.split('\t').count()),
+            ));
         }
         let counted = if count == width + 1 && row.ends_with('\t') {
             width
