@@ -295,6 +295,33 @@ mod tests {
     }
 
     #[test]
+    fn long_rows_are_refused_and_gaps_zeros_and_a_trailing_tab_read() {
+        let long = format!("{HEAD}1\t2\t3\t4\t5\t6\n1\t2\t3\t4\t5\t6\t7\n1\t2\t3\t4\t5\t6\n");
+        let e = parse_markers(Path::new("t.tsv"), &long)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("line 13") && e.contains("6 tab-separated fields") && e.contains("7 fields"),
+            "{e}"
+        );
+        // An empty coordinate and an all-zero marker are gaps; a trailing tab is no field.
+        let text = format!("{HEAD}1\t\t3\t4\t5\t6\n0\t0\t0\t4\t5000\t6\t\n7\t8\t9\t1\t2\t3\n");
+        let m = parse_markers(Path::new("t.tsv"), &text).unwrap();
+        assert_eq!(
+            m.positions_m[0],
+            vec![None, None, Some([0.007, 0.008, 0.009])]
+        );
+        assert_eq!(
+            m.positions_m[1],
+            vec![
+                Some([0.004, 0.005, 0.006]),
+                Some([0.004, 5.0, 0.006]),
+                Some([0.001, 0.002, 0.003])
+            ]
+        );
+    }
+
+    #[test]
     fn non_numeric_and_nan_fields_name_line_and_column() {
         let text = format!("{HEAD}1\t2\t3\t4\t5\t6\n1\t2\tx\t4\t5\t6\n1\t2\t3\t4\t5\t6\n");
         let e = parse_markers(Path::new("t.tsv"), &text)
