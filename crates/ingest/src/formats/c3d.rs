@@ -1263,24 +1263,68 @@ fn read_analog(bytes: &[u8]) -> Option<Analog> {
         })
         .collect();
     let frames = last - first + 1;
-    let block = spf * used * size;
-    let mut values = Vec::with_capacity((frames * spf * used).min(bytes.len() / size));
-    for f in 0..frames {
-        let base = (data_start - 1) * 512 + f * frame_bytes + n_points * 4 * size;
-        let data = bytes.get(base..base + block)?;
-        for (b, &(off, k)) in data.chunks_exact(size).zip(factors.iter().cycle()) {
-            let raw = match (float, unsigned) {
-                (true, _) => f32_of(b, proc_type) as f64,
-                (false, false) => i16_le_or_be(b, proc_type) as f64,
-                (false, true) => i16_le_or_be(b, proc_type) as u16 as f64,
-            };
-            values.push((raw - off) * k);
+    let layout = AnalogLayout {
+        first: (data_start - 1) * 512 + n_points * 4 * size,
+        frames,
+        frame_bytes,
+        block: spf * used * size,
+        size,
+    };
+    // One decoder per value type, each in a loop of its own (float32 in Intel order, the
+    // common case, without the processor-type branch per value).
+    let values = match (float, unsigned) {
+        (true, _) if proc_type != 0x55 && proc_type != 0x56 => {
+            analog_values(bytes, &layout, &factors, |b| {
+                f32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64
+            })
         }
-    }
+        (true, _) => analog_values(bytes, &layout, &factors, |b| f32_of(b, proc_type) as f64),
+        (false, false) => analog_values(bytes, &layout, &factors, |b| {
+            i16_le_or_be(b, proc_type) as f64
+        }),
+        (false, true) => analog_values(bytes, &layout, &factors, |b| {
+            i16_le_or_be(b, proc_type) as u16 as f64
+        }),
+    }?;
     Some(Analog {
         channels: used,
         values,
     })
+}
+
+/// Where a C3D file's analog values lie: from byte `first + f · frame_bytes`, `block` bytes of
+/// `size`-byte values per frame.
+struct AnalogLayout {
+    /// Byte of the first frame's first analog value.
+    first: usize,
+    /// Frames.
+    frames: usize,
+    /// Bytes per frame (points and analog values).
+    frame_bytes: usize,
+    /// Bytes of analog values per frame.
+    block: usize,
+    /// Bytes per value (2 or 4).
+    size: usize,
+}
+
+/// The analog values in physical units, `(raw − offset) · scale` with the channels' factors in
+/// turn, `raw` from `decode`; `None` when a frame lies beyond the end of the file.
+fn analog_values(
+    bytes: &[u8],
+    at: &AnalogLayout,
+    factors: &[(f64, f64)],
+    decode: impl Fn(&[u8]) -> f64,
+) -> Option<Vec<f64>> {
+    let mut values =
+        Vec::with_capacity((at.frames * at.block / at.size).min(bytes.len() / at.size));
+    for f in 0..at.frames {
+        let base = at.first + f * at.frame_bytes;
+        let data = bytes.get(base..base + at.block)?;
+        for (b, &(off, k)) in data.chunks_exact(at.size).zip(factors.iter().cycle()) {
+            values.push((decode(b) - off) * k);
+        }
+    }
+    Some(values)
 }
 
 #[cfg(test)]
