@@ -6,6 +6,9 @@ mod common;
 use common::best_of;
 
 fn main() {
+    // The heap as the binary sets it up (the trials' buffers are not paid for in page faults
+    // again and again: read + calibrate 10.3–16.1 → 9.0–10.1 ms in one sitting).
+    legspring::pad_the_heap();
     let dir = std::env::temp_dir().join(format!("legspring-split-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let spec = simulate::synth::TrialSpec {
