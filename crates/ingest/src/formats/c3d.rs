@@ -845,46 +845,31 @@ fn raw_points(
         .map(|_| Vec::with_capacity(capacity))
         .collect();
     let mut all_values = Vec::new();
-    let first = (data_start - 1) * 512;
+    let at = FrameLayout {
+        first: (data_start - 1) * 512,
+        frames,
+        frame_bytes,
+        block: point_bytes,
+        size,
+    };
     // The common case (float32 in Intel order, POINT:UNITS stored) gets a decoder of its own:
     // the same values as the general one, which decodes each word through the processor type
     // and keeps values for the unit's inference (the split took the whole parse of a 30 s,
     // 17-point, 1 kHz trial from 4.3–5.3 ms to 3.7–4.3 ms, `cargo bench --bench split`).
     if size == 4 && proc != 0x55 && proc != 0x56 && !stored.is_empty() {
-        push_points(
-            &mut raw,
-            bytes,
-            first,
-            frames,
-            frame_bytes,
-            point_bytes,
-            16,
-            stored_k,
-            |q| {
-                let w = |i: usize| {
-                    f32::from_le_bytes([q[4 * i], q[4 * i + 1], q[4 * i + 2], q[4 * i + 3]])
-                };
-                ([w(0) as f64, w(1) as f64, w(2) as f64], w(3) >= 0.0)
-            },
-        );
+        push_points(&mut raw, bytes, &at, stored_k, |q| {
+            let w =
+                |i: usize| f32::from_le_bytes([q[4 * i], q[4 * i + 1], q[4 * i + 2], q[4 * i + 3]]);
+            ([w(0) as f64, w(1) as f64, w(2) as f64], w(3) >= 0.0)
+        });
     } else {
-        push_points(
-            &mut raw,
-            bytes,
-            first,
-            frames,
-            frame_bytes,
-            point_bytes,
-            4 * size,
-            stored_k,
-            |q| {
-                let (v, fourth_ok) = point(q);
-                if stored.is_empty() && all_values.len() < 100_000 {
-                    all_values.extend(v.map(f64::abs));
-                }
-                (v, fourth_ok)
-            },
-        );
+        push_points(&mut raw, bytes, &at, stored_k, |q| {
+            let (v, fourth_ok) = point(q);
+            if stored.is_empty() && all_values.len() < 100_000 {
+                all_values.extend(v.map(f64::abs));
+            }
+            (v, fourth_ok)
+        });
     }
     let inferred = stored.is_empty();
     let unit = if inferred {
@@ -925,29 +910,24 @@ fn raw_points(
     )
 }
 
-/// Pushes each frame's points, `point_len` bytes each from byte `first + f · frame_bytes`, to
-/// their tracks, in metres (× `to_m`): `point` decodes a point's coordinates and whether its
-/// fourth word allows it; a point also invalid when at the origin or not finite is a gap, and so
-/// is every point of a frame beyond the end of the file.
-#[allow(clippy::too_many_arguments)]
+/// Pushes each frame's points (four values each, as `at` lays them out) to their tracks, in
+/// metres (× `to_m`): `point` decodes a point's coordinates and whether its fourth word allows
+/// it; a point also invalid when at the origin or not finite is a gap, and so is every point of
+/// a frame beyond the end of the file.
 fn push_points(
     raw: &mut [Vec<Option<[f64; 3]>>],
     bytes: &[u8],
-    first: usize,
-    frames: usize,
-    frame_bytes: usize,
-    point_bytes: usize,
-    point_len: usize,
+    at: &FrameLayout,
     to_m: f64,
     mut point: impl FnMut(&[u8]) -> ([f64; 3], bool),
 ) {
-    for f in 0..frames {
-        let base = first + f * frame_bytes;
-        let Some(frame) = bytes.get(base..base + point_bytes) else {
+    for f in 0..at.frames {
+        let base = at.first + f * at.frame_bytes;
+        let Some(frame) = bytes.get(base..base + at.block) else {
             raw.iter_mut().for_each(|t| t.push(None));
             continue;
         };
-        for (q, track) in frame.chunks_exact(point_len).zip(raw.iter_mut()) {
+        for (q, track) in frame.chunks_exact(4 * at.size).zip(raw.iter_mut()) {
             let (v, fourth_ok) = point(q);
             let valid = fourth_ok && v != [0.0; 3] && v.iter().all(|x| x.is_finite());
             // In metres at once when the unit is stored (one pass over the data, not two).
@@ -1263,7 +1243,7 @@ fn read_analog(bytes: &[u8]) -> Option<Analog> {
         })
         .collect();
     let frames = last - first + 1;
-    let layout = AnalogLayout {
+    let layout = FrameLayout {
         first: (data_start - 1) * 512 + n_points * 4 * size,
         frames,
         frame_bytes,
@@ -1292,16 +1272,16 @@ fn read_analog(bytes: &[u8]) -> Option<Analog> {
     })
 }
 
-/// Where a C3D file's analog values lie: from byte `first + f · frame_bytes`, `block` bytes of
-/// `size`-byte values per frame.
-struct AnalogLayout {
-    /// Byte of the first frame's first analog value.
+/// Where one kind of a C3D file's values (the points, or the analog values) lies: from byte
+/// `first + f · frame_bytes`, `block` bytes of `size`-byte values in frame `f`.
+struct FrameLayout {
+    /// Byte of the first frame's first value.
     first: usize,
     /// Frames.
     frames: usize,
     /// Bytes per frame (points and analog values).
     frame_bytes: usize,
-    /// Bytes of analog values per frame.
+    /// Bytes of these values per frame.
     block: usize,
     /// Bytes per value (2 or 4).
     size: usize,
@@ -1311,7 +1291,7 @@ struct AnalogLayout {
 /// turn, `raw` from `decode`; `None` when a frame lies beyond the end of the file.
 fn analog_values(
     bytes: &[u8],
-    at: &AnalogLayout,
+    at: &FrameLayout,
     factors: &[(f64, f64)],
     decode: impl Fn(&[u8]) -> f64,
 ) -> Option<Vec<f64>> {
