@@ -508,3 +508,157 @@ fn c3d_parameter_dimensions_that_overflow() {
         "{e}"
     );
 }
+
+/// A reference C3D file with `GROUP:NAME` rewritten to type `ty` holding `data` (the record's
+/// length changed in place, the parameter section's zero padding taking up the difference, so
+/// the data section stays where it was).
+fn c3d_with_parameter(file: &str, group: &str, name: &str, ty: i8, data: &[u8]) -> Vec<u8> {
+    let mut b = std::fs::read(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data")
+            .join(file),
+    )
+    .unwrap();
+    let start = (b[0] as usize - 1) * 512;
+    let blocks = b[start + 2] as usize;
+    let end = start + blocks * 512;
+    // Walk the records: groups have negative ids, parameters the id of their group.
+    let mut pos = start + 4;
+    let mut gid = None;
+    let mut found = None;
+    loop {
+        let len = (b[pos] as i8).unsigned_abs() as usize;
+        let id = b[pos + 1] as i8;
+        let rec = String::from_utf8_lossy(&b[pos + 2..pos + 2 + len]).to_uppercase();
+        let next = i16::from_le_bytes([b[pos + 2 + len], b[pos + 3 + len]]);
+        if id < 0 && rec == group {
+            gid = Some(-id);
+        }
+        if id > 0 && Some(id) == gid && rec == name {
+            found = Some((pos, len, next));
+        }
+        if next <= 0 || found.is_some() {
+            break;
+        }
+        pos += 2 + len + next as usize;
+    }
+    let (pos, len, next) = found.unwrap_or_else(|| panic!("{group}:{name} in {file}"));
+    let value = pos + 4 + len;
+    let old_ty = b[value] as i8;
+    let ndims = b[value + 1] as usize;
+    let old_count: usize = b[value + 2..value + 2 + ndims]
+        .iter()
+        .map(|&d| d as usize)
+        .product();
+    let old_len = 2 + ndims + old_count.max(1) * old_ty.unsigned_abs() as usize;
+    let mut new = vec![ty as u8, 0];
+    new.extend_from_slice(data);
+    let grow = new.len() as isize - old_len as isize;
+    b.splice(value..value + old_len, new);
+    let next = (next as isize + grow) as i16;
+    b[pos + 2 + len..pos + 4 + len].copy_from_slice(&next.to_le_bytes());
+    // Keep the data section in place: take the growth out of (or give it back to) the padding.
+    let pad_end = (end as isize + grow) as usize;
+    if grow > 0 {
+        assert!(
+            b[end..pad_end].iter().all(|&x| x == 0),
+            "no padding to grow into"
+        );
+        b.drain(end..pad_end);
+    } else {
+        let n = (-grow) as usize;
+        b.splice(pad_end..pad_end, std::iter::repeat_n(0u8, n));
+    }
+    b
+}
+
+/// `x` as TYPE-2.C3D stores a float (DEC: the IEEE value × 4 with its 16-bit words swapped).
+fn dec(x: f32) -> Vec<u8> {
+    let l = (x * 4.0).to_le_bytes();
+    vec![l[2], l[3], l[0], l[1]]
+}
+
+fn c3d_result(name: &str, bytes: &[u8]) -> ingest::Result<ingest::formats::c3d::C3dTrial> {
+    let d = dir(name);
+    let f = d.join(format!("{name}.c3d"));
+    std::fs::write(&f, bytes).unwrap();
+    ingest::formats::c3d::read_c3d(&f, Default::default())
+}
+
+/// Counts of the parameter section in every stored type (int8, int16, float) beyond what the
+/// header and the file can hold are refused, naming the parameter, before any reader (ours or
+/// the c3dio fallback) allocates for them.
+#[test]
+fn c3d_counts_in_any_stored_type_are_checked_before_allocation() {
+    let cases: [(&str, &str, i8, Vec<u8>); 8] = [
+        ("ANALOG", "USED", 4, dec(1e12)),
+        ("ANALOG", "USED", 4, dec(1e30)),
+        ("ANALOG", "USED", 4, dec(f32::NAN)),
+        ("ANALOG", "USED", 4, dec(2.5)),
+        ("ANALOG", "USED", 2, 32767i16.to_le_bytes().to_vec()),
+        ("ANALOG", "USED", 1, vec![200]),
+        ("FORCE_PLATFORM", "USED", 4, dec(1e12)),
+        ("POINT", "USED", 4, dec(-3.0)),
+    ];
+    for (k, (group, name, ty, data)) in cases.iter().enumerate() {
+        let bytes = c3d_with_parameter("c3d-org/TYPE-2.C3D", group, name, *ty, data);
+        let e = c3d_result(&format!("count{k}"), &bytes)
+            .err()
+            .unwrap_or_else(|| panic!("{group}:{name} type {ty} {data:?} was accepted"))
+            .to_string();
+        assert!(
+            e.contains(&format!("{group}:{name}")) && e.contains(&format!("count{k}.c3d")),
+            "{e}"
+        );
+    }
+    // The same counts stored legally in another type read as before.
+    let clean = c3d_result(
+        "clean",
+        &std::fs::read(
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/c3d-org/TYPE-2.C3D"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let as_float = c3d_with_parameter(
+        "c3d-org/TYPE-2.C3D",
+        "FORCE_PLATFORM",
+        "USED",
+        4,
+        &dec(clean.plates.len() as f32),
+    );
+    let read = c3d_result("float-count", &as_float).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(read.plates.len(), clean.plates.len());
+    assert_eq!(read.plates[0].force_n, clean.plates[0].force_n);
+}
+
+/// A header whose last frame cuts the recording in half while POINT:FRAMES and the data hold
+/// all of it: the whole recording is read, with a warning naming both counts.
+#[test]
+fn c3d_header_frames_disagreeing_with_point_frames_are_read_by_the_data() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/c3d-org/TYPE-2.C3D");
+    let bytes = std::fs::read(&path).unwrap();
+    let clean = c3d_result("frames-clean", &bytes).unwrap();
+    let first = u16::from_le_bytes([bytes[6], bytes[7]]);
+    let last = u16::from_le_bytes([bytes[8], bytes[9]]);
+    let frames = last - first + 1;
+    let mut patched = c3d_with_parameter(
+        "c3d-org/TYPE-2.C3D",
+        "POINT",
+        "FRAMES",
+        2,
+        &(frames as i16).to_le_bytes(),
+    );
+    let half = first + frames / 2 - 1;
+    patched[8..10].copy_from_slice(&half.to_le_bytes());
+    let read = c3d_result("frames-half", &patched).unwrap();
+    assert!(
+        read.warnings
+            .iter()
+            .any(|w| w.contains("POINT:FRAMES") && w.contains(&frames.to_string())),
+        "{:?}",
+        read.warnings
+    );
+    assert_eq!(read.plates[0].force_n.len(), clean.plates[0].force_n.len());
+    assert_eq!(read.plates[0].force_n, clean.plates[0].force_n);
+}

@@ -116,10 +116,14 @@ pub fn parse_c3d(path: &Path, bytes: &[u8], options: C3dOptions) -> Result<C3dTr
     let proc_type = processor(bytes).unwrap_or(0x54);
     check_data_size(bytes, proc_type)
         .map_err(|(what, found)| IngestError::format(path, Location::File, what, found))?;
-    let used = raw_parameter(bytes, "FORCE_PLATFORM", "USED")
-        .and_then(|p| p.number(proc_type))
-        .unwrap_or(0.0);
-    if used > 0.0 && raw_parameter(bytes, "FORCE_PLATFORM", "CHANNEL").is_none() {
+    // Every count of the parameter section, in whatever type it is stored, is checked for
+    // range and against the header before either reader (ours or c3dio) allocates for it; a
+    // count refused here is refused, not handed to the fallback.
+    let counts = Counts::of(bytes, proc_type).map_err(|(param, what, found)| {
+        IngestError::format(path, Location::Parameter(param), what, found)
+    })?;
+    let used = counts.plates;
+    if used > 0 && raw_parameter(bytes, "FORCE_PLATFORM", "CHANNEL").is_none() {
         return Err(IngestError::format(
             path,
             Location::Parameter("FORCE_PLATFORM:CHANNEL".into()),
@@ -585,6 +589,118 @@ struct RawParameter {
     data: Vec<u8>,
 }
 
+/// The counts of a C3D file's parameter section that size what a reader allocates, each
+/// checked ([`RawParameter::count`]) and bounded by the header: `POINT:USED` (at most 65 535),
+/// `ANALOG:USED` (at most the header's analog values per frame, since every channel stores at
+/// least one sample a frame), `FORCE_PLATFORM:USED` (at most 64, and at most one per analog
+/// channel) and `EVENT:USED`.
+struct Counts {
+    /// Force plates declared.
+    plates: usize,
+}
+
+/// Most force plates a file may declare.
+const MAX_PLATES: u64 = 64;
+
+impl Counts {
+    /// The checked counts; errors are (parameter, expected, found).
+    fn of(bytes: &[u8], proc: u8) -> std::result::Result<Counts, (String, String, String)> {
+        let header_analog = u64::from(i16_le_or_be(&bytes[4..6], proc) as u16);
+        let count = |group: &str, name: &str, max: u64, why: &str| {
+            let Some(p) = raw_parameter(bytes, group, name) else {
+                return Ok(0);
+            };
+            let found = p.count(proc).map_err(|found| {
+                (
+                    format!("{group}:{name}"),
+                    format!("a count from 0 to {max} ({why})"),
+                    found,
+                )
+            })?;
+            if found > max {
+                return Err((
+                    format!("{group}:{name}"),
+                    format!("a count from 0 to {max} ({why})"),
+                    found.to_string(),
+                ));
+            }
+            Ok(found)
+        };
+        count("POINT", "USED", u64::from(u16::MAX), "points")?;
+        count("EVENT", "USED", u64::from(u16::MAX), "events")?;
+        let analog = count(
+            "ANALOG",
+            "USED",
+            if header_analog > 0 {
+                header_analog
+            } else {
+                u64::from(u16::MAX)
+            },
+            "channels; the header stores this many analog values per frame",
+        )?;
+        let plates = count(
+            "FORCE_PLATFORM",
+            "USED",
+            MAX_PLATES.min(analog.max(if header_analog == 0 { MAX_PLATES } else { 0 })),
+            "plates; each needs analog channels of its own",
+        )?;
+        Ok(Counts {
+            plates: plates as usize,
+        })
+    }
+}
+
+/// The frames a reader reads, from the header's first and last frame; where the header's
+/// 16-bit last frame disagrees with `POINT:FRAMES` (long recordings store the true count
+/// there), the count the data section holds in full is read, with a warning naming both.
+/// `None` when the header has no frames.
+fn frame_span(bytes: &[u8], proc: u8) -> Option<(usize, usize, Option<String>)> {
+    let word = |i: usize| -> Option<usize> {
+        Some(usize::from(
+            i16_le_or_be(bytes.get(2 * i..2 * i + 2)?, proc) as u16,
+        ))
+    };
+    let (first, last) = (word(3)?, word(4)?);
+    if last < first {
+        return None;
+    }
+    let header = last - first + 1;
+    let Some(stated) = raw_parameter(bytes, "POINT", "FRAMES")
+        .and_then(|p| p.count(proc).ok())
+        .map(|n| n as usize)
+        .filter(|&n| n != header && n > 0)
+    else {
+        return Some((first, header, None));
+    };
+    let held = frames_held(bytes, proc)?;
+    if stated > header && stated <= held {
+        return Some((first, stated, Some(format!(
+            "the header's frames {first}–{last} ({header}) disagree with POINT:FRAMES ({stated}); the data section holds {stated}: {stated} frames read"
+        ))));
+    }
+    Some((first, header, Some(format!(
+        "POINT:FRAMES says {stated} frames, the header and the data {header} (frames {first}–{last}): {header} read"
+    ))))
+}
+
+/// Whole frames the data section holds (from the header's sizes and the file's length).
+fn frames_held(bytes: &[u8], proc: u8) -> Option<usize> {
+    let word = |i: usize| -> Option<usize> {
+        Some(usize::from(
+            i16_le_or_be(bytes.get(2 * i..2 * i + 2)?, proc) as u16,
+        ))
+    };
+    let (points, analog, block) = (word(1)?, word(2)?, word(8)?);
+    let size = if f32_of(bytes.get(12..16)?, proc) < 0.0 {
+        4
+    } else {
+        2
+    };
+    let frame_bytes = (points * 4 + analog) * size;
+    let start = block.checked_sub(1)? * 512;
+    bytes.len().checked_sub(start)?.checked_div(frame_bytes)
+}
+
 /// Checks what the header promises (frames × (points × 4 + analog values) × 2 or 4 bytes from
 /// the data block on) against the file's length, before any parser allocates for it: a lying
 /// header cannot claim gigabytes, and a truncated file is refused instead of read as a shorter
@@ -594,7 +710,6 @@ fn check_data_size(bytes: &[u8], proc_type: u8) -> std::result::Result<(), (Stri
     let word = |i: usize| i16_le_or_be(&bytes[2 * i..2 * i + 2], proc_type) as u16 as u64;
     let header_points = word(1);
     let analog_per_frame = word(2);
-    let (first, last) = (word(3), word(4));
     let scale = f32_of(&bytes[12..16], proc_type);
     let data_block = word(8);
     let used = raw_parameter(bytes, "POINT", "USED")
@@ -602,11 +717,11 @@ fn check_data_size(bytes: &[u8], proc_type: u8) -> std::result::Result<(), (Stri
         .and_then(|v| v.first().map(|&x| x as u16 as u64))
         .unwrap_or(0);
     let points = header_points.max(used);
-    if last < first || data_block == 0 {
+    let Some((_, frames, _)) = frame_span(bytes, proc_type).filter(|_| data_block > 0) else {
         // No frames in the header (some writers keep the count in parameters only).
         return Ok(());
-    }
-    let frames = last - first + 1;
+    };
+    let frames = frames as u64;
     let value_bytes = if scale < 0.0 { 4 } else { 2 };
     let needed = frames * (points * 4 + analog_per_frame) * value_bytes;
     let start = (data_block - 1) * 512;
@@ -668,8 +783,13 @@ fn parse_raw(path: &Path, bytes: &[u8], proc: u8, options: C3dOptions) -> Result
     // Channels from ANALOG:USED, else from the header (analog words per frame ÷ samples per
     // channel per frame, word 10).
     let header_spf = word(10).unwrap_or(0) as usize;
-    let used = match num("ANALOG", "USED") {
-        Some(n) if n >= 1.0 => n as usize,
+    let count = |g: &str, n: &str| {
+        raw_parameter(bytes, g, n)
+            .and_then(|p| p.count(proc).ok())
+            .map(|n| n as usize)
+    };
+    let used = match count("ANALOG", "USED") {
+        Some(n) if n >= 1 => n,
         _ => analog_per_frame.checked_div(header_spf).unwrap_or(0),
     };
     let spf = analog_per_frame.checked_div(used).unwrap_or(0);
@@ -697,7 +817,7 @@ fn parse_raw(path: &Path, bytes: &[u8], proc: u8, options: C3dOptions) -> Result
             rate_hz: analog_rate,
         })
         .collect();
-    let n_plates = num("FORCE_PLATFORM", "USED").unwrap_or(0.0).max(0.0) as usize;
+    let n_plates = count("FORCE_PLATFORM", "USED").unwrap_or(0);
     let ints = |n: &str| {
         raw_parameter(bytes, "FORCE_PLATFORM", n)
             .and_then(|p| p.ints(proc))
@@ -788,8 +908,8 @@ fn raw_points(
         Some(i16_le_or_be(bytes.get(2 * (w - 1)..2 * w)?, proc) as u16)
     };
     let used = raw_parameter(bytes, "POINT", "USED")
-        .and_then(|p| p.number(proc))
-        .map(|n| n.max(0.0) as usize);
+        .and_then(|p| p.count(proc).ok())
+        .map(|n| n as usize);
     let stride_points = word(2).unwrap_or(0) as usize;
     // A frame stores the header's point count; POINT:USED cannot exceed it (points beyond it
     // are not in the data, and counting them would only allocate).
@@ -801,16 +921,18 @@ fn raw_points(
         ));
     }
     let analog_per_frame = word(3).unwrap_or(0) as usize;
-    let (first, last) = (word(4).unwrap_or(1) as usize, word(5).unwrap_or(0) as usize);
     let data_start = word(9).unwrap_or(0) as usize;
     let scale = bytes
         .get(12..16)
         .map(|b| f32_of(b, proc) as f64)
         .unwrap_or(1.0);
-    if n_points == 0 || last < first || data_start == 0 {
+    let Some((_, frames, disagreement)) = frame_span(bytes, proc) else {
+        return (None, String::new());
+    };
+    warnings.extend(disagreement);
+    if n_points == 0 || data_start == 0 {
         return (None, String::new());
     }
-    let frames = last - first + 1;
     let size = if scale < 0.0 { 4 } else { 2 };
     let frame_bytes = (stride_points * 4 + analog_per_frame) * size;
     let point_bytes = n_points * 4 * size;
@@ -1048,6 +1170,27 @@ impl RawParameter {
             _ => None,
         }
     }
+    /// A count: an integer stored as int8 or int16 (read unsigned, as C3D counts above
+    /// 32 767 are) or as a float that is a whole, finite, non-negative number; what was found
+    /// otherwise.
+    fn count(&self, proc_type: u8) -> std::result::Result<u64, String> {
+        match self.ty {
+            1 => self.data.first().map(|&b| u64::from(b)),
+            2 => self
+                .data
+                .get(..2)
+                .map(|b| u64::from(i16_le_or_be(b, proc_type) as u16)),
+            4 => match self.floats(proc_type).and_then(|v| v.first().copied()) {
+                Some(x) if x.is_finite() && x >= 0.0 && x.fract() == 0.0 && x < 4.0e9 => {
+                    Some(x as u64)
+                }
+                Some(x) => return Err(format!("{x} (stored as a float)")),
+                None => None,
+            },
+            t => return Err(format!("a parameter of type {t}")),
+        }
+        .ok_or_else(|| "no value".to_string())
+    }
     fn number(&self, proc_type: u8) -> Option<f64> {
         self.floats(proc_type)
             .and_then(|v| v.first().map(|&x| x as f64))
@@ -1207,11 +1350,13 @@ fn read_analog(bytes: &[u8]) -> Option<Analog> {
         |w: usize| -> Option<i16> { Some(i16_le_or_be(bytes.get(2 * (w - 1)..2 * w)?, proc_type)) };
     let n_points = word(2)? as u16 as usize;
     let analog_per_frame = word(3)? as u16 as usize;
-    let (first, last) = (word(4)? as u16 as usize, word(5)? as u16 as usize);
+    let (_, frames, _) = frame_span(bytes, proc_type)?;
     let scale = f32_of(bytes.get(12..16)?, proc_type);
     let data_start = word(9)? as u16 as usize;
-    let used = raw_parameter(bytes, "ANALOG", "USED")?.number(proc_type)? as usize;
-    if used == 0 || analog_per_frame == 0 || last < first || data_start == 0 {
+    let used = raw_parameter(bytes, "ANALOG", "USED")?
+        .count(proc_type)
+        .ok()? as usize;
+    if used == 0 || analog_per_frame == 0 || data_start == 0 {
         return None;
     }
     let spf = analog_per_frame / used;
@@ -1242,7 +1387,6 @@ fn read_analog(bytes: &[u8]) -> Option<Analog> {
             (off, sc * gen)
         })
         .collect();
-    let frames = last - first + 1;
     let layout = FrameLayout {
         first: (data_start - 1) * 512 + n_points * 4 * size,
         frames,
