@@ -4,6 +4,8 @@
 //! and `--jobs 2`. Prints the peak resident memory of the run (VmHWM, from run.json) next to the
 //! same cohort without the hostile rows, and exits non-zero if the hostile run passes 1 GB or
 //! loses a good trial. A harness, not a timed test.
+// Tests print their measurements to stderr (the terminal rule is for the binary's log).
+#![allow(clippy::disallowed_macros)]
 
 use std::io::Write;
 use std::path::Path;

@@ -212,9 +212,12 @@ pub enum MarkerSetArg {
 /// `legspring simulate`.
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
-    /// Output folder (created).
+    /// Output folder (created; an existing, non-empty one is refused unless --force).
     #[arg(long)]
     pub out: PathBuf,
+    /// Write into an existing, non-empty output folder (its files of the same names are replaced).
+    #[arg(long)]
+    pub force: bool,
     /// Number of subjects.
     #[arg(long, default_value_t = 4)]
     pub subjects: usize,

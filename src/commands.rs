@@ -10,6 +10,7 @@ use std::process::ExitCode;
 
 /// Runs a command; `Ok` carries the exit code.
 pub fn dispatch(cli: Cli) -> Result<ExitCode> {
+    legspring::check_thread_variables(&|k| std::env::var(k).ok())?;
     match cli.command {
         Command::Inspect(a) => inspect(a),
         Command::Export(a) => export(a),
@@ -83,8 +84,7 @@ fn shard_from_slurm(get: &dyn Fn(&str) -> Option<String>) -> Result<(usize, usiz
     Ok(((offset / step) as usize + 1, count as usize))
 }
 
-/// Most worker threads `--jobs` accepts.
-const MAX_JOBS: usize = 256;
+use legspring::MAX_JOBS;
 
 /// `--jobs`, or all cores, checked against [`MAX_JOBS`].
 fn jobs_flag(jobs: Option<usize>) -> Result<usize> {
@@ -176,7 +176,7 @@ fn export(a: ExportArgs) -> Result<ExitCode> {
     )?;
     let trial = ingest::describe::inspect_recording(rec.clone(), &settings.ingest).calibration;
     if let Err(why) = &trial {
-        eprintln!("legspring: not calibrated ({why}); writing the plate signals as read");
+        legspring::say!("legspring: not calibrated ({why}); writing the plate signals as read");
     }
     let mut df = report::export::trial_frame(
         &rec,
@@ -185,7 +185,7 @@ fn export(a: ExportArgs) -> Result<ExitCode> {
         settings.ingest.cop_min_force_n,
     )?;
     report::export::write_export(&a.out, &mut df)?;
-    eprintln!(
+    legspring::say!(
         "legspring: {} samples × {} columns to {}",
         df.height(),
         df.width(),
@@ -403,8 +403,16 @@ fn simulate_cmd(a: SimulateArgs) -> Result<ExitCode> {
     if a.gzip && a.format != FormatArg::Qtm {
         anyhow::bail!("--gzip applies to --format qtm only");
     }
+    simulate::cohort::check_conditions(&spec.conditions).context("--conditions")?;
+    let occupied = std::fs::read_dir(&a.out).is_ok_and(|mut d| d.next().is_some());
+    if occupied && !a.force {
+        anyhow::bail!(
+            "--out {}: the folder exists and is not empty (a cohort there would be overwritten); choose a new folder, or add --force",
+            a.out.display()
+        );
+    }
     let rows = write_cohort(&spec, &a.out, |done, total| {
-        eprintln!("simulated {done}/{total} trials")
+        legspring::say!("simulated {done}/{total} trials")
     })?;
     println!(
         "wrote {} trials and {}",

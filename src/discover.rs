@@ -21,9 +21,9 @@ pub struct Job {
 }
 
 impl Job {
-    /// `subject/condition/trial`.
-    pub fn id(&self) -> String {
-        format!("{}/{}/{}", self.subject, self.condition, self.trial)
+    /// The trial's identity (shown as `subject/condition/trial`).
+    pub fn id(&self) -> ingest::naming::TrialId {
+        ingest::naming::TrialId::new(&self.subject, &self.condition, &self.trial)
     }
     /// Every input file.
     pub fn inputs(&self) -> Vec<PathBuf> {

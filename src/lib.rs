@@ -6,8 +6,48 @@
 pub mod discover;
 pub mod inspect;
 pub mod predict;
+pub mod publish;
 pub mod reuse;
 pub mod run;
+
+
+/// Most worker threads a run starts: `--jobs`, `RAYON_NUM_THREADS` and `POLARS_MAX_THREADS`
+/// are each refused beyond it.
+pub const MAX_JOBS: usize = 256;
+
+/// Refuses thread-count variables of the environment that the thread pools would obey beyond
+/// [`MAX_JOBS`] (100 000 threads hang the run) or that are not a count, naming the variable.
+pub fn check_thread_variables(get: &dyn Fn(&str) -> Option<String>) -> anyhow::Result<()> {
+    for var in ["RAYON_NUM_THREADS", "POLARS_MAX_THREADS"] {
+        let Some(v) = get(var) else { continue };
+        match v.trim().parse::<usize>() {
+            Ok(n) if n <= MAX_JOBS => {}
+            _ => anyhow::bail!(
+                "{var}=`{v}`: expected a thread count from 1 to {MAX_JOBS} (or unset it and use --jobs)"
+            ),
+        }
+    }
+    Ok(())
+}
+
+/// Text for the terminal: names in messages come from other people's folders and manifests,
+/// so every unprintable character (an escape sequence, a carriage return, a bidirectional
+/// override) is shown escaped ([`ingest::naming::printable`]).
+pub fn terminal_text(s: &str) -> std::borrow::Cow<'_, str> {
+    ingest::naming::printable(s)
+}
+
+/// Writes one message line to stderr through [`terminal_text`]: the only way the binary and the
+/// run write their log (`eprintln!` is refused by clippy.toml).
+#[macro_export]
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        #[allow(clippy::disallowed_macros)]
+        {
+            eprintln!("{}", $crate::terminal_text(&format!($($arg)*)));
+        }
+    }};
+}
 
 /// Asks glibc to grow the heap 64 MiB beyond each request (`M_TOP_PAD`, default 128 KiB).
 /// Each trial allocates and frees some 30 MB of buffers; with the default padding every worker's
@@ -21,5 +61,27 @@ pub fn pad_the_heap() {
     // SAFETY: mallopt only sets an allocator parameter (glibc takes its own lock).
     unsafe {
         libc::mallopt(libc::M_TOP_PAD, 64 << 20);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn thread_variables_beyond_the_cap_are_refused_by_name() {
+        let env = |k: &str, v: &'static str| {
+            let k = k.to_string();
+            move |q: &str| (q == k).then(|| v.to_string())
+        };
+        assert!(super::check_thread_variables(&env("RAYON_NUM_THREADS", "8")).is_ok());
+        assert!(super::check_thread_variables(&|_| None).is_ok());
+        for (k, v) in [
+            ("RAYON_NUM_THREADS", "100000"),
+            ("POLARS_MAX_THREADS", "lots"),
+        ] {
+            let e = super::check_thread_variables(&env(k, v))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(k) && e.contains("256"), "{e}");
+        }
     }
 }

@@ -13,7 +13,7 @@ fn main() -> std::process::ExitCode {
     match commands::dispatch(args) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            legspring::say!("error: {e:#}");
             std::process::ExitCode::from(2)
         }
     }

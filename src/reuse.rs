@@ -40,7 +40,7 @@ fn is_report_file(rel: &str) -> bool {
         || name.starts_with('.'))
 }
 
-/// Every report file under `out` with its xxh3-128, in path order (hashed in parallel).
+/// Every report file under the report folder `out` with its xxh3-128, in path order (hashed in parallel).
 fn fingerprint(out: &Path) -> Result<BTreeMap<String, String>> {
     use rayon::prelude::*;
     let mut files = Vec::new();
@@ -119,10 +119,10 @@ pub fn report_key(
 
 /// The summary of the report in `out` when it was made from `key` and its files are unchanged;
 /// `None` otherwise (no record, another key, a file missing, added or edited).
-pub fn reusable(out: &Path, key: &str) -> Option<report::ReportSummary> {
-    let bytes = std::fs::read(entry_path(out)).ok()?;
+pub fn reusable(out: &Path, report_dir: &Path, key: &str) -> Option<report::ReportSummary> {
+    let bytes = ingest::fsio::read_input(&entry_path(out), crate::run::MAX_SIDE_FILE_BYTES).ok()?;
     let e: ReportEntry = serde_json::from_slice(&bytes).ok()?;
-    if e.key != key || fingerprint(out).ok()? != e.files {
+    if e.key != key || fingerprint(report_dir).ok()? != e.files {
         return None;
     }
     Some(report::ReportSummary {
@@ -145,11 +145,16 @@ pub fn forget(out: &Path) -> Result<()> {
     }
 }
 
-/// Records the report just written to `out` under `key`.
-pub fn remember(out: &Path, key: &str, summary: &report::ReportSummary) -> Result<()> {
+/// Records the report just written to `report_dir` (in `out`) under `key`.
+pub fn remember(
+    out: &Path,
+    report_dir: &Path,
+    key: &str,
+    summary: &report::ReportSummary,
+) -> Result<()> {
     let e = ReportEntry {
         key: key.to_string(),
-        files: fingerprint(out)?,
+        files: fingerprint(report_dir)?,
         grouping: summary.grouping.clone(),
         tables: summary.tables.clone(),
         figures: summary.figures.clone(),

@@ -56,8 +56,10 @@ pub fn build_settings_with(
     let mut value =
         toml::Value::try_from(Settings::default()).context("serialising default settings")?;
     if let Some(p) = config {
-        let text = std::fs::read_to_string(p)
+        let bytes = ingest::fsio::read_input(p, MAX_SIDE_FILE_BYTES)
             .with_context(|| format!("reading settings file {}", p.display()))?;
+        let text = String::from_utf8(bytes)
+            .with_context(|| format!("settings file {}: not UTF-8 text", p.display()))?;
         let file: toml::Value =
             toml::from_str(&text).with_context(|| format!("settings file {}", p.display()))?;
         merge_toml(&mut value, file);
@@ -192,35 +194,51 @@ fn hash_inputs(job: &Job, settings_json: &str, max_bytes: u64) -> Result<HashedI
 /// The extension of a trial's cache entry: MessagePack with field names ([`encode_entry`]).
 pub const CACHE_EXTENSION: &str = "msgpack";
 
-/// A cache entry's bytes: MessagePack, each struct a map keyed by its field names (so that an
-/// entry of a build whose fields differ is refused, and the trial analysed again, rather than
-/// read into the wrong fields), floats as their 8 bytes. JSON text had cost 0.7–3.3 ms a trial
-/// on the 10-trial C3D cohort, most of it writing floats as decimals.
+/// A cache entry's bytes: [`ENTRY_MAGIC`], the xxh3-128 of the payload (16 bytes, little
+/// endian), then the payload: MessagePack, each struct a map keyed by its field names (so that
+/// an entry of a build whose fields differ is refused, and the trial analysed again, rather than
+/// read into the wrong fields), floats as their 8 bytes. The checksum is verified before an
+/// entry is used: on shared cluster file systems a flipped byte must not become a result.
 fn encode_entry(entry: &CacheEntry) -> Result<Vec<u8>> {
-    rmp_serde::to_vec_named(entry).context("encoding the cache entry")
+    let payload = rmp_serde::to_vec_named(entry).context("encoding the cache entry")?;
+    let mut bytes = Vec::with_capacity(ENTRY_MAGIC.len() + 16 + payload.len());
+    bytes.extend_from_slice(ENTRY_MAGIC);
+    bytes.extend_from_slice(&xxhash_rust::xxh3::xxh3_128(&payload).to_le_bytes());
+    bytes.extend_from_slice(&payload);
+    Ok(bytes)
 }
 
-/// The cache file of a trial: a readable stand-in for the identity plus a hash of the whole
-/// identity, so that names differing only in unsafe characters (`S 1`, `S_1`) never share a file.
+/// The first bytes of a cache entry (format 1: checksummed MessagePack).
+const ENTRY_MAGIC: &[u8; 8] = b"LSCACHE1";
+
+/// Largest cache entry read, bytes (a 30 s trial's is ≈ 0.6 MB; two hours at 2 kHz ≈ 100 MB).
+const MAX_ENTRY_BYTES: u64 = 512 << 20;
+
+/// Largest side file read (settings, `cache/input.json`, `cache/report.json`), bytes.
+pub const MAX_SIDE_FILE_BYTES: u64 = 64 << 20;
+
+/// A cache entry's payload after its magic and checksum are verified; why not, otherwise.
+fn decode_entry(bytes: &[u8]) -> std::result::Result<CacheEntry, String> {
+    let head = ENTRY_MAGIC.len() + 16;
+    if bytes.len() < head || &bytes[..ENTRY_MAGIC.len()] != ENTRY_MAGIC {
+        return Err("not a legspring cache entry of this format".into());
+    }
+    let stored = u128::from_le_bytes(
+        bytes[ENTRY_MAGIC.len()..head]
+            .try_into()
+            .unwrap_or_default(),
+    );
+    let payload = &bytes[head..];
+    if xxhash_rust::xxh3::xxh3_128(payload) != stored {
+        return Err("its checksum does not match its contents (the file was damaged)".into());
+    }
+    rmp_serde::from_slice(payload).map_err(|e| format!("its contents do not decode: {e}"))
+}
+
+/// The cache file of a trial, named by its identity's injective file stem.
 fn cache_path(out: &Path, job: &Job) -> PathBuf {
-    use xxhash_rust::xxh3::xxh3_64;
-    let id = format!("{}\0{}\0{}", job.subject, job.condition, job.trial);
-    let readable: String = job
-        .id()
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .take(60)
-        .collect();
-    out.join("cache").join(format!(
-        "{readable}~{:016x}.{CACHE_EXTENSION}",
-        xxh3_64(id.as_bytes())
-    ))
+    out.join("cache")
+        .join(format!("{}.{CACHE_EXTENSION}", job.id().file_stem()))
 }
 
 fn analyse_job(job: &Job, settings: &Settings, contents: Contents) -> Result<TrialRecord> {
@@ -267,13 +285,34 @@ enum Unusable {
     OtherSettings,
     /// An entry made from other input files (edited since).
     OtherInputs,
+    /// A damaged entry: its file and why.
+    Damaged(String),
 }
 
-/// Reads a cache entry; `None` when absent or unreadable.
-fn read_entry(path: &Path) -> Option<CacheEntry> {
-    std::fs::read(path)
-        .ok()
-        .and_then(|b| rmp_serde::from_slice::<CacheEntry>(&b).ok())
+/// What is found where a trial's cache entry belongs.
+enum EntryRead {
+    /// No file.
+    Missing,
+    /// A file that is not a whole, intact entry: why.
+    Damaged(String),
+    /// An intact entry.
+    Intact(Box<CacheEntry>),
+}
+
+/// Reads a cache entry through the bounded reader, verifying its checksum.
+fn read_entry(path: &Path) -> EntryRead {
+    match ingest::fsio::read_input(path, MAX_ENTRY_BYTES) {
+        Err(ingest::IngestError::Io { source, .. })
+            if source.kind() == std::io::ErrorKind::NotFound =>
+        {
+            EntryRead::Missing
+        }
+        Err(e) => EntryRead::Damaged(e.to_string()),
+        Ok(bytes) => match decode_entry(&bytes) {
+            Ok(e) => EntryRead::Intact(Box::new(e)),
+            Err(why) => EntryRead::Damaged(why),
+        },
+    }
 }
 
 /// A trial's id, its (path, xxh3-128) input files (for run.json) and its cache key (for the
@@ -298,17 +337,29 @@ fn process_job(
         files,
         contents,
     } = hash_inputs(job, settings_json, settings.ingest.max_input_bytes())?;
-    inputs
-        .lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .push((job.id(), files, hash.clone()));
+    inputs.lock().unwrap_or_else(|e| e.into_inner()).push((
+        job.id().to_string(),
+        files,
+        hash.clone(),
+    ));
     let cp = cache_path(&opts.out, job);
     let id = [
         job.subject.clone(),
         job.condition.clone(),
         job.trial.clone(),
     ];
-    let entry = read_entry(&cp).filter(|e| e.id == id);
+    let entry = match read_entry(&cp) {
+        EntryRead::Missing => None,
+        EntryRead::Intact(e) if e.id != id => None,
+        EntryRead::Intact(e) => Some(*e),
+        EntryRead::Damaged(why) if opts.mode == Mode::CacheOnly => {
+            return Ok((
+                Err(anyhow::anyhow!("damaged cache entry")),
+                Some(Unusable::Damaged(format!("{}: {why}", cp.display()))),
+            ))
+        }
+        EntryRead::Damaged(_) => None,
+    };
     match (opts.mode, entry) {
         (Mode::CacheOnly, None) => {
             return Ok((
@@ -381,7 +432,7 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
     let total = jobs.len();
     if let Some((i, n)) = opts.shard {
         jobs = shard_of(jobs, i, n);
-        eprintln!("legspring: shard {i}/{n}: {} of {total} trials", jobs.len());
+        crate::say!("legspring: shard {i}/{n}: {} of {total} trials", jobs.len());
     }
     std::fs::create_dir_all(opts.out.join("cache"))
         .with_context(|| format!("creating {}", opts.out.display()))?;
@@ -391,6 +442,15 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
         Some(_) => None,
         None => Some(OutputLock::acquire(&opts.out)?),
     };
+    if opts.shard.is_none() {
+        let removed = crate::publish::remove_leftovers(&opts.out);
+        if removed > 0 {
+            crate::say!(
+                "legspring: removed {removed} leftover(s) of interrupted runs from {}",
+                opts.out.display()
+            );
+        }
+    }
     if opts.mode == Mode::Analyse {
         record_input(&opts)?;
     }
@@ -419,16 +479,15 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
         let cache = opts.out.join("cache");
         ingest::fsio::sync_filesystem(&cache)
             .with_context(|| format!("syncing {}", cache.display()))?;
-        eprintln!("legspring: shard {i}/{n} done: {} analysed, {cached} unchanged, {} failed; run `legspring merge --out {}` (or `legspring run` without --shard) when all shards are done", records.len() - cached, failures.len(), opts.out.display());
+        crate::say!("legspring: shard {i}/{n} done: {} analysed, {cached} unchanged, {} failed; run `legspring merge --out {}` (or `legspring run` without --shard) when all shards are done", records.len() - cached, failures.len(), opts.out.display());
         report_failures(&failures);
         return Ok(exit_code(&failures));
     }
     if records.is_empty() && !failures.is_empty() {
-        eprintln!("legspring: every trial failed; no tables written");
+        crate::say!("legspring: every trial failed; no tables written");
     }
-    write_failures(&opts.out.join("failures.csv"), &failures)?;
-    // The cache entries, the input record and failures.csv reach the disk while the report is
-    // written; run.json, written after, says the run is complete.
+    // The cache entries and the input record reach the disk while the report is written;
+    // the report switches in only when it is whole ([`crate::publish`]).
     let synced = sync_in_background(opts.out.clone());
     let key = {
         let trial_keys: Vec<(String, String)> = inputs
@@ -446,40 +505,69 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
             &duplicates,
         )
     };
-    let (summary, report_unchanged) =
-        write_outputs(&opts, &mut records, &settings, &failures, &duplicates, &key)?;
-    let counts = serde_json::json!({
-        "trials": total,
-        "analysed": records.len() - cached,
-        "unchanged_cached": cached,
-        "failed": failures.len(),
-        "duplicates_skipped": duplicates.len(),
-        "report_unchanged": report_unchanged,
-        "stances_accepted": records.iter().map(|r| r.analysis.accepted().count()).sum::<usize>(),
-        "stances_rejected": records.iter().map(|r| r.analysis.stances.len() - r.analysis.accepted().count()).sum::<usize>(),
-    });
-    synced.wait()?;
-    let timings = serde_json::json!({"read_and_estimate": work_s, "tables": summary.tables_s, "figures_and_page": summary.figures_s, "total": t_start.elapsed().as_secs_f64()});
-    write_run_json(&RunRecord {
-        opts: &opts,
-        settings: &settings,
-        inputs: &inputs,
-        records: &records,
-        failures: &failures,
-        duplicates: &duplicates,
-        counts,
-        summary: &summary,
-        timings,
+    let published = (|| -> Result<()> {
+        let (summary, place) =
+            write_outputs(&opts, &mut records, &settings, &failures, &duplicates, &key)?;
+        let report_unchanged = matches!(place, ReportPlace::Live(_));
+        let dir = match &place {
+            ReportPlace::Live(d) => d.clone(),
+            ReportPlace::Staged(s) => s.dir.clone(),
+        };
+        write_failures(&dir.join("failures.csv"), &failures)?;
+        let counts = serde_json::json!({
+            "trials": total,
+            "analysed": records.len() - cached,
+            "unchanged_cached": cached,
+            "failed": failures.len(),
+            "duplicates_skipped": duplicates.len(),
+            "report_unchanged": report_unchanged,
+            "stances_accepted": records.iter().map(|r| r.analysis.accepted().count()).sum::<usize>(),
+            "stances_rejected": records.iter().map(|r| r.analysis.stances.len() - r.analysis.accepted().count()).sum::<usize>(),
+        });
+        let timings = serde_json::json!({"read_and_estimate": work_s, "tables": summary.tables_s, "figures_and_page": summary.figures_s, "total": t_start.elapsed().as_secs_f64()});
+        let written = write_run_json(
+            &RunRecord {
+                opts: &opts,
+                settings: &settings,
+                inputs: &inputs,
+                records: &records,
+                failures: &failures,
+                duplicates: &duplicates,
+                counts,
+                summary: &summary,
+                timings,
+            },
+            &dir,
+        );
+        match place {
+            ReportPlace::Staged(s) => match written {
+                Ok(()) => s.commit(),
+                Err(e) => {
+                    s.abandon();
+                    Err(e)
+                }
+            },
+            ReportPlace::Live(_) => written,
+        }?;
+        crate::say!(
+            "legspring: {} trials ({} analysed, {cached} unchanged), {} failed; tables, figures and index.html in {}{} ({:.2} s)",
+            total,
+            records.len() - cached,
+            failures.len(),
+            opts.out.display(),
+            if report_unchanged { " (unchanged: the inputs, settings and report files are those of the last run)" } else { "" },
+            t_start.elapsed().as_secs_f64()
+        );
+        Ok(())
+    })();
+    let synced = synced.wait();
+    published.with_context(|| {
+        format!(
+            "writing the report; the previous report in {} (if any) is unchanged",
+            opts.out.display()
+        )
     })?;
-    eprintln!(
-        "legspring: {} trials ({} analysed, {cached} unchanged), {} failed; tables, figures and index.html in {}{} ({:.2} s)",
-        total,
-        records.len() - cached,
-        failures.len(),
-        opts.out.display(),
-        if report_unchanged { " (unchanged: the inputs, settings and report files are those of the last run)" } else { "" },
-        t_start.elapsed().as_secs_f64()
-    );
+    synced?;
     report_failures(&failures);
     Ok(exit_code(&failures))
 }
@@ -488,21 +576,21 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
 /// and the duplicates left out.
 fn log_source(source: &Source, jobs: &[Job], duplicates: &[String]) {
     match source {
-        Source::Manifest(p) => eprintln!(
+        Source::Manifest(p) => crate::say!(
             "legspring: {} trials from manifest {}",
             jobs.len(),
             p.display()
         ),
         Source::Convention(p) => {
-            eprintln!("legspring: {} trials found under {} by the naming convention SUBJECT/…_CONDITION_TRIAL.tsv:", jobs.len(), p.display());
+            crate::say!("legspring: {} trials found under {} by the naming convention SUBJECT/…_CONDITION_TRIAL.tsv:", jobs.len(), p.display());
             for j in jobs {
-                eprintln!("  {}  ←  {}", j.id(), j.main_file().display());
+                crate::say!("  {}  ←  {}", j.id(), j.main_file().display());
             }
         }
-        Source::Single(p) => eprintln!("legspring: one trial {}", p.display()),
+        Source::Single(p) => crate::say!("legspring: one trial {}", p.display()),
     }
     for d in duplicates {
-        eprintln!("legspring: warning: {d}");
+        crate::say!("legspring: warning: {d}");
     }
 }
 
@@ -610,7 +698,7 @@ fn process_all(jobs: &[Job], opts: &RunOptions, settings: &Settings) -> Result<P
                         unusable
                             .lock()
                             .unwrap_or_else(|e| e.into_inner())
-                            .push((job.id(), why));
+                            .push((job.id().to_string(), why));
                         r
                     }
                     Err(e) => Err(e),
@@ -621,15 +709,15 @@ fn process_all(jobs: &[Job], opts: &RunOptions, settings: &Settings) -> Result<P
                     match &bar {
                         Some(b) => {
                             b.inc(1);
-                            b.set_message(msg);
+                            b.set_message(crate::terminal_text(&msg).into_owned());
                         }
-                        None => eprintln!("[{k}/{}] {msg}", jobs.len()),
+                        None => crate::say!("[{k}/{}] {msg}", jobs.len()),
                     }
                 }
                 match res {
                     Ok((r, cached)) => Outcome::Done(Box::new(r), cached),
                     Err(e) => Outcome::Failed(Failure {
-                        trial: job.id(),
+                        trial: job.id().to_string(),
                         file: job.main_file().display().to_string(),
                         error: format!("{e:#}"),
                     }),
@@ -689,9 +777,12 @@ fn refuse_unusable(
         msg += &format!(
             "\n  {id}: {}",
             match why {
-                Unusable::Missing => "not analysed (shard missing or still running)",
-                Unusable::OtherSettings => "stale: analysed with other settings",
-                Unusable::OtherInputs => "stale: its input files changed since it was analysed",
+                Unusable::Missing => "not analysed (shard missing or still running)".into(),
+                Unusable::OtherSettings => "stale: analysed with other settings".into(),
+                Unusable::OtherInputs =>
+                    "stale: its input files changed since it was analysed".into(),
+                Unusable::Damaged(why) =>
+                    format!("damaged cache entry {why}: run `legspring run` on it again"),
             }
         );
     }
@@ -717,14 +808,15 @@ struct RunRecord<'a> {
 /// Writes run.json: version, command, settings, every input with its hash, counts, each trial's
 /// calibration sources (body weight, l_init, CoM), failures,
 /// warnings, duplicates, grouping, filter, timings, peak memory.
-fn write_run_json(r: &RunRecord) -> Result<()> {
+fn write_run_json(r: &RunRecord, dir: &Path) -> Result<()> {
     let warnings: Vec<serde_json::Value> = r
         .records
         .iter()
         .flat_map(|t| {
-            t.analysis.warnings.iter().map(move |w| {
-                serde_json::json!({"trial": format!("{}/{}/{}", t.subject, t.condition, t.trial), "warning": w})
-            })
+            t.analysis
+                .warnings
+                .iter()
+                .map(move |w| serde_json::json!({"trial": t.id().to_string(), "warning": w}))
         })
         .collect();
     let run = serde_json::json!({
@@ -736,7 +828,7 @@ fn write_run_json(r: &RunRecord) -> Result<()> {
         "inputs": r.inputs.iter().map(|(id, files, _)| serde_json::json!({"trial": id, "files": files.iter().map(|(p, h)| serde_json::json!({"path": p, "xxh3_128": h})).collect::<Vec<_>>()})).collect::<Vec<_>>(),
         "counts": r.counts,
         "calibration": r.records.iter().map(|t| {
-            let mut c = serde_json::json!({"trial": format!("{}/{}/{}", t.subject, t.condition, t.trial), "l_init_source": t.analysis.trace.l_init_source});
+            let mut c = serde_json::json!({"trial": t.id().to_string(), "l_init_source": t.analysis.trace.l_init_source});
             if let (Some(c), serde_json::Value::Object(d)) = (c.as_object_mut(), serde_json::json!(t.analysis.diagnostics())) {
                 c.extend(d);
             }
@@ -751,62 +843,56 @@ fn write_run_json(r: &RunRecord) -> Result<()> {
         "jobs": r.opts.jobs,
         "peak_rss_mb": peak_rss_mb(),
     });
-    let path = r.opts.out.join("run.json");
+    let path = dir.join("run.json");
     ingest::fsio::write_atomic(&path, serde_json::to_string_pretty(&run)?.as_bytes())
         .with_context(|| format!("writing {}", path.display()))
 }
 
-/// A lock on an output folder (`.legspring.lock`, holding host and process id) for the
-/// assembly of its report: a second run into the same folder refuses, naming the holder. A lock
-/// left by a process that no longer runs on this host is taken over.
+/// A lock on an output folder for the assembly of its report: an OS lock (`flock`, through
+/// `File::try_lock`) on `.legspring.lock`, which names its holder (host and process). The
+/// file is never removed, so there is no read-remove-create race: two runs cannot both hold
+/// it, and a lock whose holder died is released by the kernel with the holder's descriptor.
 struct OutputLock {
-    path: PathBuf,
+    _file: std::fs::File,
 }
 
 impl OutputLock {
     fn acquire(out: &Path) -> Result<OutputLock> {
+        use std::io::{Read, Seek, Write};
         let path = out.join(".legspring.lock");
-        let me = format!("{} {}", ingest::fsio::host_name(), std::process::id());
-        for _ in 0..3 {
-            match std::fs::OpenOptions::new()
-                .write(true)
-                .create_new(true)
-                .open(&path)
-            {
-                Ok(mut f) => {
-                    use std::io::Write;
-                    f.write_all(me.as_bytes())
-                        .with_context(|| format!("writing {}", path.display()))?;
-                    return Ok(OutputLock { path });
-                }
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    let holder = std::fs::read_to_string(&path).unwrap_or_default();
-                    let mut parts = holder.split_whitespace();
-                    let (host, pid) = (parts.next().unwrap_or(""), parts.next().unwrap_or(""));
-                    let dead = host == ingest::fsio::host_name()
-                        && pid.parse::<u32>().is_ok_and(|p| {
-                            p != std::process::id() && !Path::new(&format!("/proc/{p}")).exists()
-                        });
-                    if dead {
-                        let _ = std::fs::remove_file(&path);
-                        continue;
-                    }
-                    bail!(
-                        "{}: another legspring run (host {host}, process {pid}) is writing this output folder; wait for it to end, or choose another --out (if no such run exists, delete {})",
-                        out.display(),
-                        path.display()
-                    );
-                }
-                Err(e) => return Err(e).with_context(|| format!("creating {}", path.display())),
+        let mut file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&path)
+            .with_context(|| format!("opening {}", path.display()))?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let mut holder = String::new();
+                let _ = (&file).take(200).read_to_string(&mut holder);
+                let holder = holder.trim();
+                bail!(
+                    "{}: another legspring run ({}) is writing this output folder; wait for it to end, or choose another --out",
+                    out.display(),
+                    if holder.is_empty() { "holder not yet named" } else { holder }
+                );
+            }
+            Err(std::fs::TryLockError::Error(e)) => {
+                return Err(e).with_context(|| format!("locking {}", path.display()))
             }
         }
-        bail!("{}: could not take the output lock", path.display())
-    }
-}
-
-impl Drop for OutputLock {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.path);
+        let me = format!(
+            "host {}, process {}",
+            ingest::fsio::host_name(),
+            std::process::id()
+        );
+        file.set_len(0)
+            .and_then(|_| file.rewind())
+            .and_then(|_| file.write_all(me.as_bytes()))
+            .with_context(|| format!("writing {}", path.display()))?;
+        Ok(OutputLock { _file: file })
     }
 }
 
@@ -818,8 +904,16 @@ fn peak_rss_mb() -> Option<f64> {
     Some(kb / 1024.0)
 }
 
-/// Writes the report, unless (without `--force`) the one in the output folder was made from
-/// the same `key` and its files are unchanged; says which.
+/// Where a run's report is: the live one, reused, or a new one written beside it.
+enum ReportPlace {
+    /// The live report, made from the same key and unchanged.
+    Live(PathBuf),
+    /// A new report, not yet switched in.
+    Staged(crate::publish::Staging),
+}
+
+/// Writes the report into a new folder beside the live one, unless (without `--force`) the
+/// live one was made from the same `key` and its files are unchanged; says which.
 fn write_outputs(
     opts: &RunOptions,
     records: &mut [TrialRecord],
@@ -827,12 +921,12 @@ fn write_outputs(
     failures: &[Failure],
     duplicates: &[String],
     key: &str,
-) -> Result<(report::ReportSummary, bool)> {
+) -> Result<(report::ReportSummary, ReportPlace)> {
     let out = opts.out.as_path();
     let found = report::prepare(records, &settings.report);
-    if !opts.force {
-        if let Some(summary) = crate::reuse::reusable(out, key) {
-            return Ok((summary, true));
+    if let Some(live) = crate::publish::live(out).filter(|_| !opts.force) {
+        if let Some(summary) = crate::reuse::reusable(out, &live, key) {
+            return Ok((summary, ReportPlace::Live(live)));
         }
     }
     crate::reuse::forget(out)?;
@@ -865,17 +959,28 @@ fn write_outputs(
             "Mains hum at {hz} Hz taken out of the unfiltered force, fitted flight by flight, before the events were placed (estimate.mains_hum; assumes the hum's phase holds for half a stance)."
         ));
     }
-    let summary = report::write_report(
+    let staging = crate::publish::Staging::begin(out)?;
+    let written = report::write_report(
         records,
         &found,
         &settings.report,
-        out,
+        &staging.dir,
         &fails,
         &notes,
         Some(&crate::predict::predict),
-    )?;
-    crate::reuse::remember(out, key, &summary)?;
-    Ok((summary, false))
+    )
+    .map_err(anyhow::Error::from)
+    .and_then(|summary| {
+        crate::reuse::remember(out, &staging.dir, key, &summary)?;
+        Ok(summary)
+    });
+    match written {
+        Ok(summary) => Ok((summary, ReportPlace::Staged(staging))),
+        Err(e) => {
+            staging.abandon();
+            Err(e)
+        }
+    }
 }
 
 fn write_failures(path: &Path, failures: &[Failure]) -> Result<()> {
@@ -895,9 +1000,9 @@ fn report_failures(failures: &[Failure]) {
     if failures.is_empty() {
         return;
     }
-    eprintln!("legspring: {} trial(s) failed:", failures.len());
+    crate::say!("legspring: {} trial(s) failed:", failures.len());
     for f in failures {
-        eprintln!("  {}: {}", f.trial, f.error);
+        crate::say!("  {}: {}", f.trial, f.error);
     }
 }
 
@@ -914,14 +1019,14 @@ fn exit_code(failures: &[Failure]) -> std::process::ExitCode {
 /// them, when any trial has no entry or a stale one (other settings, edited inputs).
 pub fn merge(out: &Path, settings: Settings, jobs: usize) -> Result<std::process::ExitCode> {
     let origin = out.join("cache").join("input.json");
-    let text = std::fs::read_to_string(&origin).with_context(|| {
+    let text = ingest::fsio::read_input(&origin, MAX_SIDE_FILE_BYTES).with_context(|| {
         format!(
             "{}: cannot read; `merge` assembles what `legspring run … --shard I/N --out {}` wrote",
             origin.display(),
             out.display()
         )
     })?;
-    let v: serde_json::Value = serde_json::from_str(&text)
+    let v: serde_json::Value = serde_json::from_slice(&text)
         .with_context(|| format!("{}: not a legspring cache record", origin.display()))?;
     let input = v["input"]
         .as_str()
@@ -937,6 +1042,52 @@ pub fn merge(out: &Path, settings: Settings, jobs: usize) -> Result<std::process
         },
         settings,
     )?;
-    eprintln!("legspring: merged into {}", out.display());
+    crate::say!("legspring: merged into {}", out.display());
     Ok(code)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_output_lock_is_held_by_one_taker_at_a_time_over_a_stale_file() {
+        use std::sync::atomic::{AtomicUsize, Ordering};
+        let d = std::env::temp_dir().join(format!("legspring-lock-race-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(d.join(".legspring.lock"), "host gone, process 999999999").unwrap();
+        let (holders, most, taken) = (
+            AtomicUsize::new(0),
+            AtomicUsize::new(0),
+            AtomicUsize::new(0),
+        );
+        std::thread::scope(|s| {
+            for _ in 0..8 {
+                s.spawn(|| {
+                    for _ in 0..200 {
+                        if let Ok(lock) = OutputLock::acquire(&d) {
+                            let now = holders.fetch_add(1, Ordering::SeqCst) + 1;
+                            most.fetch_max(now, Ordering::SeqCst);
+                            taken.fetch_add(1, Ordering::SeqCst);
+                            std::thread::yield_now();
+                            holders.fetch_sub(1, Ordering::SeqCst);
+                            drop(lock);
+                        }
+                    }
+                });
+            }
+        });
+        assert_eq!(
+            most.load(Ordering::SeqCst),
+            1,
+            "two takers held the lock at once"
+        );
+        assert!(
+            taken.load(Ordering::SeqCst) > 0,
+            "nobody took the stale lock"
+        );
+        let holder = std::fs::read_to_string(d.join(".legspring.lock")).unwrap();
+        assert!(holder.contains(&std::process::id().to_string()), "{holder}");
+        let _ = std::fs::remove_dir_all(&d);
+    }
 }

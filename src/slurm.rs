@@ -6,16 +6,57 @@ use crate::cli::SlurmArgs;
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
 
-/// A path or word quoted for a POSIX shell.
-fn quote(s: &str) -> String {
-    format!("'{}'", s.replace('\'', r"'\''"))
+/// A value for the scripts, checked for its flag: no control characters (a newline would
+/// start a new command), then quoted for a POSIX shell by `shlex`, the one quoting call every
+/// value of the scripts passes through.
+fn quoted(flag: &str, value: &str) -> Result<String> {
+    if let Some(c) = value.chars().find(|c| ingest::naming::is_unprintable(*c)) {
+        anyhow::bail!(
+            "{flag} `{}`: control characters (here U+{:04X}) cannot be passed to a job script",
+            legspring::terminal_text(value),
+            c as u32
+        );
+    }
+    Ok(shlex::try_quote(value)
+        .with_context(|| format!("{flag}: a NUL byte cannot be passed to a job script"))?
+        .into_owned())
+}
+
+/// A path for the scripts: absolute, then [`quoted`].
+fn quoted_path(flag: &str, p: &Path) -> Result<String> {
+    let abs = absolute(p)?;
+    let text = abs.to_str().with_context(|| {
+        format!(
+            "{flag} {}: a path that is not UTF-8 cannot be passed to a job script",
+            abs.display()
+        )
+    })?;
+    quoted(flag, text)
+}
+
+/// A value that stands unquoted in an `#SBATCH` line: only the characters sbatch's values use.
+fn sbatch_word<'a>(flag: &str, v: &'a str, example: &str) -> Result<&'a str> {
+    if v.is_empty()
+        || !v
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || ":-_.,".contains(c))
+    {
+        anyhow::bail!(
+            "{flag} `{}`: expected a value sbatch takes (letters, digits and : - _ . , only), e.g. {example}",
+            legspring::terminal_text(v)
+        );
+    }
+    Ok(v)
 }
 
 fn absolute(p: &Path) -> Result<PathBuf> {
     std::path::absolute(p).with_context(|| format!("{}: cannot make it absolute", p.display()))
 }
 
-/// The scripts: (analyse.sbatch, merge.sbatch, submit.sh).
+/// The scripts: (analyse.sbatch, merge.sbatch, submit.sh). Every value that reaches a script
+/// is either a number, a word of [`sbatch_word`]'s characters, or [`quoted`]; the log paths,
+/// which may hold any character, are passed to sbatch on submit.sh's command line (quoted),
+/// not in `#SBATCH` lines, whose quoting rules are sbatch's own.
 pub fn scripts(a: &SlurmArgs) -> Result<(String, String, String)> {
     ingest::check::count(
         ingest::check::Source::Flag,
@@ -31,52 +72,49 @@ pub fn scripts(a: &SlurmArgs) -> Result<(String, String, String)> {
         1,
         256,
     )?;
-    for (flag, v) in [("--time", &a.time), ("--mem", &a.mem)] {
-        if v.is_empty()
-            || !v
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || ":-".contains(c))
-        {
-            anyhow::bail!("{flag} `{v}`: expected a value sbatch takes, e.g. 02:00:00 or 4G");
-        }
-    }
-    let bin = match &a.binary {
-        Some(b) => absolute(b)?,
-        None => std::env::current_exe().context("finding this legspring binary")?,
+    let time = sbatch_word("--time", &a.time, "02:00:00")?;
+    let mem = sbatch_word("--mem", &a.mem, "4G")?;
+    let partition = match &a.partition {
+        Some(p) => format!(
+            "#SBATCH --partition={}\n",
+            sbatch_word("--partition", p, "debug")?
+        ),
+        None => String::new(),
     };
-    let cohort = absolute(&a.cohort)?;
-    if !cohort.exists() {
+    let bin = match &a.binary {
+        Some(b) => quoted_path("--binary", b)?,
+        None => quoted_path(
+            "--binary",
+            &std::env::current_exe().context("finding this legspring binary")?,
+        )?,
+    };
+    let cohort_abs = absolute(&a.cohort)?;
+    if !cohort_abs.exists() {
         anyhow::bail!(
             "{}: no such file or folder (the cohort must be on a file system the nodes share)",
-            cohort.display()
+            cohort_abs.display()
         );
     }
-    let out = absolute(&a.out)?;
-    let logs = out.join("slurm");
+    let cohort = quoted_path("COHORT", &cohort_abs)?;
+    let out_abs = absolute(&a.out)?;
+    let out = quoted_path("--out", &out_abs)?;
+    let logs_abs = out_abs.join("slurm");
+    let logs = quoted_path("--out", &logs_abs)?;
     let mut settings = String::new();
     if let Some(c) = &a.settings.config {
-        settings += &format!(" --config {}", quote(&absolute(c)?.to_string_lossy()));
+        settings += &format!(" --config {}", quoted_path("--config", c)?);
     }
     for s in &a.settings.set {
-        settings += &format!(" --set {}", quote(s));
+        settings += &format!(" --set {}", quoted("--set", s)?);
     }
-    let partition = a
-        .partition
-        .as_ref()
-        .map(|p| format!("#SBATCH --partition={p}\n"))
-        .unwrap_or_default();
-    let head = |name: &str, log: &str, array: &str| {
+    let head = |name: &str, array: &str| {
         format!(
-            "#!/bin/bash\n#SBATCH --job-name={name}\n{array}#SBATCH --cpus-per-task={cpus}\n#SBATCH --time={time}\n#SBATCH --mem={mem}\n#SBATCH --output={log}\n{partition}set -uo pipefail\n",
+            "#!/bin/bash\n#SBATCH --job-name={name}\n{array}#SBATCH --cpus-per-task={cpus}\n#SBATCH --time={time}\n#SBATCH --mem={mem}\n{partition}set -uo pipefail\n",
             cpus = a.cpus_per_task,
-            time = a.time,
-            mem = a.mem,
-            log = logs.join(log).display(),
         )
     };
     let analyse = head(
         "legspring-analyse",
-        "analyse-%A_%a.log",
         &format!("#SBATCH --array=1-{}\n", a.tasks),
     ) + &format!(
         "# One shard per array task, into the shared cache (unchanged trials are skipped).\n\
@@ -84,32 +122,28 @@ pub fn scripts(a: &SlurmArgs) -> Result<(String, String, String)> {
          # could not start) fails the task and so holds back the merge.\n\
          {bin} run {cohort} --out {out} --shard auto --jobs \"${{SLURM_CPUS_PER_TASK:-1}}\"{settings}\n\
          code=$?\n[ \"$code\" -eq 0 ] || [ \"$code\" -eq 1 ] || exit \"$code\"\n",
-        bin = quote(&bin.to_string_lossy()),
-        cohort = quote(&cohort.to_string_lossy()),
-        out = quote(&out.to_string_lossy()),
     );
-    let merge = head("legspring-merge", "merge-%j.log", "")
+    let merge = head("legspring-merge", "")
         + &format!(
         "# After every shard: checks each trial's cache entry against the cohort's current files\n\
          # and these settings (missing or stale shards are named), then writes the report.\n\
          exec {bin} merge --out {out} --jobs \"${{SLURM_CPUS_PER_TASK:-1}}\"{settings}\n",
-        bin = quote(&bin.to_string_lossy()),
-        out = quote(&out.to_string_lossy()),
     );
     let submit = format!(
-        "#!/bin/bash\n# Submits the array of {tasks} shards, then the merge once all of them succeed.\nset -euo pipefail\ncd \"$(dirname \"$0\")\"\nmkdir -p {logs}\njid=$(sbatch --parsable analyse.sbatch)\njid=${{jid%%;*}}\nmid=$(sbatch --parsable --dependency=afterok:$jid merge.sbatch)\necho \"array job $jid ({tasks} tasks), merge job ${{mid%%;*}} after it; logs in {logs_shown}\"\n",
+        "#!/bin/bash\n# Submits the array of {tasks} shards, then the merge once all of them succeed; the logs\n# go to the output folder's slurm/ (submit with this script, or pass --output yourself).\nset -euo pipefail\ncd \"$(dirname \"$0\")\"\nlogs={logs}\nmkdir -p \"$logs\"\njid=$(sbatch --parsable {analyse_log} analyse.sbatch)\njid=${{jid%%;*}}\nmid=$(sbatch --parsable {merge_log} --dependency=afterok:\"$jid\" merge.sbatch)\nprintf 'array job %s ({tasks} tasks), merge job %s after it; logs in %s\\n' \"$jid\" \"${{mid%%;*}}\" \"$logs\"\n",
         tasks = a.tasks,
-        logs = quote(&logs.to_string_lossy()),
-        logs_shown = logs.display(),
+        analyse_log = quoted("--out", &format!("--output={}", logs_abs.join("analyse-%A_%a.log").display()))?,
+        merge_log = quoted("--out", &format!("--output={}", logs_abs.join("merge-%j.log").display()))?,
     );
     Ok((analyse, merge, submit))
 }
 
 /// Prints the scripts, or writes them (atomically) into `--write`.
 pub fn slurm_cmd(a: SlurmArgs) -> Result<std::process::ExitCode> {
-    // The settings the tasks will use are checked here, not on the nodes.
-    legspring::run::build_settings(a.settings.config.as_deref(), &a.settings.set)?;
+    // Every value is checked for the scripts first, then the settings the tasks will use are
+    // checked here, not on the nodes.
     let (analyse, merge, submit) = scripts(&a)?;
+    legspring::run::build_settings(a.settings.config.as_deref(), &a.settings.set)?;
     match &a.write {
         Some(dir) => {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -129,7 +163,7 @@ pub fn slurm_cmd(a: SlurmArgs) -> Result<std::process::ExitCode> {
                 std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755))
                     .with_context(|| format!("making {} executable", p.display()))?;
             }
-            eprintln!(
+            legspring::say!(
                 "legspring: wrote analyse.sbatch, merge.sbatch and submit.sh to {}; run {}/submit.sh on the login node",
                 dir.display(),
                 dir.display()

@@ -1,4 +1,6 @@
 //! End-to-end tests of the `legspring` binary, one test binary with themed modules.
+// Tests print their measurements to stderr (the terminal rule is for the binary's log).
+#![allow(clippy::disallowed_macros)]
 
 #[path = "suite/cluster.rs"]
 mod cluster;
@@ -20,5 +22,7 @@ mod inspect_model;
 mod report_pages;
 #[path = "suite/run_cohort.rs"]
 mod run_cohort;
+#[path = "suite/safe_outputs.rs"]
+mod safe_outputs;
 #[path = "suite/snapshot.rs"]
 mod snapshot;

@@ -371,23 +371,21 @@ fn merge_refuses_stale_and_missing_entries_naming_them() {
 
 #[test]
 fn a_second_run_into_a_locked_output_folder_refuses_naming_the_holder() {
+    use std::io::Write;
     let d = tmp("lock");
     let c = small_cohort(&d);
     let o = d.join("o");
     std::fs::create_dir_all(&o).unwrap();
-    let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
-        .unwrap_or_default()
-        .trim()
-        .chars()
-        .filter(|c| c.is_ascii_alphanumeric() || *c == '-')
-        .take(32)
-        .collect::<String>();
-    // This test process is alive: its lock must be respected.
-    std::fs::write(
-        o.join(".legspring.lock"),
-        format!("{host} {}", std::process::id()),
-    )
-    .unwrap();
+    // A stale lock file of a process long gone is no lock at all.
+    std::fs::write(o.join(".legspring.lock"), "host gone, process 999999999").unwrap();
+    // This test process holds the OS lock, as a running legspring would.
+    let mut held = std::fs::OpenOptions::new()
+        .write(true)
+        .open(o.join(".legspring.lock"))
+        .unwrap();
+    held.try_lock().unwrap();
+    held.set_len(0).unwrap();
+    write!(held, "host test, process {}", std::process::id()).unwrap();
     let (code, err) = run(&["run", s(&c), "--out", s(&o)]);
     assert_eq!(code, Some(2), "{err}");
     assert!(
@@ -395,10 +393,17 @@ fn a_second_run_into_a_locked_output_folder_refuses_naming_the_holder() {
         "{err}"
     );
     assert!(!o.join("profiles.csv").exists());
-    std::fs::remove_file(o.join(".legspring.lock")).unwrap();
+    drop(held);
     let (code, err) = run(&["run", s(&c), "--out", s(&o)]);
     assert_eq!(code, Some(0), "{err}");
-    assert!(!o.join(".legspring.lock").exists(), "the lock is released");
+    let again = std::fs::OpenOptions::new()
+        .write(true)
+        .open(o.join(".legspring.lock"))
+        .unwrap();
+    assert!(
+        again.try_lock().is_ok(),
+        "the lock is released when the run ends"
+    );
     let _ = std::fs::remove_dir_all(&d);
 }
 

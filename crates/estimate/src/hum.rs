@@ -122,6 +122,7 @@ fn fit_hum(x: &[f64], start: usize, w: f64) -> Option<FlightHum> {
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_macros)] // measurements printed by tests
 mod tests {
     use super::*;
 

@@ -8,6 +8,8 @@
 //! 3e-7; the limits below (1e-9 m, 1 µs, 1e-5) leave room for other machines' rounding. C3D
 //! holds 32-bit floats: body weight within 2e-9, l_init 2e-9 m, linear stiffness 5e-7, against
 //! limits 100× looser.
+// Tests print their measurements to stderr (the terminal rule is for the binary's log).
+#![allow(clippy::disallowed_macros)]
 
 use estimate::{analyse, EstimateSettings, TrialAnalysis};
 use simulate::synth::{simulate, Realism, Strategy, TrialSpec};

@@ -2,6 +2,8 @@
 //!
 //! Which truth each test checks is named: the model's k(t), l0(t) for constant-parameter
 //! (SLIP) trials, the secant values of exact data for time-varying (VLS) trials (docs/method.md §6).
+// Tests print their measurements to stderr (the terminal rule is for the binary's log).
+#![allow(clippy::disallowed_macros)]
 
 use estimate::{analyse, EstimateSettings, Method, TrialAnalysis};
 use simulate::synth::{simulate, ProfileKind, Realism, Strategy, TrialSpec, Truth};

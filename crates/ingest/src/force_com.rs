@@ -416,6 +416,7 @@ pub fn with_height(
 }
 
 #[cfg(test)]
+#[allow(clippy::disallowed_macros)] // measurements printed by tests
 mod tests {
     use super::*;
 

@@ -104,8 +104,22 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Vec<ManifestRow>> {
                     "an empty field".into(),
                 ));
             }
+            if let Some(c) = v.chars().find(|c| crate::naming::is_unprintable(*c)) {
+                return Err(err(
+                    line,
+                    format!("text without control characters in column `{}`", COLUMNS[k]),
+                    format!("the character U+{:04X}", c as u32),
+                ));
+            }
         }
         rows.push(row);
+    }
+    if rows.is_empty() {
+        return Err(err(
+            2,
+            "at least one trial row under the header".into(),
+            "no rows".into(),
+        ));
     }
     Ok(rows)
 }
@@ -157,6 +171,32 @@ mod tests {
             );
         }
         assert_eq!(back[1].line, 3);
+    }
+
+    #[test]
+    fn control_characters_in_labels_and_empty_manifests_are_refused() {
+        let h = "subject,condition,trial,markers,force\n";
+        let e = parse(
+            Path::new("m.csv"),
+            format!("{h}S\u{1b}[2J,2.2,1,,a.c3d\n").as_bytes(),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("m.csv") && e.contains("line 2") && e.contains("U+001B"),
+            "{e}"
+        );
+        let e = parse(
+            Path::new("m.csv"),
+            format!("{h}S,2.2,1\0,,a.c3d\n").as_bytes(),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("`trial`") && e.contains("U+0000"), "{e}");
+        let e = parse(Path::new("m.csv"), h.as_bytes())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("m.csv") && e.contains("no rows"), "{e}");
     }
 
     #[test]

@@ -5,6 +5,8 @@
 //! the lab frame as the force on the plate; ezc3d's CoP is surface-corrected like ours, and where a file stores the
 //! origin's z as positive ezc3d negates the whole origin vector, which for TYPE-3 plates flips
 //! the signs of a and b (so of Mx, My and Mz).
+// Tests print their measurements to stderr (the terminal rule is for the binary's log).
+#![allow(clippy::disallowed_macros)]
 
 use ingest::formats::c3d::{read_c3d, C3dOptions};
 use std::path::{Path, PathBuf};

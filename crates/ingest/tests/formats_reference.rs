@@ -1,6 +1,8 @@
 //! The other labs' formats on the real files in `tests/data/formats/` (see its README): what is
 //! read, with counts, rates and a few values checked by hand against the files. Values are
 //! compared after the turn to legspring's Z-up lab: a Y-up file's (x, y, z) is (x, −z, y).
+// Tests print their measurements to stderr (the terminal rule is for the binary's log).
+#![allow(clippy::disallowed_macros)]
 
 use ingest::formats::{read_recording, MarkerUse, ReadOptions, Recording};
 use ingest::{IngestSettings, TrialFiles};

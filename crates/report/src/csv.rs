@@ -14,6 +14,26 @@ enum Values<'a> {
     Bool(Box<dyn Iterator<Item = Option<bool>> + 'a>),
 }
 
+/// Whether a text cell would be taken for a formula by a spreadsheet: it starts with `=`, `+`,
+/// `-`, `@`, a tab or a carriage return (the OWASP list).
+pub fn looks_like_formula(s: &str) -> bool {
+    matches!(
+        s.as_bytes().first(),
+        Some(b'=' | b'+' | b'-' | b'@' | b'\t' | b'\r')
+    )
+}
+
+/// A text cell (a label from someone's folder or manifest) as [`push_str`] writes it, but with
+/// an apostrophe in front when it [`looks_like_formula`], so that a spreadsheet shows it as
+/// text instead of running it. The Parquet tables keep every value as it is.
+fn push_cell(buf: &mut Vec<u8>, s: &str) {
+    if looks_like_formula(s) {
+        push_str(buf, &format!("'{s}"));
+    } else {
+        push_str(buf, s);
+    }
+}
+
 /// A string field as polars quotes it (`QuoteStyle::Necessary`): `""` for the empty string,
 /// quoted (quotes doubled) when it holds a comma, a quote, `\n` or `\r`.
 fn push_str(buf: &mut Vec<u8>, s: &str) {
@@ -89,7 +109,7 @@ pub fn write_csv(
                 }
                 Values::Str(it) => {
                     if let Some(x) = it.next().flatten() {
-                        push_str(buf, x);
+                        push_cell(buf, x);
                     }
                 }
                 Values::Bool(it) => {
@@ -113,6 +133,30 @@ pub fn write_csv(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn text_cells_a_spreadsheet_would_run_are_shown_as_text() {
+        let names = [
+            "=HYPERLINK(\"x\")",
+            "+1",
+            "-S1",
+            "@SUM(A1)",
+            "\tS",
+            "S=1",
+            "S01",
+        ];
+        let df = DataFrame::new(
+            names.len(),
+            vec![Column::new("subject".into(), names.to_vec())],
+        )
+        .unwrap();
+        let mut out = Vec::new();
+        write_csv(&df, true, &mut out).unwrap().unwrap();
+        assert_eq!(
+            String::from_utf8(out).unwrap(),
+            "subject\n\"'=HYPERLINK(\"\"x\"\")\"\n'+1\n'-S1\n'@SUM(A1)\n'\tS\nS=1\nS01\n"
+        );
+    }
 
     fn polars_csv(df: &mut DataFrame, header: bool) -> Vec<u8> {
         let mut out = Vec::new();

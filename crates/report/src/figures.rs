@@ -299,7 +299,6 @@ pub fn annotate(svg: &str, f: &FigureSpec) -> String {
             &line[..tag_end],
             &line[tag_end..]
         );
-        let esc = |s: &str| crate::html::esc(s);
         let title = if line.starts_with("<circle") {
             point_titles.next()
         } else if line.starts_with("<polyline") && line.contains("stroke-width=\"2\"") {
@@ -314,7 +313,8 @@ pub fn annotate(svg: &str, f: &FigureSpec) -> String {
         };
         if let (Some(t), Some(stripped)) = (title, l.strip_suffix("/>")) {
             let name = &line[1..tag_end];
-            l = format!("{stripped}><title>{}</title></{name}>", esc(&t));
+            let title = maud::html! { title { (t) } }.into_string();
+            l = format!("{stripped}>{title}</{name}>");
         }
         out += &l;
         out.push('\n');

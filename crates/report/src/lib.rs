@@ -293,12 +293,10 @@ pub fn write_report(
     let warnings: Vec<(String, String)> = records
         .iter()
         .flat_map(|r| {
-            r.analysis.warnings.iter().map(move |w| {
-                (
-                    format!("{}/{}/{}", r.subject, r.condition, r.trial),
-                    w.clone(),
-                )
-            })
+            r.analysis
+                .warnings
+                .iter()
+                .map(move |w| (r.id().to_string(), w.clone()))
         })
         .collect();
     let mut methods: Vec<estimate::Method> = records

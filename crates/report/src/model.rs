@@ -16,6 +16,13 @@ pub struct TrialRecord {
     pub analysis: TrialAnalysis,
 }
 
+impl TrialRecord {
+    /// The trial's identity (its names in every file, page and log line).
+    pub fn id(&self) -> ingest::naming::TrialId {
+        ingest::naming::TrialId::new(&self.subject, &self.condition, &self.trial)
+    }
+}
+
 /// How condition means weight the data.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]

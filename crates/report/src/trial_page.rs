@@ -4,21 +4,18 @@
 //! marker gaps; the trial's stance profiles overlaid, outliers highlighted; and a calibration
 //! table. Static and offline: inline SVG, no script, no network.
 
-use crate::html::esc;
 use crate::model::TrialRecord;
 use crate::outliers::Outliers;
 use crate::write::WriteError;
 use ingest::{BodyWeightSource, ComSource, LInitSource};
+use maud::{html, PreEscaped, DOCTYPE};
 use plotters::prelude::*;
 use rayon::prelude::*;
 use std::path::Path;
 
 /// The page's file name (relative to `trials/`).
 pub fn file_name(r: &TrialRecord) -> String {
-    format!(
-        "{}.html",
-        ingest::fsio::safe_stem(&format!("{}_{}_{}", r.subject, r.condition, r.trial))
-    )
+    format!("{}.html", r.id().file_stem())
 }
 
 const KEPT: RGBColor = RGBColor(0, 158, 115);
@@ -217,21 +214,15 @@ fn profiles_figure(
     })
 }
 
-fn row(k: &str, v: &str) -> String {
-    format!("<tr><th>{}</th><td>{}</td></tr>", esc(k), esc(v))
-}
-
 /// The page of one trial.
 pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
     let a = &r.analysis;
     let tr = &a.trace;
     let title = format!("{} · {} · trial {}", r.subject, r.condition, r.trial);
-    let mut h = format!(
-        "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{t}</title><style>body{{font-family:sans-serif;margin:2em;max-width:1250px}}table{{border-collapse:collapse;font-size:13px;margin:1em 0}}td,th{{border:1px solid #ccc;padding:2px 6px;text-align:left}}th{{background:#f0f0f0}}.out{{color:#d55e00;font-weight:bold}}svg{{max-width:100%;height:auto}}</style></head><body><p><a href=\"../index.html\">← report</a></p><h1>{t}</h1>",
-        t = esc(&title)
-    );
-    h += "<h2>Calibration</h2><table>";
-    h += &row(
+    // The calibration table: (what, value) rows, text only.
+    let mut rows: Vec<(&str, String)> = Vec::new();
+    let mut row = |k: &'static str, v: &str| rows.push((k, v.to_string()));
+    row(
         "body weight",
         &format!(
             "{:.1} N ({:.2} kg), {}",
@@ -246,7 +237,7 @@ pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
             }
         ),
     );
-    h += &row(
+    row(
         "l_init",
         &format!(
             "{:.4} m ({})",
@@ -260,7 +251,7 @@ pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
             }
         ),
     );
-    h += &row(
+    row(
         "CoM source",
         match tr.com_source {
             Some(ComSource::Combined) => "combined: the force integrated (constants fitted per trial), its level from the markers (Dempster)",
@@ -269,7 +260,7 @@ pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
         },
     );
     if let Some(bw) = tr.body_weight_fit_n {
-        h += &row(
+        row(
             "body weight from the cycle fit",
             &format!(
                 "{bw:.1} N ({:+.3} % of the quiet-standing value)",
@@ -277,7 +268,7 @@ pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
             ),
         );
     }
-    h += &row(
+    row(
         "flight gravity test",
         &match tr.flight_gravity_fraction {
             Some(f) => format!(
@@ -290,7 +281,7 @@ pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
             None => "not available (no markers or no flights)".into(),
         },
     );
-    h += &row(
+    row(
         "stance test",
         &match tr.stance_residual_m {
             Some(r) => format!(
@@ -301,7 +292,7 @@ pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
             None => "not available (no kinematics or no stance between flights)".into(),
         },
     );
-    h += &row(
+    row(
         "first jump",
         &match &tr.jump {
             Some(j) => format!(
@@ -315,7 +306,7 @@ pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
             None => "not available (no quiet standing or no flight after it)".into(),
         },
     );
-    h += &row(
+    row(
         "plate offset",
         &format!(
             "{:.2} N seen in flight over {} samples, {}",
@@ -328,14 +319,14 @@ pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
             }
         ),
     );
-    h += &row(
+    row(
         "force noise in flight",
         &format!(
             "{:.2} N (SD); edge threshold {:.1} N",
             a.force_noise_n, a.edge_threshold_n
         ),
     );
-    h += &row(
+    row(
         "marker gaps",
         &format!(
             "{} filled, {} masked",
@@ -352,34 +343,26 @@ pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
         } else {
             ""
         };
-        h += &row(
+        row(
             "trial distance",
             &format!("{d:.2} (outlier beyond {:.1}){flag}", outliers.threshold),
         );
     }
-    h += "</table>";
-    if !a.warnings.is_empty() {
-        h += "<h2>Warnings</h2><ul>";
-        for w in &a.warnings {
-            h += &format!("<li>{}</li>", esc(w));
-        }
-        h += "</ul>";
-    }
-    h += "<h2>Force</h2>";
-    h += &force_figure(r)?;
-    if !tr.leg_time_s.is_empty() {
-        h += "<h2>Leg length</h2>";
-        h += &leg_figure(r)?;
-    }
-    h += "<h2>Stance profiles (outliers in orange-red)</h2><div>";
-    h += &profiles_figure(r, outliers, "Leg force", "F∥ (BW)", |p, j| {
+    // The figures: SVG drawn by plotters, which escapes its text.
+    let force = force_figure(r)?;
+    let leg = if tr.leg_time_s.is_empty() {
+        None
+    } else {
+        Some(leg_figure(r)?)
+    };
+    let force_profiles = profiles_figure(r, outliers, "Leg force", "F∥ (BW)", |p, j| {
         Some(p.force_bw[j])
     })?;
-    h += &profiles_figure(r, outliers, "Leg stiffness", "K (m g / l_init)", |p, j| {
-        p.stiffness_dimless[j]
-    })?;
-    h += "</div><h2>Contacts</h2><table><tr><th>#</th><th>touchdown (s)</th><th>takeoff (s)</th><th>contact (s)</th><th>status</th><th>outlier distance</th></tr>";
-    for s in &a.stances {
+    let stiffness_profiles =
+        profiles_figure(r, outliers, "Leg stiffness", "K (m g / l_init)", |p, j| {
+            p.stiffness_dimless[j]
+        })?;
+    let contacts = a.stances.iter().map(|s| {
         let d = outliers.distance(r, s.index);
         let out = d.is_some_and(|d| d > outliers.threshold);
         let status = match s.rejected {
@@ -387,20 +370,55 @@ pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
             None if out => "kept, outlier".into(),
             None => "kept".into(),
         };
-        h += &format!(
-            "<tr{}><td>{}</td><td>{:.4}</td><td>{:.4}</td><td>{:.4}</td><td>{}</td><td>{}</td></tr>",
-            if out { " class=\"out\"" } else { "" },
-            s.index,
-            s.touchdown_s,
-            s.takeoff_s,
-            s.contact_time_s,
-            esc(&status),
-            d.map(|d| format!("{d:.2}")).unwrap_or_default()
-        );
-    }
-    h += "</table></body></html>";
-    Ok(h)
+        (
+            s,
+            out,
+            status,
+            d.map(|d| format!("{d:.2}")).unwrap_or_default(),
+        )
+    });
+    let page = html! {
+        (DOCTYPE)
+        html lang="en" {
+            head { meta charset="utf-8"; title { (title) } style { (PreEscaped(STYLE)) } }
+            body {
+                p { a href="../index.html" { "← report" } }
+                h1 { (title) }
+                h2 { "Calibration" }
+                table { @for (k, v) in &rows { tr { th { (k) } td { (v) } } } }
+                @if !a.warnings.is_empty() {
+                    h2 { "Warnings" }
+                    ul { @for w in &a.warnings { li { (w) } } }
+                }
+                h2 { "Force" }
+                (PreEscaped(force))
+                @if let Some(leg) = leg {
+                    h2 { "Leg length" }
+                    (PreEscaped(leg))
+                }
+                h2 { "Stance profiles (outliers in orange-red)" }
+                div { (PreEscaped(force_profiles)) (PreEscaped(stiffness_profiles)) }
+                h2 { "Contacts" }
+                table {
+                    tr { th { "#" } th { "touchdown (s)" } th { "takeoff (s)" } th { "contact (s)" } th { "status" } th { "outlier distance" } }
+                    @for (s, out, status, d) in contacts {
+                        tr class=[out.then_some("out")] {
+                            td { (s.index) }
+                            td { (format!("{:.4}", s.touchdown_s)) }
+                            td { (format!("{:.4}", s.takeoff_s)) }
+                            td { (format!("{:.4}", s.contact_time_s)) }
+                            td { (status) }
+                            td { (d) }
+                        }
+                    }
+                }
+            }
+        }
+    };
+    Ok(page.into_string())
 }
+
+const STYLE: &str = "body{font-family:sans-serif;margin:2em;max-width:1250px}table{border-collapse:collapse;font-size:13px;margin:1em 0}td,th{border:1px solid #ccc;padding:2px 6px;text-align:left}th{background:#f0f0f0}.out{color:#d55e00;font-weight:bold}svg{max-width:100%;height:auto}";
 
 /// Writes every trial's page into `<out>/trials/` (in parallel); returns (trial label, page
 /// path relative to `out`, outlier trial) in record order.
@@ -425,7 +443,7 @@ pub fn write_all(
             })?;
             crate::write::write_bytes(&path, html.as_bytes())?;
             Ok((
-                format!("{}/{}/{}", r.subject, r.condition, r.trial),
+                r.id().to_string(),
                 format!("trials/{name}"),
                 outliers.trial_is_outlier(r),
             ))

@@ -35,6 +35,21 @@ impl Condition {
     }
 }
 
+/// Refuses two conditions with one label (`2,2`, `1.2,1.20`, `preferred,Preferred`): they
+/// would write the same files twice.
+pub fn check_conditions(conditions: &[Condition]) -> Result<(), SimError> {
+    for (i, a) in conditions.iter().enumerate() {
+        if let Some(b) = conditions[..i].iter().find(|b| b.label() == a.label()) {
+            return Err(SimError::DuplicateCondition {
+                first: format!("{b:?}"),
+                second: format!("{a:?}"),
+                label: a.label(),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// A cohort to simulate.
 #[derive(Debug, Clone)]
 pub struct CohortSpec {
@@ -124,6 +139,7 @@ pub fn write_cohort(
     out: &Path,
     mut progress: impl FnMut(usize, usize),
 ) -> Result<Vec<ManifestRow>, SimError> {
+    check_conditions(&spec.conditions)?;
     let total = spec.subjects * spec.conditions.len() * spec.trials;
     let mut rows = Vec::with_capacity(total);
     for s in 0..spec.subjects {
@@ -184,6 +200,20 @@ pub fn write_cohort(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_condition_given_twice_is_refused() {
+        for list in [["2", "2"], ["1.2", "1.20"], ["preferred", "Preferred"]] {
+            let c: Vec<Condition> = list.iter().map(|s| Condition::parse(s).unwrap()).collect();
+            let e = check_conditions(&c).unwrap_err().to_string();
+            assert!(e.contains("same condition"), "{e}");
+        }
+        let c: Vec<Condition> = ["1.2", "2.2", "preferred"]
+            .iter()
+            .map(|s| Condition::parse(s).unwrap())
+            .collect();
+        assert!(check_conditions(&c).is_ok());
+    }
     #[test]
     fn conditions_parse_and_label() {
         assert_eq!(Condition::parse("1.2"), Some(Condition::Frequency(1.2)));

@@ -221,6 +221,16 @@ pub enum SimError {
         /// Requested length.
         seconds: f64,
     },
+    /// Two conditions of a cohort would write the same files.
+    #[error("conditions `{first}` and `{second}` are the same condition (label `{label}`): each condition may appear once")]
+    DuplicateCondition {
+        /// The first spelling.
+        first: String,
+        /// The second spelling.
+        second: String,
+        /// Their common label.
+        label: String,
+    },
     /// The trial cannot be written in the format asked for.
     #[error("cannot write this trial in that format: {0}")]
     Format(String),

@@ -1,4 +1,6 @@
 //! Simulated trials read back through ingest: calibration recovers the truth.
+// Tests print their measurements to stderr (the terminal rule is for the binary's log).
+#![allow(clippy::disallowed_macros)]
 
 use simulate::synth::{simulate, ProfileKind, Realism, Strategy, TrialSpec};
 use simulate::write::{write_trial, Compression};
