@@ -499,6 +499,7 @@ pub fn com_trajectory(
                 .into()
         })
         .collect();
+    check_landmark_order(data, map, &tracks)?;
     let frames = data.frames();
     let com_m = (0..frames)
         .map(|f| {
@@ -514,6 +515,52 @@ pub fn com_trajectory(
         filled,
         masked,
     })
+}
+
+/// Landmarks from the head down, per side ([`LANDMARKS`] indices): each must stand, by its median
+/// height over the recording, above the next.
+const TOP_DOWN: [[usize; 5]; 2] = [[0, 1, 9, 11, 13], [0, 2, 10, 12, 14]];
+
+/// Refuses a marker map whose landmarks stand in an order no body takes (a head below the
+/// trochanters, knees above the hips: a swapped `[ingest.marker_map]` or a Y-up file read as
+/// Z-up), naming both landmarks, their markers and heights.
+fn check_landmark_order(
+    data: &MarkerData,
+    map: &MarkerMap,
+    tracks: &[Cow<[Option<Vec3>]>],
+) -> Result<()> {
+    let height = |k: usize| {
+        let z: Vec<f64> = tracks[k].iter().flatten().map(|p| p[2]).collect();
+        crate::numeric::median(&z)
+    };
+    let names = map.names();
+    for side in TOP_DOWN {
+        for pair in side.windows(2) {
+            let (upper, lower) = (pair[0], pair[1]);
+            let (Some(hu), Some(hl)) = (height(upper), height(lower)) else {
+                continue;
+            };
+            if hu < hl {
+                return Err(IngestError::format(
+                    &data.path,
+                    crate::Location::File,
+                    format!(
+                        "landmarks in a body's order from the head down (the {} above the {}); check [ingest.marker_map] or ingest.vertical_axis",
+                        LANDMARKS[upper].replace('_', " "),
+                        LANDMARKS[lower].replace('_', " ")
+                    ),
+                    format!(
+                        "the {} ({}) at a median height of {hu:.3} m and the {} ({}) at {hl:.3} m",
+                        LANDMARKS[upper].replace('_', " "),
+                        names[upper].markers().join(", "),
+                        LANDMARKS[lower].replace('_', " "),
+                        names[lower].markers().join(", ")
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -692,5 +739,40 @@ mod tests {
         assert_eq!(m.head, Landmark::One("C7TOP".into()));
         assert_eq!(m.left_toe, Landmark::One("LTOE".into()));
         assert!(toml::from_str::<MarkerMap>("nose = \"X\"").is_err());
+    }
+
+    #[test]
+    fn a_map_that_puts_landmarks_out_of_a_body_s_order_is_refused() {
+        // Heights of a standing body, m, in LANDMARKS order.
+        let z = [
+            1.70, 1.45, 1.45, 1.15, 1.15, 0.90, 0.90, 0.80, 0.80, 0.92, 0.92, 0.50, 0.50, 0.08,
+            0.08, 0.03, 0.03,
+        ];
+        let data = MarkerData {
+            path: PathBuf::from("m.tsv"),
+            rate_hz: 100.0,
+            names: DEFAULT_MARKERS.map(String::from).to_vec(),
+            positions_m: z.iter().map(|&h| vec![Some([0.0, 0.0, h]); 50]).collect(),
+        };
+        let policy = GapPolicy::Refuse;
+        assert!(com_trajectory(&data, &MarkerMap::default(), 0.1, policy).is_ok());
+        // Knees and trochanters swapped, as a mistyped map would.
+        let swapped: MarkerMap =
+            toml::from_str("left_knee = \"LTRO\"\nleft_trochanter = \"LKNE\"").unwrap();
+        let e = com_trajectory(&data, &swapped, 0.1, policy)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            e.contains("left trochanter") && e.contains("LKNE") && e.contains("0.500"),
+            "{e}"
+        );
+        // A head mapped to a toe marker.
+        let head_down: MarkerMap = toml::from_str("head = \"LTOE\"").unwrap();
+        let e = com_trajectory(&data, &head_down, 0.1, policy)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("head") && e.contains("LTOE"), "{e}");
     }
 }

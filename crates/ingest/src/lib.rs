@@ -20,6 +20,7 @@ pub mod naming;
 pub mod numeric;
 pub mod plate;
 pub mod trial;
+pub mod units;
 
 pub use check::InvalidSetting;
 pub use com::{GapPolicy, MarkerMap};

@@ -206,11 +206,100 @@ impl ForcePlate {
     pub fn duration_s(&self) -> f64 {
         self.samples() as f64 / self.rate_hz
     }
+
+    /// Short spikes of the force magnitude: runs of at most [`SPIKE_MAX_SAMPLES`] samples that
+    /// stand more than [`SPIKE_MIN_N`] above the median of their ±4 neighbours and above
+    /// twice the largest median-filtered force of the recording (a body's impact peaks do
+    /// neither). Each is (first sample, samples, peak force in N).
+    pub fn spikes(&self) -> Vec<(usize, usize, f64)> {
+        let mag: Vec<f64> = self
+            .force_n
+            .iter()
+            .map(|f| (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt())
+            .collect();
+        let n = mag.len();
+        if n < 2 * SPIKE_HALF_WINDOW + 1 {
+            return Vec::new();
+        }
+        let smooth: Vec<f64> = (0..n)
+            .map(|i| {
+                let (a, b) = (
+                    i.saturating_sub(SPIKE_HALF_WINDOW),
+                    (i + SPIKE_HALF_WINDOW + 1).min(n),
+                );
+                crate::numeric::median(&mag[a..b]).unwrap_or(mag[i])
+            })
+            .collect();
+        let ceiling = 2.0 * smooth.iter().copied().fold(0.0, f64::max);
+        let high: Vec<bool> = (0..n)
+            .map(|i| mag[i] - smooth[i] > SPIKE_MIN_N && mag[i] > ceiling)
+            .collect();
+        let mut out = Vec::new();
+        let mut i = 0;
+        while i < n {
+            if !high[i] {
+                i += 1;
+                continue;
+            }
+            let start = i;
+            while i < n && high[i] {
+                i += 1;
+            }
+            if i - start <= SPIKE_MAX_SAMPLES {
+                let peak = mag[start..i].iter().copied().fold(0.0, f64::max);
+                out.push((start, i - start, peak));
+            }
+        }
+        out
+    }
 }
+
+/// Half width of the median window of [`ForcePlate::spikes`], samples.
+const SPIKE_HALF_WINDOW: usize = 4;
+/// Longest run [`ForcePlate::spikes`] reports as a spike, samples.
+pub const SPIKE_MAX_SAMPLES: usize = 3;
+/// Least height of a spike above its neighbours' median, N.
+pub const SPIKE_MIN_N: f64 = 500.0;
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn short_spikes_are_found_and_impact_peaks_are_not() {
+        // Hops: 0.25 s of a half-sine of 2 kN with a 1.2 kN impact transient of 5 ms at its
+        // start, 0.15 s of flight, at 1 kHz.
+        let mut f: Vec<Vec3> = Vec::new();
+        for _ in 0..6 {
+            for k in 0..250 {
+                let t = k as f64 / 250.0;
+                let impact = if (5..10).contains(&k) { 1200.0 } else { 0.0 };
+                f.push([0.0, 0.0, 2000.0 * (std::f64::consts::PI * t).sin() + impact]);
+            }
+            f.extend(std::iter::repeat_n([0.0, 0.0, 0.0], 150));
+        }
+        let mut plate = ForcePlate {
+            name: "p".into(),
+            kind: "test".into(),
+            rate_hz: 1000.0,
+            geometry: level_plate(),
+            moment_nm: vec![[0.0; 3]; f.len()],
+            force_n: f,
+            exported_cop_m: None,
+        };
+        assert!(plate.spikes().is_empty(), "{:?}", plate.spikes());
+        plate.force_n[700][2] = 990e3;
+        plate.force_n[1500][2] = -50e3;
+        plate.force_n[1501][2] = -48e3;
+        assert_eq!(
+            plate
+                .spikes()
+                .iter()
+                .map(|s| (s.0, s.1))
+                .collect::<Vec<_>>(),
+            vec![(700, 1), (1500, 2)]
+        );
+    }
 
     fn level_plate() -> PlateGeometry {
         PlateGeometry::with_offset(

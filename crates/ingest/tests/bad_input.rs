@@ -512,7 +512,14 @@ fn c3d_parameter_dimensions_that_overflow() {
 /// A reference C3D file with `GROUP:NAME` rewritten to type `ty` holding `data` (the record's
 /// length changed in place, the parameter section's zero padding taking up the difference, so
 /// the data section stays where it was).
-fn c3d_with_parameter(file: &str, group: &str, name: &str, ty: i8, data: &[u8]) -> Vec<u8> {
+fn c3d_with_parameter(
+    file: &str,
+    group: &str,
+    name: &str,
+    ty: i8,
+    dims: &[u8],
+    data: &[u8],
+) -> Vec<u8> {
     let mut b = std::fs::read(
         PathBuf::from(env!("CARGO_MANIFEST_DIR"))
             .join("tests/data")
@@ -551,7 +558,8 @@ fn c3d_with_parameter(file: &str, group: &str, name: &str, ty: i8, data: &[u8]) 
         .map(|&d| d as usize)
         .product();
     let old_len = 2 + ndims + old_count.max(1) * old_ty.unsigned_abs() as usize;
-    let mut new = vec![ty as u8, 0];
+    let mut new = vec![ty as u8, dims.len() as u8];
+    new.extend_from_slice(dims);
     new.extend_from_slice(data);
     let grow = new.len() as isize - old_len as isize;
     b.splice(value..value + old_len, new);
@@ -601,7 +609,7 @@ fn c3d_counts_in_any_stored_type_are_checked_before_allocation() {
         ("POINT", "USED", 4, dec(-3.0)),
     ];
     for (k, (group, name, ty, data)) in cases.iter().enumerate() {
-        let bytes = c3d_with_parameter("c3d-org/TYPE-2.C3D", group, name, *ty, data);
+        let bytes = c3d_with_parameter("c3d-org/TYPE-2.C3D", group, name, *ty, &[], data);
         let e = c3d_result(&format!("count{k}"), &bytes)
             .err()
             .unwrap_or_else(|| panic!("{group}:{name} type {ty} {data:?} was accepted"))
@@ -625,6 +633,7 @@ fn c3d_counts_in_any_stored_type_are_checked_before_allocation() {
         "FORCE_PLATFORM",
         "USED",
         4,
+        &[],
         &dec(clean.plates.len() as f32),
     );
     let read = c3d_result("float-count", &as_float).unwrap_or_else(|e| panic!("{e}"));
@@ -647,6 +656,7 @@ fn c3d_header_frames_disagreeing_with_point_frames_are_read_by_the_data() {
         "POINT",
         "FRAMES",
         2,
+        &[],
         &(frames as i16).to_le_bytes(),
     );
     let half = first + frames / 2 - 1;
@@ -661,4 +671,69 @@ fn c3d_header_frames_disagreeing_with_point_frames_are_read_by_the_data() {
     );
     assert_eq!(read.plates[0].force_n.len(), clean.plates[0].force_n.len());
     assert_eq!(read.plates[0].force_n, clean.plates[0].force_n);
+}
+
+/// Every unit string of a C3D file is mapped or refused naming its parameter: points in inches
+/// are inches, moments in `N-m` or `Newton-meter` are N·m (not N·mm), unknown units are refused.
+#[test]
+fn c3d_units_are_mapped_or_refused_by_name() {
+    let file = "c3d-org/TYPE-2.C3D";
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(file);
+    let clean = c3d_result("units-clean", &std::fs::read(&path).unwrap()).unwrap();
+    let units = |u: &[&str; 6]| -> (Vec<u8>, Vec<u8>) {
+        let len = u.iter().map(|s| s.len()).max().unwrap();
+        let mut data = Vec::new();
+        for s in u {
+            data.extend_from_slice(format!("{s:len$}").as_bytes());
+        }
+        (vec![len as u8, 6], data)
+    };
+    for (spelling, factor) in [
+        ("N-m", 1e3),
+        ("Newton-meter", 1e3),
+        ("N.mm", 1.0),
+        ("Nmm", 1.0),
+    ] {
+        let (dims, data) = units(&["N", "N", "N", spelling, spelling, spelling]);
+        let b = c3d_with_parameter(file, "ANALOG", "UNITS", -1, &dims, &data);
+        let read = c3d_result("units-moment", &b).unwrap_or_else(|e| panic!("{spelling}: {e}"));
+        for (m, c) in read.plates[0]
+            .moment_nm
+            .iter()
+            .zip(&clean.plates[0].moment_nm)
+            .step_by(97)
+        {
+            for k in 0..3 {
+                assert!(
+                    (m[k] - c[k] * factor).abs() <= 1e-9 * (1.0 + c[k].abs() * factor),
+                    "{spelling}: {m:?} {c:?}"
+                );
+            }
+        }
+    }
+    for bad in ["V", "lbf-in", "furlong"] {
+        let (dims, data) = units(&["N", "N", "N", bad, bad, bad]);
+        let b = c3d_with_parameter(file, "ANALOG", "UNITS", -1, &dims, &data);
+        let e = c3d_result("units-bad", &b).err().expect(bad).to_string();
+        assert!(e.contains("ANALOG:UNITS") && e.contains(bad), "{e}");
+    }
+    let b = c3d_with_parameter(file, "POINT", "UNITS", -1, &[2], b"in");
+    let inches = c3d_result("units-in", &b).unwrap();
+    let (mi, mc) = (inches.markers.unwrap(), clean.markers.unwrap());
+    let pairs: Vec<_> = mi
+        .positions_m
+        .iter()
+        .flatten()
+        .zip(mc.positions_m.iter().flatten())
+        .filter_map(|(a, c)| Some(((*a)?, (*c)?)))
+        .collect();
+    assert!(!pairs.is_empty());
+    for (a, c) in pairs {
+        assert!((a[0] - c[0] * 25.4).abs() < 1e-9, "{a:?} {c:?}");
+    }
+    let b = c3d_with_parameter(file, "POINT", "UNITS", -1, &[7], b"furlong");
+    let e = c3d_result("units-furlong", &b).err().unwrap().to_string();
+    assert!(e.contains("POINT:UNITS") && e.contains("furlong"), "{e}");
 }

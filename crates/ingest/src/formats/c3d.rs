@@ -21,6 +21,7 @@
 use super::MarkerData;
 use crate::error::{IngestError, Location, Result};
 use crate::plate::{ForcePlate, PlateGeometry, Vec3};
+use crate::units::{divisor, Quantity};
 use c3dio::{C3d, C3dParseError, ForcePlatformType};
 use std::path::Path;
 
@@ -40,30 +41,21 @@ pub struct C3dTrial {
     pub warnings: Vec<String>,
 }
 
-/// Point unit → m: `m` (also `meter`, `metre` and their truncations such as `mete`), `cm`,
-/// else mm.
+/// Point unit → m ([`crate::units`]); an empty one as mm (a unit the gate of [`parse_c3d`]
+/// refused never reaches here).
 fn unit_factor(units: &str) -> f64 {
-    let u = units.trim().trim_matches('\0').to_lowercase();
-    match u.as_str() {
-        "m" => 1.0,
-        "cm" => 0.01,
-        _ if u.len() >= 3 && ("meters".starts_with(&u) || "metres".starts_with(&u)) => 1.0,
-        _ => 0.001,
+    if units
+        .trim_matches(|c: char| c == '\0' || c.is_whitespace())
+        .is_empty()
+    {
+        return 0.001;
     }
+    divisor(Quantity::Length, units).map_or(0.001, |d| 1.0 / d)
 }
 
-fn moment_factor(units: &str) -> f64 {
-    let u = units
-        .trim()
-        .trim_matches('\0')
-        .to_lowercase()
-        .replace(['.', '*', ' ', '·'], "");
-    match u.as_str() {
-        "nm" => 1.0,
-        // N·meter, truncated by writers that store 4 characters (`Nmete`).
-        _ if u.len() >= 4 && ("nmeters".starts_with(&u) || "nmetres".starts_with(&u)) => 1.0,
-        _ => 0.001,
-    }
+/// Moment unit → N·m ([`crate::units`]); `None` for a unit that is not a moment's.
+fn moment_factor(units: &str) -> Option<f64> {
+    divisor(Quantity::Moment, units).map(|d| 1.0 / d)
 }
 
 /// Handling of `FORCE_PLATFORM:ZERO` (a 1-based frame range meant as the unloaded baseline).
@@ -122,6 +114,26 @@ pub fn parse_c3d(path: &Path, bytes: &[u8], options: C3dOptions) -> Result<C3dTr
     let counts = Counts::of(bytes, proc_type).map_err(|(param, what, found)| {
         IngestError::format(path, Location::Parameter(param), what, found)
     })?;
+    let point_unit = raw_parameter(bytes, "POINT", "UNITS")
+        .map(|p| p.strings())
+        .and_then(|v| v.into_iter().next())
+        .unwrap_or_default();
+    if !point_unit.is_empty() && divisor(Quantity::Length, &point_unit).is_none() {
+        return Err(IngestError::format(
+            path,
+            Location::Parameter("POINT:UNITS".into()),
+            format!("a length unit ({})", Quantity::Length.known()),
+            format!("`{point_unit}`"),
+        ));
+    }
+    let unit_warnings = check_moment_units(bytes, proc_type).map_err(|(what, found)| {
+        IngestError::format(
+            path,
+            Location::Parameter("ANALOG:UNITS".into()),
+            what,
+            found,
+        )
+    })?;
     let used = counts.plates;
     if used > 0 && raw_parameter(bytes, "FORCE_PLATFORM", "CHANNEL").is_none() {
         return Err(IngestError::format(
@@ -135,8 +147,74 @@ pub fn parse_c3d(path: &Path, bytes: &[u8], options: C3dOptions) -> Result<C3dTr
     // every value into a grid, and refuses files ezc3d reads: parameters after an extra block,
     // no POINT:UNITS, no ANALOG:RATE, …). c3dio gets what ours refuses; if it refuses too, the
     // error is ours, which names the parameter.
-    parse_raw(path, bytes, proc_type, options)
-        .or_else(|ours| parse_with_c3dio(path, bytes, options).map_err(|_| ours))
+    let mut trial = parse_raw(path, bytes, proc_type, options)
+        .or_else(|ours| parse_with_c3dio(path, bytes, options).map_err(|_| ours))?;
+    trial.warnings.extend(unit_warnings);
+    Ok(trial)
+}
+
+/// Checks the unit of every moment channel the plates of TYPE 1 and 2 read (TYPE 3 and 4 are
+/// converted by their geometry or calibration matrix): a moment unit ([`crate::units`]) or
+/// nothing (N·mm, the C3D convention with points in mm). A force unit on a moment channel, a
+/// writer's mistake seen in c3d.org's type1.C3D, is read as N·mm with a warning; any other
+/// unit is refused. Errors are (expected, found).
+fn check_moment_units(
+    bytes: &[u8],
+    proc: u8,
+) -> std::result::Result<Vec<String>, (String, String)> {
+    let ints = |n: &str| {
+        raw_parameter(bytes, "FORCE_PLATFORM", n)
+            .and_then(|p| p.ints(proc))
+            .unwrap_or_default()
+    };
+    let (types, channels) = (ints("TYPE"), ints("CHANNEL"));
+    let per_plate = raw_parameter(bytes, "FORCE_PLATFORM", "CHANNEL")
+        .and_then(|p| p.dims.first().copied())
+        .unwrap_or(6)
+        .max(1);
+    let units = raw_parameter(bytes, "ANALOG", "UNITS")
+        .map(|p| p.strings())
+        .unwrap_or_default();
+    let mut warnings = Vec::new();
+    for (plate, ty) in types.iter().enumerate() {
+        let moment_col = match ty {
+            1 => 5,
+            2 => 3,
+            _ => continue,
+        };
+        let moments = if *ty == 1 {
+            moment_col..moment_col + 1
+        } else {
+            moment_col..moment_col + 3
+        };
+        for col in moments {
+            let Some(&ch) = channels.get(plate * per_plate + col) else {
+                continue;
+            };
+            let Some(u) = units.get((ch as usize).wrapping_sub(1)) else {
+                continue;
+            };
+            if u.is_empty() || moment_factor(u).is_some() {
+                continue;
+            }
+            if divisor(Quantity::Force, u).is_some() {
+                warnings.push(format!(
+                    "ANALOG:UNITS gives channel {ch} (a moment of plate {}) the force unit `{u}`: read as N·mm",
+                    plate + 1
+                ));
+                continue;
+            }
+            return Err((
+                format!(
+                    "a moment unit ({}) for channel {ch} (a moment of plate {})",
+                    Quantity::Moment.known(),
+                    plate + 1
+                ),
+                format!("`{u}`"),
+            ));
+        }
+    }
+    Ok(warnings)
 }
 
 /// Parses a C3D file with c3dio (called behind `catch_unwind`).
@@ -509,21 +587,35 @@ fn plates(
         let corners_m: [Vec3; 4] = fp.corners.map(|p| p.map(|x| x * k));
         let o = fp.origin.map(|x| x * k);
         let z_up = PlateGeometry::with_offset(corners_m, [0.0; 3]).z_up();
-        let unit_of = |col: usize| ctx.units.get(col).map(|s| s.as_str()).unwrap_or("Nmm");
+        // The moment channels' unit (N·mm where ANALOG:UNITS says nothing), or a refusal.
+        let moment_of = |col: usize| {
+            let u = ctx.units.get(col).map(|s| s.as_str()).unwrap_or("Nmm");
+            let u = if u
+                .trim_matches(|c: char| c == '\0' || c.is_whitespace())
+                .is_empty()
+            {
+                "Nmm"
+            } else {
+                u
+            };
+            // A force unit on a moment channel (warned by [`check_moment_units`]) is read as
+            // N·mm; every other unknown unit was refused there.
+            moment_factor(u).unwrap_or(0.001)
+        };
         let (offset, kind, conversion) = match fp.kind {
             1 => (
                 [0.0; 3],
                 "C3D TYPE-1",
                 Conversion::Type1 {
                     length_m: k,
-                    moment_nm: moment_factor(unit_of(cols[5])),
+                    moment_nm: moment_of(cols[5]),
                 },
             ),
             2 => (
                 sensor_offset(o, z_up),
                 "C3D TYPE-2",
                 Conversion::Type2 {
-                    moment_nm: moment_factor(unit_of(cols[3])),
+                    moment_nm: moment_of(cols[3]),
                 },
             ),
             3 => (

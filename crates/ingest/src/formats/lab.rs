@@ -228,20 +228,6 @@ pub fn rate_from_times(path: &Path, first_line: usize, t: &[f64]) -> Result<f64>
     })
 }
 
-/// A length or moment unit as written in a file: what a value is divided by to give metres
-/// (`mm`, `cm`, `m`) or N·m (`N.mm`, `Nmm`, `N.m`, `Nm`); `None` for anything else. (Dividing
-/// by 1000 is exact where multiplying by 0.001 is not, so mm values match the QTM reader's.)
-pub fn unit_divisor(unit: &str) -> Option<f64> {
-    match unit.trim().to_ascii_lowercase().as_str() {
-        "mm" => Some(1e3),
-        "cm" => Some(1e2),
-        "m" => Some(1.0),
-        "n.mm" | "nmm" | "n·mm" | "n mm" => Some(1e3),
-        "n.m" | "nm" | "n·m" | "n m" => Some(1.0),
-        _ => None,
-    }
-}
-
 /// Test helper of the readers: each corrupted text fails with a message that names the file
 /// and contains the expected phrase (a line, column, key or count).
 #[cfg(test)]

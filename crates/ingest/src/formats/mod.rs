@@ -150,8 +150,27 @@ impl ReadOptions<'_> {
     }
 }
 
-/// Reads a trial's files into a [`Recording`], dispatching on the format.
+/// Reads a trial's files into a [`Recording`], dispatching on the format; every recording's
+/// plates are then searched for short spikes ([`ForcePlate::spikes`]), each named in a warning
+/// with its sample and time.
 pub fn read_recording(files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
+    let mut rec = read_by_format(files, opts)?;
+    for (k, p) in rec.plates.iter().enumerate() {
+        for (start, n, peak) in p.spikes() {
+            rec.warnings.push(format!(
+                "plate {} ({}): a spike of {:.1} kN over {n} sample(s) from sample {start} ({:.4} s), far above its neighbours: check the recording",
+                k + 1,
+                p.name,
+                peak / 1e3,
+                start as f64 / p.rate_hz
+            ));
+        }
+    }
+    Ok(rec)
+}
+
+/// The recording as its format reads it.
+fn read_by_format(files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
     let max = opts.settings.max_input_bytes();
     let text = |p: &Path| opts.bytes(p).and_then(|b| text::decode_text(p, b, max));
     match files {

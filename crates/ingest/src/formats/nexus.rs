@@ -8,10 +8,11 @@
 //! dropped unless two subjects share a marker name. A BOM, trailing delimiters and `\r\n` are
 //! accepted. `Model Outputs` and other sections are skipped.
 
-use super::lab::{split_row, unit_divisor, Delimiter, LabPlate};
+use super::lab::{split_row, Delimiter, LabPlate};
 use super::text::parse_field;
 use super::MarkerData;
 use crate::error::{IngestError, Location, Result};
+use crate::units::{divisor, Quantity};
 use std::path::Path;
 
 /// What a Nexus export holds.
@@ -222,7 +223,13 @@ fn triplet(path: &Path, line: usize, f: &[&str], col: usize, div: f64) -> Result
 }
 
 /// The unit divisor of the three columns from `col`, checked against the names expected.
-fn columns_at(path: &Path, s: &Section, col: usize, names: [&str; 3], si: &str) -> Result<f64> {
+fn columns_at(
+    path: &Path,
+    s: &Section,
+    col: usize,
+    names: [&str; 3],
+    quantity: Quantity,
+) -> Result<f64> {
     for (k, n) in names.iter().enumerate() {
         let found = s.columns.get(col + k).copied().unwrap_or("");
         if !found.eq_ignore_ascii_case(n) {
@@ -235,14 +242,11 @@ fn columns_at(path: &Path, s: &Section, col: usize, names: [&str; 3], si: &str) 
         }
     }
     let unit = s.units.get(col).copied().unwrap_or("");
-    if unit == si {
-        return Ok(1.0);
-    }
-    unit_divisor(unit).filter(|_| si == "m").ok_or_else(|| {
+    divisor(quantity, unit).ok_or_else(|| {
         IngestError::format(
             path,
             Location::Line(s.line + 4),
-            format!("a unit of {si} (or mm) in column {}", col + 1),
+            format!("a unit of {} in column {}", quantity.known(), col + 1),
             format!("`{unit}`"),
         )
     })
@@ -276,8 +280,8 @@ fn plates(path: &Path, s: &Section) -> Result<Vec<LabPlate>> {
                 "none",
             ));
         };
-        let f_scale = columns_at(path, s, f_col, ["Fx", "Fy", "Fz"], "N")?;
-        let c_scale = columns_at(path, s, c_col, ["Cx", "Cy", "Cz"], "m")?;
+        let f_scale = columns_at(path, s, f_col, ["Fx", "Fy", "Fz"], Quantity::Force)?;
+        let c_scale = columns_at(path, s, c_col, ["Cx", "Cy", "Cz"], Quantity::Length)?;
         let mut force_n = Vec::with_capacity(s.rows.len());
         let mut cop_m = Vec::with_capacity(s.rows.len());
         for (line, f) in &s.rows {
@@ -302,7 +306,7 @@ fn markers(path: &Path, s: &Section) -> Result<MarkerData> {
     let mut labels = Vec::new();
     let mut cols = Vec::new();
     for &(c, g) in &s.groups {
-        let div = columns_at(path, s, c, ["X", "Y", "Z"], "m")?;
+        let div = columns_at(path, s, c, ["X", "Y", "Z"], Quantity::Length)?;
         labels.push(g.to_string());
         cols.push((c, div));
     }
@@ -369,7 +373,7 @@ mod tests {
                 (CSV.replace("2,0,4", "3,0,4"), "line 7"),
                 (CSV.replace("2,1,1,2", "2,2,1,2"), "line 17"),
                 (CSV.replace("P1 - CoP", "P1 - Centre"), "P1 - CoP"),
-                (CSV.replace(",,mm,mm,mm,mm", ",,in,mm,mm,mm"), "line 5"),
+                (CSV.replace(",,mm,mm,mm,mm", ",,ft,mm,mm,mm"), "line 5"),
                 (CSV.replace("-710,0,0,0,110", "-7x10,0,0,0,110"), "column 5"),
             ],
             |t| parse_nexus(p, t),

@@ -4,10 +4,11 @@
 //! rows `Frame# Time x y z …` with empty fields for a missing marker. Values are returned in
 //! metres in the file's own frame (often Y up; see [`super::lab::VerticalAxis`]).
 
-use super::lab::{split_row, unit_divisor, Delimiter};
+use super::lab::{split_row, Delimiter};
 use super::text::parse_field;
 use super::MarkerData;
 use crate::error::{IngestError, Location, Result};
+use crate::units::{divisor, Quantity};
 use std::path::Path;
 
 /// Parses the text of a TRC file: the trajectories and the unit the file states.
@@ -68,9 +69,13 @@ pub fn parse_trc(path: &Path, text: &str) -> Result<(MarkerData, String)> {
     let frames = number("NumFrames")? as usize;
     let n = number("NumMarkers")? as usize;
     let unit = value("Units")?.to_string();
-    let div = unit_divisor(&unit)
-        .filter(|_| !unit.to_ascii_lowercase().starts_with('n'))
-        .ok_or_else(|| bad(3, "`Units` mm, cm or m", format!("`{unit}`")))?;
+    let div = divisor(Quantity::Length, &unit).ok_or_else(|| {
+        bad(
+            3,
+            &format!("`Units` of {}", Quantity::Length.known()),
+            format!("`{unit}`"),
+        )
+    })?;
     let names: Vec<String> = split_row(lines[3], Delimiter::Tab)
         .into_iter()
         .skip(2)
