@@ -44,14 +44,20 @@ pub struct Discovered {
     pub duplicates: Vec<String>,
 }
 
-/// Keeps the first job of each identity (subject/condition/trial) and of each set of files;
-/// reports the others.
+/// Keeps the first job of each identity (subject/condition/trial) and of each set of files,
+/// files compared by their canonical paths (so `S01/../S01/x` and a linked folder are the
+/// file itself); reports the others. (The same recording in other files, a copy or a hard
+/// link, is found by content when the run hashes its inputs.)
 fn dedup(jobs: Vec<Job>) -> Discovered {
     let mut seen_id = std::collections::HashMap::new();
     let mut seen_files = std::collections::HashMap::new();
     let mut out = Discovered::default();
     for j in jobs {
-        let files = j.inputs();
+        let files: Vec<PathBuf> = j
+            .inputs()
+            .into_iter()
+            .map(|p| std::fs::canonicalize(&p).unwrap_or(p))
+            .collect();
         if let Some(first) = seen_files.get(&files) {
             out.duplicates.push(format!(
                 "{}: the same files as trial {first} ({}): counted once",

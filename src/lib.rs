@@ -10,7 +10,6 @@ pub mod publish;
 pub mod reuse;
 pub mod run;
 
-
 /// Most worker threads a run starts: `--jobs`, `RAYON_NUM_THREADS` and `POLARS_MAX_THREADS`
 /// are each refused beyond it.
 pub const MAX_JOBS: usize = 256;

@@ -423,7 +423,7 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
     let (found, source) = discover(&opts.path)?;
     let Discovered {
         mut jobs,
-        duplicates,
+        mut duplicates,
     } = found;
     jobs.sort_by(|a, b| {
         (&a.subject, &a.condition, &a.trial).cmp(&(&b.subject, &b.condition, &b.trial))
@@ -482,6 +482,15 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
         crate::say!("legspring: shard {i}/{n} done: {} analysed, {cached} unchanged, {} failed; run `legspring merge --out {}` (or `legspring run` without --shard) when all shards are done", records.len() - cached, failures.len(), opts.out.display());
         report_failures(&failures);
         return Ok(exit_code(&failures));
+    }
+    for (dup, first) in same_recordings(&inputs) {
+        let msg =
+            format!("{dup}: the same recording (byte for byte) as trial {first}: counted once");
+        crate::say!("legspring: warning: {msg}");
+        duplicates.push(msg);
+        records.retain(|r| r.id().to_string() != dup);
+        failures.retain(|f| f.trial != dup);
+        inputs.retain(|(id, _, _)| *id != dup);
     }
     if records.is_empty() && !failures.is_empty() {
         crate::say!("legspring: every trial failed; no tables written");
@@ -570,6 +579,25 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
     synced?;
     report_failures(&failures);
     Ok(exit_code(&failures))
+}
+
+/// Trials whose input files hold the same bytes as an earlier trial's (a copy under another
+/// name, a hard link, another spelling of a path the discovery could not resolve): (the
+/// later trial, the first), in trial order.
+fn same_recordings(inputs: &[InputRecord]) -> Vec<(String, String)> {
+    let mut first: std::collections::HashMap<Vec<&str>, &str> = std::collections::HashMap::new();
+    let mut out = Vec::new();
+    for (id, files, _) in inputs {
+        let mut hashes: Vec<&str> = files.iter().map(|(_, h)| h.as_str()).collect();
+        hashes.sort_unstable();
+        match first.get(&hashes) {
+            Some(f) => out.push((id.clone(), f.to_string())),
+            None => {
+                first.insert(hashes, id);
+            }
+        }
+    }
+    out
 }
 
 /// Says where the trials came from (and, found by the convention, which file is which trial),

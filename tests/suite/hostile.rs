@@ -549,3 +549,58 @@ fn condition_labels_with_units_are_still_the_1_2_hz_condition() {
     );
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn the_same_recording_reached_twice_counts_once_and_odd_names_are_listed() {
+    use std::os::unix::ffi::OsStrExt;
+    let d = tmp("same-recording");
+    let c = d.join("c3d");
+    crate::common::small_cohort(&c, "21", &["--format", "c3d"]);
+    let src = c.join("S01/S01_2.2_1.c3d");
+    let f = d.join("folder");
+    std::fs::create_dir_all(f.join("S01")).unwrap();
+    std::fs::create_dir_all(f.join("S09")).unwrap();
+    std::fs::copy(&src, f.join("S01/S01_2.2_1.c3d")).unwrap();
+    // A byte-identical copy and a hard link under other names, a linked folder.
+    std::fs::copy(&src, f.join("S09/S09_2.2_1.c3d")).unwrap();
+    std::fs::hard_link(f.join("S01/S01_2.2_1.c3d"), f.join("S09/S09_2.2_2.c3d")).unwrap();
+    std::os::unix::fs::symlink(f.join("S01"), f.join("S01link")).unwrap();
+    // A second, different trial under a name that is not UTF-8.
+    let odd = f.join("S02");
+    std::fs::create_dir_all(&odd).unwrap();
+    let name = std::ffi::OsStr::from_bytes(b"S02\xff_2.2_1.c3d");
+    std::fs::copy(c.join("S02/S02_2.2_1.c3d"), odd.join(name)).unwrap();
+    let o = d.join("o");
+    let (code, err) = run(&["run", s(&f), "--out", s(&o)]);
+    assert_eq!(code, Some(0), "{err}");
+    let run_json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(o.join("run.json")).unwrap()).unwrap();
+    assert_eq!(
+        run_json["counts"]["trials"].as_u64().unwrap()
+            - run_json["counts"]["duplicates_skipped"].as_u64().unwrap(),
+        2,
+        "{err}"
+    );
+    assert!(err.contains("the same recording"), "{err}");
+    let (h, rows) = read_csv(&o.join("stances.csv"));
+    let subj = col(&h, "subject");
+    let mut subjects: Vec<&str> = rows.iter().map(|r| r[subj].as_str()).collect();
+    subjects.dedup();
+    assert_eq!(subjects.len(), 2, "{subjects:?}");
+    // The manifest's own spelling of one path twice counts once as well.
+    let m = d.join("m");
+    std::fs::create_dir_all(&m).unwrap();
+    std::fs::write(
+        m.join("trials.csv"),
+        format!(
+            "subject,condition,trial,markers,force\nA,2.2,1,,{}\nB,2.2,1,,{}\n",
+            src.display(),
+            c.join("S01/../S01/S01_2.2_1.c3d").display()
+        ),
+    )
+    .unwrap();
+    let (code, err) = run(&["run", s(&m), "--out", s(&d.join("o2"))]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(err.contains("the same files as trial A/2.2/1"), "{err}");
+    let _ = std::fs::remove_dir_all(&d);
+}

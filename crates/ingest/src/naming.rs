@@ -35,9 +35,23 @@ pub fn os_text(s: &OsStr) -> String {
     }
 }
 
-/// The file name of `path` as text (empty if it has none).
+/// The file name of `path` as text (empty if it has none). A name that is not valid UTF-8 is
+/// [`os_text`]'s, but with the hash before its trial extension (`S\u{fffd}1~1a2b3c4d.tsv`), so
+/// that it is still found as a trial file and its labels stay apart from its neighbours'.
 pub fn file_name(path: &Path) -> String {
-    path.file_name().map(os_text).unwrap_or_default()
+    let Some(raw) = path.file_name() else {
+        return String::new();
+    };
+    if raw.to_str().is_some() {
+        return os_text(raw);
+    }
+    let lossy = raw.to_string_lossy();
+    let marked = os_text(raw);
+    let hash = &marked[lossy.len()..];
+    match trial_stem(&lossy) {
+        Some(stem) => format!("{stem}{hash}{}", &lossy[stem.len()..]),
+        None => marked,
+    }
 }
 
 /// The file name without its trial extension (`.tsv.gz`, `.tsv`, `.c3d`), or `None` if it has
@@ -318,6 +332,12 @@ mod tests {
         let b = os_text(OsStr::from_bytes(b"S\xfe1"));
         assert_ne!(a, b);
         assert!(a.starts_with("S\u{fffd}1~"), "{a}");
+        // A file name that is not UTF-8 keeps its extension: found, with labels of its own.
+        let a = Path::new(OsStr::from_bytes(b"/d/S/x\xff_1.2_1.tsv"));
+        let b = Path::new(OsStr::from_bytes(b"/d/S/x\xfe_1.2_1.tsv"));
+        assert!(file_name(a).ends_with(".tsv") && file_name(a) != file_name(b));
+        assert_eq!(labels_from_path(a).condition, "1.2");
+        assert_ne!(labels_from_path(a).trial, labels_from_path(b).trial);
         let p = Path::new(OsStr::from_bytes(b"/d/S\xff/x_1.2_1.tsv"));
         let q = Path::new(OsStr::from_bytes(b"/d/S\xfe/x_1.2_1.tsv"));
         assert_ne!(labels_from_path(p).subject, labels_from_path(q).subject);
