@@ -5,6 +5,8 @@
 //! * estimate: clarabel pair fits per second (batched / per pair), the exact active set, and
 //!   a whole trial from calibrated trial to profiles
 //! * run: a 30-trial cohort end to end with `--jobs 2` (wall time, split, peak memory)
+// Benchmarks print their measurements (the terminal rule is for the binary's log).
+#![allow(clippy::disallowed_macros)]
 
 use std::time::Instant;
 

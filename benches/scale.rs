@@ -2,6 +2,8 @@
 //! 1 000 trials × 30 s at 1 kHz (gzipped QTM exports; sizes from `LEGSPRING_SCALE`, e.g.
 //! `30,100`), printing wall time, time per trial and peak RSS for each. Prints its figures;
 //! nothing here is a test. The largest cohort takes ≈ 5 GB of disk under the temp folder.
+// Benchmarks print their measurements (the terminal rule is for the binary's log).
+#![allow(clippy::disallowed_macros)]
 
 use std::process::{Command, Stdio};
 use std::time::Instant;

@@ -1,6 +1,8 @@
 //! Per-trial speed on one core (`cargo bench --bench split`): a 30 s, 1 kHz, 17-marker trial
 //! written as C3D and as QTM TSV; read, calibrate and estimate timed separately (best of 7).
 //! Prints its figures; nothing here is a test.
+// Benchmarks print their measurements (the terminal rule is for the binary's log).
+#![allow(clippy::disallowed_macros)]
 
 mod common;
 use common::best_of;

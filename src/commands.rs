@@ -24,7 +24,7 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         }
         Command::Settings(a) => {
             let s = build_settings(a.settings.config.as_deref(), &a.settings.set)?;
-            print!("{}", toml::to_string_pretty(&s)?);
+            legspring::tell_text(&toml::to_string_pretty(&s)?);
             Ok(ExitCode::SUCCESS)
         }
     }
@@ -136,22 +136,22 @@ fn inspect(a: InspectArgs) -> Result<ExitCode> {
         ..
     } = inspection;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&json)?);
+        legspring::tell!("{}", serde_json::to_string_pretty(&json)?);
         return Ok(ExitCode::SUCCESS);
     }
     print_description(&description);
     match &calibration {
         Ok(t) => print_calibration(t),
-        Err(why) => println!("calibration     not possible: {why}"),
+        Err(why) => legspring::tell!("calibration     not possible: {why}"),
     }
     if let Some(c) = &diagnostics {
         print_diagnostics(&c.diagnostics);
         if let Some(why) = &c.missing {
-            println!("                (stances not analysed: {why})");
+            legspring::tell!("                (stances not analysed: {why})");
         }
     }
     for w in &warnings {
-        println!("warning         {w}");
+        legspring::tell!("warning         {w}");
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -196,9 +196,9 @@ fn export(a: ExportArgs) -> Result<ExitCode> {
 
 /// `inspect` as text: what the recording holds.
 fn print_description(d: &ingest::describe::Description) {
-    println!("file            {}", d.source.display());
+    legspring::tell!("file            {}", d.source.display());
     for (i, p) in d.plates.iter().enumerate() {
-        println!(
+        legspring::tell!(
             "plate {}         {} [{}] {} Hz, {} samples ({:.3} s), sensor origin {:?} m, mean Fz {:.1} N",
             i + 1,
             p.name,
@@ -211,11 +211,11 @@ fn print_description(d: &ingest::describe::Description) {
         );
     }
     if d.plates.is_empty() {
-        println!("plates          none");
+        legspring::tell!("plates          none");
     }
     match &d.points {
         Some(p) => {
-            println!(
+            legspring::tell!(
                 "points          {} at {} Hz, {} frames ({:.3} s), stored in {}",
                 p.markers.len(),
                 p.rate_hz,
@@ -228,7 +228,7 @@ fn print_description(d: &ingest::describe::Description) {
                 }
             );
             for m in &p.markers {
-                println!(
+                legspring::tell!(
                     "                {:<12} {:5.1} % valid, {} gaps (longest {} frames)",
                     m.label,
                     100.0 * m.valid_fraction,
@@ -237,17 +237,17 @@ fn print_description(d: &ingest::describe::Description) {
                 );
             }
             match &p.marker_set.preset {
-                Some(name) => println!("marker set      fits `{name}` (--set ingest.marker_set={name})"),
-                None => println!(
+                Some(name) => legspring::tell!("marker set      fits `{name}` (--set ingest.marker_set={name})"),
+                None => legspring::tell!(
                     "marker set      no built-in set fits; the closest lacks {} (write [ingest.marker_map], see README)",
                     p.marker_set.unserved.join("; ")
                 ),
             }
         }
-        None => println!("points          none"),
+        None => legspring::tell!("points          none"),
     }
     if !d.analog.is_empty() {
-        println!(
+        legspring::tell!(
             "analog          {} channels at {} Hz: {}",
             d.analog.len(),
             d.analog[0].rate_hz,
@@ -259,9 +259,11 @@ fn print_description(d: &ingest::describe::Description) {
         );
     }
     for e in &d.events {
-        println!(
+        legspring::tell!(
             "event           {:.3} s  {} {}",
-            e.time_s, e.label, e.context
+            e.time_s,
+            e.label,
+            e.context
         );
     }
 }
@@ -269,7 +271,7 @@ fn print_description(d: &ingest::describe::Description) {
 /// `inspect` as text: the calibration.
 fn print_calibration(trial: &ingest::Trial) {
     let k = trial.kinematics.as_ref();
-    println!(
+    legspring::tell!(
         "plate offset    residual in flight {:.2} N over {} samples{}",
         trial.offset.residual_n[2],
         trial.offset.flight_samples,
@@ -280,17 +282,17 @@ fn print_calibration(trial: &ingest::Trial) {
         }
     );
     match trial.quiet {
-        Some(q) => println!("quiet standing  {:.2}–{:.2} s", q.start_s, q.end_s),
-        None => println!("quiet standing  none"),
+        Some(q) => legspring::tell!("quiet standing  {:.2}–{:.2} s", q.start_s, q.end_s),
+        None => legspring::tell!("quiet standing  none"),
     }
-    println!(
+    legspring::tell!(
         "body weight     {:.1} N, mass {:.2} kg (from {})",
         trial.body_weight_n,
         trial.body_mass_kg,
         trial.body_weight_source.name()
     );
     if let Some(j) = ingest::first_jump(trial) {
-        println!(
+        legspring::tell!(
             "first jump      take-off {:.3} s at {:.3} m/s: {:.1} cm from the take-off velocity, {:.1} cm from the flight time ({:.3} s)",
             j.takeoff_s,
             j.takeoff_velocity_m_s,
@@ -301,13 +303,13 @@ fn print_calibration(trial: &ingest::Trial) {
     }
     match k {
         Some(k) => {
-            println!(
+            legspring::tell!(
                 "marker rate     {} Hz (linearly interpolated to the force rate)",
                 k.marker_rate_hz
             );
-            println!("gaps filled     {}", k.filled_gaps.len());
+            legspring::tell!("gaps filled     {}", k.filled_gaps.len());
             for g in &k.filled_gaps {
-                println!(
+                legspring::tell!(
                     "                {} frames {}..{}",
                     g.marker,
                     g.first_frame,
@@ -315,26 +317,26 @@ fn print_calibration(trial: &ingest::Trial) {
                 );
             }
             if !k.masked_gaps.is_empty() {
-                println!("gaps masked     {}", k.masked_gaps.len());
+                legspring::tell!("gaps masked     {}", k.masked_gaps.len());
             }
-            println!(
+            legspring::tell!(
                 "l_init          {:.4} m (from {})",
                 k.l_init_m,
                 k.l_init_source.name()
             );
         }
-        None => println!("kinematics      none (force-only: no CoM, leg length or l_init)"),
+        None => legspring::tell!("kinematics      none (force-only: no CoM, leg length or l_init)"),
     }
 }
 
 /// `inspect` as text: the CoM and calibration checks (docs/method.md §8).
 fn print_diagnostics(d: &estimate::trace::Diagnostics) {
-    println!(
+    legspring::tell!(
         "CoM             {}",
         d.com_source.map_or("none", |c| c.name())
     );
     if let Some(bw) = d.body_weight_fit_n {
-        println!(
+        legspring::tell!(
             "body weight fit {bw:.1} N from the force-integrated CoM ({:+.2} % of {:.1} N from {})",
             100.0 * (bw / d.body_weight_n - 1.0),
             d.body_weight_n,
@@ -342,20 +344,20 @@ fn print_diagnostics(d: &estimate::trace::Diagnostics) {
         );
     }
     match (d.flight_test_g, d.flight_test_se_g) {
-        (Some(f), se) => println!(
+        (Some(f), se) => legspring::tell!(
             "flight test     marker CoM accelerates at {f:.4}{} g in flight ({} flights; 1 = ballistic)",
             se.map(|se| format!(" ± {se:.4}")).unwrap_or_default(),
             d.flight_test_flights
         ),
-        (None, _) => println!("flight test     none (no marker CoM or no flights)"),
+        (None, _) => legspring::tell!("flight test     none (no marker CoM or no flights)"),
     }
     match d.stance_residual_m {
-        Some(r) => println!(
+        Some(r) => legspring::tell!(
             "stance test     marker CoM strays {:.2} mm from the force's double integral ({} stances)",
             1e3 * r,
             d.stance_residual_stances
         ),
-        None => println!("stance test     none (no marker CoM or no stances between flights)"),
+        None => legspring::tell!("stance test     none (no marker CoM or no stances between flights)"),
     }
 }
 
@@ -414,7 +416,7 @@ fn simulate_cmd(a: SimulateArgs) -> Result<ExitCode> {
     let rows = write_cohort(&spec, &a.out, |done, total| {
         legspring::say!("simulated {done}/{total} trials")
     })?;
-    println!(
+    legspring::tell!(
         "wrote {} trials and {}",
         rows.len(),
         a.out.join("trials.csv").display()
@@ -622,7 +624,7 @@ fn model(a: ModelArgs) -> Result<ExitCode> {
         }));
     }
     if a.json {
-        println!(
+        legspring::tell!(
             "{}",
             serde_json::to_string_pretty(
                 &serde_json::json!({"model": h, "periodic_solutions": out})
@@ -630,15 +632,15 @@ fn model(a: ModelArgs) -> Result<ExitCode> {
         );
         return Ok(ExitCode::SUCCESS);
     }
-    println!("VLS hopper {:?}, D = {}", h.profile, a.damping);
+    legspring::tell!("VLS hopper {:?}, D = {}", h.profile, a.damping);
     if out.is_empty() {
-        println!(
+        legspring::tell!(
             "no periodic solution with apex height in (1, {:.2}]",
             (a.stiffness / 2.0).clamp(1.5, 5.0)
         );
     }
     for s in out {
-        println!(
+        legspring::tell!(
             "fixed point Y* = {:.9}  λ = {:.6} ({})  robustness ΔY = {:.6}  f = {:.4} (dimensionless; {:.3} Hz for l_TD = 1 m)  F_max = {:.3} BW  C = {:.4}  η = {:.4}",
             s["apex_height"].as_f64().unwrap_or(f64::NAN),
             s["eigenvalue"].as_f64().unwrap_or(f64::NAN),

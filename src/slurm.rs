@@ -170,7 +170,7 @@ pub fn slurm_cmd(a: SlurmArgs) -> Result<std::process::ExitCode> {
             );
         }
         None => {
-            println!(
+            legspring::tell!(
                 "### analyse.sbatch\n{analyse}\n### merge.sbatch\n{merge}\n### submit.sh\n{submit}"
             );
         }

@@ -176,8 +176,8 @@ fn escape_sequences_in_folder_names_reach_the_terminal_escaped() {
 fn trials_whose_names_joined_alike_stay_two_trials() {
     let d = tmp("identities");
     let c = d.join("c");
-    small_cohort(&c, "4", &[]);
-    // Four copies of one trial (distinct files, so not duplicates by content of the list).
+    cohort(&c, "2.2", "8");
+    // Four different trials under names that joined with a separator would read alike.
     let mut rows = String::from("subject,condition,trial,markers,force\n");
     for (k, (subject, condition)) in [("A_B", "C"), ("A", "B_C"), ("A/B", "C"), ("A", "B/C")]
         .iter()
@@ -185,7 +185,7 @@ fn trials_whose_names_joined_alike_stay_two_trials() {
     {
         for suffix in [".tsv", "_f_1.tsv"] {
             std::fs::copy(
-                c.join(format!("S01/S01_2.2_1{suffix}")),
+                c.join(format!("S0{n}/S0{n}_2.2_1{suffix}", n = k + 1)),
                 d.join(format!("t{k}{suffix}")),
             )
             .unwrap();
@@ -406,5 +406,33 @@ fn a_manifest_without_rows_is_refused_naming_it() {
         err.contains("trials.csv") && err.contains("no rows"),
         "{err}"
     );
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_closed_log_or_output_pipe_never_costs_the_results() {
+    let d = tmp("closed-pipe");
+    let c = d.join("c");
+    small_cohort(&c, "8", &[]);
+    let o = d.join("o");
+    let mut child = bin()
+        .args(["run", s(&c), "--out", s(&o), "--jobs", "1"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The reader of the log goes away at once (as `… 2>&1 | head -0` would).
+    drop(child.stderr.take());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(0), "{status:?}");
+    assert!(o.join("profiles.csv").exists() && o.join("run.json").exists());
+    let mut child = bin()
+        .args(["inspect", s(&c.join("S01/S01_2.2_1.tsv"))])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    assert_eq!(child.wait().unwrap().code(), Some(0));
     let _ = std::fs::remove_dir_all(&d);
 }
