@@ -130,7 +130,7 @@ pub fn scripts(a: &SlurmArgs) -> Result<(String, String, String)> {
          exec {bin} merge --out {out} --jobs \"${{SLURM_CPUS_PER_TASK:-1}}\"{settings}\n",
     );
     let submit = format!(
-        "#!/bin/bash\n# Submits the array of {tasks} shards, then the merge once all of them succeed; the logs\n# go to the output folder's slurm/ (submit with this script, or pass --output yourself).\nset -euo pipefail\ncd \"$(dirname \"$0\")\"\nlogs={logs}\nmkdir -p \"$logs\"\njid=$(sbatch --parsable {analyse_log} analyse.sbatch)\njid=${{jid%%;*}}\nmid=$(sbatch --parsable {merge_log} --dependency=afterok:\"$jid\" merge.sbatch)\nprintf 'array job %s ({tasks} tasks), merge job %s after it; logs in %s\\n' \"$jid\" \"${{mid%%;*}}\" \"$logs\"\n",
+        "#!/bin/bash\n# Submits the array of {tasks} shards, then the merge once all of them succeed (a failed shard\n# cancels the merge instead of leaving it pending forever); the logs\n# go to the output folder's slurm/ (submit with this script, or pass --output yourself).\nset -euo pipefail\ncd \"$(dirname \"$0\")\"\nlogs={logs}\nmkdir -p \"$logs\"\njid=$(sbatch --parsable {analyse_log} analyse.sbatch)\njid=${{jid%%;*}}\nmid=$(sbatch --parsable {merge_log} --dependency=afterok:\"$jid\" --kill-on-invalid-dep=yes merge.sbatch)\nprintf 'array job %s ({tasks} tasks), merge job %s after it; logs in %s\\n' \"$jid\" \"${{mid%%;*}}\" \"$logs\"\n",
         tasks = a.tasks,
         analyse_log = quoted("--out", &format!("--output={}", logs_abs.join("analyse-%A_%a.log").display()))?,
         merge_log = quoted("--out", &format!("--output={}", logs_abs.join("merge-%j.log").display()))?,
