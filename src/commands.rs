@@ -172,6 +172,7 @@ fn export(a: ExportArgs) -> Result<ExitCode> {
             settings: &settings.ingest,
             markers: ingest::MarkerUse::Use,
             contents: None,
+            purpose: ingest::formats::Purpose::Analysis,
         },
     )?;
     let trial = ingest::describe::inspect_recording(rec.clone(), &settings.ingest).calibration;

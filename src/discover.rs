@@ -118,7 +118,7 @@ fn walk(
     for p in entries {
         if p.is_dir() {
             walk(&p, out, seen)?;
-        } else if ingest::naming::is_trial_file(&p) {
+        } else if ingest::formats::registry::is_main_file(&p) {
             out.push(p);
         }
     }

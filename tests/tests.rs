@@ -14,6 +14,8 @@ mod estimates;
 mod failures;
 #[path = "suite/formats.rs"]
 mod formats;
+#[path = "suite/formats_contract.rs"]
+mod formats_contract;
 #[path = "suite/hostile.rs"]
 mod hostile;
 #[path = "suite/inspect_model.rs"]

@@ -142,6 +142,7 @@ pub fn inspect(files: &TrialFiles, settings: &IngestSettings) -> Result<Inspecti
             settings,
             markers: MarkerUse::Use,
             contents: None,
+            purpose: crate::formats::Purpose::Description,
         },
     )?;
     Ok(inspect_recording(rec, settings))

@@ -46,8 +46,13 @@ pub enum TrialFiles {
     },
     /// A C3D file holding points and force platforms.
     C3d(PathBuf),
-    /// A Vicon Nexus CSV or TXT export (devices and trajectories in one file).
-    Nexus(PathBuf),
+    /// A one-file text export: Vicon Nexus CSV / TXT, Kistler BioWare text, vertical forces.
+    Text {
+        /// Its format.
+        format: formats::registry::FormatId,
+        /// The file.
+        path: PathBuf,
+    },
     /// A force file (OpenSim `.mot` / `.sto` or Motion Analysis `.forces`) and the TRC marker
     /// file of the same stem, if there is one.
     Paired {
@@ -68,116 +73,51 @@ impl TrialFiles {
             TrialFiles::Qtm { markers, force } => {
                 markers.iter().chain(force.iter()).cloned().collect()
             }
-            TrialFiles::C3d(p) | TrialFiles::Nexus(p) => vec![p.clone()],
+            TrialFiles::C3d(p) | TrialFiles::Text { path: p, .. } => vec![p.clone()],
             TrialFiles::Paired { markers, force } => {
                 markers.iter().chain([force]).cloned().collect()
             }
         }
     }
 
-    /// The trial a manifest row names: the force file's extension says the format (`.c3d`,
-    /// `.csv`/`.txt` Nexus, `.mot`/`.sto`/`.forces` with an optional `.trc`, else QTM).
-    pub fn from_pair(markers: Option<PathBuf>, force: PathBuf) -> TrialFiles {
-        let name = naming::file_name(&force);
-        let ext = |e: &str| naming::strip_suffix_ignore_case(&name, e).is_some();
-        if ext(".c3d") {
-            TrialFiles::C3d(force)
-        } else if ext(".csv") || ext(".txt") {
-            TrialFiles::Nexus(force)
-        } else if PAIRED_FORCE_EXTENSIONS
-            .iter()
-            .any(|e| ext(&format!(".{e}")))
-        {
-            TrialFiles::Paired { markers, force }
-        } else {
-            TrialFiles::Qtm {
-                markers,
-                force: vec![force],
+    /// The format that reads these files ([`formats::registry`]); a TRC pair's is its
+    /// force file's.
+    pub fn format(&self) -> formats::registry::FormatId {
+        use formats::registry::FormatId;
+        match self {
+            TrialFiles::Qtm { .. } => FormatId::Qtm,
+            TrialFiles::C3d(_) => FormatId::C3d,
+            TrialFiles::Text { format, .. } => *format,
+            TrialFiles::Paired { force, .. } if formats::is_forces_file(force) => {
+                FormatId::TrcForces
             }
+            TrialFiles::Paired { .. } => FormatId::TrcMot,
         }
     }
 
-    /// Works out the trial from one path: a C3D file, a Nexus export, a TRC with its force file
-    /// (or a force file with its TRC), a QTM force export, or a QTM marker export with its
-    /// `_f_N.tsv` siblings.
+    /// The trial a manifest row names: the format of the force file ([`formats::registry`]:
+    /// by extension and content, else by extension alone) pairs it with the markers. A file no
+    /// format takes is left to fail when the trial is read, naming the formats tried, so that
+    /// one bad row fails one trial.
+    pub fn from_pair(markers: Option<PathBuf>, force: PathBuf) -> TrialFiles {
+        let format = formats::registry::identify(&force)
+            .ok()
+            .or_else(|| formats::registry::by_extension(&force).first().copied())
+            .unwrap_or(formats::registry::FormatId::Qtm.format());
+        format.manifest_files(markers, force)
+    }
+
+    /// The trial of one path, as its format ([`formats::registry`]: by extension and content)
+    /// pairs it: a C3D file, a Nexus or BioWare export, a vertical force text, a TRC with its
+    /// force file (or a force file with its TRC), a QTM export with its partners.
     pub fn discover(path: &Path) -> Result<TrialFiles> {
-        let name = naming::file_name(path);
         if !path.exists() {
             return Err(IngestError::io(
                 path,
                 std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
             ));
         }
-        let ext = |e: &str| naming::strip_suffix_ignore_case(&name, e);
-        if ext(".c3d").is_some() {
-            return Ok(TrialFiles::C3d(path.to_path_buf()));
-        }
-        if ext(".csv").is_some() || ext(".txt").is_some() {
-            return Ok(TrialFiles::Nexus(path.to_path_buf()));
-        }
-        let dir = path.parent().unwrap_or(Path::new("."));
-        if let Some(stem) = ext(".trc") {
-            let force = naming::sibling(dir, stem, &PAIRED_FORCE_EXTENSIONS).ok_or_else(|| {
-                IngestError::format(
-                    path,
-                    Location::File,
-                    format!(
-                        "a force file `{stem}.mot`, `{stem}.sto` or `{stem}.forces` beside the TRC"
-                    ),
-                    "none",
-                )
-            })?;
-            return Ok(TrialFiles::Paired {
-                markers: Some(path.to_path_buf()),
-                force,
-            });
-        }
-        if let Some(stem) = PAIRED_FORCE_EXTENSIONS
-            .iter()
-            .find_map(|e| ext(&format!(".{e}")))
-        {
-            let markers = naming::sibling(dir, stem, &["trc"]);
-            return Ok(TrialFiles::Paired {
-                markers,
-                force: path.to_path_buf(),
-            });
-        }
-        let Some(base) = ext(".tsv.gz").or_else(|| ext(".tsv")) else {
-            return Err(IngestError::format(
-                path,
-                Location::File,
-                "a .tsv, .tsv.gz, .c3d, .trc, .mot, .sto, .forces or Nexus .csv/.txt file",
-                format!("`{name}`"),
-            ));
-        };
-        if naming::is_force_stem(base) {
-            return Ok(TrialFiles::Qtm {
-                markers: None,
-                force: vec![path.to_path_buf()],
-            });
-        }
-        // One file per plate: `_f_k.tsv` or `_f_k.tsv.gz`, the marker file's form first when
-        // both exist (the other is a copy, not a second plate).
-        let gz_first = naming::strip_suffix_ignore_case(&name, ".gz").is_some();
-        let force: Vec<PathBuf> = (1..=8)
-            .filter_map(|k| {
-                let [plain, gz] = naming::force_export_names(base, k);
-                let order = if gz_first { [gz, plain] } else { [plain, gz] };
-                order.into_iter().map(|n| dir.join(n)).find(|p| p.exists())
-            })
-            .collect();
-        if force.is_empty() {
-            return Err(IngestError::format(
-                path,
-                Location::File,
-                format!("a force export `{base}_f_1.tsv` beside the marker file"),
-                "none",
-            ));
-        }
-        Ok(TrialFiles::Qtm {
-            markers: Some(path.to_path_buf()),
-            force,
-        })
+        formats::registry::identify(path)?.trial_files(path)
     }
 }
 
@@ -216,6 +156,7 @@ pub fn load(files: &TrialFiles, opts: &LoadOptions) -> Result<Trial> {
             settings: opts.settings,
             markers: opts.markers,
             contents: opts.contents,
+            purpose: formats::Purpose::Analysis,
         },
     )?;
     trial::calibrate(rec, opts.settings, opts.mass_kg)

@@ -68,39 +68,6 @@ pub fn is_force_stem(stem: &str) -> bool {
         .is_some_and(|(_, k)| !k.is_empty() && k.bytes().all(|c| c.is_ascii_digit()))
 }
 
-/// Whether `path` is a trial's main file (not hidden): a C3D, a TRC, a `.mot` / `.sto` /
-/// `.forces` file without a TRC of its stem beside it, a `.csv` / `.txt` whose first line is a
-/// Vicon Nexus section name, or a QTM marker export (not a force export).
-pub fn is_trial_file(path: &Path) -> bool {
-    let name = file_name(path);
-    if name.starts_with('.') {
-        return false;
-    }
-    let ext = |e: &str| strip_suffix_ignore_case(&name, e);
-    if ext(".c3d").is_some() || ext(".trc").is_some() {
-        return true;
-    }
-    if let Some(stem) = crate::PAIRED_FORCE_EXTENSIONS
-        .iter()
-        .find_map(|e| ext(&format!(".{e}")))
-    {
-        return sibling(path.parent().unwrap_or(Path::new(".")), stem, &["trc"]).is_none();
-    }
-    if ext(".csv").is_some() || ext(".txt").is_some() {
-        let mut head = [0u8; 64];
-        let n = std::fs::File::open(path)
-            .and_then(|mut f| std::io::Read::read(&mut f, &mut head))
-            .unwrap_or(0);
-        return crate::formats::nexus::looks_like_nexus(&head[..n]);
-    }
-    match strip_suffix_ignore_case(&name, ".tsv.gz")
-        .or_else(|| strip_suffix_ignore_case(&name, ".tsv"))
-    {
-        Some(stem) => !is_force_stem(stem),
-        None => false,
-    }
-}
-
 /// The first existing file `dir/stem.ext` over `exts`, each tried in lower and then upper
 /// case (`.mot`, `.MOT`): the partner of a paired trial's file.
 pub fn sibling(dir: &Path, stem: &str, exts: &[&str]) -> Option<std::path::PathBuf> {
@@ -298,9 +265,6 @@ mod tests {
         assert_eq!((l.condition.as_str(), l.trial.as_str()), ("preferred", "1"));
         let l = labels_from_path(Path::new("/d/P1/x.tsv"));
         assert_eq!((l.condition.as_str(), l.trial.as_str()), ("unknown", "x"));
-        assert!(is_trial_file(Path::new("a/S01_1.2_1.tsv")));
-        assert!(!is_trial_file(Path::new("a/S01_1.2_1_f_1.tsv")));
-        assert!(!is_trial_file(Path::new("a/.S01_1.2_1.tsv")));
     }
 
     #[test]

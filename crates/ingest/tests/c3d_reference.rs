@@ -178,30 +178,38 @@ fn type2_type3_type4_plates_match_ezc3d() {
 
 #[test]
 fn kistler_forces_match_bioware_within_1_newton() {
+    // The plate of the C3D file, in the lab.
     let t = read_c3d(
         &reference("biomdp/kistler_CMJ_1plate.c3d"),
         C3dOptions::default(),
     )
     .unwrap();
     let p = &t.plates[0];
-    let text = std::fs::read_to_string(reference("biomdp/kistler_CMJ_1plate.txt")).unwrap();
-    let rows: Vec<Vec<f64>> = text
-        .lines()
-        .filter_map(|l| {
-            let v: Vec<f64> = l
-                .split('\t')
-                .filter_map(|x| x.trim().parse().ok())
-                .collect();
-            (v.len() == 4).then_some(v)
-        })
-        .collect();
-    assert_eq!(rows.len(), 8000);
+    // BioWare's own export, read as a format of the registry (by its content).
+    let txt = reference("biomdp/kistler_CMJ_1plate.txt");
+    let files = ingest::TrialFiles::discover(&txt).unwrap();
+    assert_eq!(files.format(), ingest::formats::registry::FormatId::BioWare);
+    let settings = ingest::IngestSettings::default();
+    let rec = ingest::formats::read_recording(
+        &files,
+        &ingest::formats::ReadOptions {
+            settings: &settings,
+            markers: ingest::MarkerUse::Use,
+            contents: None,
+            purpose: ingest::formats::Purpose::Analysis,
+        },
+    )
+    .unwrap();
+    let bio = &rec.plates[0];
+    assert_eq!(bio.samples(), 8000);
+    assert_eq!(bio.rate_hz, 1000.0);
     assert_eq!(p.samples(), 8000);
     let mut worst = [0.0f64; 3];
-    for (s, r) in rows.iter().enumerate() {
+    for s in 0..p.samples() {
         let f = p.geometry.to_lab(p.force_n[s]);
+        let b = bio.geometry.to_lab(bio.force_n[s]);
         for k in 0..3 {
-            worst[k] = worst[k].max((f[k] - r[k + 1]).abs());
+            worst[k] = worst[k].max((f[k] - b[k]).abs());
         }
     }
     eprintln!("max |ours − BioWare| Fx, Fy, Fz: {worst:?} N");
@@ -520,4 +528,72 @@ fn read_bioware_fz(path: &Path) -> Vec<f64> {
             (v.len() == 4).then_some(v[3])
         })
         .collect()
+}
+
+/// The last three c3d.org quirk files, against what ezc3d 1.7.2 reads from them: a file cut
+/// short is described by `inspect` (as far as it goes, saying so) and refused by an analysis;
+/// files with several analog samples per point frame give every plate sample.
+#[test]
+fn files_cut_short_are_described_and_refused_and_every_plate_sample_is_read() {
+    use ingest::formats::Purpose;
+    let kyowa = reference("c3d-org-quirks/kyowadengyo.c3d");
+    let e = read_c3d(&kyowa, C3dOptions::default())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("kyowadengyo.c3d") && e.contains("truncated"),
+        "{e}"
+    );
+    let described = read_c3d(
+        &kyowa,
+        C3dOptions {
+            purpose: Purpose::Description,
+            ..C3dOptions::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(
+        described.markers.as_ref().unwrap().frames(),
+        145,
+        "ezc3d reads 145"
+    );
+    assert_eq!(described.plates.len(), 3);
+    assert_eq!(described.plates[0].samples(), 145);
+    assert!(
+        described
+            .warnings
+            .iter()
+            .any(|w| w.contains("cut short") && w.contains("152")),
+        "{:?}",
+        described.warnings
+    );
+    // `inspect` goes the same way through the registry.
+    let inspection = ingest::describe::inspect(
+        &ingest::TrialFiles::discover(&kyowa).unwrap(),
+        &ingest::IngestSettings::default(),
+    )
+    .unwrap();
+    assert!(inspection
+        .description
+        .warnings
+        .iter()
+        .any(|w| w.contains("cut short")));
+    for (file, samples, rate) in [
+        ("MotionMonitorC3D.c3d", 5880, 980.0),
+        ("FP2.C3D", 4800, 600.0),
+    ] {
+        let t = read_c3d(
+            &reference(&format!("c3d-org-quirks/{file}")),
+            C3dOptions::default(),
+        )
+        .unwrap_or_else(|e| panic!("{file}: {e}"));
+        assert_eq!(t.plates.len(), 1, "{file}");
+        assert_eq!(t.plates[0].samples(), samples, "{file}");
+        assert!(
+            (t.plates[0].rate_hz - rate).abs() < 1e-6,
+            "{file}: {}",
+            t.plates[0].rate_hz
+        );
+    }
 }

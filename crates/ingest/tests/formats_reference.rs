@@ -22,6 +22,7 @@ fn read(files: &TrialFiles) -> Recording {
             settings: &settings,
             markers: MarkerUse::Use,
             contents: None,
+            purpose: ingest::formats::Purpose::Analysis,
         },
     )
     .unwrap_or_else(|e| panic!("{files:?}: {e}"))
@@ -35,7 +36,7 @@ fn close(a: [f64; 3], b: [f64; 3]) -> bool {
 #[test]
 fn nexus_csv_devices_and_trajectories() {
     let p = data("nexus_abridged.csv");
-    assert!(ingest::naming::is_trial_file(&p));
+    assert!(ingest::formats::registry::is_main_file(&p));
     let rec = read(&TrialFiles::discover(&p).unwrap());
     // Two AMTI plates of three devices each (Force / Moment / CoP) at 300 Hz, 2 frames × 3
     // sub-frames; the EMG device is not a plate.
@@ -109,8 +110,10 @@ fn motion_analysis_trc_and_forces_pair_by_stem() {
         }
     );
     // The .forces file has a TRC of its stem beside it, so only the TRC is a trial's main file.
-    assert!(ingest::naming::is_trial_file(&trc));
-    assert!(!ingest::naming::is_trial_file(&data("walk1.forces")));
+    assert!(ingest::formats::registry::is_main_file(&trc));
+    assert!(!ingest::formats::registry::is_main_file(&data(
+        "walk1.forces"
+    )));
     let rec = read(&files);
     assert_eq!(rec.plates.len(), 7);
     assert!(rec
@@ -144,9 +147,9 @@ fn motion_analysis_trc_and_forces_pair_by_stem() {
 #[test]
 fn the_force_only_jump_texts_are_read_and_calibrated() {
     // BMClab's `Time[s]  GRF[N]` at 450 Hz, and a column of forces at 600 Hz (rate from the
-    // setting). Neither is picked up as a trial in a folder: each is read when named.
+    // setting). A folder search takes them as a direct path does (one registry decides both).
     let p = data("jump1.txt");
-    assert!(!ingest::naming::is_trial_file(&p));
+    assert!(ingest::formats::registry::is_main_file(&p));
     let settings = IngestSettings::default();
     let read = |p: &std::path::Path, settings: &IngestSettings| {
         read_recording(
@@ -155,6 +158,7 @@ fn the_force_only_jump_texts_are_read_and_calibrated() {
                 settings,
                 markers: MarkerUse::Use,
                 contents: None,
+                purpose: ingest::formats::Purpose::Analysis,
             },
         )
     };

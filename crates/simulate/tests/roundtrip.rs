@@ -362,6 +362,7 @@ fn two_plates_round_trip_through_qtm_and_c3d() {
                 settings: &settings,
                 markers: ingest::MarkerUse::Ignore,
                 contents: None,
+                purpose: ingest::formats::Purpose::Analysis,
             },
         )
         .unwrap();

@@ -74,6 +74,8 @@ pub enum C3dZero {
 pub struct C3dOptions {
     /// `FORCE_PLATFORM:ZERO` handling.
     pub zero: C3dZero,
+    /// An analysis refuses a file cut short; a description reads the frames it holds.
+    pub purpose: super::Purpose,
 }
 
 /// Reads a C3D file. Never panics: c3dio is called behind `catch_unwind`.
@@ -106,8 +108,15 @@ pub fn parse_c3d(path: &Path, bytes: &[u8], options: C3dOptions) -> Result<C3dTr
     })?;
     // c3dio 0.8 panics (unwrap) when plates are declared without FORCE_PLATFORM:CHANNEL.
     let proc_type = processor(bytes).unwrap_or(0x54);
-    check_data_size(bytes, proc_type)
-        .map_err(|(what, found)| IngestError::format(path, Location::File, what, found))?;
+    let mut size_warnings = Vec::new();
+    match check_data_size(bytes, proc_type) {
+        Ok(()) => {}
+        Err((what, found)) if options.purpose == super::Purpose::Description => size_warnings
+            .push(format!(
+                "cut short: the header promises {what}; the file holds {found}; the frames it holds are described (an analysis refuses this file)"
+            )),
+        Err((what, found)) => return Err(IngestError::format(path, Location::File, what, found)),
+    }
     // Every count of the parameter section, in whatever type it is stored, is checked for
     // range and against the header before either reader (ours or c3dio) allocates for it; a
     // count refused here is refused, not handed to the fallback.
@@ -149,6 +158,7 @@ pub fn parse_c3d(path: &Path, bytes: &[u8], options: C3dOptions) -> Result<C3dTr
     // error is ours, which names the parameter.
     let mut trial = parse_raw(path, bytes, proc_type, options)
         .or_else(|ours| parse_with_c3dio(path, bytes, options).map_err(|_| ours))?;
+    trial.warnings.extend(size_warnings);
     trial.warnings.extend(unit_warnings);
     Ok(trial)
 }
@@ -742,11 +752,28 @@ impl Counts {
     }
 }
 
-/// The frames a reader reads, from the header's first and last frame; where the header's
-/// 16-bit last frame disagrees with `POINT:FRAMES` (long recordings store the true count
-/// there), the count the data section holds in full is read, with a warning naming both.
-/// `None` when the header has no frames.
+/// The frames a reader reads: [`stated_span`], but only as many whole frames as the data
+/// section holds (only a description reads a file cut short: an analysis refused it in
+/// [`check_data_size`]), with a warning when that is fewer.
 fn frame_span(bytes: &[u8], proc: u8) -> Option<(usize, usize, Option<String>)> {
+    let (first, frames, warning) = stated_span(bytes, proc)?;
+    match frames_held(bytes, proc).filter(|&h| h < frames) {
+        Some(held) => Some((
+            first,
+            held,
+            Some(format!(
+                "{held} of the {frames} frames the header promises are in the file: {held} read"
+            )),
+        )),
+        None => Some((first, frames, warning)),
+    }
+}
+
+/// The frames the file says it holds, from the header's first and last frame; where the
+/// header's 16-bit last frame disagrees with `POINT:FRAMES` (long recordings store the true
+/// count there), the count the data section holds in full, with a warning naming both.
+/// `None` when the header has no frames.
+fn stated_span(bytes: &[u8], proc: u8) -> Option<(usize, usize, Option<String>)> {
     let word = |i: usize| -> Option<usize> {
         Some(usize::from(
             i16_le_or_be(bytes.get(2 * i..2 * i + 2)?, proc) as u16,
@@ -771,8 +798,70 @@ fn frame_span(bytes: &[u8], proc: u8) -> Option<(usize, usize, Option<String>)> 
         ))));
     }
     Some((first, header, Some(format!(
-        "POINT:FRAMES says {stated} frames, the header and the data {header} (frames {first}–{last}): {header} read"
+        "POINT:FRAMES says {stated} frames, the header {header} (frames {first}–{last}): {header} read"
     ))))
+}
+
+/// Analog values stored per point frame: the header's word 3 (channels × samples per frame),
+/// unless it counts the channels only (The MotionMonitor writes 16 for 16 channels at 7 samples
+/// a frame) and the data section holds `ANALOG:USED` × (`ANALOG:RATE` / `POINT:RATE`) values a
+/// frame to its last byte: then that, with a warning naming both.
+fn analog_per_frame(bytes: &[u8], proc: u8) -> (usize, Option<String>) {
+    let word = |i: usize| -> Option<usize> {
+        Some(usize::from(
+            i16_le_or_be(bytes.get(2 * i..2 * i + 2)?, proc) as u16,
+        ))
+    };
+    let header = word(2).unwrap_or(0);
+    let fallback = (header, None);
+    let number = |g: &str, n: &str| raw_parameter(bytes, g, n).and_then(|p| p.number(proc));
+    let used = raw_parameter(bytes, "ANALOG", "USED").and_then(|p| p.count(proc).ok());
+    let (Some(used), Some(analog_rate), Some(point_rate)) =
+        (used, number("ANALOG", "RATE"), number("POINT", "RATE"))
+    else {
+        return fallback;
+    };
+    let ratio = analog_rate / point_rate;
+    if !(ratio.is_finite() && ratio >= 1.0 && (ratio - ratio.round()).abs() < 1e-6) {
+        return fallback;
+    }
+    let stated = used as usize * ratio.round() as usize;
+    if stated <= header || header != used as usize {
+        return fallback;
+    }
+    let (Some(first), Some(last), Some(block)) = (word(3), word(4), word(8)) else {
+        return fallback;
+    };
+    let size = if bytes.get(12..16).is_some_and(|b| f32_of(b, proc) < 0.0) {
+        4
+    } else {
+        2
+    };
+    let frames = (last + 1).saturating_sub(first);
+    let start = block.saturating_sub(1) * 512;
+    let needed = frames * (points_per_frame(bytes, proc) * 4 + stated) * size;
+    if frames == 0 || bytes.len() < start || bytes.len() - start < needed {
+        return fallback;
+    }
+    (
+        stated,
+        Some(format!(
+            "the header stores {header} analog values per frame, ANALOG:USED ({used}) × ANALOG:RATE / POINT:RATE ({}) say {stated}, and the data section holds {stated}: {stated} read",
+            ratio.round()
+        )),
+    )
+}
+
+/// Points stored per frame: the header's count, or `POINT:USED` where that is larger (ezc3d
+/// reads such files with POINT:USED's stride, and [`check_data_size`] sizes the data by it).
+fn points_per_frame(bytes: &[u8], proc: u8) -> usize {
+    let header = bytes
+        .get(2..4)
+        .map_or(0, |b| usize::from(i16_le_or_be(b, proc) as u16));
+    let used = raw_parameter(bytes, "POINT", "USED")
+        .and_then(|p| p.count(proc).ok())
+        .map_or(0, |n| n as usize);
+    header.max(used)
 }
 
 /// Whole frames the data section holds (from the header's sizes and the file's length).
@@ -782,7 +871,11 @@ fn frames_held(bytes: &[u8], proc: u8) -> Option<usize> {
             i16_le_or_be(bytes.get(2 * i..2 * i + 2)?, proc) as u16,
         ))
     };
-    let (points, analog, block) = (word(1)?, word(2)?, word(8)?);
+    let (points, analog, block) = (
+        points_per_frame(bytes, proc),
+        analog_per_frame(bytes, proc).0,
+        word(8)?,
+    );
     let size = if f32_of(bytes.get(12..16)?, proc) < 0.0 {
         4
     } else {
@@ -801,7 +894,7 @@ fn frames_held(bytes: &[u8], proc: u8) -> Option<usize> {
 fn check_data_size(bytes: &[u8], proc_type: u8) -> std::result::Result<(), (String, String)> {
     let word = |i: usize| i16_le_or_be(&bytes[2 * i..2 * i + 2], proc_type) as u16 as u64;
     let header_points = word(1);
-    let analog_per_frame = word(2);
+    let analog_per_frame = analog_per_frame(bytes, proc_type).0 as u64;
     let scale = f32_of(&bytes[12..16], proc_type);
     let data_block = word(8);
     let used = raw_parameter(bytes, "POINT", "USED")
@@ -809,7 +902,7 @@ fn check_data_size(bytes: &[u8], proc_type: u8) -> std::result::Result<(), (Stri
         .and_then(|v| v.first().map(|&x| x as u16 as u64))
         .unwrap_or(0);
     let points = header_points.max(used);
-    let Some((_, frames, _)) = frame_span(bytes, proc_type).filter(|_| data_block > 0) else {
+    let Some((_, frames, _)) = stated_span(bytes, proc_type).filter(|_| data_block > 0) else {
         // No frames in the header (some writers keep the count in parameters only).
         return Ok(());
     };
@@ -871,7 +964,8 @@ fn parse_raw(path: &Path, bytes: &[u8], proc: u8, options: C3dOptions) -> Result
     let mut warnings = Vec::new();
     let (markers, point_unit) = raw_points(path, bytes, proc, frame_rate, &mut warnings);
     let analog = read_analog(bytes).unwrap_or_default();
-    let analog_per_frame = word(3).unwrap_or(0) as usize;
+    let (analog_per_frame, analog_note) = analog_per_frame(bytes, proc);
+    warnings.extend(analog_note);
     // Channels from ANALOG:USED, else from the header (analog words per frame ÷ samples per
     // channel per frame, word 10).
     let header_spf = word(10).unwrap_or(0) as usize;
@@ -1002,17 +1096,18 @@ fn raw_points(
     let used = raw_parameter(bytes, "POINT", "USED")
         .and_then(|p| p.count(proc).ok())
         .map(|n| n as usize);
-    let stride_points = word(2).unwrap_or(0) as usize;
-    // A frame stores the header's point count; POINT:USED cannot exceed it (points beyond it
-    // are not in the data, and counting them would only allocate).
+    let header_points = word(2).unwrap_or(0) as usize;
+    // A frame stores max(header, POINT:USED) points ([`points_per_frame`]; the data section
+    // was checked to hold them).
+    let stride_points = points_per_frame(bytes, proc);
     let n_points = used.unwrap_or(stride_points).min(stride_points);
-    if used.is_some_and(|u| u > stride_points) {
+    if used.is_some_and(|u| u > header_points) {
         warnings.push(format!(
-            "POINT:USED {} exceeds the header's {stride_points} points per frame; {stride_points} read",
+            "POINT:USED {} exceeds the header's {header_points} points per frame: {stride_points} read per frame, as ezc3d does",
             used.unwrap_or(0)
         ));
     }
-    let analog_per_frame = word(3).unwrap_or(0) as usize;
+    let analog_per_frame = analog_per_frame(bytes, proc).0;
     let data_start = word(9).unwrap_or(0) as usize;
     let scale = bytes
         .get(12..16)
@@ -1440,8 +1535,8 @@ fn read_analog(bytes: &[u8]) -> Option<Analog> {
     let proc_type = processor(bytes)?;
     let word =
         |w: usize| -> Option<i16> { Some(i16_le_or_be(bytes.get(2 * (w - 1)..2 * w)?, proc_type)) };
-    let n_points = word(2)? as u16 as usize;
-    let analog_per_frame = word(3)? as u16 as usize;
+    let n_points = points_per_frame(bytes, proc_type);
+    let analog_per_frame = analog_per_frame(bytes, proc_type).0;
     let (_, frames, _) = frame_span(bytes, proc_type)?;
     let scale = f32_of(bytes.get(12..16)?, proc_type);
     let data_start = word(9)? as u16 as usize;
@@ -1565,6 +1660,12 @@ mod tests {
                 .collect();
             files.sort();
             for f in files {
+                // c3dio reads kyowadengyo.c3d with the header's 11 points per frame; ezc3d and
+                // ours with POINT:USED's 12 (the only stride its data fit), so c3dio is no
+                // oracle there (c3d_reference checks it against ezc3d).
+                if f.ends_with("kyowadengyo.c3d") {
+                    continue;
+                }
                 let bytes = std::fs::read(&f).unwrap();
                 let Ok(theirs) = parse_with_c3dio(&f, &bytes, C3dOptions::default()) else {
                     continue;

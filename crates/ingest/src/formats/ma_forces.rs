@@ -4,7 +4,7 @@
 //! N·mm about the vertical, all in the lab frame of the TRC beside it (usually Y up).
 
 use super::lab::{split_row, Delimiter, LabPlate, VerticalAxis};
-use super::text::parse_field;
+use super::text::signal_field;
 use crate::error::{IngestError, Location, Result};
 use std::path::Path;
 
@@ -104,7 +104,7 @@ pub fn parse_forces(path: &Path, text: &str) -> Result<Vec<LabPlate>> {
         }
         let mut row = Vec::with_capacity(labels.len());
         for (c, x) in f.iter().take(labels.len()).enumerate() {
-            row.push(parse_field(path, i + 1, c + 1, x)?.unwrap_or(0.0));
+            row.push(signal_field(path, i + 1, c + 1, x, labels[c])?);
         }
         if let Some(prev) = rows.last() {
             if row[0] != prev[0] + 1.0 {

@@ -13,9 +13,12 @@
 //! | [`mot`] | OpenSim ground reactions (`.mot`, `.sto`) |
 //! | [`ma_forces`] | Motion Analysis `.forces` |
 //! | [`vertical`] | a text of vertical forces: time and force, or one column of forces |
+//! | [`bioware`] | Kistler BioWare text export |
+//! | [`registry`] | the one list of formats: recognition, pairing, reading |
 //! | [`text`] | shared plumbing of the QTM text readers |
 //! | [`lab`] | shared plumbing of the formats without plate geometry, the vertical axis |
 
+pub mod bioware;
 pub mod c3d;
 pub mod lab;
 pub mod ma_forces;
@@ -23,6 +26,7 @@ pub mod mot;
 pub mod nexus;
 pub mod qtm_3d;
 pub mod qtm_force;
+pub mod registry;
 pub mod text;
 pub mod trc;
 pub mod vertical;
@@ -136,6 +140,19 @@ pub struct ReadOptions<'a> {
     /// The bytes of each path, when the caller already holds them (it hashed them, say);
     /// `None` reads the files.
     pub contents: Option<&'a Contents<'a>>,
+    /// What the recording is read for: an analysis refuses a file cut short, a description
+    /// reads what it holds and says how much is missing.
+    pub purpose: Purpose,
+}
+
+/// What a recording is read for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Purpose {
+    /// An analysis: a file cut short is refused.
+    #[default]
+    Analysis,
+    /// A description (`inspect`): a file cut short is read as far as it goes, with a warning.
+    Description,
 }
 
 /// A source of file bytes by path (the caller's copy of the files it already read).
@@ -169,115 +186,9 @@ pub fn read_recording(files: &TrialFiles, opts: &ReadOptions) -> Result<Recordin
     Ok(rec)
 }
 
-/// The recording as its format reads it.
+/// The recording as its format ([`registry`]) reads it.
 fn read_by_format(files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
-    let max = opts.settings.max_input_bytes();
-    let text = |p: &Path| opts.bytes(p).and_then(|b| text::decode_text(p, b, max));
-    match files {
-        TrialFiles::Qtm { markers, force } => {
-            let Some(first) = force.first() else {
-                let m = markers.clone().unwrap_or_default();
-                // The marker file's own discovery names what is missing beside it (a QTM force
-                // export, or a TRC's `.mot`/`.sto`/`.forces`).
-                TrialFiles::discover(&m)?;
-                let name = crate::naming::file_name(&m);
-                let stem = crate::naming::trial_stem(&name)
-                    .unwrap_or(&name)
-                    .to_string();
-                return Err(crate::IngestError::format(
-                    m,
-                    crate::Location::File,
-                    format!("a force export `{stem}_f_1.tsv` beside the marker file"),
-                    "none",
-                ));
-            };
-            let plates = force
-                .iter()
-                .map(|p| qtm_force::parse_force(p, &text(p)?, opts.settings.moment_unit))
-                .collect::<Result<Vec<_>>>()?;
-            let points = match opts.markers {
-                MarkerUse::Use => markers
-                    .as_deref()
-                    .map(|p| qtm_3d::parse_markers(p, &text(p)?))
-                    .transpose()?,
-                MarkerUse::Ignore => None,
-            };
-            Ok(set_vertical(
-                Recording {
-                    source: first.clone(),
-                    point_unit: if points.is_some() {
-                        "mm".into()
-                    } else {
-                        String::new()
-                    },
-                    points,
-                    plates,
-                    events: Vec::new(),
-                    analog: Vec::new(),
-                    warnings: Vec::new(),
-                },
-                opts.settings.vertical_axis,
-            ))
-        }
-        TrialFiles::Nexus(path) => {
-            let body = text(path)?;
-            if vertical::looks_like(&body) {
-                let plates = vertical::parse_vertical(path, &body, opts.settings.force_rate_hz)?;
-                return Ok(lab_recording(path, None, "", plates, Vec::new(), opts));
-            }
-            let d = nexus::parse_nexus(path, &body)?;
-            Ok(lab_recording(
-                path, d.markers, "mm", d.plates, d.warnings, opts,
-            ))
-        }
-        TrialFiles::Paired { markers, force } => {
-            let body = text(force)?;
-            let plates = if is_forces_file(force) {
-                ma_forces::parse_forces(force, &body)?
-            } else {
-                mot::parse_mot(force, &body)?
-            };
-            let (points, unit) = match (opts.markers, markers) {
-                (MarkerUse::Use, Some(m)) => {
-                    let (d, u) = trc::parse_trc(m, &text(m)?)?;
-                    (Some(d), u)
-                }
-                _ => (None, String::new()),
-            };
-            Ok(lab_recording(
-                force,
-                points,
-                &unit,
-                plates,
-                Vec::new(),
-                opts,
-            ))
-        }
-        TrialFiles::C3d(path) => {
-            let c = c3d::parse_c3d(
-                path,
-                &opts.bytes(path)?,
-                c3d::C3dOptions {
-                    zero: opts.settings.c3d_zero,
-                },
-            )?;
-            Ok(set_vertical(
-                Recording {
-                    source: path.clone(),
-                    points: match opts.markers {
-                        MarkerUse::Use => c.markers,
-                        MarkerUse::Ignore => None,
-                    },
-                    plates: c.plates,
-                    events: c.events,
-                    analog: c.analog,
-                    point_unit: c.point_unit,
-                    warnings: c.warnings,
-                },
-                opts.settings.vertical_axis,
-            ))
-        }
-    }
+    files.format().format().read(files, opts)
 }
 
 /// Whether a force file is Motion Analysis `.forces` (else OpenSim `.mot` / `.sto`).

@@ -7,7 +7,7 @@
 //! in the file's frame (OpenSim's is Y up; see [`super::lab::VerticalAxis`]).
 
 use super::lab::{rate_from_times, split_row, Delimiter, LabPlate};
-use super::text::parse_field;
+use super::text::signal_field;
 use crate::error::{IngestError, Location, Result};
 use std::path::Path;
 
@@ -130,7 +130,7 @@ pub fn parse_mot(path: &Path, text: &str) -> Result<Vec<LabPlate>> {
         }
         let mut row = Vec::with_capacity(f.len());
         for (c, x) in f.iter().enumerate() {
-            row.push(parse_field(path, i + 1, c + 1, x)?.unwrap_or(0.0));
+            row.push(signal_field(path, i + 1, c + 1, x, labels[c])?);
         }
         times.push(row[time]);
         data.push(row);

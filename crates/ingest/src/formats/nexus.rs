@@ -9,7 +9,7 @@
 //! accepted. `Model Outputs` and other sections are skipped.
 
 use super::lab::{split_row, Delimiter, LabPlate};
-use super::text::parse_field;
+use super::text::{parse_field, signal_field};
 use super::MarkerData;
 use crate::error::{IngestError, Location, Result};
 use crate::units::{divisor, Quantity};
@@ -205,6 +205,21 @@ fn check_frames(path: &Path, s: &Section) -> Result<()> {
     Ok(())
 }
 
+/// The three force cells from `col` of a row, divided by `div` (an empty one refused).
+fn forces(path: &Path, line: usize, f: &[&str], col: usize, div: f64) -> Result<[f64; 3]> {
+    let cell = |k: usize| {
+        signal_field(
+            path,
+            line,
+            col + k + 1,
+            f.get(col + k).copied().unwrap_or(""),
+            "force",
+        )
+        .map(|v| v / div)
+    };
+    Ok([cell(0)?, cell(1)?, cell(2)?])
+}
+
 /// Three numbers starting at `col` of a row (`None` if any is empty).
 fn triplet(path: &Path, line: usize, f: &[&str], col: usize, div: f64) -> Result<Option<[f64; 3]>> {
     let mut v = [0.0; 3];
@@ -285,7 +300,7 @@ fn plates(path: &Path, s: &Section) -> Result<Vec<LabPlate>> {
         let mut force_n = Vec::with_capacity(s.rows.len());
         let mut cop_m = Vec::with_capacity(s.rows.len());
         for (line, f) in &s.rows {
-            let force = triplet(path, *line, f, f_col, f_scale)?.unwrap_or([0.0; 3]);
+            let force = forces(path, *line, f, f_col, f_scale)?;
             let cop = triplet(path, *line, f, c_col, c_scale)?.filter(|_| force != [0.0; 3]);
             force_n.push(force);
             cop_m.push(cop);

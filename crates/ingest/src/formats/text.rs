@@ -11,12 +11,13 @@ pub fn read_text(path: &Path) -> Result<String> {
         path,
         crate::read_file(path)?,
         crate::fsio::DEFAULT_MAX_INPUT_BYTES,
+        "Qualisys QTM TSV",
     )
 }
 
 /// Turns file bytes into text: gunzips (by magic bytes), refuses binary data and bad UTF-8.
 /// `path` only labels errors; decompressed text may not exceed `max_bytes`.
-pub fn decode_text(path: &Path, raw: Vec<u8>, max_bytes: u64) -> Result<String> {
+pub fn decode_text(path: &Path, raw: Vec<u8>, max_bytes: u64, format: &str) -> Result<String> {
     let bytes = if raw.starts_with(&[0x1f, 0x8b]) {
         crate::fsio::gunzip_bounded(path, &raw, max_bytes)?
     } else {
@@ -26,7 +27,7 @@ pub fn decode_text(path: &Path, raw: Vec<u8>, max_bytes: u64) -> Result<String> 
         return Err(IngestError::format(
             path,
             Location::File,
-            "a QTM TSV export",
+            format!("a {format} file"),
             "an empty file",
         ));
     }
@@ -34,8 +35,8 @@ pub fn decode_text(path: &Path, raw: Vec<u8>, max_bytes: u64) -> Result<String> 
         return Err(IngestError::format(
             path,
             Location::File,
-            "a QTM TSV text export",
-            format!("binary data (a NUL byte at offset {pos}); is this a C3D or other binary file with a .tsv name?"),
+            format!("a {format} file (text)"),
+            format!("binary data (a NUL byte at offset {pos}); is this a C3D or other binary file with a text file's name?"),
         ));
     }
     String::from_utf8(bytes).map_err(|e| {
@@ -334,6 +335,28 @@ pub fn parse_field(path: &Path, line: usize, column: usize, field: &str) -> Resu
             format!("`{t}`"),
         )),
     }
+}
+
+/// A cell of a signal (a force, a moment, a time, a sample index): [`parse_field`], with an
+/// empty cell refused naming the line and column. The one rule for empty cells, the same in
+/// every text format: a marker coordinate's empty cell is a gap, a CoP's is an undefined CoP
+/// (as where the plate is unloaded), a signal's is an error, never a zero.
+#[inline]
+pub fn signal_field(
+    path: &Path,
+    line: usize,
+    column: usize,
+    field: &str,
+    what: &str,
+) -> Result<f64> {
+    parse_field(path, line, column, field)?.ok_or_else(|| {
+        IngestError::format(
+            path,
+            Location::Line(line),
+            format!("a {what} value in column {column}"),
+            "an empty field",
+        )
+    })
 }
 
 /// Checks the order of data rows by their leading index (Frame, SAMPLE) and Time columns: the

@@ -11,8 +11,11 @@ use crate::error::{IngestError, Location, Result};
 use crate::units::{divisor, Quantity};
 use std::path::Path;
 
-/// Parses the text of a TRC file: the trajectories and the unit the file states.
-pub fn parse_trc(path: &Path, text: &str) -> Result<(MarkerData, String)> {
+/// Parses the text of a TRC file: the trajectories, the unit the file states, and what the
+/// reader noticed. A `NumMarkers` that disagrees with the label row, where the labels and the
+/// data rows agree with each other (real exporters write such headers), is read by the labels
+/// and data, with a warning naming both counts.
+pub fn parse_trc(path: &Path, text: &str) -> Result<(MarkerData, String, Vec<String>)> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let lines: Vec<&str> = text.split('\n').collect();
     let bad = |line: usize, expected: &str, found: String| {
@@ -67,7 +70,7 @@ pub fn parse_trc(path: &Path, text: &str) -> Result<(MarkerData, String)> {
         return Err(bad(3, "a positive `DataRate`", format!("{rate_hz}")));
     }
     let frames = number("NumFrames")? as usize;
-    let n = number("NumMarkers")? as usize;
+    let stated = number("NumMarkers")? as usize;
     let unit = value("Units")?.to_string();
     let div = divisor(Quantity::Length, &unit).ok_or_else(|| {
         bad(
@@ -84,11 +87,34 @@ pub fn parse_trc(path: &Path, text: &str) -> Result<(MarkerData, String)> {
         .map(String::from)
         .collect();
     // Capacities come from the file's own length, never from its header's counts.
-    if names.len() != n {
-        return Err(bad(
-            4,
-            &format!("{n} marker names (NumMarkers)"),
-            format!("{}", names.len()),
+    let mut warnings = Vec::new();
+    let n = names.len();
+    if n != stated {
+        // The widest of the first data rows (trailing empty fields aside: gaps) must fit the
+        // labels.
+        let width = lines
+            .iter()
+            .skip(5)
+            .filter(|l| !l.trim().is_empty())
+            .take(200)
+            .map(|l| {
+                let f = split_row(l, Delimiter::Tab);
+                f.iter()
+                    .rposition(|x| !x.trim().is_empty())
+                    .map_or(0, |i| i + 1)
+            })
+            .max()
+            .unwrap_or(0);
+        if n == 0 || width > 2 + 3 * n || width <= 2 + 3 * (n - 1) {
+            return Err(bad(
+                4,
+                &format!("{stated} marker names (NumMarkers)"),
+                format!("{n}, and data rows of {width} fields"),
+            ));
+        }
+        warnings.push(format!(
+            "{}: NumMarkers says {stated}, the label row and the data hold {n} markers: {n} read",
+            path.display()
         ));
     }
     // Data rows: after the `X1 Y1 Z1` line, blank lines skipped before the first row.
@@ -167,6 +193,7 @@ pub fn parse_trc(path: &Path, text: &str) -> Result<(MarkerData, String)> {
             positions_m,
         },
         unit,
+        warnings,
     ))
 }
 
@@ -178,7 +205,16 @@ mod tests {
 
     #[test]
     fn reads_names_units_and_gaps() {
-        let (m, unit) = parse_trc(Path::new("x.trc"), TRC).unwrap();
+        let (m, unit, warnings) = parse_trc(Path::new("x.trc"), TRC).unwrap();
+        assert!(warnings.is_empty());
+        // A header count the labels and data disagree with is read by them, with a warning.
+        let (m3, _, w) =
+            parse_trc(Path::new("x.trc"), &TRC.replace("\t2\tmm", "\t28\tmm")).unwrap();
+        assert_eq!(m3.names.len(), 2);
+        assert!(
+            w[0].contains("NumMarkers says 28") && w[0].contains("2 markers"),
+            "{w:?}"
+        );
         assert_eq!(unit, "mm");
         assert_eq!(m.names, ["A", "B"]);
         assert_eq!(m.rate_hz, 100.0);

@@ -1,0 +1,658 @@
+//! The one place that knows the formats: each is a [`Format`] (its extensions, how it
+//! recognises a file by its first bytes, which files make a trial with it, how it reads them),
+//! and [`FORMATS`] lists them. A direct path, a folder search, a manifest row and `inspect` all
+//! ask [`identify`], so they agree; a new format is one module plus one line here, and the
+//! contract tests (`tests/suite/formats_contract.rs`) run every listed format through the same
+//! hostile cases.
+
+use super::{
+    bioware, c3d, lab_recording, ma_forces, mot, nexus, qtm_3d, qtm_force, set_vertical, text, trc,
+    vertical, MarkerUse, ReadOptions, Recording,
+};
+use crate::error::{IngestError, Location, Result};
+use crate::{naming, TrialFiles};
+use std::path::{Path, PathBuf};
+
+/// Which format a trial's files are in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FormatId {
+    /// Qualisys QTM TSV exports.
+    Qtm,
+    /// C3D.
+    C3d,
+    /// Vicon Nexus CSV / TXT.
+    Nexus,
+    /// Kistler BioWare text export.
+    BioWare,
+    /// A text of vertical forces.
+    VerticalText,
+    /// OpenSim TRC + MOT/STO.
+    TrcMot,
+    /// Motion Analysis TRC + `.forces`.
+    TrcForces,
+    /// A TRC marker file, read with the force file it pairs with.
+    Trc,
+}
+
+impl FormatId {
+    /// The format itself.
+    pub fn format(self) -> &'static dyn Format {
+        match self {
+            FormatId::Qtm => &QtmTsv,
+            FormatId::C3d => &C3dFile,
+            FormatId::Nexus => &NexusText,
+            FormatId::BioWare => &BioWareText,
+            FormatId::VerticalText => &VerticalForces,
+            FormatId::TrcMot => &OpenSim,
+            FormatId::TrcForces => &MotionAnalysis,
+            FormatId::Trc => &TrcMarkers,
+        }
+    }
+}
+
+/// One lab export format.
+pub trait Format: Sync {
+    /// Its identity.
+    fn id(&self) -> FormatId;
+    /// Its name in messages.
+    fn name(&self) -> &'static str;
+    /// The endings of the files it recognises (lower case, with the dot), its main file's first.
+    fn extensions(&self) -> &'static [&'static str];
+    /// Whether a file with one of its extensions, beginning with `head` (up to 4 KiB, as
+    /// stored: a `.gz` is compressed), is in this format.
+    fn claims(&self, head: &[u8]) -> bool {
+        let _ = head;
+        true
+    }
+    /// Whether a folder search takes this file (one it claims) as a trial's main file; a force
+    /// export that a marker file names as its partner is not.
+    fn is_main_file(&self, path: &Path) -> bool {
+        let _ = path;
+        true
+    }
+    /// The files of the trial that `path` (a file it claims) belongs to.
+    fn trial_files(&self, path: &Path) -> Result<TrialFiles>;
+    /// The trial of a manifest row naming `force` (a file it claims) and `markers`.
+    fn manifest_files(&self, markers: Option<PathBuf>, force: PathBuf) -> TrialFiles;
+    /// Reads the trial's files into a recording.
+    fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording>;
+}
+
+/// Every format legspring reads, in the order they are asked: for a shared extension (`.txt`,
+/// `.csv`) the first that claims a file's content takes it.
+pub static FORMATS: [&dyn Format; 8] = [
+    &QtmTsv,
+    &C3dFile,
+    &NexusText,
+    &BioWareText,
+    &VerticalForces,
+    &TrcMarkers,
+    &OpenSim,
+    &MotionAnalysis,
+];
+
+/// The formats whose extensions `path` has.
+pub fn by_extension(path: &Path) -> Vec<&'static dyn Format> {
+    let name = naming::file_name(path);
+    FORMATS
+        .iter()
+        .copied()
+        .filter(|f| {
+            f.extensions()
+                .iter()
+                .any(|e| naming::strip_suffix_ignore_case(&name, e).is_some())
+        })
+        .collect()
+}
+
+/// Up to 4 KiB from the start of a regular file (empty when it is not one or cannot be read:
+/// a FIFO or a device is never opened, so recognising a file cannot block or read forever;
+/// the reader's bounded read refuses it by name later).
+fn head(path: &Path) -> Vec<u8> {
+    use std::io::Read;
+    let mut buf = Vec::new();
+    if !std::fs::metadata(path).is_ok_and(|m| m.is_file()) {
+        return buf;
+    }
+    let opened = {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::OpenOptionsExt;
+            // Non-blocking, should the file become a FIFO between the check and the open.
+            std::fs::OpenOptions::new()
+                .read(true)
+                .custom_flags(libc::O_NONBLOCK)
+                .open(path)
+        }
+        #[cfg(not(unix))]
+        {
+            std::fs::File::open(path)
+        }
+    };
+    if let Ok(f) = opened {
+        let _ = f.take(4096).read_to_end(&mut buf);
+    }
+    buf
+}
+
+/// The format of a file: the first of [`FORMATS`] with its extension that claims its first
+/// bytes. The error names the formats tried, or the extensions known.
+pub fn identify(path: &Path) -> Result<&'static dyn Format> {
+    let candidates = by_extension(path);
+    if candidates.is_empty() {
+        return Err(IngestError::format(
+            path,
+            Location::File,
+            format!(
+                "a file of a format legspring reads ({})",
+                known_extensions()
+            ),
+            format!("`{}`", naming::file_name(path)),
+        ));
+    }
+    let bytes = head(path);
+    candidates
+        .iter()
+        .copied()
+        .find(|f| f.claims(&bytes))
+        .ok_or_else(|| {
+            IngestError::format(
+                path,
+                Location::File,
+                format!(
+                    "a file one of {} recognises",
+                    candidates
+                        .iter()
+                        .map(|f| f.name())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+                if bytes.is_empty() {
+                    "an empty file".to_string()
+                } else {
+                    format!(
+                        "a first line `{}`",
+                        String::from_utf8_lossy(bytes.split(|&b| b == b'\n').next().unwrap_or(&[]))
+                            .chars()
+                            .take(60)
+                            .collect::<String>()
+                    )
+                },
+            )
+        })
+}
+
+/// Whether a folder search takes `path` as a trial's main file (not hidden, of a format that
+/// claims it and takes it as main).
+pub fn is_main_file(path: &Path) -> bool {
+    !naming::file_name(path).starts_with('.') && identify(path).is_ok_and(|f| f.is_main_file(path))
+}
+
+/// Every extension of every format, for messages.
+pub fn known_extensions() -> String {
+    FORMATS
+        .iter()
+        .map(|f| format!("{} {}", f.name(), f.extensions().join("/")))
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// Whether every extension is lower case with its dot, no two formats share an extension
+/// unless the later one claims by content, and each format's id finds it: checked by a test.
+#[cfg(test)]
+fn registry_is_consistent() -> std::result::Result<(), String> {
+    for f in FORMATS {
+        if f.id().format().name() != f.name() {
+            return Err(format!("{}: its id finds another format", f.name()));
+        }
+        for e in f.extensions() {
+            if !e.starts_with('.') || e.to_lowercase() != *e {
+                return Err(format!("{}: extension `{e}`", f.name()));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Text of a file read for a format (decompressed, UTF-8), its errors naming the format.
+fn text_of(format: &dyn Format, path: &Path, opts: &ReadOptions) -> Result<String> {
+    let max = opts.settings.max_input_bytes();
+    text::decode_text(path, opts.bytes(path)?, max, format.name())
+}
+
+/// Qualisys QTM TSV: `NAME.tsv[.gz]` markers with `NAME_f_N.tsv[.gz]` force exports.
+struct QtmTsv;
+
+impl Format for QtmTsv {
+    fn id(&self) -> FormatId {
+        FormatId::Qtm
+    }
+    fn name(&self) -> &'static str {
+        "Qualisys QTM TSV"
+    }
+    fn extensions(&self) -> &'static [&'static str] {
+        &[".tsv", ".tsv.gz"]
+    }
+    fn is_main_file(&self, path: &Path) -> bool {
+        let name = naming::file_name(path);
+        naming::strip_suffix_ignore_case(&name, ".tsv.gz")
+            .or_else(|| naming::strip_suffix_ignore_case(&name, ".tsv"))
+            .is_some_and(|stem| !naming::is_force_stem(stem))
+    }
+    fn trial_files(&self, path: &Path) -> Result<TrialFiles> {
+        let name = naming::file_name(path);
+        let base = naming::strip_suffix_ignore_case(&name, ".tsv.gz")
+            .or_else(|| naming::strip_suffix_ignore_case(&name, ".tsv"))
+            .unwrap_or(&name);
+        if naming::is_force_stem(base) {
+            return Ok(TrialFiles::Qtm {
+                markers: None,
+                force: vec![path.to_path_buf()],
+            });
+        }
+        let dir = path.parent().unwrap_or(Path::new("."));
+        // One file per plate: `_f_k.tsv` or `_f_k.tsv.gz`, the marker file's form first when
+        // both exist (the other is a copy, not a second plate).
+        let gz_first = naming::strip_suffix_ignore_case(&name, ".gz").is_some();
+        let force: Vec<PathBuf> = (1..=8)
+            .filter_map(|k| {
+                let [plain, gz] = naming::force_export_names(base, k);
+                let order = if gz_first { [gz, plain] } else { [plain, gz] };
+                order.into_iter().map(|n| dir.join(n)).find(|p| p.exists())
+            })
+            .collect();
+        if force.is_empty() {
+            return Err(IngestError::format(
+                path,
+                Location::File,
+                format!("a force export `{base}_f_1.tsv` beside the marker file"),
+                "none",
+            ));
+        }
+        Ok(TrialFiles::Qtm {
+            markers: Some(path.to_path_buf()),
+            force,
+        })
+    }
+    fn manifest_files(&self, markers: Option<PathBuf>, force: PathBuf) -> TrialFiles {
+        TrialFiles::Qtm {
+            markers,
+            force: vec![force],
+        }
+    }
+    fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
+        let TrialFiles::Qtm { markers, force } = files else {
+            return Err(wrong_files(self, files));
+        };
+        let Some(first) = force.first() else {
+            let m = markers.clone().unwrap_or_default();
+            return Err(self.trial_files(&m).err().unwrap_or_else(|| {
+                IngestError::format(
+                    m,
+                    Location::File,
+                    "a force export beside the marker file",
+                    "none",
+                )
+            }));
+        };
+        let plates = force
+            .iter()
+            .map(|p| qtm_force::parse_force(p, &text_of(self, p, opts)?, opts.settings.moment_unit))
+            .collect::<Result<Vec<_>>>()?;
+        let points = match opts.markers {
+            MarkerUse::Use => markers
+                .as_deref()
+                .map(|p| qtm_3d::parse_markers(p, &text_of(self, p, opts)?))
+                .transpose()?,
+            MarkerUse::Ignore => None,
+        };
+        Ok(set_vertical(
+            Recording {
+                source: first.clone(),
+                point_unit: if points.is_some() {
+                    "mm".into()
+                } else {
+                    String::new()
+                },
+                points,
+                plates,
+                events: Vec::new(),
+                analog: Vec::new(),
+                warnings: Vec::new(),
+            },
+            opts.settings.vertical_axis,
+        ))
+    }
+}
+
+/// An error for files of another shape than this format's (a caller's mistake).
+fn wrong_files(f: &dyn Format, files: &TrialFiles) -> IngestError {
+    IngestError::format(
+        files.paths().into_iter().next().unwrap_or_default(),
+        Location::File,
+        format!("the files of a {} trial", f.name()),
+        format!("{files:?}"),
+    )
+}
+
+/// C3D: points, force platforms and events in one file.
+struct C3dFile;
+
+impl Format for C3dFile {
+    fn id(&self) -> FormatId {
+        FormatId::C3d
+    }
+    fn name(&self) -> &'static str {
+        "C3D"
+    }
+    fn extensions(&self) -> &'static [&'static str] {
+        &[".c3d"]
+    }
+    fn trial_files(&self, path: &Path) -> Result<TrialFiles> {
+        Ok(TrialFiles::C3d(path.to_path_buf()))
+    }
+    fn manifest_files(&self, _markers: Option<PathBuf>, force: PathBuf) -> TrialFiles {
+        TrialFiles::C3d(force)
+    }
+    fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
+        let TrialFiles::C3d(path) = files else {
+            return Err(wrong_files(self, files));
+        };
+        let c = c3d::parse_c3d(
+            path,
+            &opts.bytes(path)?,
+            c3d::C3dOptions {
+                zero: opts.settings.c3d_zero,
+                purpose: opts.purpose,
+            },
+        )?;
+        Ok(set_vertical(
+            Recording {
+                source: path.clone(),
+                points: match opts.markers {
+                    MarkerUse::Use => c.markers,
+                    MarkerUse::Ignore => None,
+                },
+                plates: c.plates,
+                events: c.events,
+                analog: c.analog,
+                point_unit: c.point_unit,
+                warnings: c.warnings,
+            },
+            opts.settings.vertical_axis,
+        ))
+    }
+}
+
+/// The trial of a one-file text format.
+fn single_text(id: FormatId, path: &Path) -> TrialFiles {
+    TrialFiles::Text {
+        format: id,
+        path: path.to_path_buf(),
+    }
+}
+
+/// The path of a one-file text trial of this format.
+fn text_path<'a>(f: &dyn Format, files: &'a TrialFiles) -> Result<&'a Path> {
+    match files {
+        TrialFiles::Text { format, path } if *format == f.id() => Ok(path),
+        _ => Err(wrong_files(f, files)),
+    }
+}
+
+/// Vicon Nexus CSV / TXT: devices and trajectories in one file.
+struct NexusText;
+
+impl Format for NexusText {
+    fn id(&self) -> FormatId {
+        FormatId::Nexus
+    }
+    fn name(&self) -> &'static str {
+        "Vicon Nexus CSV"
+    }
+    fn extensions(&self) -> &'static [&'static str] {
+        &[".csv", ".txt"]
+    }
+    fn claims(&self, head: &[u8]) -> bool {
+        nexus::looks_like_nexus(head)
+    }
+    fn trial_files(&self, path: &Path) -> Result<TrialFiles> {
+        Ok(single_text(self.id(), path))
+    }
+    fn manifest_files(&self, _markers: Option<PathBuf>, force: PathBuf) -> TrialFiles {
+        single_text(self.id(), &force)
+    }
+    fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
+        let path = text_path(self, files)?;
+        let d = nexus::parse_nexus(path, &text_of(self, path, opts)?)?;
+        Ok(lab_recording(
+            path, d.markers, "mm", d.plates, d.warnings, opts,
+        ))
+    }
+}
+
+/// Kistler BioWare text export.
+struct BioWareText;
+
+impl Format for BioWareText {
+    fn id(&self) -> FormatId {
+        FormatId::BioWare
+    }
+    fn name(&self) -> &'static str {
+        "Kistler BioWare text"
+    }
+    fn extensions(&self) -> &'static [&'static str] {
+        &[".txt", ".csv"]
+    }
+    fn claims(&self, head: &[u8]) -> bool {
+        bioware::looks_like_bioware(head)
+    }
+    fn trial_files(&self, path: &Path) -> Result<TrialFiles> {
+        Ok(single_text(self.id(), path))
+    }
+    fn manifest_files(&self, _markers: Option<PathBuf>, force: PathBuf) -> TrialFiles {
+        single_text(self.id(), &force)
+    }
+    fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
+        let path = text_path(self, files)?;
+        let plates = bioware::parse_bioware(path, &text_of(self, path, opts)?)?;
+        Ok(lab_recording(path, None, "", plates, Vec::new(), opts))
+    }
+}
+
+/// A text of vertical forces (time and force, or one column of forces).
+struct VerticalForces;
+
+impl Format for VerticalForces {
+    fn id(&self) -> FormatId {
+        FormatId::VerticalText
+    }
+    fn name(&self) -> &'static str {
+        "vertical force text"
+    }
+    fn extensions(&self) -> &'static [&'static str] {
+        &[".txt", ".csv"]
+    }
+    fn claims(&self, head: &[u8]) -> bool {
+        // The head may end inside a line: judge by its whole lines.
+        let whole = match head.iter().rposition(|&b| b == b'\n') {
+            Some(i) if head.len() == 4096 => &head[..i],
+            _ => head,
+        };
+        vertical::looks_like(&String::from_utf8_lossy(whole))
+    }
+    fn trial_files(&self, path: &Path) -> Result<TrialFiles> {
+        Ok(single_text(self.id(), path))
+    }
+    fn manifest_files(&self, _markers: Option<PathBuf>, force: PathBuf) -> TrialFiles {
+        single_text(self.id(), &force)
+    }
+    fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
+        let path = text_path(self, files)?;
+        let plates = vertical::parse_vertical(
+            path,
+            &text_of(self, path, opts)?,
+            opts.settings.force_rate_hz,
+        )?;
+        Ok(lab_recording(path, None, "", plates, Vec::new(), opts))
+    }
+}
+
+/// A TRC marker file with the force file of its stem (`.mot`, `.sto`, `.forces`).
+fn trc_pair(path: &Path) -> Result<TrialFiles> {
+    let name = naming::file_name(path);
+    let stem = naming::strip_suffix_ignore_case(&name, ".trc").unwrap_or(&name);
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let force = naming::sibling(dir, stem, &crate::PAIRED_FORCE_EXTENSIONS).ok_or_else(|| {
+        IngestError::format(
+            path,
+            Location::File,
+            format!("a force file `{stem}.mot`, `{stem}.sto` or `{stem}.forces` beside the TRC"),
+            "none",
+        )
+    })?;
+    Ok(TrialFiles::Paired {
+        markers: Some(path.to_path_buf()),
+        force,
+    })
+}
+
+/// A force file (`.mot`, `.sto`, `.forces`) with the TRC of its stem, if any.
+fn force_with_trc(path: &Path, exts: &[&str]) -> TrialFiles {
+    let name = naming::file_name(path);
+    let stem = exts
+        .iter()
+        .find_map(|e| naming::strip_suffix_ignore_case(&name, e))
+        .unwrap_or(&name);
+    TrialFiles::Paired {
+        markers: naming::sibling(path.parent().unwrap_or(Path::new(".")), stem, &["trc"]),
+        force: path.to_path_buf(),
+    }
+}
+
+/// Whether a force file has a TRC of its stem beside it (then the TRC is the main file).
+fn has_trc(path: &Path, exts: &[&str]) -> bool {
+    matches!(
+        force_with_trc(path, exts),
+        TrialFiles::Paired {
+            markers: Some(_),
+            ..
+        }
+    )
+}
+
+/// Reads a TRC + force-file pair with the force file's parser.
+fn read_pair(
+    f: &dyn Format,
+    files: &TrialFiles,
+    opts: &ReadOptions,
+    parse: fn(&Path, &str) -> Result<Vec<super::lab::LabPlate>>,
+) -> Result<Recording> {
+    let TrialFiles::Paired { markers, force } = files else {
+        return Err(wrong_files(f, files));
+    };
+    let plates = parse(force, &text_of(f, force, opts)?)?;
+    let (points, unit, warnings) = match (opts.markers, markers) {
+        (MarkerUse::Use, Some(m)) => {
+            let (d, u, w) = trc::parse_trc(m, &text_of(f, m, opts)?)?;
+            (Some(d), u, w)
+        }
+        _ => (None, String::new(), Vec::new()),
+    };
+    Ok(lab_recording(force, points, &unit, plates, warnings, opts))
+}
+
+/// OpenSim: TRC markers with MOT/STO ground reactions.
+struct OpenSim;
+
+/// The extensions of OpenSim's ground-reaction files.
+const MOT_EXTENSIONS: [&str; 2] = [".mot", ".sto"];
+
+impl Format for OpenSim {
+    fn id(&self) -> FormatId {
+        FormatId::TrcMot
+    }
+    fn name(&self) -> &'static str {
+        "OpenSim TRC + MOT"
+    }
+    fn extensions(&self) -> &'static [&'static str] {
+        &MOT_EXTENSIONS
+    }
+    fn is_main_file(&self, path: &Path) -> bool {
+        !has_trc(path, &MOT_EXTENSIONS)
+    }
+    fn trial_files(&self, path: &Path) -> Result<TrialFiles> {
+        Ok(force_with_trc(path, &MOT_EXTENSIONS))
+    }
+    fn manifest_files(&self, markers: Option<PathBuf>, force: PathBuf) -> TrialFiles {
+        TrialFiles::Paired { markers, force }
+    }
+    fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
+        read_pair(self, files, opts, mot::parse_mot)
+    }
+}
+
+/// A TRC marker file: the trial is it and the force file of its stem, read as that pair.
+struct TrcMarkers;
+
+impl Format for TrcMarkers {
+    fn id(&self) -> FormatId {
+        FormatId::Trc
+    }
+    fn name(&self) -> &'static str {
+        "TRC (with its .mot, .sto or .forces)"
+    }
+    fn extensions(&self) -> &'static [&'static str] {
+        &[".trc"]
+    }
+    fn trial_files(&self, path: &Path) -> Result<TrialFiles> {
+        trc_pair(path)
+    }
+    fn manifest_files(&self, markers: Option<PathBuf>, force: PathBuf) -> TrialFiles {
+        TrialFiles::Paired { markers, force }
+    }
+    fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
+        match files.format() {
+            FormatId::Trc => Err(wrong_files(self, files)),
+            pair => pair.format().read(files, opts),
+        }
+    }
+}
+
+/// Motion Analysis: TRC markers with a `.forces` file.
+struct MotionAnalysis;
+
+impl Format for MotionAnalysis {
+    fn id(&self) -> FormatId {
+        FormatId::TrcForces
+    }
+    fn name(&self) -> &'static str {
+        "Motion Analysis TRC + .forces"
+    }
+    fn extensions(&self) -> &'static [&'static str] {
+        &[".forces"]
+    }
+    fn is_main_file(&self, path: &Path) -> bool {
+        !has_trc(path, &[".forces"])
+    }
+    fn trial_files(&self, path: &Path) -> Result<TrialFiles> {
+        Ok(force_with_trc(path, &[".forces"]))
+    }
+    fn manifest_files(&self, markers: Option<PathBuf>, force: PathBuf) -> TrialFiles {
+        TrialFiles::Paired { markers, force }
+    }
+    fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
+        read_pair(self, files, opts, ma_forces::parse_forces)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_registry_is_consistent() {
+        registry_is_consistent().unwrap();
+    }
+}

@@ -1,0 +1,248 @@
+//! The contract every registered format keeps (`ingest::formats::registry::FORMATS`): it
+//! recognises its own files by content, a direct path and a folder search agree on its trials,
+//! and hostile variants of its files (empty, binary, cut short, an empty signal cell) give an
+//! error naming the file and never a panic, a hang or a silent zero. A format added to the
+//! registry must give [`sample`] a trial of its own, and so inherits every case.
+
+use crate::common::{small_cohort, tmp};
+use ingest::formats::registry::{identify, is_main_file, FormatId, FORMATS};
+use ingest::{IngestSettings, LoadOptions, TrialFiles};
+use std::path::{Path, PathBuf};
+
+/// The repository's copy of a reference file.
+fn data(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("crates/ingest/tests/data")
+        .join(rel)
+}
+
+/// A valid trial in the format, in `dir`: the file of the format's own extension.
+fn sample(id: FormatId, dir: &Path) -> PathBuf {
+    let simulated = |format: &str, file: &str| {
+        small_cohort(dir, "31", &["--format", format]);
+        dir.join("S01").join(file)
+    };
+    let copied = |rel: &str, name: &str| {
+        std::fs::create_dir_all(dir.join("S01")).unwrap();
+        let p = dir.join("S01").join(name);
+        std::fs::copy(data(rel), &p).unwrap();
+        p
+    };
+    match id {
+        FormatId::Qtm => simulated("qtm", "S01_2.2_1.tsv"),
+        FormatId::C3d => simulated("c3d", "S01_2.2_1.c3d"),
+        FormatId::Nexus => simulated("nexus", "S01_2.2_1.csv"),
+        FormatId::TrcMot => simulated("trc-mot", "S01_2.2_1.mot"),
+        FormatId::TrcForces => simulated("trc-forces", "S01_2.2_1.forces"),
+        FormatId::Trc => simulated("trc-mot", "S01_2.2_1.trc"),
+        FormatId::BioWare => copied("biomdp/kistler_CMJ_1plate.txt", "S01_cmj_1.txt"),
+        FormatId::VerticalText => copied("formats/jump1.txt", "S01_jump_1.txt"),
+    }
+}
+
+/// Loads a trial as a run would: force-only (the CoM from the force, l_init given), so that
+/// formats with and without markers are loaded alike.
+fn load(files: &TrialFiles) -> ingest::Result<ingest::Trial> {
+    let settings = IngestSettings {
+        force_rate_hz: Some(600.0),
+        com: ingest::ComSource::Force,
+        l_init_m: Some(1.0),
+        ..IngestSettings::default()
+    };
+    ingest::load(
+        files,
+        &LoadOptions {
+            markers: ingest::MarkerUse::Ignore,
+            ..LoadOptions::new(&settings)
+        },
+    )
+}
+
+/// The file of `files` that the format's mutations change: the force file of a pair.
+fn signal_file(files: &TrialFiles) -> PathBuf {
+    match files {
+        TrialFiles::Paired { force, .. } => force.clone(),
+        TrialFiles::Qtm { force, .. } => force[0].clone(),
+        other => other.paths()[0].clone(),
+    }
+}
+
+#[test]
+fn every_format_recognises_its_files_and_a_folder_search_agrees() {
+    for f in FORMATS {
+        let d = tmp(&format!("contract-{:?}", f.id()));
+        let p = sample(f.id(), &d);
+        let found = identify(&p).unwrap_or_else(|e| panic!("{}: {e}", f.name()));
+        assert_eq!(
+            found.id(),
+            f.id(),
+            "{} read as {}",
+            p.display(),
+            found.name()
+        );
+        let files = TrialFiles::discover(&p).unwrap();
+        // Exactly one of the trial's files is what a folder search takes, and it leads to the
+        // same trial as the path given.
+        let mains: Vec<PathBuf> = files
+            .paths()
+            .into_iter()
+            .filter(|q| is_main_file(q))
+            .collect();
+        assert_eq!(mains.len(), 1, "{}: main files {mains:?}", f.name());
+        assert_eq!(
+            TrialFiles::discover(&mains[0]).unwrap(),
+            files,
+            "{}",
+            f.name()
+        );
+        assert!(
+            load(&files).is_ok(),
+            "{}: {:?}",
+            f.name(),
+            load(&files).err()
+        );
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}
+
+#[test]
+fn every_format_refuses_empty_binary_and_cut_files_naming_them() {
+    for f in FORMATS {
+        let d = tmp(&format!("contract-bad-{:?}", f.id()));
+        let p = sample(f.id(), &d);
+        let files = TrialFiles::discover(&p).unwrap();
+        let target = signal_file(&files);
+        let good = std::fs::read(&target).unwrap();
+        let name = target.file_name().unwrap().to_string_lossy().into_owned();
+        let cases: [(&str, Vec<u8>); 3] = [
+            ("empty", Vec::new()),
+            (
+                "binary",
+                (0..4000u32).map(|i| (i * 7919 % 251) as u8).collect(),
+            ),
+            ("cut short", good[..good.len() * 2 / 3].to_vec()),
+        ];
+        for (what, bytes) in cases {
+            std::fs::write(&target, &bytes).unwrap();
+            let caught = std::panic::catch_unwind(|| {
+                TrialFiles::discover(&p).and_then(|files| load(&files).map(|_| ()))
+            });
+            let res = caught.unwrap_or_else(|_| panic!("{}: {what} panicked", f.name()));
+            if what == "cut short" && f.id() == FormatId::VerticalText {
+                // A column of forces cut short is a shorter recording, not a broken one.
+                continue;
+            }
+            let e = res
+                .err()
+                .unwrap_or_else(|| panic!("{}: {what} accepted", f.name()))
+                .to_string();
+            assert!(e.contains(&name), "{}: {what}: {e}", f.name());
+        }
+        // The file replaced by a FIFO: recognised and refused without blocking on it.
+        std::fs::remove_file(&target).unwrap();
+        assert!(std::process::Command::new("mkfifo")
+            .arg(&target)
+            .status()
+            .unwrap()
+            .success());
+        let (tx, rx) = std::sync::mpsc::channel();
+        let q = p.clone();
+        std::thread::spawn(move || {
+            let r = TrialFiles::discover(&q).and_then(|files| load(&files).map(|_| ()));
+            let _ = tx.send(r.err().map(|e| e.to_string()));
+        });
+        let e = rx
+            .recv_timeout(std::time::Duration::from_secs(20))
+            .unwrap_or_else(|_| panic!("{}: a FIFO hung the reader", f.name()))
+            .unwrap_or_else(|| panic!("{}: a FIFO was accepted", f.name()));
+        assert!(e.contains(&name), "{}: FIFO: {e}", f.name());
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}
+
+/// A force cell of a data row emptied: for every text format the error names the line, and
+/// nothing is read as 0 N. (C3D stores no empty cells.)
+#[test]
+fn every_text_format_refuses_an_empty_force_cell_naming_its_line() {
+    for f in FORMATS {
+        if f.id() == FormatId::C3d {
+            continue;
+        }
+        let d = tmp(&format!("contract-cell-{:?}", f.id()));
+        let p = sample(f.id(), &d);
+        let files = TrialFiles::discover(&p).unwrap();
+        let target = signal_file(&files);
+        let text = std::fs::read_to_string(&target).unwrap();
+        let lines: Vec<&str> = text.split('\n').collect();
+        // A data row two thirds down (for Nexus, halfway down its Devices section, which the
+        // simulator writes first); its vertical-force cell emptied.
+        let k = match f.id() {
+            FormatId::Nexus => {
+                lines
+                    .iter()
+                    .position(|l| l.starts_with("Trajectories"))
+                    .unwrap()
+                    / 2
+            }
+            _ => lines.len() * 2 / 3,
+        };
+        let delim = if lines[k].contains('\t') {
+            '\t'
+        } else if lines[k].contains(',') {
+            ','
+        } else {
+            ' '
+        };
+        let mut cells: Vec<String> = lines[k].split(delim).map(String::from).collect();
+        let col = match f.id() {
+            // Time, then the force (one column of forces: the only one).
+            FormatId::VerticalText => cells.len() - 1,
+            // abs time, Fx, Fy, Fz.
+            FormatId::BioWare => 3,
+            // Frame, Sub Frame, Fx, Fy, Fz (Devices come first in the simulator's export).
+            FormatId::Nexus => 4,
+            // The third numeric column of the force export.
+            _ => 3,
+        };
+        if delim == ' ' {
+            // Whitespace-separated (MOT): a missing cell is a short row.
+            cells.remove(col);
+        } else {
+            cells[col].clear();
+        }
+        let mut changed: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+        changed[k] = cells.join(&delim.to_string());
+        std::fs::write(&target, changed.join("\n")).unwrap();
+        let e = TrialFiles::discover(&p)
+            .and_then(|files| load(&files).map(|_| ()))
+            .err()
+            .unwrap_or_else(|| panic!("{}: an empty force cell was accepted", f.name()))
+            .to_string();
+        assert!(e.contains(&format!("line {}", k + 1)), "{}: {e}", f.name());
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}
+
+#[test]
+fn a_file_no_format_takes_is_refused_naming_every_format() {
+    let d = tmp("contract-unknown");
+    let p = d.join("S01_2.2_1.xyz");
+    std::fs::write(&p, "1\n2\n").unwrap();
+    let e = TrialFiles::discover(&p).unwrap_err().to_string();
+    for f in FORMATS {
+        assert!(e.contains(f.name()), "{e}");
+    }
+    // A .txt that is none of the text formats names those it tried.
+    let t = d.join("notes.txt");
+    std::fs::write(&t, "Meeting notes\nsubject hopped well\nno data here\n").unwrap();
+    let e = TrialFiles::discover(&t).unwrap_err().to_string();
+    assert!(
+        e.contains("Vicon Nexus") && e.contains("BioWare") && e.contains("vertical"),
+        "{e}"
+    );
+    assert!(
+        !is_main_file(&t),
+        "a folder search must not take notes as a trial"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
