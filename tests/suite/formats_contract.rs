@@ -246,3 +246,66 @@ fn a_file_no_format_takes_is_refused_naming_every_format() {
     );
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// A MOT whose time column starts 0.2 s after the TRC's (its first 200 rows gone) gives the
+/// markers-CoM stiffness of the whole file, not one 0.2 s out of step: the streams are
+/// aligned by the files' clocks, and the offset is reported.
+#[test]
+fn a_force_file_starting_later_than_its_markers_is_aligned_by_time() {
+    let d = tmp("contract-time");
+    let c = d.join("c");
+    small_cohort(&c, "41", &["--format", "trc-mot"]);
+    let mot = c.join("S01/S01_2.2_1.mot");
+    let text = std::fs::read_to_string(&mot).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let data_start = lines.iter().position(|l| l.starts_with("time")).unwrap() + 1;
+    let rows = lines.len() - data_start;
+    let mut shifted: Vec<String> = lines[..data_start]
+        .iter()
+        .map(|l| {
+            l.replace(
+                &format!("datarows {rows}"),
+                &format!("datarows {}", rows - 200),
+            )
+        })
+        .collect();
+    shifted.extend(lines[data_start + 200..].iter().map(|l| l.to_string()));
+    let late = d.join("late");
+    std::fs::create_dir_all(late.join("S01")).unwrap();
+    std::fs::copy(c.join("S01/S01_2.2_1.trc"), late.join("S01/S01_2.2_1.trc")).unwrap();
+    std::fs::write(late.join("S01/S01_2.2_1.mot"), shifted.join("\n") + "\n").unwrap();
+    let stiffness = |dir: &Path, out: &Path| -> (f64, String) {
+        let o = crate::common::legspring(&[
+            "run",
+            dir.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--set",
+            "ingest.com=\"markers\"",
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert!(o.status.success(), "{err}");
+        let (h, rows) = crate::common::read_csv(&out.join("subjects.csv"));
+        let k = crate::common::col(&h, "linear_stiffness_kn_per_m_mean");
+        let s = crate::common::col(&h, "subject");
+        let row = rows.iter().find(|r| r[s] == "S01").unwrap();
+        (row[k].parse().unwrap(), err)
+    };
+    let only_s01 = d.join("ref");
+    std::fs::create_dir_all(only_s01.join("S01")).unwrap();
+    for ext in ["trc", "mot"] {
+        std::fs::copy(
+            c.join(format!("S01/S01_2.2_1.{ext}")),
+            only_s01.join(format!("S01/S01_2.2_1.{ext}")),
+        )
+        .unwrap();
+    }
+    let (k_ref, _) = stiffness(&only_s01, &d.join("o-ref"));
+    let (k_late, err) = stiffness(&late, &d.join("o-late"));
+    assert!(err.contains("+0.200 s"), "the offset is reported: {err}");
+    assert!(
+        (k_late / k_ref - 1.0).abs() < 0.01,
+        "K {k_late} kN/m with the late MOT against {k_ref} kN/m"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -15,6 +15,11 @@ const FORCE: &str = "ground_force_v";
 
 /// Parses the text of an OpenSim `.mot` / `.sto` ground-reaction file into its plates.
 pub fn parse_mot(path: &Path, text: &str) -> Result<Vec<LabPlate>> {
+    parse_mot_timed(path, text).map(|(plates, _)| plates)
+}
+
+/// [`parse_mot`], with the time of the first row, s.
+pub fn parse_mot_timed(path: &Path, text: &str) -> Result<(Vec<LabPlate>, Option<f64>)> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let lines: Vec<&str> = text.split('\n').collect();
     let bad = |line: usize, expected: &str, found: String| {
@@ -146,7 +151,8 @@ pub fn parse_mot(path: &Path, text: &str) -> Result<Vec<LabPlate>> {
         }
     }
     let rate_hz = rate_from_times(path, label_line + 2, &times)?;
-    Ok(groups
+    let start_s = times.first().copied();
+    let plates = groups
         .into_iter()
         .enumerate()
         .map(|(k, (pre, f, p, t))| LabPlate {
@@ -167,7 +173,8 @@ pub fn parse_mot(path: &Path, text: &str) -> Result<Vec<LabPlate>> {
                 .map(|r| t.map(|c| c.map_or(0.0, |c| r[c])))
                 .collect(),
         })
-        .collect())
+        .collect();
+    Ok((plates, start_s))
 }
 
 #[cfg(test)]

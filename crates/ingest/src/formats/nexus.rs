@@ -70,7 +70,7 @@ pub fn parse_nexus(path: &Path, text: &str) -> Result<NexusData> {
         IngestError::format(path, Location::Line(line), expected, found)
     };
     let blank = |l: &str| split_row(l, delim).iter().all(|f| f.trim().is_empty());
-    let mut sections = Vec::new();
+    let mut sections: Vec<Section> = Vec::new();
     let mut i = 0;
     while i < lines.len() {
         if blank(lines[i]) {
@@ -162,8 +162,24 @@ pub fn parse_nexus(path: &Path, text: &str) -> Result<NexusData> {
         plates: Vec::new(),
         warnings: Vec::new(),
     };
+    // Sub-frames per frame: the Devices rate over the Trajectories rate.
+    let rate = |n: &str| sections.iter().find(|s| s.name == n).map(|s| s.rate_hz);
+    let subframes = match (rate("Devices"), rate("Trajectories")) {
+        (Some(d), Some(t)) if (d / t - (d / t).round()).abs() < 1e-9 && d >= t => {
+            Some((d / t).round() as usize)
+        }
+        _ => None,
+    };
     for s in &sections {
-        check_frames(path, s)?;
+        let n_sub = if s.name == "Devices" {
+            subframes
+        } else {
+            Some(1)
+        };
+        check_frames(path, s, n_sub)?;
+    }
+    align_sections(path, &mut sections, &mut out.warnings)?;
+    for s in &sections {
         match s.name {
             "Devices" => out.plates = plates(path, s)?,
             "Trajectories" => out.markers = Some(markers(path, s)?),
@@ -177,30 +193,96 @@ pub fn parse_nexus(path: &Path, text: &str) -> Result<NexusData> {
     Ok(out)
 }
 
+/// The first frame number of a section's rows.
+fn first_frame(path: &Path, s: &Section) -> Result<Option<f64>> {
+    match s.rows.first() {
+        Some((line, f)) => parse_field(path, *line, 1, f[0]),
+        None => Ok(None),
+    }
+}
+
 /// Rows go `Frame, Sub Frame` in order: the sub-frame counts up within a frame, then the frame
-/// goes up by one.
-fn check_frames(path: &Path, s: &Section) -> Result<()> {
+/// goes up by one; where the number of sub-frames per frame is known (`n_sub`: the Devices rate
+/// over the Trajectories rate, 1 for Trajectories), every frame but the last has them all, so
+/// a deleted or repeated row is refused naming its line.
+fn check_frames(path: &Path, s: &Section, n_sub: Option<usize>) -> Result<()> {
     let mut prev: Option<(f64, f64)> = None;
     for (line, f) in &s.rows {
         let frame = parse_field(path, *line, 1, f[0])?.unwrap_or(f64::NAN);
         let sub = parse_field(path, *line, 2, f.get(1).copied().unwrap_or(""))?.unwrap_or(0.0);
         if let Some((pf, ps)) = prev {
-            let next_sub = frame == pf && sub == ps + 1.0;
-            let next_frame = frame == pf + 1.0 && sub == 0.0;
+            let next_sub = frame == pf && sub == ps + 1.0 && n_sub.is_none_or(|n| sub < n as f64);
+            let frame_done = n_sub.is_none_or(|n| ps + 1.0 == n as f64);
+            let next_frame = frame == pf + 1.0 && sub == 0.0 && frame_done;
             if !(next_sub || next_frame) {
-                return Err(IngestError::format(
-                    path,
-                    Location::Line(*line),
-                    format!(
+                let expected = match n_sub {
+                    Some(n) if ps + 1.0 < n as f64 => {
+                        format!("frame {pf} sub-frame {} ({n} sub-frames a frame)", ps + 1.0)
+                    }
+                    _ => format!(
                         "frame {pf} sub-frame {} or frame {} sub-frame 0",
                         ps + 1.0,
                         pf + 1.0
                     ),
+                };
+                return Err(IngestError::format(
+                    path,
+                    Location::Line(*line),
+                    expected,
                     format!("frame {frame} sub-frame {sub}: rows shuffled, duplicated or missing"),
                 ));
             }
         }
         prev = Some((frame, sub));
+    }
+    Ok(())
+}
+
+/// Aligns Devices and Trajectories by their frame numbers (the export says when each row was
+/// taken): where they start or end at different frames, only the frames both hold are kept,
+/// with a warning naming the offset; sections with no frame in common are refused.
+fn align_sections(path: &Path, sections: &mut [Section], warnings: &mut Vec<String>) -> Result<()> {
+    let span = |s: &Section| -> Result<Option<(f64, f64)>> {
+        let first = first_frame(path, s)?;
+        let last = match s.rows.last() {
+            Some((line, f)) => parse_field(path, *line, 1, f[0])?,
+            None => None,
+        };
+        Ok(first.zip(last))
+    };
+    let (Some(d), Some(t)) = (
+        sections.iter().position(|s| s.name == "Devices"),
+        sections.iter().position(|s| s.name == "Trajectories"),
+    ) else {
+        return Ok(());
+    };
+    let (Some((d0, d1)), Some((t0, t1))) = (span(&sections[d])?, span(&sections[t])?) else {
+        return Ok(());
+    };
+    if (d0, d1) == (t0, t1) {
+        return Ok(());
+    }
+    let (from, to) = (d0.max(t0), d1.min(t1));
+    if from > to {
+        return Err(IngestError::format(
+            path,
+            Location::Line(sections[t].line),
+            format!("Trajectories sharing frames with Devices (frames {d0}–{d1})"),
+            format!("frames {t0}–{t1}: no frame in common"),
+        ));
+    }
+    let rate_t = sections[t].rate_hz;
+    warnings.push(format!(
+        "{}: Devices hold frames {d0}–{d1}, Trajectories {t0}–{t1} (Trajectories start {:+.3} s after Devices): analysed over frames {from}–{to}, the frames they share",
+        path.display(),
+        (t0 - d0) / rate_t
+    ));
+    for k in [d, t] {
+        sections[k].rows.retain(|(_, f)| {
+            f.first()
+                .and_then(|x| x.trim().parse::<f64>().ok())
+                .is_some_and(|fr| fr >= from && fr <= to)
+        });
     }
     Ok(())
 }
@@ -353,6 +435,34 @@ mod tests {
     use super::*;
 
     const CSV: &str = "\u{feff}Trajectories,,,,\r\n100\r\n,,S:A,,,S:B,,,\r\nFrame,Sub Frame,X,Y,Z,X,Y,Z\r\n,,mm,mm,mm,mm,mm,mm\r\n1,0,1,2,3,,,\r\n2,0,4,5,6,7,8,9,\r\n\r\nDevices\r\n200\r\n,,P1 - Force,,,P1 - Moment,,,P1 - CoP,,,\r\nFrame,Sub Frame,Fx,Fy,Fz,Mx,My,Mz,Cx,Cy,Cz\r\n,,N,N,N,N.mm,N.mm,N.mm,mm,mm,mm\r\n1,0,0,0,-700,0,0,0,100,200,0\r\n1,1,0,0,0,0,0,0,100,200,0\r\n2,0,1,2,-710,0,0,0,110,200,0\r\n2,1,1,2,-710,0,0,0,110,200,0\r\n";
+
+    #[test]
+    fn a_deleted_sub_frame_is_refused_and_sections_are_aligned_by_frame() {
+        // Devices at 200 Hz under Trajectories at 100 Hz: two sub-frames a frame.
+        let deleted = CSV.replace("1,1,0,0,0,0,0,0,100,200,0\r\n", "");
+        let e = parse_nexus(Path::new("x.csv"), &deleted)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 15") && e.contains("sub-frame 1"), "{e}");
+        // Devices starting a frame after Trajectories: only frame 2 is shared.
+        let later = CSV
+            .replace("1,0,0,0,-700,0,0,0,100,200,0\r\n", "")
+            .replace("1,1,0,0,0,0,0,0,100,200,0\r\n", "");
+        let d = parse_nexus(Path::new("x.csv"), &later).unwrap();
+        assert_eq!(d.markers.as_ref().unwrap().frames(), 1);
+        assert_eq!(
+            d.markers.as_ref().unwrap().positions_m[0][0],
+            Some([0.004, 0.005, 0.006])
+        );
+        assert_eq!(d.plates[0].force_n.len(), 2);
+        assert!(
+            d.warnings
+                .iter()
+                .any(|w| w.contains("frames 2–2") && w.contains("-0.010 s")),
+            "{:?}",
+            d.warnings
+        );
+    }
 
     #[test]
     fn reads_both_sections_in_any_order() {

@@ -542,25 +542,95 @@ fn has_trc(path: &Path, exts: &[&str]) -> bool {
     )
 }
 
-/// Reads a TRC + force-file pair with the force file's parser.
+/// Reads a TRC + force-file pair with the force file's parser (which gives the time of its
+/// first row where the file has one), the streams aligned by time ([`align_pair`]).
 fn read_pair(
     f: &dyn Format,
     files: &TrialFiles,
     opts: &ReadOptions,
-    parse: fn(&Path, &str) -> Result<Vec<super::lab::LabPlate>>,
+    parse: fn(&Path, &str) -> Result<(Vec<super::lab::LabPlate>, Option<f64>)>,
 ) -> Result<Recording> {
     let TrialFiles::Paired { markers, force } = files else {
         return Err(wrong_files(f, files));
     };
-    let plates = parse(force, &text_of(f, force, opts)?)?;
-    let (points, unit, warnings) = match (opts.markers, markers) {
+    let (mut plates, force_start_s) = parse(force, &text_of(f, force, opts)?)?;
+    let (points, unit, mut warnings) = match (opts.markers, markers) {
         (MarkerUse::Use, Some(m)) => {
-            let (d, u, w) = trc::parse_trc(m, &text_of(f, m, opts)?)?;
-            (Some(d), u, w)
+            let mut t = trc::parse_trc(m, &text_of(f, m, opts)?)?;
+            if let (Some(tm), Some(tf)) = (t.start_s, force_start_s) {
+                t.warnings
+                    .extend(align_pair(force, &mut t.markers, &mut plates, tm, tf)?);
+            }
+            (Some(t.markers), t.unit, t.warnings)
         }
         _ => (None, String::new(), Vec::new()),
     };
+    warnings.retain(|w| !w.is_empty());
     Ok(lab_recording(force, points, &unit, plates, warnings, opts))
+}
+
+/// Aligns a TRC starting at `marker_start_s` with plates starting at `force_start_s` (both on
+/// the recording's clock, as the files' time columns give them): the samples of either before
+/// the other starts, and after it ends, are dropped, so both cover the interval they share;
+/// returns a warning naming the offset, if there is one. Streams with no interval in common
+/// are refused.
+fn align_pair(
+    force: &Path,
+    markers: &mut super::MarkerData,
+    plates: &mut [super::lab::LabPlate],
+    marker_start_s: f64,
+    force_start_s: f64,
+) -> Result<Option<String>> {
+    let Some(rate_f) = plates.first().map(|p| p.rate_hz) else {
+        return Ok(None);
+    };
+    let rate_m = markers.rate_hz;
+    let offset_s = force_start_s - marker_start_s;
+    if offset_s.abs() < 0.5 / rate_m.max(rate_f) {
+        return Ok(None);
+    }
+    let (n_m, n_f) = (markers.frames(), plates[0].force_n.len());
+    let start = marker_start_s.max(force_start_s);
+    let end = (marker_start_s + n_m as f64 / rate_m).min(force_start_s + n_f as f64 / rate_f);
+    if end <= start {
+        return Err(IngestError::format(
+            force,
+            Location::File,
+            format!(
+                "force samples sharing time with the markers (TRC from {marker_start_s:.3} s, {:.3} s long)",
+                n_m as f64 / rate_m
+            ),
+            format!(
+                "force samples from {force_start_s:.3} s, {:.3} s long: no time in common",
+                n_f as f64 / rate_f
+            ),
+        ));
+    }
+    let index = |t: f64, t0: f64, rate: f64| (((t - t0) * rate).round().max(0.0)) as usize;
+    let (m0, m1) = (
+        index(start, marker_start_s, rate_m),
+        index(end, marker_start_s, rate_m).min(n_m),
+    );
+    let (f0, f1) = (
+        index(start, force_start_s, rate_f),
+        index(end, force_start_s, rate_f).min(n_f),
+    );
+    for track in markers.positions_m.iter_mut() {
+        track.truncate(m1);
+        track.drain(..m0);
+    }
+    for p in plates.iter_mut() {
+        for v in [&mut p.force_n, &mut p.torque_nm] {
+            v.truncate(f1);
+            v.drain(..f0);
+        }
+        p.cop_m.truncate(f1);
+        p.cop_m.drain(..f0);
+    }
+    Ok(Some(format!(
+        "{}: the force file's time starts {offset_s:+.3} s from the TRC's ({force_start_s:.3} s against {marker_start_s:.3} s): both analysed over {start:.3}–{end:.3} s, the interval they share",
+        force.display()
+    )))
 }
 
 /// OpenSim: TRC markers with MOT/STO ground reactions.
@@ -589,7 +659,7 @@ impl Format for OpenSim {
         TrialFiles::Paired { markers, force }
     }
     fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
-        read_pair(self, files, opts, mot::parse_mot)
+        read_pair(self, files, opts, mot::parse_mot_timed)
     }
 }
 
@@ -643,7 +713,9 @@ impl Format for MotionAnalysis {
         TrialFiles::Paired { markers, force }
     }
     fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
-        read_pair(self, files, opts, ma_forces::parse_forces)
+        read_pair(self, files, opts, |p, t| {
+            Ok((ma_forces::parse_forces(p, t)?, None))
+        })
     }
 }
 

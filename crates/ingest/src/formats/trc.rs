@@ -11,11 +11,23 @@ use crate::error::{IngestError, Location, Result};
 use crate::units::{divisor, Quantity};
 use std::path::Path;
 
-/// Parses the text of a TRC file: the trajectories, the unit the file states, and what the
-/// reader noticed. A `NumMarkers` that disagrees with the label row, where the labels and the
-/// data rows agree with each other (real exporters write such headers), is read by the labels
-/// and data, with a warning naming both counts.
-pub fn parse_trc(path: &Path, text: &str) -> Result<(MarkerData, String, Vec<String>)> {
+/// A TRC file as read.
+#[derive(Debug)]
+pub struct Trc {
+    /// The trajectories.
+    pub markers: MarkerData,
+    /// The unit the file states.
+    pub unit: String,
+    /// What the reader noticed.
+    pub warnings: Vec<String>,
+    /// The `Time` of the first frame, s (when the column holds one).
+    pub start_s: Option<f64>,
+}
+
+/// Parses the text of a TRC file. A `NumMarkers` that disagrees with the label row, where the
+/// labels and the data rows agree with each other (real exporters write such headers), is read
+/// by the labels and data, with a warning naming both counts.
+pub fn parse_trc(path: &Path, text: &str) -> Result<Trc> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let lines: Vec<&str> = text.split('\n').collect();
     let bad = |line: usize, expected: &str, found: String| {
@@ -126,6 +138,7 @@ pub fn parse_trc(path: &Path, text: &str) -> Result<(MarkerData, String, Vec<Str
         .rposition(|l| !l.trim().is_empty())
         .map_or(0, |i| i + 1);
     let mut started = false;
+    let mut start_s = None;
     for (i, raw) in lines.iter().enumerate().take(body_end).skip(5) {
         let line_no = i + 1;
         if !started && raw.trim().is_empty() {
@@ -159,6 +172,9 @@ pub fn parse_trc(path: &Path, text: &str) -> Result<(MarkerData, String, Vec<Str
                 ));
             }
         }
+        if prev_frame.is_none() {
+            start_s = parse_field(path, line_no, 2, f.get(1).copied().unwrap_or(""))?;
+        }
         prev_frame = Some(frame);
         for (m, track) in positions_m.iter_mut().enumerate() {
             let mut p = [0.0; 3];
@@ -185,8 +201,8 @@ pub fn parse_trc(path: &Path, text: &str) -> Result<(MarkerData, String, Vec<Str
             format!("{read} rows; the file may be truncated"),
         ));
     }
-    Ok((
-        MarkerData {
+    Ok(Trc {
+        markers: MarkerData {
             path: path.to_path_buf(),
             rate_hz,
             names,
@@ -194,7 +210,8 @@ pub fn parse_trc(path: &Path, text: &str) -> Result<(MarkerData, String, Vec<Str
         },
         unit,
         warnings,
-    ))
+        start_s,
+    })
 }
 
 #[cfg(test)]
@@ -205,11 +222,20 @@ mod tests {
 
     #[test]
     fn reads_names_units_and_gaps() {
-        let (m, unit, warnings) = parse_trc(Path::new("x.trc"), TRC).unwrap();
+        let Trc {
+            markers: m,
+            unit,
+            warnings,
+            start_s,
+        } = parse_trc(Path::new("x.trc"), TRC).unwrap();
+        assert_eq!(start_s, Some(0.0));
         assert!(warnings.is_empty());
         // A header count the labels and data disagree with is read by them, with a warning.
-        let (m3, _, w) =
-            parse_trc(Path::new("x.trc"), &TRC.replace("\t2\tmm", "\t28\tmm")).unwrap();
+        let Trc {
+            markers: m3,
+            warnings: w,
+            ..
+        } = parse_trc(Path::new("x.trc"), &TRC.replace("\t2\tmm", "\t28\tmm")).unwrap();
         assert_eq!(m3.names.len(), 2);
         assert!(
             w[0].contains("NumMarkers says 28") && w[0].contains("2 markers"),
