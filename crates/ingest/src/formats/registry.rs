@@ -542,13 +542,16 @@ fn has_trc(path: &Path, exts: &[&str]) -> bool {
     )
 }
 
+/// A force file's parser: its plates and the time of its first row, s (where it has one).
+type ForceParser = fn(&Path, &str) -> Result<(Vec<super::lab::LabPlate>, Option<f64>)>;
+
 /// Reads a TRC + force-file pair with the force file's parser (which gives the time of its
 /// first row where the file has one), the streams aligned by time ([`align_pair`]).
 fn read_pair(
     f: &dyn Format,
     files: &TrialFiles,
     opts: &ReadOptions,
-    parse: fn(&Path, &str) -> Result<(Vec<super::lab::LabPlate>, Option<f64>)>,
+    parse: ForceParser,
 ) -> Result<Recording> {
     let TrialFiles::Paired { markers, force } = files else {
         return Err(wrong_files(f, files));
