@@ -111,3 +111,9 @@ pub const TABLES: [&str; 8] = [
     "subjects.csv",
     "subjects.parquet",
 ];
+
+/// Replaces (or creates) `path` with a FIFO.
+pub fn mkfifo(path: &Path) {
+    let _ = std::fs::remove_file(path);
+    assert!(Command::new("mkfifo").arg(path).status().unwrap().success());
+}

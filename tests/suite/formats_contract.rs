@@ -139,12 +139,7 @@ fn every_format_refuses_empty_binary_and_cut_files_naming_them() {
             assert!(e.contains(&name), "{}: {what}: {e}", f.name());
         }
         // The file replaced by a FIFO: recognised and refused without blocking on it.
-        std::fs::remove_file(&target).unwrap();
-        assert!(std::process::Command::new("mkfifo")
-            .arg(&target)
-            .status()
-            .unwrap()
-            .success());
+        crate::common::mkfifo(&target);
         let (tx, rx) = std::sync::mpsc::channel();
         let q = p.clone();
         std::thread::spawn(move || {

@@ -18,6 +18,15 @@ fn run(args: &[&str]) -> (Option<i32>, String) {
     )
 }
 
+/// The first trial cache entry of an output folder.
+fn first_entry(out: &Path) -> PathBuf {
+    std::fs::read_dir(out.join("cache"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|x| x == "msgpack"))
+        .unwrap()
+}
+
 /// Runs the binary with a deadline: a run that hangs fails the test instead of the suite.
 fn run_within(args: &[&str], limit: Duration) -> (Option<i32>, String) {
     let mut child = bin()
@@ -255,11 +264,7 @@ fn side_files_that_are_not_files_are_refused_without_hanging() {
     let c = d.join("c");
     small_cohort(&c, "6", &[]);
     let fifo = d.join("fifo");
-    assert!(std::process::Command::new("mkfifo")
-        .arg(&fifo)
-        .status()
-        .unwrap()
-        .success());
+    mkfifo(&fifo);
     let o = d.join("o");
     for config in [s(&fifo), "/dev/zero"] {
         let (code, err) = run_within(
@@ -275,27 +280,11 @@ fn side_files_that_are_not_files_are_refused_without_hanging() {
     // Cache entries and the cache's input record that are FIFOs: analysed again, refused.
     let (code, err) = run(&["run", s(&c), "--out", s(&o)]);
     assert_eq!(code, Some(0), "{err}");
-    let entry = std::fs::read_dir(o.join("cache"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .find(|p| p.extension().is_some_and(|x| x == "msgpack"))
-        .unwrap();
-    std::fs::remove_file(&entry).unwrap();
-    assert!(std::process::Command::new("mkfifo")
-        .arg(&entry)
-        .status()
-        .unwrap()
-        .success());
+    mkfifo(&first_entry(&o));
     let (code, err) = run_within(&["merge", "--out", s(&o)], Duration::from_secs(30));
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("damaged cache entry"), "{err}");
-    let input = o.join("cache/input.json");
-    std::fs::remove_file(&input).unwrap();
-    assert!(std::process::Command::new("mkfifo")
-        .arg(&input)
-        .status()
-        .unwrap()
-        .success());
+    mkfifo(&o.join("cache/input.json"));
     let (code, err) = run_within(&["merge", "--out", s(&o)], Duration::from_secs(30));
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("input.json"), "{err}");
@@ -320,11 +309,7 @@ fn a_damaged_cache_entry_is_analysed_again_and_refused_by_merge() {
         let (code, err) = run(&["run", s(&c), "--out", s(out)]);
         assert_eq!(code, Some(0), "{err}");
     }
-    let entry = std::fs::read_dir(o.join("cache"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .find(|p| p.extension().is_some_and(|x| x == "msgpack"))
-        .unwrap();
+    let entry = first_entry(&o);
     let mut bytes = std::fs::read(&entry).unwrap();
     let mid = bytes.len() / 2;
     for b in &mut bytes[mid..mid + 50] {

@@ -41,9 +41,9 @@ impl FormatId {
         match self {
             FormatId::Qtm => &QtmTsv,
             FormatId::C3d => &C3dFile,
-            FormatId::Nexus => &NexusText,
-            FormatId::BioWare => &BioWareText,
-            FormatId::VerticalText => &VerticalForces,
+            FormatId::Nexus => &NEXUS,
+            FormatId::BioWare => &BIOWARE,
+            FormatId::VerticalText => &VERTICAL,
             FormatId::TrcMot => &OpenSim,
             FormatId::TrcForces => &MotionAnalysis,
             FormatId::Trc => &TrcMarkers,
@@ -84,9 +84,9 @@ pub trait Format: Sync {
 pub static FORMATS: [&dyn Format; 8] = [
     &QtmTsv,
     &C3dFile,
-    &NexusText,
-    &BioWareText,
-    &VerticalForces,
+    &NEXUS,
+    &BIOWARE,
+    &VERTICAL,
     &TrcMarkers,
     &OpenSim,
     &MotionAnalysis,
@@ -401,103 +401,112 @@ fn text_path<'a>(f: &dyn Format, files: &'a TrialFiles) -> Result<&'a Path> {
     }
 }
 
-/// Vicon Nexus CSV / TXT: devices and trajectories in one file.
-struct NexusText;
+/// What a one-file text format reads: markers (and their unit), plates, warnings.
+struct LabText {
+    markers: Option<super::MarkerData>,
+    point_unit: &'static str,
+    plates: Vec<super::lab::LabPlate>,
+    warnings: Vec<String>,
+}
 
-impl Format for NexusText {
+/// A format of one text file without plate geometry: a name, its extensions, how it
+/// recognises a file by its first bytes, and its parser.
+struct OneFileText {
+    id: FormatId,
+    name: &'static str,
+    extensions: &'static [&'static str],
+    claims: fn(&[u8]) -> bool,
+    parse: fn(&Path, &str, &ReadOptions) -> Result<LabText>,
+}
+
+impl Format for OneFileText {
     fn id(&self) -> FormatId {
-        FormatId::Nexus
+        self.id
     }
     fn name(&self) -> &'static str {
-        "Vicon Nexus CSV"
+        self.name
     }
     fn extensions(&self) -> &'static [&'static str] {
-        &[".csv", ".txt"]
+        self.extensions
     }
     fn claims(&self, head: &[u8]) -> bool {
-        nexus::looks_like_nexus(head)
+        (self.claims)(head)
     }
     fn trial_files(&self, path: &Path) -> Result<TrialFiles> {
-        Ok(single_text(self.id(), path))
+        Ok(single_text(self.id, path))
     }
     fn manifest_files(&self, _markers: Option<PathBuf>, force: PathBuf) -> TrialFiles {
-        single_text(self.id(), &force)
+        single_text(self.id, &force)
     }
     fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
         let path = text_path(self, files)?;
-        let d = nexus::parse_nexus(path, &text_of(self, path, opts)?)?;
+        let t = (self.parse)(path, &text_of(self, path, opts)?, opts)?;
         Ok(lab_recording(
-            path, d.markers, "mm", d.plates, d.warnings, opts,
+            path,
+            t.markers,
+            t.point_unit,
+            t.plates,
+            t.warnings,
+            opts,
         ))
     }
 }
 
-/// Kistler BioWare text export.
-struct BioWareText;
+/// Vicon Nexus CSV / TXT: devices and trajectories in one file.
+static NEXUS: OneFileText = OneFileText {
+    id: FormatId::Nexus,
+    name: "Vicon Nexus CSV",
+    extensions: &[".csv", ".txt"],
+    claims: nexus::looks_like_nexus,
+    parse: |path, text, _| {
+        let d = nexus::parse_nexus(path, text)?;
+        Ok(LabText {
+            markers: d.markers,
+            point_unit: "mm",
+            plates: d.plates,
+            warnings: d.warnings,
+        })
+    },
+};
 
-impl Format for BioWareText {
-    fn id(&self) -> FormatId {
-        FormatId::BioWare
-    }
-    fn name(&self) -> &'static str {
-        "Kistler BioWare text"
-    }
-    fn extensions(&self) -> &'static [&'static str] {
-        &[".txt", ".csv"]
-    }
-    fn claims(&self, head: &[u8]) -> bool {
-        bioware::looks_like_bioware(head)
-    }
-    fn trial_files(&self, path: &Path) -> Result<TrialFiles> {
-        Ok(single_text(self.id(), path))
-    }
-    fn manifest_files(&self, _markers: Option<PathBuf>, force: PathBuf) -> TrialFiles {
-        single_text(self.id(), &force)
-    }
-    fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
-        let path = text_path(self, files)?;
-        let plates = bioware::parse_bioware(path, &text_of(self, path, opts)?)?;
-        Ok(lab_recording(path, None, "", plates, Vec::new(), opts))
-    }
-}
+/// Kistler BioWare text export.
+static BIOWARE: OneFileText = OneFileText {
+    id: FormatId::BioWare,
+    name: "Kistler BioWare text",
+    extensions: &[".txt", ".csv"],
+    claims: bioware::looks_like_bioware,
+    parse: |path, text, _| {
+        Ok(LabText {
+            markers: None,
+            point_unit: "",
+            plates: bioware::parse_bioware(path, text)?,
+            warnings: Vec::new(),
+        })
+    },
+};
 
 /// A text of vertical forces (time and force, or one column of forces).
-struct VerticalForces;
-
-impl Format for VerticalForces {
-    fn id(&self) -> FormatId {
-        FormatId::VerticalText
-    }
-    fn name(&self) -> &'static str {
-        "vertical force text"
-    }
-    fn extensions(&self) -> &'static [&'static str] {
-        &[".txt", ".csv"]
-    }
-    fn claims(&self, head: &[u8]) -> bool {
+static VERTICAL: OneFileText = OneFileText {
+    id: FormatId::VerticalText,
+    name: "vertical force text",
+    extensions: &[".txt", ".csv"],
+    claims: |head| {
         // The head may end inside a line: judge by its whole lines.
         let whole = match head.iter().rposition(|&b| b == b'\n') {
             Some(i) if head.len() == 4096 => &head[..i],
             _ => head,
         };
         vertical::looks_like(&String::from_utf8_lossy(whole))
-    }
-    fn trial_files(&self, path: &Path) -> Result<TrialFiles> {
-        Ok(single_text(self.id(), path))
-    }
-    fn manifest_files(&self, _markers: Option<PathBuf>, force: PathBuf) -> TrialFiles {
-        single_text(self.id(), &force)
-    }
-    fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
-        let path = text_path(self, files)?;
-        let plates = vertical::parse_vertical(
-            path,
-            &text_of(self, path, opts)?,
-            opts.settings.force_rate_hz,
-        )?;
-        Ok(lab_recording(path, None, "", plates, Vec::new(), opts))
-    }
-}
+    },
+    parse: |path, text, opts| {
+        Ok(LabText {
+            markers: None,
+            point_unit: "",
+            plates: vertical::parse_vertical(path, text, opts.settings.force_rate_hz)?,
+            warnings: Vec::new(),
+        })
+    },
+};
 
 /// A TRC marker file with the force file of its stem (`.mot`, `.sto`, `.forces`).
 fn trc_pair(path: &Path) -> Result<TrialFiles> {
