@@ -155,65 +155,103 @@ fn every_format_refuses_empty_binary_and_cut_files_naming_them() {
     }
 }
 
+/// The format's sample trial with the vertical-force cell of a data row two thirds down (for
+/// Nexus, halfway down its Devices section, which the simulator writes first) replaced by
+/// `cell` (or, where whitespace separates the cells, removed when `cell` is empty); returns the
+/// trial's main file and the 1-based line changed.
+fn with_force_cell(
+    f: &dyn ingest::formats::registry::Format,
+    d: &Path,
+    cell: &str,
+) -> (PathBuf, usize) {
+    let p = sample(f.id(), d);
+    let files = TrialFiles::discover(&p).unwrap();
+    let target = signal_file(&files);
+    let text = std::fs::read_to_string(&target).unwrap();
+    let lines: Vec<&str> = text.split('\n').collect();
+    let k = match f.id() {
+        FormatId::Nexus => {
+            lines
+                .iter()
+                .position(|l| l.starts_with("Trajectories"))
+                .unwrap()
+                / 2
+        }
+        _ => lines.len() * 2 / 3,
+    };
+    let delim = if lines[k].contains('\t') {
+        '\t'
+    } else if lines[k].contains(',') {
+        ','
+    } else {
+        ' '
+    };
+    let mut cells: Vec<String> = lines[k].split(delim).map(String::from).collect();
+    let col = match f.id() {
+        // Time, then the force (one column of forces: the only one).
+        FormatId::VerticalText => cells.len() - 1,
+        // abs time, Fx, Fy, Fz.
+        FormatId::BioWare => 3,
+        // Frame, Sub Frame, Fx, Fy, Fz.
+        FormatId::Nexus => 4,
+        // A force column of the force export.
+        _ => 3,
+    };
+    if delim == ' ' && cell.is_empty() {
+        // Whitespace-separated (MOT): a missing cell is a short row.
+        cells.remove(col);
+    } else {
+        cells[col] = cell.to_string();
+    }
+    let mut changed: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+    changed[k] = cells.join(&delim.to_string());
+    std::fs::write(&target, changed.join("\n")).unwrap();
+    (p, k + 1)
+}
+
 /// A force cell of a data row emptied: for every text format the error names the line, and
 /// nothing is read as 0 N. (C3D stores no empty cells.)
 #[test]
 fn every_text_format_refuses_an_empty_force_cell_naming_its_line() {
-    for f in FORMATS {
-        if f.id() == FormatId::C3d {
-            continue;
-        }
+    for f in FORMATS.iter().filter(|f| f.id() != FormatId::C3d) {
         let d = tmp(&format!("contract-cell-{:?}", f.id()));
-        let p = sample(f.id(), &d);
-        let files = TrialFiles::discover(&p).unwrap();
-        let target = signal_file(&files);
-        let text = std::fs::read_to_string(&target).unwrap();
-        let lines: Vec<&str> = text.split('\n').collect();
-        // A data row two thirds down (for Nexus, halfway down its Devices section, which the
-        // simulator writes first); its vertical-force cell emptied.
-        let k = match f.id() {
-            FormatId::Nexus => {
-                lines
-                    .iter()
-                    .position(|l| l.starts_with("Trajectories"))
-                    .unwrap()
-                    / 2
-            }
-            _ => lines.len() * 2 / 3,
-        };
-        let delim = if lines[k].contains('\t') {
-            '\t'
-        } else if lines[k].contains(',') {
-            ','
-        } else {
-            ' '
-        };
-        let mut cells: Vec<String> = lines[k].split(delim).map(String::from).collect();
-        let col = match f.id() {
-            // Time, then the force (one column of forces: the only one).
-            FormatId::VerticalText => cells.len() - 1,
-            // abs time, Fx, Fy, Fz.
-            FormatId::BioWare => 3,
-            // Frame, Sub Frame, Fx, Fy, Fz (Devices come first in the simulator's export).
-            FormatId::Nexus => 4,
-            // The third numeric column of the force export.
-            _ => 3,
-        };
-        if delim == ' ' {
-            // Whitespace-separated (MOT): a missing cell is a short row.
-            cells.remove(col);
-        } else {
-            cells[col].clear();
-        }
-        let mut changed: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
-        changed[k] = cells.join(&delim.to_string());
-        std::fs::write(&target, changed.join("\n")).unwrap();
+        let (p, line) = with_force_cell(*f, &d, "");
         let e = TrialFiles::discover(&p)
             .and_then(|files| load(&files).map(|_| ()))
             .err()
             .unwrap_or_else(|| panic!("{}: an empty force cell was accepted", f.name()))
             .to_string();
-        assert!(e.contains(&format!("line {}", k + 1)), "{}: {e}", f.name());
+        assert!(e.contains(&format!("line {line}")), "{}: {e}", f.name());
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}
+
+/// One force sample of 990 kN in every text format is named as a spike, with its sample.
+#[test]
+fn every_text_format_flags_a_one_sample_force_spike() {
+    for f in FORMATS.iter().filter(|f| f.id() != FormatId::C3d) {
+        let d = tmp(&format!("contract-spike-{:?}", f.id()));
+        let (p, _) = with_force_cell(*f, &d, "990000");
+        let settings = IngestSettings {
+            force_rate_hz: Some(600.0),
+            ..IngestSettings::default()
+        };
+        let rec = ingest::formats::read_recording(
+            &TrialFiles::discover(&p).unwrap(),
+            &ingest::formats::ReadOptions {
+                settings: &settings,
+                markers: ingest::MarkerUse::Ignore,
+                contents: None,
+                purpose: ingest::formats::Purpose::Analysis,
+            },
+        )
+        .unwrap_or_else(|e| panic!("{}: {e}", f.name()));
+        assert!(
+            rec.warnings.iter().any(|w| w.contains("spike of 990")),
+            "{}: {:?}",
+            f.name(),
+            rec.warnings
+        );
         let _ = std::fs::remove_dir_all(&d);
     }
 }
