@@ -22,12 +22,22 @@ pub fn live(out: &Path) -> Option<PathBuf> {
     link.is_dir().then_some(link)
 }
 
-/// A report being written: its folder, not yet visible.
+/// A report being written: its folder, not yet visible. Dropped without [`Staging::commit`]
+/// (an error on the way), its folder is removed and the live report stays as it was.
 pub struct Staging {
     out: PathBuf,
     name: String,
     /// The folder to write the report into.
     pub dir: PathBuf,
+    committed: bool,
+}
+
+impl Drop for Staging {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_dir_all(&self.dir);
+        }
+    }
 }
 
 impl Staging {
@@ -47,14 +57,16 @@ impl Staging {
             out: out.to_path_buf(),
             name,
             dir,
+            committed: false,
         })
     }
 
     /// Switches the report in: syncs it, links every top-level name of it from `out`, points
     /// `out/.report` at it with one rename, then removes the report it replaced and links to
     /// names it no longer has.
-    pub fn commit(self) -> Result<()> {
-        let out = &self.out;
+    pub fn commit(mut self) -> Result<()> {
+        let out = self.out.clone();
+        let out = &out;
         ingest::fsio::sync_filesystem(&self.dir)
             .with_context(|| format!("syncing {}", self.dir.display()))?;
         let previous = std::fs::read_link(out.join(LIVE)).ok();
@@ -75,6 +87,7 @@ impl Staging {
         }
         let target = Path::new(REPORTS).join(&self.name);
         replace_with_link(&out.join(LIVE), &target)?;
+        self.committed = true;
         sync_folder(out)?;
         if let Some(old) = previous.filter(|p| *p != target) {
             let _ = std::fs::remove_dir_all(out.join(old));
@@ -83,10 +96,8 @@ impl Staging {
         Ok(())
     }
 
-    /// Gives up the report: its folder is removed, the live one is untouched.
-    pub fn abandon(self) {
-        let _ = std::fs::remove_dir_all(&self.dir);
-    }
+    /// Gives up the report: its folder is removed ([`Drop`]), the live one is untouched.
+    pub fn abandon(self) {}
 }
 
 /// Makes `out/name` a link to `.report/name`; an entry of an older layout (a plain file or
