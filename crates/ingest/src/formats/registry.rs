@@ -59,8 +59,8 @@ pub trait Format: Sync {
     fn name(&self) -> &'static str;
     /// The endings of the files it recognises (lower case, with the dot), its main file's first.
     fn extensions(&self) -> &'static [&'static str];
-    /// Whether a file with one of its extensions, beginning with `head` (up to 4 KiB, as
-    /// stored: a `.gz` is compressed), is in this format.
+    /// Whether a file with one of its extensions, beginning with `head` (up to 4 KiB; of a
+    /// gzipped file, what it inflates to), is in this format.
     fn claims(&self, head: &[u8]) -> bool {
         let _ = head;
         true
@@ -106,7 +106,8 @@ pub fn by_extension(path: &Path) -> Vec<&'static dyn Format> {
         .collect()
 }
 
-/// Up to 4 KiB from the start of a regular file (empty when it is not one or cannot be read:
+/// Up to 4 KiB from the start of a regular file, inflated if it is gzipped (empty when it is
+/// not a regular file or cannot be read:
 /// a FIFO or a device is never opened, so recognising a file cannot block or read forever;
 /// the reader's bounded read refuses it by name later).
 fn head(path: &Path) -> Vec<u8> {
@@ -131,8 +132,17 @@ fn head(path: &Path) -> Vec<u8> {
         }
     };
     if let Ok(f) = opened {
-        let _ = f.take(4096).read_to_end(&mut buf);
+        let _ = f.take(64 << 10).read_to_end(&mut buf);
     }
+    // A gzipped text is recognised by its text: the first 4 KiB it inflates to.
+    if buf.starts_with(&[0x1f, 0x8b]) {
+        let mut text = Vec::new();
+        let _ = flate2::read::MultiGzDecoder::new(&buf[..])
+            .take(4096)
+            .read_to_end(&mut text);
+        return text;
+    }
+    buf.truncate(4096);
     buf
 }
 
