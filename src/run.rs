@@ -211,7 +211,7 @@ fn encode_entry(entry: &CacheEntry) -> Result<Vec<u8>> {
 /// The first bytes of a cache entry (format 1: checksummed MessagePack).
 const ENTRY_MAGIC: &[u8; 8] = b"LSCACHE1";
 
-/// Largest cache entry read, bytes (a 30 s trial's is ≈ 0.6 MB; two hours at 2 kHz ≈ 100 MB).
+/// Largest cache entry read, bytes (data/sample's 20 s trials have entries of 0.35–0.9 MB).
 const MAX_ENTRY_BYTES: u64 = 512 << 20;
 
 /// Largest side file read (settings, `cache/input.json`, `cache/report.json`), bytes.
@@ -1015,7 +1015,8 @@ fn write_failures(path: &Path, failures: &[Failure]) -> Result<()> {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(["trial", "file", "error"])?;
     for f in failures {
-        w.write_record([&f.trial, &f.file, &f.error])?;
+        let cells = [&f.trial, &f.file, &f.error].map(|c| report::csv::spreadsheet_text(c));
+        w.write_record(cells.iter().map(|c| c.as_bytes()))?;
     }
     let bytes = w.into_inner().context("writing failures.csv")?;
     // Synced by the run's [`sync_in_background`], before run.json.

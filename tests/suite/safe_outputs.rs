@@ -421,3 +421,21 @@ fn a_closed_log_or_output_pipe_never_costs_the_results() {
     assert_eq!(child.wait().unwrap().code(), Some(0));
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn a_failed_trial_named_like_a_formula_reaches_failures_csv_as_text() {
+    let d = tmp("failures-formula");
+    let c = d.join("c");
+    small_cohort(&c, "9", &[]);
+    let mut manifest = std::fs::read_to_string(c.join("trials.csv")).unwrap();
+    manifest += "=1+1,2.2,1,,missing_f_1.tsv,\n";
+    std::fs::write(c.join("trials.csv"), manifest).unwrap();
+    let o = d.join("o");
+    let (code, err) = run(&["run", s(&c), "--out", s(&o)]);
+    assert_eq!(code, Some(1), "{err}");
+    let (h, rows) = read_csv(&o.join("failures.csv"));
+    let trial = col(&h, "trial");
+    assert_eq!(rows.len(), 1);
+    assert_eq!(rows[0][trial], "'=1+1/2.2/1");
+    let _ = std::fs::remove_dir_all(&d);
+}

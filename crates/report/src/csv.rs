@@ -23,15 +23,20 @@ pub fn looks_like_formula(s: &str) -> bool {
     )
 }
 
-/// A text cell (a label from someone's folder or manifest) as [`push_str`] writes it, but with
-/// an apostrophe in front when it [`looks_like_formula`], so that a spreadsheet shows it as
-/// text instead of running it. The Parquet tables keep every value as it is.
-fn push_cell(buf: &mut Vec<u8>, s: &str) {
+/// A text cell of any CSV legspring writes (tables, `failures.csv`): an apostrophe in front
+/// when it [`looks_like_formula`], so that a spreadsheet shows it as text instead of running
+/// it. The Parquet tables keep every value as it is.
+pub fn spreadsheet_text(s: &str) -> std::borrow::Cow<'_, str> {
     if looks_like_formula(s) {
-        push_str(buf, &format!("'{s}"));
+        std::borrow::Cow::Owned(format!("'{s}"))
     } else {
-        push_str(buf, s);
+        std::borrow::Cow::Borrowed(s)
     }
+}
+
+/// A text cell as [`push_str`] writes it, through [`spreadsheet_text`].
+fn push_cell(buf: &mut Vec<u8>, s: &str) {
+    push_str(buf, &spreadsheet_text(s));
 }
 
 /// A string field as polars quotes it (`QuoteStyle::Necessary`): `""` for the empty string,
