@@ -111,3 +111,23 @@ def test_a_bad_file_raises_with_its_name_and_a_bad_trial_in_a_run_is_a_failure(t
     assert set(res.stances["subject"]) == {"S01"}
     with pytest.raises(legspring.LegspringError, match="no such file"):
         legspring.run(tmp_path / "missing", tmp_path / "out2")
+
+
+def test_errors_cross_process_boundaries_and_jobs_take_joblibs_counts(tmp_path):
+    import pickle
+
+    with pytest.raises(legspring.LegspringError) as e:
+        legspring.load_trial(tmp_path / "missing.c3d")
+    again = pickle.loads(pickle.dumps(e.value))
+    assert type(again) is legspring.LegspringError and str(again) == str(e.value)
+    assert legspring.LegspringError.__module__ == "legspring"
+    good = tmp_path / "S01"
+    good.mkdir()
+    for f in (SAMPLE / "S01").glob("S01_1.2_1*"):
+        shutil.copy(f, good / f.name)
+    for jobs in (-1, -2):
+        res = legspring.run(tmp_path, tmp_path / f"out{jobs}", jobs=jobs)
+        assert res.exit_code == 0
+    for jobs in (0, 100000):
+        with pytest.raises(legspring.LegspringError, match="jobs"):
+            legspring.run(tmp_path, tmp_path / "out0", jobs=jobs)

@@ -8,8 +8,10 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use std::path::PathBuf;
 
+// Created as `legspring.LegspringError` (re-exported there), so that pickle finds it by its
+// module: an exception raised in a worker of multiprocessing or joblib crosses back intact.
 pyo3::create_exception!(
-    _legspring,
+    legspring,
     LegspringError,
     PyValueError,
     "An input legspring cannot use, or a run that could not start: the message names the file, the place, what was expected and what was found."
@@ -200,16 +202,11 @@ fn run(
     path: PathBuf,
     out: PathBuf,
     settings: Option<&Bound<'_, PyDict>>,
-    jobs: Option<usize>,
+    jobs: Option<i64>,
     force: bool,
 ) -> PyResult<u8> {
     let s = self::settings(settings)?;
-    let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if jobs == 0 {
-        return Err(LegspringError::new_err(
-            "jobs: expected at least 1, found 0",
-        ));
-    }
+    let jobs = worker_count(jobs)?;
     py.detach(move || {
         let code = legspring::run::run(
             legspring::run::RunOptions {
@@ -229,6 +226,25 @@ fn run(
             1
         })
     })
+}
+
+/// Worker threads for `jobs`, as joblib reads it: `None` or -1 all cores, -2 all but one, …;
+/// 0 and counts beyond `legspring::MAX_JOBS` are refused.
+fn worker_count(jobs: Option<i64>) -> PyResult<usize> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get()) as i64;
+    let n = match jobs {
+        None => cores,
+        Some(j) if j < 0 => (cores + 1 + j).max(1),
+        Some(j) => j,
+    };
+    if n < 1 || n > legspring::MAX_JOBS as i64 {
+        return Err(LegspringError::new_err(format!(
+            "jobs: expected 1 to {} (or -1 for all cores, -2 for all but one, …), found {}",
+            legspring::MAX_JOBS,
+            jobs.unwrap_or(n)
+        )));
+    }
+    Ok(n as usize)
 }
 
 /// The native module.
