@@ -71,10 +71,9 @@ pub fn say_line(line: &str) {
 }
 
 /// Asks glibc to grow the heap 64 MiB beyond each request (`M_TOP_PAD`, default 128 KiB).
-/// Each trial allocates and frees some 30 MB of buffers; with the default padding every worker's
-/// first trials paid for growing the heap step by step (17–23 ms against 8 ms for later trials
-/// on the 10-trial C3D cohort; read + estimate 82 → 68 ms, peak RSS 68 → 74 MB). The padding
-/// is address space until touched. Called first thing by the binary (and by the per-trial
+/// Each trial allocates and frees tens of MB of buffers; with the default padding every
+/// worker's first trials paid for growing the heap step by step (measured in BENCHMARKS.md,
+/// "The heap's growth"). The padding is address space until touched. Called first thing by the binary (and by the per-trial
 /// bench, so that it measures the binary's allocator); not by the Python package, whose
 /// process is Python's.
 pub fn pad_the_heap() {
