@@ -774,11 +774,7 @@ fn frame_span(bytes: &[u8], proc: u8) -> Option<(usize, usize, Option<String>)> 
 /// count there), the count the data section holds in full, with a warning naming both.
 /// `None` when the header has no frames.
 fn stated_span(bytes: &[u8], proc: u8) -> Option<(usize, usize, Option<String>)> {
-    let word = |i: usize| -> Option<usize> {
-        Some(usize::from(
-            i16_le_or_be(bytes.get(2 * i..2 * i + 2)?, proc) as u16,
-        ))
-    };
+    let word = |i: usize| header_word(bytes, proc, i);
     let (first, last) = (word(3)?, word(4)?);
     if last < first {
         return None;
@@ -807,11 +803,7 @@ fn stated_span(bytes: &[u8], proc: u8) -> Option<(usize, usize, Option<String>)>
 /// a frame) and the data section holds `ANALOG:USED` × (`ANALOG:RATE` / `POINT:RATE`) values a
 /// frame to its last byte: then that, with a warning naming both.
 fn analog_per_frame(bytes: &[u8], proc: u8) -> (usize, Option<String>) {
-    let word = |i: usize| -> Option<usize> {
-        Some(usize::from(
-            i16_le_or_be(bytes.get(2 * i..2 * i + 2)?, proc) as u16,
-        ))
-    };
+    let word = |i: usize| header_word(bytes, proc, i);
     let header = word(2).unwrap_or(0);
     let fallback = (header, None);
     let number = |g: &str, n: &str| raw_parameter(bytes, g, n).and_then(|p| p.number(proc));
@@ -822,25 +814,23 @@ fn analog_per_frame(bytes: &[u8], proc: u8) -> (usize, Option<String>) {
         return fallback;
     };
     let ratio = analog_rate / point_rate;
-    if !(ratio.is_finite() && ratio >= 1.0 && (ratio - ratio.round()).abs() < 1e-6) {
+    // Samples per channel per frame, a 16-bit count in the header's own word 10.
+    if !(ratio >= 1.0 && ratio <= f64::from(u16::MAX) && (ratio - ratio.round()).abs() < 1e-6) {
         return fallback;
     }
-    let stated = used as usize * ratio.round() as usize;
+    let Some(stated) = (used as usize).checked_mul(ratio.round() as usize) else {
+        return fallback;
+    };
     if stated <= header || header != used as usize {
         return fallback;
     }
     let (Some(first), Some(last), Some(block)) = (word(3), word(4), word(8)) else {
         return fallback;
     };
-    let size = if bytes.get(12..16).is_some_and(|b| f32_of(b, proc) < 0.0) {
-        4
-    } else {
-        2
-    };
     let frames = (last + 1).saturating_sub(first);
     let start = block.saturating_sub(1) * 512;
-    let needed = frames * (points_per_frame(bytes, proc) * 4 + stated) * size;
-    if frames == 0 || bytes.len() < start || bytes.len() - start < needed {
+    let needed = frames.checked_mul(frame_bytes(bytes, proc, stated));
+    if frames == 0 || bytes.len() < start || needed.is_none_or(|n| bytes.len() - start < n) {
         return fallback;
     }
     (
@@ -855,35 +845,46 @@ fn analog_per_frame(bytes: &[u8], proc: u8) -> (usize, Option<String>) {
 /// Points stored per frame: the header's count, or `POINT:USED` where that is larger (ezc3d
 /// reads such files with POINT:USED's stride, and [`check_data_size`] sizes the data by it).
 fn points_per_frame(bytes: &[u8], proc: u8) -> usize {
-    let header = bytes
-        .get(2..4)
-        .map_or(0, |b| usize::from(i16_le_or_be(b, proc) as u16));
+    let header = header_word(bytes, proc, 1).unwrap_or(0);
     let used = raw_parameter(bytes, "POINT", "USED")
         .and_then(|p| p.count(proc).ok())
         .map_or(0, |n| n as usize);
     header.max(used)
 }
 
-/// Whole frames the data section holds (from the header's sizes and the file's length).
-fn frames_held(bytes: &[u8], proc: u8) -> Option<usize> {
-    let word = |i: usize| -> Option<usize> {
-        Some(usize::from(
-            i16_le_or_be(bytes.get(2 * i..2 * i + 2)?, proc) as u16,
-        ))
-    };
-    let (points, analog, block) = (
-        points_per_frame(bytes, proc),
-        analog_per_frame(bytes, proc).0,
-        word(8)?,
-    );
-    let size = if f32_of(bytes.get(12..16)?, proc) < 0.0 {
+/// Word `i` (0-based, 16-bit, unsigned) of the header block.
+fn header_word(bytes: &[u8], proc: u8, i: usize) -> Option<usize> {
+    Some(usize::from(
+        i16_le_or_be(bytes.get(2 * i..2 * i + 2)?, proc) as u16,
+    ))
+}
+
+/// Bytes per stored value: 4 for float files (a negative scale in the header), else 2.
+fn value_bytes(bytes: &[u8], proc: u8) -> usize {
+    if bytes.get(12..16).is_some_and(|b| f32_of(b, proc) < 0.0) {
         4
     } else {
         2
-    };
-    let frame_bytes = (points * 4 + analog) * size;
-    let start = block.checked_sub(1)? * 512;
-    bytes.len().checked_sub(start)?.checked_div(frame_bytes)
+    }
+}
+
+/// Bytes of one frame holding [`points_per_frame`] points and `analog` analog values
+/// (saturating: a count too large for memory gives a frame no file holds).
+fn frame_bytes(bytes: &[u8], proc: u8, analog: usize) -> usize {
+    points_per_frame(bytes, proc)
+        .saturating_mul(4)
+        .saturating_add(analog)
+        .saturating_mul(value_bytes(bytes, proc))
+}
+
+/// Whole frames the data section holds (from the header's sizes and the file's length).
+fn frames_held(bytes: &[u8], proc: u8) -> Option<usize> {
+    let start = header_word(bytes, proc, 8)?.checked_sub(1)? * 512;
+    bytes.len().checked_sub(start)?.checked_div(frame_bytes(
+        bytes,
+        proc,
+        analog_per_frame(bytes, proc).0,
+    ))
 }
 
 /// Checks what the header promises (frames × (points × 4 + analog values) × 2 or 4 bytes from
@@ -892,24 +893,18 @@ fn frames_held(bytes: &[u8], proc: u8) -> Option<usize> {
 /// trial. The point count of `POINT:USED` is checked the same way when it is larger.
 /// Errors are (expected, found).
 fn check_data_size(bytes: &[u8], proc_type: u8) -> std::result::Result<(), (String, String)> {
-    let word = |i: usize| i16_le_or_be(&bytes[2 * i..2 * i + 2], proc_type) as u16 as u64;
-    let header_points = word(1);
-    let analog_per_frame = analog_per_frame(bytes, proc_type).0 as u64;
-    let scale = f32_of(&bytes[12..16], proc_type);
-    let data_block = word(8);
-    let used = raw_parameter(bytes, "POINT", "USED")
-        .and_then(|p| p.ints(proc_type))
-        .and_then(|v| v.first().map(|&x| x as u16 as u64))
-        .unwrap_or(0);
-    let points = header_points.max(used);
+    let data_block = header_word(bytes, proc_type, 8).unwrap_or(0);
     let Some((_, frames, _)) = stated_span(bytes, proc_type).filter(|_| data_block > 0) else {
         // No frames in the header (some writers keep the count in parameters only).
         return Ok(());
     };
-    let frames = frames as u64;
-    let value_bytes = if scale < 0.0 { 4 } else { 2 };
-    let needed = frames * (points * 4 + analog_per_frame) * value_bytes;
-    let start = (data_block - 1) * 512;
+    let (points, analog_per_frame) = (
+        points_per_frame(bytes, proc_type),
+        analog_per_frame(bytes, proc_type).0,
+    );
+    let value_bytes = value_bytes(bytes, proc_type);
+    let needed = frames as u64 * frame_bytes(bytes, proc_type, analog_per_frame) as u64;
+    let start = (data_block as u64 - 1) * 512;
     let available = (bytes.len() as u64).saturating_sub(start);
     if needed > available {
         return Err((
