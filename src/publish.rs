@@ -65,8 +65,7 @@ impl Staging {
     /// `out/.report` at it with one rename, then removes the report it replaced and links to
     /// names it no longer has.
     pub fn commit(mut self) -> Result<()> {
-        let out = self.out.clone();
-        let out = &out;
+        let out = &self.out;
         ingest::fsio::sync_filesystem(&self.dir)
             .with_context(|| format!("syncing {}", self.dir.display()))?;
         let previous = std::fs::read_link(out.join(LIVE)).ok();
@@ -95,9 +94,6 @@ impl Staging {
         remove_dangling_links(out)?;
         Ok(())
     }
-
-    /// Gives up the report: its folder is removed ([`Drop`]), the live one is untouched.
-    pub fn abandon(self) {}
 }
 
 /// Makes `out/name` a link to `.report/name`; an entry of an older layout (a plain file or
@@ -251,7 +247,7 @@ mod tests {
             std::fs::read_to_string(out.join("index.html")).unwrap(),
             "one"
         );
-        b.abandon();
+        drop(b);
         assert_eq!(
             std::fs::read_to_string(out.join("trials/B.html")).unwrap(),
             "b"

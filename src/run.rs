@@ -483,14 +483,18 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
         report_failures(&failures);
         return Ok(exit_code(&failures));
     }
+    let mut same = std::collections::HashSet::new();
     for (dup, first) in same_recordings(&inputs) {
         let msg =
             format!("{dup}: the same recording (byte for byte) as trial {first}: counted once");
         crate::say!("legspring: warning: {msg}");
         duplicates.push(msg);
-        records.retain(|r| r.id().to_string() != dup);
-        failures.retain(|f| f.trial != dup);
-        inputs.retain(|(id, _, _)| *id != dup);
+        same.insert(dup);
+    }
+    if !same.is_empty() {
+        records.retain(|r| !same.contains(&r.id().to_string()));
+        failures.retain(|f| !same.contains(&f.trial));
+        inputs.retain(|(id, _, _)| !same.contains(id));
     }
     if records.is_empty() && !failures.is_empty() {
         crate::say!("legspring: every trial failed; no tables written");
@@ -548,14 +552,9 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
             },
             &dir,
         );
+        // A staged report that is not committed removes itself when dropped.
         match place {
-            ReportPlace::Staged(s) => match written {
-                Ok(()) => s.commit(),
-                Err(e) => {
-                    s.abandon();
-                    Err(e)
-                }
-            },
+            ReportPlace::Staged(s) => written.and_then(|()| s.commit()),
             ReportPlace::Live(_) => written,
         }?;
         crate::say!(
@@ -1002,13 +1001,8 @@ fn write_outputs(
         crate::reuse::remember(out, &staging.dir, key, &summary)?;
         Ok(summary)
     });
-    match written {
-        Ok(summary) => Ok((summary, ReportPlace::Staged(staging))),
-        Err(e) => {
-            staging.abandon();
-            Err(e)
-        }
-    }
+    // On an error the staging folder is dropped, and so removed.
+    written.map(|summary| (summary, ReportPlace::Staged(staging)))
 }
 
 fn write_failures(path: &Path, failures: &[Failure]) -> Result<()> {
