@@ -63,9 +63,6 @@ pub enum TrialFiles {
     },
 }
 
-/// Extensions of the force files a TRC is paired with, in the order they are looked for.
-pub const PAIRED_FORCE_EXTENSIONS: [&str; 3] = ["mot", "sto", "forces"];
-
 impl TrialFiles {
     /// Every input file, markers first.
     pub fn paths(&self) -> Vec<PathBuf> {
@@ -88,10 +85,7 @@ impl TrialFiles {
             TrialFiles::Qtm { .. } => FormatId::Qtm,
             TrialFiles::C3d(_) => FormatId::C3d,
             TrialFiles::Text { format, .. } => *format,
-            TrialFiles::Paired { force, .. } if formats::is_forces_file(force) => {
-                FormatId::TrcForces
-            }
-            TrialFiles::Paired { .. } => FormatId::TrcMot,
+            TrialFiles::Paired { force, .. } => formats::registry::pair_format(force),
         }
     }
 

@@ -8,11 +8,6 @@
 use std::ffi::OsStr;
 use std::path::Path;
 
-/// The extensions of a trial's main file, longest first.
-pub const TRIAL_EXTENSIONS: [&str; 9] = [
-    ".tsv.gz", ".forces", ".tsv", ".c3d", ".trc", ".mot", ".sto", ".csv", ".txt",
-];
-
 /// `name` without `suffix`, matched ASCII case-insensitively; `None` if it does not end so.
 pub fn strip_suffix_ignore_case<'a>(name: &'a str, suffix: &str) -> Option<&'a str> {
     let cut = name.len().checked_sub(suffix.len())?;
@@ -54,12 +49,14 @@ pub fn file_name(path: &Path) -> String {
     }
 }
 
-/// The file name without its trial extension (`.tsv.gz`, `.tsv`, `.c3d`), or `None` if it has
-/// none of them.
+/// The file name without the longest extension of a registered format
+/// ([`crate::formats::registry::FORMATS`]: `.tsv.gz` before `.tsv`), or `None` if it has none.
 pub fn trial_stem(name: &str) -> Option<&str> {
-    TRIAL_EXTENSIONS
+    crate::formats::registry::FORMATS
         .iter()
-        .find_map(|e| strip_suffix_ignore_case(name, e))
+        .flat_map(|f| f.extensions())
+        .filter_map(|e| strip_suffix_ignore_case(name, e))
+        .min_by_key(|stem| stem.len())
 }
 
 /// Whether a stem (no extension) names a QTM force export: `…_f_N`.

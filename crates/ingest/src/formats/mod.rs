@@ -191,11 +191,6 @@ fn read_by_format(files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
     files.format().format().read(files, opts)
 }
 
-/// Whether a force file is Motion Analysis `.forces` (else OpenSim `.mot` / `.sto`).
-pub fn is_forces_file(path: &Path) -> bool {
-    crate::naming::strip_suffix_ignore_case(&crate::naming::file_name(path), ".forces").is_some()
-}
-
 /// A recording of a format whose files carry no plate geometry: the vertical axis resolved
 /// (the setting, or the plates' largest mean force), markers and plates turned Z-up.
 fn lab_recording(

@@ -208,8 +208,8 @@ pub fn known_extensions() -> String {
         .join("; ")
 }
 
-/// Whether every extension is lower case with its dot, no two formats share an extension
-/// unless the later one claims by content, and each format's id finds it: checked by a test.
+/// Whether every extension is lower case with its dot and each format's id finds it: checked
+/// by a test.
 #[cfg(test)]
 fn registry_is_consistent() -> std::result::Result<(), String> {
     for f in FORMATS {
@@ -245,16 +245,12 @@ impl Format for QtmTsv {
         &[".tsv", ".tsv.gz"]
     }
     fn is_main_file(&self, path: &Path) -> bool {
-        let name = naming::file_name(path);
-        naming::strip_suffix_ignore_case(&name, ".tsv.gz")
-            .or_else(|| naming::strip_suffix_ignore_case(&name, ".tsv"))
+        naming::trial_stem(&naming::file_name(path))
             .is_some_and(|stem| !naming::is_force_stem(stem))
     }
     fn trial_files(&self, path: &Path) -> Result<TrialFiles> {
         let name = naming::file_name(path);
-        let base = naming::strip_suffix_ignore_case(&name, ".tsv.gz")
-            .or_else(|| naming::strip_suffix_ignore_case(&name, ".tsv"))
-            .unwrap_or(&name);
+        let base = naming::trial_stem(&name).unwrap_or(&name);
         if naming::is_force_stem(base) {
             return Ok(TrialFiles::Qtm {
                 markers: None,
@@ -518,12 +514,30 @@ static VERTICAL: OneFileText = OneFileText {
     },
 };
 
+/// The formats of the force files a TRC is paired with, in the order they are looked for.
+const PAIRS: [&dyn Format; 2] = [&OpenSim, &MotionAnalysis];
+
+/// The format of a TRC pair, by its force file's extension (OpenSim's `.mot`/`.sto` unless
+/// it is Motion Analysis' `.forces`).
+pub fn pair_format(force: &Path) -> FormatId {
+    by_extension(force)
+        .iter()
+        .map(|f| f.id())
+        .find(|id| PAIRS.iter().any(|p| p.id() == *id))
+        .unwrap_or(FormatId::TrcMot)
+}
+
 /// A TRC marker file with the force file of its stem (`.mot`, `.sto`, `.forces`).
 fn trc_pair(path: &Path) -> Result<TrialFiles> {
     let name = naming::file_name(path);
     let stem = naming::strip_suffix_ignore_case(&name, ".trc").unwrap_or(&name);
     let dir = path.parent().unwrap_or(Path::new("."));
-    let force = naming::sibling(dir, stem, &crate::PAIRED_FORCE_EXTENSIONS).ok_or_else(|| {
+    let exts: Vec<&str> = PAIRS
+        .iter()
+        .flat_map(|f| f.extensions())
+        .map(|e| e.trim_start_matches('.'))
+        .collect();
+    let force = naming::sibling(dir, stem, &exts).ok_or_else(|| {
         IngestError::format(
             path,
             Location::File,
