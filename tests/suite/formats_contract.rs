@@ -43,10 +43,16 @@ fn sample(id: FormatId, dir: &Path) -> PathBuf {
 /// Loads a trial as a run would: force-only (the CoM from the force, l_init given), so that
 /// formats with and without markers are loaded alike.
 fn load(files: &TrialFiles) -> ingest::Result<ingest::Trial> {
+    load_within(files, ingest::budget::DEFAULT_MAX_SAMPLES_M)
+}
+
+/// [`load`] within a sample budget of `max_samples_m` million words.
+fn load_within(files: &TrialFiles, max_samples_m: f64) -> ingest::Result<ingest::Trial> {
     let settings = IngestSettings {
         force_rate_hz: Some(600.0),
         com: ingest::ComSource::Force,
         l_init_m: Some(1.0),
+        max_samples_m,
         ..IngestSettings::default()
     };
     ingest::load(
@@ -207,6 +213,42 @@ fn with_force_cell(
     changed[k] = cells.join(&delim.to_string());
     std::fs::write(&target, changed.join("\n")).unwrap();
     (p, k + 1)
+}
+
+/// Every format's reader passes the sample budget before it parses: its trial, read within a
+/// budget of 1000 words, is refused naming the file and `ingest.max_samples_m`; and a text file
+/// made dense (3.2 million lines of `0` appended, 6 MB: 60–200 bytes of heap a line as the
+/// readers held them before the budget) is refused by a budget of 4 M words that the trial
+/// itself fits, before any reader looks at the appended lines.
+#[test]
+fn every_format_refuses_a_trial_beyond_the_sample_budget() {
+    for f in FORMATS {
+        let d = tmp(&format!("contract-budget-{:?}", f.id()));
+        let p = sample(f.id(), &d);
+        let files = TrialFiles::discover(&p).unwrap();
+        let target = signal_file(&files);
+        let name = target.file_name().unwrap().to_string_lossy().into_owned();
+        let refused = |files: &TrialFiles, m: f64| {
+            let e = load_within(files, m)
+                .err()
+                .unwrap_or_else(|| panic!("{}: accepted within {m} M samples", f.name()))
+                .to_string();
+            assert!(
+                e.contains("ingest.max_samples_m") && e.contains(&name),
+                "{}: {e}",
+                f.name()
+            );
+        };
+        refused(&files, 0.001);
+        assert!(load_within(&files, 4.0).is_ok(), "{}", f.name());
+        if f.id() != FormatId::C3d {
+            let mut text = std::fs::read(&target).unwrap();
+            text.extend(b"\n0".repeat(3_200_000));
+            std::fs::write(&target, text).unwrap();
+            refused(&files, 4.0);
+        }
+        let _ = std::fs::remove_dir_all(&d);
+    }
 }
 
 /// A force cell of a data row emptied: for every text format the error names the line, and

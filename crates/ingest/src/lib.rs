@@ -8,6 +8,7 @@
 // `!(x > 0.0)` is deliberate: it also rejects NaN settings and forces.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod budget;
 pub mod check;
 pub mod com;
 pub mod describe;

@@ -158,6 +158,10 @@ pub struct IngestSettings {
     /// Largest input file, and largest size a compressed one may inflate to, MiB (default 256;
     /// a 30 s, 1 kHz QTM export of 17 markers is ≈ 15 MB). Bounds the memory one trial can take.
     pub max_input_mb: f64,
+    /// Most values one trial's readers may hold, millions of 8-byte words (default 64: 10 min of
+    /// 2 plates at 2 kHz with 80 markers at 200 Hz); checked before they allocate
+    /// ([`crate::budget`]). Bounds the memory a small, dense file can take.
+    pub max_samples_m: f64,
     /// Where the CoM comes from (docs/method.md §2b; default `combined`).
     pub com: ComSource,
     /// `combined`: how far the marker CoM at touchdown is trusted, m (default 0.001).
@@ -280,6 +284,7 @@ impl Default for IngestSettings {
             gravity_m_s2: STANDARD_GRAVITY_M_S2,
             c3d_zero: crate::formats::c3d::C3dZero::Ignore,
             max_input_mb: 256.0,
+            max_samples_m: crate::budget::DEFAULT_MAX_SAMPLES_M,
             com: ComSource::Combined,
             com_marker_sd_m: 0.001,
             l_init_m: None,
@@ -301,6 +306,11 @@ impl IngestSettings {
     /// [`Self::max_input_mb`] in bytes.
     pub fn max_input_bytes(&self) -> u64 {
         (self.max_input_mb * (1u64 << 20) as f64) as u64
+    }
+
+    /// The sample budget of [`Self::max_samples_m`].
+    pub fn sample_budget(&self) -> crate::budget::SampleBudget {
+        crate::budget::SampleBudget::from_millions(self.max_samples_m)
     }
 
     /// Checks every numeric setting for finiteness and range; the error names `ingest.key`.
@@ -343,6 +353,13 @@ impl IngestSettings {
             1.0,
             65536.0,
             "MiB",
+        )?;
+        setting(
+            "ingest.max_samples_m",
+            self.max_samples_m,
+            0.001,
+            100_000.0,
+            "M samples",
         )?;
         setting(
             "ingest.com_marker_sd_m",

@@ -76,6 +76,8 @@ pub struct C3dOptions {
     pub zero: C3dZero,
     /// An analysis refuses a file cut short; a description reads the frames it holds.
     pub purpose: super::Purpose,
+    /// The most words the readers may hold ([`crate::budget`]).
+    pub budget: crate::budget::SampleBudget,
 }
 
 /// Reads a C3D file. Never panics: c3dio is called behind `catch_unwind`.
@@ -143,6 +145,8 @@ pub fn parse_c3d(path: &Path, bytes: &[u8], options: C3dOptions) -> Result<C3dTr
             found,
         )
     })?;
+    let (words, holds) = held_words(bytes, proc_type, &counts);
+    options.budget.admit(path, &holds, words)?;
     let used = counts.plates;
     if used > 0 && raw_parameter(bytes, "FORCE_PLATFORM", "CHANNEL").is_none() {
         return Err(IngestError::format(
@@ -699,6 +703,8 @@ struct RawParameter {
 struct Counts {
     /// Force plates declared.
     plates: usize,
+    /// Analog channels declared.
+    analog: usize,
 }
 
 /// Most force plates a file may declare.
@@ -748,8 +754,39 @@ impl Counts {
         )?;
         Ok(Counts {
             plates: plates as usize,
+            analog: analog as usize,
         })
     }
+}
+
+/// The words a reader holds for the file ([`crate::budget`]), and what they are: every frame
+/// the data section can hold, each with its points ([`WORDS_PER_MARKER_SAMPLE`] words each) and
+/// either its plates' samples ([`WORDS_PER_PLATE_SAMPLE`] each, ours) or its analog values
+/// (one each, c3dio's grid), whichever is more.
+fn held_words(bytes: &[u8], proc: u8, counts: &Counts) -> (u64, String) {
+    use crate::budget::{WORDS_PER_MARKER_SAMPLE, WORDS_PER_PLATE_SAMPLE};
+    let frames = stated_span(bytes, proc)
+        .map(|(_, n, _)| n)
+        .into_iter()
+        .chain(frames_held(bytes, proc))
+        .max()
+        .unwrap_or(0) as u64;
+    let points = points_per_frame(bytes, proc) as u64;
+    let analog = analog_per_frame(bytes, proc).0 as u64;
+    let samples_per_frame = analog / counts.analog.max(1) as u64;
+    let plate_words = (counts.plates as u64)
+        .saturating_mul(WORDS_PER_PLATE_SAMPLE)
+        .saturating_mul(samples_per_frame);
+    let per_frame = points
+        .saturating_mul(WORDS_PER_MARKER_SAMPLE)
+        .saturating_add(plate_words.max(analog));
+    (
+        frames.saturating_mul(per_frame),
+        format!(
+            "{frames} frames of {points} points, {analog} analog values and {} plates",
+            counts.plates
+        ),
+    )
 }
 
 /// The frames a reader reads: [`stated_span`], but only as many whole frames as the data

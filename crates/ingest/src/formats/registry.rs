@@ -9,6 +9,7 @@ use super::{
     bioware, c3d, lab_recording, ma_forces, mot, nexus, qtm_3d, qtm_force, set_vertical, text, trc,
     vertical, MarkerUse, ReadOptions, Recording,
 };
+use crate::budget::TextCost;
 use crate::error::{IngestError, Location, Result};
 use crate::{naming, TrialFiles};
 use std::path::{Path, PathBuf};
@@ -57,6 +58,10 @@ pub trait Format: Sync {
     fn id(&self) -> FormatId;
     /// Its name in messages.
     fn name(&self) -> &'static str;
+    /// Most words its readers hold per field and per line of a text file ([`crate::budget`]),
+    /// checked against the sample budget before the reader parses it. A binary format (C3D)
+    /// sizes its data from its own counts and gives none.
+    fn text_cost(&self) -> TextCost;
     /// The endings of the files it recognises (lower case, with the dot), its main file's first.
     fn extensions(&self) -> &'static [&'static str];
     /// Whether a file with one of its extensions, beginning with `head` (up to 4 KiB; of a
@@ -225,10 +230,21 @@ fn registry_is_consistent() -> std::result::Result<(), String> {
     Ok(())
 }
 
+/// Held words of a table of markers and plates: a marker's three cells are one optional
+/// 3-vector (4 words), a plate row's nine or more cells one plate sample (10 words).
+const TABLE_COST: TextCost = TextCost {
+    per_field: 4.0 / 3.0,
+    per_line: 0.0,
+};
+
 /// Text of a file read for a format (decompressed, UTF-8), its errors naming the format.
 fn text_of(format: &dyn Format, path: &Path, opts: &ReadOptions) -> Result<String> {
     let max = opts.settings.max_input_bytes();
-    text::decode_text(path, opts.bytes(path)?, max, format.name())
+    let text = text::decode_text(path, opts.bytes(path)?, max, format.name())?;
+    opts.settings
+        .sample_budget()
+        .admit_text(path, &text, format.text_cost())?;
+    Ok(text)
 }
 
 /// Qualisys QTM TSV: `NAME.tsv[.gz]` markers with `NAME_f_N.tsv[.gz]` force exports.
@@ -240,6 +256,9 @@ impl Format for QtmTsv {
     }
     fn name(&self) -> &'static str {
         "Qualisys QTM TSV"
+    }
+    fn text_cost(&self) -> TextCost {
+        TABLE_COST
     }
     fn extensions(&self) -> &'static [&'static str] {
         &[".tsv", ".tsv.gz"]
@@ -352,6 +371,12 @@ impl Format for C3dFile {
     fn name(&self) -> &'static str {
         "C3D"
     }
+    fn text_cost(&self) -> TextCost {
+        TextCost {
+            per_field: 0.0,
+            per_line: 0.0,
+        }
+    }
     fn extensions(&self) -> &'static [&'static str] {
         &[".c3d"]
     }
@@ -371,6 +396,7 @@ impl Format for C3dFile {
             c3d::C3dOptions {
                 zero: opts.settings.c3d_zero,
                 purpose: opts.purpose,
+                budget: opts.settings.sample_budget(),
             },
         )?;
         Ok(set_vertical(
@@ -422,6 +448,7 @@ struct OneFileText {
     name: &'static str,
     extensions: &'static [&'static str],
     claims: fn(&[u8]) -> bool,
+    text_cost: TextCost,
     parse: fn(&Path, &str, &ReadOptions) -> Result<LabText>,
 }
 
@@ -431,6 +458,9 @@ impl Format for OneFileText {
     }
     fn name(&self) -> &'static str {
         self.name
+    }
+    fn text_cost(&self) -> TextCost {
+        self.text_cost
     }
     fn extensions(&self) -> &'static [&'static str] {
         self.extensions
@@ -464,6 +494,7 @@ static NEXUS: OneFileText = OneFileText {
     name: "Vicon Nexus CSV",
     extensions: &[".csv", ".txt"],
     claims: nexus::looks_like_nexus,
+    text_cost: TABLE_COST,
     parse: |path, text, _| {
         let d = nexus::parse_nexus(path, text)?;
         Ok(LabText {
@@ -481,6 +512,7 @@ static BIOWARE: OneFileText = OneFileText {
     name: "Kistler BioWare text",
     extensions: &[".txt", ".csv"],
     claims: bioware::looks_like_bioware,
+    text_cost: TABLE_COST,
     parse: |path, text, _| {
         Ok(LabText {
             markers: None,
@@ -503,6 +535,11 @@ static VERTICAL: OneFileText = OneFileText {
             _ => head,
         };
         vertical::looks_like(&String::from_utf8_lossy(whole))
+    },
+    // One force per line becomes a whole plate sample (10 words) and its time (1).
+    text_cost: TextCost {
+        per_field: 0.0,
+        per_line: 11.0,
     },
     parse: |path, text, opts| {
         Ok(LabText {
@@ -682,6 +719,9 @@ impl Format for OpenSim {
     fn name(&self) -> &'static str {
         "OpenSim TRC + MOT"
     }
+    fn text_cost(&self) -> TextCost {
+        TABLE_COST
+    }
     fn extensions(&self) -> &'static [&'static str] {
         &MOT_EXTENSIONS
     }
@@ -709,6 +749,9 @@ impl Format for TrcMarkers {
     fn name(&self) -> &'static str {
         "TRC (with its .mot, .sto or .forces)"
     }
+    fn text_cost(&self) -> TextCost {
+        TABLE_COST
+    }
     fn extensions(&self) -> &'static [&'static str] {
         &[".trc"]
     }
@@ -735,6 +778,9 @@ impl Format for MotionAnalysis {
     }
     fn name(&self) -> &'static str {
         "Motion Analysis TRC + .forces"
+    }
+    fn text_cost(&self) -> TextCost {
+        TABLE_COST
     }
     fn extensions(&self) -> &'static [&'static str] {
         &[".forces"]
