@@ -251,6 +251,131 @@ fn every_format_refuses_a_trial_beyond_the_sample_budget() {
     }
 }
 
+/// The signal file of the format's trial with its data row `k` (as [`with_force_cell`] picks
+/// it) repeated or deleted; returns the trial's main file and the 1-based line of the row.
+fn with_row(f: &dyn ingest::formats::registry::Format, d: &Path, repeat: bool) -> (PathBuf, usize) {
+    let (p, line) = with_force_cell(f, d, "__keep__");
+    let target = signal_file(&TrialFiles::discover(&p).unwrap());
+    let text = std::fs::read_to_string(&target)
+        .unwrap()
+        .replace("__keep__", "0");
+    let mut lines: Vec<&str> = text.split('\n').collect();
+    let row = lines[line - 1];
+    if repeat {
+        lines.insert(line, row);
+    } else {
+        lines.remove(line - 1);
+    }
+    std::fs::write(&target, lines.join("\n")).unwrap();
+    (p, line)
+}
+
+/// A data row repeated or deleted: every text format whose rows carry a frame number or a time
+/// refuses it naming a line next to it (a column of forces alone cannot tell).
+#[test]
+fn every_text_format_refuses_a_repeated_or_missing_row_naming_its_line() {
+    let mut bad = Vec::new();
+    for f in FORMATS.iter().filter(|f| f.id() != FormatId::C3d) {
+        for repeat in [true, false] {
+            let d = tmp(&format!("contract-row-{:?}-{repeat}", f.id()));
+            let (p, line) = with_row(*f, &d, repeat);
+            let res = TrialFiles::discover(&p).and_then(|files| load(&files).map(|_| ()));
+            let target = signal_file(&TrialFiles::discover(&p).unwrap());
+            let one_column = f.id() == FormatId::VerticalText
+                && !std::fs::read_to_string(&target).unwrap().contains('\t');
+            if one_column {
+                continue;
+            }
+            let what = if repeat { "repeated" } else { "missing" };
+            match res {
+                Ok(()) => bad.push(format!("{}: a {what} row was accepted", f.name())),
+                Err(e) => {
+                    let e = e.to_string();
+                    if !(line.saturating_sub(1)..=line + 1)
+                        .any(|l| e.contains(&format!("line {l}")))
+                    {
+                        bad.push(format!("{}: {what} row at line {line}: {e}", f.name()));
+                    }
+                }
+            }
+            let _ = std::fs::remove_dir_all(&d);
+        }
+    }
+    assert!(bad.is_empty(), "{}", bad.join("\n"));
+}
+
+/// Reads a trial's recording, markers included (no calibration).
+fn read_all(files: &TrialFiles) -> ingest::Result<ingest::Recording> {
+    let settings = IngestSettings {
+        force_rate_hz: Some(600.0),
+        ..IngestSettings::default()
+    };
+    ingest::formats::read_recording(
+        files,
+        &ingest::formats::ReadOptions {
+            settings: &settings,
+            markers: ingest::MarkerUse::Use,
+            contents: None,
+            purpose: ingest::formats::Purpose::Analysis,
+        },
+    )
+}
+
+/// Unit spellings a header may hold, as whole fields.
+const UNIT_FIELDS: [&str; 9] = ["mm", "m", "cm", "N", "kN", "Nmm", "N.mm", "Nm", "N.m"];
+
+/// Every unit a text format's header states (a whole field of its first 40 lines spelled as a
+/// unit), replaced by `furlong`, is refused naming `furlong`: no unit falls back to a default.
+#[test]
+fn every_text_format_refuses_an_unknown_unit_naming_it() {
+    let mut bad = Vec::new();
+    for f in FORMATS.iter().filter(|f| f.id() != FormatId::C3d) {
+        let d = tmp(&format!("contract-unit-{:?}", f.id()));
+        let p = sample(f.id(), &d);
+        let files = TrialFiles::discover(&p).unwrap();
+        for file in files.paths() {
+            let good = std::fs::read_to_string(&file).unwrap();
+            let lines: Vec<&str> = good.split('\n').collect();
+            for k in 0..lines.len().min(40) {
+                let delim = ['\t', ',', ' ']
+                    .into_iter()
+                    .find(|c| lines[k].contains(*c))
+                    .unwrap_or('\t');
+                let cells: Vec<&str> = lines[k].split(delim).collect();
+                for (c, cell) in cells.iter().enumerate() {
+                    let unit = cell.trim().trim_start_matches('[').trim_end_matches(']');
+                    if !UNIT_FIELDS.contains(&unit) {
+                        continue;
+                    }
+                    let mut changed_cells: Vec<String> =
+                        cells.iter().map(|x| x.to_string()).collect();
+                    changed_cells[c] = cell.replace(unit, "furlong");
+                    let mut changed: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+                    changed[k] = changed_cells.join(&delim.to_string());
+                    std::fs::write(&file, changed.join("\n")).unwrap();
+                    match read_all(&files) {
+                        Ok(_) => bad.push(format!(
+                            "{}: `furlong` for `{unit}` on line {} of {} accepted",
+                            f.name(),
+                            k + 1,
+                            file.display()
+                        )),
+                        Err(e) if !e.to_string().contains("furlong") => bad.push(format!(
+                            "{}: `furlong` for `{unit}` on line {}: {e}",
+                            f.name(),
+                            k + 1
+                        )),
+                        Err(_) => {}
+                    }
+                    std::fs::write(&file, &good).unwrap();
+                }
+            }
+        }
+        let _ = std::fs::remove_dir_all(&d);
+    }
+    assert!(bad.is_empty(), "{}", bad.join("\n"));
+}
+
 /// A force cell of a data row emptied: for every text format the error names the line, and
 /// nothing is read as 0 N. (C3D stores no empty cells.)
 #[test]

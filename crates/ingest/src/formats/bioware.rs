@@ -5,7 +5,7 @@
 //! forces are taken in the export's frame (BioWare's lab axes), the CoP (`Ax`, `Ay`) where
 //! given, the free moment as zero.
 
-use super::lab::LabPlate;
+use super::lab::{rate_from_times, LabPlate};
 use super::text::signal_field;
 use crate::error::{IngestError, Location, Result};
 use crate::units::{divisor, Quantity};
@@ -26,6 +26,35 @@ struct PlateColumns {
     device: String,
     force: [Option<(usize, f64)>; 3],
     cop: [Option<(usize, f64)>; 2],
+}
+
+/// Checks the `abs time` column of the data rows (the first on `first_line`): evenly spaced at
+/// the stated rate, so a repeated or deleted row is refused naming its line.
+fn check_times(path: &Path, first_line: usize, rows: &[&str], rate_hz: f64) -> Result<()> {
+    let mut times = Vec::with_capacity(rows.len());
+    for (i, row) in rows.iter().enumerate() {
+        if row.trim().is_empty() {
+            break;
+        }
+        let field = row.split('\t').next().unwrap_or("");
+        times.push(signal_field(path, first_line + i, 1, field, "abs time")?);
+    }
+    if times.len() < 2 {
+        return Ok(());
+    }
+    let found = rate_from_times(path, first_line, &times)?;
+    if (found - rate_hz).abs() > 1e-3 * rate_hz {
+        return Err(IngestError::format(
+            path,
+            Location::Line(first_line),
+            format!(
+                "times {:.6} s apart, as `Rate (Hz):` {rate_hz} says",
+                1.0 / rate_hz
+            ),
+            format!("{:.6} s", 1.0 / found),
+        ));
+    }
+    Ok(())
 }
 
 /// Parses a BioWare text export into its plates.
@@ -121,6 +150,7 @@ pub fn parse_bioware(path: &Path, text: &str) -> Result<Vec<LabPlate>> {
         .and_then(|n| n.trim().parse().ok())
         .ok_or_else(|| bad(samples_line, "a sample count", format!("{samples:?}")))?;
     let rows = &lines[header + 2..];
+    check_times(path, header + 3, rows, rate_hz)?;
     let held = rows.iter().filter(|r| !r.trim().is_empty()).count();
     if held != declared {
         return Err(bad(

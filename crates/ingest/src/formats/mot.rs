@@ -140,6 +140,8 @@ pub fn parse_mot_timed(path: &Path, text: &str) -> Result<(Vec<LabPlate>, Option
         times.push(row[time]);
         data.push(row);
     }
+    // Times first: a repeated or missing row is named by its line, not only counted.
+    let rate_hz = rate_from_times(path, label_line + 2, &times)?;
     if let Some(n) = rows_declared {
         if n != data.len() {
             return Err(IngestError::format(
@@ -150,7 +152,6 @@ pub fn parse_mot_timed(path: &Path, text: &str) -> Result<(Vec<LabPlate>, Option
             ));
         }
     }
-    let rate_hz = rate_from_times(path, label_line + 2, &times)?;
     let start_s = times.first().copied();
     let plates = groups
         .into_iter()

@@ -338,15 +338,34 @@ fn columns_at(
             ));
         }
     }
-    let unit = s.units.get(col).copied().unwrap_or("");
-    divisor(quantity, unit).ok_or_else(|| {
-        IngestError::format(
-            path,
-            Location::Line(s.line + 4),
-            format!("a unit of {} in column {}", quantity.known(), col + 1),
-            format!("`{unit}`"),
-        )
-    })
+    // Each of the three columns states its unit: every one is checked, and they must agree.
+    let unit_of = |k: usize| {
+        let unit = s.units.get(col + k).copied().unwrap_or("");
+        divisor(quantity, unit).ok_or_else(|| {
+            IngestError::format(
+                path,
+                Location::Line(s.line + 4),
+                format!("a unit of {} in column {}", quantity.known(), col + k + 1),
+                format!("`{unit}`"),
+            )
+        })
+    };
+    let div = unit_of(0)?;
+    for k in 1..3 {
+        if unit_of(k)? != div {
+            return Err(IngestError::format(
+                path,
+                Location::Line(s.line + 4),
+                format!(
+                    "the unit of column {} in column {} too",
+                    col + 1,
+                    col + k + 1
+                ),
+                format!("`{}`", s.units.get(col + k).copied().unwrap_or("")),
+            ));
+        }
+    }
+    Ok(div)
 }
 
 fn plates(path: &Path, s: &Section) -> Result<Vec<LabPlate>> {
@@ -379,6 +398,10 @@ fn plates(path: &Path, s: &Section) -> Result<Vec<LabPlate>> {
         };
         let f_scale = columns_at(path, s, f_col, ["Fx", "Fy", "Fz"], Quantity::Force)?;
         let c_scale = columns_at(path, s, c_col, ["Cx", "Cy", "Cz"], Quantity::Length)?;
+        if let Some(m_col) = group(name, "Moment") {
+            // Not read (see the module's note), but its units are checked as every unit is.
+            columns_at(path, s, m_col, ["Mx", "My", "Mz"], Quantity::Moment)?;
+        }
         let mut force_n = Vec::with_capacity(s.rows.len());
         let mut cop_m = Vec::with_capacity(s.rows.len());
         for (line, f) in &s.rows {
