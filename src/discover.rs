@@ -134,23 +134,22 @@ pub fn read_manifest(path: &Path) -> Result<Vec<Job>> {
     let bytes = ingest::fsio::read_input(path, MAX_MANIFEST_BYTES)
         .with_context(|| format!("reading manifest {}", path.display()))?;
     let rows = ingest::manifest::parse(path, &bytes)?;
-    Ok(rows
-        .into_iter()
+    rows.into_iter()
         .map(|r| {
-            let force_p = base.join(&r.force);
-            let files = TrialFiles::from_pair(
+            let files = TrialFiles::from_manifest(
                 (!r.markers.is_empty()).then(|| base.join(&r.markers)),
-                force_p,
-            );
-            Job {
+                r.force.iter().map(|f| base.join(f)).collect(),
+            )
+            .with_context(|| format!("{}, line {}", path.display(), r.line))?;
+            Ok(Job {
                 subject: r.subject,
                 condition: r.condition,
                 trial: r.trial,
                 files,
                 mass_kg: r.mass_kg,
-            }
+            })
         })
-        .collect())
+        .collect()
 }
 
 /// Finds the trials under `path`, duplicates removed and reported.

@@ -139,6 +139,15 @@ fn manifest(dir: &Path, rows: &[[&str; 6]]) {
 }
 
 /// The clean cohort's manifest rows (absolute paths), masses dropped.
+/// The mass the simulator gave a subject (its manifest's `mass_kg`).
+fn simulated_mass_kg(c: &Path, subject: &str) -> f64 {
+    let (h, rows) = read_csv(&c.join("trials.csv"));
+    let (sc, mc) = (col(&h, "subject"), col(&h, "mass_kg"));
+    rows.iter().find(|r| r[sc] == subject).unwrap()[mc]
+        .parse()
+        .unwrap()
+}
+
 fn clean_rows(c: &Path) -> Vec<[String; 6]> {
     (1..=4)
         .map(|k| {
@@ -454,19 +463,53 @@ fn trial_warnings_reach_the_log_run_json_and_the_page() {
     let d = tmp("warn");
     let c = small_cohort(&d);
     let mut rows = clean_rows(&c);
-    rows[0][5] = "200".into(); // far from the plate's mass
+    // 6 % off the plates' mass: between ingest.mass_tolerance and ingest.mass_fail_fraction.
+    let heavier = 1.06 * simulated_mass_kg(&c, "S01");
+    rows[0][5] = format!("{heavier:.1}");
     let m = d.join("m");
     std::fs::create_dir_all(&m).unwrap();
     manifest(&m, &as_refs(&rows));
     let o = d.join("o");
     let (code, err) = run(&["run", s(&m), "--out", s(&o)]);
     assert_eq!(code, Some(0), "{err}");
-    assert!(err.contains("warning") && err.contains("200"), "{err}");
+    assert!(
+        err.contains("warning") && err.contains(&format!("{heavier:.1} kg")),
+        "{err}"
+    );
     let run_json = std::fs::read_to_string(o.join("run.json")).unwrap();
     let v: serde_json::Value = serde_json::from_str(&run_json).unwrap();
     assert_eq!(v["warnings"][0]["trial"], "S01/2.2/1", "{run_json}");
     let page = std::fs::read_to_string(o.join("index.html")).unwrap();
     assert!(page.contains("Warnings") && page.contains("S01/2.2/1"));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// A manifest mass far from the plates' (another subject's, or a plate left out) fails that
+/// trial, naming both masses and the plate used; the others are analysed, and the exit code
+/// says a trial failed.
+#[test]
+fn a_manifest_mass_far_from_the_plates_fails_the_trial() {
+    let d = tmp("mass-fail");
+    let c = small_cohort(&d);
+    let mut rows = clean_rows(&c);
+    let true_kg = simulated_mass_kg(&c, "S01");
+    rows[0][5] = format!("{:.1}", 1.25 * true_kg);
+    let m = d.join("m");
+    std::fs::create_dir_all(&m).unwrap();
+    manifest(&m, &as_refs(&rows));
+    let o = d.join("o");
+    let (code, err) = run(&["run", s(&m), "--out", s(&o)]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("S01/2.2/1: FAILED")
+            && err.contains(&format!("{:.1} kg", 1.25 * true_kg))
+            && err.contains(&format!("{true_kg:.1} kg"))
+            && err.contains("plate 1")
+            && err.contains("ingest.mass_fail_fraction"),
+        "{err}"
+    );
+    let failures = std::fs::read_to_string(o.join("failures.csv")).unwrap();
+    assert!(failures.contains("mass_fail_fraction"), "{failures}");
     let _ = std::fs::remove_dir_all(&d);
 }
 

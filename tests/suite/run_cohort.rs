@@ -273,3 +273,60 @@ fn folder_without_manifest_uses_the_naming_convention() {
     assert!(rows.iter().all(|r| r[col(&h, "condition")] == "2.2"));
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// A two-plate lab cohort (one foot on each plate) analysed through its own `trials.csv`: the
+/// manifest names both plates (`force`, `force_2`), so the mass on the plates is the subject's
+/// within 1 % of the simulator's truth; the same manifest with the second plate left out fails
+/// the trial, naming both masses.
+#[test]
+fn a_two_plate_lab_cohort_reads_the_whole_subject() {
+    let d = tmp("two-plates");
+    let (c, o) = (d.join("cohort"), d.join("out"));
+    small_cohort(&c, "27", &["--realism", "lab"]);
+    let manifest = std::fs::read_to_string(c.join("trials.csv")).unwrap();
+    assert!(
+        manifest.lines().next().unwrap().ends_with(",force_2"),
+        "{manifest}"
+    );
+    legspring_ok(&["run", c.to_str().unwrap(), "--out", o.to_str().unwrap()]);
+    let (sh, subjects) = read_csv(&o.join("subjects.csv"));
+    let (subj, mass) = (col(&sh, "subject"), col(&sh, "body_mass_kg"));
+    for row in &subjects {
+        let truth: serde_json::Value = serde_json::from_slice(
+            &std::fs::read(
+                c.join(&row[subj])
+                    .join(format!("{}_2.2_1_truth.json", row[subj])),
+            )
+            .unwrap(),
+        )
+        .unwrap();
+        let (got, want) = (
+            row[mass].parse::<f64>().unwrap(),
+            truth["body_mass_kg"].as_f64().unwrap(),
+        );
+        assert!(
+            ((got - want) / want).abs() < 0.01,
+            "{}: {got} kg on the plates, {want} kg true",
+            row[subj]
+        );
+    }
+    // The second plate left out: half the subject on the plates, and the trial fails.
+    let one_plate: String = manifest
+        .lines()
+        .map(|l| l.rsplit_once(',').unwrap().0.to_string() + "\n")
+        .collect();
+    std::fs::write(c.join("trials.csv"), one_plate).unwrap();
+    let out = legspring(&[
+        "run",
+        c.to_str().unwrap(),
+        "--out",
+        d.join("o1").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("mass_fail_fraction") && err.contains("plate 1"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -355,6 +355,7 @@ mod tests {
                 flight_samples: 0,
                 subtracted: false,
                 drift_n_per_s: 0.0,
+                followed_drift: false,
             },
             quiet: None,
             body_weight_n: m * g,

@@ -90,14 +90,16 @@ impl TrialFiles {
         }
     }
 
-    /// The trial a manifest row names: the format of the force file ([`formats::registry`]:
-    /// by extension and content, else by extension alone) pairs it with the markers. A file no
-    /// format takes is left to fail when the trial is read, naming the formats tried, so that
-    /// one bad row fails one trial.
-    pub fn from_pair(markers: Option<PathBuf>, force: PathBuf) -> TrialFiles {
-        let format = formats::registry::identify(&force)
+    /// The trial a manifest row names: the format of the (first) force file
+    /// ([`formats::registry`]: by extension and content, else by extension alone) pairs it
+    /// with the markers. A file no format takes is left to fail when the trial is read, naming
+    /// the formats tried, so that one bad row fails one trial; several force files for a
+    /// format that holds every plate in one file are refused here.
+    pub fn from_manifest(markers: Option<PathBuf>, force: Vec<PathBuf>) -> Result<TrialFiles> {
+        let first = force.first().cloned().unwrap_or_default();
+        let format = formats::registry::identify(&first)
             .ok()
-            .or_else(|| formats::registry::by_extension(&force).first().copied())
+            .or_else(|| formats::registry::by_extension(&first).first().copied())
             .unwrap_or(formats::registry::FormatId::Qtm.format());
         format.manifest_files(markers, force)
     }

@@ -1,6 +1,9 @@
 //! The cohort manifest `trials.csv`, read and written in one place:
-//! `subject,condition,trial,markers,force[,mass_kg]`, one trial per row, file paths relative to
-//! the manifest (a C3D trial names its file in `force` and leaves `markers` empty).
+//! `subject,condition,trial,markers,force[,mass_kg][,force_2,force_3,…]`, one trial per row,
+//! file paths relative to the manifest (a C3D trial names its file in `force` and leaves
+//! `markers` empty). A trial on several plates exported one file per plate (QTM's
+//! `NAME_f_1.tsv`, `NAME_f_2.tsv`) names the first in `force` and the others in `force_2`, …;
+//! a row leaves the columns it does not need empty.
 
 use crate::error::{IngestError, Location, Result};
 use std::path::Path;
@@ -28,8 +31,9 @@ pub struct ManifestRow {
     pub trial: String,
     /// Marker file, relative to the manifest (empty for C3D or force-only trials).
     pub markers: String,
-    /// Force file (or the C3D file), relative to the manifest.
-    pub force: String,
+    /// Force files (or the C3D file), relative to the manifest: `force`, then any `force_2`,
+    /// `force_3`, … the row fills. Never empty.
+    pub force: Vec<String>,
     /// Body mass, kg, if given.
     pub mass_kg: Option<f64>,
 }
@@ -60,6 +64,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Vec<ManifestRow>> {
         })?;
     }
     let mass_col = col("mass_kg");
+    let extra_force = extra_force_columns(path, &headers)?;
     let mut rows = Vec::new();
     for rec in rd.records() {
         let rec = rec.map_err(|e| {
@@ -74,7 +79,14 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Vec<ManifestRow>> {
             condition: get(1),
             trial: get(2),
             markers: get(3),
-            force: get(4),
+            force: std::iter::once(get(4))
+                .chain(
+                    extra_force
+                        .iter()
+                        .map(|&c| rec.get(c).unwrap_or("").to_string())
+                        .filter(|f| !f.is_empty()),
+                )
+                .collect(),
             mass_kg: match mass_col.and_then(|c| rec.get(c)).filter(|s| !s.is_empty()) {
                 Some(s) => Some(
                     s.parse::<f64>()
@@ -95,7 +107,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Vec<ManifestRow>> {
             (0, &row.subject),
             (1, &row.condition),
             (2, &row.trial),
-            (4, &row.force),
+            (4, &row.force[0]),
         ] {
             if v.is_empty() {
                 return Err(err(
@@ -124,20 +136,56 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Vec<ManifestRow>> {
     Ok(rows)
 }
 
-/// Writes rows as a manifest (header included), quoting fields where CSV needs it.
+/// The columns `force_2`, `force_3`, … of a header, in number order (positions in the row);
+/// a number repeated, or a gap (`force_3` without `force_2`), is refused.
+fn extra_force_columns(path: &Path, headers: &csv::StringRecord) -> Result<Vec<usize>> {
+    let mut numbered: Vec<(usize, usize)> = headers
+        .iter()
+        .enumerate()
+        .filter_map(|(c, h)| {
+            let n: usize = h.strip_prefix("force_")?.parse().ok()?;
+            Some((n, c))
+        })
+        .collect();
+    numbered.sort_unstable();
+    for (k, &(n, _)) in numbered.iter().enumerate() {
+        if n != k + 2 {
+            return Err(IngestError::format(
+                path,
+                Location::Line(1),
+                format!("numbered force columns force_2, force_3, … without gaps or repeats (column force_{})", k + 2),
+                format!("force_{n}"),
+            ));
+        }
+    }
+    Ok(numbered.into_iter().map(|(_, c)| c).collect())
+}
+
+/// Writes rows as a manifest (header included), quoting fields where CSV needs it; the
+/// columns `force_2`, … are written when a row has more than one force file.
 pub fn write(rows: &[ManifestRow]) -> String {
+    let extra = rows.iter().map(|r| r.force.len()).max().unwrap_or(1).max(1) - 1;
     let mut w = csv::Writer::from_writer(Vec::new());
-    let _ = w.write_record(COLUMNS);
+    let header: Vec<String> = COLUMNS
+        .iter()
+        .map(|c| c.to_string())
+        .chain((0..extra).map(|k| format!("force_{}", k + 2)))
+        .collect();
+    let _ = w.write_record(&header);
     for r in rows {
         let mass = r.mass_kg.map(|m| format!("{m}")).unwrap_or_default();
-        let _ = w.write_record([
-            &r.subject,
-            &r.condition,
-            &r.trial,
-            &r.markers,
-            &r.force,
-            &mass,
-        ]);
+        let first = r.force.first().cloned().unwrap_or_default();
+        let fields = [
+            r.subject.clone(),
+            r.condition.clone(),
+            r.trial.clone(),
+            r.markers.clone(),
+            first,
+            mass,
+        ]
+        .into_iter()
+        .chain((0..extra).map(|k| r.force.get(k + 1).cloned().unwrap_or_default()));
+        let _ = w.write_record(fields.collect::<Vec<_>>());
     }
     String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
 }
@@ -153,7 +201,7 @@ mod tests {
             condition: "1.2".into(),
             trial: "1".into(),
             markers: format!("{subject}/m.tsv"),
-            force: format!("{subject}/m_f_1.tsv"),
+            force: vec![format!("{subject}/m_f_1.tsv")],
             mass_kg: mass,
         }
     }
@@ -171,6 +219,25 @@ mod tests {
             );
         }
         assert_eq!(back[1].line, 3);
+    }
+
+    #[test]
+    fn several_force_files_are_numbered_columns() {
+        let mut two = row("S01", Some(70.0));
+        two.force.push("S01/m_f_2.tsv".into());
+        let rows = vec![two, row("S02", None)];
+        let text = write(&rows);
+        assert!(text.starts_with("subject,condition,trial,markers,force,mass_kg,force_2\n"));
+        let back = parse(Path::new("trials.csv"), text.as_bytes()).unwrap();
+        assert_eq!(back[0].force, rows[0].force);
+        assert_eq!(back[1].force, rows[1].force);
+        let e = parse(
+            Path::new("trials.csv"),
+            b"subject,condition,trial,markers,force,force_3\nS,1,1,m,a,b\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("line 1") && e.contains("force_3"), "{e}");
     }
 
     #[test]

@@ -55,6 +55,48 @@ pub fn mean_sd(v: &[f64]) -> (Option<f64>, Option<f64>) {
     (Some(m), sd)
 }
 
+/// An ordinary least-squares line `y = intercept + slope · x`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LineFit {
+    /// Slope, units of y per unit of x.
+    pub slope: f64,
+    /// Value at x = 0.
+    pub intercept: f64,
+    /// Standard error of the slope, √(s² / Σ(x − x̄)²) with s² the residual variance over
+    /// n − 2 degrees of freedom; `None` for fewer than three points.
+    pub slope_se: Option<f64>,
+}
+
+/// The least-squares line through `(x, y)`; `None` for fewer than two points or all x equal.
+pub fn line_fit(x: &[f64], y: &[f64]) -> Option<LineFit> {
+    let n = x.len().min(y.len());
+    let (mx, my) = (mean(&x[..n])?, mean(&y[..n])?);
+    let sxx: f64 = x[..n].iter().map(|a| (a - mx) * (a - mx)).sum();
+    if n < 2 || !(sxx > 0.0) {
+        return None;
+    }
+    let sxy: f64 = x[..n]
+        .iter()
+        .zip(&y[..n])
+        .map(|(a, b)| (a - mx) * (b - my))
+        .sum();
+    let slope = sxy / sxx;
+    let intercept = my - slope * mx;
+    let slope_se = (n > 2).then(|| {
+        let ss: f64 = x[..n]
+            .iter()
+            .zip(&y[..n])
+            .map(|(a, b)| (b - intercept - slope * a).powi(2))
+            .sum();
+        (ss / (n as f64 - 2.0) / sxx).sqrt()
+    });
+    Some(LineFit {
+        slope,
+        intercept,
+        slope_se,
+    })
+}
+
 /// `x` at fractional sample position `p`, linearly between neighbours; `p` is clamped to the
 /// samples (the last interval is extended to reach the last sample). Needs at least 2 samples.
 pub fn interpolate_clamped(x: &[f64], p: f64) -> f64 {
@@ -133,6 +175,18 @@ pub fn fill_linear<T: Lerp>(x: &[Option<T>]) -> Vec<Option<T>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_line_fit_recovers_a_hand_solved_line() {
+        // y = 1 + 2x exactly: slope 2, intercept 1, no residual.
+        let f = line_fit(&[0.0, 1.0, 2.0, 3.0], &[1.0, 3.0, 5.0, 7.0]).unwrap();
+        assert_eq!((f.slope, f.intercept, f.slope_se), (2.0, 1.0, Some(0.0)));
+        // Residuals +1, −1, −1, +1 about y = 0: s² = 4 / 2, Σ(x − x̄)² = 5, SE = √0.4.
+        let f = line_fit(&[0.0, 1.0, 2.0, 3.0], &[1.0, -1.0, -1.0, 1.0]).unwrap();
+        assert!(f.slope.abs() < 1e-15 && (f.slope_se.unwrap() - 0.4f64.sqrt()).abs() < 1e-15);
+        assert!(line_fit(&[1.0, 1.0], &[0.0, 2.0]).is_none());
+        assert_eq!(line_fit(&[0.0, 1.0], &[0.0, 2.0]).unwrap().slope_se, None);
+    }
 
     #[test]
     fn median_mean_sd_by_hand() {

@@ -94,8 +94,14 @@ pub const STANDARD_GRAVITY_M_S2: f64 = 9.81;
 pub enum Zeroing {
     /// Leave the signal as recorded.
     None,
-    /// Subtract the median over flight phases of each flight's mean reading (per channel).
+    /// `flight_line` on a plate whose flights show a drift beyond their noise (a vertical
+    /// slope more than [`DRIFT_SE`] standard errors from zero that moves the reading by more
+    /// than `ingest.zero_threshold_n` over the recording, from three flights on), else
+    /// `constant` (the default: on the lab-like cohort it matches `flight_line` where plates
+    /// drift and `constant` where they do not; BENCHMARKS.md).
     #[default]
+    Auto,
+    /// Subtract the median over flight phases of each flight's mean reading (per channel).
     Constant,
     /// Subtract a baseline interpolated linearly between the flight phases and extrapolated
     /// with the fitted drift rate before the first and after the last (follows a drift that is
@@ -148,6 +154,9 @@ pub struct IngestSettings {
     pub quiet: QuietSettings,
     /// Warn when the metadata mass differs from BW/g by more than this fraction (default 0.03).
     pub mass_tolerance: f64,
+    /// Fail the trial when the metadata mass differs from BW/g by more than this fraction
+    /// (default 0.10: a plate left out of the trial reads half the subject, not 10 % less).
+    pub mass_fail_fraction: f64,
     /// Gravitational acceleration g, m/s² (default [`STANDARD_GRAVITY_M_S2`]): the one value of
     /// g in the pipeline (m = BW/g here; jump heights, velocities and energies downstream use the
     /// trial's copy).
@@ -276,11 +285,12 @@ impl Default for IngestSettings {
             moment_unit: MomentUnit::NewtonMetre,
             cop_min_force_n: 80.0,
             plates: PlateCombination::Sum,
-            zeroing: Zeroing::Constant,
+            zeroing: Zeroing::Auto,
             zero_threshold_n: 1.0,
             flight_fraction_bw: 0.1,
             quiet: QuietSettings::default(),
             mass_tolerance: 0.03,
+            mass_fail_fraction: 0.10,
             gravity_m_s2: STANDARD_GRAVITY_M_S2,
             c3d_zero: crate::formats::c3d::C3dZero::Ignore,
             max_input_mb: 256.0,
@@ -346,6 +356,13 @@ impl IngestSettings {
             1.0,
             "(fraction)",
         )?;
+        setting(
+            "ingest.mass_fail_fraction",
+            self.mass_fail_fraction,
+            self.mass_tolerance,
+            1.0,
+            "(fraction, at least ingest.mass_tolerance)",
+        )?;
         setting("ingest.gravity_m_s2", self.gravity_m_s2, 1.0, 30.0, "m/s²")?;
         setting(
             "ingest.max_input_mb",
@@ -402,6 +419,8 @@ pub struct PlateOffset {
     /// How fast the vertical reading in flight drifts, N/s (least squares over the flights, the
     /// used plates summed; 0 below two flights).
     pub drift_n_per_s: f64,
+    /// Whether the zero followed the drift (`flight_line`, or `auto` on a drifting plate).
+    pub followed_drift: bool,
 }
 
 /// Per-plate summary for reporting.
@@ -497,6 +516,46 @@ impl Trial {
     }
 }
 
+/// The manifest's (or file's) mass against the plates' quiet-standing mass: beyond
+/// `ingest.mass_fail_fraction` the trial fails, naming both masses and the plates used (a plate
+/// missing from the trial halves the mass and every force-derived number); beyond
+/// `ingest.mass_tolerance` a warning.
+fn check_mass(
+    metadata_kg: f64,
+    plate_kg: f64,
+    plates: &[ForcePlate],
+    used: &[usize],
+    settings: &IngestSettings,
+    path: &std::path::Path,
+) -> Result<Option<String>> {
+    let off = (metadata_kg - plate_kg) / plate_kg;
+    let names: Vec<String> = used
+        .iter()
+        .map(|&i| format!("{} ({})", i + 1, plates[i].name))
+        .collect();
+    let said = format!(
+        "the manifest mass {metadata_kg:.1} kg and the mass on the plates {plate_kg:.1} kg (quiet standing on plate{} {}) differ by {:+.1} %",
+        if used.len() == 1 { "" } else { "s" },
+        names.join(", "),
+        100.0 * off
+    );
+    if off.abs() > settings.mass_fail_fraction {
+        return Err(IngestError::Calibration {
+            path: path.to_path_buf(),
+            reason: format!(
+                "{said}, more than ingest.mass_fail_fraction ({:.0} %): is a plate of the trial missing (a manifest names them in force, force_2, …), or is the mass another subject's?",
+                100.0 * settings.mass_fail_fraction
+            ),
+        });
+    }
+    Ok((off.abs() > settings.mass_tolerance).then(|| {
+        format!(
+            "{said}, more than ingest.mass_tolerance ({:.0} %)",
+            100.0 * settings.mass_tolerance
+        )
+    }))
+}
+
 /// One plate's signals during calibration: lab-frame GRF, plate-frame force and moment.
 struct PlateSignals {
     lab: Vec<Vec3>,
@@ -543,7 +602,7 @@ pub fn calibrate(
     // A constant baseline under a drifting plate is off by half the drift over the recording
     // at its ends, where quiet standing gives the body weight.
     let half_drift_n = 0.5 * offset.drift_n_per_s.abs() * force_lab.len() as f64 / rate_hz;
-    if settings.zeroing == Zeroing::Constant && offset.subtracted && half_drift_n > 1.0 {
+    if !offset.followed_drift && offset.subtracted && half_drift_n > 1.0 {
         warnings.push(format!(
             "{}: the plate reading in flight drifts {:+.2} N/s, {:.1} N over the recording; the constant zero leaves up to {half_drift_n:.1} N in the body weight and the forces at the ends: set ingest.zeroing = \"flight_line\"",
             force_path.display(),
@@ -572,12 +631,14 @@ pub fn calibrate(
     };
     let body_mass_kg = body_weight_n / g;
     if let (Some(m), Some(_)) = (metadata_mass_kg, quiet) {
-        if ((m - body_mass_kg) / body_mass_kg).abs() > settings.mass_tolerance {
-            warnings.push(format!(
-                "metadata mass {m:.1} kg differs from the force-plate mass {body_mass_kg:.1} kg by more than {:.0} %",
-                settings.mass_tolerance * 100.0
-            ));
-        }
+        warnings.extend(check_mass(
+            m,
+            body_mass_kg,
+            &plates,
+            &used,
+            settings,
+            &force_path,
+        )?);
     }
     let cop_m = combined_cop(
         &per_plate,
@@ -906,6 +967,7 @@ fn zero_plates(
         flight_samples: flights.iter().map(|(a, b)| b - a).sum(),
         subtracted: false,
         drift_n_per_s: 0.0,
+        followed_drift: false,
     };
     for (q, &i) in per_plate.iter_mut().zip(used) {
         let mut unloaded = flight_runs(&q.lab, rate_hz, threshold_n, RunEnds::Interior);
@@ -925,6 +987,7 @@ fn zero_plates(
         offset.residual_n = (v3(offset.residual_n) + v3(o.residual_n)).into();
         offset.subtracted |= o.subtracted;
         offset.drift_n_per_s += o.drift_n_per_s;
+        offset.followed_drift |= o.followed_drift;
     }
     offset
 }
@@ -1084,10 +1147,17 @@ fn zero(
     let subtract = settings.zeroing != Zeroing::None
         && !means.is_empty()
         && v3(residual_n).norm() > settings.zero_threshold_n;
+    let mode = match settings.zeroing {
+        Zeroing::Auto if drift_shown(&line_means, g, sign, force_plate.len(), settings) => {
+            Zeroing::FlightLine
+        }
+        Zeroing::Auto => Zeroing::Constant,
+        other => other,
+    };
     if subtract {
         let frame = g.frame();
         for i in 0..force_plate.len() {
-            let (f0, m0) = match settings.zeroing {
+            let (f0, m0) = match mode {
                 Zeroing::FlightInterpolated => baseline(&line_means, rates, i as f64),
                 Zeroing::FlightLine => {
                     let dt = i as f64 - centre.0;
@@ -1108,7 +1178,33 @@ fn zero(
         flight_samples,
         subtracted: subtract,
         drift_n_per_s: (v3(g.to_lab(rates.0)) * sign)[2] * rate_hz,
+        followed_drift: subtract
+            && matches!(mode, Zeroing::FlightLine | Zeroing::FlightInterpolated),
     }
+}
+
+/// Standard errors a flight drift's slope must be from zero for `auto` zeroing to follow it.
+pub const DRIFT_SE: f64 = 3.0;
+
+/// Whether the flights' vertical readings (lab frame) drift beyond their noise: from three
+/// flights on, a least-squares slope more than [`DRIFT_SE`] standard errors from zero that
+/// moves the reading by more than `ingest.zero_threshold_n` over the `samples` recorded.
+fn drift_shown(
+    means: &[(f64, Vec3, Vec3)],
+    geometry: &crate::plate::PlateGeometry,
+    sign: f64,
+    samples: usize,
+    settings: &IngestSettings,
+) -> bool {
+    let t: Vec<f64> = means.iter().map(|m| m.0).collect();
+    let z: Vec<f64> = means
+        .iter()
+        .map(|m| sign * geometry.to_lab(m.1)[2])
+        .collect();
+    crate::numeric::line_fit(&t, &z).is_some_and(|f| {
+        f.slope_se.is_some_and(|se| f.slope.abs() > DRIFT_SE * se)
+            && f.slope.abs() * samples as f64 > settings.zero_threshold_n
+    })
 }
 
 /// The mean sample time, force and moment of flight means (the point every least-squares line

@@ -86,8 +86,8 @@ pub struct ManifestRow {
     pub trial: usize,
     /// Marker file relative to the manifest.
     pub markers: String,
-    /// Force file relative to the manifest.
-    pub force: String,
+    /// Force files relative to the manifest (one per plate where each has its own).
+    pub force: Vec<String>,
     /// Body mass, kg.
     pub mass_kg: f64,
 }
@@ -124,6 +124,8 @@ pub fn trial_spec(spec: &CohortSpec, s: usize, c: usize, t: usize) -> TrialSpec 
         quiet_s: 5.0f64.min(spec.seconds / 6.0),
         hop_variability: 0.02,
         seed: mix(&[spec.seed, s as u64, c as u64, t as u64]),
+        // One body per subject: its segment masses do not change between its trials.
+        body_seed: Some(mix(&[spec.seed, s as u64, 0xb0d7])),
         realism: spec.realism.clone(),
     }
 }
@@ -171,7 +173,10 @@ pub fn write_cohort(
                     trial: t + 1,
                     // A file that holds both (C3D, Nexus) is named in both columns.
                     markers: rel(w.main()),
-                    force: rel(&w.force),
+                    force: std::iter::once(&w.force)
+                        .chain(&w.other_force)
+                        .map(|p| rel(p))
+                        .collect(),
                     mass_kg: ts.mass_kg,
                 });
                 progress(rows.len(), total);
@@ -214,6 +219,35 @@ mod tests {
             .collect();
         assert!(check_conditions(&c).is_ok());
     }
+    /// One body per subject: with segment masses drawn off Dempster's (lab realism), a subject's
+    /// standing CoM height is the same in every trial, and another subject's differs.
+    #[test]
+    fn a_subject_keeps_one_body_across_trials() {
+        let spec = CohortSpec {
+            subjects: 2,
+            conditions: vec![Condition::Frequency(1.8), Condition::Frequency(2.8)],
+            trials: 2,
+            seconds: 12.0,
+            seed: 7,
+            profile: ProfileKind::Linear,
+            realism: Realism::lab(),
+            compression: Compression::None,
+            format: crate::write::Format::Qtm,
+            marker_set: None,
+        };
+        let l_init = |s, c, t| {
+            crate::synth::simulate(&trial_spec(&spec, s, c, t))
+                .unwrap()
+                .truth
+                .l_init_m
+        };
+        let first = l_init(0, 0, 0);
+        for (c, t) in [(0, 1), (1, 0), (1, 1)] {
+            assert_eq!(l_init(0, c, t), first, "condition {c}, trial {t}");
+        }
+        assert!((l_init(1, 0, 0) - first).abs() > 1e-6);
+    }
+
     #[test]
     fn conditions_parse_and_label() {
         assert_eq!(Condition::parse("1.2"), Some(Condition::Frequency(1.2)));

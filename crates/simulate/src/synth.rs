@@ -70,7 +70,8 @@ pub struct Realism {
     /// Marker frame rate, Hz (default 1000).
     pub marker_rate_hz: f64,
     /// SD of each segment's mass relative to Dempster's (default 0: the body is Dempster's).
-    /// Drawn per trial from the seed; the marker CoM then errs with posture, as in real people
+    /// Drawn per body ([`TrialSpec::body_seed`]: one per subject of a cohort); the marker CoM
+    /// then errs with posture, as in real people
     /// (segment masses differ from Dempster's by 10–20 %).
     #[serde(default)]
     pub segment_mass_sd: f64,
@@ -181,6 +182,9 @@ pub struct TrialSpec {
     pub hop_variability: f64,
     /// Random seed.
     pub seed: u64,
+    /// Seed of the subject's body (its segment masses): one per subject in a cohort, so a
+    /// person's body does not change between trials; `None` draws it from [`Self::seed`].
+    pub body_seed: Option<u64>,
     /// Disturbances.
     pub realism: Realism,
 }
@@ -198,6 +202,7 @@ impl Default for TrialSpec {
             quiet_s: 5.0,
             hop_variability: 0.02,
             seed: 1,
+            body_seed: None,
             realism: Realism::default(),
         }
     }
@@ -641,10 +646,10 @@ impl<'a> Design<'a> {
             spec.frequency_hz, spec.contact_time_s
         );
         // Segment masses off Dempster's, from a stream of their own (the other draws of the
-        // trial stay as they were).
+        // trial stay as they were), the subject's body's where one is given.
         let sd = spec.realism.segment_mass_sd;
         let mass_scales = (sd > 0.0).then(|| {
-            let mut r = Rng::new(spec.seed ^ 0x5e9_3e47);
+            let mut r = Rng::new(spec.body_seed.unwrap_or(spec.seed) ^ 0x5e9_3e47);
             std::array::from_fn(|_| (1.0 + sd * r.normal()).clamp(0.5, 1.5))
         });
         let body = Body {

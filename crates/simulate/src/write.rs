@@ -20,8 +20,10 @@ pub enum Compression {
 pub struct WrittenTrial {
     /// Marker export.
     pub markers: PathBuf,
-    /// Force export.
+    /// Force export (of the first plate).
     pub force: PathBuf,
+    /// The other plates' force exports (`_f_2`), in plate order.
+    pub other_force: Vec<PathBuf>,
     /// Truth JSON.
     pub truth_json: PathBuf,
     /// Truth CSV (tidy: one row per stance sample).
@@ -187,10 +189,12 @@ pub fn write_trial(
     let truth_csv_path = dir.join(format!("{stem}_truth.csv"));
     write_atomic(&markers, &compress(marker_tsv(s), c))?;
     write_atomic(&force, &compress(force_tsv(s), c))?;
+    let mut other_force = Vec::new();
     if let Some((f2, m2)) = &s.second_plate {
         let second = dir.join(format!("{stem}_f_2.{ext}"));
         let body = plate_tsv(s, 2, crate::synth::SECOND_PLATE_CORNERS_M, f2, m2);
         write_atomic(&second, &compress(body, c))?;
+        other_force.push(second);
     }
     let json = serde_json::to_vec(&s.truth).expect("truth serialises");
     write_atomic(&truth_json, &json)?;
@@ -198,6 +202,7 @@ pub fn write_trial(
     Ok(WrittenTrial {
         markers,
         force,
+        other_force,
         truth_json,
         truth_csv: truth_csv_path,
     })
@@ -382,6 +387,8 @@ pub struct WrittenFiles {
     pub markers: Option<PathBuf>,
     /// The force file (the Nexus CSV itself).
     pub force: PathBuf,
+    /// The other plates' force files, where each plate has its own (QTM's `_f_2`).
+    pub other_force: Vec<PathBuf>,
 }
 
 impl WrittenFiles {
@@ -405,6 +412,7 @@ pub fn write_trial_as(
             return write_trial(s, dir, stem, c).map(|w| WrittenFiles {
                 markers: Some(w.markers),
                 force: w.force,
+                other_force: w.other_force,
             })
         }
         Format::TrcMot | Format::TrcForces | Format::NexusCsv | Format::C3d => {}
@@ -426,6 +434,7 @@ pub fn write_trial_as(
             WrittenFiles {
                 markers: None,
                 force: p,
+                other_force: Vec::new(),
             }
         }
         Format::NexusCsv => {
@@ -434,6 +443,7 @@ pub fn write_trial_as(
             WrittenFiles {
                 markers: None,
                 force: p,
+                other_force: Vec::new(),
             }
         }
         _ => {
@@ -449,6 +459,7 @@ pub fn write_trial_as(
             WrittenFiles {
                 markers: Some(p),
                 force: f,
+                other_force: Vec::new(),
             }
         }
     })

@@ -78,8 +78,9 @@ pub trait Format: Sync {
     }
     /// The files of the trial that `path` (a file it claims) belongs to.
     fn trial_files(&self, path: &Path) -> Result<TrialFiles>;
-    /// The trial of a manifest row naming `force` (a file it claims) and `markers`.
-    fn manifest_files(&self, markers: Option<PathBuf>, force: PathBuf) -> TrialFiles;
+    /// The trial of a manifest row naming `force` (files it claims; the first at least) and
+    /// `markers`; a format that holds every plate in one file refuses more than one.
+    fn manifest_files(&self, markers: Option<PathBuf>, force: Vec<PathBuf>) -> Result<TrialFiles>;
     /// Reads the trial's files into a recording.
     fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording>;
 }
@@ -300,11 +301,8 @@ impl Format for QtmTsv {
             force,
         })
     }
-    fn manifest_files(&self, markers: Option<PathBuf>, force: PathBuf) -> TrialFiles {
-        TrialFiles::Qtm {
-            markers,
-            force: vec![force],
-        }
+    fn manifest_files(&self, markers: Option<PathBuf>, force: Vec<PathBuf>) -> Result<TrialFiles> {
+        Ok(TrialFiles::Qtm { markers, force })
     }
     fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
         let TrialFiles::Qtm { markers, force } = files else {
@@ -351,6 +349,26 @@ impl Format for QtmTsv {
     }
 }
 
+/// The one force file of a format that holds every plate in one file; more are refused,
+/// naming the second.
+fn one_force_file(f: &dyn Format, force: Vec<PathBuf>) -> Result<PathBuf> {
+    let mut it = force.into_iter();
+    let first = it.next().unwrap_or_default();
+    match it.next() {
+        None => Ok(first),
+        Some(second) => Err(IngestError::format(
+            second,
+            Location::File,
+            format!(
+                "one force file per trial: a {} file holds every plate ({} is the trial's)",
+                f.name(),
+                first.display()
+            ),
+            "a second force file in the manifest row (force_2)",
+        )),
+    }
+}
+
 /// An error for files of another shape than this format's (a caller's mistake).
 fn wrong_files(f: &dyn Format, files: &TrialFiles) -> IngestError {
     IngestError::format(
@@ -383,8 +401,8 @@ impl Format for C3dFile {
     fn trial_files(&self, path: &Path) -> Result<TrialFiles> {
         Ok(TrialFiles::C3d(path.to_path_buf()))
     }
-    fn manifest_files(&self, _markers: Option<PathBuf>, force: PathBuf) -> TrialFiles {
-        TrialFiles::C3d(force)
+    fn manifest_files(&self, _markers: Option<PathBuf>, force: Vec<PathBuf>) -> Result<TrialFiles> {
+        Ok(TrialFiles::C3d(one_force_file(self, force)?))
     }
     fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
         let TrialFiles::C3d(path) = files else {
@@ -471,8 +489,8 @@ impl Format for OneFileText {
     fn trial_files(&self, path: &Path) -> Result<TrialFiles> {
         Ok(single_text(self.id, path))
     }
-    fn manifest_files(&self, _markers: Option<PathBuf>, force: PathBuf) -> TrialFiles {
-        single_text(self.id, &force)
+    fn manifest_files(&self, _markers: Option<PathBuf>, force: Vec<PathBuf>) -> Result<TrialFiles> {
+        Ok(single_text(self.id, &one_force_file(self, force)?))
     }
     fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
         let path = text_path(self, files)?;
@@ -731,8 +749,11 @@ impl Format for OpenSim {
     fn trial_files(&self, path: &Path) -> Result<TrialFiles> {
         Ok(force_with_trc(path, &MOT_EXTENSIONS))
     }
-    fn manifest_files(&self, markers: Option<PathBuf>, force: PathBuf) -> TrialFiles {
-        TrialFiles::Paired { markers, force }
+    fn manifest_files(&self, markers: Option<PathBuf>, force: Vec<PathBuf>) -> Result<TrialFiles> {
+        Ok(TrialFiles::Paired {
+            markers,
+            force: one_force_file(self, force)?,
+        })
     }
     fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
         read_pair(self, files, opts, mot::parse_mot_timed)
@@ -758,8 +779,11 @@ impl Format for TrcMarkers {
     fn trial_files(&self, path: &Path) -> Result<TrialFiles> {
         trc_pair(path)
     }
-    fn manifest_files(&self, markers: Option<PathBuf>, force: PathBuf) -> TrialFiles {
-        TrialFiles::Paired { markers, force }
+    fn manifest_files(&self, markers: Option<PathBuf>, force: Vec<PathBuf>) -> Result<TrialFiles> {
+        Ok(TrialFiles::Paired {
+            markers,
+            force: one_force_file(self, force)?,
+        })
     }
     fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
         match files.format() {
@@ -791,8 +815,11 @@ impl Format for MotionAnalysis {
     fn trial_files(&self, path: &Path) -> Result<TrialFiles> {
         Ok(force_with_trc(path, &[".forces"]))
     }
-    fn manifest_files(&self, markers: Option<PathBuf>, force: PathBuf) -> TrialFiles {
-        TrialFiles::Paired { markers, force }
+    fn manifest_files(&self, markers: Option<PathBuf>, force: Vec<PathBuf>) -> Result<TrialFiles> {
+        Ok(TrialFiles::Paired {
+            markers,
+            force: one_force_file(self, force)?,
+        })
     }
     fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
         read_pair(self, files, opts, |p, t| {
