@@ -20,6 +20,8 @@ mod formats_contract;
 mod hostile;
 #[path = "suite/inspect_model.rs"]
 mod inspect_model;
+#[path = "suite/qc.rs"]
+mod qc;
 #[path = "suite/report_pages.rs"]
 mod report_pages;
 #[path = "suite/run_cohort.rs"]

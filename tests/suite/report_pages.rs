@@ -94,10 +94,18 @@ fn index_and_trial_pages_are_complete_and_consistent() {
         index.contains("</title></circle>"),
         "hover points have tooltips"
     );
-    let trial_links: Vec<&String> = index_links
+    // The trial list and the QC table link every trial page.
+    let mut trial_links: Vec<&String> = index_links
         .iter()
         .filter(|l| l.starts_with("trials/"))
         .collect();
+    assert_eq!(
+        trial_links.len(),
+        24,
+        "two links per trial: {trial_links:?}"
+    );
+    trial_links.sort();
+    trial_links.dedup();
     assert_eq!(trial_links.len(), 12, "one page per trial: {trial_links:?}");
     // Every rejected contact's reason, per trial, from the stances table.
     let (h, rows) = read_csv(&d.join("stances.csv"));

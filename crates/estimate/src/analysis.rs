@@ -59,6 +59,8 @@ pub struct EstimateSettings {
     /// Mains hum fitted flight by flight and taken out of the unfiltered F∥ before the contact
     /// edges are placed (default `none`; `50_hz` or `60_hz`).
     pub mains_hum: MainsHum,
+    /// Verdicts of the checks: thresholds and policy ([`crate::qc`]).
+    pub qc: crate::qc::QcSettings,
 }
 
 impl EstimateSettings {
@@ -155,7 +157,7 @@ impl EstimateSettings {
         if let Some(m) = self.fit.max_rest_length {
             setting("estimate.fit.max_rest_length", m, 1.0, 100.0, "l_init")?;
         }
-        Ok(())
+        self.qc.validate()
     }
 }
 
@@ -179,6 +181,7 @@ impl Default for EstimateSettings {
             min_compression_linit: 0.005,
             edge_fit_fraction: 0.25,
             mains_hum: MainsHum::None,
+            qc: crate::qc::QcSettings::default(),
         }
     }
 }
@@ -326,6 +329,9 @@ pub struct StanceAnalysis {
     pub metrics: Option<StanceMetrics>,
     /// Profiles (accepted stances only).
     pub profile: Option<StanceProfile>,
+    /// Whether it is like its trial's other hops ([`crate::qc::hop_like`]; accepted stances).
+    #[serde(default)]
+    pub hop_like: Option<crate::qc::Verdict>,
 }
 
 /// The analysis of one trial.
@@ -353,6 +359,9 @@ pub struct TrialAnalysis {
     /// The whole recording, thinned, for the trial page.
     #[serde(default)]
     pub trace: TrialTrace,
+    /// The trial's verdicts ([`crate::qc::trial_verdicts`]), in [`crate::qc::CHECKS`] order.
+    #[serde(default)]
+    pub verdicts: Vec<crate::qc::Verdict>,
 }
 
 impl TrialAnalysis {
@@ -479,7 +488,7 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
         dl[0] = (lf[1] - lf[0]) * rate;
         dl[n - 1] = (lf[n - 1] - lf[n - 2]) * rate;
     }
-    let mut stances = Vec::with_capacity(contacts.len());
+    let mut stances: Vec<StanceAnalysis> = Vec::with_capacity(contacts.len());
     for (i, c) in contacts.iter().enumerate() {
         let contact_time_s = c.takeoff_s - c.touchdown_s;
         let next = contacts.get(i + 1);
@@ -510,6 +519,7 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
             rejected,
             metrics: None,
             profile: None,
+            hop_like: None,
         };
         if rejected.is_none() {
             let (m, p) = stance_details(trial, kin, c, &ff, &raw_f, &lf, &dl, s, bw, l_init)
@@ -522,10 +532,37 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
         }
         stances.push(st);
     }
+    let flights: Vec<(f64, f64)> = stances
+        .windows(2)
+        .map(|w| (w[0].takeoff_s, w[1].touchdown_s))
+        .collect();
+    let trace = trace(trial, &flights, 3000);
+    let verdicts = judge(&mut stances, &trace, bw, &s.qc);
+    let mut warnings = trial.warnings.clone();
+    warnings.extend(
+        verdicts
+            .iter()
+            .filter(|v| v.outcome == crate::qc::Outcome::Fail)
+            .map(|v| format!("QC {} failed: {}", v.check.name(), v.says)),
+    );
+    let unlike = stances
+        .iter()
+        .filter(|st| {
+            st.hop_like
+                .as_ref()
+                .is_some_and(|v| v.outcome == crate::qc::Outcome::Fail)
+        })
+        .count();
+    if unlike > 0 {
+        warnings.push(format!(
+            "QC hop_like failed for {unlike} stance(s): the flight before them or their peak force is more than {}× the trial's median (a landing from a drop, a stumble); see qc_hop_like in the stances table",
+            s.qc.hop_factor
+        ));
+    }
     if !stances.iter().any(|st| st.rejected.is_none()) {
         let mut reasons: Vec<String> = stances
             .iter()
-            .filter_map(|st| st.rejected.as_ref().map(|r| format!("{r:?}")))
+            .filter_map(|st| st.rejected.as_ref().map(|r| r.name().to_string()))
             .collect();
         reasons.sort();
         reasons.dedup();
@@ -539,12 +576,9 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
             },
         });
     }
-    let flights: Vec<(f64, f64)> = stances
-        .windows(2)
-        .map(|w| (w[0].takeoff_s, w[1].touchdown_s))
-        .collect();
     Ok(TrialAnalysis {
-        trace: trace(trial, &flights, 3000),
+        trace,
+        verdicts,
         body_weight_n: bw,
         body_mass_kg: trial.body_mass_kg,
         l_init_m: l_init,
@@ -560,8 +594,43 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
             filt.default_padlen()
         ),
         stances,
-        warnings: trial.warnings.clone(),
+        warnings,
     })
+}
+
+/// The verdicts of a trial's checks ([`crate::qc`]): each accepted stance's hop-like verdict,
+/// then the trial's; under `estimate.qc.policy = "exclude"` a failing hop-like verdict rejects
+/// its stance and a failing trial verdict every accepted stance, as `qc_<check>`.
+fn judge(
+    stances: &mut [StanceAnalysis],
+    trace: &TrialTrace,
+    bw: f64,
+    q: &crate::qc::QcSettings,
+) -> Vec<crate::qc::Verdict> {
+    use crate::qc::{Outcome, QcPolicy};
+    let exclude = q.policy == QcPolicy::Exclude;
+    let hop_like = crate::qc::hop_like(stances, q);
+    for (st, v) in stances.iter_mut().zip(hop_like) {
+        if exclude && v.as_ref().is_some_and(|v| v.outcome == Outcome::Fail) {
+            st.rejected = Some(Rejection::Qc {
+                check: crate::qc::Check::HopLike,
+            });
+        }
+        st.hop_like = v;
+    }
+    let accepted = stances.iter().filter(|st| st.rejected.is_none()).count();
+    let verdicts = crate::qc::trial_verdicts(trace, bw, accepted, q);
+    if let Some(failed) = verdicts.iter().find(|v| v.outcome == Outcome::Fail) {
+        for st in stances
+            .iter_mut()
+            .filter(|st| exclude && st.rejected.is_none())
+        {
+            st.rejected = Some(Rejection::Qc {
+                check: failed.check,
+            });
+        }
+    }
+    verdicts
 }
 
 /// The contacts of a trial and the thresholds that placed them.

@@ -22,6 +22,7 @@ pub mod analysis;
 pub mod filter;
 pub mod fit;
 pub mod hum;
+pub mod qc;
 pub mod spring;
 pub mod stance;
 pub mod trace;

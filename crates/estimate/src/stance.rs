@@ -39,6 +39,11 @@ pub enum Rejection {
         /// Its robust distance (report::outliers).
         distance: f64,
     },
+    /// A verdict failed and `estimate.qc.policy = "exclude"` (crate::qc).
+    Qc {
+        /// The check that failed.
+        check: crate::qc::Check,
+    },
 }
 
 impl Rejection {
@@ -51,6 +56,7 @@ impl Rejection {
             Rejection::MarkerGap => "marker_gap",
             Rejection::DurationOutlier { .. } => "duration_outlier",
             Rejection::ProfileOutlier { .. } => "profile_outlier",
+            Rejection::Qc { check } => check.rejection(),
         }
     }
 }

@@ -43,6 +43,15 @@ pub struct TrialTrace {
     pub flight_samples: usize,
     /// Whether it was subtracted.
     pub offset_subtracted: bool,
+    /// How fast the vertical reading in flight drifts, N/s (`PlateOffset::drift_n_per_s`).
+    #[serde(default)]
+    pub drift_n_per_s: f64,
+    /// Whether the zero followed that drift (`PlateOffset::followed_drift`).
+    #[serde(default)]
+    pub zero_followed_drift: bool,
+    /// Length of the recording, s.
+    #[serde(default)]
+    pub duration_s: f64,
     /// Marker gaps, filled and masked.
     pub gaps: Vec<GapSpan>,
     /// The marker CoM's vertical acceleration in flight, as a fraction of −g (1 = ballistic):
@@ -316,6 +325,9 @@ pub fn trace(trial: &Trial, flights: &[(f64, f64)], max_points: usize) -> TrialT
         offset_residual_n: trial.offset.residual_n[2],
         flight_samples: trial.offset.flight_samples,
         offset_subtracted: trial.offset.subtracted,
+        drift_n_per_s: trial.offset.drift_n_per_s,
+        zero_followed_drift: trial.offset.followed_drift,
+        duration_s: n as f64 / rate,
         gaps,
         flight_gravity_fraction,
         flight_gravity_flights,

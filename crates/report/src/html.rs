@@ -69,6 +69,48 @@ pub struct Page<'a> {
     pub com_sources: &'a [ingest::ComSource],
     /// Trial pages: (trial, relative path, outlier trial).
     pub trials: &'a [(String, String, bool)],
+    /// The QC table: one row per analysed trial, failing trials first.
+    pub qc: &'a [QcRow],
+}
+
+/// One trial's verdicts for the index's QC table.
+pub struct QcRow {
+    /// The trial.
+    pub trial: String,
+    /// Its page, relative to the index (`None` without trial pages).
+    pub page: Option<String>,
+    /// Its verdicts in [`estimate::qc::CHECKS`] order; for `hop_like`, the worst of its
+    /// stances' and how many failed.
+    pub verdicts: Vec<(estimate::qc::Outcome, String)>,
+}
+
+impl QcRow {
+    /// Whether any verdict fails.
+    pub fn fails(&self) -> bool {
+        self.verdicts
+            .iter()
+            .any(|(o, _)| *o == estimate::qc::Outcome::Fail)
+    }
+}
+
+/// The QC table: a row per trial (linked to its page), a column per check, each cell its
+/// outcome with the verdict's sentence as its tooltip.
+fn qc_table(rows: &[QcRow]) -> Markup {
+    use estimate::qc::{Outcome, CHECKS};
+    html! {
+        table {
+            tr { th { "trial" } @for c in CHECKS { th title=(c.tests()) { (c.name()) } } }
+            @for r in rows {
+                tr {
+                    td { @if let Some(p) = &r.page { a href=(p) { (r.trial) } } @else { (r.trial) } }
+                    @for (o, says) in &r.verdicts {
+                        @let class = match o { Outcome::Fail => "fail", _ => "" };
+                        td class=(class) title=(says) { (match o { Outcome::Untested => "–", other => other.name() }) }
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// A condition figure shown inline, so that its curves can be toggled and hovered.
@@ -137,6 +179,7 @@ pub fn index_html(page: &Page) -> String {
         methods,
         com_sources,
         trials,
+        qc,
     } = *page;
     let body = html! {
         (DOCTYPE)
@@ -152,6 +195,15 @@ pub fn index_html(page: &Page) -> String {
                 @if !warnings.is_empty() {
                     h2 { "Warnings" }
                     ul { @for (who, what) in warnings { li { b { (who) } ": " (what) } } }
+                }
+                @if !qc.is_empty() {
+                    h2 { "Quality checks" }
+                    p {
+                        "Each check computed on a trial, against its threshold (estimate.qc.*; docs/method.md §8): "
+                        b class="fail" { "fail" } " (the analysis depends on it), note (beyond the threshold, but the CoM in use does not depend on it), pass, – (not computed). "
+                        (qc.iter().filter(|r| r.fails()).count()) " of " (qc.len()) " trials fail a check; they are listed first. Hover a cell for what was found."
+                    }
+                    div { (qc_table(qc)) }
                 }
                 h2 { "Spring estimate: what it assumes" }
                 @for m in methods { p { (m.assumption()) } }

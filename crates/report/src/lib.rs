@@ -315,6 +315,7 @@ pub fn write_report(
         .collect();
     com_sources.sort_by_key(|c| c.name());
     com_sources.dedup();
+    let qc = qc_rows(records, &trial_pages);
     let page = html::index_html(&html::Page {
         title: "legspring report",
         figures: &figs,
@@ -328,6 +329,7 @@ pub fn write_report(
         methods: &methods,
         com_sources: &com_sources,
         trials: &trial_pages,
+        qc: &qc,
     });
     write::write_bytes(&out.join("index.html"), page.as_bytes())?;
     // Every report file is on disk before the run records it.
@@ -339,4 +341,55 @@ pub fn write_report(
         tables_s,
         figures_s,
     })
+}
+
+/// The index's QC table: a row per trial in record order, failing trials first, each linked
+/// to its page; the hop-like column is the worst of the trial's stances, saying how many fail.
+fn qc_rows(records: &[TrialRecord], pages: &[(String, String, bool)]) -> Vec<html::QcRow> {
+    use estimate::qc::{Check, Outcome, CHECKS};
+    let mut rows: Vec<html::QcRow> = records
+        .iter()
+        .map(|r| {
+            let id = r.id().to_string();
+            let verdicts = CHECKS
+                .iter()
+                .map(|c| match c {
+                    Check::HopLike => {
+                        let judged: Vec<&estimate::qc::Verdict> = r
+                            .analysis
+                            .stances
+                            .iter()
+                            .filter_map(|s| s.hop_like.as_ref())
+                            .filter(|v| v.outcome != Outcome::Untested)
+                            .collect();
+                        let failed = judged.iter().filter(|v| v.outcome == Outcome::Fail).count();
+                        let outcome = match (judged.is_empty(), failed) {
+                            (true, _) => Outcome::Untested,
+                            (false, 0) => Outcome::Pass,
+                            _ => Outcome::Fail,
+                        };
+                        (
+                            outcome,
+                            format!("{failed} of {} stances unlike the others", judged.len()),
+                        )
+                    }
+                    _ => r
+                        .analysis
+                        .verdicts
+                        .iter()
+                        .find(|v| v.check == *c)
+                        .map_or((Outcome::Untested, String::new()), |v| {
+                            (v.outcome, v.says.clone())
+                        }),
+                })
+                .collect();
+            html::QcRow {
+                page: pages.iter().find(|p| p.0 == id).map(|p| p.1.clone()),
+                trial: id,
+                verdicts,
+            }
+        })
+        .collect();
+    rows.sort_by_key(|r| !r.fails());
+    rows
 }

@@ -331,6 +331,7 @@ fn stances(
     let mut stance_residual = vec![];
     let (mut bw, mut offset, mut flight, mut flight_se) = (vec![], vec![], vec![], vec![]);
     let (mut jump_v, mut jump_t) = (vec![], vec![]);
+    let mut qc: Vec<Vec<&'static str>> = vec![vec![]; estimate::qc::CHECKS.len()];
     let mut m: Vec<Vec<Option<f64>>> = vec![vec![]; METRICS.len()];
     for r in records {
         // The trial's CoM and calibration checks, as run.json and `inspect` give them.
@@ -362,6 +363,13 @@ fn stances(
             jump_v.push(jump.map(|j| j.height_from_velocity_m));
             jump_t.push(jump.map(|j| j.height_from_flight_time_m));
             flagged.push(d.map(|d| d > outliers.threshold));
+            for (k, check) in estimate::qc::CHECKS.iter().enumerate() {
+                let verdict = match check {
+                    estimate::qc::Check::HopLike => s.hop_like.as_ref(),
+                    _ => r.analysis.verdicts.iter().find(|v| v.check == *check),
+                };
+                qc[k].push(verdict.map_or("", |v| v.outcome.name()));
+            }
             for (k, (_, f)) in METRICS.iter().enumerate() {
                 m[k].push(f(s));
             }
@@ -394,6 +402,12 @@ fn stances(
     cols.push(col_f("stance_residual_m", stance_residual));
     cols.push(col_f("jump_height_velocity_m", jump_v));
     cols.push(col_f("jump_height_flight_time_m", jump_t));
+    for (k, check) in estimate::qc::CHECKS.iter().enumerate() {
+        cols.push(col_s(
+            &format!("qc_{}", check.name()),
+            std::mem::take(&mut qc[k]),
+        ));
+    }
     DataFrame::new(h, cols)
 }
 

@@ -384,6 +384,26 @@ pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
             body {
                 p { a href="../index.html" { "← report" } }
                 h1 { (title) }
+                h2 { "Quality checks" }
+                table {
+                    tr { th { "check" } th { "tests" } th { "verdict" } th { "found" } }
+                    @for v in &a.verdicts {
+                        tr class=[(v.outcome == estimate::qc::Outcome::Fail).then_some("out")] {
+                            td { (v.check.name()) }
+                            td { (v.check.tests()) }
+                            td { (match v.outcome { estimate::qc::Outcome::Untested => "not computed", o => o.name() }) }
+                            td { (v.says) }
+                        }
+                    }
+                    @let judged = a.stances.iter().filter_map(|s| s.hop_like.as_ref()).filter(|v| v.outcome != estimate::qc::Outcome::Untested).count();
+                    @let unlike: Vec<usize> = a.stances.iter().filter(|s| s.hop_like.as_ref().is_some_and(|v| v.outcome == estimate::qc::Outcome::Fail)).map(|s| s.index).collect();
+                    tr class=[(!unlike.is_empty()).then_some("out")] {
+                        td { (estimate::qc::Check::HopLike.name()) }
+                        td { (estimate::qc::Check::HopLike.tests()) }
+                        td { (if judged == 0 { "not computed" } else if unlike.is_empty() { "pass" } else { "fail" }) }
+                        td { (format!("{} of {judged} stances unlike the others", unlike.len())) @if !unlike.is_empty() { (format!(": contacts {unlike:?}")) } }
+                    }
+                }
                 h2 { "Calibration" }
                 table { @for (k, v) in &rows { tr { th { (k) } td { (v) } } } }
                 @if !a.warnings.is_empty() {
