@@ -154,8 +154,9 @@ pub struct IngestSettings {
     pub quiet: QuietSettings,
     /// Warn when the metadata mass differs from BW/g by more than this fraction (default 0.03).
     pub mass_tolerance: f64,
-    /// Fail the trial when the metadata mass differs from BW/g by more than this fraction
-    /// (default 0.10: a plate left out of the trial reads half the subject, not 10 % less).
+    /// Fail the trial when the metadata mass differs from BW/g by more than this fraction, or
+    /// than `mass_tolerance` where that is larger (default 0.10: a plate left out of the trial
+    /// reads half the subject, not 10 % less).
     pub mass_fail_fraction: f64,
     /// Gravitational acceleration g, m/s² (default [`STANDARD_GRAVITY_M_S2`]): the one value of
     /// g in the pipeline (m = BW/g here; jump heights, velocities and energies downstream use the
@@ -359,9 +360,9 @@ impl IngestSettings {
         setting(
             "ingest.mass_fail_fraction",
             self.mass_fail_fraction,
-            self.mass_tolerance,
+            0.0,
             1.0,
-            "(fraction, at least ingest.mass_tolerance)",
+            "(fraction)",
         )?;
         setting("ingest.gravity_m_s2", self.gravity_m_s2, 1.0, 30.0, "m/s²")?;
         setting(
@@ -539,12 +540,14 @@ fn check_mass(
         names.join(", "),
         100.0 * off
     );
-    if off.abs() > settings.mass_fail_fraction {
+    // A tolerance raised above the failure fraction raises it too.
+    let fail = settings.mass_fail_fraction.max(settings.mass_tolerance);
+    if off.abs() > fail {
         return Err(IngestError::Calibration {
             path: path.to_path_buf(),
             reason: format!(
                 "{said}, more than ingest.mass_fail_fraction ({:.0} %): is a plate of the trial missing (a manifest names them in force, force_2, …), or is the mass another subject's?",
-                100.0 * settings.mass_fail_fraction
+                100.0 * fail
             ),
         });
     }

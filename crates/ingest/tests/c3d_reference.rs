@@ -2,9 +2,13 @@
 //! (`tests/data/`, see its README for sources and licences).
 //!
 //! Conventions converted before comparing (ezc3d, see tests/data/README.md): forces are in
-//! the lab frame as the force on the plate; ezc3d's CoP is surface-corrected like ours, and where a file stores the
-//! origin's z as positive ezc3d negates the whole origin vector, which for TYPE-3 plates flips
-//! the signs of a and b (so of Mx, My and Mz).
+//! the lab frame as the force on the plate; ezc3d's CoP is surface-corrected like ours. Where a
+//! file stores the origin's z pointing out of the surface, ezc3d and legspring both negate the
+//! whole origin vector (for TYPE-3 plates, a and b with it); ezc3d then keeps the sensor's z
+//! negative in plate coordinates even on a plate whose corners give a z-up frame, which puts
+//! the sensor above the surface: the comparison emulates that one placement
+//! (`ezc3d_sensor_z`). Which CoP is right is settled by physics, not by ezc3d, in
+//! `kistler_cops_lie_under_the_feet_on_two_plates`.
 // Tests print their measurements to stderr (the terminal rule is for the binary's log).
 #![allow(clippy::disallowed_macros)]
 
@@ -51,7 +55,7 @@ impl Table {
 
 /// Largest |ours − ezc3d| per quantity for each plate: (force N, CoP and moment in the file's
 /// point unit: mm and N·mm, or m and N·m where `per_m` is 1).
-fn compare(c3d: &str, csv: &str, flip_ab: &[bool], per_m: f64) -> Vec<(f64, f64, f64)> {
+fn compare(c3d: &str, csv: &str, ezc3d_sensor_z: &[bool], per_m: f64) -> Vec<(f64, f64, f64)> {
     let t = read_c3d(&reference(c3d), C3dOptions::default()).unwrap();
     let r = read_csv(csv);
     let mut out = Vec::new();
@@ -60,7 +64,7 @@ fn compare(c3d: &str, csv: &str, flip_ab: &[bool], per_m: f64) -> Vec<(f64, f64,
         // plate whose corners give a z-up frame (the biomdp Kistler files) that puts its sensor
         // above the surface, where ours is below. Emulate it for the comparison.
         let mut ge = plate.geometry.clone();
-        if flip_ab[p] && ge.z_up() {
+        if ezc3d_sensor_z[p] && ge.z_up() {
             ge.origin_m[2] = -ge.origin_m[2];
         }
         let g = &ge;
@@ -79,10 +83,7 @@ fn compare(c3d: &str, csv: &str, flip_ab: &[bool], per_m: f64) -> Vec<(f64, f64,
                 let e = row[r.col(&format!("fp{}_{axis}", p + 1))];
                 worst_f = worst_f.max((f[k] - e).abs());
             }
-            let (fp, mut m) = (plate.force_n[s], plate.moment_nm[s]);
-            if flip_ab[p] {
-                m = [-m[0], -m[1], -m[2]];
-            }
+            let (fp, m) = (plate.force_n[s], plate.moment_nm[s]);
             // ezc3d's moment: about the surface centre, in lab axes: R·(M + O × F), O the sensor
             // origin relative to the surface centre (plate frame).
             let o = g.origin_m;
@@ -596,4 +597,73 @@ fn files_cut_short_are_described_and_refused_and_every_plate_sample_is_read() {
             t.plates[0].rate_hz
         );
     }
+}
+
+/// The Kistler orientation settled by physics, not by a reference reader: in biomdp's drop
+/// jump (BioWare-written, az0 stored > 0 on z-up plates) the subject stands on plate 2, steps
+/// off it and lands on the adjacent plate 1. The last CoP on plate 2 (above 200 N) lies on the
+/// side facing plate 1 (the toes leave last), every CoP lies on its plate, and the landing CoP
+/// on plate 1 is less than 0.8 m from it. Mirrored through each plate centre, as legspring read
+/// these files before, the take-off CoP sat on the far side and the step measured 1.2 m.
+#[test]
+fn kistler_cops_lie_under_the_feet_on_two_plates() {
+    let t = read_c3d(
+        &reference("biomdp/kistler_DJ_2plates.c3d"),
+        C3dOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(t.plates.len(), 2);
+    let cop_lab = |p: &ingest::ForcePlate, s: usize| {
+        p.geometry
+            .cop_plate(p.force_n[s], p.moment_nm[s], 200.0)
+            .map(|c| p.geometry.point_to_lab(c))
+    };
+    let span = |p: &ingest::ForcePlate, k: usize| {
+        let v = p.geometry.corners_m.map(|c| c[k]);
+        (
+            v.iter().cloned().fold(f64::MAX, f64::min),
+            v.iter().cloned().fold(f64::MIN, f64::max),
+        )
+    };
+    let on = |p: &ingest::ForcePlate, c: [f64; 3]| {
+        let ((x0, x1), (y0, y1)) = (span(p, 0), span(p, 1));
+        c[0] >= x0 && c[0] <= x1 && c[1] >= y0 && c[1] <= y1
+    };
+    let (box_plate, floor) = (&t.plates[1], &t.plates[0]);
+    let n = box_plate.samples().min(floor.samples());
+    let landing = (0..n)
+        .find(|&s| cop_lab(floor, s).is_some())
+        .expect("a landing on plate 1");
+    let takeoff = (0..landing)
+        .rev()
+        .find(|&s| cop_lab(box_plate, s).is_some())
+        .expect("standing on plate 2 before");
+    let (a, b) = (
+        cop_lab(box_plate, takeoff).unwrap(),
+        cop_lab(floor, landing).unwrap(),
+    );
+    let step = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+    let centre = |p: &ingest::ForcePlate| {
+        let ((x0, x1), (y0, y1)) = (span(p, 0), span(p, 1));
+        [(x0 + x1) / 2.0, (y0 + y1) / 2.0]
+    };
+    let dist = |p: [f64; 2], q: [f64; 2]| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt();
+    let (fc, bc) = (centre(floor), centre(box_plate));
+    let off_plate = (0..n)
+        .filter(|&s| {
+            cop_lab(floor, s).is_some_and(|c| !on(floor, c))
+                || cop_lab(box_plate, s).is_some_and(|c| !on(box_plate, c))
+        })
+        .count();
+    eprintln!(
+        "kistler_DJ_2plates: take-off CoP {:?} m at {takeoff}, landing {:?} m at {landing}: a step of {step:.3} m; {off_plate} CoPs off their plate",
+        [a[0], a[1]],
+        [b[0], b[1]]
+    );
+    assert!(step < 0.8, "a step of {step:.3} m");
+    assert!(
+        dist([a[0], a[1]], fc) < dist(bc, fc),
+        "the toes leave plate 2 on its far side"
+    );
+    assert_eq!(off_plate, 0);
 }

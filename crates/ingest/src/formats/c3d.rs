@@ -632,11 +632,18 @@ fn plates(
                     moment_nm: moment_of(cols[3]),
                 },
             ),
-            3 => (
-                [0.0, 0.0, o[2]],
-                "C3D TYPE-3 (Kistler 8-channel)",
-                Conversion::Type3 { a: o[0], b: o[1] },
-            ),
+            3 => {
+                // Kistler's a, b and az0 are one vector whose az0 is negative as Kistler defines
+                // it; stored positive, all three are reversed (as ezc3d does). BioWare stores
+                // az0 > 0 on z-up plates, and keeping a and b there mirrors every CoP through
+                // the plate centre (tests/c3d_reference.rs settles it by a real drop jump).
+                let s = if o[2] > 0.0 { o.map(|x| -x) } else { o };
+                (
+                    [0.0, 0.0, s[2]],
+                    "C3D TYPE-3 (Kistler 8-channel)",
+                    Conversion::Type3 { a: s[0], b: s[1] },
+                )
+            }
             4 => {
                 type4_seen += 1;
                 (
