@@ -254,6 +254,11 @@ class Result:
         """Per subject and condition (subjects.csv)."""
         return self._table("subjects")
 
+    @property
+    def summary(self) -> pd.DataFrame:
+        """Per condition and group: mean, SD and n over subjects of each metric (summary.csv)."""
+        return self._table("summary")
+
     def to_polars(self, name: str = "stances"):
         """A table as a polars DataFrame, read from its Parquet file (needs polars installed)."""
         import polars as pl

@@ -17,7 +17,7 @@ import legspring
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "data" / "sample"
 TRIAL = SAMPLE / "S01" / "S01_1.2_1.tsv.gz"
-TABLES = ["profiles", "stances", "conditions", "subjects"]
+TABLES = ["profiles", "stances", "conditions", "subjects", "summary"]
 
 
 def cli() -> str:

@@ -101,7 +101,7 @@ pub fn col(header: &[String], name: &str) -> usize {
 }
 
 /// The output tables' file names.
-pub const TABLES: [&str; 8] = [
+pub const TABLES: [&str; 10] = [
     "profiles.csv",
     "profiles.parquet",
     "stances.csv",
@@ -110,6 +110,8 @@ pub const TABLES: [&str; 8] = [
     "conditions.parquet",
     "subjects.csv",
     "subjects.parquet",
+    "summary.csv",
+    "summary.parquet",
 ];
 
 /// Replaces (or creates) `path` with a FIFO.

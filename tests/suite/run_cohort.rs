@@ -330,3 +330,43 @@ fn a_two_plate_lab_cohort_reads_the_whole_subject() {
     );
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// The summary table (a paper's Table 1) holds, per condition, the subjects, their accepted
+/// stances, and the mean, sample SD and n over the subjects of each metric's subject mean: the
+/// same numbers computed here from the subjects table.
+#[test]
+fn the_summary_table_is_the_mean_of_subject_means() {
+    let d = tmp("summary");
+    let (c, o) = (d.join("cohort"), d.join("out"));
+    cohort(&c, "1.2,3.6", "14");
+    legspring_ok(&["run", c.to_str().unwrap(), "--out", o.to_str().unwrap()]);
+    let (sh, subjects) = read_csv(&o.join("subjects.csv"));
+    let (th, summary) = read_csv(&o.join("summary.csv"));
+    let metric = "contact_time_s_mean";
+    for row in &summary {
+        let (cond, group) = (&row[col(&th, "condition")], &row[col(&th, "group")]);
+        let mine: Vec<&Vec<String>> = subjects
+            .iter()
+            .filter(|r| &r[col(&sh, "condition")] == cond && &r[col(&sh, "group")] == group)
+            .collect();
+        let x: Vec<f64> = mine
+            .iter()
+            .map(|r| r[col(&sh, metric)].parse().unwrap())
+            .collect();
+        let n = x.len() as f64;
+        let mean = x.iter().sum::<f64>() / n;
+        let sd = (x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let stances: u32 = mine
+            .iter()
+            .map(|r| r[col(&sh, "stances_used")].parse::<u32>().unwrap())
+            .sum();
+        let get = |k: &str| row[col(&th, k)].parse::<f64>().unwrap();
+        assert_eq!(get("subjects") as usize, x.len(), "{cond} {group}");
+        assert_eq!(get("stances") as u32, stances, "{cond} {group}");
+        assert!((get("contact_time_s_mean") - mean).abs() < 1e-12, "{cond}");
+        assert!((get("contact_time_s_sd") - sd).abs() < 1e-12, "{cond}");
+        assert_eq!(get("contact_time_s_n") as usize, x.len());
+    }
+    assert!(!summary.is_empty());
+    let _ = std::fs::remove_dir_all(&d);
+}

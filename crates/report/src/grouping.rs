@@ -20,6 +20,9 @@ pub struct GroupingOutcome {
     pub group_ii: Vec<String>,
 }
 
+/// Fewest subjects in each group of a split.
+pub const MIN_GROUP_SUBJECTS: usize = 2;
+
 fn dist2(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
 }
@@ -116,7 +119,13 @@ pub fn decide(
     let labels = two_means(features);
     let s = silhouette(features, &labels);
     out.silhouette = Some(s);
-    if s >= threshold && labels.contains(&1) {
+    // A group of one subject is that subject, not a group: each needs two.
+    let smaller = labels
+        .iter()
+        .filter(|&&l| l == 1)
+        .count()
+        .min(labels.iter().filter(|&&l| l == 0).count());
+    if s >= threshold && smaller >= MIN_GROUP_SUBJECTS {
         out.split = true;
         for (subj, l) in subjects.iter().zip(&labels) {
             if *l == 0 {
@@ -151,6 +160,16 @@ mod tests {
         let names5: Vec<String> = (0..5).map(|i| i.to_string()).collect();
         let g = decide("2.2", &names5, &line, 0.5);
         assert!(!g.split, "{g:?}");
+    }
+
+    #[test]
+    fn a_one_subject_group_is_no_split() {
+        // Two subjects together and one far off: a clear silhouette, but group II would be one
+        // subject.
+        let pts = vec![vec![0.0], vec![0.1], vec![10.0]];
+        let names: Vec<String> = ["A", "B", "C"].iter().map(|s| s.to_string()).collect();
+        let g = decide("1.2", &names, &pts, 0.5);
+        assert!(g.silhouette.unwrap() >= 0.5 && !g.split, "{g:?}");
     }
 
     #[test]

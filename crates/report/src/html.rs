@@ -159,6 +159,8 @@ fn grouping_item(g: &GroupingOutcome) -> Markup {
             (g.condition) ": silhouette " (silhouette) " (threshold " (format!("{:.2}", g.threshold)) ") → "
             @if g.split {
                 "split: I = " (g.group_i.join(", ")) "; II = " (g.group_ii.join(", "))
+            } @else if g.silhouette.is_some_and(|s| s >= g.threshold) {
+                "not split (a group would hold fewer than " (crate::grouping::MIN_GROUP_SUBJECTS) " subjects)"
             } @else { "not split" }
         }
     }

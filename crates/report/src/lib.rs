@@ -41,7 +41,7 @@ pub struct ReportSummary {
 }
 
 /// The tables' file stems, each written as CSV and Parquet.
-const TABLES: [&str; 4] = ["profiles", "stances", "conditions", "subjects"];
+const TABLES: [&str; 5] = ["profiles", "stances", "conditions", "subjects", "summary"];
 
 /// The trial pages as [`trial_page::write_all`] lists them: (trial, page path, outlier trial).
 type TrialPages = Vec<(String, String, bool)>;
@@ -214,6 +214,7 @@ pub fn write_report(
                 (TABLES[1], &mut t.stances),
                 (TABLES[2], &mut t.conditions),
                 (TABLES[3], &mut t.subjects),
+                (TABLES[4], &mut t.summary),
             ];
             let write_tables = || -> Result<f64, ReportError> {
                 for (name, df) in tables {

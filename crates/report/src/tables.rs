@@ -46,6 +46,8 @@ pub struct Tables {
     pub conditions: DataFrame,
     /// Per subject and condition.
     pub subjects: DataFrame,
+    /// Per condition and group: a paper's table of the per-stance quantities.
+    pub summary: DataFrame,
     /// The condition means behind `conditions` (and the figures).
     pub condition_means: Vec<ConditionMeans>,
     /// The subject summaries behind `subjects`.
@@ -155,6 +157,7 @@ pub fn build(
         stances: stances(records, &group_of, outliers)?,
         conditions: conditions(&condition_means)?,
         subjects: subjects(&subject_summaries)?,
+        summary: summary(&subject_summaries)?,
         condition_means,
         subject_summaries,
         grouping,
@@ -488,4 +491,52 @@ fn subjects(summaries: &[SubjectSummary]) -> PolarsResult<DataFrame> {
         ));
     }
     DataFrame::new(h, cols)
+}
+
+/// The summary table, a paper's Table 1: per condition and group, the subjects and accepted
+/// stances, and for every stance metric the mean and sample SD over the subjects of their
+/// means (each subject counts once, whatever its stances), with the subjects that have one.
+fn summary(summaries: &[SubjectSummary]) -> PolarsResult<DataFrame> {
+    let mut by: BTreeMap<(&str, &str), Vec<&SubjectSummary>> = BTreeMap::new();
+    for s in summaries {
+        by.entry((s.condition.as_str(), s.group.as_str()))
+            .or_default()
+            .push(s);
+    }
+    let keys: Vec<(&str, &str)> = by.keys().copied().collect();
+    let mut cols = vec![
+        col_s("condition", keys.iter().map(|k| k.0).collect()),
+        col_s("group", keys.iter().map(|k| k.1).collect()),
+        col_u("subjects", by.values().map(|v| v.len() as u32).collect()),
+        col_u(
+            "stances",
+            by.values()
+                .map(|v| v.iter().map(|s| s.stances_used).sum())
+                .collect(),
+        ),
+    ];
+    for (k, (name, _)) in METRICS.iter().enumerate() {
+        if *name == "force_peaks" {
+            continue;
+        }
+        let per: Vec<Vec<f64>> = by
+            .values()
+            .map(|v| v.iter().filter_map(|s| s.metrics[k].0).collect())
+            .collect();
+        let stats: Vec<(Option<f64>, Option<f64>)> =
+            per.iter().map(|v| ingest::numeric::mean_sd(v)).collect();
+        cols.push(col_f(
+            &format!("{name}_mean"),
+            stats.iter().map(|s| s.0).collect(),
+        ));
+        cols.push(col_f(
+            &format!("{name}_sd"),
+            stats.iter().map(|s| s.1).collect(),
+        ));
+        cols.push(col_u(
+            &format!("{name}_n"),
+            per.iter().map(|v| v.len() as u32).collect(),
+        ));
+    }
+    DataFrame::new(keys.len(), cols)
 }
