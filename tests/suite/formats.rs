@@ -119,3 +119,40 @@ fn every_format_gives_the_qtm_cohorts_tables() {
     assert_eq!(j["marker_set"]["preset"], "plug-in-gait", "{j}");
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// Force-only analysis works whatever markers a file holds: a C3D whose markers fit no map in
+/// use (Plug-in Gait names under the default thesis17 set) is analysed with
+/// `ingest.com = "force"` and `ingest.l_init_m`, the markers set aside with a warning; without
+/// `l_init_m` the marker map's error stands.
+#[test]
+fn force_only_analysis_sets_aside_markers_that_fit_no_map() {
+    let d = tmp("force-any-markers");
+    let c = d.join("c");
+    small_cohort(&c, "8", &["--format", "c3d", "--marker-set", "plug-in-gait"]);
+    let f = c.join("S01/S01_2.2_1.c3d");
+    let out = crate::common::legspring(&[
+        "run",
+        f.to_str().unwrap(),
+        "--out",
+        d.join("o").to_str().unwrap(),
+        "--set",
+        "ingest.com=\"force\"",
+        "--set",
+        "ingest.l_init_m=1.0",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("markers were set aside") && err.contains("HEAD"), "{err}");
+    let out = crate::common::legspring(&[
+        "run",
+        f.to_str().unwrap(),
+        "--out",
+        d.join("o2").to_str().unwrap(),
+        "--set",
+        "ingest.com=\"force\"",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("HEAD"), "{err}");
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -651,15 +651,19 @@ pub fn calibrate(
         settings.cop_min_force_n,
     );
     let marker_kinematics = match markers {
-        Some(m) => Some(kinematics(
-            m,
-            &force_lab,
-            &cop_m,
-            rate_hz,
-            quiet,
-            settings,
-            &force_path,
-        )?),
+        Some(m) => match kinematics(m, &force_lab, &cop_m, rate_hz, quiet, settings, &force_path)
+        {
+            Ok(k) => Some(k),
+            // A force-only analysis with l_init given needs no markers: markers that do not
+            // fit the map are set aside, said in a warning.
+            Err(e) if settings.com == ComSource::Force && settings.l_init_m.is_some() => {
+                warnings.push(format!(
+                    "the markers were set aside (ingest.com = \"force\" with ingest.l_init_m given needs none): {e}"
+                ));
+                None
+            }
+            Err(e) => return Err(e),
+        },
         None => None,
     };
     let kinematics = match (settings.com, quiet) {
