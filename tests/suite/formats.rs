@@ -128,7 +128,11 @@ fn every_format_gives_the_qtm_cohorts_tables() {
 fn force_only_analysis_sets_aside_markers_that_fit_no_map() {
     let d = tmp("force-any-markers");
     let c = d.join("c");
-    small_cohort(&c, "8", &["--format", "c3d", "--marker-set", "plug-in-gait"]);
+    small_cohort(
+        &c,
+        "8",
+        &["--format", "c3d", "--marker-set", "plug-in-gait"],
+    );
     let f = c.join("S01/S01_2.2_1.c3d");
     let out = crate::common::legspring(&[
         "run",
@@ -142,7 +146,10 @@ fn force_only_analysis_sets_aside_markers_that_fit_no_map() {
     ]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
-    assert!(err.contains("markers were set aside") && err.contains("HEAD"), "{err}");
+    assert!(
+        err.contains("markers were set aside") && err.contains("HEAD"),
+        "{err}"
+    );
     let out = crate::common::legspring(&[
         "run",
         f.to_str().unwrap(),

@@ -160,7 +160,7 @@ fn inspect_gives_both_body_weights_of_real_force_only_jumps() {
         assert_eq!(d["com_source"], "force", "{file}");
         assert!(d["flight_test_g"].is_null(), "{file}: {d}");
         let why = v["diagnostics_unavailable"].as_str().unwrap();
-        assert!(why.contains("no usable stance"), "{file}: {why}");
+        assert!(why.contains("not hopping"), "{file}: {why}");
     }
 }
 

@@ -88,27 +88,49 @@ fn a_biased_marker_com_is_flagged_where_it_is_used() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
-/// A real drop jump (biomdp's Kistler recording, two plates) analysed force-only is named as
-/// no hopping trial: its one contact between the drop and the landing fails `hopping`.
+/// Jumps named as jumps: biomdp's real Kistler drop jump (a box on one plate, the landing on
+/// the other) and countermovement jump, analysed force-only, fail as what they are, with their
+/// metrics (heights both ways for the countermovement jump; contact time and reactive strength
+/// index for the drop jump), not as "no usable stance".
 #[test]
-fn a_real_drop_jump_fails_the_hopping_check() {
-    let d = tmp("qc-dropjump");
-    let f = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("crates/ingest/tests/data/biomdp/kistler_DJ_2plates.c3d");
-    let o = d.join("o");
-    let out = legspring(&[
-        "run",
-        f.to_str().unwrap(),
-        "--out",
-        o.to_str().unwrap(),
-        "--set",
-        "ingest.com=\"force\"",
-        "--set",
-        "ingest.l_init_m=1.0",
-    ]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{err}");
-    assert!(err.contains("QC hopping failed"), "{err}");
-    assert_eq!(qc_of(&o, "hopping"), vec!["fail".to_string()]);
+fn real_jumps_are_named_as_jumps_with_their_metrics() {
+    let d = tmp("qc-jumps");
+    let data =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/ingest/tests/data/biomdp");
+    for (file, says) in [
+        (
+            "kistler_DJ_2plates.c3d",
+            [
+                "this is a drop jump",
+                "contact time 0.4",
+                "reactive strength index",
+            ],
+        ),
+        (
+            "kistler_CMJ_1plate.c3d",
+            [
+                "this is a countermovement or squat jump",
+                "27.6 cm from the flight time",
+                "28.7 cm from the take-off velocity",
+            ],
+        ),
+    ] {
+        let out = legspring(&[
+            "run",
+            data.join(file).to_str().unwrap(),
+            "--out",
+            d.join(file).to_str().unwrap(),
+            "--set",
+            "ingest.com=\"force\"",
+            "--set",
+            "ingest.l_init_m=1.0",
+        ]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{err}");
+        for s in says {
+            assert!(err.contains(s), "{file}: {s}: {err}");
+        }
+        assert!(!err.contains("no usable stance"), "{err}");
+    }
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -222,6 +222,20 @@ pub enum EstimateError {
         /// Why they were rejected.
         reasons: String,
     },
+    /// The recording is a jump (one or two contacts after standing), not hopping.
+    #[error("{path}: this is a {kind}, not hopping ({contacts} contacts: standing, {flights} flight(s), a landing): {metrics}")]
+    Jump {
+        /// The force file.
+        path: String,
+        /// Which jump ([`JumpKind`]).
+        kind: JumpKind,
+        /// Contacts found.
+        contacts: usize,
+        /// Flights between them.
+        flights: usize,
+        /// Its metrics, in a sentence ([`jump_metrics`]).
+        metrics: String,
+    },
     /// An invalid setting.
     #[error("invalid setting `{name}`: {reason}")]
     Setting {
@@ -537,6 +551,15 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
         .map(|w| (w[0].takeoff_s, w[1].touchdown_s))
         .collect();
     let trace = trace(trial, &flights, 3000);
+    if let Some(kind) = JumpKind::of(&stances, trace.quiet_s) {
+        return Err(EstimateError::Jump {
+            path,
+            kind,
+            contacts: stances.len(),
+            flights: flights.len(),
+            metrics: jump_metrics(kind, &stances, trace.jump.as_ref(), g),
+        });
+    }
     let verdicts = judge(&mut stances, &trace, bw, &s.qc);
     let mut warnings = trial.warnings.clone();
     warnings.extend(
@@ -596,6 +619,102 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
         stances,
         warnings,
     })
+}
+
+/// Longest flight of a jump, s (a 1.2 m jump).
+pub const MAX_JUMP_FLIGHT_S: f64 = 1.0;
+
+/// A jump that a recording of one or two flights is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JumpKind {
+    /// Standing, one flight, a landing.
+    Vertical,
+    /// Standing (on a box or a plate), a drop, one contact, a flight, a landing.
+    Drop,
+}
+
+impl std::fmt::Display for JumpKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            JumpKind::Vertical => "countermovement or squat jump",
+            JumpKind::Drop => "drop jump",
+        })
+    }
+}
+
+impl JumpKind {
+    /// The jump a trial's contacts make, if they make one: after quiet standing (`quiet_s`,
+    /// within the first contact), two contacts (standing, landing) are a vertical jump, three
+    /// a drop jump; hopping has more, and a run has no standing.
+    pub fn of(stances: &[StanceAnalysis], quiet_s: Option<[f64; 2]>) -> Option<JumpKind> {
+        let standing = quiet_s
+            .zip(stances.first())
+            .is_some_and(|(q, first)| q[1] <= first.takeoff_s);
+        // A flight of a second is a 1.2 m jump: longer ones are a plate left, not a jump.
+        let human = standing
+            && stances
+                .iter()
+                .filter_map(|s| s.flight_time_s)
+                .all(|t| t < MAX_JUMP_FLIGHT_S);
+        match stances.len() {
+            2 if human => Some(JumpKind::Vertical),
+            3 if human => Some(JumpKind::Drop),
+            _ => None,
+        }
+    }
+}
+
+/// A jump's metrics in a sentence: its height from the flight time g·T²/8 (and, for a jump
+/// from quiet standing, from the take-off velocity); for a drop jump the contact time and the
+/// reactive strength index, the jump's height over its contact time.
+fn jump_metrics(
+    kind: JumpKind,
+    stances: &[StanceAnalysis],
+    first: Option<&ingest::Jump>,
+    g: f64,
+) -> String {
+    let last_flight = stances.iter().rev().find_map(|s| s.flight_time_s);
+    let height = last_flight.map(|t| g * t * t / 8.0);
+    let mut parts = Vec::new();
+    if let (Some(t), Some(h)) = (last_flight, height) {
+        parts.push(format!(
+            "jump height {:.1} cm from the flight time ({t:.3} s)",
+            100.0 * h
+        ));
+    }
+    match kind {
+        JumpKind::Vertical => {
+            if let Some(j) = first {
+                parts.push(format!(
+                    "{:.1} cm from the take-off velocity ({:.2} m/s)",
+                    100.0 * j.height_from_velocity_m,
+                    j.takeoff_velocity_m_s
+                ));
+            }
+        }
+        JumpKind::Drop => {
+            let contact = stances[1].contact_time_s;
+            parts.push(format!("contact time {contact:.3} s"));
+            if let Some(h) = height {
+                parts.push(format!(
+                    "reactive strength index {:.2} m/s (height / contact time)",
+                    h / contact
+                ));
+            }
+            if let Some(drop) = stances[0].flight_time_s {
+                parts.push(format!(
+                    "drop height {:.1} cm from the first flight ({drop:.3} s)",
+                    100.0 * g * drop * drop / 2.0
+                ));
+            }
+        }
+    }
+    parts.push(
+        "legspring's leg-spring analysis needs hopping; `legspring inspect` gives the jump's force"
+            .into(),
+    );
+    parts.join("; ")
 }
 
 /// The verdicts of a trial's checks ([`crate::qc`]): each accepted stance's hop-like verdict,

@@ -651,8 +651,7 @@ pub fn calibrate(
         settings.cop_min_force_n,
     );
     let marker_kinematics = match markers {
-        Some(m) => match kinematics(m, &force_lab, &cop_m, rate_hz, quiet, settings, &force_path)
-        {
+        Some(m) => match kinematics(m, &force_lab, &cop_m, rate_hz, quiet, settings, &force_path) {
             Ok(k) => Some(k),
             // A force-only analysis with l_init given needs no markers: markers that do not
             // fit the map are set aside, said in a warning.

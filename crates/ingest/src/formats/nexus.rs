@@ -135,7 +135,21 @@ pub fn parse_nexus(path: &Path, text: &str) -> Result<NexusData> {
         let mut rows = Vec::new();
         let mut j = i + 5;
         while j < lines.len() && !blank(lines[j]) {
-            rows.push((j + 1, split_row(lines[j], delim)));
+            let row = split_row(lines[j], delim);
+            // Vicon writes every cell of a row, empty or not: a short row is a file cut short
+            // (or edited), never a row of gaps.
+            if row.len() < columns.len() {
+                return Err(bad(
+                    j + 1,
+                    &format!(
+                        "{} fields, as the column names on line {} (a row is written whole, empty cells included)",
+                        columns.len(),
+                        i + 4
+                    ),
+                    format!("{}: the file is cut short or the row was edited", row.len()),
+                ));
+            }
+            rows.push((j + 1, row));
             j += 1;
         }
         sections.push(Section {
