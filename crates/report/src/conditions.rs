@@ -92,8 +92,69 @@ pub fn order_key(c: &str, measured: &BTreeMap<String, f64>) -> (u64, String) {
     (f.to_bits(), c.to_string())
 }
 
+/// A curve's legend label: the condition's ([`legend_label`]), with its group (`1.2 Hz I`).
+pub fn curve_label(condition: &str, group: &str) -> String {
+    let c = legend_label(condition);
+    if group.is_empty() {
+        c
+    } else {
+        format!("{c} {group}")
+    }
+}
+
+/// The one colour of each condition and group in every figure of a run: its place in the run's
+/// legend order (frequency, then group), so that a condition missing from one figure does not
+/// shift the others' colours.
+#[derive(Debug, Clone, Default)]
+pub struct Palette {
+    labels: Vec<String>,
+}
+
+impl Palette {
+    /// The palette of a run's (condition, group) pairs.
+    pub fn new<'a>(
+        pairs: impl IntoIterator<Item = (&'a str, &'a str)>,
+        measured: &BTreeMap<String, f64>,
+    ) -> Self {
+        let mut keyed: Vec<((u64, String), String, String)> = pairs
+            .into_iter()
+            .map(|(c, g)| (order_key(c, measured), g.to_string(), curve_label(c, g)))
+            .collect();
+        keyed.sort();
+        keyed.dedup();
+        Palette {
+            labels: keyed.into_iter().map(|(_, _, l)| l).collect(),
+        }
+    }
+
+    /// The palette index of a condition and group (past the run's, one after the last).
+    pub fn index(&self, condition: &str, group: &str) -> usize {
+        let label = curve_label(condition, group);
+        self.labels
+            .iter()
+            .position(|l| *l == label)
+            .unwrap_or(self.labels.len())
+    }
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn a_condition_keeps_its_colour_when_another_is_missing() {
+        let measured = BTreeMap::new();
+        let all = Palette::new(
+            [("1.2", "I"), ("1.2", "II"), ("2.2", ""), ("preferred", "")],
+            &measured,
+        );
+        let fewer = Palette::new(
+            [("2.2", ""), ("preferred", ""), ("1.2", "I"), ("1.2", "II")],
+            &measured,
+        );
+        assert_eq!(all.index("preferred", ""), 3);
+        assert_eq!(fewer.index("preferred", ""), all.index("preferred", ""));
+        assert_eq!(all.index("1.2", "II"), 1);
+    }
+
     use super::*;
 
     #[test]

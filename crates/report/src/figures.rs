@@ -2,7 +2,7 @@
 //! per condition (and group) with a ±1 SD band, axes labelled with units — the thesis's
 //! Fig. 4.2–4.8 — and a one-page overview per subject.
 
-use crate::conditions::{legend_label, order_key};
+use crate::conditions::{curve_label, legend_label, order_key, Palette};
 use crate::means::ConditionMeans;
 use crate::tables::pct;
 use crate::write::WriteError;
@@ -32,6 +32,8 @@ pub struct Curve {
     pub points: Vec<(f64, f64, Option<f64>)>,
     /// What the curve's tooltip says besides its label (e.g. `4 subjects, 120 stances`).
     pub note: String,
+    /// Its colour: the condition's place in the run's [`Palette`].
+    pub colour: usize,
 }
 
 /// What a figure shows, which sets its bands, axis ranges and legend place.
@@ -206,8 +208,8 @@ where
         (y0, y1),
         (&f.x_label, &f.y_label),
     )?;
-    for (i, c) in f.curves.iter().enumerate() {
-        let colour = COLOURS[i % COLOURS.len()];
+    for c in &f.curves {
+        let colour = COLOURS[c.colour % COLOURS.len()];
         // Runs of defined points: a missing value breaks the line (and its band).
         let runs: Vec<&[(f64, f64, Option<f64>)]> = c
             .points
@@ -265,11 +267,13 @@ fn hex(c: RGBColor) -> String {
 
 /// Makes a curve figure explorable: every element drawn in curve k's colour gets
 /// `class="curve{k}"` (the page toggles them), each data line a `<title>` (label, note) and each
-/// hover point a `<title>` with its values. Curves beyond the palette share a class with the
-/// curve of the same colour.
+/// hover point a `<title>` with its values. Curves that share a colour (more conditions than
+/// the palette has) share the first one's class.
 pub fn annotate(svg: &str, f: &FigureSpec) -> String {
-    let colours: Vec<String> = (0..f.curves.len().min(COLOURS.len()))
-        .map(|k| hex(COLOURS[k]))
+    let colours: Vec<String> = f
+        .curves
+        .iter()
+        .map(|c| hex(COLOURS[c.colour % COLOURS.len()]))
         .collect();
     // Tooltips of the hover points, in drawing order.
     let mut point_titles = f.curves.iter().flat_map(|c| {
@@ -421,6 +425,8 @@ fn write_plot(
 pub struct StabilityPoint {
     /// Legend group (the condition's legend label).
     pub group: String,
+    /// Its colour: the condition's place in the run's [`Palette`].
+    pub colour: usize,
     /// L0′ (thesis units).
     pub rest_length_rate: f64,
     /// K′ (thesis units).
@@ -478,9 +484,9 @@ where
             groups.push(&p.group);
         }
     }
-    for (i, g) in groups.iter().enumerate() {
-        let colour = COLOURS[i % COLOURS.len()];
+    for g in &groups {
         let pts: Vec<&StabilityPoint> = s.points.iter().filter(|p| p.group == *g).collect();
+        let colour = COLOURS[pts[0].colour % COLOURS.len()];
         let series = chart
             .draw_series(pts.iter().map(|p| {
                 let at = (p.rest_length_rate, p.stiffness_rate);
@@ -508,12 +514,7 @@ fn legend_order<'a>(
     let mut v: Vec<((u64, String, String), &ConditionMeans)> = means
         .iter()
         .map(|cm| {
-            let c = legend_label(&cm.condition);
-            let label = if cm.group.is_empty() {
-                c
-            } else {
-                format!("{c} {}", cm.group)
-            };
+            let label = curve_label(&cm.condition, &cm.group);
             let frequency = order_key(&cm.condition, measured).0;
             ((frequency, cm.group.clone(), label), cm)
         })
@@ -528,6 +529,7 @@ fn legend_order<'a>(
 pub fn condition_figures(
     means: &[ConditionMeans],
     measured: &BTreeMap<String, f64>,
+    palette: &Palette,
 ) -> Vec<FigureSpec> {
     let curves = legend_order(means, measured);
     let over_stance = |stem: &str, title: &str, q: &'static str, y: &str| FigureSpec {
@@ -541,6 +543,7 @@ pub fn condition_figures(
             .map(|(label, cm)| Curve {
                 label: label.clone(),
                 note: format!("{} subjects, {} stances", cm.n_subjects, cm.n_stances),
+                colour: palette.index(&cm.condition, &cm.group),
                 points: cm
                     .quantity(q)
                     .map(|m| {
@@ -564,6 +567,7 @@ pub fn condition_figures(
                 .map(|(label, cm)| Curve {
                     label: label.clone(),
                     note: format!("{} subjects, {} stances", cm.n_subjects, cm.n_stances),
+                    colour: palette.index(&cm.condition, &cm.group),
                     points: match (cm.quantity(qx), cm.quantity(qy)) {
                         (Some(x), Some(y)) => (0..100)
                             .map(|j| match (x.mean[j], y.mean[j]) {
@@ -649,6 +653,8 @@ pub fn condition_figures(
 pub fn subject_figures(
     records: &[TrialRecord],
     measured: &BTreeMap<String, f64>,
+    palette: &Palette,
+    group_of: &(dyn Fn(&str, &str) -> String + Sync),
 ) -> Vec<FigureSpec> {
     let mut by: BTreeMap<&str, BTreeMap<&str, Vec<&estimate::StanceProfile>>> = BTreeMap::new();
     for r in records {
@@ -685,6 +691,7 @@ pub fn subject_figures(
                 .map(|(c, ps)| Curve {
                     label: format!("{} ({} stances)", legend_label(c), ps.len()),
                     note: String::new(),
+                    colour: palette.index(c, &group_of(c, subject)),
                     points: (0..100)
                         .map(|j| {
                             let v: Vec<f64> = ps.iter().map(|p| pick(p, j)).collect();
@@ -721,6 +728,7 @@ mod tests {
             curves: vec![Curve {
                 label: "c".into(),
                 note: String::new(),
+                colour: 0,
                 points,
             }],
             kind: FigureKind::OverStance,

@@ -64,17 +64,22 @@ fn stability_spec(
     summaries: &[means::SubjectSummary],
     predictions: &[predict::SubjectPrediction],
     measured: &std::collections::BTreeMap<String, f64>,
+    palette: &conditions::Palette,
 ) -> Option<figures::StabilitySpec> {
-    let mut points: Vec<(u64, figures::StabilityPoint)> = summaries
+    let mut points: Vec<((u64, String), figures::StabilityPoint)> = summaries
         .iter()
         .zip(predictions)
         .filter_map(|(s, p)| {
             let v = p.parameters?;
             let prediction = p.prediction?;
             Some((
-                conditions::order_key(&s.condition, measured).0,
+                (
+                    conditions::order_key(&s.condition, measured).0,
+                    s.group.clone(),
+                ),
                 figures::StabilityPoint {
-                    group: conditions::legend_label(&s.condition),
+                    group: conditions::curve_label(&s.condition, &s.group),
+                    colour: palette.index(&s.condition, &s.group),
                     rest_length_rate: v.rest_length_rate,
                     stiffness_rate: v.stiffness_rate,
                     stable: prediction.apex_height.map(|_| prediction.stable),
@@ -82,7 +87,7 @@ fn stability_spec(
             ))
         })
         .collect();
-    points.sort_by_key(|p| p.0);
+    points.sort_by(|a, b| a.0.cmp(&b.0));
     (!points.is_empty()).then(|| figures::StabilitySpec {
         stem: "fig2_7_stability_map".into(),
         points: points.into_iter().map(|p| p.1).collect(),
@@ -170,13 +175,27 @@ pub fn write_report(
             })?;
         }
         let measured = conditions::measured_frequencies(records);
+        let group_of = |c: &str, s: &str| {
+            groups
+                .get(&(c.to_string(), s.to_string()))
+                .cloned()
+                .unwrap_or_default()
+        };
+        let labels: Vec<(String, String)> = records
+            .iter()
+            .map(|r| (r.condition.clone(), group_of(&r.condition, &r.subject)))
+            .collect();
+        let palette = conditions::Palette::new(
+            labels.iter().map(|(c, g)| (c.as_str(), g.as_str())),
+            &measured,
+        );
         // What needs the records alone, the subject figures and the trial pages, is drawn at
         // once, beside the building of the other tables; the condition figures and the
         // stability map follow the build. Every figure and page is a task of its own.
         let independent = || -> Result<(Vec<String>, TrialPages, f64), ReportError> {
             use rayon::prelude::*;
             let subject_specs = if drawing {
-                figures::subject_figures(records, &measured)
+                figures::subject_figures(records, &measured, &palette, &group_of)
             } else {
                 Vec::new()
             };
@@ -228,8 +247,9 @@ pub fn write_report(
                     return Ok((Vec::new(), Vec::new(), t0.elapsed().as_secs_f64()));
                 }
                 use rayon::prelude::*;
-                let condition_specs = figures::condition_figures(condition_means, &measured);
-                let stability = stability_spec(summaries, &predictions, &measured);
+                let condition_specs =
+                    figures::condition_figures(condition_means, &measured, &palette);
+                let stability = stability_spec(summaries, &predictions, &measured, &palette);
                 let (written, stability_res) = rayon::join(
                     || {
                         condition_specs
