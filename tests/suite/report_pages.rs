@@ -180,3 +180,75 @@ fn outliers_are_flagged_and_excluded_only_when_asked() {
     );
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// One colour per condition everywhere: in every figure of the sample's report (the condition
+/// figures, the stability plane, each subject's), each legend label is drawn in the colour it
+/// has in every other figure, and no two labels of a figure share one.
+#[test]
+fn every_condition_has_one_colour_in_every_figure() {
+    let d = tmp("colours");
+    let sample = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/sample");
+    legspring_ok(&[
+        "run",
+        sample.to_str().unwrap(),
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    let mut colour_of: std::collections::BTreeMap<String, String> = Default::default();
+    let mut figures = 0;
+    for e in std::fs::read_dir(d.join("figures")).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_none_or(|x| x != "svg") {
+            continue;
+        }
+        let svg = std::fs::read_to_string(&p).unwrap();
+        // Legend entries: the texts inside the legend box, in order, and the legend samples
+        // (3 px lines, or the stability plane's circles of radius 5 beside them), in order.
+        let texts: Vec<String> = svg
+            .split("<text")
+            .skip(1)
+            .filter_map(|t| {
+                t.split_once('>')
+                    .map(|(_, r)| r.split('<').next().unwrap_or("").trim().to_string())
+            })
+            .filter(|t| t.contains("Hz") || t.starts_with("preferred"))
+            .map(|t| t.split(" (").next().unwrap().to_string())
+            .collect();
+        let samples: Vec<String> = svg
+            .lines()
+            .filter(|l| {
+                (l.starts_with("<polyline") && l.contains("stroke-width=\"3\""))
+                    || (l.starts_with("<circle") && l.contains("r=\"5\"") && l.contains("fill=\"#"))
+            })
+            .filter_map(|l| {
+                let attr = if l.starts_with("<polyline") {
+                    "stroke=\""
+                } else {
+                    "fill=\""
+                };
+                l.split(attr).nth(1).map(|r| r[..7].to_string())
+            })
+            .collect();
+        let legend = &samples[samples.len().saturating_sub(texts.len())..];
+        assert_eq!(legend.len(), texts.len(), "{}", p.display());
+        let mut seen = Vec::new();
+        for (label, colour) in texts.iter().zip(legend) {
+            assert!(
+                !seen.contains(colour),
+                "{}: two labels in {colour}",
+                p.display()
+            );
+            seen.push(colour.clone());
+            let first = colour_of
+                .entry(label.clone())
+                .or_insert_with(|| colour.clone());
+            assert_eq!(first, colour, "{label} in {}", p.display());
+        }
+        figures += 1;
+    }
+    assert!(
+        figures >= 12 && colour_of.len() >= 4,
+        "{figures} figures, {colour_of:?}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -2,7 +2,7 @@
 //! per condition (and group) with a ±1 SD band, axes labelled with units — the thesis's
 //! Fig. 4.2–4.8 — and a one-page overview per subject.
 
-use crate::conditions::{curve_label, legend_label, order_key, Palette};
+use crate::conditions::{curve_label, order_key, Palette};
 use crate::means::ConditionMeans;
 use crate::tables::pct;
 use crate::write::WriteError;
@@ -689,7 +689,11 @@ pub fn subject_figures(
             let curves = conds
                 .iter()
                 .map(|(c, ps)| Curve {
-                    label: format!("{} ({} stances)", legend_label(c), ps.len()),
+                    label: format!(
+                        "{} ({} stances)",
+                        curve_label(c, &group_of(c, subject)),
+                        ps.len()
+                    ),
                     note: String::new(),
                     colour: palette.index(c, &group_of(c, subject)),
                     points: (0..100)
