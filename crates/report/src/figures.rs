@@ -514,7 +514,11 @@ fn legend_order<'a>(
     let mut v: Vec<((u64, String, String), &ConditionMeans)> = means
         .iter()
         .map(|cm| {
-            let label = curve_label(&cm.condition, &cm.group);
+            let label = format!(
+                "{} (n = {})",
+                curve_label(&cm.condition, &cm.group),
+                cm.n_subjects
+            );
             let frequency = order_key(&cm.condition, measured).0;
             ((frequency, cm.group.clone(), label), cm)
         })
@@ -525,7 +529,15 @@ fn legend_order<'a>(
         .collect()
 }
 
-/// The thesis figures (Fig. 4.2–4.8) from the per-condition means, one curve per condition.
+/// Whether at least half the condition's subjects give a value at sample `j`: a mean of fewer
+/// is not the condition's, and the figures leave it out (the conditions table keeps it, with
+/// its `<quantity>_n_subjects`).
+fn half(q: &crate::means::QuantityMeans, cm: &ConditionMeans, j: usize) -> bool {
+    2 * q.n_subjects[j] >= cm.n_subjects
+}
+
+/// The thesis figures (Fig. 4.2–4.8) from the per-condition means, one curve per condition,
+/// drawn where at least half its subjects give a value, its legend saying how many subjects.
 pub fn condition_figures(
     means: &[ConditionMeans],
     measured: &BTreeMap<String, f64>,
@@ -548,7 +560,10 @@ pub fn condition_figures(
                     .quantity(q)
                     .map(|m| {
                         (0..100)
-                            .map(|j| (pct(j), m.mean[j].unwrap_or(f64::NAN), m.sd[j]))
+                            .map(|j| match m.mean[j].filter(|_| half(m, cm, j)) {
+                                Some(y) => (pct(j), y, m.sd[j]),
+                                None => (pct(j), f64::NAN, None),
+                            })
                             .collect()
                     })
                     .unwrap_or_default(),
@@ -571,7 +586,9 @@ pub fn condition_figures(
                     points: match (cm.quantity(qx), cm.quantity(qy)) {
                         (Some(x), Some(y)) => (0..100)
                             .map(|j| match (x.mean[j], y.mean[j]) {
-                                (Some(a), Some(b)) => (a, b, None),
+                                (Some(a), Some(b)) if half(x, cm, j) && half(y, cm, j) => {
+                                    (a, b, None)
+                                }
                                 _ => (f64::NAN, f64::NAN, None),
                             })
                             .collect(),

@@ -17,6 +17,8 @@ pub struct QuantityMeans {
     pub mean: Vec<Option<f64>>,
     /// Sample SD per sample (`None` below two values).
     pub sd: Vec<Option<f64>>,
+    /// Subjects with a value per sample (a spring quantity can be undefined near the edges).
+    pub n_subjects: Vec<u32>,
 }
 
 /// The mean stance of one condition (and group, when split).
@@ -80,6 +82,7 @@ pub fn condition_means(
                     name,
                     mean: Vec::with_capacity(100),
                     sd: Vec::with_capacity(100),
+                    n_subjects: Vec::with_capacity(100),
                 })
                 .collect();
             let mut constrained = Vec::with_capacity(100);
@@ -93,6 +96,10 @@ pub fn condition_means(
                         || p.well_conditioned[j / 2]
                 };
                 for (k, (_, f, _)) in QUANTITIES.iter().enumerate() {
+                    let contributing = subjects
+                        .values()
+                        .filter(|v| v.iter().any(|(_, p)| keep(p, k) && f(p, j).is_some()))
+                        .count() as u32;
                     let values: Vec<f64> = match settings.weighting {
                         Weighting::SubjectMeans => subjects
                             .values()
@@ -113,6 +120,7 @@ pub fn condition_means(
                     let (m, s) = mean_sd(&values);
                     quantities[k].mean.push(m);
                     quantities[k].sd.push(s);
+                    quantities[k].n_subjects.push(contributing);
                 }
                 let all: Vec<bool> = subjects
                     .values()

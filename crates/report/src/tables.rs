@@ -420,6 +420,7 @@ fn conditions(means: &[ConditionMeans]) -> PolarsResult<DataFrame> {
     let (mut nsub, mut ntr, mut nst) = (vec![], vec![], vec![]);
     let mut mean_cols: Vec<Vec<Option<f64>>> = vec![vec![]; QUANTITIES.len()];
     let mut sd_cols: Vec<Vec<Option<f64>>> = vec![vec![]; QUANTITIES.len()];
+    let mut n_cols: Vec<Vec<u32>> = vec![vec![]; QUANTITIES.len()];
     let mut constrained = vec![];
     for cm in means {
         for j in 0..100 {
@@ -432,6 +433,7 @@ fn conditions(means: &[ConditionMeans]) -> PolarsResult<DataFrame> {
             for (k, q) in cm.quantities.iter().enumerate() {
                 mean_cols[k].push(q.mean[j]);
                 sd_cols[k].push(q.sd[j]);
+                n_cols[k].push(q.n_subjects[j]);
             }
             constrained.push(Some(cm.constrained_pair_fraction[j]));
         }
@@ -453,6 +455,10 @@ fn conditions(means: &[ConditionMeans]) -> PolarsResult<DataFrame> {
         cols.push(col_f(
             &format!("{name}_sd"),
             std::mem::take(&mut sd_cols[k]),
+        ));
+        cols.push(col_u(
+            &format!("{name}_n_subjects"),
+            std::mem::take(&mut n_cols[k]),
         ));
     }
     cols.push(col_f("constrained_pair_fraction", constrained));
