@@ -105,15 +105,26 @@ pub fn write_csv(path: &Path, df: &mut DataFrame) -> Result<(), WriteError> {
     write_with(path, |f| put_csv(f, path, df, true))
 }
 
-/// The Parquet writer every table goes through (Snappy), so whole and batched tables agree.
-fn parquet_writer<W: std::io::Write>(w: W) -> ParquetWriter<W> {
-    ParquetWriter::new(w).with_compression(ParquetCompression::Snappy)
+/// The Parquet writer every table goes through (Snappy), so whole and batched tables agree;
+/// `schema` is the table's. The Arrow schema stored beside the Parquet one (which readers
+/// follow for the column types) uses the oldest Arrow types, `large_string` rather than
+/// `string_view`: pyarrow before 15 (and pandas on it) cannot read a file that names the view
+/// types ("Unrecognized type: 24"). The values stored are the same either way.
+fn parquet_writer<W: std::io::Write>(w: W, schema: &Schema) -> ParquetWriter<W> {
+    let arrow = schema.to_arrow(CompatLevel::oldest());
+    let kv = polars_parquet::write::schema_to_metadata_key(&arrow);
+    ParquetWriter::new(w)
+        .with_compression(ParquetCompression::Snappy)
+        .with_key_value_metadata(Some(KeyValueMetadata::from_static(vec![(
+            kv.key,
+            kv.value.unwrap_or_default(),
+        )])))
 }
 
 /// Writes a table as Parquet (Snappy), atomically.
 pub fn write_parquet(path: &Path, df: &mut DataFrame) -> Result<(), WriteError> {
     write_with(path, |f| {
-        parquet_writer(f)
+        parquet_writer(f, &df.schema().clone())
             .finish(df)
             .map(|_| ())
             .map_err(|source| WriteError::Polars {
@@ -161,7 +172,7 @@ pub fn write_table_batched(
                 put_csv(csv, &csv_path, &mut df, k == 0)?;
                 if writer.is_none() {
                     writer = Some(
-                        parquet_writer(&mut *pq)
+                        parquet_writer(&mut *pq, df.schema())
                             .batched(df.schema())
                             .map_err(polars_err(&pq_path))?,
                     );
