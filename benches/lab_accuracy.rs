@@ -69,17 +69,9 @@ fn rows(path: &Path) -> Vec<HashMap<String, String>> {
         .collect()
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n == 0 {
-        return f64::NAN;
-    }
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
+/// The median (`ingest::numeric::median`, the pipeline's one rule); NaN for none.
+fn median(v: Vec<f64>) -> f64 {
+    ingest::numeric::median(&v).unwrap_or(f64::NAN)
 }
 
 /// Errors of one run against the truth, per accepted stance matched to a true one.
