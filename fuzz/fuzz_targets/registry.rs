@@ -14,7 +14,9 @@ fuzz_target!(|data: &[u8]| {
     let format = FORMATS[pick as usize % FORMATS.len()];
     let ext = format.extensions()[0];
     let path = Path::new("fuzz").with_extension(ext.trim_start_matches('.'));
-    let files = format.manifest_files(None, path.to_path_buf());
+    let Ok(files) = format.manifest_files(None, vec![path.to_path_buf()]) else {
+        return;
+    };
     let settings = IngestSettings {
         force_rate_hz: Some(1000.0),
         ..IngestSettings::default()

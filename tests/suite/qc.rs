@@ -134,3 +134,52 @@ fn real_jumps_are_named_as_jumps_with_their_metrics() {
     }
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// A CoP off the plates is flagged: one trial's moments and exported CoP scaled by 1000 (a
+/// force export in N·mm read as N·m) puts its CoP metres off the plate, and its
+/// `qc_cop_on_plate` fails while the untouched trial's passes.
+#[test]
+fn a_cop_off_the_plate_fails_its_check() {
+    let d = tmp("qc-cop");
+    let c = d.join("cohort");
+    small_cohort(&c, "43", &[]);
+    let f = c.join("S01/S01_2.2_1_f_1.tsv");
+    let text = std::fs::read_to_string(&f).unwrap();
+    let header = text
+        .lines()
+        .position(|l| l.starts_with("SAMPLE\t"))
+        .unwrap();
+    let names: Vec<&str> = text.lines().nth(header).unwrap().split('\t').collect();
+    let scaled: Vec<usize> = ["Moment_X", "Moment_Y", "COP_X", "COP_Y"]
+        .iter()
+        .map(|n| names.iter().position(|h| h == n).unwrap())
+        .collect();
+    let out: Vec<String> = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            if i <= header {
+                return l.to_string();
+            }
+            l.split('\t')
+                .enumerate()
+                .map(|(k, v)| match (scaled.contains(&k), v.parse::<f64>()) {
+                    (true, Ok(x)) => format!("{:.3}", 1000.0 * x),
+                    _ => v.to_string(),
+                })
+                .collect::<Vec<_>>()
+                .join("\t")
+        })
+        .collect();
+    std::fs::write(&f, out.join("\n") + "\n").unwrap();
+    let o = d.join("o");
+    let run = legspring(&["run", c.to_str().unwrap(), "--out", o.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&run.stderr);
+    let (h, rows) = read_csv(&o.join("stances.csv"));
+    let (s, q) = (col(&h, "subject"), col(&h, "qc_cop_on_plate"));
+    let of = |subject: &str| rows.iter().find(|r| r[s] == subject).map(|r| r[q].clone());
+    assert_eq!(of("S02").as_deref(), Some("pass"), "{err}");
+    assert_eq!(of("S01").as_deref(), Some("fail"), "{err}");
+    assert!(err.contains("QC cop_on_plate failed"), "{err}");
+    let _ = std::fs::remove_dir_all(&d);
+}

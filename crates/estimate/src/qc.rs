@@ -22,6 +22,8 @@ pub enum Check {
     StanceResidual,
     /// The first jump's height agrees from its take-off velocity and its flight time.
     JumpHeight,
+    /// The CoP lies on the plates.
+    CopOnPlate,
     /// The trial has enough hops to be hopping (not a countermovement or drop jump).
     Hopping,
     /// A stance is like its trial's others: the flight before it and its peak force.
@@ -29,12 +31,13 @@ pub enum Check {
 }
 
 /// Every check, in the order tables and pages list them.
-pub const CHECKS: [Check; 7] = [
+pub const CHECKS: [Check; 8] = [
     Check::FlightGravity,
     Check::BodyWeight,
     Check::PlateZero,
     Check::StanceResidual,
     Check::JumpHeight,
+    Check::CopOnPlate,
     Check::Hopping,
     Check::HopLike,
 ];
@@ -48,6 +51,7 @@ impl Check {
             Check::PlateZero => "plate_zero",
             Check::StanceResidual => "stance_residual",
             Check::JumpHeight => "jump_height",
+            Check::CopOnPlate => "cop_on_plate",
             Check::Hopping => "hopping",
             Check::HopLike => "hop_like",
         }
@@ -61,6 +65,7 @@ impl Check {
             Check::PlateZero => "qc_plate_zero",
             Check::StanceResidual => "qc_stance_residual",
             Check::JumpHeight => "qc_jump_height",
+            Check::CopOnPlate => "qc_cop_on_plate",
             Check::Hopping => "qc_hopping",
             Check::HopLike => "qc_hop_like",
         }
@@ -76,6 +81,7 @@ impl Check {
             Check::PlateZero => "the plate zero leaves no drift at the recording's ends",
             Check::StanceResidual => "the marker CoM follows the force over stance",
             Check::JumpHeight => "the first jump's height from take-off velocity and flight time",
+            Check::CopOnPlate => "the CoP lies on the plates (within 10 mm of their outlines)",
             Check::Hopping => "enough hops for a hopping trial",
             Check::HopLike => "each stance like the trial's others (flight before it, peak force)",
         }
@@ -154,6 +160,9 @@ pub struct QcSettings {
     pub jump_height_fraction: f64,
     /// … and m (default 0.005).
     pub jump_height_m: f64,
+    /// CoP on the plates: largest fraction of the samples with a CoP that lie more than 10 mm
+    /// outside every used plate (default 0.01).
+    pub cop_outside_fraction: f64,
     /// Hopping: fewest accepted stances (default 5).
     pub min_hops: usize,
     /// Hop-like: the flight before a stance at most this many times the trial's median
@@ -172,6 +181,7 @@ impl Default for QcSettings {
             stance_residual_m: 0.01,
             jump_height_fraction: 0.05,
             jump_height_m: 0.005,
+            cop_outside_fraction: 0.01,
             min_hops: 5,
             hop_factor: 2.0,
         }
@@ -230,6 +240,13 @@ impl QcSettings {
             0.0,
             1.0,
             "m",
+        )?;
+        setting(
+            "estimate.qc.cop_outside_fraction",
+            self.cop_outside_fraction,
+            0.0,
+            1.0,
+            "(fraction)",
         )?;
         count(
             Source::Setting,
@@ -376,6 +393,20 @@ pub fn trial_verdicts(
         }
         None => untested(Check::JumpHeight),
     };
+    let cop = match trace.cop_outside {
+        Some((fraction, farthest)) => judged(
+            Check::CopOnPlate,
+            fraction > q.cop_outside_fraction,
+            true,
+            format!(
+                "{:.2} % of the samples with a CoP lie more than 10 mm off every used plate (farthest {:.0} mm); limit {:.1} %",
+                100.0 * fraction,
+                1e3 * farthest,
+                100.0 * q.cop_outside_fraction
+            ),
+        ),
+        None => untested(Check::CopOnPlate),
+    };
     let hopping = judged(
         Check::Hopping,
         accepted < q.min_hops,
@@ -385,7 +416,7 @@ pub fn trial_verdicts(
             q.min_hops
         ),
     );
-    vec![flight, body_weight, plate, residual, jump, hopping]
+    vec![flight, body_weight, plate, residual, jump, cop, hopping]
 }
 
 /// The hop-like verdict of each stance (`None` for rejected stances): the flight before it at

@@ -52,6 +52,11 @@ pub struct TrialTrace {
     /// Length of the recording, s.
     #[serde(default)]
     pub duration_s: f64,
+    /// The CoP check: of the samples with a CoP, the fraction more than [`COP_MARGIN_M`]
+    /// outside every used plate (its corners' extent in the lab), and the farthest, m (`None`
+    /// without a CoP).
+    #[serde(default)]
+    pub cop_outside: Option<(f64, f64)>,
     /// Marker gaps, filled and masked.
     pub gaps: Vec<GapSpan>,
     /// The marker CoM's vertical acceleration in flight, as a fraction of −g (1 = ballistic):
@@ -126,6 +131,50 @@ impl Diagnostics {
             stance_residual_stances: trace.stance_residual_stances,
         }
     }
+}
+
+/// How far a CoP may lie outside a plate's outline before it counts as off the plate, m: the
+/// outline is the corners' extent, and a CoP near an edge has millimetres of noise.
+pub const COP_MARGIN_M: f64 = 0.01;
+
+/// How far `p` lies outside the extent of `corners` in the lab's x and y, m (0 inside).
+pub fn outside_by(p: ingest::Vec3, corners: &[ingest::Vec3; 4]) -> f64 {
+    let gap = |k: usize| {
+        let lo = corners.iter().map(|c| c[k]).fold(f64::INFINITY, f64::min);
+        let hi = corners
+            .iter()
+            .map(|c| c[k])
+            .fold(f64::NEG_INFINITY, f64::max);
+        (lo - p[k]).max(p[k] - hi).max(0.0)
+    };
+    gap(0).hypot(gap(1))
+}
+
+/// The CoP check of a trial ([`TrialTrace::cop_outside`]).
+fn cop_outside(trial: &Trial) -> Option<(f64, f64)> {
+    let plates: Vec<&[ingest::Vec3; 4]> = trial
+        .plates_used
+        .iter()
+        .filter_map(|&i| trial.plates.get(i))
+        .map(|p| &p.corners_m)
+        .collect();
+    let distances: Vec<f64> = trial
+        .cop_m
+        .iter()
+        .flatten()
+        .map(|&c| {
+            plates
+                .iter()
+                .map(|corners| outside_by(c, corners))
+                .fold(f64::INFINITY, f64::min)
+        })
+        .collect();
+    if distances.is_empty() || plates.is_empty() {
+        return None;
+    }
+    let off = distances.iter().filter(|&&d| d > COP_MARGIN_M).count();
+    let farthest = distances.iter().cloned().fold(0.0, f64::max);
+    Some((off as f64 / distances.len() as f64, farthest))
 }
 
 /// The stance test of the CoM: for each stance between two flights, the vertical CoM the force
@@ -328,6 +377,7 @@ pub fn trace(trial: &Trial, flights: &[(f64, f64)], max_points: usize) -> TrialT
         drift_n_per_s: trial.offset.drift_n_per_s,
         zero_followed_drift: trial.offset.followed_drift,
         duration_s: n as f64 / rate,
+        cop_outside: cop_outside(trial),
         gaps,
         flight_gravity_fraction,
         flight_gravity_flights,
@@ -343,6 +393,20 @@ pub fn trace(trial: &Trial, flights: &[(f64, f64)], max_points: usize) -> TrialT
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn outside_by_measures_the_gap_to_the_outline() {
+        let c = [
+            [0.6, 0.4, 0.0],
+            [0.0, 0.4, 0.0],
+            [0.0, 0.0, 0.0],
+            [0.6, 0.0, 0.0],
+        ];
+        assert_eq!(outside_by([0.3, 0.2, 0.0], &c), 0.0);
+        assert!((outside_by([0.9, 0.2, 0.0], &c) - 0.3).abs() < 1e-12);
+        // 0.3 past x and 0.4 past y: the 3-4-5 triangle.
+        assert!((outside_by([0.9, 0.8, 0.0], &c) - 0.5).abs() < 1e-12);
+    }
 
     #[test]
     fn buckets_cover_every_sample_once() {

@@ -435,6 +435,8 @@ pub struct PlateInfo {
     pub rate_hz: f64,
     /// Sensor origin in plate coordinates, m.
     pub origin_m: Vec3,
+    /// Corners in the lab, m (as [`crate::PlateGeometry::corners_m`]).
+    pub corners_m: [Vec3; 4],
 }
 
 /// Kinematics on the force time base (present when markers were given).
@@ -703,6 +705,7 @@ pub fn calibrate(
             kind: p.kind.clone(),
             rate_hz: p.rate_hz,
             origin_m: p.geometry.origin_m,
+            corners_m: p.geometry.corners_m,
         })
         .collect();
     Ok(Trial {
