@@ -423,46 +423,59 @@ pub fn write_trial_as(
                 .into(),
         ));
     }
-    std::fs::create_dir_all(dir).map_err(io_err(dir))?;
-    let json = serde_json::to_vec(&s.truth).expect("truth serialises");
-    write_atomic(&dir.join(format!("{stem}_truth.json")), &json)?;
-    write_atomic(&dir.join(format!("{stem}_truth.csv")), &truth_csv(s))?;
-    Ok(match format {
+    // Every data file is built before anything is written: a trial the format cannot hold
+    // (too many C3D frames, say) leaves no truth files behind.
+    let (written, files) = match format {
         Format::C3d => {
             let p = dir.join(format!("{stem}.c3d"));
-            write_atomic(&p, &crate::c3d::c3d(s)?)?;
-            WrittenFiles {
-                markers: None,
-                force: p,
-                other_force: Vec::new(),
-            }
+            let body = crate::c3d::c3d(s)?;
+            (
+                WrittenFiles {
+                    markers: None,
+                    force: p.clone(),
+                    other_force: Vec::new(),
+                },
+                vec![(p, body)],
+            )
         }
         Format::NexusCsv => {
             let p = dir.join(format!("{stem}.csv"));
-            write_atomic(&p, &nexus_csv(s)?)?;
-            WrittenFiles {
-                markers: None,
-                force: p,
-                other_force: Vec::new(),
-            }
+            let body = nexus_csv(s)?;
+            (
+                WrittenFiles {
+                    markers: None,
+                    force: p.clone(),
+                    other_force: Vec::new(),
+                },
+                vec![(p, body)],
+            )
         }
         _ => {
             let p = dir.join(format!("{stem}.trc"));
-            write_atomic(&p, &trc(s, stem))?;
             let (ext, body) = if format == Format::TrcMot {
                 ("mot", mot(s, stem))
             } else {
                 ("forces", forces(s))
             };
             let f = dir.join(format!("{stem}.{ext}"));
-            write_atomic(&f, &body)?;
-            WrittenFiles {
-                markers: Some(p),
-                force: f,
-                other_force: Vec::new(),
-            }
+            (
+                WrittenFiles {
+                    markers: Some(p.clone()),
+                    force: f.clone(),
+                    other_force: Vec::new(),
+                },
+                vec![(p, trc(s, stem)), (f, body)],
+            )
         }
-    })
+    };
+    std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+    let json = serde_json::to_vec(&s.truth).expect("truth serialises");
+    write_atomic(&dir.join(format!("{stem}_truth.json")), &json)?;
+    write_atomic(&dir.join(format!("{stem}_truth.csv")), &truth_csv(s))?;
+    for (path, body) in &files {
+        write_atomic(path, body)?;
+    }
+    Ok(written)
 }
 
 /// The trial with its markers renamed and expanded to a built-in marker set: a landmark served

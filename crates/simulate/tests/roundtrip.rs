@@ -399,3 +399,32 @@ fn two_plates_round_trip_through_qtm_and_c3d() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A trial the format cannot hold (a C3D of more than 65 535 frames: 70 s at 1 kHz) is refused
+/// before anything is written: no data file and no truth files are left behind.
+#[test]
+fn a_trial_the_format_cannot_hold_leaves_no_files() {
+    let syn = simulate(&TrialSpec {
+        seconds: 70.0,
+        ..TrialSpec::default()
+    })
+    .unwrap();
+    let dir = std::env::temp_dir().join(format!("legspring-sim-nofiles-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let e = simulate::write::write_trial_as(
+        &syn,
+        &dir,
+        "long",
+        simulate::write::Format::C3d,
+        Compression::None,
+    )
+    .err()
+    .unwrap()
+    .to_string();
+    assert!(e.contains("65535") || e.contains("frames"), "{e}");
+    let left: Vec<_> = std::fs::read_dir(&dir)
+        .map(|d| d.filter_map(|e| e.ok()).map(|e| e.file_name()).collect())
+        .unwrap_or_default();
+    assert!(left.is_empty(), "{left:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
