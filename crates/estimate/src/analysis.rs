@@ -568,14 +568,7 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
             .filter(|v| v.outcome == crate::qc::Outcome::Fail)
             .map(|v| format!("QC {} failed: {}", v.check.name(), v.says)),
     );
-    let unlike = stances
-        .iter()
-        .filter(|st| {
-            st.hop_like
-                .as_ref()
-                .is_some_and(|v| v.outcome == crate::qc::Outcome::Fail)
-        })
-        .count();
+    let unlike = crate::qc::HopLikeTally::of(&stances).unlike.len();
     if unlike > 0 {
         warnings.push(format!(
             "QC hop_like failed for {unlike} stance(s): the flight before them or their peak force is more than {}× the trial's median (a landing from a drop, a stumble); see qc_hop_like in the stances table",
@@ -674,8 +667,12 @@ fn jump_metrics(
     first: Option<&ingest::Jump>,
     g: f64,
 ) -> String {
-    let last_flight = stances.iter().rev().find_map(|s| s.flight_time_s);
-    let height = last_flight.map(|t| g * t * t / 8.0);
+    // The last flight's time and its height g·T²/8, as the stance before it holds them.
+    let last = stances.iter().rev().find(|s| s.flight_time_s.is_some());
+    let (last_flight, height) = (
+        last.and_then(|s| s.flight_time_s),
+        last.and_then(|s| s.jump_height_m),
+    );
     let mut parts = Vec::new();
     if let (Some(t), Some(h)) = (last_flight, height) {
         parts.push(format!(
@@ -739,11 +736,9 @@ fn judge(
     }
     let accepted = stances.iter().filter(|st| st.rejected.is_none()).count();
     let verdicts = crate::qc::trial_verdicts(trace, bw, accepted, q);
-    if let Some(failed) = verdicts.iter().find(|v| v.outcome == Outcome::Fail) {
-        for st in stances
-            .iter_mut()
-            .filter(|st| exclude && st.rejected.is_none())
-        {
+    let failed = verdicts.iter().find(|v| v.outcome == Outcome::Fail);
+    if let (true, Some(failed)) = (exclude, failed) {
+        for st in stances.iter_mut().filter(|st| st.rejected.is_none()) {
             st.rejected = Some(Rejection::Qc {
                 check: failed.check,
             });

@@ -337,11 +337,7 @@ pub fn trial_verdicts(
         None => untested(Check::BodyWeight),
     };
     let plate = if trace.flight_samples > 0 {
-        let left_n = if trace.zero_followed_drift {
-            0.0
-        } else {
-            0.5 * trace.drift_n_per_s.abs() * trace.duration_s
-        };
+        let left_n = trace.zero_left_n;
         judged(
             Check::PlateZero,
             left_n > q.plate_drift_n,
@@ -458,9 +454,51 @@ pub fn hop_like(stances: &[StanceAnalysis], q: &QcSettings) -> Vec<Option<Verdic
         .collect()
 }
 
-/// Whether any verdict fails.
-pub fn any_fails(verdicts: &[Verdict]) -> bool {
-    verdicts.iter().any(|v| v.outcome == Outcome::Fail)
+/// A trial's hop-like verdicts taken together: how many stances were judged and which failed
+/// (the trial's outcome for the check, as the run log, the index and the trial page give it).
+#[derive(Debug, Clone, PartialEq)]
+pub struct HopLikeTally {
+    /// Stances with a computed verdict.
+    pub judged: usize,
+    /// Contact numbers of those that failed.
+    pub unlike: Vec<usize>,
+}
+
+impl HopLikeTally {
+    /// The tally of a trial's stances.
+    pub fn of(stances: &[StanceAnalysis]) -> Self {
+        let judged: Vec<(usize, &Verdict)> = stances
+            .iter()
+            .filter_map(|s| s.hop_like.as_ref().map(|v| (s.index, v)))
+            .filter(|(_, v)| v.outcome != Outcome::Untested)
+            .collect();
+        HopLikeTally {
+            judged: judged.len(),
+            unlike: judged
+                .iter()
+                .filter(|(_, v)| v.outcome == Outcome::Fail)
+                .map(|(i, _)| *i)
+                .collect(),
+        }
+    }
+
+    /// Untested without a judged stance, else a failure when one is unlike the others.
+    pub fn outcome(&self) -> Outcome {
+        match (self.judged, self.unlike.is_empty()) {
+            (0, _) => Outcome::Untested,
+            (_, true) => Outcome::Pass,
+            _ => Outcome::Fail,
+        }
+    }
+
+    /// `k of n stances unlike the others`.
+    pub fn says(&self) -> String {
+        format!(
+            "{} of {} stances unlike the others",
+            self.unlike.len(),
+            self.judged
+        )
+    }
 }
 
 #[cfg(test)]
@@ -476,7 +514,8 @@ mod tests {
             body_weight_fit_n: Some(707.0),
             flight_samples: 1000,
             drift_n_per_s: 0.5,
-            duration_s: 30.0,
+            // 0.5 N/s over 30 s.
+            zero_left_n: 7.5,
             ..TrialTrace::default()
         }
     }
@@ -496,6 +535,7 @@ mod tests {
         let combined = TrialTrace {
             com_source: Some(ingest::ComSource::Combined),
             zero_followed_drift: true,
+            zero_left_n: 0.0,
             body_weight_fit_n: Some(700.5),
             ..trace()
         };

@@ -49,9 +49,10 @@ pub struct TrialTrace {
     /// Whether the zero followed that drift (`PlateOffset::followed_drift`).
     #[serde(default)]
     pub zero_followed_drift: bool,
-    /// Length of the recording, s.
+    /// The force the drift leaves at the recording's ends where the zero did not follow it, N
+    /// (`PlateOffset::left_at_ends_n`).
     #[serde(default)]
-    pub duration_s: f64,
+    pub zero_left_n: f64,
     /// The CoP check: of the samples with a CoP, the fraction more than [`COP_MARGIN_M`]
     /// outside every used plate (its corners' extent in the lab), and the farthest, m (`None`
     /// without a CoP).
@@ -376,7 +377,7 @@ pub fn trace(trial: &Trial, flights: &[(f64, f64)], max_points: usize) -> TrialT
         offset_subtracted: trial.offset.subtracted,
         drift_n_per_s: trial.offset.drift_n_per_s,
         zero_followed_drift: trial.offset.followed_drift,
-        duration_s: n as f64 / rate,
+        zero_left_n: trial.offset.left_at_ends_n(n as f64 / rate),
         cop_outside: cop_outside(trial),
         gaps,
         flight_gravity_fraction,

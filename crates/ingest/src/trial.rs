@@ -424,6 +424,19 @@ pub struct PlateOffset {
     pub followed_drift: bool,
 }
 
+impl PlateOffset {
+    /// The force a drift the zero did not follow leaves at the ends of a recording of
+    /// `duration_s` (half the drift over it, where quiet standing gives the body weight), N; 0
+    /// where the zero followed it.
+    pub fn left_at_ends_n(&self, duration_s: f64) -> f64 {
+        if self.followed_drift {
+            0.0
+        } else {
+            0.5 * self.drift_n_per_s.abs() * duration_s
+        }
+    }
+}
+
 /// Per-plate summary for reporting.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PlateInfo {
@@ -604,10 +617,8 @@ pub fn calibrate(
     let mut per_plate = lab_signals(&plates, &used, &mut warnings);
     let offset = zero_plates(&mut per_plate, &plates, &used, rate_hz, settings);
     let force_lab = total_force(&per_plate);
-    // A constant baseline under a drifting plate is off by half the drift over the recording
-    // at its ends, where quiet standing gives the body weight.
-    let half_drift_n = 0.5 * offset.drift_n_per_s.abs() * force_lab.len() as f64 / rate_hz;
-    if !offset.followed_drift && offset.subtracted && half_drift_n > 1.0 {
+    let half_drift_n = offset.left_at_ends_n(force_lab.len() as f64 / rate_hz);
+    if offset.subtracted && half_drift_n > 1.0 {
         warnings.push(format!(
             "{}: the plate reading in flight drifts {:+.2} N/s, {:.1} N over the recording; the constant zero leaves up to {half_drift_n:.1} N in the body weight and the forces at the ends: set ingest.zeroing = \"flight_line\"",
             force_path.display(),

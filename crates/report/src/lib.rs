@@ -367,7 +367,7 @@ pub fn write_report(
 /// The index's QC table: a row per trial in record order, failing trials first, each linked
 /// to its page; the hop-like column is the worst of the trial's stances, saying how many fail.
 fn qc_rows(records: &[TrialRecord], pages: &[(String, String, bool)]) -> Vec<html::QcRow> {
-    use estimate::qc::{Check, Outcome, CHECKS};
+    use estimate::qc::{Check, HopLikeTally, Outcome, CHECKS};
     let mut rows: Vec<html::QcRow> = records
         .iter()
         .map(|r| {
@@ -376,23 +376,8 @@ fn qc_rows(records: &[TrialRecord], pages: &[(String, String, bool)]) -> Vec<htm
                 .iter()
                 .map(|c| match c {
                     Check::HopLike => {
-                        let judged: Vec<&estimate::qc::Verdict> = r
-                            .analysis
-                            .stances
-                            .iter()
-                            .filter_map(|s| s.hop_like.as_ref())
-                            .filter(|v| v.outcome != Outcome::Untested)
-                            .collect();
-                        let failed = judged.iter().filter(|v| v.outcome == Outcome::Fail).count();
-                        let outcome = match (judged.is_empty(), failed) {
-                            (true, _) => Outcome::Untested,
-                            (false, 0) => Outcome::Pass,
-                            _ => Outcome::Fail,
-                        };
-                        (
-                            outcome,
-                            format!("{failed} of {} stances unlike the others", judged.len()),
-                        )
+                        let tally = HopLikeTally::of(&r.analysis.stances);
+                        (tally.outcome(), tally.says())
                     }
                     _ => r
                         .analysis

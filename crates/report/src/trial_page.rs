@@ -395,13 +395,12 @@ pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
                             td { (v.says) }
                         }
                     }
-                    @let judged = a.stances.iter().filter_map(|s| s.hop_like.as_ref()).filter(|v| v.outcome != estimate::qc::Outcome::Untested).count();
-                    @let unlike: Vec<usize> = a.stances.iter().filter(|s| s.hop_like.as_ref().is_some_and(|v| v.outcome == estimate::qc::Outcome::Fail)).map(|s| s.index).collect();
-                    tr class=[(!unlike.is_empty()).then_some("out")] {
+                    @let tally = estimate::qc::HopLikeTally::of(&a.stances);
+                    tr class=[(tally.outcome() == estimate::qc::Outcome::Fail).then_some("out")] {
                         td { (estimate::qc::Check::HopLike.name()) }
                         td { (estimate::qc::Check::HopLike.tests()) }
-                        td { (if judged == 0 { "not computed" } else if unlike.is_empty() { "pass" } else { "fail" }) }
-                        td { (format!("{} of {judged} stances unlike the others", unlike.len())) @if !unlike.is_empty() { (format!(": contacts {unlike:?}")) } }
+                        td { (match tally.outcome() { estimate::qc::Outcome::Untested => "not computed", o => o.name() }) }
+                        td { (tally.says()) @if !tally.unlike.is_empty() { (format!(": contacts {:?}", tally.unlike)) } }
                     }
                 }
                 h2 { "Calibration" }

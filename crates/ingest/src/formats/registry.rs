@@ -369,6 +369,14 @@ fn one_force_file(f: &dyn Format, force: Vec<PathBuf>) -> Result<PathBuf> {
     }
 }
 
+/// The TRC pair of a manifest row: its markers and its one force file.
+fn paired(f: &dyn Format, markers: Option<PathBuf>, force: Vec<PathBuf>) -> Result<TrialFiles> {
+    Ok(TrialFiles::Paired {
+        markers,
+        force: one_force_file(f, force)?,
+    })
+}
+
 /// An error for files of another shape than this format's (a caller's mistake).
 fn wrong_files(f: &dyn Format, files: &TrialFiles) -> IngestError {
     IngestError::format(
@@ -750,10 +758,7 @@ impl Format for OpenSim {
         Ok(force_with_trc(path, &MOT_EXTENSIONS))
     }
     fn manifest_files(&self, markers: Option<PathBuf>, force: Vec<PathBuf>) -> Result<TrialFiles> {
-        Ok(TrialFiles::Paired {
-            markers,
-            force: one_force_file(self, force)?,
-        })
+        paired(self, markers, force)
     }
     fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
         read_pair(self, files, opts, mot::parse_mot_timed)
@@ -780,10 +785,7 @@ impl Format for TrcMarkers {
         trc_pair(path)
     }
     fn manifest_files(&self, markers: Option<PathBuf>, force: Vec<PathBuf>) -> Result<TrialFiles> {
-        Ok(TrialFiles::Paired {
-            markers,
-            force: one_force_file(self, force)?,
-        })
+        paired(self, markers, force)
     }
     fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
         match files.format() {
@@ -816,10 +818,7 @@ impl Format for MotionAnalysis {
         Ok(force_with_trc(path, &[".forces"]))
     }
     fn manifest_files(&self, markers: Option<PathBuf>, force: Vec<PathBuf>) -> Result<TrialFiles> {
-        Ok(TrialFiles::Paired {
-            markers,
-            force: one_force_file(self, force)?,
-        })
+        paired(self, markers, force)
     }
     fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
         read_pair(self, files, opts, |p, t| {
