@@ -31,6 +31,49 @@ pub enum Command {
     Settings(SettingsArgs),
     /// Print (or write) SLURM scripts for a cohort: an array job of shards and the merge after it.
     Slurm(SlurmArgs),
+    /// Where in stance do conditions differ? Paired t, repeated-measures ANOVA or regression on
+    /// the subjects' mean curves, with random-field or permutation inference.
+    Stats(StatsArgs),
+}
+
+/// `legspring stats`.
+#[derive(Debug, Args)]
+pub struct StatsArgs {
+    /// A run's output folder (its `subject_curves.csv`) or a CSV of curves in long form with the
+    /// columns `subject,condition,node,value`.
+    pub input: PathBuf,
+    /// The test.
+    #[arg(long, value_parser = ["ttest_paired", "anova1rm", "regress"])]
+    pub test: String,
+    /// The quantity compared: a column of the run's `subject_curves.csv` (default
+    /// `stiffness_dimless`), or of the CSV (default `value`).
+    #[arg(long)]
+    pub quantity: Option<String>,
+    /// Conditions to compare, comma-separated (ttest_paired: A,B gives t of A − B).
+    #[arg(long, value_delimiter = ',')]
+    pub conditions: Option<Vec<String>>,
+    /// Type I error rate.
+    #[arg(long, default_value_t = 0.05)]
+    pub alpha: f64,
+    /// Permutation inference instead of random field theory.
+    #[arg(long)]
+    pub nonparametric: bool,
+    /// Relabellings for --nonparametric: a number, or `all` (every one exists is used when
+    /// fewer exist than asked for).
+    #[arg(long, default_value = "10000", value_name = "N|all")]
+    pub permutations: String,
+    /// Seed of the sampled relabellings.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Write `stats.json`, `clusters.csv` and `stats.html` (with its figure) into this folder.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the result as one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Worker threads for the permutations (default: all cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
 }
 
 /// Settings sources shared by run, merge and settings.

@@ -18,6 +18,7 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Model(a) => model(a),
         Command::Run(a) => run_cmd(a),
         Command::Slurm(a) => crate::slurm::slurm_cmd(a),
+        Command::Stats(a) => crate::stats_cmd::stats_cmd(a),
         Command::Merge(a) => {
             let settings = build_settings(a.settings.config.as_deref(), &a.settings.set)?;
             legspring::run::merge(&a.out, settings, jobs_flag(a.jobs)?)
@@ -87,7 +88,7 @@ fn shard_from_slurm(get: &dyn Fn(&str) -> Option<String>) -> Result<(usize, usiz
 use legspring::MAX_JOBS;
 
 /// `--jobs`, or all cores, checked against [`MAX_JOBS`].
-fn jobs_flag(jobs: Option<usize>) -> Result<usize> {
+pub(crate) fn jobs_flag(jobs: Option<usize>) -> Result<usize> {
     let jobs = jobs.unwrap_or_else(|| {
         std::thread::available_parallelism()
             .map_or(1, |n| n.get())

@@ -3,6 +3,7 @@
 //! The binary parses flags into these; the Python package passes its arguments to the same
 //! functions.
 
+pub mod compare;
 pub mod discover;
 pub mod inspect;
 pub mod predict;

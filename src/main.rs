@@ -4,6 +4,7 @@
 mod cli;
 mod commands;
 mod slurm;
+mod stats_cmd;
 
 use clap::Parser;
 

@@ -72,7 +72,7 @@ pub struct FigureSpec {
 
 /// The Okabe–Ito palette (Okabe & Ito 2008), readable by colour-blind readers; ordered so that
 /// neighbouring curves also differ in lightness in greyscale (yellow, too light on white, last).
-const COLOURS: [RGBColor; 8] = [
+pub(crate) const COLOURS: [RGBColor; 8] = [
     RGBColor(0, 114, 178),
     RGBColor(230, 159, 0),
     RGBColor(0, 158, 115),
@@ -195,6 +195,18 @@ fn draw<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
+    draw_on(&root, f)?;
+    root.present().map_err(|e| e.to_string())
+}
+
+/// Draws a curve figure into `root` (part of a larger drawing, not yet presented).
+pub(crate) fn draw_on<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    f: &FigureSpec,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let (x0, x1) = match f.kind {
         FigureKind::OverStance => range(&f.curves, Axis::X),
@@ -202,7 +214,7 @@ where
     };
     let (y0, y1) = robust_range(&f.curves, Axis::Y(f.kind));
     let mut chart = styled_chart(
-        &root,
+        root,
         (&f.title, 22),
         (x0, x1),
         (y0, y1),
@@ -258,7 +270,7 @@ where
             FigureKind::Function => SeriesLabelPosition::LowerRight,
         },
     )?;
-    root.present().map_err(|e| e.to_string())
+    Ok(())
 }
 
 fn hex(c: RGBColor) -> String {

@@ -9,7 +9,7 @@ use crate::grouping::GroupingOutcome;
 use maud::{html, Markup, PreEscaped, DOCTYPE};
 use polars::prelude::*;
 
-const STYLE: &str = "body{font-family:sans-serif;margin:2em;max-width:1900px}img{width:440px;border:1px solid #ddd;margin:4px}table{border-collapse:collapse;font-size:12px}td,th{border:1px solid #ccc;padding:2px 5px;text-align:right}th{background:#f0f0f0}.fail{color:#a00}.wrap{overflow-x:auto;max-width:100%}.wrap th,.wrap td{white-space:nowrap}.wrap th{cursor:pointer}.wrap tr>*:nth-child(1),.wrap tr>*:nth-child(2),.wrap tr>*:nth-child(3){position:sticky;background:#fff;z-index:1;min-width:70px;max-width:70px;overflow:hidden}.wrap tr>*:nth-child(1){left:0}.wrap tr>*:nth-child(2){left:81px}.wrap tr>*:nth-child(3){left:162px}.wrap th:nth-child(-n+3){background:#f0f0f0}ul.trials{columns:3}figure.fig{display:inline-block;width:440px;margin:4px;vertical-align:top;border:1px solid #ddd}figure.fig svg{width:100%;height:auto}.toggles{font-size:11px}figcaption{font-size:11px}";
+pub(crate) const STYLE: &str = "body{font-family:sans-serif;margin:2em;max-width:1900px}img{width:440px;border:1px solid #ddd;margin:4px}table{border-collapse:collapse;font-size:12px}td,th{border:1px solid #ccc;padding:2px 5px;text-align:right}th{background:#f0f0f0}.fail{color:#a00}.wrap{overflow-x:auto;max-width:100%}.wrap th,.wrap td{white-space:nowrap}.wrap th{cursor:pointer}.wrap tr>*:nth-child(1),.wrap tr>*:nth-child(2),.wrap tr>*:nth-child(3){position:sticky;background:#fff;z-index:1;min-width:70px;max-width:70px;overflow:hidden}.wrap tr>*:nth-child(1){left:0}.wrap tr>*:nth-child(2){left:81px}.wrap tr>*:nth-child(3){left:162px}.wrap th:nth-child(-n+3){background:#f0f0f0}ul.trials{columns:3}figure.fig{display:inline-block;width:440px;margin:4px;vertical-align:top;border:1px solid #ddd}figure.fig svg{width:100%;height:auto}figure.wide{width:820px}.toggles{font-size:11px}figcaption{font-size:11px}";
 
 /// Sorts the subjects table by a clicked column (numbers numerically, empty cells last); plain
 /// inline script, no network.
@@ -71,6 +71,8 @@ pub struct Page<'a> {
     pub trials: &'a [(String, String, bool)],
     /// The QC table: one row per analysed trial, failing trials first.
     pub qc: &'a [QcRow],
+    /// The "Conditions compared" section (report::compared).
+    pub compared: &'a maud::Markup,
 }
 
 /// One trial's verdicts for the index's QC table.
@@ -182,6 +184,7 @@ pub fn index_html(page: &Page) -> String {
         com_sources,
         trials,
         qc,
+        compared,
     } = *page;
     let body = html! {
         (DOCTYPE)
@@ -220,6 +223,7 @@ pub fn index_html(page: &Page) -> String {
                     (PreEscaped(TOGGLE_SCRIPT))
                     (gallery(figures))
                 }
+                (compared)
                 h2 { "Grouping" }
                 ul { @for g in grouping { (grouping_item(g)) } }
                 h2 { "Subjects × conditions" }

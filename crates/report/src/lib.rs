@@ -2,6 +2,7 @@
 //! Parquet via polars), figures (plotters) and an offline `index.html` (docs/method.md §8).
 #![deny(missing_docs)]
 
+pub mod compared;
 pub mod conditions;
 pub mod csv;
 pub mod export;
@@ -158,6 +159,21 @@ pub fn write_report(
     // The profiles table (100 rows per stance, the largest by far) needs only the records and
     // the groups: it is written, a row group at a time, beside everything else, the building of
     // the other tables included.
+    let measured = conditions::measured_frequencies(records);
+    let group_of = |c: &str, s: &str| {
+        groups
+            .get(&(c.to_string(), s.to_string()))
+            .cloned()
+            .unwrap_or_default()
+    };
+    let labels: Vec<(String, String)> = records
+        .iter()
+        .map(|r| (r.condition.clone(), group_of(&r.condition, &r.subject)))
+        .collect();
+    let palette = conditions::Palette::new(
+        labels.iter().map(|(c, g)| (c.as_str(), g.as_str())),
+        &measured,
+    );
     let profile_rows = tables::profile_row_count(records);
     let write_profiles = || -> Result<f64, ReportError> {
         write::write_table_batched(out, TABLES[0], profile_rows, |range| {
@@ -174,21 +190,6 @@ pub fn write_report(
                 source,
             })?;
         }
-        let measured = conditions::measured_frequencies(records);
-        let group_of = |c: &str, s: &str| {
-            groups
-                .get(&(c.to_string(), s.to_string()))
-                .cloned()
-                .unwrap_or_default()
-        };
-        let labels: Vec<(String, String)> = records
-            .iter()
-            .map(|r| (r.condition.clone(), group_of(&r.condition, &r.subject)))
-            .collect();
-        let palette = conditions::Palette::new(
-            labels.iter().map(|(c, g)| (c.as_str(), g.as_str())),
-            &measured,
-        );
         // What needs the records alone, the subject figures and the trial pages, is drawn at
         // once, beside the building of the other tables; the condition figures and the
         // stability map follow the build. Every figure and page is a task of its own.
@@ -337,6 +338,13 @@ pub fn write_report(
     com_sources.sort_by_key(|c| c.name());
     com_sources.dedup();
     let qc = qc_rows(records, &trial_pages);
+    let curves = compared::subject_curves(records, settings);
+    write::write_table(out, compared::TABLE, &mut compared::table(&curves)?)?;
+    let compared = compared::compare_all(&curves, &settings.stats);
+    write::write_bytes(
+        &out.join(compared::JSON),
+        compared::json(&compared).as_bytes(),
+    )?;
     let page = html::index_html(&html::Page {
         title: "legspring report",
         figures: &figs,
@@ -351,13 +359,18 @@ pub fn write_report(
         com_sources: &com_sources,
         trials: &trial_pages,
         qc: &qc,
+        compared: &compared::section(&compared, &palette),
     });
     write::write_bytes(&out.join("index.html"), page.as_bytes())?;
     // Every report file is on disk before the run records it.
     write::sync_written(out)?;
     Ok(ReportSummary {
         grouping: t.grouping,
-        tables: TABLES.iter().map(|s| s.to_string()).collect(),
+        tables: TABLES
+            .iter()
+            .chain([&compared::TABLE])
+            .map(|s| s.to_string())
+            .collect(),
         figures: inline.iter().map(|f| f.path.clone()).chain(figs).collect(),
         tables_s,
         figures_s,

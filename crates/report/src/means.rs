@@ -87,14 +87,7 @@ pub fn condition_means(
                 .collect();
             let mut constrained = Vec::with_capacity(100);
             for j in 0..100 {
-                let keep = |p: &StanceProfile, k: usize| {
-                    // The pair selection is about the pairwise fit; other methods have no pairs
-                    // to select.
-                    !QUANTITIES[k].2
-                        || settings.pairs == PairSelection::All
-                        || p.method != estimate::Method::Pairwise
-                        || p.well_conditioned[j / 2]
-                };
+                let keep = |p: &StanceProfile, k: usize| kept(p, k, j, settings);
                 for (k, (_, f, _)) in QUANTITIES.iter().enumerate() {
                     let contributing = subjects
                         .values()
@@ -103,14 +96,7 @@ pub fn condition_means(
                     let values: Vec<f64> = match settings.weighting {
                         Weighting::SubjectMeans => subjects
                             .values()
-                            .filter_map(|v| {
-                                let xs: Vec<f64> = v
-                                    .iter()
-                                    .filter(|(_, p)| keep(p, k))
-                                    .filter_map(|(_, p)| f(p, j))
-                                    .collect();
-                                mean_sd(&xs).0
-                            })
+                            .filter_map(|v| subject_mean(v.iter().map(|x| x.1), k, j, settings))
                             .collect(),
                         Weighting::PooledStances => subjects
                             .values()
@@ -140,6 +126,29 @@ pub fn condition_means(
             }
         })
         .collect()
+}
+
+/// Whether stance profile `p` gives quantity `k` at sample `j` to a mean: the pair selection
+/// is about the pairwise fit (other methods have no pairs to select).
+fn kept(p: &StanceProfile, k: usize, j: usize, settings: &ReportSettings) -> bool {
+    !QUANTITIES[k].2
+        || settings.pairs == PairSelection::All
+        || p.method != estimate::Method::Pairwise
+        || p.well_conditioned[j / 2]
+}
+
+/// One subject's mean of quantity `k` at sample `j` over its stances (`None`: no value).
+pub fn subject_mean<'a>(
+    stances: impl Iterator<Item = &'a StanceProfile>,
+    k: usize,
+    j: usize,
+    settings: &ReportSettings,
+) -> Option<f64> {
+    let xs: Vec<f64> = stances
+        .filter(|p| kept(p, k, j, settings))
+        .filter_map(|p| (QUANTITIES[k].1)(p, j))
+        .collect();
+    mean_sd(&xs).0
 }
 
 /// One subject in one condition: counts, calibration and the mean and SD of every stance

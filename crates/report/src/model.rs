@@ -213,6 +213,36 @@ impl Default for OutlierSettings {
     }
 }
 
+/// The index's "Conditions compared" section (report::compared): which tests on which
+/// quantities of the subjects' mean curves.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct StatsSettings {
+    /// Tests run (default `["anova1rm"]`, with post hoc pairs; `regress` on conditions that
+    /// name a frequency; empty: the section is off).
+    pub tests: Vec<stats::Test>,
+    /// Profile quantities compared (default `stiffness_dimless`, `rest_length_linit`).
+    pub quantities: Vec<String>,
+    /// Type I error rate (default 0.05).
+    pub alpha: f64,
+    /// Relabellings of a permutation test; 0 (default): random field theory instead.
+    pub permutations: u64,
+    /// Seed of the sampled relabellings (default 0).
+    pub seed: u64,
+}
+
+impl Default for StatsSettings {
+    fn default() -> Self {
+        StatsSettings {
+            tests: vec![stats::Test::Anova1rm],
+            quantities: vec!["stiffness_dimless".into(), "rest_length_linit".into()],
+            alpha: 0.05,
+            permutations: 0,
+            seed: 0,
+        }
+    }
+}
+
 /// Report settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
@@ -232,6 +262,8 @@ pub struct ReportSettings {
     pub outliers: OutlierSettings,
     /// Which pages to write (default `all`: the index and a page per trial).
     pub pages: Pages,
+    /// The comparisons between conditions on the index page.
+    pub stats: StatsSettings,
 }
 
 /// Which HTML pages a run writes.

@@ -1,0 +1,89 @@
+//! What `stats` reads and writes around the stats crate: where a run keeps its curves, the
+//! plain-language summary, and the output folder.
+
+use anyhow::{Context, Result};
+use stats::{CurveSet, Outcome};
+use std::path::{Path, PathBuf};
+
+/// The subject curves a run writes (long form, one column per quantity).
+pub const SUBJECT_CURVES: &str = "subject_curves.csv";
+
+/// The curves file and the column to read: a run folder's `subject_curves.csv` (quantity
+/// default `stiffness_dimless`) or a long-form CSV (column default `value`).
+pub fn curves_source(input: &Path, quantity: Option<&str>) -> (PathBuf, String) {
+    if input.is_dir() {
+        (
+            input.join(SUBJECT_CURVES),
+            quantity.unwrap_or("stiffness_dimless").to_string(),
+        )
+    } else {
+        (input.to_path_buf(), quantity.unwrap_or("value").to_string())
+    }
+}
+
+/// The frequency each condition label names (`1.2`, `1.2 Hz`, `f1.2`), for `regress`; labels
+/// naming none are left out (and refused by the test if chosen).
+pub fn condition_values(set: &CurveSet) -> std::collections::BTreeMap<String, f64> {
+    set.conditions()
+        .into_iter()
+        .filter_map(|c| report::conditions::frequency_hz(&c).map(|f| (c, f)))
+        .collect()
+}
+
+/// One sentence per cluster, and the threshold, as a researcher would write them.
+pub fn describe(o: &Outcome, quantity: &str) -> String {
+    let mut s = format!(
+        "{} on {quantity}: {} subjects, {} curves, {} ({}), df = ({}, {}), FWHM = {:.2} nodes, z* = {:.4}{}\n",
+        o.test,
+        o.subjects.len(),
+        o.observations,
+        o.conditions.join(" vs "),
+        match o.permutations {
+            Some(n) => format!("{n} permutations{}", if o.exact == Some(true) { ", all" } else { "" }),
+            None => "random field theory".to_string(),
+        },
+        fmt_df(o.df[0]),
+        fmt_df(o.df[1]),
+        o.fwhm,
+        o.zstar,
+        if o.missing.is_empty() { String::new() } else { format!(", {} missing cells", o.missing.len()) },
+    );
+    s.push_str(&report::compared::sentences(o, quantity).join("\n"));
+    s.push('\n');
+    for p in &o.post_hoc {
+        s.push_str(&format!(
+            "  post hoc {} (α = {:.4}): ",
+            p.conditions.join(" − "),
+            p.alpha
+        ));
+        let said = report::compared::sentences(p, quantity);
+        s.push_str(&said.join("; "));
+        s.push('\n');
+    }
+    s
+}
+
+/// Degrees of freedom as written (whole numbers without decimals).
+fn fmt_df(v: f64) -> String {
+    if v.fract() == 0.0 {
+        format!("{v:.0}")
+    } else {
+        format!("{v:.3}")
+    }
+}
+
+/// `stats.json`, `clusters.csv` and `stats.html` into `out`, each atomically.
+pub fn write_outcome(out: &Path, set: &CurveSet, quantity: &str, o: &Outcome) -> Result<()> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    report::write::write_bytes(
+        &out.join("stats.json"),
+        serde_json::to_string_pretty(o)?.as_bytes(),
+    )?;
+    report::write::write_bytes(
+        &out.join("clusters.csv"),
+        report::compared::clusters_csv(o).as_bytes(),
+    )?;
+    let page = report::compared::page(set, quantity, o);
+    report::write::write_bytes(&out.join("stats.html"), page.as_bytes())?;
+    Ok(())
+}
