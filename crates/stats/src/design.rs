@@ -166,32 +166,28 @@ impl Design {
         match (self, relabel) {
             (Design::Paired { d, sum_sq }, Relabel::Signs(s)) => {
                 let n = d.len() as f64;
-                for (j, o) in out.iter_mut().enumerate() {
-                    let mean = d.iter().zip(s).map(|(r, s)| s * r[j]).sum::<f64>() / n;
-                    let var = (sum_sq[j] - n * mean * mean) / (n - 1.0);
+                out.iter_mut().for_each(|o| *o = 0.0);
+                for (r, s) in d.iter().zip(s) {
+                    out.iter_mut().zip(r).for_each(|(o, v)| *o += s * v);
+                }
+                for (o, ss) in out.iter_mut().zip(sum_sq) {
+                    let mean = *o / n;
+                    let var = (ss - n * mean * mean) / (n - 1.0);
                     *o = mean / (var.max(0.0) / n).sqrt();
                 }
             }
-            (
-                Design::Anova {
-                    yc,
-                    condition,
-                    info_pinv,
-                    ss_within,
-                    df,
-                    ..
-                },
-                Relabel::Order(order),
-            ) => {
+            (Design::Anova { yc, condition, info_pinv, ss_within, df, .. }, Relabel::Order(order)) => {
                 let k = info_pinv.nrows();
-                let mut b = vec![0.0; k];
+                let q = out.len();
+                // Per-condition sums of the centred curves, condition × node, row by row.
+                let mut b = vec![0.0; k * q];
+                for (i, r) in yc.iter().enumerate() {
+                    let row = &mut b[condition[order[i]] * q..][..q];
+                    row.iter_mut().zip(r).for_each(|(x, v)| *x += v);
+                }
                 for (j, o) in out.iter_mut().enumerate() {
-                    b.iter_mut().for_each(|x| *x = 0.0);
-                    for (i, r) in yc.iter().enumerate() {
-                        b[condition[order[i]]] += r[j];
-                    }
                     let ss_cond: f64 = (0..k)
-                        .map(|p| b[p] * (0..k).map(|l| info_pinv[(p, l)] * b[l]).sum::<f64>())
+                        .map(|p| b[p * q + j] * (0..k).map(|l| info_pinv[(p, l)] * b[l * q + j]).sum::<f64>())
                         .sum();
                     let ss_err = (ss_within[j] - ss_cond).max(0.0);
                     *o = (ss_cond / df[0]) / (ss_err / df[1]);
@@ -199,14 +195,15 @@ impl Design {
             }
             (Design::Regress { yc, xc, sxx, syy }, Relabel::Order(order)) => {
                 let dfe = xc.len() as f64 - 2.0;
-                for (j, o) in out.iter_mut().enumerate() {
-                    let sxy: f64 = yc
-                        .iter()
-                        .enumerate()
-                        .map(|(i, r)| xc[order[i]] * r[j])
-                        .sum();
-                    let ss_res = (syy[j] - sxy * sxy / sxx).max(0.0);
-                    *o = sxy / (sxx * ss_res / dfe).sqrt();
+                out.iter_mut().for_each(|o| *o = 0.0);
+                for (i, r) in yc.iter().enumerate() {
+                    let x = xc[order[i]];
+                    out.iter_mut().zip(r).for_each(|(o, v)| *o += x * v);
+                }
+                for (o, (sy, s)) in out.iter_mut().zip(syy.iter().zip(std::iter::repeat(*sxx))) {
+                    let sxy = *o;
+                    let ss_res = (sy - sxy * sxy / s).max(0.0);
+                    *o = sxy / (s * ss_res / dfe).sqrt();
                 }
             }
             _ => unreachable!("a relabelling of the other design's kind"),

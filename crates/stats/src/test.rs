@@ -448,23 +448,25 @@ fn nonparametric(
         Permutations::Sample(n) => (n.max(1), false),
     };
     let q = z.len();
-    let each = |i: u64, f: &dyn Fn(&[f64]) -> f64| {
-        let mut field = vec![0.0; q];
-        design.field(&permute::nth(design, i, enumerate, seed), &mut field);
-        f(&field)
+    let field = |i: u64| {
+        let mut f = vec![0.0; q];
+        design.field(&permute::nth(design, i, enumerate, seed), &mut f);
+        f
     };
-    let peak = |f: &[f64]| {
-        f.iter()
-            .map(|v| if two_tailed { v.abs() } else { *v })
-            .fold(f64::NEG_INFINITY, f64::max)
+    let peak = |f: &[f64]| f.iter().map(|v| if two_tailed { v.abs() } else { *v }).fold(f64::NEG_INFINITY, f64::max);
+    // The fields are kept between the two passes when they fit in KEPT_VALUES, else made again.
+    let kept: Option<Vec<Vec<f64>>> = (n.saturating_mul(q as u64) <= KEPT_VALUES).then(|| (0..n).into_par_iter().map(field).collect());
+    let mut maxima: Vec<f64> = match &kept {
+        Some(fields) => fields.par_iter().map(|f| peak(f)).collect(),
+        None => (0..n).into_par_iter().map(|i| peak(&field(i))).collect(),
     };
-    let mut maxima: Vec<f64> = (0..n).into_par_iter().map(|i| each(i, &peak)).collect();
     maxima.sort_by(f64::total_cmp);
     let zstar = quantile(&maxima, 1.0 - alpha);
-    let masses: Vec<f64> = (0..n)
-        .into_par_iter()
-        .map(|i| each(i, &|f: &[f64]| clusters::max_mass(f, zstar, two_tailed)))
-        .collect();
+    let mass = |f: &[f64]| clusters::max_mass(f, zstar, two_tailed);
+    let masses: Vec<f64> = match &kept {
+        Some(fields) => fields.par_iter().map(|f| mass(f)).collect(),
+        None => (0..n).into_par_iter().map(|i| mass(&field(i))).collect(),
+    };
     let clusters = clusters::find(z, zstar, two_tailed)
         .into_iter()
         .map(|r| {
@@ -484,6 +486,9 @@ fn nonparametric(
         .collect();
     Ok((zstar, clusters, n, enumerate))
 }
+
+/// Most field values a permutation test keeps between its two passes (16 M: 128 MB).
+const KEPT_VALUES: u64 = 16 << 20;
 
 /// The `p` quantile of sorted values, linear between order statistics at (n − 1)·p.
 fn quantile(sorted: &[f64], p: f64) -> f64 {
