@@ -30,3 +30,5 @@ mod run_cohort;
 mod safe_outputs;
 #[path = "suite/snapshot.rs"]
 mod snapshot;
+#[path = "suite/stats.rs"]
+mod stats;

@@ -101,6 +101,28 @@ impl ReportSettings {
                 "non-empty condition labels",
             ));
         }
+        setting("report.stats.alpha", self.stats.alpha, 1e-6, 0.5, "")?;
+        ingest::check::count(
+            Source::Setting,
+            "report.stats.permutations",
+            self.stats.permutations,
+            0,
+            stats::permute::MAX_ENUMERATED,
+        )?;
+        let known = crate::tables::QUANTITIES.map(|q| q.0);
+        if let Some(q) = self
+            .stats
+            .quantities
+            .iter()
+            .find(|q| !known.contains(&q.as_str()))
+        {
+            return Err(invalid(
+                Source::Setting,
+                "report.stats.quantities",
+                format!("{q:?}"),
+                &format!("profile quantities ({})", known.join(", ")),
+            ));
+        }
         Ok(())
     }
 }

@@ -176,7 +176,17 @@ impl Design {
                     *o = mean / (var.max(0.0) / n).sqrt();
                 }
             }
-            (Design::Anova { yc, condition, info_pinv, ss_within, df, .. }, Relabel::Order(order)) => {
+            (
+                Design::Anova {
+                    yc,
+                    condition,
+                    info_pinv,
+                    ss_within,
+                    df,
+                    ..
+                },
+                Relabel::Order(order),
+            ) => {
                 let k = info_pinv.nrows();
                 let q = out.len();
                 // Per-condition sums of the centred curves, condition × node, row by row.
@@ -187,7 +197,12 @@ impl Design {
                 }
                 for (j, o) in out.iter_mut().enumerate() {
                     let ss_cond: f64 = (0..k)
-                        .map(|p| b[p * q + j] * (0..k).map(|l| info_pinv[(p, l)] * b[l * q + j]).sum::<f64>())
+                        .map(|p| {
+                            b[p * q + j]
+                                * (0..k)
+                                    .map(|l| info_pinv[(p, l)] * b[l * q + j])
+                                    .sum::<f64>()
+                        })
                         .sum();
                     let ss_err = (ss_within[j] - ss_cond).max(0.0);
                     *o = (ss_cond / df[0]) / (ss_err / df[1]);

@@ -453,9 +453,14 @@ fn nonparametric(
         design.field(&permute::nth(design, i, enumerate, seed), &mut f);
         f
     };
-    let peak = |f: &[f64]| f.iter().map(|v| if two_tailed { v.abs() } else { *v }).fold(f64::NEG_INFINITY, f64::max);
+    let peak = |f: &[f64]| {
+        f.iter()
+            .map(|v| if two_tailed { v.abs() } else { *v })
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
     // The fields are kept between the two passes when they fit in KEPT_VALUES, else made again.
-    let kept: Option<Vec<Vec<f64>>> = (n.saturating_mul(q as u64) <= KEPT_VALUES).then(|| (0..n).into_par_iter().map(field).collect());
+    let kept: Option<Vec<Vec<f64>>> = (n.saturating_mul(q as u64) <= KEPT_VALUES)
+        .then(|| (0..n).into_par_iter().map(field).collect());
     let mut maxima: Vec<f64> = match &kept {
         Some(fields) => fields.par_iter().map(|f| peak(f)).collect(),
         None => (0..n).into_par_iter().map(|i| peak(&field(i))).collect(),
