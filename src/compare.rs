@@ -2,8 +2,67 @@
 //! plain-language summary, and the output folder.
 
 use anyhow::{Context, Result};
-use stats::{CurveSet, Outcome};
+use stats::{Comparison, CurveSet, Inference, Outcome, Test};
 use std::path::{Path, PathBuf};
+
+/// What `legspring stats` (and `legspring.stats` in Python) is asked.
+#[derive(Debug, Clone)]
+pub struct Request {
+    /// A run's output folder or a long-form curves CSV.
+    pub input: PathBuf,
+    /// The column compared (default: `stiffness_dimless` for a run, `value` for a CSV).
+    pub quantity: Option<String>,
+    /// The test.
+    pub test: Test,
+    /// Conditions to compare (paired: A then B).
+    pub conditions: Option<Vec<String>>,
+    /// Type I error rate.
+    pub alpha: f64,
+    /// Random field theory or permutations.
+    pub inference: Inference,
+    /// Worker threads for the permutations.
+    pub jobs: usize,
+}
+
+/// A comparison made: the curves, the column they came from and the outcome.
+pub struct Answer {
+    /// The curves compared.
+    pub set: CurveSet,
+    /// The column read.
+    pub quantity: String,
+    /// The outcome.
+    pub outcome: Outcome,
+}
+
+/// Reads the curves and makes the comparison (post hoc pairs after an ANOVA; regress on the
+/// frequency each condition names).
+pub fn compare(r: &Request) -> Result<Answer> {
+    anyhow::ensure!(
+        r.alpha > 0.0 && r.alpha < 1.0,
+        "alpha {}: expected a value between 0 and 1",
+        r.alpha
+    );
+    let (file, quantity) = curves_source(&r.input, r.quantity.as_deref());
+    let curves = stats::curves::read_long_csv(&file, &quantity)?;
+    let set = CurveSet::new(curves).with_context(|| format!("{}", file.display()))?;
+    let what = Comparison {
+        test: r.test,
+        conditions: r.conditions.clone(),
+        alpha: r.alpha,
+        inference: r.inference,
+        post_hoc: r.test == Test::Anova1rm,
+        x: (r.test == Test::Regress).then(|| condition_values(&set)),
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(r.jobs)
+        .build()?;
+    let outcome = pool.install(|| stats::compare(&set, &what))?;
+    Ok(Answer {
+        set,
+        quantity,
+        outcome,
+    })
+}
 
 /// The subject curves a run writes (long form, one column per quantity).
 pub const SUBJECT_CURVES: &str = "subject_curves.csv";

@@ -3,39 +3,31 @@
 
 use crate::cli::StatsArgs;
 use anyhow::{Context, Result};
-use stats::{Comparison, CurveSet, Inference, Permutations, Test};
+use stats::{Inference, Permutations};
 use std::process::ExitCode;
 
 /// Runs one comparison and prints (or writes) its outcome.
 pub fn stats_cmd(a: StatsArgs) -> Result<ExitCode> {
-    let test: Test = a.test.parse().map_err(anyhow::Error::msg)?;
-    let inference = inference(&a)?;
-    anyhow::ensure!(
-        a.alpha > 0.0 && a.alpha < 1.0,
-        "--alpha {}: expected a value between 0 and 1",
-        a.alpha
-    );
-    let (file, column) = legspring::compare::curves_source(&a.input, a.quantity.as_deref());
-    let curves = stats::curves::read_long_csv(&file, &column)?;
-    let set = CurveSet::new(curves).with_context(|| format!("{}", file.display()))?;
-    let what = Comparison {
-        test,
+    let request = legspring::compare::Request {
+        input: a.input.clone(),
+        quantity: a.quantity.clone(),
+        test: a.test.parse().map_err(anyhow::Error::msg)?,
         conditions: a.conditions.clone(),
         alpha: a.alpha,
-        inference,
-        post_hoc: test == Test::Anova1rm,
-        x: (test == Test::Regress).then(|| legspring::compare::condition_values(&set)),
+        inference: inference(&a)?,
+        jobs: crate::commands::jobs_flag(a.jobs)?,
     };
-    let jobs = crate::commands::jobs_flag(a.jobs)?;
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build()?;
-    let outcome = pool.install(|| stats::compare(&set, &what))?;
+    let answer = legspring::compare::compare(&request)?;
     if let Some(out) = &a.out {
-        legspring::compare::write_outcome(out, &set, &column, &outcome)?;
+        legspring::compare::write_outcome(out, &answer.set, &answer.quantity, &answer.outcome)?;
     }
     if a.json {
-        legspring::tell_text(&format!("{}\n", serde_json::to_string(&outcome)?));
+        legspring::tell_text(&format!("{}\n", serde_json::to_string(&answer.outcome)?));
     } else {
-        legspring::tell_text(&legspring::compare::describe(&outcome, &column));
+        legspring::tell_text(&legspring::compare::describe(
+            &answer.outcome,
+            &answer.quantity,
+        ));
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -30,6 +30,8 @@ __all__ = [
     "analyse",
     "profiles_frame",
     "run",
+    "stats",
+    "Stats",
     "__version__",
 ]
 
@@ -285,3 +287,99 @@ def run(
     """
     code = _legspring.run(os.fspath(path), os.fspath(out), dict(settings or {}), jobs, force)
     return Result(Path(out), code)
+
+
+@dataclass
+class Stats:
+    """Where in stance conditions differ (``legspring stats``; docs/method.md §10).
+
+    Arrays run over the tested nodes, the first of which is input node ``first_node``.
+    """
+
+    #: ``ttest_paired``, ``anova1rm`` or ``regress``.
+    test: str
+    #: Conditions compared (paired: A, B for t of A − B).
+    conditions: List[str]
+    #: Subjects contributing.
+    subjects: List[str]
+    #: The statistic (t or F) at each node.
+    z: np.ndarray
+    #: The critical threshold (two-tailed for t).
+    zstar: float
+    #: Degrees of freedom (effect, error).
+    df: tuple
+    #: Residual smoothness, nodes.
+    fwhm: float
+    #: Whether any node exceeds z*.
+    h0reject: bool
+    #: One row per cluster: start_node, end_node (fractional input nodes), sign, extent_nodes,
+    #: mass, p.
+    clusters: pd.DataFrame
+    #: Input node of z[0], and nodes per input curve.
+    first_node: int
+    input_nodes: int
+    #: Relabellings used (None: random field theory).
+    permutations: Optional[int]
+    #: Subject × condition cells without a curve.
+    missing: List[Dict[str, str]]
+    #: Paired tests: mean_difference, cohen_d, band_lower, band_upper (arrays); else None.
+    effect: Optional[Dict[str, np.ndarray]]
+    #: After an ANOVA: the pairwise paired tests (Šidák level).
+    post_hoc: List["Stats"]
+    #: Every field as legspring wrote it.
+    raw: Dict[str, Any] = field(repr=False, default_factory=dict)
+
+    @property
+    def pct_stance(self) -> np.ndarray:
+        """Percent of the curve at each tested node."""
+        return 100.0 * (self.first_node + np.arange(len(self.z))) / (self.input_nodes - 1)
+
+    @classmethod
+    def _from(cls, o: Dict[str, Any]) -> "Stats":
+        clusters = pd.DataFrame(o["clusters"], columns=["start_node", "end_node", "sign", "extent_nodes", "mass", "p"])
+        effect = o.get("effect")
+        return cls(
+            test=o["test"],
+            conditions=o["conditions"],
+            subjects=o["subjects"],
+            z=np.asarray([np.nan if v is None else v for v in o["z"]], dtype=float),
+            zstar=o["zstar"],
+            df=tuple(o["df"]),
+            fwhm=o["fwhm"],
+            h0reject=o["h0reject"],
+            clusters=clusters,
+            first_node=o["first_node"],
+            input_nodes=o["input_nodes"],
+            permutations=o["permutations"],
+            missing=o["missing"],
+            effect=None if effect is None else {k: np.asarray(v, dtype=float) for k, v in effect.items()},
+            post_hoc=[cls._from(p) for p in o["post_hoc"]],
+            raw=o,
+        )
+
+
+def stats(
+    input: PathLike,
+    test: str,
+    quantity: Optional[str] = None,
+    conditions: Optional[List[str]] = None,
+    alpha: float = 0.05,
+    nonparametric: bool = False,
+    permutations: Union[int, str] = 10000,
+    seed: int = 0,
+    jobs: Optional[int] = None,
+) -> Stats:
+    """Compares conditions on the subjects' mean curves, as ``legspring stats`` does.
+
+    ``input`` is a run's output folder (its ``subject_curves.csv``; ``quantity`` defaults to
+    ``stiffness_dimless``) or a CSV ``subject,condition,node,value``. ``test`` is
+    ``ttest_paired`` (``conditions=[A, B]`` gives t of A − B), ``anova1rm`` (missing cells
+    allowed) or ``regress``. ``nonparametric`` uses ``permutations`` relabellings (``"all"``
+    for every one) drawn with ``seed``; else random field theory.
+    """
+    every = nonparametric and permutations == "all"
+    if nonparametric and not every and (not isinstance(permutations, int) or permutations < 1):
+        raise LegspringError(f"permutations: expected a whole number ≥ 1 or 'all', found {permutations!r}")
+    n = 0 if not nonparametric or every else int(permutations)
+    text = _legspring.stats(os.fspath(input), test, quantity, conditions, alpha, n, every, seed, jobs)
+    return Stats._from(json.loads(text))

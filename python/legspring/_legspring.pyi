@@ -36,3 +36,16 @@ def run(
     force: bool = False,
 ) -> int:
     """Runs the cohort pipeline; returns the exit code (1 when some trials failed)."""
+
+def stats(
+    input: _Path,
+    test: str,
+    quantity: Optional[str] = None,
+    conditions: Optional[list] = None,
+    alpha: float = 0.05,
+    permutations: int = 0,
+    all_permutations: bool = False,
+    seed: int = 0,
+    jobs: Optional[int] = None,
+) -> str:
+    """`legspring stats --json` as JSON text."""

@@ -131,3 +131,19 @@ def test_errors_cross_process_boundaries_and_jobs_take_joblibs_counts(tmp_path):
     for jobs in (0, 100000):
         with pytest.raises(legspring.LegspringError, match="jobs"):
             legspring.run(tmp_path, tmp_path / "out0", jobs=jobs)
+
+
+def test_stats_returns_the_clis_numbers_as_arrays_and_frames(runs):
+    cli_out, res = runs
+    s = legspring.stats(res.out, "anova1rm")
+    o = json.loads(subprocess.run([cli(), "stats", str(cli_out), "--test", "anova1rm", "--json"], check=True, capture_output=True).stdout)
+    assert s.z.dtype == np.float64 and np.array_equal(s.z, np.asarray(o["z"]))
+    assert s.zstar == o["zstar"] and s.df == tuple(o["df"]) and s.h0reject
+    assert list(s.clusters.columns) == ["start_node", "end_node", "sign", "extent_nodes", "mass", "p"]
+    assert len(s.clusters) == len(o["clusters"]) >= 1
+    assert len(s.post_hoc) == 3 and all(p.test == "ttest_paired" for p in s.post_hoc)
+    assert s.pct_stance[0] == pytest.approx(100.0 * s.first_node / 99)
+    p = legspring.stats(res.out, "ttest_paired", quantity="rest_length_linit", conditions=["3.6", "1.2"], nonparametric=True, permutations="all")
+    assert p.permutations == 8 and set(p.effect) == {"mean_difference", "cohen_d", "band_lower", "band_upper"}
+    with pytest.raises(legspring.LegspringError, match="two conditions"):
+        legspring.stats(res.out, "ttest_paired")

@@ -228,6 +228,50 @@ fn run(
     })
 }
 
+/// Compares conditions as `legspring stats --json` does; `permutations` 0 is random field
+/// theory, `None` with `nonparametric` every relabelling. Returns the outcome as JSON text.
+#[pyfunction]
+#[pyo3(name = "stats", signature = (input, test, quantity=None, conditions=None, alpha=0.05, permutations=0, all_permutations=false, seed=0, jobs=None))]
+#[allow(clippy::too_many_arguments)]
+fn compare_conditions(
+    py: Python<'_>,
+    input: PathBuf,
+    test: &str,
+    quantity: Option<String>,
+    conditions: Option<Vec<String>>,
+    alpha: f64,
+    permutations: u64,
+    all_permutations: bool,
+    seed: u64,
+    jobs: Option<i64>,
+) -> PyResult<String> {
+    use ::stats::{Inference, Permutations};
+    let inference = match (all_permutations, permutations) {
+        (true, _) => Inference::Permutation {
+            permutations: Permutations::All,
+            seed,
+        },
+        (false, 0) => Inference::Parametric,
+        (false, n) => Inference::Permutation {
+            permutations: Permutations::Sample(n),
+            seed,
+        },
+    };
+    let request = legspring::compare::Request {
+        input,
+        quantity,
+        test: test.parse().map_err(LegspringError::new_err)?,
+        conditions,
+        alpha,
+        inference,
+        jobs: worker_count(jobs)?,
+    };
+    py.detach(move || {
+        let answer = legspring::compare::compare(&request).map_err(py_err)?;
+        serde_json::to_string(&answer.outcome).map_err(py_err)
+    })
+}
+
 /// Worker threads for `jobs`, as joblib reads it: `None` or -1 all cores, -2 all but one, …;
 /// 0 and counts beyond `legspring::MAX_JOBS` are refused.
 fn worker_count(jobs: Option<i64>) -> PyResult<usize> {
@@ -256,6 +300,7 @@ fn _legspring(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(load_trial, m)?)?;
     m.add_function(wrap_pyfunction!(analyse, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(compare_conditions, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
