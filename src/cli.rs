@@ -65,6 +65,10 @@ pub struct StatsArgs {
     /// Seed of the sampled relabellings.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// The residuals behind the smoothness: the model's, or for `anova1rm` spm1d 0.4.55's
+    /// pseudo-residuals (to reproduce its numbers; docs/method.md §10).
+    #[arg(long, default_value = "model", value_parser = ["model", "spm1d"])]
+    pub smoothness: String,
     /// Write `stats.json`, `clusters.csv` and `stats.html` (with its figure) into this folder.
     #[arg(long)]
     pub out: Option<PathBuf>,

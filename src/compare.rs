@@ -20,6 +20,8 @@ pub struct Request {
     pub alpha: f64,
     /// Random field theory or permutations.
     pub inference: Inference,
+    /// The residuals behind the FWHM.
+    pub smoothness: stats::Smoothness,
     /// Worker threads for the permutations.
     pub jobs: usize,
 }
@@ -52,6 +54,7 @@ pub fn compare(r: &Request) -> Result<Answer> {
         inference: r.inference,
         post_hoc: r.test == Test::Anova1rm,
         x: (r.test == Test::Regress).then(|| condition_values(&set)),
+        smoothness: r.smoothness,
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(r.jobs)
@@ -80,12 +83,16 @@ pub fn curves_source(input: &Path, quantity: Option<&str>) -> (PathBuf, String) 
     }
 }
 
-/// The frequency each condition label names (`1.2`, `1.2 Hz`, `f1.2`), for `regress`; labels
-/// naming none are left out (and refused by the test if chosen).
+/// The value of each condition for `regress`: the label itself when it is a number, else the
+/// frequency it names (`1.2 Hz`, `f1.2`); labels naming none are left out (and refused by the
+/// test if chosen).
 pub fn condition_values(set: &CurveSet) -> std::collections::BTreeMap<String, f64> {
     set.conditions()
         .into_iter()
-        .filter_map(|c| report::conditions::frequency_hz(&c).map(|f| (c, f)))
+        .filter_map(|c| {
+            let plain = c.trim().parse::<f64>().ok().filter(|v| v.is_finite());
+            plain.or_else(|| report::conditions::frequency_hz(&c)).map(|f| (c, f))
+        })
         .collect()
 }
 

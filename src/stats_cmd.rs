@@ -15,6 +15,10 @@ pub fn stats_cmd(a: StatsArgs) -> Result<ExitCode> {
         conditions: a.conditions.clone(),
         alpha: a.alpha,
         inference: inference(&a)?,
+        smoothness: match a.smoothness.as_str() {
+            "spm1d" => stats::Smoothness::Spm1d,
+            _ => stats::Smoothness::Model,
+        },
         jobs: crate::commands::jobs_flag(a.jobs)?,
     };
     let answer = legspring::compare::compare(&request)?;

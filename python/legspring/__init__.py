@@ -367,6 +367,7 @@ def stats(
     nonparametric: bool = False,
     permutations: Union[int, str] = 10000,
     seed: int = 0,
+    smoothness: str = "model",
     jobs: Optional[int] = None,
 ) -> Stats:
     """Compares conditions on the subjects' mean curves, as ``legspring stats`` does.
@@ -375,11 +376,12 @@ def stats(
     ``stiffness_dimless``) or a CSV ``subject,condition,node,value``. ``test`` is
     ``ttest_paired`` (``conditions=[A, B]`` gives t of A − B), ``anova1rm`` (missing cells
     allowed) or ``regress``. ``nonparametric`` uses ``permutations`` relabellings (``"all"``
-    for every one) drawn with ``seed``; else random field theory.
+    for every one) drawn with ``seed``; else random field theory. ``smoothness="spm1d"``
+    estimates an ANOVA's FWHM as spm1d 0.4.55 does (to reproduce its numbers).
     """
     every = nonparametric and permutations == "all"
     if nonparametric and not every and (not isinstance(permutations, int) or permutations < 1):
         raise LegspringError(f"permutations: expected a whole number ≥ 1 or 'all', found {permutations!r}")
     n = 0 if not nonparametric or every else int(permutations)
-    text = _legspring.stats(os.fspath(input), test, quantity, conditions, alpha, n, every, seed, jobs)
+    text = _legspring.stats(os.fspath(input), test, quantity, conditions, alpha, n, every, seed, smoothness, jobs)
     return Stats._from(json.loads(text))

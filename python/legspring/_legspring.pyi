@@ -46,6 +46,7 @@ def stats(
     permutations: int = 0,
     all_permutations: bool = False,
     seed: int = 0,
+    smoothness: str = "model",
     jobs: Optional[int] = None,
 ) -> str:
     """`legspring stats --json` as JSON text."""

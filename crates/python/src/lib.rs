@@ -231,7 +231,7 @@ fn run(
 /// Compares conditions as `legspring stats --json` does; `permutations` 0 is random field
 /// theory, `None` with `nonparametric` every relabelling. Returns the outcome as JSON text.
 #[pyfunction]
-#[pyo3(name = "stats", signature = (input, test, quantity=None, conditions=None, alpha=0.05, permutations=0, all_permutations=false, seed=0, jobs=None))]
+#[pyo3(name = "stats", signature = (input, test, quantity=None, conditions=None, alpha=0.05, permutations=0, all_permutations=false, seed=0, smoothness="model", jobs=None))]
 #[allow(clippy::too_many_arguments)]
 fn compare_conditions(
     py: Python<'_>,
@@ -243,6 +243,7 @@ fn compare_conditions(
     permutations: u64,
     all_permutations: bool,
     seed: u64,
+    smoothness: &str,
     jobs: Option<i64>,
 ) -> PyResult<String> {
     use ::stats::{Inference, Permutations};
@@ -264,6 +265,11 @@ fn compare_conditions(
         conditions,
         alpha,
         inference,
+        smoothness: match smoothness {
+            "model" => ::stats::Smoothness::Model,
+            "spm1d" => ::stats::Smoothness::Spm1d,
+            other => return Err(LegspringError::new_err(format!("smoothness: expected \"model\" or \"spm1d\", found {other:?}"))),
+        },
         jobs: worker_count(jobs)?,
     };
     py.detach(move || {

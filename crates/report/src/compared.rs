@@ -177,6 +177,7 @@ fn comparison(set: &CurveSet, test: Test, settings: &StatsSettings) -> Compariso
         },
         post_hoc: test == Test::Anova1rm,
         x: (test == Test::Regress).then_some(x),
+        smoothness: Default::default(),
     }
 }
 

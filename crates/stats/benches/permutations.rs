@@ -25,6 +25,7 @@ fn main() {
             },
             post_hoc: false,
             x: None,
+            smoothness: Default::default(),
         };
         let mut times: Vec<f64> = (0..7)
             .map(|_| {

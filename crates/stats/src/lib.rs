@@ -13,4 +13,4 @@ pub mod test;
 
 pub use curves::{Curve, CurveSet};
 pub use error::StatsError;
-pub use test::{compare, Cluster, Comparison, Effect, Inference, Outcome, Permutations, Test};
+pub use test::{compare, Cluster, Comparison, Effect, Inference, Outcome, Permutations, Smoothness, Test};

@@ -45,6 +45,20 @@ impl std::str::FromStr for Test {
     }
 }
 
+/// Which residuals the smoothness (FWHM) is estimated from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Smoothness {
+    /// The fitted model's residuals (default).
+    #[default]
+    Model,
+    /// As spm1d 0.4.55 does for `anova1rm` with one curve per subject and condition: the
+    /// residuals of a least-squares fit on an intercept, the first condition's indicator and the
+    /// first subject's (its "pseudo-residuals"), to reproduce spm1d's numbers; the other tests
+    /// use the model's residuals, as spm1d does.
+    Spm1d,
+}
+
 /// How many relabellings a permutation test uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Permutations {
@@ -83,6 +97,8 @@ pub struct Comparison {
     pub post_hoc: bool,
     /// The regressor of each condition (regress); `None`: each label read as a number.
     pub x: Option<BTreeMap<String, f64>>,
+    /// The residuals behind the FWHM.
+    pub smoothness: Smoothness,
 }
 
 /// One cluster of the field beyond the critical threshold.
@@ -190,7 +206,10 @@ pub fn compare(set: &CurveSet, what: &Comparison) -> Result<Outcome, StatsError>
     let q = design.nodes();
     let mut z = vec![0.0; q];
     design.field(&design.identity(), &mut z);
-    let smooth = fwhm(&design.residuals());
+    let smooth = match (what.smoothness, what.test) {
+        (Smoothness::Spm1d, Test::Anova1rm) => fwhm(&spm1d_pseudo_residuals(set, &cells)),
+        _ => fwhm(&design.residuals()),
+    };
     let stat = if design.is_t() { Stat::T } else { Stat::F };
     let two_tailed = design.is_t();
     let (zstar, clusters, permutations, exact) = match what.inference {
@@ -267,7 +286,11 @@ fn chosen_conditions(set: &CurveSet, what: &Comparison) -> Result<Vec<String>, S
             }
             c.clone()
         }
-        None => present,
+        // A regression uses the conditions that have a value when none are named.
+        None => match (&what.x, what.test) {
+            (Some(x), Test::Regress) => present.into_iter().filter(|c| x.contains_key(c)).collect(),
+            _ => present,
+        },
     };
     let wanted = match what.test {
         Test::TtestPaired => chosen.len() == 2,
@@ -294,6 +317,30 @@ fn cells(set: &CurveSet, conditions: &[String]) -> BTreeMap<(String, usize), usi
                 .map(|k| ((c.subject.clone(), k), i))
         })
         .collect()
+}
+
+/// Residuals of each curve after a least-squares fit on 1, [condition = the first] and
+/// [subject = the first] (spm1d's pseudo-residuals of a one-observation RM-ANOVA).
+fn spm1d_pseudo_residuals(set: &CurveSet, cells: &BTreeMap<(String, usize), usize>) -> Vec<Vec<f64>> {
+    let first_subject = cells.keys().next().map(|(s, _)| s.clone()).unwrap_or_default();
+    let rows: Vec<([f64; 3], &Vec<f64>)> = cells
+        .iter()
+        .map(|((s, k), &i)| ([1.0, f64::from(u8::from(*k == 0)), f64::from(u8::from(*s == first_subject))], &set.curves[i].values))
+        .collect();
+    let x = nalgebra::DMatrix::from_fn(rows.len(), 3, |i, j| rows[i].0[j]);
+    let svd = x.clone().svd(true, true);
+    let q = set.nodes();
+    let mut res: Vec<Vec<f64>> = rows.iter().map(|(_, y)| y.to_vec()).collect();
+    for j in 0..q {
+        let y = nalgebra::DVector::from_iterator(rows.len(), rows.iter().map(|(_, v)| v[j]));
+        if let Ok(beta) = svd.solve(&y, 1e-12) {
+            let fit = &x * beta;
+            for (r, f) in res.iter_mut().zip(fit.iter()) {
+                r[j] -= f;
+            }
+        }
+    }
+    res
 }
 
 /// The subject × condition cells without a curve.
@@ -542,6 +589,7 @@ fn post_hoc(
                 inference: what.inference,
                 post_hoc: false,
                 x: None,
+                smoothness: what.smoothness,
             };
             compare(set, &pair)
         })
