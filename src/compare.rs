@@ -91,7 +91,9 @@ pub fn condition_values(set: &CurveSet) -> std::collections::BTreeMap<String, f6
         .into_iter()
         .filter_map(|c| {
             let plain = c.trim().parse::<f64>().ok().filter(|v| v.is_finite());
-            plain.or_else(|| report::conditions::frequency_hz(&c)).map(|f| (c, f))
+            plain
+                .or_else(|| report::conditions::frequency_hz(&c))
+                .map(|f| (c, f))
         })
         .collect()
 }

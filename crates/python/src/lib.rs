@@ -268,7 +268,11 @@ fn compare_conditions(
         smoothness: match smoothness {
             "model" => ::stats::Smoothness::Model,
             "spm1d" => ::stats::Smoothness::Spm1d,
-            other => return Err(LegspringError::new_err(format!("smoothness: expected \"model\" or \"spm1d\", found {other:?}"))),
+            other => {
+                return Err(LegspringError::new_err(format!(
+                    "smoothness: expected \"model\" or \"spm1d\", found {other:?}"
+                )))
+            }
         },
         jobs: worker_count(jobs)?,
     };

@@ -455,8 +455,18 @@ fn block(c: &Compared, palette: &Palette) -> Markup {
     }
 }
 
-/// The index page's section.
-pub fn section(compared: &[Compared], palette: &Palette) -> Markup {
+/// The index page's section; a condition keeps one colour through it (in the run's order of
+/// conditions, `measured` placing labels without a frequency).
+pub fn section(compared: &[Compared], measured: &BTreeMap<String, f64>) -> Markup {
+    let mut conditions: Vec<String> = compared
+        .iter()
+        .filter_map(|c| c.set.as_ref())
+        .flat_map(|s| s.conditions())
+        .collect();
+    conditions.sort();
+    conditions.dedup();
+    let palette = Palette::new(conditions.iter().map(|c| (c.as_str(), "")), measured);
+    let palette = &palette;
     html! {
         @if !compared.is_empty() {
             h2 { "Conditions compared" }
@@ -475,15 +485,6 @@ pub fn section(compared: &[Compared], palette: &Palette) -> Markup {
 
 /// A page of its own for `legspring stats --out`.
 pub fn page(set: &CurveSet, quantity: &str, o: &Outcome) -> String {
-    let pairs: Vec<(String, String)> = set
-        .conditions()
-        .into_iter()
-        .map(|c| (c, String::new()))
-        .collect();
-    let palette = Palette::new(
-        pairs.iter().map(|(c, g)| (c.as_str(), g.as_str())),
-        &BTreeMap::new(),
-    );
     let c = Compared {
         quantity: quantity.into(),
         test: o.test.parse().unwrap_or(Test::Anova1rm),
@@ -494,7 +495,7 @@ pub fn page(set: &CurveSet, quantity: &str, o: &Outcome) -> String {
         (DOCTYPE)
         html lang="en" {
             head { meta charset="utf-8"; title { "legspring stats" } style { (PreEscaped(crate::html::STYLE)) } }
-            body { h1 { "legspring stats" } (section(std::slice::from_ref(&c), &palette)) p { "Numbers: stats.json (every field), clusters.csv." } }
+            body { h1 { "legspring stats" } (section(std::slice::from_ref(&c), &BTreeMap::new())) p { "Numbers: stats.json (every field), clusters.csv." } }
         }
     };
     body.into_string() + "\n"

@@ -359,7 +359,7 @@ pub fn write_report(
         com_sources: &com_sources,
         trials: &trial_pages,
         qc: &qc,
-        compared: &compared::section(&compared, &palette),
+        compared: &compared::section(&compared, &measured),
     });
     write::write_bytes(&out.join("index.html"), page.as_bytes())?;
     // Every report file is on disk before the run records it.

@@ -13,4 +13,6 @@ pub mod test;
 
 pub use curves::{Curve, CurveSet};
 pub use error::StatsError;
-pub use test::{compare, Cluster, Comparison, Effect, Inference, Outcome, Permutations, Smoothness, Test};
+pub use test::{
+    compare, Cluster, Comparison, Effect, Inference, Outcome, Permutations, Smoothness, Test,
+};

@@ -321,11 +321,27 @@ fn cells(set: &CurveSet, conditions: &[String]) -> BTreeMap<(String, usize), usi
 
 /// Residuals of each curve after a least-squares fit on 1, [condition = the first] and
 /// [subject = the first] (spm1d's pseudo-residuals of a one-observation RM-ANOVA).
-fn spm1d_pseudo_residuals(set: &CurveSet, cells: &BTreeMap<(String, usize), usize>) -> Vec<Vec<f64>> {
-    let first_subject = cells.keys().next().map(|(s, _)| s.clone()).unwrap_or_default();
+fn spm1d_pseudo_residuals(
+    set: &CurveSet,
+    cells: &BTreeMap<(String, usize), usize>,
+) -> Vec<Vec<f64>> {
+    let first_subject = cells
+        .keys()
+        .next()
+        .map(|(s, _)| s.clone())
+        .unwrap_or_default();
     let rows: Vec<([f64; 3], &Vec<f64>)> = cells
         .iter()
-        .map(|((s, k), &i)| ([1.0, f64::from(u8::from(*k == 0)), f64::from(u8::from(*s == first_subject))], &set.curves[i].values))
+        .map(|((s, k), &i)| {
+            (
+                [
+                    1.0,
+                    f64::from(u8::from(*k == 0)),
+                    f64::from(u8::from(*s == first_subject)),
+                ],
+                &set.curves[i].values,
+            )
+        })
         .collect();
     let x = nalgebra::DMatrix::from_fn(rows.len(), 3, |i, j| rows[i].0[j]);
     let svd = x.clone().svd(true, true);

@@ -332,12 +332,35 @@ fn anova_f_equals_spm1d_and_its_inference_does_at_spm1d_smoothness() {
     // With spm1d's pseudo-residuals, every number is spm1d's, on both curve sets.
     for name in ["smooth", "sample"] {
         let r = &reference()[name];
-        let conditions: Vec<String> = r["conditions"].as_array().unwrap().iter().map(|c| c.as_str().unwrap().to_string()).collect();
-        let file = if name == "smooth" { "smooth_curves.csv" } else { "sample_stiffness.csv" };
-        let set = CurveSet::new(read(file).into_iter().filter(|c| conditions.contains(&c.condition)).collect()).unwrap();
-        let what = Comparison { smoothness: stats::Smoothness::Spm1d, ..asked(Test::Anova1rm, None) };
+        let conditions: Vec<String> = r["conditions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c.as_str().unwrap().to_string())
+            .collect();
+        let file = if name == "smooth" {
+            "smooth_curves.csv"
+        } else {
+            "sample_stiffness.csv"
+        };
+        let set = CurveSet::new(
+            read(file)
+                .into_iter()
+                .filter(|c| conditions.contains(&c.condition))
+                .collect(),
+        )
+        .unwrap();
+        let what = Comparison {
+            smoothness: stats::Smoothness::Spm1d,
+            ..asked(Test::Anova1rm, None)
+        };
         let o = compare(&set, &what).unwrap();
-        same_as_spm1d(&o, &r["anova1rm"], r["first_node"].as_f64().unwrap(), &format!("{name} anova1rm (spm1d smoothness)"));
+        same_as_spm1d(
+            &o,
+            &r["anova1rm"],
+            r["first_node"].as_f64().unwrap(),
+            &format!("{name} anova1rm (spm1d smoothness)"),
+        );
     }
 }
 
