@@ -318,6 +318,9 @@ pub struct StanceMetrics {
     /// when the fit fails).
     #[serde(default)]
     pub linear_vls: Option<LinearVls>,
+    /// The hop's stiffness by every registered method (crate::stiffness::METHODS).
+    #[serde(default)]
+    pub stiffness_by_method: crate::stiffness::ByMethod,
 }
 
 /// One contact: timing, rejection, metrics and profiles.
@@ -536,11 +539,13 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
             hop_like: None,
         };
         if rejected.is_none() {
-            let (m, p) = stance_details(trial, kin, c, &ff, &raw_f, &lf, &dl, s, bw, l_init)
+            let (mut m, p) = stance_details(trial, kin, c, &ff, &raw_f, &lf, &dl, s, bw, l_init)
                 .map_err(|e| EstimateError::Fit {
                     path: path.clone(),
                     source: e,
                 })?;
+            m.stiffness_by_method =
+                by_method(trial, kin, c, (&raw_f, &lf), flight_time_s, &p, bw / l_init);
             st.metrics = Some(m);
             st.profile = Some(p);
         }
@@ -894,6 +899,46 @@ fn model_spring(
     }
 }
 
+/// Every registered stiffness method on one accepted stance: the vertical force as recorded,
+/// the leg and its force (filled, filtered leg length), the CoM in use where it has no gap, and
+/// the profile's mean K (dimensionless × m g / l_init).
+fn by_method(
+    trial: &Trial,
+    kin: &ingest::Kinematics,
+    c: &Contact,
+    (leg_force, leg_length): (&[f64], &[f64]),
+    flight_time_s: Option<f64>,
+    profile: &StanceProfile,
+    n_per_m_per_dimless: f64,
+) -> crate::stiffness::ByMethod {
+    // The samples between touchdown and takeoff (the detection window on the filtered force
+    // starts and ends outside them, where the leg is still in the air).
+    let n = trial.force_n.len();
+    let a = ((c.touchdown_s * trial.rate_hz).ceil() as usize).min(n - 1);
+    let b = ((c.takeoff_s * trial.rate_hz).floor() as usize).clamp(a, n - 1);
+    let vertical: Vec<f64> = trial.force_n[a..=b].iter().map(|f| f[2]).collect();
+    let com: Option<Vec<f64>> = kin.com_m[a..=b].iter().map(|p| p.map(|p| p[2])).collect();
+    let ks: Vec<f64> = profile
+        .stiffness_dimless
+        .iter()
+        .flatten()
+        .copied()
+        .collect();
+    let hop = crate::stiffness::Hop {
+        contact_time_s: c.takeoff_s - c.touchdown_s,
+        flight_time_s,
+        mass_kg: trial.body_mass_kg,
+        gravity_m_s2: trial.gravity_m_s2,
+        rate_hz: trial.rate_hz,
+        vertical_force_n: &vertical,
+        com_height_m: com.as_deref(),
+        leg_length_m: &leg_length[a..=b],
+        leg_force_n: &leg_force[a..=b],
+        profile_mean_k_n_per_m: ingest::numeric::mean(&ks).map(|k| k * n_per_m_per_dimless),
+    };
+    crate::stiffness::ByMethod::of(&hop)
+}
+
 #[allow(clippy::too_many_arguments)]
 fn stance_details(
     trial: &Trial,
@@ -1015,6 +1060,7 @@ fn stance_details(
         leg_length_takeoff_linit: leg_length[99],
         mean_perpendicular_force_bw: perp.iter().sum::<f64>() / perp.len().max(1) as f64 / bw,
         linear_vls: model.as_ref().and_then(|m| m.linear_vls),
+        stiffness_by_method: Default::default(),
     };
     let profile = StanceProfile {
         method: s.method,

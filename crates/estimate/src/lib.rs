@@ -25,6 +25,7 @@ pub mod hum;
 pub mod qc;
 pub mod spring;
 pub mod stance;
+pub mod stiffness;
 pub mod trace;
 
 pub use analysis::{

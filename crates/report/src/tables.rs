@@ -248,7 +248,13 @@ pub fn profile_rows(
 }
 
 /// Per-stance metric columns: (name, accessor).
-type Metric = (&'static str, fn(&StanceAnalysis) -> Option<f64>);
+type Metric = (
+    &'static str,
+    Box<dyn Fn(&StanceAnalysis) -> Option<f64> + Send + Sync>,
+);
+
+/// A fixed metric's column: (name, accessor).
+type FixedMetric = (&'static str, fn(&StanceAnalysis) -> Option<f64>);
 
 /// A metric of an accepted stance (`None` for rejected ones, which have no metrics).
 fn metric(s: &StanceAnalysis, f: fn(&StanceMetrics) -> f64) -> Option<f64> {
@@ -261,8 +267,42 @@ fn metric_if(s: &StanceAnalysis, f: fn(&StanceMetrics) -> Option<f64>) -> Option
     s.metrics.as_ref().and_then(f)
 }
 
-/// Stance metrics in output order (shared by the stances and subjects tables).
-pub const METRICS: [Metric; 24] = [
+/// Stance metrics in output order (shared by the stances and subjects tables): the fixed ones,
+/// then each registered stiffness method's value (N/m, `estimate::stiffness::METHODS`) and the
+/// spread across them.
+pub static METRICS: std::sync::LazyLock<Vec<Metric>> = std::sync::LazyLock::new(|| {
+    let fixed = FIXED_METRICS.iter().map(|&(name, f)| {
+        (
+            name,
+            Box::new(f) as Box<dyn Fn(&StanceAnalysis) -> Option<f64> + Send + Sync>,
+        )
+    });
+    let methods = estimate::stiffness::METHODS
+        .iter()
+        .enumerate()
+        .map(|(k, m)| {
+            let f = move |s: &StanceAnalysis| {
+                s.metrics
+                    .as_ref()
+                    .and_then(|m| m.stiffness_by_method.k_n_per_m.get(k).copied().flatten())
+            };
+            (
+                m.column(),
+                Box::new(f) as Box<dyn Fn(&StanceAnalysis) -> Option<f64> + Send + Sync>,
+            )
+        });
+    let spread: Metric = (
+        "stiffness_method_spread_fraction",
+        Box::new(|s: &StanceAnalysis| metric_if(s, |m| m.stiffness_by_method.spread_fraction())),
+    );
+    fixed
+        .chain(methods)
+        .chain(std::iter::once(spread))
+        .collect()
+});
+
+/// The metrics every stance has a column for, whatever the method registry holds.
+const FIXED_METRICS: [FixedMetric; 24] = [
     ("contact_time_s", |s| Some(s.contact_time_s)),
     ("flight_time_s", |s| s.flight_time_s),
     ("hop_period_s", |s| s.hop_period_s),
