@@ -6,8 +6,6 @@ import csv, glob, json, statistics as st, subprocess, sys, os
 L=os.environ.get('LEGSPRING_BIN', 'target/release/legspring')
 prof=sys.argv[1]; d=f'/tmp/mb_{prof}'
 if not os.path.exists(d+'/c'):
-        pass
-if not os.path.exists(d+'/c'):
     subprocess.run([L,'simulate','--out',d+'/c','--profile',prof,'--subjects','3','--conditions','1.2,1.8,2.4,3.0,3.6','--seconds','12'],check=True,capture_output=True)
 if not os.path.exists(d+'/out'):
     subprocess.run([L,'run',d+'/c','--out',d+'/out'],check=True,capture_output=True)
