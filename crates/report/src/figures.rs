@@ -43,6 +43,8 @@ pub enum FigureKind {
     OverStance,
     /// One mean against another (a force-length function), no bands; legend lower right.
     Function,
+    /// A value per condition against its frequency, rising with it; legend upper left.
+    ByFrequency,
 }
 
 /// The axis a range is taken over.
@@ -93,7 +95,7 @@ fn range(curves: &[Curve], axis: Axis) -> (f64, f64) {
                 (Axis::Y(FigureKind::OverStance), Some(s)) => (y - s, y + s),
                 // A band of unknown width: the point does not set the range.
                 (Axis::Y(FigureKind::OverStance), None) => continue,
-                (Axis::Y(FigureKind::Function), _) => (y, y),
+                (Axis::Y(FigureKind::Function | FigureKind::ByFrequency), _) => (y, y),
             };
             if a.is_finite() && b.is_finite() {
                 lo = lo.min(a);
@@ -209,7 +211,7 @@ where
 {
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let (x0, x1) = match f.kind {
-        FigureKind::OverStance => range(&f.curves, Axis::X),
+        FigureKind::OverStance | FigureKind::ByFrequency => range(&f.curves, Axis::X),
         FigureKind::Function => robust_range(&f.curves, Axis::X),
     };
     let (y0, y1) = robust_range(&f.curves, Axis::Y(f.kind));
@@ -268,6 +270,7 @@ where
         match f.kind {
             FigureKind::OverStance => SeriesLabelPosition::UpperRight,
             FigureKind::Function => SeriesLabelPosition::LowerRight,
+            FigureKind::ByFrequency => SeriesLabelPosition::UpperLeft,
         },
     )?;
     Ok(())

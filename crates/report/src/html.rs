@@ -212,6 +212,9 @@ pub fn index_html(page: &Page) -> String {
                 }
                 h2 { "Spring estimate: what it assumes" }
                 @for m in methods { p { (m.assumption()) } }
+                h2 { "Stiffness by every published method" }
+                p { "Each accepted hop's stiffness by each method, side by side in the stances table (N/m; the subjects table has their means and SDs), with stiffness_method_spread_fraction = (max − min)/median across them; the figure stiffness_by_method (below, with the condition means) sets the effect between conditions beside the spread between methods. Equations and measured bias: docs/method.md §6b." }
+                div class="wrap" { (crate::methods::table()) }
                 p { "From force and leg length alone, K(t) and L0(t) cannot be separated (one equation, F = K·(L0 − L), two unknowns): every estimate is the answer its assumption picks. Missing values break the lines of the figures." }
                 h2 { "Leg and CoM: what they assume" }
                 p { "The leg runs from the CoP, taken where the vertical force is at least ingest.cop_min_force_n (80 N by default) and interpolated elsewhere, to the CoM." }

@@ -8,6 +8,7 @@ pub mod csv;
 pub mod export;
 pub mod grouping;
 pub mod means;
+pub mod methods;
 pub mod model;
 pub mod outliers;
 pub mod predict;
@@ -248,8 +249,9 @@ pub fn write_report(
                     return Ok((Vec::new(), Vec::new(), t0.elapsed().as_secs_f64()));
                 }
                 use rayon::prelude::*;
-                let condition_specs =
+                let mut condition_specs =
                     figures::condition_figures(condition_means, &measured, &palette);
+                condition_specs.extend(methods::figure(summaries, &measured));
                 let stability = stability_spec(summaries, &predictions, &measured, &palette);
                 let (written, stability_res) = rayon::join(
                     || {
