@@ -84,7 +84,11 @@ fn index_and_trial_pages_are_complete_and_consistent() {
     // for the toggle, every data line and hover point with a tooltip.
     let figures = index.matches("<figure class=\"fig\"").count();
     assert_eq!(figures, 11, "Fig. 4.2a–4.8 and stiffness by method inline");
-    assert_eq!(index.matches("<figure class=\"fig wide\"").count(), 2, "K and L0 compared between conditions");
+    assert_eq!(
+        index.matches("<figure class=\"fig wide\"").count(),
+        2,
+        "K and L0 compared between conditions"
+    );
     assert!(index.contains("data-curve=\"3\"") && index.contains("class=\"curve3\""));
     let titled = index.matches("</title></polyline>").count();
     assert!(
