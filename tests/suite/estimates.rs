@@ -236,3 +236,101 @@ fn a_force_only_cohort_is_analysed() {
     }
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// Median of a list.
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+#[test]
+fn every_stiffness_method_reads_a_simulated_linear_spring() {
+    // SLIP hops (constant stiffness and rest length) at two frequencies: the truth's k is the
+    // truth file's dimensionless stiffness × BW / l_init (truth.json). Each spring-reading
+    // method's median over a trial's hops within 2.5 % (BENCHMARKS.md measures −1.1 … +1.0 % by
+    // condition), the time formulas within 3 %, and the natural frequency 25–60 % low (a stance
+    // under gravity outlasts half a spring period; docs/method.md §6b).
+    let d = tmp("methods-slip");
+    let c = d.join("cohort");
+    legspring_ok(&[
+        "simulate",
+        "--out",
+        c.to_str().unwrap(),
+        "--profile",
+        "slip",
+        "--subjects",
+        "2",
+        "--conditions",
+        "1.8,3.2",
+        "--seconds",
+        "10",
+        "--seed",
+        "3",
+    ]);
+    let out = d.join("out");
+    legspring_ok(&[
+        "run",
+        c.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "report.figures=\"none\"",
+    ]);
+    let (h, rows) = read_csv(&out.join("stances.csv"));
+    let (subject, condition, reason) = (
+        col(&h, "subject"),
+        col(&h, "condition"),
+        col(&h, "rejected_reason"),
+    );
+    let methods: Vec<(usize, &str)> = h
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| n.starts_with("k_"))
+        .map(|(i, n)| (i, n.as_str()))
+        .collect();
+    assert_eq!(methods.len(), 9, "{methods:?}");
+    for s in ["S01", "S02"] {
+        for cond in ["1.8", "3.2"] {
+            let truth_file = |ext: &str| c.join(s).join(format!("{s}_{cond}_1_truth.{ext}"));
+            let json: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(truth_file("json")).unwrap())
+                    .unwrap();
+            let (th, trows) = read_csv(&truth_file("csv"));
+            let k_col = col(&th, "stiffness");
+            let ks: Vec<f64> = trows
+                .iter()
+                .filter_map(|r| r[k_col].parse::<f64>().ok())
+                .collect();
+            let truth = ks.iter().sum::<f64>() / ks.len() as f64
+                * json["body_weight_n"].as_f64().unwrap()
+                / json["l_init_m"].as_f64().unwrap();
+            let hops: Vec<&Vec<String>> = rows
+                .iter()
+                .filter(|r| r[subject] == s && r[condition] == cond && r[reason].is_empty())
+                .collect();
+            assert!(hops.len() >= 8, "{s} {cond}: {} hops", hops.len());
+            for (i, name) in &methods {
+                let err = median(
+                    hops.iter()
+                        .map(|r| r[*i].parse::<f64>().unwrap() / truth - 1.0)
+                        .collect(),
+                );
+                let ok = match *name {
+                    "k_natural_frequency_n_per_m" => (-0.60..=-0.25).contains(&err),
+                    "k_dalleau_n_per_m" | "k_sine_wave_n_per_m" => err.abs() <= 0.03,
+                    _ => err.abs() <= 0.025,
+                };
+                assert!(
+                    ok,
+                    "{s} {cond} {name}: {:+.2} % against the truth's {truth:.0} N/m",
+                    100.0 * err
+                );
+            }
+        }
+    }
+}

@@ -372,6 +372,7 @@ fn stances(
     let (mut com_source, mut bw_fit) = (vec![], vec![]);
     let (mut bw_source, mut l_init_source) = (vec![], vec![]);
     let mut stance_residual = vec![];
+    let mut methods_missing = vec![];
     let (mut bw, mut offset, mut flight, mut flight_se) = (vec![], vec![], vec![], vec![]);
     let (mut jump_v, mut jump_t) = (vec![], vec![]);
     let mut qc: Vec<Vec<&'static str>> = vec![vec![]; estimate::qc::CHECKS.len()];
@@ -416,6 +417,11 @@ fn stances(
             for (k, (_, f)) in METRICS.iter().enumerate() {
                 m[k].push(f(s));
             }
+            methods_missing.push(
+                s.metrics
+                    .as_ref()
+                    .map_or(String::new(), |m| m.stiffness_by_method.missing()),
+            );
         }
     }
     let h = subj.len();
@@ -431,6 +437,7 @@ fn stances(
     for (k, (name, _)) in METRICS.iter().enumerate() {
         cols.push(col_f(name, std::mem::take(&mut m[k])));
     }
+    cols.push(col_s("stiffness_methods_missing", methods_missing));
     cols.push(col_s("rejected_reason", reason));
     cols.push(col_f("outlier_distance", distance));
     cols.push(Column::new("outlier".into(), flagged));

@@ -165,6 +165,17 @@ impl ByMethod {
         }
     }
 
+    /// The methods without a value and why, `name: reason; …` (empty when every one has one).
+    pub fn missing(&self) -> String {
+        METHODS
+            .iter()
+            .zip(&self.why_not)
+            .filter(|(_, w)| !w.is_empty())
+            .map(|(m, w)| format!("{}: {w}", m.name()))
+            .collect::<Vec<_>>()
+            .join("; ")
+    }
+
     /// The spread across the methods with a value: (max − min) / median.
     pub fn spread_fraction(&self) -> Option<f64> {
         let mut v: Vec<f64> = self.k_n_per_m.iter().flatten().copied().collect();
