@@ -334,3 +334,57 @@ fn every_stiffness_method_reads_a_simulated_linear_spring() {
         }
     }
 }
+
+#[test]
+fn every_spring_method_profiles_a_stance_beside_the_one_in_use() {
+    // With estimate.profile_methods = "all" the profiles table holds the three methods' rows of
+    // each stance; the in-use method's rows, the means and the subjects are those of a default
+    // run, byte for byte.
+    let d = tmp("profile-methods");
+    let c = d.join("cohort");
+    small_cohort(&c, "21", &[]);
+    let (one, all) = (d.join("one"), d.join("all"));
+    legspring_ok(&[
+        "run",
+        c.to_str().unwrap(),
+        "--out",
+        one.to_str().unwrap(),
+        "--set",
+        "report.figures=\"none\"",
+    ]);
+    legspring_ok(&[
+        "run",
+        c.to_str().unwrap(),
+        "--out",
+        all.to_str().unwrap(),
+        "--set",
+        "report.figures=\"none\"",
+        "--set",
+        "estimate.profile_methods=\"all\"",
+    ]);
+    let (h, rows) = read_csv(&all.join("profiles.csv"));
+    let (_, default_rows) = read_csv(&one.join("profiles.csv"));
+    let method = col(&h, "method");
+    for m in ["pairwise", "pinned_rest_length", "linear_vls"] {
+        assert_eq!(
+            rows.iter().filter(|r| r[method] == m).count(),
+            default_rows.len(),
+            "{m} rows"
+        );
+    }
+    let in_use: Vec<&Vec<String>> = rows
+        .iter()
+        .filter(|r| r[method] == "pinned_rest_length")
+        .collect();
+    assert!(
+        in_use.iter().zip(&default_rows).all(|(a, b)| *a == b),
+        "the method in use's rows are the default run's"
+    );
+    for t in ["conditions.csv", "subjects.csv"] {
+        assert_eq!(
+            std::fs::read(one.join(t)).unwrap(),
+            std::fs::read(all.join(t)).unwrap(),
+            "{t}"
+        );
+    }
+}

@@ -61,6 +61,21 @@ pub struct EstimateSettings {
     pub mains_hum: MainsHum,
     /// Verdicts of the checks: thresholds and policy ([`crate::qc`]).
     pub qc: crate::qc::QcSettings,
+    /// Profiles of the method in use only (default `in_use`), or of every spring method
+    /// (`all`: the profiles table gains the other methods' rows, with their `method`).
+    pub profile_methods: ProfileMethods,
+}
+
+/// Which spring methods' profiles a stance keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ProfileMethods {
+    /// The method in use (`estimate.method`).
+    #[default]
+    InUse,
+    /// Every method: pairwise, pinned_rest_length and linear_vls, each on the same contacts
+    /// (touchdown and takeoff as the method in use places them), so a stance's rows compare.
+    All,
 }
 
 impl EstimateSettings {
@@ -182,6 +197,7 @@ impl Default for EstimateSettings {
             edge_fit_fraction: 0.25,
             mains_hum: MainsHum::None,
             qc: crate::qc::QcSettings::default(),
+            profile_methods: ProfileMethods::default(),
         }
     }
 }
@@ -349,6 +365,10 @@ pub struct StanceAnalysis {
     /// Whether it is like its trial's other hops ([`crate::qc::hop_like`]; accepted stances).
     #[serde(default)]
     pub hop_like: Option<crate::qc::Verdict>,
+    /// Profiles by the other spring methods (`estimate.profile_methods = "all"`; accepted
+    /// stances only).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub other_profiles: Vec<StanceProfile>,
 }
 
 /// The analysis of one trial.
@@ -505,6 +525,22 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
         dl[0] = (lf[1] - lf[0]) * rate;
         dl[n - 1] = (lf[n - 1] - lf[n - 2]) * rate;
     }
+    // The settings of every other spring method, when their profiles are kept too.
+    let others: Vec<EstimateSettings> = match s.profile_methods {
+        ProfileMethods::InUse => Vec::new(),
+        ProfileMethods::All => [
+            Method::Pairwise,
+            Method::PinnedRestLength,
+            Method::LinearVls,
+        ]
+        .into_iter()
+        .filter(|m| *m != s.method)
+        .map(|method| EstimateSettings {
+            method,
+            ..s.clone()
+        })
+        .collect(),
+    };
     let mut stances: Vec<StanceAnalysis> = Vec::with_capacity(contacts.len());
     for (i, c) in contacts.iter().enumerate() {
         let contact_time_s = c.takeoff_s - c.touchdown_s;
@@ -537,6 +573,7 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
             metrics: None,
             profile: None,
             hop_like: None,
+            other_profiles: Vec::new(),
         };
         if rejected.is_none() {
             let (mut m, p) = stance_details(trial, kin, c, &ff, &raw_f, &lf, &dl, s, bw, l_init)
@@ -546,6 +583,15 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
                 })?;
             m.stiffness_by_method =
                 by_method(trial, kin, c, (&raw_f, &lf), flight_time_s, &p, bw / l_init);
+            for other in &others {
+                let (_, q) =
+                    stance_details(trial, kin, c, &ff, &raw_f, &lf, &dl, other, bw, l_init)
+                        .map_err(|e| EstimateError::Fit {
+                            path: path.clone(),
+                            source: e,
+                        })?;
+                st.other_profiles.push(q);
+            }
             st.metrics = Some(m);
             st.profile = Some(p);
         }

@@ -166,7 +166,19 @@ pub fn build(
 
 /// Rows of the profiles table: 100 per accepted stance.
 pub fn profile_row_count(records: &[TrialRecord]) -> usize {
-    100 * accepted(records).count()
+    100 * profiled(records).count()
+}
+
+/// Every profile of the accepted stances: the method in use's, then the others' kept with
+/// `estimate.profile_methods = "all"` (the means and figures read only the first).
+fn profiled(
+    records: &[TrialRecord],
+) -> impl Iterator<Item = (&TrialRecord, &StanceAnalysis, &StanceProfile)> {
+    accepted(records).flat_map(|(r, s, p)| {
+        std::iter::once(p)
+            .chain(s.other_profiles.iter())
+            .map(move |p| (r, s, p))
+    })
 }
 
 /// Rows `range` of the profiles table (100 per accepted stance, in record order). The table
@@ -178,7 +190,7 @@ pub fn profile_rows(
     range: std::ops::Range<usize>,
 ) -> PolarsResult<DataFrame> {
     let (first, last) = (range.start / 100, range.end.div_ceil(100));
-    let stances: Vec<_> = accepted(records)
+    let stances: Vec<_> = profiled(records)
         .skip(first)
         .take(last.saturating_sub(first))
         .collect();
