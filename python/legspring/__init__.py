@@ -107,6 +107,15 @@ class Trial:
     warnings: List[str]
     _native: Any = field(repr=False, default=None)
 
+    def __repr__(self) -> str:
+        n = len(self.time_s)
+        return (
+            f"Trial({self.force_path!r}, {n} samples at {self.rate_hz:g} Hz ({n / self.rate_hz:.1f} s), "
+            f"body weight {self.body_weight_n:.1f} N ({self.body_weight_source}), l_init "
+            f"{'none' if self.l_init_m is None else f'{self.l_init_m:.3f} m'}, CoM {self.com_source}, "
+            f"{len(self.warnings)} warnings)"
+        )
+
 
 def load_trial(path: PathLike, settings: Optional[Mapping[str, Any]] = None, **kwargs: Any) -> Trial:
     """Reads and calibrates one trial (QTM, C3D, Nexus CSV, TRC + MOT, TRC + .forces).
@@ -168,11 +177,14 @@ class Stance:
     profile: Dict[str, np.ndarray]
 
 
-def analyse(trial: Trial, settings: Optional[Mapping[str, Any]] = None, **kwargs: Any) -> List[Stance]:
-    """Stances, metrics and profiles of a loaded trial (filter, stance detection, spring fit).
+def analyse(trial: Union[Trial, PathLike], settings: Optional[Mapping[str, Any]] = None, **kwargs: Any) -> List[Stance]:
+    """Stances, metrics and profiles of a trial (filter, stance detection, spring fit): a loaded
+    :class:`Trial`, or a path, which is loaded with the same settings first.
 
     ``estimate.*`` settings default to those the trial was loaded with.
     """
+    if not isinstance(trial, Trial):
+        trial = load_trial(trial, settings, **kwargs)
     a = json.loads(_legspring.analyse(trial._native, _settings(settings, kwargs)))
     out = []
     for s in a["stances"]:
@@ -233,7 +245,17 @@ class Result:
         if name not in self._tables:
             path = self.out / f"{name}.csv"
             head = pd.read_csv(path, nrows=0).columns
-            self._tables[name] = pd.read_csv(path, dtype={c: t for c, t in _LABELS.items() if c in head}, keep_default_na=True)
+            df = pd.read_csv(path, dtype={c: t for c, t in _LABELS.items() if c in head}, keep_default_na=True)
+            # Labels are never NaN: a condition that is not split has the group "" (so
+            # groupby(["condition", "group"]) keeps it); true/false columns with empty cells
+            # (rejected stances) are pandas' nullable booleans, not objects.
+            for c in _LABELS:
+                if c in df.columns:
+                    df[c] = df[c].fillna("").astype(str)
+            for c in df.columns:
+                if df[c].dtype == object and set(df[c].dropna().map(str).str.lower().unique()) <= {"true", "false"}:
+                    df[c] = df[c].map(lambda v: pd.NA if pd.isna(v) else str(v).lower() == "true").astype("boolean")
+            self._tables[name] = df
         return self._tables[name]
 
     @property
@@ -278,14 +300,16 @@ def run(
     settings: Optional[Mapping[str, Any]] = None,
     jobs: Optional[int] = None,
     force: bool = False,
+    **kwargs: Any,
 ) -> Result:
     """Runs the cohort pipeline on a trial, a folder or a cohort with ``trials.csv`` into
     ``out``, as ``legspring run`` does (cached per trial; ``force`` ignores the cache).
 
     A trial that cannot be analysed is listed in ``Result.failures``; only a run that cannot
     start (no trials, bad settings, a locked output folder) raises :class:`LegspringError`.
+    Settings are a dict of ``section.key`` names or keywords ``section__key=value``.
     """
-    code = _legspring.run(os.fspath(path), os.fspath(out), dict(settings or {}), jobs, force)
+    code = _legspring.run(os.fspath(path), os.fspath(out), _settings(settings, kwargs), jobs, force)
     return Result(Path(out), code)
 
 

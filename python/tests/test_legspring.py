@@ -44,7 +44,10 @@ def test_run_writes_the_clis_tables_byte_for_byte(runs):
     for t in TABLES:
         assert (out_cli / f"{t}.csv").read_bytes() == (res.out / f"{t}.csv").read_bytes(), t
     # The DataFrames are those tables, labels kept as text (condition "1.2" stays "1.2").
+    # Empty labels stay "" and true/false columns with empty cells are nullable booleans.
     cli_stances = pd.read_csv(out_cli / "stances.csv", dtype={"subject": str, "condition": str, "trial": str, "group": str})
+    cli_stances["group"] = cli_stances["group"].fillna("").astype(str)
+    cli_stances["outlier"] = cli_stances["outlier"].map(lambda v: pd.NA if pd.isna(v) else str(v).lower() == "true").astype("boolean")
     pd.testing.assert_frame_equal(res.stances, cli_stances)
     assert set(res.stances["condition"]) == {"1.2", "3.6", "preferred"}
     assert res.run["counts"]["trials"] == 12 and res.run["counts"]["failed"] == 0
@@ -147,3 +150,17 @@ def test_stats_returns_the_clis_numbers_as_arrays_and_frames(runs):
     assert p.permutations == 8 and set(p.effect) == {"mean_difference", "cohen_d", "band_lower", "band_upper"}
     with pytest.raises(legspring.LegspringError, match="two conditions"):
         legspring.stats(res.out, "ttest_paired")
+
+
+def test_frames_have_no_label_or_boolean_traps_and_the_api_takes_paths_and_keywords(runs, tmp_path):
+    _, res = runs
+    st = res.stances
+    assert not st["group"].isna().any() and (st["group"] == "").any(), "unsplit conditions have group ''"
+    assert str(st["outlier"].dtype) == "boolean"
+    assert st.groupby(["condition", "group"]).ngroups == len(st[["condition", "group"]].drop_duplicates())
+    assert set(st["condition"]) == set(res.subjects["condition"])
+    stances = legspring.analyse(TRIAL)
+    assert any(s.rejected is None for s in stances)
+    assert len(repr(legspring.load_trial(TRIAL))) < 300
+    r = legspring.run(SAMPLE, tmp_path / "kw", jobs=2, report__figures="none")
+    assert r.run["settings"]["report"]["figures"] == "none"
