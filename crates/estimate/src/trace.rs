@@ -203,19 +203,14 @@ fn stance_residual(
                 return None;
             }
             // z_F from rest at touchdown; the fitted line absorbs the true start and velocity.
-            let (mut v, mut z) = (0.0, 0.0);
-            let mut pts = Vec::with_capacity(b - a);
-            let acc = |k: usize| trial.force_n[k][2] / m - g;
-            for (j, c) in com_m[a..b].iter().enumerate() {
-                if j > 0 {
-                    let v1 = v + 0.5 * (acc(a + j - 1) + acc(a + j)) * dt;
-                    z += 0.5 * (v + v1) * dt;
-                    v = v1;
-                }
-                if let Some(c) = c {
-                    pts.push((j as f64 * dt, c[2] - z));
-                }
-            }
+            let acc: Vec<f64> = trial.force_n[a..b].iter().map(|f| f[2] / m - g).collect();
+            let (_, z_f) = ingest::numeric::integrate_twice(&acc, dt);
+            let pts: Vec<(f64, f64)> = com_m[a..b]
+                .iter()
+                .zip(&z_f)
+                .enumerate()
+                .filter_map(|(j, (c, z))| c.map(|c| (j as f64 * dt, c[2] - z)))
+                .collect();
             if pts.len() < 10 {
                 return None;
             }

@@ -23,6 +23,17 @@ impl Lerp for [f64; 3] {
     }
 }
 
+/// Velocity and position from rest of an acceleration sampled every `dt` s, both by the
+/// trapezoid rule (v₀ = 0, z₀ = 0).
+pub fn integrate_twice(acc: &[f64], dt: f64) -> (Vec<f64>, Vec<f64>) {
+    let (mut v, mut z) = (vec![0.0; acc.len()], vec![0.0; acc.len()]);
+    for j in 1..acc.len() {
+        v[j] = v[j - 1] + 0.5 * (acc[j - 1] + acc[j]) * dt;
+        z[j] = z[j - 1] + 0.5 * (v[j - 1] + v[j]) * dt;
+    }
+    (v, z)
+}
+
 /// Median (the mean of the two middle values for an even count); `None` when empty.
 pub fn median(v: &[f64]) -> Option<f64> {
     if v.is_empty() {

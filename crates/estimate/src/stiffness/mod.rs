@@ -82,16 +82,12 @@ impl Hop<'_> {
             .iter()
             .map(|f| f / self.mass_kg - self.gravity_m_s2)
             .collect();
-        let mut dv = vec![0.0; a.len()];
-        for i in 1..a.len() {
-            dv[i] = dv[i - 1] + 0.5 * (a[i - 1] + a[i]) * dt;
-        }
+        let (dv, z) = ingest::numeric::integrate_twice(&a, dt);
         let v_td = -0.5 * dv.last().copied().unwrap_or(0.0);
-        let mut y = vec![0.0; a.len()];
-        for i in 1..a.len() {
-            y[i] = y[i - 1] + 0.5 * (dv[i - 1] + dv[i] + 2.0 * v_td) * dt;
-        }
-        y
+        z.iter()
+            .enumerate()
+            .map(|(i, z)| z + v_td * i as f64 * dt)
+            .collect()
     }
 
     /// The peak vertical force, N.
