@@ -300,7 +300,6 @@ pub fn figure_svg(
                 .filter(|k| k.condition == *c && o.subjects.contains(&k.subject))
                 .map(|k| &k.values)
                 .collect();
-            let n = ys.len() as f64;
             // Nodes outside the tested span are missing values: the axis still spans the curve.
             let points = (0..q_in)
                 .map(|node| {
@@ -309,12 +308,9 @@ pub fn figure_svg(
                         .filter(|j| *j < set.nodes())
                     {
                         Some(j) => {
-                            let m = ys.iter().map(|v| v[j]).sum::<f64>() / n;
-                            let sd = (n > 1.0).then(|| {
-                                (ys.iter().map(|v| (v[j] - m).powi(2)).sum::<f64>() / (n - 1.0))
-                                    .sqrt()
-                            });
-                            (x_of(node as f64), m, sd)
+                            let at: Vec<f64> = ys.iter().map(|v| v[j]).collect();
+                            let (m, sd) = ingest::numeric::mean_sd(&at);
+                            (x_of(node as f64), m.unwrap_or(f64::NAN), sd)
                         }
                         None => (x_of(node as f64), f64::NAN, None),
                     }
