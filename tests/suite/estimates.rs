@@ -358,7 +358,7 @@ fn every_spring_method_profiles_a_stance_beside_the_one_in_use() {
         "--out",
         all.to_str().unwrap(),
         "--set",
-        "report.figures=\"none\"",
+        "report.figures=\"svg\"",
         "--set",
         "estimate.profile_methods=\"all\"",
     ]);
@@ -387,4 +387,16 @@ fn every_spring_method_profiles_a_stance_beside_the_one_in_use() {
             "{t}"
         );
     }
+    // The figure of K(t) by method, the one in use first.
+    let fig = std::fs::read_to_string(all.join("figures/k_by_spring_method_2.2.svg")).unwrap();
+    let (a, b, c) = (
+        fig.find("pinned_rest_length (in use)"),
+        fig.find("pairwise"),
+        fig.find("linear_vls"),
+    );
+    assert!(
+        a.is_some() && b.is_some() && c.is_some() && a < b,
+        "three methods, the one in use first"
+    );
+    assert!(!one.join("figures").exists());
 }

@@ -252,6 +252,8 @@ pub fn write_report(
                 let mut condition_specs =
                     figures::condition_figures(condition_means, &measured, &palette);
                 condition_specs.extend(methods::figure(summaries, &measured));
+                condition_specs
+                    .extend(methods::spring_method_figures(records, settings, &measured));
                 let stability = stability_spec(summaries, &predictions, &measured, &palette);
                 let (written, stability_res) = rayon::join(
                     || {

@@ -86,3 +86,103 @@ pub fn table() -> Markup {
         }
     }
 }
+
+/// With `estimate.profile_methods = "all"`: one figure per condition of K(t) by each spring
+/// method (mean ± SD over the subjects' means, as the condition figures), the method in use
+/// first; none when the stances keep only the method in use's profile.
+pub fn spring_method_figures(
+    records: &[crate::TrialRecord],
+    settings: &crate::ReportSettings,
+    measured: &BTreeMap<String, f64>,
+) -> Vec<FigureSpec> {
+    use estimate::{StanceAnalysis, StanceProfile};
+    let k = crate::tables::QUANTITIES
+        .iter()
+        .position(|q| q.0 == "stiffness_dimless")
+        .unwrap_or(0);
+    // condition → subject → accepted stances.
+    let mut by: BTreeMap<&str, BTreeMap<&str, Vec<&StanceAnalysis>>> = BTreeMap::new();
+    for r in records {
+        for s in r
+            .analysis
+            .stances
+            .iter()
+            .filter(|s| s.profile.is_some() && !s.other_profiles.is_empty())
+        {
+            by.entry(r.condition.as_str())
+                .or_default()
+                .entry(r.subject.as_str())
+                .or_default()
+                .push(s);
+        }
+    }
+    let mut conditions: Vec<&str> = by.keys().copied().collect();
+    conditions.sort_by_key(|c| order_key(c, measured));
+    conditions
+        .into_iter()
+        .map(|c| {
+            let subjects = &by[c];
+            fn profile_of(s: &StanceAnalysis, slot: usize) -> Option<&StanceProfile> {
+                if slot == 0 {
+                    s.profile.as_ref()
+                } else {
+                    s.other_profiles.get(slot - 1)
+                }
+            }
+            let slots = 1 + subjects
+                .values()
+                .flatten()
+                .map(|s| s.other_profiles.len())
+                .max()
+                .unwrap_or(0);
+            let curves = (0..slots)
+                .filter_map(|slot| {
+                    let method = subjects
+                        .values()
+                        .flatten()
+                        .find_map(|s| profile_of(s, slot))?
+                        .method;
+                    let points = (0..100)
+                        .map(|j| {
+                            let means: Vec<f64> = subjects
+                                .values()
+                                .filter_map(|st| {
+                                    crate::means::subject_mean(
+                                        st.iter().filter_map(|s| profile_of(s, slot)),
+                                        k,
+                                        j,
+                                        settings,
+                                    )
+                                })
+                                .collect();
+                            let (m, sd) = ingest::numeric::mean_sd(&means);
+                            (crate::tables::pct(j), m.unwrap_or(f64::NAN), sd)
+                        })
+                        .collect();
+                    let label = if slot == 0 {
+                        format!("{} (in use)", method.name())
+                    } else {
+                        method.name().to_string()
+                    };
+                    Some(Curve {
+                        label,
+                        points,
+                        note: format!("{} subjects", subjects.len()),
+                        colour: slot,
+                    })
+                })
+                .collect();
+            FigureSpec {
+                stem: format!("k_by_spring_method_{}", ingest::fsio::safe_stem(c)),
+                title: format!(
+                    "K(t) by spring method, {}",
+                    crate::conditions::legend_label(c)
+                ),
+                x_label: "stance time (% of contact)".into(),
+                y_label: "K (m g / l_init)".into(),
+                curves,
+                kind: FigureKind::OverStance,
+            }
+        })
+        .collect()
+}
