@@ -9,7 +9,7 @@ use crate::grouping::GroupingOutcome;
 use maud::{html, Markup, PreEscaped, DOCTYPE};
 use polars::prelude::*;
 
-pub(crate) const STYLE: &str = "body{font-family:sans-serif;margin:2em;max-width:1900px}img{width:440px;border:1px solid #ddd;margin:4px}table{border-collapse:collapse;font-size:12px}td,th{border:1px solid #ccc;padding:2px 5px;text-align:right}th{background:#f0f0f0}.fail{color:#a00}.wrap{overflow-x:auto;max-width:100%}.wrap th,.wrap td{white-space:nowrap}.wrap th{cursor:pointer}.wrap tr>*:nth-child(1),.wrap tr>*:nth-child(2),.wrap tr>*:nth-child(3){position:sticky;background:#fff;z-index:1;min-width:70px;max-width:70px;overflow:hidden}.wrap tr>*:nth-child(1){left:0}.wrap tr>*:nth-child(2){left:81px}.wrap tr>*:nth-child(3){left:162px}.wrap th:nth-child(-n+3){background:#f0f0f0}ul.trials{columns:3}figure.fig{display:inline-block;width:440px;margin:4px;vertical-align:top;border:1px solid #ddd}figure.fig svg{width:100%;height:auto}figure.wide{width:820px}.toggles{font-size:11px}figcaption{font-size:11px}";
+pub(crate) const STYLE: &str = "body{font-family:sans-serif;margin:2em;max-width:1900px}img{width:440px;border:1px solid #ddd;margin:4px}table{border-collapse:collapse;font-size:12px}td,th{border:1px solid #ccc;padding:2px 5px;text-align:right}th{background:#f0f0f0}.fail{color:#a00}.wrap{overflow-x:auto;max-width:100%}.wrap th,.wrap td{white-space:nowrap}.wrap th{cursor:pointer}.wrap tr>*:nth-child(1),.wrap tr>*:nth-child(2),.wrap tr>*:nth-child(3){position:sticky;background:#fff;z-index:1;min-width:70px;max-width:70px;overflow:hidden}.wrap tr>*:nth-child(1){left:0}.wrap tr>*:nth-child(2){left:81px}.wrap tr>*:nth-child(3){left:162px}.wrap th:nth-child(-n+3){background:#f0f0f0}ul.trials{columns:3}figure.fig{display:inline-block;width:440px;margin:4px;vertical-align:top;border:1px solid #ddd}figure.fig svg{width:100%;height:auto}figure.wide{width:820px}.methods td{text-align:left}.toggles{font-size:11px}figcaption{font-size:11px}";
 
 /// Sorts the subjects table by a clicked column (numbers numerically, empty cells last); plain
 /// inline script, no network.
@@ -212,10 +212,11 @@ pub fn index_html(page: &Page) -> String {
                 }
                 h2 { "Spring estimate: what it assumes" }
                 @for m in methods { p { (m.assumption()) } }
+
+                p { "From force and leg length alone, K(t) and L0(t) cannot be separated (one equation, F = K·(L0 − L), two unknowns): every estimate is the answer its assumption picks. Missing values break the lines of the figures." }
                 h2 { "Stiffness by every published method" }
                 p { "Each accepted hop's stiffness by each method, side by side in the stances table (N/m; the subjects table has their means and SDs), with stiffness_method_spread_fraction = (max − min)/median across them; the figure stiffness_by_method (below, with the condition means) sets the effect between conditions beside the spread between methods. Equations and measured bias: docs/method.md §6b." }
-                div class="wrap" { (crate::methods::table()) }
-                p { "From force and leg length alone, K(t) and L0(t) cannot be separated (one equation, F = K·(L0 − L), two unknowns): every estimate is the answer its assumption picks. Missing values break the lines of the figures." }
+                div class="methods" { (crate::methods::table()) }
                 h2 { "Leg and CoM: what they assume" }
                 p { "The leg runs from the CoP, taken where the vertical force is at least ingest.cop_min_force_n (80 N by default) and interpolated elsewhere, to the CoM." }
                 @for c in com_sources { p { (c.assumption()) } }

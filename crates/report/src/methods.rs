@@ -81,7 +81,7 @@ pub fn table() -> Markup {
         table {
             tr { th { "column (N/m)" } th { "needs" } th { "assumes" } th { "source" } }
             @for m in METHODS.iter() {
-                tr { td { (m.column()) } td { (format!("{:?}", m.needs()).to_lowercase()) } td style="text-align:left" { (m.assumes()) } td style="text-align:left" { (m.cites()) } }
+                tr { td { (m.column()) } td { (format!("{:?}", m.needs()).to_lowercase()) } td { (m.assumes()) } td { (m.cites()) } }
             }
         }
     }
