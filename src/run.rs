@@ -649,8 +649,8 @@ impl BackgroundSync {
 }
 
 /// Starts syncing the file system that holds `dir` on a thread of its own, so that the report is
-/// written while the disk catches up (the cache's sync and failures.csv's fsync had kept the
-/// report waiting 7–12 ms here).
+/// written while the disk catches up (the cache's sync and failures.csv's fsync kept the report
+/// waiting here; BENCHMARKS.md, issue 16).
 fn sync_in_background(dir: PathBuf) -> BackgroundSync {
     let handle = dir.is_dir().then(|| {
         let d = dir.clone();
@@ -665,8 +665,8 @@ fn record_input(opts: &RunOptions) -> Result<()> {
     let path = opts.out.join("cache").join("input.json");
     let origin = serde_json::json!({"input": opts.path});
     let bytes = serde_json::to_string_pretty(&origin)?;
-    // Synced with the trials' cache entries ([`sync_in_background`]): an fsync here cost 1–7 ms
-    // before any trial started.
+    // Synced with the trials' cache entries ([`sync_in_background`]): an fsync of its own here
+    // would delay the first trial.
     ingest::fsio::write_atomic_deferred(&path, bytes.as_bytes())
         .with_context(|| format!("writing {}", path.display()))
 }

@@ -130,8 +130,8 @@ pub fn prepare(records: &mut [TrialRecord], settings: &ReportSettings) -> outlie
 /// Runs `a` on a thread of its own beside `b` on this one, and returns both results (a panic in
 /// `a` goes on in this thread). The table writes go this way rather than through `rayon::join`:
 /// polars' Parquet writer, run on a rayon worker, waits for its own parallel parts by taking
-/// other rayon work, and a figure (≈ 30 ms) taken so kept each small table's write waiting long
-/// after its bytes were done, 15–18 ms past the figures on the 10-trial cohort.
+/// other rayon work, and a figure taken so kept each small table's write waiting long after its
+/// bytes were done (BENCHMARKS.md, issue 16).
 fn beside<RA: Send, RB>(a: impl FnOnce() -> RA + Send, b: impl FnOnce() -> RB) -> (RA, RB) {
     std::thread::scope(|s| {
         let handle = s.spawn(a);
