@@ -30,6 +30,10 @@ pub struct CurveSet {
 /// Largest file `read_long_csv` takes (a cohort's mean curves are a few MB).
 pub const MAX_CSV_BYTES: u64 = 512 << 20;
 
+/// Most values `read_long_csv` holds (10,000 subjects × 5 conditions × 100 nodes is 5 M); a
+/// file of more short rows is refused before it is held.
+pub const MAX_VALUES: usize = 16 << 20;
+
 /// Reads long-form curves: the columns `subject`, `condition`, `node` and `column` (`value`
 /// for a plain curves file, a quantity such as `stiffness_dimless` for a run's
 /// `subject_curves.csv`). Empty cells are undefined values; nodes must be 0…Q−1 in each curve.
@@ -67,9 +71,14 @@ pub fn read_long_csv(path: &Path, column: &str) -> Result<Vec<Curve>, StatsError
         find("node")?,
         find(column)?,
     );
-    let mut by: BTreeMap<(String, String), Vec<Option<f64>>> = BTreeMap::new();
+    let mut by: BTreeMap<(String, String), Vec<f64>> = BTreeMap::new();
     for (i, row) in reader.records().enumerate() {
         let line = i + 2;
+        if i >= MAX_VALUES {
+            return Err(fail(format!(
+                "more than {MAX_VALUES} rows, the most a curves file may hold"
+            )));
+        }
         let row = row.map_err(|e| fail(format!("line {line}: {e}")))?;
         let cell = |k: usize| row.get(k).unwrap_or("").trim();
         let node: usize = cell(n).parse().map_err(|_| {
@@ -99,14 +108,14 @@ pub fn read_long_csv(path: &Path, column: &str) -> Result<Vec<Curve>, StatsError
                 cell(s), cell(c), curve.len()
             )));
         }
-        curve.push(Some(value));
+        curve.push(value);
     }
     Ok(by
         .into_iter()
         .map(|((subject, condition), values)| Curve {
             subject,
             condition,
-            values: values.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect(),
+            values,
         })
         .collect())
 }

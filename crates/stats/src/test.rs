@@ -507,6 +507,12 @@ fn nonparametric(
             })
         }
         Permutations::All => (exist, true),
+        Permutations::Sample(n) if n > permute::MAX_ENUMERATED => {
+            return Err(StatsError::Design(format!(
+                "{n} permutations asked for, more than the {} a test draws",
+                permute::MAX_ENUMERATED
+            )))
+        }
         Permutations::Sample(n) if n >= exist => (exist, true),
         Permutations::Sample(n) => (n.max(1), false),
     };

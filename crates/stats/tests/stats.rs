@@ -440,6 +440,15 @@ fn refusals_name_what_is_wrong() {
     };
     let e = compare(&set, &what).unwrap_err().to_string();
     assert!(e.contains("permutations exist"), "{e}");
+    let what = Comparison {
+        inference: permutation(Permutations::Sample(1 << 40), 0),
+        ..asked(Test::Anova1rm, None)
+    };
+    let e = compare(&set, &what).unwrap_err().to_string();
+    assert!(
+        e.contains("permutations asked for"),
+        "a sample beyond the bound is refused, not run: {e}"
+    );
     let gap = CurveSet::new(vec![
         curve("a", "1", &[1.0, f64::NAN, 2.0, 3.0]),
         curve("b", "1", &[1.0, 2.0, 2.0, 3.0]),
