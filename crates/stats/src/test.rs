@@ -206,6 +206,12 @@ pub fn compare(set: &CurveSet, what: &Comparison) -> Result<Outcome, StatsError>
     let q = design.nodes();
     let mut z = vec![0.0; q];
     design.field(&design.identity(), &mut z);
+    if let Some(j) = z.iter().position(|v| !v.is_finite()) {
+        return Err(StatsError::Design(format!(
+            "node {}: the residuals have no variance there (the curves differ by the same amount, or are equal), so the statistic is undefined",
+            j + set.first_node
+        )));
+    }
     let smooth = match (what.smoothness, what.test) {
         (Smoothness::Spm1d, Test::Anova1rm) => fwhm(&spm1d_pseudo_residuals(set, &cells)),
         _ => fwhm(&design.residuals()),

@@ -440,6 +440,23 @@ fn refusals_name_what_is_wrong() {
     };
     let e = compare(&set, &what).unwrap_err().to_string();
     assert!(e.contains("permutations exist"), "{e}");
+    // Curves that differ by the same amount everywhere: t is 1/0; refused, naming the node.
+    let flat = CurveSet::new(
+        ["a", "b", "c"]
+            .iter()
+            .flat_map(|s| {
+                [
+                    curve(s, "1", &[1.0, 2.0, 3.0]),
+                    curve(s, "2", &[2.0, 3.0, 4.0]),
+                ]
+            })
+            .collect(),
+    )
+    .unwrap();
+    let e = compare(&flat, &asked(Test::TtestPaired, Some(&["2", "1"])))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("node 0") && e.contains("no variance"), "{e}");
     let what = Comparison {
         inference: permutation(Permutations::Sample(1 << 40), 0),
         ..asked(Test::Anova1rm, None)
