@@ -11,6 +11,14 @@ pub mod publish;
 pub mod reuse;
 pub mod run;
 
+/// This build: the version and a hash of the pipeline's sources and Cargo.lock (build.rs). Cache
+/// entries and report keys carry it, so results of other code are redone, never reused.
+pub const BUILD: &str = concat!(
+    env!("CARGO_PKG_VERSION"),
+    "+",
+    env!("LEGSPRING_SOURCE_HASH")
+);
+
 /// Most worker threads a run starts: `--jobs`, `RAYON_NUM_THREADS` and `POLARS_MAX_THREADS`
 /// are each refused beyond it.
 pub const MAX_JOBS: usize = 256;
@@ -87,6 +95,18 @@ pub fn pad_the_heap() {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn the_build_names_its_sources_and_keys_the_report() {
+        let (version, hash) = super::BUILD.split_once('+').unwrap();
+        assert_eq!(version, env!("CARGO_PKG_VERSION"));
+        assert!(
+            hash.len() == 16 && hash.bytes().all(|b| b.is_ascii_hexdigit()),
+            "{hash}"
+        );
+        let key = super::reuse::report_key("{}", &[], &[], &[]);
+        assert!(key.contains(super::BUILD), "{key}");
+    }
+
     #[test]
     fn thread_variables_beyond_the_cap_are_refused_by_name() {
         let env = |k: &str, v: &'static str| {

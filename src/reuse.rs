@@ -101,10 +101,7 @@ pub fn report_key(
     failures: &[(String, String, String)],
     duplicates: &[String],
 ) -> String {
-    let mut all = format!(
-        "legspring {} report\n{settings_json}\n",
-        env!("CARGO_PKG_VERSION")
-    );
+    let mut all = format!("legspring {} report\n{settings_json}\n", crate::BUILD);
     for (id, key) in trial_keys {
         all += &format!("trial\t{id}\t{key}\n");
     }

@@ -172,7 +172,7 @@ fn hash_inputs(job: &Job, settings_json: &str, max_bytes: u64) -> Result<HashedI
     let mut per_file = Vec::new();
     let mut all = format!(
         "legspring {}\n{settings_json}\n{}\n{:?}\n",
-        env!("CARGO_PKG_VERSION"),
+        crate::BUILD,
         job.id(),
         job.mass_kg
     );
@@ -848,6 +848,7 @@ fn write_run_json(r: &RunRecord, dir: &Path) -> Result<()> {
         .collect();
     let run = serde_json::json!({
         "legspring_version": env!("CARGO_PKG_VERSION"),
+        "legspring_build": crate::BUILD,
         "command": match r.opts.mode { Mode::Analyse => "run", Mode::CacheOnly => "merge" },
         "input": r.opts.path,
         "settings": r.settings,
