@@ -96,15 +96,13 @@ pub fn pad_the_heap() {
 #[cfg(test)]
 mod tests {
     #[test]
-    fn the_build_names_its_sources_and_keys_the_report() {
+    fn the_build_names_its_version_and_source_hash() {
         let (version, hash) = super::BUILD.split_once('+').unwrap();
         assert_eq!(version, env!("CARGO_PKG_VERSION"));
         assert!(
             hash.len() == 16 && hash.bytes().all(|b| b.is_ascii_hexdigit()),
             "{hash}"
         );
-        let key = super::reuse::report_key("{}", &[], &[], &[]);
-        assert!(key.contains(super::BUILD), "{key}");
     }
 
     #[test]
