@@ -18,10 +18,13 @@ import numpy as np
 import pandas as pd
 
 from . import _legspring
-from ._legspring import LegspringError
+from ._legspring import InputError, LegspringError, NoStancesError, SettingError
 
 __all__ = [
     "LegspringError",
+    "InputError",
+    "SettingError",
+    "NoStancesError",
     "Trial",
     "Stance",
     "Result",

@@ -11,6 +11,15 @@ class LegspringError(ValueError):
     """An input legspring cannot use, or a run that could not start; the message names the file,
     the place, what was expected and what was found."""
 
+class InputError(LegspringError):
+    """A file legspring cannot read or use."""
+
+class SettingError(LegspringError):
+    """A setting or argument out of range or unknown."""
+
+class NoStancesError(LegspringError):
+    """A recording with no usable hop stance."""
+
 class NativeTrial:
     """A calibrated trial held on the Rust side."""
 

@@ -119,11 +119,20 @@ def test_a_bad_file_raises_with_its_name_and_a_bad_trial_in_a_run_is_a_failure(t
 def test_errors_cross_process_boundaries_and_jobs_take_joblibs_counts(tmp_path):
     import pickle
 
-    with pytest.raises(legspring.LegspringError) as e:
+    with pytest.raises(legspring.InputError) as e:
         legspring.load_trial(tmp_path / "missing.c3d")
     again = pickle.loads(pickle.dumps(e.value))
-    assert type(again) is legspring.LegspringError and str(again) == str(e.value)
-    assert legspring.LegspringError.__module__ == "legspring"
+    assert type(again) is legspring.InputError and str(again) == str(e.value)
+    assert isinstance(again, legspring.LegspringError) and isinstance(again, ValueError)
+    for kind in (legspring.LegspringError, legspring.InputError, legspring.SettingError, legspring.NoStancesError):
+        assert kind.__module__ == "legspring"
+    with pytest.raises(legspring.SettingError, match="estimate.cutoff_hz"):
+        legspring.load_trial(TRIAL, {"estimate.cutoff_hz": -1.0})
+    cmj = ROOT / "crates" / "ingest" / "tests" / "data" / "biomdp" / "kistler_CMJ_1plate.c3d"
+    with pytest.raises(legspring.InputError, match="no marker data"):
+        legspring.analyse(cmj)
+    with pytest.raises(legspring.NoStancesError, match="not hopping"):
+        legspring.analyse(cmj, {"ingest.com": "force", "ingest.l_init_m": 1.0})
     good = tmp_path / "S01"
     good.mkdir()
     for f in (SAMPLE / "S01").glob("S01_1.2_1*"):

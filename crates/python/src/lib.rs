@@ -17,9 +17,52 @@ pyo3::create_exception!(
     "An input legspring cannot use, or a run that could not start: the message names the file, the place, what was expected and what was found."
 );
 
-/// An error of the pipeline as a Python exception, with its whole chain of context.
+pyo3::create_exception!(
+    legspring,
+    InputError,
+    LegspringError,
+    "A file legspring cannot read or use: the message names the file, the line or sample, what was expected and what was found."
+);
+pyo3::create_exception!(
+    legspring,
+    SettingError,
+    LegspringError,
+    "A setting or argument out of range or unknown: the message names it (section.key), its value and what is allowed."
+);
+pyo3::create_exception!(
+    legspring,
+    NoStancesError,
+    LegspringError,
+    "A recording with no usable hop stance (every contact rejected, or a jump rather than hopping): the message says why."
+);
+
+/// An error of the pipeline as a Python exception, with its whole chain of context: the
+/// subclass of its kind (a bad input, a bad setting, no usable stance), else LegspringError.
 fn py_err(e: impl Into<anyhow::Error>) -> PyErr {
-    LegspringError::new_err(format!("{:#}", e.into()))
+    let e = e.into();
+    let message = format!("{e:#}");
+    let no_stances = |c: &(dyn std::error::Error + 'static)| {
+        matches!(
+            c.downcast_ref::<estimate::EstimateError>(),
+            Some(estimate::EstimateError::NoStances { .. } | estimate::EstimateError::Jump { .. })
+        )
+    };
+    for cause in e.chain() {
+        if cause.is::<ingest::InvalidSetting>() {
+            return SettingError::new_err(message);
+        }
+        if no_stances(cause) {
+            return NoStancesError::new_err(message);
+        }
+        let no_markers = matches!(
+            cause.downcast_ref::<estimate::EstimateError>(),
+            Some(estimate::EstimateError::NoKinematics { .. })
+        );
+        if no_markers || cause.is::<ingest::IngestError>() || cause.is::<::stats::StatsError>() {
+            return InputError::new_err(message);
+        }
+    }
+    LegspringError::new_err(message)
 }
 
 /// A Python value as a TOML value (bool, int, float, str, list/tuple, dict).
@@ -305,6 +348,9 @@ fn worker_count(jobs: Option<i64>) -> PyResult<usize> {
 #[pymodule]
 fn _legspring(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("LegspringError", m.py().get_type::<LegspringError>())?;
+    m.add("InputError", m.py().get_type::<InputError>())?;
+    m.add("SettingError", m.py().get_type::<SettingError>())?;
+    m.add("NoStancesError", m.py().get_type::<NoStancesError>())?;
     m.add_class::<NativeTrial>()?;
     m.add_function(wrap_pyfunction!(inspect, m)?)?;
     m.add_function(wrap_pyfunction!(load_trial, m)?)?;
