@@ -53,7 +53,7 @@ pub fn compare(r: &Request) -> Result<Answer> {
         alpha: r.alpha,
         inference: r.inference,
         post_hoc: r.test == Test::Anova1rm,
-        x: (r.test == Test::Regress).then(|| condition_values(&set)),
+        x: (r.test == Test::Regress).then(|| report::compared::condition_values(&set)),
         smoothness: r.smoothness,
     };
     let pool = rayon::ThreadPoolBuilder::new()
@@ -81,21 +81,6 @@ pub fn curves_source(input: &Path, quantity: Option<&str>) -> (PathBuf, String) 
     } else {
         (input.to_path_buf(), quantity.unwrap_or("value").to_string())
     }
-}
-
-/// The value of each condition for `regress`: the label itself when it is a number, else the
-/// frequency it names (`1.2 Hz`, `f1.2`); labels naming none are left out (and refused by the
-/// test if chosen).
-pub fn condition_values(set: &CurveSet) -> std::collections::BTreeMap<String, f64> {
-    set.conditions()
-        .into_iter()
-        .filter_map(|c| {
-            let plain = c.trim().parse::<f64>().ok().filter(|v| v.is_finite());
-            plain
-                .or_else(|| report::conditions::frequency_hz(&c))
-                .map(|f| (c, f))
-        })
-        .collect()
 }
 
 /// One sentence per cluster, and the threshold, as a researcher would write them.

@@ -15,10 +15,7 @@ pub fn stats_cmd(a: StatsArgs) -> Result<ExitCode> {
         conditions: a.conditions.clone(),
         alpha: a.alpha,
         inference: inference(&a)?,
-        smoothness: match a.smoothness.as_str() {
-            "spm1d" => stats::Smoothness::Spm1d,
-            _ => stats::Smoothness::Model,
-        },
+        smoothness: a.smoothness.parse().map_err(anyhow::Error::msg)?,
         jobs: crate::commands::jobs_flag(a.jobs)?,
     };
     let answer = legspring::compare::compare(&request)?;

@@ -304,19 +304,11 @@ fn compare_conditions(
     let request = legspring::compare::Request {
         input,
         quantity,
-        test: test.parse().map_err(LegspringError::new_err)?,
+        test: test.parse().map_err(SettingError::new_err)?,
         conditions,
         alpha,
         inference,
-        smoothness: match smoothness {
-            "model" => ::stats::Smoothness::Model,
-            "spm1d" => ::stats::Smoothness::Spm1d,
-            other => {
-                return Err(LegspringError::new_err(format!(
-                    "smoothness: expected \"model\" or \"spm1d\", found {other:?}"
-                )))
-            }
-        },
+        smoothness: smoothness.parse().map_err(SettingError::new_err)?,
         jobs: worker_count(jobs)?,
     };
     py.detach(move || {

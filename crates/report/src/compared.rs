@@ -157,13 +157,22 @@ pub fn compare_all(curves: &[SubjectCurves], settings: &StatsSettings) -> Vec<Co
         .collect()
 }
 
-/// The comparison the settings ask for: regress on the conditions that name a frequency.
-fn comparison(set: &CurveSet, test: Test, settings: &StatsSettings) -> Comparison {
-    let x: BTreeMap<String, f64> = set
-        .conditions()
+/// The value of each condition for `regress`: the label itself when it is a number, else the
+/// frequency it names (`1.2 Hz`, `f1.2`); labels naming none are left out (and refused by the
+/// test if chosen).
+pub fn condition_values(set: &CurveSet) -> BTreeMap<String, f64> {
+    set.conditions()
         .into_iter()
-        .filter_map(|c| frequency_hz(&c).map(|f| (c, f)))
-        .collect();
+        .filter_map(|c| {
+            let plain = c.trim().parse::<f64>().ok().filter(|v| v.is_finite());
+            plain.or_else(|| frequency_hz(&c)).map(|f| (c, f))
+        })
+        .collect()
+}
+
+/// The comparison the settings ask for: regress on the conditions that have a value.
+fn comparison(set: &CurveSet, test: Test, settings: &StatsSettings) -> Comparison {
+    let x = condition_values(set);
     Comparison {
         test,
         conditions: (test == Test::Regress).then(|| x.keys().cloned().collect()),

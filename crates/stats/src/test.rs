@@ -59,6 +59,19 @@ pub enum Smoothness {
     Spm1d,
 }
 
+impl std::str::FromStr for Smoothness {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Smoothness, String> {
+        match s {
+            "model" => Ok(Smoothness::Model),
+            "spm1d" => Ok(Smoothness::Spm1d),
+            other => Err(format!(
+                "smoothness: expected \"model\" or \"spm1d\", found {other:?}"
+            )),
+        }
+    }
+}
+
 /// How many relabellings a permutation test uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Permutations {
