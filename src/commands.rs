@@ -174,6 +174,7 @@ fn export(a: ExportArgs) -> Result<ExitCode> {
             markers: ingest::MarkerUse::Use,
             contents: None,
             purpose: ingest::formats::Purpose::Analysis,
+            spent_words: Default::default(),
         },
     )?;
     let trial = ingest::describe::inspect_recording(rec.clone(), &settings.ingest).calibration;

@@ -31,6 +31,7 @@ fuzz_target!(|data: &[u8]| {
                 markers: MarkerUse::Use,
                 contents: Some(&contents),
                 purpose,
+                spent_words: Default::default(),
             },
         );
     }

@@ -251,6 +251,43 @@ fn every_format_refuses_a_trial_beyond_the_sample_budget() {
     }
 }
 
+/// The budget is the trial's: every format whose trial has several text files refuses it
+/// within a budget each file fits alone but not all together (a manifest of many force files
+/// must not hold many budgets).
+#[test]
+fn every_format_of_several_files_shares_one_budget_between_them() {
+    let mut checked = 0;
+    for f in FORMATS.iter().filter(|f| f.id() != FormatId::C3d) {
+        let d = tmp(&format!("contract-shared-budget-{:?}", f.id()));
+        let p = sample(f.id(), &d);
+        let files = TrialFiles::discover(&p).unwrap();
+        let words: Vec<u64> = files
+            .paths()
+            .iter()
+            .map(|p| {
+                let text = std::fs::read_to_string(p).unwrap();
+                f.text_cost().words(ingest::budget::TextShape::of(&text))
+            })
+            .collect();
+        if words.len() > 1 {
+            checked += 1;
+            let (max, sum) = (*words.iter().max().unwrap(), words.iter().sum::<u64>());
+            assert!(
+                read_all_within(&files, sum as f64 / 1e6).is_ok(),
+                "{}",
+                f.name()
+            );
+            let e = read_all_within(&files, (max + 1) as f64 / 1e6)
+                .err()
+                .unwrap_or_else(|| panic!("{}: files of {words:?} words held {max} + 1", f.name()))
+                .to_string();
+            assert!(e.contains("other files"), "{}: {e}", f.name());
+        }
+        let _ = std::fs::remove_dir_all(&d);
+    }
+    assert!(checked >= 3, "only {checked} formats of several files");
+}
+
 /// The signal file of the format's trial with its data row `k` (as [`with_force_cell`] picks
 /// it) repeated or deleted; returns the trial's main file and the 1-based line of the row.
 fn with_row(f: &dyn ingest::formats::registry::Format, d: &Path, repeat: bool) -> (PathBuf, usize) {
@@ -304,10 +341,96 @@ fn every_text_format_refuses_a_repeated_or_missing_row_naming_its_line() {
     assert!(bad.is_empty(), "{}", bad.join("\n"));
 }
 
+/// The signal file of the format's trial with its data row `k` (as [`with_force_cell`] picks
+/// it) changed by `edit` (the row, its delimiter); returns the main file and the row's line.
+fn with_row_edited(
+    f: &dyn ingest::formats::registry::Format,
+    d: &Path,
+    edit: impl Fn(&str, char) -> String,
+) -> (PathBuf, usize) {
+    let (p, line) = with_force_cell(f, d, "__keep__");
+    let target = signal_file(&TrialFiles::discover(&p).unwrap());
+    let text = std::fs::read_to_string(&target)
+        .unwrap()
+        .replace("__keep__", "0");
+    let mut lines: Vec<String> = text.split('\n').map(String::from).collect();
+    let row = &lines[line - 1];
+    let delim = ['\t', ',']
+        .into_iter()
+        .find(|c| row.contains(*c))
+        .unwrap_or(' ');
+    lines[line - 1] = edit(row, delim);
+    std::fs::write(&target, lines.join("\n")).unwrap();
+    (p, line)
+}
+
+/// Every text format reads its rows by the one table rule (`ingest::formats::table`): a row
+/// missing its last field is refused as cut short, a value beyond the labels and a blank line
+/// inside the rows are refused, each naming the line; a trailing delimiter is no field.
+#[test]
+fn every_text_format_reads_its_rows_by_the_one_table_rule() {
+    type Edit = fn(&str, char) -> String;
+    let cases: [(&str, Edit, Option<&str>, usize); 4] = [
+        (
+            "a row missing its last field",
+            |r, d| r[..r.trim_end().rfind(d).unwrap_or(0)].to_string(),
+            Some("cut short"),
+            0,
+        ),
+        (
+            "a value beyond the labels",
+            |r, d| format!("{}{d}7", r.trim_end()),
+            Some("`7`"),
+            0,
+        ),
+        // Nexus sections end at a blank line: the row after it is then no section name.
+        (
+            "a blank line inside the rows",
+            |r, _| format!("{r}\n"),
+            None,
+            2,
+        ),
+        (
+            "a trailing delimiter",
+            |r, d| format!("{}{d}", r.trim_end()),
+            None,
+            0,
+        ),
+    ];
+    let mut bad = Vec::new();
+    for f in FORMATS.iter().filter(|f| f.id() != FormatId::C3d) {
+        for (k, (what, edit, phrase, slack)) in cases.iter().enumerate() {
+            let d = tmp(&format!("contract-table-{:?}-{k}", f.id()));
+            let (p, line) = with_row_edited(*f, &d, edit);
+            let res = TrialFiles::discover(&p).and_then(|files| load(&files).map(|_| ()));
+            match (k, res) {
+                (3, Ok(())) => {}
+                (3, Err(e)) => bad.push(format!("{}: {what} refused: {e}", f.name())),
+                (_, Ok(())) => bad.push(format!("{}: {what} was accepted", f.name())),
+                (_, Err(e)) => {
+                    let e = e.to_string();
+                    let named = (line..=line + 1 + slack).any(|l| e.contains(&format!("line {l}")));
+                    if !named || phrase.is_some_and(|ph| !e.contains(ph)) {
+                        bad.push(format!("{}: {what} at line {line}: {e}", f.name()));
+                    }
+                }
+            }
+            let _ = std::fs::remove_dir_all(&d);
+        }
+    }
+    assert!(bad.is_empty(), "{}", bad.join("\n"));
+}
+
 /// Reads a trial's recording, markers included (no calibration).
 fn read_all(files: &TrialFiles) -> ingest::Result<ingest::Recording> {
+    read_all_within(files, ingest::budget::DEFAULT_MAX_SAMPLES_M)
+}
+
+/// [`read_all`] within a sample budget of `max_samples_m` million words.
+fn read_all_within(files: &TrialFiles, max_samples_m: f64) -> ingest::Result<ingest::Recording> {
     let settings = IngestSettings {
         force_rate_hz: Some(600.0),
+        max_samples_m,
         ..IngestSettings::default()
     };
     ingest::formats::read_recording(
@@ -317,6 +440,7 @@ fn read_all(files: &TrialFiles) -> ingest::Result<ingest::Recording> {
             markers: ingest::MarkerUse::Use,
             contents: None,
             purpose: ingest::formats::Purpose::Analysis,
+            spent_words: Default::default(),
         },
     )
 }
@@ -410,6 +534,7 @@ fn every_text_format_flags_a_one_sample_force_spike() {
                 markers: ingest::MarkerUse::Ignore,
                 contents: None,
                 purpose: ingest::formats::Purpose::Analysis,
+                spent_words: Default::default(),
             },
         )
         .unwrap_or_else(|e| panic!("{}: {e}", f.name()));
@@ -447,25 +572,59 @@ fn a_file_no_format_takes_is_refused_naming_every_format() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
-/// A MOT whose time column starts 0.2 s after the TRC's (its first 200 rows gone) gives the
-/// markers-CoM stiffness of the whole file, not one 0.2 s out of step: the streams are
-/// aligned by the files' clocks, and the offset is reported.
+/// A force file (MOT by its time column, `.forces` by its sample numbers) whose first 200 rows
+/// are gone, so it starts 200 samples after the TRC, gives the markers-CoM stiffness of the
+/// whole file, not one out of step: the streams are aligned by the files' clocks, and the
+/// offset is reported.
 #[test]
 fn a_force_file_starting_later_than_its_markers_is_aligned_by_time() {
-    let d = tmp("contract-time");
+    for (format, ext, label, count_key, rate_key) in [
+        ("trc-mot", "mot", "time", "datarows ", None),
+        (
+            "trc-forces",
+            "forces",
+            "#Sample",
+            "NumberOfSamples=",
+            Some("SampleRate="),
+        ),
+    ] {
+        force_file_aligned_by_time(format, ext, label, count_key, rate_key);
+    }
+}
+
+/// [`a_force_file_starting_later_than_its_markers_is_aligned_by_time`] for one format: its
+/// force file's extension, the start of its label line, its row-count key and its rate key
+/// (`None`: 1000 Hz, the simulator's MOT rate).
+fn force_file_aligned_by_time(
+    format: &str,
+    ext: &str,
+    label: &str,
+    count_key: &str,
+    rate_key: Option<&str>,
+) {
+    let d = tmp(&format!("contract-time-{ext}"));
     let c = d.join("c");
-    small_cohort(&c, "41", &["--format", "trc-mot"]);
-    let mot = c.join("S01/S01_2.2_1.mot");
-    let text = std::fs::read_to_string(&mot).unwrap();
+    small_cohort(&c, "41", &["--format", format]);
+    let force = c.join(format!("S01/S01_2.2_1.{ext}"));
+    let text = std::fs::read_to_string(&force).unwrap();
     let lines: Vec<&str> = text.lines().collect();
-    let data_start = lines.iter().position(|l| l.starts_with("time")).unwrap() + 1;
+    let data_start = lines.iter().position(|l| l.starts_with(label)).unwrap() + 1;
     let rows = lines.len() - data_start;
+    let rate_hz: f64 = rate_key.map_or(1000.0, |k| {
+        lines
+            .iter()
+            .find_map(|l| l.strip_prefix(k))
+            .unwrap()
+            .trim()
+            .parse()
+            .unwrap()
+    });
     let mut shifted: Vec<String> = lines[..data_start]
         .iter()
         .map(|l| {
             l.replace(
-                &format!("datarows {rows}"),
-                &format!("datarows {}", rows - 200),
+                &format!("{count_key}{rows}"),
+                &format!("{count_key}{}", rows - 200),
             )
         })
         .collect();
@@ -473,7 +632,11 @@ fn a_force_file_starting_later_than_its_markers_is_aligned_by_time() {
     let late = d.join("late");
     std::fs::create_dir_all(late.join("S01")).unwrap();
     std::fs::copy(c.join("S01/S01_2.2_1.trc"), late.join("S01/S01_2.2_1.trc")).unwrap();
-    std::fs::write(late.join("S01/S01_2.2_1.mot"), shifted.join("\n") + "\n").unwrap();
+    std::fs::write(
+        late.join(format!("S01/S01_2.2_1.{ext}")),
+        shifted.join("\n") + "\n",
+    )
+    .unwrap();
     let stiffness = |dir: &Path, out: &Path| -> (f64, String) {
         let o = crate::common::legspring(&[
             "run",
@@ -493,19 +656,23 @@ fn a_force_file_starting_later_than_its_markers_is_aligned_by_time() {
     };
     let only_s01 = d.join("ref");
     std::fs::create_dir_all(only_s01.join("S01")).unwrap();
-    for ext in ["trc", "mot"] {
+    for e in ["trc", ext] {
         std::fs::copy(
-            c.join(format!("S01/S01_2.2_1.{ext}")),
-            only_s01.join(format!("S01/S01_2.2_1.{ext}")),
+            c.join(format!("S01/S01_2.2_1.{e}")),
+            only_s01.join(format!("S01/S01_2.2_1.{e}")),
         )
         .unwrap();
     }
     let (k_ref, _) = stiffness(&only_s01, &d.join("o-ref"));
     let (k_late, err) = stiffness(&late, &d.join("o-late"));
-    assert!(err.contains("+0.200 s"), "the offset is reported: {err}");
+    let offset = format!("{:+.3} s", 200.0 / rate_hz);
+    assert!(
+        err.contains(&offset),
+        "{ext}: the offset {offset} is reported: {err}"
+    );
     assert!(
         (k_late / k_ref - 1.0).abs() < 0.01,
-        "K {k_late} kN/m with the late MOT against {k_ref} kN/m"
+        "{ext}: K {k_late} kN/m with the late force file against {k_ref} kN/m"
     );
     let _ = std::fs::remove_dir_all(&d);
 }

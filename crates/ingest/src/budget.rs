@@ -56,19 +56,37 @@ impl SampleBudget {
         ))
     }
 
-    /// Refuses a text whose held words at `cost` ([`TextCost::words`]) pass the budget:
-    /// checked on the whole text before a reader parses it.
-    pub fn admit_text(&self, path: &Path, text: &str, cost: TextCost) -> Result<()> {
+    /// Refuses a text whose held words at `cost` ([`TextCost::words`]), added to the words
+    /// the trial's other files hold (`spent`, which then counts this text too), pass the
+    /// budget: checked on the whole text before a reader parses it. The budget is the
+    /// trial's, so a trial of many files cannot hold many budgets.
+    pub fn admit_text(
+        &self,
+        path: &Path,
+        text: &str,
+        cost: TextCost,
+        spent: &std::cell::Cell<u64>,
+    ) -> Result<()> {
         let shape = TextShape::of(text);
+        let words = cost.words(shape).saturating_add(spent.get());
+        let others = match spent.get() {
+            0 => String::new(),
+            w => format!(
+                ", with the trial's other files {:.1} M words",
+                w as f64 / 1e6
+            ),
+        };
         self.admit(
             path,
             &format!(
-                "{:.1} M fields on {:.1} M lines of text",
+                "{:.1} M fields on {:.1} M lines of text{others}",
                 shape.fields as f64 / 1e6,
                 shape.lines as f64 / 1e6
             ),
-            cost.words(shape),
-        )
+            words,
+        )?;
+        spent.set(words);
+        Ok(())
     }
 }
 
@@ -139,20 +157,28 @@ mod tests {
     fn the_budget_names_the_file_and_the_setting() {
         let b = SampleBudget::from_millions(1e-5);
         assert!(b.admit(Path::new("a.tsv"), "x", 10).is_ok());
+        let cost = TextCost {
+            per_field: 0.0,
+            per_line: 1.0,
+        };
+        let spent = std::cell::Cell::new(0);
         let e = b
-            .admit_text(
-                Path::new("a.tsv"),
-                &"0\n".repeat(20),
-                TextCost {
-                    per_field: 0.0,
-                    per_line: 11.0,
-                },
-            )
+            .admit_text(Path::new("a.tsv"), &"0\n".repeat(200), cost, &spent)
             .unwrap_err()
             .to_string();
         assert!(
             e.contains("a.tsv") && e.contains("ingest.max_samples_m"),
             "{e}"
         );
+        // Two files of one trial share its budget: 6 words each fit once, not twice.
+        assert!(b
+            .admit_text(Path::new("f1"), "0\n0\n0\n0\n0\n0", cost, &spent)
+            .is_ok());
+        assert_eq!(spent.get(), 6);
+        let e = b
+            .admit_text(Path::new("f2"), "0\n0\n0\n0\n0\n0", cost, &spent)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("f2") && e.contains("other files"), "{e}");
     }
 }

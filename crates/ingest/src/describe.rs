@@ -143,6 +143,7 @@ pub fn inspect(files: &TrialFiles, settings: &IngestSettings) -> Result<Inspecti
             markers: MarkerUse::Use,
             contents: None,
             purpose: crate::formats::Purpose::Description,
+            spent_words: Default::default(),
         },
     )?;
     Ok(inspect_recording(rec, settings))

@@ -154,6 +154,7 @@ pub fn load(files: &TrialFiles, opts: &LoadOptions) -> Result<Trial> {
             markers: opts.markers,
             contents: opts.contents,
             purpose: formats::Purpose::Analysis,
+            spent_words: Default::default(),
         },
     )?;
     trial::calibrate(rec, opts.settings, opts.mass_kg)

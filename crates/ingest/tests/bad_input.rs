@@ -141,7 +141,7 @@ fn wrong_field_count_in_force_file() {
     std::fs::write(&f, text).unwrap();
     let e = err_of(&m);
     assert!(
-        e.contains("t_f_1.tsv") && e.contains("expected 11 tab-separated fields, found 10"),
+        e.contains("t_f_1.tsv") && e.contains("expected 11 fields") && e.contains("found 10"),
         "{e}"
     );
 }

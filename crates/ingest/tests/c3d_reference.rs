@@ -198,6 +198,7 @@ fn kistler_forces_match_bioware_within_1_newton() {
             markers: ingest::MarkerUse::Use,
             contents: None,
             purpose: ingest::formats::Purpose::Analysis,
+            spent_words: Default::default(),
         },
     )
     .unwrap();

@@ -23,6 +23,7 @@ fn read(files: &TrialFiles) -> Recording {
             markers: MarkerUse::Use,
             contents: None,
             purpose: ingest::formats::Purpose::Analysis,
+            spent_words: Default::default(),
         },
     )
     .unwrap_or_else(|e| panic!("{files:?}: {e}"))
@@ -159,6 +160,7 @@ fn the_force_only_jump_texts_are_read_and_calibrated() {
                 markers: MarkerUse::Use,
                 contents: None,
                 purpose: ingest::formats::Purpose::Analysis,
+                spent_words: Default::default(),
             },
         )
     };

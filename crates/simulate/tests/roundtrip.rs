@@ -363,6 +363,7 @@ fn two_plates_round_trip_through_qtm_and_c3d() {
                 markers: ingest::MarkerUse::Ignore,
                 contents: None,
                 purpose: ingest::formats::Purpose::Analysis,
+                spent_words: Default::default(),
             },
         )
         .unwrap();

@@ -5,8 +5,8 @@
 //! forces are taken in the export's frame (BioWare's lab axes), the CoP (`Ax`, `Ay`) where
 //! given, the free moment as zero.
 
-use super::lab::{rate_from_times, LabPlate};
-use super::text::signal_field;
+use super::lab::{Delimiter, LabPlate};
+use super::table::{Cell, End, Table};
 use crate::error::{IngestError, Location, Result};
 use crate::units::{divisor, Quantity};
 use std::path::Path;
@@ -26,35 +26,6 @@ struct PlateColumns {
     device: String,
     force: [Option<(usize, f64)>; 3],
     cop: [Option<(usize, f64)>; 2],
-}
-
-/// Checks the `abs time` column of the data rows (the first on `first_line`): evenly spaced at
-/// the stated rate, so a repeated or deleted row is refused naming its line.
-fn check_times(path: &Path, first_line: usize, rows: &[&str], rate_hz: f64) -> Result<()> {
-    let mut times = Vec::with_capacity(rows.len());
-    for (i, row) in rows.iter().enumerate() {
-        if row.trim().is_empty() {
-            break;
-        }
-        let field = row.split('\t').next().unwrap_or("");
-        times.push(signal_field(path, first_line + i, 1, field, "abs time")?);
-    }
-    if times.len() < 2 {
-        return Ok(());
-    }
-    let found = rate_from_times(path, first_line, &times)?;
-    if (found - rate_hz).abs() > 1e-3 * rate_hz {
-        return Err(IngestError::format(
-            path,
-            Location::Line(first_line),
-            format!(
-                "times {:.6} s apart, as `Rate (Hz):` {rate_hz} says",
-                1.0 / rate_hz
-            ),
-            format!("{:.6} s", 1.0 / found),
-        ));
-    }
-    Ok(())
 }
 
 /// Parses a BioWare text export into its plates.
@@ -149,17 +120,19 @@ pub fn parse_bioware(path: &Path, text: &str) -> Result<Vec<LabPlate>> {
         .first()
         .and_then(|n| n.trim().parse().ok())
         .ok_or_else(|| bad(samples_line, "a sample count", format!("{samples:?}")))?;
-    let rows = &lines[header + 2..];
-    check_times(path, header + 3, rows, rate_hz)?;
-    let held = rows.iter().filter(|r| !r.trim().is_empty()).count();
-    if held != declared {
-        return Err(bad(
-            samples_line,
-            &format!("{declared} rows of samples, as `Samples (#)` says"),
-            format!("{held} rows: the export is cut short or was edited"),
-        ));
-    }
-    let mut out = Vec::new();
+    // The rows follow the column and unit rows.
+    let body_offset: usize = text.split('\n').take(header + 2).map(|l| l.len() + 1).sum();
+    let table = Table::new(
+        path,
+        Delimiter::Tab,
+        names.iter().map(|n| n.to_string()).collect(),
+        header + 1,
+        text.get(body_offset..).unwrap_or(""),
+        header + 3,
+        End::File,
+    );
+    let mut wanted = vec![(0, Cell::Signal)];
+    let mut read = Vec::new();
     for p in &plates {
         let (Some(fx), Some(fy), Some(fz)) = (p.force[0], p.force[1], p.force[2]) else {
             if p.force.iter().any(Option::is_some) {
@@ -171,24 +144,57 @@ pub fn parse_bioware(path: &Path, text: &str) -> Result<Vec<LabPlate>> {
             }
             continue;
         };
-        let mut force_n = Vec::with_capacity(rows.len());
-        let mut cop_m = Vec::with_capacity(rows.len());
-        for (i, row) in rows.iter().enumerate() {
-            let line = header + 3 + i;
-            if row.trim().is_empty() {
-                continue;
+        let at = wanted.len();
+        wanted.extend([fx, fy, fz].map(|(c, _)| (c, Cell::Signal)));
+        let cop = match p.cop {
+            [Some(x), Some(y)] => {
+                wanted.extend([x, y].map(|(c, _)| (c, Cell::Signal)));
+                Some([x.1, y.1])
             }
-            let fields: Vec<&str> = row.split('\t').collect();
-            let value = |(col, div): (usize, f64)| -> Result<f64> {
-                let field = fields.get(col).copied().unwrap_or("");
-                signal_field(path, line, col + 1, field, names[col]).map(|v| v / div)
-            };
-            force_n.push([value(fx)?, value(fy)?, value(fz)?]);
-            cop_m.push(match p.cop {
-                [Some(x), Some(y)] => Some([value(x)?, value(y)?, 0.0]),
-                _ => None,
-            });
+            _ => None,
+        };
+        read.push((p, at, [fx.1, fy.1, fz.1], cop));
+    }
+    let body = table.read(&wanted)?;
+    // Times first: a repeated or deleted row is named by its line, not only counted.
+    if body.rows() >= 2 {
+        let found = body.rate_of(path, 0)?;
+        if (found - rate_hz).abs() > 1e-3 * rate_hz {
+            return Err(bad(
+                body.first_line,
+                &format!(
+                    "times {:.6} s apart, as `Rate (Hz):` {rate_hz} says",
+                    1.0 / rate_hz
+                ),
+                format!("{:.6} s", 1.0 / found),
+            ));
         }
+    }
+    if body.rows() != declared {
+        return Err(bad(
+            samples_line,
+            &format!("{declared} rows of samples, as `Samples (#)` says"),
+            format!(
+                "{} rows: the export is cut short or was edited",
+                body.rows()
+            ),
+        ));
+    }
+    let mut out = Vec::new();
+    for (p, at, fdiv, cop) in read {
+        let column = |k: usize, div: f64| body.columns[k].iter().map(move |v| v / div);
+        let force_n: Vec<[f64; 3]> = column(at, fdiv[0])
+            .zip(column(at + 1, fdiv[1]))
+            .zip(column(at + 2, fdiv[2]))
+            .map(|((x, y), z)| [x, y, z])
+            .collect();
+        let cop_m = match cop {
+            Some([dx, dy]) => column(at + 3, dx)
+                .zip(column(at + 4, dy))
+                .map(|(x, y)| Some([x, y, 0.0]))
+                .collect(),
+            None => vec![None; force_n.len()],
+        };
         let n = force_n.len();
         out.push(LabPlate {
             name: p.device.clone(),

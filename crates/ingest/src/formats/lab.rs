@@ -183,6 +183,18 @@ pub enum Delimiter {
     Whitespace,
 }
 
+impl Delimiter {
+    /// The character between fields (a space for [`Delimiter::Whitespace`]).
+    pub fn char(self) -> char {
+        match self {
+            Delimiter::Tab => '\t',
+            Delimiter::Comma => ',',
+            Delimiter::Semicolon => ';',
+            Delimiter::Whitespace => ' ',
+        }
+    }
+}
+
 /// The fields of one line (a trailing `\r` dropped).
 pub fn split_row(line: &str, d: Delimiter) -> Vec<&str> {
     let line = line.strip_suffix('\r').unwrap_or(line);

@@ -4,12 +4,18 @@
 //! N·mm about the vertical, all in the lab frame of the TRC beside it (usually Y up).
 
 use super::lab::{split_row, Delimiter, LabPlate, VerticalAxis};
-use super::text::signal_field;
+use super::table::{Cell, End, Table};
 use crate::error::{IngestError, Location, Result};
 use std::path::Path;
 
 /// Parses the text of a `.forces` file into its plates.
 pub fn parse_forces(path: &Path, text: &str) -> Result<Vec<LabPlate>> {
+    parse_forces_timed(path, text).map(|(plates, _)| plates)
+}
+
+/// [`parse_forces`], with the time of the first row, s: sample `s` is taken at
+/// (s − 1) / `SampleRate`, on the clock of the TRC beside it (whose frame 1 is at 0 s).
+pub fn parse_forces_timed(path: &Path, text: &str) -> Result<(Vec<LabPlate>, Option<f64>)> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let lines: Vec<&str> = text.split('\n').collect();
     let bad = |line: usize, expected: &str, found: String| {
@@ -67,77 +73,52 @@ pub fn parse_forces(path: &Path, text: &str) -> Result<Vec<LabPlate>> {
     let rate_hz = key("SampleRate")?;
     let samples = key("NumberOfSamples")? as usize;
     let plates = key("NumberOfForcePlates")? as usize;
-    let labels = split_row(lines[label_line], Delimiter::Tab);
-    let col = |name: String| {
-        labels
-            .iter()
-            .position(|l| l.trim().eq_ignore_ascii_case(&name))
-            .ok_or_else(|| bad(label_line + 1, &format!("a `{name}` column"), "none".into()))
-    };
-    let mut groups = Vec::new();
-    for k in 1..=plates {
-        let f = [
-            col(format!("FX{k}"))?,
-            col(format!("FY{k}"))?,
-            col(format!("FZ{k}"))?,
-        ];
-        let p = [
-            col(format!("X{k}"))?,
-            col(format!("Y{k}"))?,
-            col(format!("Z{k}"))?,
-        ];
-        groups.push((f, p, col(format!("MZ{k}"))?));
-    }
-    let mut rows: Vec<Vec<f64>> = Vec::with_capacity(samples.min(lines.len()));
-    let last = lines
-        .iter()
-        .rposition(|l| !l.trim().is_empty())
-        .unwrap_or(0);
-    for (i, raw) in lines.iter().enumerate().take(last + 1).skip(label_line + 1) {
-        let f = split_row(raw, Delimiter::Tab);
-        if f.len() < labels.len() {
-            return Err(bad(
-                i + 1,
-                &format!("{} fields", labels.len()),
-                format!("{}", f.len()),
-            ));
-        }
-        let mut row = Vec::with_capacity(labels.len());
-        for (c, x) in f.iter().take(labels.len()).enumerate() {
-            row.push(signal_field(path, i + 1, c + 1, x, labels[c])?);
-        }
-        if let Some(prev) = rows.last() {
-            if row[0] != prev[0] + 1.0 {
-                return Err(bad(
-                    i + 1,
-                    &format!("sample {} after sample {}", prev[0] + 1.0, prev[0]),
-                    format!("sample {}: rows shuffled, duplicated or missing", row[0]),
-                ));
-            }
-        }
-        rows.push(row);
-    }
-    if rows.len() != samples {
-        return Err(IngestError::format(
-            path,
-            Location::Parameter("NumberOfSamples".into()),
-            format!("{samples} data rows (NumberOfSamples)"),
-            format!("{} rows; the file may be truncated", rows.len()),
-        ));
-    }
-    let mut out: Vec<LabPlate> = groups
+    let labels = split_row(lines[label_line], Delimiter::Tab)
         .into_iter()
-        .enumerate()
-        .map(|(k, (f, p, mz))| LabPlate {
-            name: format!("plate {}", k + 1),
-            kind: "Motion Analysis (.forces)".into(),
-            rate_hz,
-            force_n: rows.iter().map(|r| f.map(|c| r[c])).collect(),
-            cop_m: rows
-                .iter()
-                .map(|r| Some(p.map(|c| r[c] / 1e3)).filter(|_| f.iter().any(|&c| r[c] != 0.0)))
-                .collect(),
-            torque_nm: rows.iter().map(|r| [0.0, 0.0, r[mz] / 1e3]).collect(),
+        .map(|l| l.trim().to_string())
+        .collect();
+    let body_offset: usize = lines[..=label_line].iter().map(|l| l.len() + 1).sum();
+    let table = Table::new(
+        path,
+        Delimiter::Tab,
+        labels,
+        label_line + 1,
+        text.get(body_offset..).unwrap_or(""),
+        label_line + 2,
+        End::File,
+    );
+    // Wanted columns: the sample index, then per plate FX FY FZ, X Y Z and MZ.
+    let mut wanted = vec![(0, Cell::Signal)];
+    for k in 1..=plates {
+        for name in ["FX", "FY", "FZ", "X", "Y", "Z", "MZ"] {
+            wanted.push((table.require(&format!("{name}{k}"))?, Cell::Signal));
+        }
+    }
+    let body = table.read(&wanted)?;
+    body.check_steps(path, 0, "sample")?;
+    let start_s = body.columns[0].first().map(|s| (s - 1.0) / rate_hz);
+    body.check_count(path, samples, "NumberOfSamples")?;
+    let mut out: Vec<LabPlate> = (0..plates)
+        .map(|k| {
+            let at = 1 + 7 * k;
+            let force_n = body.vectors(at, 1.0);
+            let cop_m = body
+                .vectors(at + 3, 1e3)
+                .into_iter()
+                .zip(&force_n)
+                .map(|(c, f)| Some(c).filter(|_| f.iter().any(|&v| v != 0.0)))
+                .collect();
+            LabPlate {
+                name: format!("plate {}", k + 1),
+                kind: "Motion Analysis (.forces)".into(),
+                rate_hz,
+                cop_m,
+                torque_nm: body.columns[at + 6]
+                    .iter()
+                    .map(|mz| [0.0, 0.0, mz / 1e3])
+                    .collect(),
+                force_n,
+            }
         })
         .collect();
     // MZ is about the vertical, which in these files is usually Y: put it on the axis the
@@ -149,7 +130,7 @@ pub fn parse_forces(path: &Path, text: &str) -> Result<Vec<LabPlate>> {
             }
         }
     }
-    Ok(out)
+    Ok((out, start_s))
 }
 
 #[cfg(test)]

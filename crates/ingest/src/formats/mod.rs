@@ -27,6 +27,7 @@ pub mod nexus;
 pub mod qtm_3d;
 pub mod qtm_force;
 pub mod registry;
+pub mod table;
 pub mod text;
 pub mod trc;
 pub mod vertical;
@@ -131,7 +132,7 @@ pub enum MarkerUse {
 }
 
 /// How a trial's files are read.
-#[derive(Clone, Copy)]
+#[derive(Clone)]
 pub struct ReadOptions<'a> {
     /// Settings of ingest (moment unit, C3D ZERO handling, size bound).
     pub settings: &'a crate::IngestSettings,
@@ -143,6 +144,9 @@ pub struct ReadOptions<'a> {
     /// What the recording is read for: an analysis refuses a file cut short, a description
     /// reads what it holds and says how much is missing.
     pub purpose: Purpose,
+    /// Words the trial's files have been admitted for so far ([`crate::budget`]): the sample
+    /// budget is the trial's, however many files it has. [`read_recording`] starts it at 0.
+    pub spent_words: std::cell::Cell<u64>,
 }
 
 /// What a recording is read for.
@@ -171,6 +175,7 @@ impl ReadOptions<'_> {
 /// plates are then searched for short spikes ([`ForcePlate::spikes`]), each named in a warning
 /// with its sample and time.
 pub fn read_recording(files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
+    opts.spent_words.set(0);
     let mut rec = read_by_format(files, opts)?;
     for (k, p) in rec.plates.iter().enumerate() {
         for (start, n, peak) in p.spikes() {

@@ -6,8 +6,8 @@
 //! optionally, `ground_torque_x|y|z` (N·m). The rate comes from the `time` column. Values stay
 //! in the file's frame (OpenSim's is Y up; see [`super::lab::VerticalAxis`]).
 
-use super::lab::{rate_from_times, split_row, Delimiter, LabPlate};
-use super::text::signal_field;
+use super::lab::{split_row, Delimiter, LabPlate};
+use super::table::{Cell, End, Table};
 use crate::error::{IngestError, Location, Result};
 use std::path::Path;
 
@@ -63,15 +63,22 @@ pub fn parse_mot_timed(path: &Path, text: &str) -> Result<(Vec<LabPlate>, Option
                 "the end of the file".into(),
             )
         })?;
-    let labels = split_row(lines[label_line], Delimiter::Whitespace);
-    let col = |name: &str| labels.iter().position(|l| l.eq_ignore_ascii_case(name));
-    let time = col("time").ok_or_else(|| {
-        bad(
-            label_line + 1,
-            "a `time` column",
-            format!("columns {}", labels.join(" ")),
-        )
-    })?;
+    let labels: Vec<String> = split_row(lines[label_line], Delimiter::Whitespace)
+        .into_iter()
+        .map(String::from)
+        .collect();
+    let body_offset: usize = lines[..=label_line].iter().map(|l| l.len() + 1).sum();
+    let table = Table::new(
+        path,
+        Delimiter::Whitespace,
+        labels,
+        label_line + 1,
+        text.get(body_offset..).unwrap_or(""),
+        label_line + 2,
+        End::File,
+    );
+    let labels = table.labels();
+    let time = table.require("time")?;
     let prefixes: Vec<&str> = labels
         .iter()
         .filter_map(|l| {
@@ -90,89 +97,68 @@ pub fn parse_mot_timed(path: &Path, text: &str) -> Result<(Vec<LabPlate>, Option
             "ground-reaction columns `[R_|L_|1_]ground_force_vx` … (is this a kinematics file?)",
             format!(
                 "columns {}",
-                labels.iter().take(8).copied().collect::<Vec<_>>().join(" ")
+                labels.iter().take(8).cloned().collect::<Vec<_>>().join(" ")
             ),
         ));
     }
+    // Wanted columns: time, then per plate force ×3, CoP ×3 and, where present, torque ×3.
+    let mut wanted = vec![(time, Cell::Signal)];
     let mut groups = Vec::new();
     for pre in &prefixes {
-        let need = |suffix: &str| {
-            col(&format!("{pre}{suffix}")).ok_or_else(|| {
-                bad(
-                    label_line + 1,
-                    &format!("a `{pre}{suffix}` column"),
-                    "none".into(),
-                )
-            })
+        let mut need = |suffixes: [&str; 3]| -> Result<usize> {
+            let at = wanted.len();
+            for s in suffixes {
+                wanted.push((table.require(&format!("{pre}{s}"))?, Cell::Signal));
+            }
+            Ok(at)
         };
-        let f = [
-            need("ground_force_vx")?,
-            need("ground_force_vy")?,
-            need("ground_force_vz")?,
-        ];
-        let p = [
-            need("ground_force_px")?,
-            need("ground_force_py")?,
-            need("ground_force_pz")?,
-        ];
-        let t = ["x", "y", "z"].map(|a| col(&format!("{pre}ground_torque_{a}")));
+        let f = need(["ground_force_vx", "ground_force_vy", "ground_force_vz"])?;
+        let p = need(["ground_force_px", "ground_force_py", "ground_force_pz"])?;
+        let has_torque = ["x", "y", "z"]
+            .iter()
+            .all(|a| table.column(&format!("{pre}ground_torque_{a}")).is_some());
+        let t = if has_torque {
+            Some(need([
+                "ground_torque_x",
+                "ground_torque_y",
+                "ground_torque_z",
+            ])?)
+        } else {
+            None
+        };
         groups.push((pre.trim_end_matches('_'), f, p, t));
     }
-    let mut times = Vec::new();
-    let mut data: Vec<Vec<f64>> = Vec::new();
-    let last = lines
-        .iter()
-        .rposition(|l| !l.trim().is_empty())
-        .unwrap_or(0);
-    for (i, raw) in lines.iter().enumerate().take(last + 1).skip(label_line + 1) {
-        let f = split_row(raw, Delimiter::Whitespace);
-        if f.len() != labels.len() {
-            return Err(bad(
-                i + 1,
-                &format!("{} fields (one per column label)", labels.len()),
-                format!("{}", f.len()),
-            ));
-        }
-        let mut row = Vec::with_capacity(f.len());
-        for (c, x) in f.iter().enumerate() {
-            row.push(signal_field(path, i + 1, c + 1, x, labels[c])?);
-        }
-        times.push(row[time]);
-        data.push(row);
-    }
+    let body = table.read(&wanted)?;
     // Times first: a repeated or missing row is named by its line, not only counted.
-    let rate_hz = rate_from_times(path, label_line + 2, &times)?;
+    let rate_hz = body.rate_of(path, 0)?;
     if let Some(n) = rows_declared {
-        if n != data.len() {
-            return Err(IngestError::format(
-                path,
-                Location::Parameter("nRows".into()),
-                format!("{n} data rows (as the header says)"),
-                format!("{} rows; the file may be truncated", data.len()),
-            ));
-        }
+        body.check_count(path, n, "nRows")?;
     }
-    let start_s = times.first().copied();
+    let start_s = body.columns[0].first().copied();
     let plates = groups
         .into_iter()
         .enumerate()
-        .map(|(k, (pre, f, p, t))| LabPlate {
-            name: if pre.is_empty() {
-                format!("plate {}", k + 1)
-            } else {
-                pre.to_string()
-            },
-            kind: "OpenSim ground reaction (.mot)".into(),
-            rate_hz,
-            force_n: data.iter().map(|r| f.map(|c| r[c])).collect(),
-            cop_m: data
-                .iter()
-                .map(|r| Some(p.map(|c| r[c])).filter(|_| f.iter().any(|&c| r[c] != 0.0)))
-                .collect(),
-            torque_nm: data
-                .iter()
-                .map(|r| t.map(|c| c.map_or(0.0, |c| r[c])))
-                .collect(),
+        .map(|(k, (pre, f, p, t))| {
+            let force_n = body.vectors(f, 1.0);
+            let cop_m = body
+                .vectors(p, 1.0)
+                .into_iter()
+                .zip(&force_n)
+                .map(|(c, f)| Some(c).filter(|_| f.iter().any(|&v| v != 0.0)))
+                .collect();
+            LabPlate {
+                name: if pre.is_empty() {
+                    format!("plate {}", k + 1)
+                } else {
+                    pre.to_string()
+                },
+                kind: "OpenSim ground reaction (.mot)".into(),
+                rate_hz,
+                torque_nm: t
+                    .map_or_else(|| vec![[0.0; 3]; force_n.len()], |t| body.vectors(t, 1.0)),
+                cop_m,
+                force_n,
+            }
         })
         .collect();
     Ok((plates, start_s))

@@ -9,7 +9,7 @@
 //! accepted. `Model Outputs` and other sections are skipped.
 
 use super::lab::{split_row, Delimiter, LabPlate};
-use super::text::{parse_field, signal_field};
+use super::table::{Body, Cell, End, Table};
 use super::MarkerData;
 use crate::error::{IngestError, Location, Result};
 use crate::units::{divisor, Quantity};
@@ -47,14 +47,60 @@ pub fn looks_like_nexus(head: &[u8]) -> bool {
     SECTIONS.iter().any(|s| s.as_bytes() == first.as_slice())
 }
 
-struct Section<'a> {
+/// What a section's wanted columns are, after the frame and sub-frame: per plate its force
+/// (3) and CoP (3) columns, per marker its X, Y, Z; nothing for a skipped section.
+enum Plan {
+    Devices(Vec<PlatePlan>),
+    Trajectories(Vec<(String, f64)>),
+    Skipped,
+}
+
+/// A plate of a Devices section: its name and the divisors of its force and CoP units.
+struct PlatePlan {
+    name: String,
+    force_div: f64,
+    cop_div: f64,
+}
+
+/// A section's five header lines.
+struct Head<'a> {
     name: &'a str,
     line: usize,
     rate_hz: f64,
     groups: Vec<(usize, &'a str)>,
     columns: Vec<&'a str>,
     units: Vec<&'a str>,
-    rows: Vec<(usize, Vec<&'a str>)>,
+}
+
+/// A section as read: its header, what its columns are and its rows' wanted columns.
+struct Section<'a> {
+    head: Head<'a>,
+    plan: Plan,
+    body: Body,
+}
+
+/// The lines of a text from a position, each without its line end.
+struct Cursor<'a> {
+    text: &'a str,
+    pos: usize,
+    line: usize,
+}
+
+impl<'a> Cursor<'a> {
+    /// The next line (its number is `self.line` before the call), or `None` at the end.
+    fn next_line(&mut self) -> Option<&'a str> {
+        if self.pos >= self.text.len() {
+            return None;
+        }
+        let rest = &self.text[self.pos..];
+        let (l, used) = match rest.find('\n') {
+            Some(k) => (&rest[..k], k + 1),
+            None => (rest, rest.len()),
+        };
+        self.pos += used;
+        self.line += 1;
+        Some(l.strip_suffix('\r').unwrap_or(l))
+    }
 }
 
 /// Parses the text of a Nexus CSV/TXT export.
@@ -65,103 +111,60 @@ pub fn parse_nexus(path: &Path, text: &str) -> Result<NexusData> {
     } else {
         Delimiter::Comma
     };
-    let lines: Vec<&str> = text.split('\n').collect();
     let bad = |line: usize, expected: &str, found: String| {
         IngestError::format(path, Location::Line(line), expected, found)
     };
     let blank = |l: &str| split_row(l, delim).iter().all(|f| f.trim().is_empty());
     let mut sections: Vec<Section> = Vec::new();
-    let mut i = 0;
-    while i < lines.len() {
-        if blank(lines[i]) {
-            i += 1;
+    let mut cur = Cursor {
+        text,
+        pos: 0,
+        line: 1,
+    };
+    loop {
+        let line = cur.line;
+        let Some(l) = cur.next_line() else { break };
+        if blank(l) {
             continue;
         }
-        let f = split_row(lines[i], delim);
+        let f = split_row(l, delim);
         let name = f[0].trim();
         if !SECTIONS.contains(&name) || f[1..].iter().any(|x| !x.trim().is_empty()) {
             return Err(bad(
-                i + 1,
+                line,
                 &format!("a section name ({}) alone on its line", SECTIONS.join(", ")),
-                format!(
-                    "`{}`",
-                    lines[i].trim_end().chars().take(60).collect::<String>()
-                ),
+                format!("`{}`", l.trim_end().chars().take(60).collect::<String>()),
             ));
         }
-        if i + 4 >= lines.len() {
-            return Err(bad(
-                i + 1,
-                &format!("the five header lines of section `{name}`"),
-                "the end of the file".into(),
-            ));
-        }
-        let rate_field = split_row(lines[i + 1], delim)[0].trim();
-        let rate_hz = rate_field
-            .parse::<f64>()
-            .ok()
-            .filter(|r| r.is_finite() && *r > 0.0)
-            .ok_or_else(|| {
+        let mut header = Vec::with_capacity(4);
+        for _ in 0..4 {
+            header.push(cur.next_line().ok_or_else(|| {
                 bad(
-                    i + 2,
-                    &format!("the rate of section `{name}` in Hz"),
-                    format!("`{rate_field}`"),
+                    line,
+                    &format!("the five header lines of section `{name}`"),
+                    "the end of the file".into(),
                 )
-            })?;
-        let groups: Vec<(usize, &str)> = split_row(lines[i + 2], delim)
-            .into_iter()
-            .enumerate()
-            .map(|(c, g)| (c, g.trim()))
-            .filter(|(_, g)| !g.is_empty())
-            .collect();
-        let columns: Vec<&str> = split_row(lines[i + 3], delim)
-            .into_iter()
-            .map(str::trim)
-            .collect();
-        let units: Vec<&str> = split_row(lines[i + 4], delim)
-            .into_iter()
-            .map(str::trim)
-            .collect();
-        if !columns
-            .first()
-            .is_some_and(|c| c.eq_ignore_ascii_case("Frame"))
-        {
-            return Err(bad(
-                i + 4,
-                "column names starting with `Frame`",
-                format!("`{}`", columns.first().copied().unwrap_or("")),
-            ));
+            })?);
         }
-        let mut rows = Vec::new();
-        let mut j = i + 5;
-        while j < lines.len() && !blank(lines[j]) {
-            let row = split_row(lines[j], delim);
-            // Vicon writes every cell of a row, empty or not: a short row is a file cut short
-            // (or edited), never a row of gaps.
-            if row.len() < columns.len() {
-                return Err(bad(
-                    j + 1,
-                    &format!(
-                        "{} fields, as the column names on line {} (a row is written whole, empty cells included)",
-                        columns.len(),
-                        i + 4
-                    ),
-                    format!("{}: the file is cut short or the row was edited", row.len()),
-                ));
-            }
-            rows.push((j + 1, row));
-            j += 1;
-        }
-        sections.push(Section {
-            name,
-            line: i + 1,
-            rate_hz,
-            groups,
-            columns,
-            units,
-            rows,
-        });
-        i = j;
+        let head = section_head(path, name, line, delim, &header)?;
+        let plan = match name {
+            "Devices" => Plan::Devices(plate_plans(path, &head)?),
+            "Trajectories" => Plan::Trajectories(marker_plans(path, &head)?),
+            _ => Plan::Skipped,
+        };
+        let table = Table::new(
+            path,
+            delim,
+            head.columns.iter().map(|c| c.to_string()).collect(),
+            line + 3,
+            &text[cur.pos..],
+            cur.line,
+            End::BlankLine,
+        );
+        let body = table.read(&wanted(&head, &plan))?;
+        cur.pos += body.bytes_used;
+        cur.line += body.lines_used;
+        sections.push(Section { head, plan, body });
     }
     if sections.is_empty() {
         return Err(IngestError::format(
@@ -177,7 +180,12 @@ pub fn parse_nexus(path: &Path, text: &str) -> Result<NexusData> {
         warnings: Vec::new(),
     };
     // Sub-frames per frame: the Devices rate over the Trajectories rate.
-    let rate = |n: &str| sections.iter().find(|s| s.name == n).map(|s| s.rate_hz);
+    let rate = |n: &str| {
+        sections
+            .iter()
+            .find(|s| s.head.name == n)
+            .map(|s| s.head.rate_hz)
+    };
     let subframes = match (rate("Devices"), rate("Trajectories")) {
         (Some(d), Some(t)) if (d / t - (d / t).round()).abs() < 1e-9 && d >= t => {
             Some((d / t).round() as usize)
@@ -185,7 +193,7 @@ pub fn parse_nexus(path: &Path, text: &str) -> Result<NexusData> {
         _ => None,
     };
     for s in &sections {
-        let n_sub = if s.name == "Devices" {
+        let n_sub = if s.head.name == "Devices" {
             subframes
         } else {
             Some(1)
@@ -194,25 +202,121 @@ pub fn parse_nexus(path: &Path, text: &str) -> Result<NexusData> {
     }
     align_sections(path, &mut sections, &mut out.warnings)?;
     for s in &sections {
-        match s.name {
-            "Devices" => out.plates = plates(path, s)?,
-            "Trajectories" => out.markers = Some(markers(path, s)?),
-            other => out.warnings.push(format!(
-                "{}: section `{other}` (line {}) skipped",
+        match &s.plan {
+            Plan::Devices(plans) => out.plates = plates(s, plans),
+            Plan::Trajectories(plans) => out.markers = Some(markers(path, s, plans)),
+            Plan::Skipped => out.warnings.push(format!(
+                "{}: section `{}` (line {}) skipped",
                 path.display(),
-                s.line
+                s.head.name,
+                s.head.line
             )),
         }
     }
     Ok(out)
 }
 
-/// The first frame number of a section's rows.
-fn first_frame(path: &Path, s: &Section) -> Result<Option<f64>> {
-    match s.rows.first() {
-        Some((line, f)) => parse_field(path, *line, 1, f[0]),
-        None => Ok(None),
+/// A section's rate, group, column and unit lines (the four after its name on `line`).
+fn section_head<'a>(
+    path: &Path,
+    name: &'a str,
+    line: usize,
+    delim: Delimiter,
+    header: &[&'a str],
+) -> Result<Head<'a>> {
+    let rate_field = split_row(header[0], delim)[0].trim();
+    let rate_hz = rate_field
+        .parse::<f64>()
+        .ok()
+        .filter(|r| r.is_finite() && *r > 0.0)
+        .ok_or_else(|| {
+            IngestError::format(
+                path,
+                Location::Line(line + 1),
+                format!("the rate of section `{name}` in Hz"),
+                format!("`{rate_field}`"),
+            )
+        })?;
+    let groups: Vec<(usize, &str)> = split_row(header[1], delim)
+        .into_iter()
+        .enumerate()
+        .map(|(c, g)| (c, g.trim()))
+        .filter(|(_, g)| !g.is_empty())
+        .collect();
+    let columns: Vec<&str> = split_row(header[2], delim)
+        .into_iter()
+        .map(str::trim)
+        .collect();
+    let units: Vec<&str> = split_row(header[3], delim)
+        .into_iter()
+        .map(str::trim)
+        .collect();
+    if !columns
+        .first()
+        .is_some_and(|c| c.eq_ignore_ascii_case("Frame"))
+    {
+        return Err(IngestError::format(
+            path,
+            Location::Line(line + 3),
+            "column names starting with `Frame`",
+            format!("`{}`", columns.first().copied().unwrap_or("")),
+        ));
     }
+    Ok(Head {
+        name,
+        line,
+        rate_hz,
+        groups,
+        columns,
+        units,
+    })
+}
+
+/// The columns a section's plan reads: frame and sub-frame (signals), then per plate its
+/// force (signals) and CoP (gaps), or per marker X, Y, Z (gaps).
+fn wanted(head: &Head, plan: &Plan) -> Vec<(usize, Cell)> {
+    let mut w = vec![(0, Cell::Signal)];
+    if head.columns.len() > 1 {
+        w.push((1, Cell::Signal));
+    }
+    let three = |c: usize, cell: Cell| (c..c + 3).map(move |k| (k, cell));
+    match plan {
+        Plan::Devices(plans) => {
+            for p in plans {
+                let (f, c) = (
+                    group_column(head, &p.name, "Force").unwrap_or(0),
+                    group_column(head, &p.name, "CoP").unwrap_or(0),
+                );
+                w.extend(three(f, Cell::Signal).chain(three(c, Cell::Gap)));
+            }
+        }
+        Plan::Trajectories(_) => {
+            for &(c, _) in &head.groups {
+                w.extend(three(c, Cell::Gap));
+            }
+        }
+        Plan::Skipped => {}
+    }
+    w
+}
+
+/// Where the wanted columns of a section's plan start (after frame and sub-frame).
+fn lead(s: &Section) -> usize {
+    if s.head.columns.len() > 1 {
+        2
+    } else {
+        1
+    }
+}
+
+/// The frame and sub-frame of row `i`.
+fn frame_of(s: &Section, i: usize) -> (f64, f64) {
+    let sub = if lead(s) == 2 {
+        s.body.columns[1][i]
+    } else {
+        0.0
+    };
+    (s.body.columns[0][i], sub)
 }
 
 /// Rows go `Frame, Sub Frame` in order: the sub-frame counts up within a frame, then the frame
@@ -220,34 +324,29 @@ fn first_frame(path: &Path, s: &Section) -> Result<Option<f64>> {
 /// over the Trajectories rate, 1 for Trajectories), every frame but the last has them all, so
 /// a deleted or repeated row is refused naming its line.
 fn check_frames(path: &Path, s: &Section, n_sub: Option<usize>) -> Result<()> {
-    let mut prev: Option<(f64, f64)> = None;
-    for (line, f) in &s.rows {
-        let frame = parse_field(path, *line, 1, f[0])?.unwrap_or(f64::NAN);
-        let sub = parse_field(path, *line, 2, f.get(1).copied().unwrap_or(""))?.unwrap_or(0.0);
-        if let Some((pf, ps)) = prev {
-            let next_sub = frame == pf && sub == ps + 1.0 && n_sub.is_none_or(|n| sub < n as f64);
-            let frame_done = n_sub.is_none_or(|n| ps + 1.0 == n as f64);
-            let next_frame = frame == pf + 1.0 && sub == 0.0 && frame_done;
-            if !(next_sub || next_frame) {
-                let expected = match n_sub {
-                    Some(n) if ps + 1.0 < n as f64 => {
-                        format!("frame {pf} sub-frame {} ({n} sub-frames a frame)", ps + 1.0)
-                    }
-                    _ => format!(
-                        "frame {pf} sub-frame {} or frame {} sub-frame 0",
-                        ps + 1.0,
-                        pf + 1.0
-                    ),
-                };
-                return Err(IngestError::format(
-                    path,
-                    Location::Line(*line),
-                    expected,
-                    format!("frame {frame} sub-frame {sub}: rows shuffled, duplicated or missing"),
-                ));
-            }
+    for i in 1..s.body.rows() {
+        let ((pf, ps), (frame, sub)) = (frame_of(s, i - 1), frame_of(s, i));
+        let next_sub = frame == pf && sub == ps + 1.0 && n_sub.is_none_or(|n| sub < n as f64);
+        let frame_done = n_sub.is_none_or(|n| ps + 1.0 == n as f64);
+        let next_frame = frame == pf + 1.0 && sub == 0.0 && frame_done;
+        if !(next_sub || next_frame) {
+            let expected = match n_sub {
+                Some(n) if ps + 1.0 < n as f64 => {
+                    format!("frame {pf} sub-frame {} ({n} sub-frames a frame)", ps + 1.0)
+                }
+                _ => format!(
+                    "frame {pf} sub-frame {} or frame {} sub-frame 0",
+                    ps + 1.0,
+                    pf + 1.0
+                ),
+            };
+            return Err(IngestError::format(
+                path,
+                Location::Line(s.body.line(i)),
+                expected,
+                format!("frame {frame} sub-frame {sub}: rows shuffled, duplicated or missing"),
+            ));
         }
-        prev = Some((frame, sub));
     }
     Ok(())
 }
@@ -256,21 +355,17 @@ fn check_frames(path: &Path, s: &Section, n_sub: Option<usize>) -> Result<()> {
 /// taken): where they start or end at different frames, only the frames both hold are kept,
 /// with a warning naming the offset; sections with no frame in common are refused.
 fn align_sections(path: &Path, sections: &mut [Section], warnings: &mut Vec<String>) -> Result<()> {
-    let span = |s: &Section| -> Result<Option<(f64, f64)>> {
-        let first = first_frame(path, s)?;
-        let last = match s.rows.last() {
-            Some((line, f)) => parse_field(path, *line, 1, f[0])?,
-            None => None,
-        };
-        Ok(first.zip(last))
+    let span = |s: &Section| {
+        let f = &s.body.columns[0];
+        f.first().copied().zip(f.last().copied())
     };
     let (Some(d), Some(t)) = (
-        sections.iter().position(|s| s.name == "Devices"),
-        sections.iter().position(|s| s.name == "Trajectories"),
+        sections.iter().position(|s| s.head.name == "Devices"),
+        sections.iter().position(|s| s.head.name == "Trajectories"),
     ) else {
         return Ok(());
     };
-    let (Some((d0, d1)), Some((t0, t1))) = (span(&sections[d])?, span(&sections[t])?) else {
+    let (Some((d0, d1)), Some((t0, t1))) = (span(&sections[d]), span(&sections[t])) else {
         return Ok(());
     };
     if (d0, d1) == (t0, t1) {
@@ -280,63 +375,31 @@ fn align_sections(path: &Path, sections: &mut [Section], warnings: &mut Vec<Stri
     if from > to {
         return Err(IngestError::format(
             path,
-            Location::Line(sections[t].line),
+            Location::Line(sections[t].head.line),
             format!("Trajectories sharing frames with Devices (frames {d0}–{d1})"),
             format!("frames {t0}–{t1}: no frame in common"),
         ));
     }
-    let rate_t = sections[t].rate_hz;
+    let rate_t = sections[t].head.rate_hz;
     warnings.push(format!(
         "{}: Devices hold frames {d0}–{d1}, Trajectories {t0}–{t1} (Trajectories start {:+.3} s after Devices): analysed over frames {from}–{to}, the frames they share",
         path.display(),
         (t0 - d0) / rate_t
     ));
+    // Frames are in order (checked above), so the shared ones are one run of rows.
     for k in [d, t] {
-        sections[k].rows.retain(|(_, f)| {
-            f.first()
-                .and_then(|x| x.trim().parse::<f64>().ok())
-                .is_some_and(|fr| fr >= from && fr <= to)
-        });
+        let f = &sections[k].body.columns[0];
+        let a = f.partition_point(|&x| x < from);
+        let b = f.partition_point(|&x| x <= to);
+        sections[k].body.keep(a, b);
     }
     Ok(())
-}
-
-/// The three force cells from `col` of a row, divided by `div` (an empty one refused).
-fn forces(path: &Path, line: usize, f: &[&str], col: usize, div: f64) -> Result<[f64; 3]> {
-    let cell = |k: usize| {
-        signal_field(
-            path,
-            line,
-            col + k + 1,
-            f.get(col + k).copied().unwrap_or(""),
-            "force",
-        )
-        .map(|v| v / div)
-    };
-    Ok([cell(0)?, cell(1)?, cell(2)?])
-}
-
-/// Three numbers starting at `col` of a row (`None` if any is empty).
-fn triplet(path: &Path, line: usize, f: &[&str], col: usize, div: f64) -> Result<Option<[f64; 3]>> {
-    let mut v = [0.0; 3];
-    for (k, x) in v.iter_mut().enumerate() {
-        match parse_field(
-            path,
-            line,
-            col + k + 1,
-            f.get(col + k).copied().unwrap_or(""),
-        )? {
-            Some(a) => *x = a / div,
-            None => return Ok(None),
-        }
-    }
-    Ok(Some(v))
 }
 
 /// The unit divisor of the three columns from `col`, checked against the names expected.
 fn columns_at(
     path: &Path,
-    s: &Section,
+    s: &Head,
     col: usize,
     names: [&str; 3],
     quantity: Quantity,
@@ -382,17 +445,21 @@ fn columns_at(
     Ok(div)
 }
 
-fn plates(path: &Path, s: &Section) -> Result<Vec<LabPlate>> {
-    let group = |name: &str, what: &str| {
-        s.groups
-            .iter()
-            .find(|(_, g)| {
-                g.strip_suffix(what)
-                    .is_some_and(|n| n.trim_end().trim_end_matches('-').trim_end() == name)
-            })
-            .map(|&(c, _)| c)
-    };
-    let mut names: Vec<&str> = s
+/// The first column of device `name`'s group `what` (`Force`, `Moment`, `CoP`).
+fn group_column(head: &Head, name: &str, what: &str) -> Option<usize> {
+    head.groups
+        .iter()
+        .find(|(_, g)| {
+            g.strip_suffix(what)
+                .is_some_and(|n| n.trim_end().trim_end_matches('-').trim_end() == name)
+        })
+        .map(|&(c, _)| c)
+}
+
+/// The plates of a Devices section: every `NAME - Force` with its `NAME - CoP`, their columns
+/// and units checked (a `NAME - Moment`'s too, though it is not read).
+fn plate_plans(path: &Path, head: &Head) -> Result<Vec<PlatePlan>> {
+    let mut names: Vec<&str> = head
         .groups
         .iter()
         .filter_map(|(_, g)| g.strip_suffix("Force"))
@@ -401,49 +468,70 @@ fn plates(path: &Path, s: &Section) -> Result<Vec<LabPlate>> {
     names.dedup();
     let mut out = Vec::new();
     for name in names {
-        let f_col = group(name, "Force").expect("found above");
-        let Some(c_col) = group(name, "CoP") else {
+        let f_col = group_column(head, name, "Force").expect("found above");
+        let Some(c_col) = group_column(head, name, "CoP") else {
             return Err(IngestError::format(
                 path,
-                Location::Line(s.line + 2),
+                Location::Line(head.line + 2),
                 format!("a `{name} - CoP` device beside `{name} - Force`"),
                 "none",
             ));
         };
-        let f_scale = columns_at(path, s, f_col, ["Fx", "Fy", "Fz"], Quantity::Force)?;
-        let c_scale = columns_at(path, s, c_col, ["Cx", "Cy", "Cz"], Quantity::Length)?;
-        if let Some(m_col) = group(name, "Moment") {
+        let force_div = columns_at(path, head, f_col, ["Fx", "Fy", "Fz"], Quantity::Force)?;
+        let cop_div = columns_at(path, head, c_col, ["Cx", "Cy", "Cz"], Quantity::Length)?;
+        if let Some(m_col) = group_column(head, name, "Moment") {
             // Not read (see the module's note), but its units are checked as every unit is.
-            columns_at(path, s, m_col, ["Mx", "My", "Mz"], Quantity::Moment)?;
+            columns_at(path, head, m_col, ["Mx", "My", "Mz"], Quantity::Moment)?;
         }
-        let mut force_n = Vec::with_capacity(s.rows.len());
-        let mut cop_m = Vec::with_capacity(s.rows.len());
-        for (line, f) in &s.rows {
-            let force = forces(path, *line, f, f_col, f_scale)?;
-            let cop = triplet(path, *line, f, c_col, c_scale)?.filter(|_| force != [0.0; 3]);
-            force_n.push(force);
-            cop_m.push(cop);
-        }
-        out.push(LabPlate {
+        out.push(PlatePlan {
             name: name.to_string(),
-            kind: "Vicon Nexus device".into(),
-            rate_hz: s.rate_hz,
-            torque_nm: vec![[0.0; 3]; force_n.len()],
-            force_n,
-            cop_m,
+            force_div,
+            cop_div,
         });
     }
     Ok(out)
 }
 
-fn markers(path: &Path, s: &Section) -> Result<MarkerData> {
-    let mut labels = Vec::new();
-    let mut cols = Vec::new();
-    for &(c, g) in &s.groups {
-        let div = columns_at(path, s, c, ["X", "Y", "Z"], Quantity::Length)?;
-        labels.push(g.to_string());
-        cols.push((c, div));
-    }
+/// The markers of a Trajectories section: every group, its X, Y, Z columns and unit checked.
+fn marker_plans(path: &Path, head: &Head) -> Result<Vec<(String, f64)>> {
+    head.groups
+        .iter()
+        .map(|&(c, g)| {
+            let div = columns_at(path, head, c, ["X", "Y", "Z"], Quantity::Length)?;
+            Ok((g.to_string(), div))
+        })
+        .collect()
+}
+
+fn plates(s: &Section, plans: &[PlatePlan]) -> Vec<LabPlate> {
+    let lead = lead(s);
+    plans
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let at = lead + 6 * k;
+            let force_n = s.body.vectors(at, p.force_div);
+            let cop_m = s
+                .body
+                .triplets(at + 3, p.cop_div)
+                .into_iter()
+                .zip(&force_n)
+                .map(|(c, f)| c.filter(|_| *f != [0.0; 3]))
+                .collect();
+            LabPlate {
+                name: p.name.clone(),
+                kind: "Vicon Nexus device".into(),
+                rate_hz: s.head.rate_hz,
+                torque_nm: vec![[0.0; 3]; force_n.len()],
+                force_n,
+                cop_m,
+            }
+        })
+        .collect()
+}
+
+fn markers(path: &Path, s: &Section, plans: &[(String, f64)]) -> MarkerData {
+    let labels: Vec<&str> = plans.iter().map(|(g, _)| g.as_str()).collect();
     let short: Vec<String> = labels
         .iter()
         .map(|l| l.rsplit(':').next().unwrap_or(l).to_string())
@@ -452,19 +540,23 @@ fn markers(path: &Path, s: &Section) -> Result<MarkerData> {
         .iter()
         .enumerate()
         .all(|(i, a)| !short[..i].contains(a));
-    let names = if unique { short } else { labels };
-    let mut positions_m = vec![Vec::with_capacity(s.rows.len()); cols.len()];
-    for (line, f) in &s.rows {
-        for (track, &(c, div)) in positions_m.iter_mut().zip(&cols) {
-            track.push(triplet(path, *line, f, c, div)?);
-        }
-    }
-    Ok(MarkerData {
+    let names = if unique {
+        short
+    } else {
+        labels.iter().map(|l| l.to_string()).collect()
+    };
+    let lead = lead(s);
+    let positions_m = plans
+        .iter()
+        .enumerate()
+        .map(|(m, &(_, div))| s.body.triplets(lead + 3 * m, div))
+        .collect();
+    MarkerData {
         path: path.to_path_buf(),
-        rate_hz: s.rate_hz,
+        rate_hz: s.head.rate_hz,
         names,
         positions_m,
-    })
+    }
 }
 
 #[cfg(test)]

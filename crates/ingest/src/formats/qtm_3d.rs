@@ -1,6 +1,8 @@
 //! Reader of the Qualisys QTM TSV 3D export (`NAME.tsv`, `.tsv.gz`): marker trajectories in mm.
 
-use super::text::{data_rows, field_value, fields, read_text, tab_fields, Header, RowOrder};
+use super::lab::Delimiter;
+use super::table::{Cell, End, Table};
+use super::text::{fields, read_text, Header};
 use super::MarkerData;
 use crate::error::{IngestError, Location, Result};
 use std::path::Path;
@@ -45,9 +47,7 @@ pub fn parse_markers(path: &Path, text: &str) -> Result<MarkerData> {
         ));
     }
     let names = marker_names(path, &header, n_markers)?;
-    let mut rows = data_rows(text, &header).peekable();
-    let lead = leading_columns(&mut rows, n_markers);
-    let (positions_m, n_rows) = read_rows(path, text, rows, lead, n_markers, frames)?;
+    let (positions_m, n_rows) = read_rows(path, text, &header, &names)?;
     if n_rows != frames {
         return Err(IngestError::format(
             path,
@@ -92,126 +92,80 @@ fn marker_names(path: &Path, header: &Header, n_markers: usize) -> Result<Vec<St
     Ok(names)
 }
 
-/// How many leading columns (Frame, Time) the data rows have, consuming the optional column row
-/// (`Frame Time NAME X …` or `NAME X …`); without one, the first row's field count tells.
-fn leading_columns<'a>(
-    rows: &mut std::iter::Peekable<impl Iterator<Item = (usize, &'a str)>>,
-    n_markers: usize,
-) -> usize {
-    // Optional column row: `Frame Time NAME X NAME Y …` or just `NAME X …`.
-    let mut lead = None;
-    if let Some(&(_, first)) = rows.peek() {
-        let first_field = fields(first).next().unwrap_or("").trim();
-        if !first_field.is_empty() && first_field.parse::<f64>().is_err() {
-            let cols: Vec<&str> = fields(first).collect();
-            lead = Some(if cols[0].trim() == "Frame" {
-                if cols.get(1).map(|c| c.trim()) == Some("Time") {
-                    2
-                } else {
-                    1
-                }
-            } else {
-                0
-            });
-            rows.next();
-        }
+/// How many leading columns (Frame, Time) the data rows have, and whether the first line
+/// after the header is the optional column row (`Frame Time NAME X …` or `NAME X …`); without
+/// one, the first row's field count tells.
+fn leading_columns(first: Option<&str>, n_markers: usize) -> (usize, bool) {
+    let Some(first) = first else {
+        return (0, false);
+    };
+    let cols: Vec<&str> = fields(first).map(str::trim).collect();
+    if !cols[0].is_empty() && cols[0].parse::<f64>().is_err() {
+        let lead = match (cols[0], cols.get(1).copied()) {
+            ("Frame", Some("Time")) => 2,
+            ("Frame", _) => 1,
+            _ => 0,
+        };
+        return (lead, true);
     }
-    // Without a column row, the field count of the first row tells whether Frame/Time are there.
-    match lead {
-        Some(l) => l,
-        None => match rows.peek() {
-            Some(&(_, first)) => {
-                let n = count_fields(first);
-                if n >= 3 * n_markers + 2 {
-                    2
-                } else {
-                    0
-                }
-            }
-            None => 0,
-        },
-    }
+    let n = cols.len() - usize::from(cols.last() == Some(&""));
+    (if n >= 3 * n_markers + 2 { 2 } else { 0 }, false)
 }
 
 /// Positions per marker, per frame (m; `None` where missing).
 type Tracks = Vec<Vec<Option<[f64; 3]>>>;
 
-/// Marker positions per marker and frame (m), and the number of rows read: frames in order
-/// ([`RowOrder`]), missing samples as empty fields or all three coordinates 0.
-fn read_rows<'a>(
+/// Marker positions per marker and frame (m), and the number of rows read, through the one
+/// table reader ([`Table`]): frames in order, times increasing, missing samples as empty
+/// fields or all three coordinates 0 (QTM writes a gap as zeros).
+fn read_rows(
     path: &Path,
     text: &str,
-    rows: impl Iterator<Item = (usize, &'a str)>,
-    lead: usize,
-    n_markers: usize,
-    frames: usize,
+    header: &Header,
+    names: &[String],
 ) -> Result<(Tracks, usize)> {
-    let width = lead + 3 * n_markers;
-    // The header's counts are untrusted: no more values than the text can hold.
-    let cap = frames.min(text.len() / (6 * n_markers.max(1)) + 1);
-    let mut positions_m: Vec<Vec<Option<[f64; 3]>>> = (0..n_markers.min(text.len()))
-        .map(|_| Vec::with_capacity(cap))
-        .collect();
-    let mut n_rows = 0usize;
-    let mut order = RowOrder::default();
-    for (line, row) in rows {
-        let mut fields = tab_fields(row);
-        let mut count = order.check(path, line, &mut fields, lead)?;
-        // Three fields a marker (x, y, z in mm; 1-based columns after the leading ones), read
-        // as a triple so that the coordinates stay in registers.
-        'markers: for (m, track) in positions_m.iter_mut().enumerate() {
-            let mut xyz = [None; 3];
-            for (k, v) in xyz.iter_mut().enumerate() {
-                let Some(scanned) = fields.next() else {
-                    break 'markers; // too few fields: counted below
-                };
-                count += 1;
-                *v = field_value(path, line, lead + 3 * m + k + 1, scanned)?;
-            }
-            track.push(match xyz {
-                [Some(x), Some(y), Some(z)] if [x, y, z] != [0.0; 3] => {
-                    Some([x / 1000.0, y / 1000.0, z / 1000.0])
-                }
-                _ => None,
-            });
-        }
-        for (col, scanned) in (width..).zip(fields) {
-            count += 1;
-            if scanned.0.trim().is_empty() && col == width {
-                continue; // a trailing tab
-            }
-            return Err(IngestError::format(
-                path,
-                Location::Line(line),
-                format!("{width} tab-separated fields"),
-                format!("{} fields", row.split('\t').count()),
-            ));
-        }
-        let counted = if count == width + 1 && row.ends_with('\t') {
-            width
-        } else {
-            count
-        };
-        if counted != width {
-            return Err(IngestError::format(
-                path,
-                Location::Line(line),
-                format!("{width} tab-separated fields"),
-                format!("{count} fields"),
-            ));
-        }
-        n_rows += 1;
-    }
-    Ok((positions_m, n_rows))
-}
-
-fn count_fields(row: &str) -> usize {
-    let n = row.split('\t').count();
-    if row.ends_with('\t') {
-        n - 1
+    let body = &text[header.data_offset..];
+    let first = body.split('\n').next().filter(|l| !l.trim().is_empty());
+    let (lead, column_row) = leading_columns(first, names.len());
+    let skip = if column_row {
+        body.find('\n').map_or(body.len(), |k| k + 1)
     } else {
-        n
+        0
+    };
+    let mut labels: Vec<String> = ["Frame", "Time"][..lead]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    for name in names {
+        labels.extend(["X", "Y", "Z"].map(|a| format!("{name} {a}")));
     }
+    let table = Table::new(
+        path,
+        Delimiter::Tab,
+        labels,
+        if column_row { header.data_line } else { 0 },
+        &body[skip..],
+        header.data_line + usize::from(column_row),
+        End::File,
+    );
+    let mut wanted: Vec<(usize, Cell)> = (0..lead).map(|c| (c, Cell::Signal)).collect();
+    wanted.extend((lead..lead + 3 * names.len()).map(|c| (c, Cell::Gap)));
+    let rows = table.read(&wanted)?;
+    if lead >= 1 {
+        rows.check_steps(path, 0, "frame")?;
+    }
+    if lead >= 2 {
+        rows.check_increasing(path, 1, "time")?;
+    }
+    let tracks = (0..names.len())
+        .map(|m| {
+            rows.triplets(lead + 3 * m, 1000.0)
+                .into_iter()
+                .map(|p| p.filter(|p| *p != [0.0; 3]))
+                .collect()
+        })
+        .collect();
+    Ok((tracks, rows.rows()))
 }
 
 #[cfg(test)]
@@ -289,7 +243,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(
-            e.contains("line 13") && e.contains("6 tab-separated fields"),
+            e.contains("line 13") && e.contains("6 fields") && e.contains("cut short"),
             "{e}"
         );
     }
@@ -301,7 +255,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(
-            e.contains("line 13") && e.contains("6 tab-separated fields") && e.contains("7 fields"),
+            e.contains("line 13") && e.contains("6 fields") && e.contains("`7` in field 7"),
             "{e}"
         );
         // An empty coordinate and an all-zero marker are gaps; a trailing tab is no field.

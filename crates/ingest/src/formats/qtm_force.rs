@@ -5,7 +5,9 @@
 //! moments in the configured [`MomentUnit`] (checked against the exported COP), COP and
 //! geometry in mm.
 
-use super::text::{data_rows, field_value, fields, read_text, tab_fields, Header, RowOrder};
+use super::lab::Delimiter;
+use super::table::{Cell, End, Table};
+use super::text::{fields, read_text, Header};
 use crate::error::{IngestError, Location, Result};
 use crate::plate::{v3, ForcePlate, MomentUnit, PlateGeometry, Vec3};
 use std::path::Path;
@@ -64,8 +66,7 @@ pub fn parse_force(path: &Path, text: &str, moment_unit: MomentUnit) -> Result<F
     .trim()
     .to_string();
     let name = text_of("FORCE_PLATE_NAME");
-    let (force_n, moment_nm, cop) =
-        read_rows(path, text, &header, samples, moment_unit, frame, &geometry)?;
+    let (force_n, moment_nm, cop) = read_rows(path, text, &header, moment_unit, frame, &geometry)?;
     if force_n.len() != samples {
         return Err(IngestError::format(
             path,
@@ -140,93 +141,89 @@ fn plate_geometry(path: &Path, header: &Header) -> Result<PlateGeometry> {
 /// Force, moment and exported CoP of one plate, per row, in plate coordinates.
 type PlateRows = (Vec<Vec3>, Vec<Vec3>, Option<Vec<Option<Vec3>>>);
 
-/// Reads the data rows: 9 values (Force, Moment, COP) after an optional SAMPLE/TIME lead, in
-/// order ([`RowOrder`]); forces in the lab frame are rotated into the plate frame.
+/// Reads the data rows through the one table reader ([`Table`]): 9 values (Force, Moment,
+/// COP) after an optional SAMPLE/TIME lead, samples in order and times increasing; an empty
+/// force or moment cell is refused, a CoP of empty cells or zeros is none. Forces in the lab
+/// frame are rotated into the plate frame.
 fn read_rows(
     path: &Path,
     text: &str,
     header: &Header,
-    samples: usize,
     moment_unit: MomentUnit,
     frame: ForceFrame,
     geometry: &PlateGeometry,
 ) -> Result<PlateRows> {
-    let plate_frame = geometry.frame();
-    let mut rows = data_rows(text, header).peekable();
-    let mut lead = None;
-    if let Some(&(_, first)) = rows.peek() {
-        let f0 = fields(first).next().unwrap_or("").trim();
-        if !f0.is_empty() && f0.parse::<f64>().is_err() {
-            lead = Some(if f0 == "SAMPLE" { 2 } else { 0 });
-            rows.next();
-        }
-    }
-    let lead = lead.unwrap_or_else(|| match rows.peek() {
-        Some(&(_, r)) if r.trim_end_matches('\t').split('\t').count() >= 11 => 2,
-        _ => 0,
-    });
-    let width = lead + 9;
-    // The header's count is untrusted: no more rows than lines can follow.
-    let cap = samples.min(text.len() / 20 + 1);
-    let mut force_n = Vec::with_capacity(cap);
-    let mut moment_nm = Vec::with_capacity(cap);
-    let mut cop: Vec<Option<Vec3>> = Vec::with_capacity(cap);
-    let mut any_cop = false;
-    let to_nm = moment_unit.to_nm();
-    let mut order = RowOrder::default();
-    for (line, row) in rows {
-        let row = row.strip_suffix('\t').unwrap_or(row);
-        let mut fields = tab_fields(row);
-        let mut n = order.check(path, line, &mut fields, lead)?;
-        let mut vals = [0.0f64; 9];
-        let mut have = [false; 9];
-        for (col, scanned) in (lead..).zip(fields) {
-            n += 1;
-            if col >= width {
-                continue;
-            }
-            if let Some(x) = field_value(path, line, col + 1, scanned)? {
-                vals[col - lead] = x;
-                have[col - lead] = true;
-            }
-        }
-        if n != width {
-            return Err(IngestError::format(
-                path,
-                Location::Line(line),
-                format!("{width} tab-separated fields"),
-                format!("{n} fields"),
-            ));
-        }
-        if have[..6].iter().any(|h| !h) {
-            return Err(IngestError::format(
-                path,
-                Location::Line(line),
-                "force and moment values in columns Force_X..Moment_Z",
-                "an empty field",
-            ));
-        }
-        let f = [vals[0], vals[1], vals[2]];
-        let m = [vals[3] * to_nm, vals[4] * to_nm, vals[5] * to_nm];
-        let p = if have[6] && have[7] && have[8] && vals[6..9] != [0.0; 3] {
-            any_cop = true;
-            Some([vals[6] / 1000.0, vals[7] / 1000.0, vals[8] / 1000.0])
+    let body = &text[header.data_offset..];
+    let first = body.split('\n').next().unwrap_or("");
+    let f0 = fields(first).next().unwrap_or("").trim();
+    let column_row = !f0.is_empty() && f0.parse::<f64>().is_err();
+    let lead = if column_row {
+        if f0 == "SAMPLE" {
+            2
         } else {
-            None
-        };
-        match frame {
-            ForceFrame::Local => {
-                force_n.push(f);
-                moment_nm.push(m);
-                cop.push(p);
-            }
-            ForceFrame::Lab => {
-                force_n.push(plate_frame.to_plate(f));
-                moment_nm.push(plate_frame.to_plate(m));
-                cop.push(p.map(|p| plate_frame.point_to_plate(p)));
-            }
+            0
         }
+    } else if first.trim_end_matches(['\t', '\r']).split('\t').count() >= 11 {
+        2
+    } else {
+        0
+    };
+    let skip = if column_row {
+        body.find('\n').map_or(body.len(), |k| k + 1)
+    } else {
+        0
+    };
+    let labels = [
+        "SAMPLE", "TIME", "Force_X", "Force_Y", "Force_Z", "Moment_X", "Moment_Y", "Moment_Z",
+        "COP_X", "COP_Y", "COP_Z",
+    ][2 - lead..]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let table = Table::new(
+        path,
+        Delimiter::Tab,
+        labels,
+        if column_row { header.data_line } else { 0 },
+        &body[skip..],
+        header.data_line + usize::from(column_row),
+        End::File,
+    );
+    let mut wanted: Vec<(usize, Cell)> = (0..lead + 6).map(|c| (c, Cell::Signal)).collect();
+    wanted.extend((lead + 6..lead + 9).map(|c| (c, Cell::Gap)));
+    let rows = table.read(&wanted)?;
+    if lead >= 1 {
+        rows.check_steps(path, 0, "sample")?;
     }
+    if lead >= 2 {
+        rows.check_increasing(path, 1, "time")?;
+    }
+    let force_n = rows.vectors(lead, 1.0);
+    let to_nm = moment_unit.to_nm();
+    let moment_nm: Vec<Vec3> = rows
+        .vectors(lead + 3, 1.0)
+        .into_iter()
+        .map(|m| m.map(|v| v * to_nm))
+        .collect();
+    let cop: Vec<Option<Vec3>> = rows
+        .triplets(lead + 6, 1000.0)
+        .into_iter()
+        .map(|p| p.filter(|p| *p != [0.0; 3]))
+        .collect();
+    let any_cop = cop.iter().any(Option::is_some);
+    let (force_n, moment_nm, cop) = match frame {
+        ForceFrame::Local => (force_n, moment_nm, cop),
+        ForceFrame::Lab => {
+            let plate = geometry.frame();
+            (
+                force_n.into_iter().map(|f| plate.to_plate(f)).collect(),
+                moment_nm.into_iter().map(|m| plate.to_plate(m)).collect(),
+                cop.into_iter()
+                    .map(|p| p.map(|p| plate.point_to_plate(p)))
+                    .collect(),
+            )
+        }
+    };
     Ok((force_n, moment_nm, any_cop.then_some(cop)))
 }
 

@@ -244,7 +244,7 @@ fn text_of(format: &dyn Format, path: &Path, opts: &ReadOptions) -> Result<Strin
     let text = text::decode_text(path, opts.bytes(path)?, max, format.name())?;
     opts.settings
         .sample_budget()
-        .admit_text(path, &text, format.text_cost())?;
+        .admit_text(path, &text, format.text_cost(), &opts.spent_words)?;
     Ok(text)
 }
 
@@ -822,7 +822,7 @@ impl Format for MotionAnalysis {
     }
     fn read(&self, files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
         read_pair(self, files, opts, |p, t| {
-            Ok((ma_forces::parse_forces(p, t)?, None))
+            ma_forces::parse_forces_timed(p, t)
         })
     }
 }

@@ -1,4 +1,5 @@
-//! Shared plumbing of the QTM text readers: file loading (plain or gzip), header lines, numeric rows.
+//! Shared plumbing of the text readers: file loading (plain or gzip), QTM header lines and the
+//! one rule for numbers ([`parse_field`]); the rows themselves are read by [`super::table`].
 
 use crate::error::{IngestError, Location, Result};
 use std::path::Path;
@@ -337,105 +338,6 @@ pub fn parse_field(path: &Path, line: usize, column: usize, field: &str) -> Resu
     }
 }
 
-/// A cell of a signal (a force, a moment, a time, a sample index): [`parse_field`], with an
-/// empty cell refused naming the line and column. The one rule for empty cells, the same in
-/// every text format: a marker coordinate's empty cell is a gap, a CoP's is an undefined CoP
-/// (as where the plate is unloaded), a signal's is an error, never a zero.
-#[inline]
-pub fn signal_field(
-    path: &Path,
-    line: usize,
-    column: usize,
-    field: &str,
-    what: &str,
-) -> Result<f64> {
-    parse_field(path, line, column, field)?.ok_or_else(|| {
-        IngestError::format(
-            path,
-            Location::Line(line),
-            format!("a {what} value in column {column}"),
-            "an empty field",
-        )
-    })
-}
-
-/// Checks the order of data rows by their leading index (Frame, SAMPLE) and Time columns: the
-/// index goes up by exactly one per row and the time strictly increases, so shuffled, duplicated
-/// or missing rows are refused instead of read as a different recording.
-#[derive(Debug, Default)]
-pub struct RowOrder {
-    prev_index: Option<f64>,
-    prev_time: Option<f64>,
-}
-
-impl RowOrder {
-    /// Checks one row whose first `lead` fields are index (and time), taking them from the
-    /// row's [`tab_fields`] (the caller goes on with the rest); returns how many it took (fewer
-    /// than `lead` when the row is that short).
-    pub fn check(
-        &mut self,
-        path: &Path,
-        line: usize,
-        f: &mut TabFields<'_>,
-        lead: usize,
-    ) -> Result<usize> {
-        let mut taken = 0;
-        let mut next = || {
-            let field = f.next();
-            taken += usize::from(field.is_some());
-            field.unwrap_or(("", None))
-        };
-        if lead >= 1 {
-            if let Some(i) = field_value(path, line, 1, next())? {
-                if let Some(p) = self.prev_index {
-                    if i != p + 1.0 {
-                        return Err(IngestError::format(
-                            path,
-                            Location::Line(line),
-                            format!(
-                                "frame {} after frame {p} (rows in order, one per frame)",
-                                p + 1.0
-                            ),
-                            format!("frame {i}: rows shuffled, duplicated or missing"),
-                        ));
-                    }
-                }
-                self.prev_index = Some(i);
-            }
-        }
-        if lead >= 2 {
-            if let Some(t) = field_value(path, line, 2, next())? {
-                if let Some(p) = self.prev_time {
-                    if !(t > p) {
-                        return Err(IngestError::format(
-                            path,
-                            Location::Line(line),
-                            format!("a time after {p} s in column 2"),
-                            format!("{t} s: rows out of order or duplicated"),
-                        ));
-                    }
-                }
-                self.prev_time = Some(t);
-            }
-        }
-        Ok(taken)
-    }
-}
-
-/// Iterates the data rows after the header: (1-based line number, line without line ending).
-///
-/// Blank lines at the very end are skipped; a blank line in the middle is returned (and then
-/// fails the row's field count).
-pub fn data_rows<'a>(text: &'a str, header: &Header<'a>) -> impl Iterator<Item = (usize, &'a str)> {
-    let body = &text[header.data_offset..];
-    let body = body.trim_end_matches(['\n', '\r', ' ', '\t']);
-    let start = header.data_line;
-    body.split('\n')
-        .enumerate()
-        .filter(move |(_, _)| !body.is_empty())
-        .map(move |(i, l)| (start + i, l.strip_suffix('\r').unwrap_or(l)))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -446,8 +348,7 @@ mod tests {
         let h = Header::parse(text);
         assert_eq!(h.lines.len(), 2);
         assert_eq!(h.data_line, 3);
-        let rows: Vec<_> = data_rows(text, &h).collect();
-        assert_eq!(rows, vec![(3, "1\t0.0\t1.0"), (4, "2\t0.01\t2.0")]);
+        assert_eq!(&text[h.data_offset..], "1\t0.0\t1.0\r\n2\t0.01\t2.0\r\n");
         assert_eq!(h.number(Path::new("x"), "FREQUENCY").unwrap(), 100.0);
     }
 

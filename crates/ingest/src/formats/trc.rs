@@ -5,7 +5,7 @@
 //! metres in the file's own frame (often Y up; see [`super::lab::VerticalAxis`]).
 
 use super::lab::{split_row, Delimiter};
-use super::text::parse_field;
+use super::table::{Cell, End, Table};
 use super::MarkerData;
 use crate::error::{IngestError, Location, Result};
 use crate::units::{divisor, Quantity};
@@ -129,78 +129,30 @@ pub fn parse_trc(path: &Path, text: &str) -> Result<Trc> {
             path.display()
         ));
     }
-    // Data rows: after the `X1 Y1 Z1` line, blank lines skipped before the first row.
-    let mut positions_m: Vec<Vec<Option<[f64; 3]>>> =
-        vec![Vec::with_capacity(frames.min(lines.len())); n];
-    let mut prev_frame: Option<f64> = None;
-    let body_end = lines
-        .iter()
-        .rposition(|l| !l.trim().is_empty())
-        .map_or(0, |i| i + 1);
-    let mut started = false;
-    let mut start_s = None;
-    for (i, raw) in lines.iter().enumerate().take(body_end).skip(5) {
-        let line_no = i + 1;
-        if !started && raw.trim().is_empty() {
-            continue;
-        }
-        started = true;
-        let f = split_row(raw, Delimiter::Tab);
-        if f.len() > 2 + 3 * n && f[2 + 3 * n..].iter().any(|x| !x.trim().is_empty()) {
-            return Err(bad(
-                line_no,
-                &format!(
-                    "at most {} fields (frame, time and {n} markers × 3)",
-                    2 + 3 * n
-                ),
-                format!("{}", f.len()),
-            ));
-        }
-        let frame = parse_field(path, line_no, 1, f[0])?.ok_or_else(|| {
-            bad(
-                line_no,
-                "a frame number in column 1",
-                "an empty field".into(),
-            )
-        })?;
-        if let Some(p) = prev_frame {
-            if frame != p + 1.0 {
-                return Err(bad(
-                    line_no,
-                    &format!("frame {} after frame {p}", p + 1.0),
-                    format!("frame {frame}: rows shuffled, duplicated or missing"),
-                ));
-            }
-        }
-        if prev_frame.is_none() {
-            start_s = parse_field(path, line_no, 2, f.get(1).copied().unwrap_or(""))?;
-        }
-        prev_frame = Some(frame);
-        for (m, track) in positions_m.iter_mut().enumerate() {
-            let mut p = [0.0; 3];
-            let mut ok = true;
-            for (k, pk) in p.iter_mut().enumerate() {
-                let col = 2 + 3 * m + k;
-                match f.get(col) {
-                    Some(x) => match parse_field(path, line_no, col + 1, x)? {
-                        Some(v) => *pk = v / div,
-                        None => ok = false,
-                    },
-                    None => ok = false,
-                }
-            }
-            track.push(ok.then_some(p));
-        }
+    // Data rows: after the `X1 Y1 Z1` line; markers' empty cells are gaps.
+    let mut labels = vec!["Frame#".to_string(), "Time".to_string()];
+    for name in &names {
+        labels.extend(["X", "Y", "Z"].map(|a| format!("{name} {a}")));
     }
-    let read = positions_m.first().map_or(0, Vec::len);
-    if n > 0 && read != frames {
-        return Err(IngestError::format(
-            path,
-            Location::Parameter("NumFrames".into()),
-            format!("{frames} data rows (NumFrames)"),
-            format!("{read} rows; the file may be truncated"),
-        ));
+    let body_offset: usize = lines[..5].iter().map(|l| l.len() + 1).sum();
+    let table = Table::new(
+        path,
+        Delimiter::Tab,
+        labels,
+        4,
+        text.get(body_offset..).unwrap_or(""),
+        6,
+        End::File,
+    );
+    let mut wanted = vec![(0, Cell::Signal), (1, Cell::Signal)];
+    wanted.extend((2..2 + 3 * n).map(|c| (c, Cell::Gap)));
+    let body = table.read(&wanted)?;
+    body.check_steps(path, 0, "frame")?;
+    if n > 0 {
+        body.check_count(path, frames, "NumFrames")?;
     }
+    let start_s = body.columns[1].first().copied();
+    let positions_m = (0..n).map(|m| body.triplets(2 + 3 * m, div)).collect();
     Ok(Trc {
         markers: MarkerData {
             path: path.to_path_buf(),

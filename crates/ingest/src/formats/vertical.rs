@@ -5,8 +5,8 @@
 //! geometry and no CoP: such a trial is inspected, exported and (with `ingest.com = "force"`)
 //! analysed over a fixed point.
 
-use super::lab::{rate_from_times, split_row, Delimiter, LabPlate};
-use super::text::parse_field;
+use super::lab::{split_row, Delimiter, LabPlate};
+use super::table::{Cell, End, Table};
 use crate::error::{IngestError, Location, Result};
 use std::path::Path;
 
@@ -64,19 +64,18 @@ pub fn parse_vertical(path: &Path, text: &str, rate_hz: Option<f64>) -> Result<V
     let bad = |line: usize, expected: &str, found: String| {
         IngestError::format(path, Location::Line(line), expected, found)
     };
-    let mut rows = text
+    let Some((first_index, first)) = text
         .split('\n')
         .enumerate()
-        .map(|(i, l)| (i + 1, l))
-        .filter(|(_, l)| !l.trim().is_empty())
-        .peekable();
-    let Some(&(first_line, first)) = rows.peek() else {
+        .find(|(_, l)| !l.trim().is_empty())
+    else {
         return Err(bad(
             1,
             "a column of vertical forces",
             "an empty file".into(),
         ));
     };
+    let first_line = first_index + 1;
     let d = delimiter(first);
     let header = split_row(first, d);
     let has_header = header.iter().any(|f| f.trim().parse::<f64>().is_err());
@@ -89,8 +88,7 @@ pub fn parse_vertical(path: &Path, text: &str, rate_hz: Option<f64>) -> Result<V
         ));
     }
     let mut scale = 1.0;
-    if has_header {
-        rows.next();
+    let labels: Vec<String> = if has_header {
         match bracket_unit(header[columns - 1].trim()) {
             None | Some("N") => {}
             Some("kN") => scale = 1e3,
@@ -102,29 +100,34 @@ pub fn parse_vertical(path: &Path, text: &str, rate_hz: Option<f64>) -> Result<V
                 ))
             }
         }
-    }
-    let (mut time_s, mut fz_n) = (Vec::new(), Vec::new());
-    let data_line = rows.peek().map_or(first_line, |r| r.0);
-    for (line, l) in rows {
-        let f = split_row(l, d);
-        if f.len() != columns {
-            return Err(bad(
-                line,
-                &format!("{columns} fields, as on line {first_line}"),
-                format!("{}", f.len()),
-            ));
-        }
-        let value = |k: usize| -> Result<f64> {
-            parse_field(path, line, k + 1, f[k])?
-                .ok_or_else(|| bad(line, "a number", "an empty field".into()))
-        };
-        if columns == 2 {
-            time_s.push(value(0)?);
-        }
-        fz_n.push(scale * value(columns - 1)?);
-    }
+        header.iter().map(|h| h.trim().to_string()).collect()
+    } else {
+        ["time", "force"][2 - columns..]
+            .iter()
+            .map(|h| h.to_string())
+            .collect()
+    };
+    // The rows start on the header's next line, or on the first line of a file without one.
+    let skip = first_index + usize::from(has_header);
+    let body_offset: usize = text.split('\n').take(skip).map(|l| l.len() + 1).sum();
+    let table = Table::new(
+        path,
+        d,
+        labels,
+        first_line,
+        text.get(body_offset..).unwrap_or(""),
+        skip + 1,
+        End::File,
+    );
+    let wanted: Vec<(usize, Cell)> = (0..columns).map(|c| (c, Cell::Signal)).collect();
+    let body = table.read(&wanted)?;
+    let data_line = body.first_line;
+    let fz_n: Vec<f64> = body.columns[columns - 1]
+        .iter()
+        .map(|f| scale * f)
+        .collect();
     let rate_hz = if columns == 2 {
-        rate_from_times(path, data_line, &time_s)?
+        body.rate_of(path, 0)?
     } else {
         rate_hz.ok_or_else(|| {
             IngestError::format(
