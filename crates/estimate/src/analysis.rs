@@ -249,8 +249,8 @@ pub enum EstimateError {
         contacts: usize,
         /// Flights between them.
         flights: usize,
-        /// Its metrics, in a sentence ([`jump_metrics`]).
-        metrics: String,
+        /// Its metrics ([`JumpMetrics`], shown as a sentence).
+        metrics: Box<JumpMetrics>,
     },
     /// An invalid setting.
     #[error("invalid setting `{name}`: {reason}")]
@@ -608,7 +608,7 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
             kind,
             contacts: stances.len(),
             flights: flights.len(),
-            metrics: jump_metrics(kind, &stances, trace.jump.as_ref(), g),
+            metrics: Box::new(JumpMetrics::of(kind, &stances, trace.jump.as_ref(), g)),
         });
     }
     let verdicts = judge(&mut stances, &trace, bw, &s.qc);
@@ -709,60 +709,109 @@ impl JumpKind {
     }
 }
 
-/// A jump's metrics in a sentence: its height from the flight time g·T²/8 (and, for a jump
-/// from quiet standing, from the take-off velocity); for a drop jump the contact time and the
-/// reactive strength index, the jump's height over its contact time.
-fn jump_metrics(
-    kind: JumpKind,
-    stances: &[StanceAnalysis],
-    first: Option<&ingest::Jump>,
-    g: f64,
-) -> String {
-    // The last flight's time and its height g·T²/8, as the stance before it holds them.
-    let last = stances.iter().rev().find(|s| s.flight_time_s.is_some());
-    let (last_flight, height) = (
-        last.and_then(|s| s.flight_time_s),
-        last.and_then(|s| s.jump_height_m),
-    );
-    let mut parts = Vec::new();
-    if let (Some(t), Some(h)) = (last_flight, height) {
-        parts.push(format!(
-            "jump height {:.1} cm from the flight time ({t:.3} s)",
-            100.0 * h
-        ));
-    }
-    match kind {
-        JumpKind::Vertical => {
-            if let Some(j) = first {
-                parts.push(format!(
-                    "{:.1} cm from the take-off velocity ({:.2} m/s)",
-                    100.0 * j.height_from_velocity_m,
-                    j.takeoff_velocity_m_s
-                ));
-            }
+/// A jump's metrics: its height from the flight time g·T²/8 (and, for a jump from quiet
+/// standing, from the take-off velocity); for a drop jump the contact time, the reactive
+/// strength index (the jump's height over its contact time) and the drop height g·T₀²/2 from
+/// the first flight T₀.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JumpMetrics {
+    /// Which jump.
+    pub kind: JumpKind,
+    /// Take-off of the jump's (last) flight, s.
+    pub takeoff_s: Option<f64>,
+    /// Its landing, s.
+    pub landing_s: Option<f64>,
+    /// Its flight time, s.
+    pub flight_time_s: Option<f64>,
+    /// Height from the flight time, g·T²/8, m.
+    pub height_flight_time_m: Option<f64>,
+    /// Vertical take-off velocity from the impulse after quiet standing, m/s (vertical jumps).
+    pub takeoff_velocity_m_per_s: Option<f64>,
+    /// Height from that velocity, v²/(2g), m.
+    pub height_velocity_m: Option<f64>,
+    /// Contact time between the drop and the jump, s (drop jumps).
+    pub contact_time_s: Option<f64>,
+    /// Reactive strength index, height (flight time) over contact time, m/s (drop jumps).
+    pub reactive_strength_index_m_per_s: Option<f64>,
+    /// Drop height from the first flight, g·T₀²/2, m (drop jumps).
+    pub drop_height_m: Option<f64>,
+}
+
+impl JumpMetrics {
+    /// The metrics of a jump of `kind` from its stances (`first`: the jump after quiet
+    /// standing, as the trace found it).
+    pub fn of(
+        kind: JumpKind,
+        stances: &[StanceAnalysis],
+        first: Option<&ingest::Jump>,
+        g: f64,
+    ) -> Self {
+        // The last flight's time and its height g·T²/8, as the stance before it holds them.
+        let last = stances
+            .iter()
+            .enumerate()
+            .rev()
+            .find(|(_, s)| s.flight_time_s.is_some());
+        let height = last.and_then(|(_, s)| s.jump_height_m);
+        let vertical = kind == JumpKind::Vertical;
+        let drop = kind == JumpKind::Drop;
+        let contact = stances.get(1).filter(|_| drop).map(|s| s.contact_time_s);
+        JumpMetrics {
+            kind,
+            takeoff_s: last.map(|(_, s)| s.takeoff_s),
+            landing_s: last
+                .and_then(|(i, _)| stances.get(i + 1))
+                .map(|s| s.touchdown_s),
+            flight_time_s: last.and_then(|(_, s)| s.flight_time_s),
+            height_flight_time_m: height,
+            takeoff_velocity_m_per_s: first.filter(|_| vertical).map(|j| j.takeoff_velocity_m_s),
+            height_velocity_m: first.filter(|_| vertical).map(|j| j.height_from_velocity_m),
+            contact_time_s: contact,
+            reactive_strength_index_m_per_s: height.zip(contact).map(|(h, c)| h / c),
+            drop_height_m: stances
+                .first()
+                .filter(|_| drop)
+                .and_then(|s| s.flight_time_s)
+                .map(|t| g * t * t / 2.0),
         }
-        JumpKind::Drop => {
-            let contact = stances[1].contact_time_s;
-            parts.push(format!("contact time {contact:.3} s"));
-            if let Some(h) = height {
-                parts.push(format!(
-                    "reactive strength index {:.2} m/s (height / contact time)",
-                    h / contact
-                ));
-            }
-            if let Some(drop) = stances[0].flight_time_s {
-                parts.push(format!(
-                    "drop height {:.1} cm from the first flight ({drop:.3} s)",
-                    100.0 * g * drop * drop / 2.0
-                ));
-            }
-        }
     }
-    parts.push(
-        "legspring's leg-spring analysis needs hopping; `legspring inspect` gives the jump's force"
-            .into(),
-    );
-    parts.join("; ")
+}
+
+impl std::fmt::Display for JumpMetrics {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mut parts = Vec::new();
+        if let (Some(t), Some(h)) = (self.flight_time_s, self.height_flight_time_m) {
+            parts.push(format!(
+                "jump height {:.1} cm from the flight time ({t:.3} s)",
+                100.0 * h
+            ));
+        }
+        if let (Some(h), Some(v)) = (self.height_velocity_m, self.takeoff_velocity_m_per_s) {
+            parts.push(format!(
+                "{:.1} cm from the take-off velocity ({v:.2} m/s)",
+                100.0 * h
+            ));
+        }
+        if let Some(c) = self.contact_time_s {
+            parts.push(format!("contact time {c:.3} s"));
+        }
+        if let Some(r) = self.reactive_strength_index_m_per_s {
+            parts.push(format!(
+                "reactive strength index {r:.2} m/s (height / contact time)"
+            ));
+        }
+        if let Some(d) = self.drop_height_m {
+            parts.push(format!(
+                "drop height {:.1} cm from the first flight",
+                100.0 * d
+            ));
+        }
+        parts.push(
+            "legspring's leg-spring analysis needs hopping; `legspring inspect` gives the jump's force"
+                .into(),
+        );
+        f.write_str(&parts.join("; "))
+    }
 }
 
 /// The verdicts of a trial's checks ([`crate::qc`]): each accepted stance's hop-like verdict,

@@ -967,9 +967,10 @@ fn total_force(per_plate: &[PlateSignals]) -> Vec<Vec3> {
 
 /// Zeroes each used plate on its own unloaded samples (docs/method.md §1), before plates are
 /// summed: two plates that read 5 and 19 N unloaded would otherwise sum to 24 N in every flight.
-/// A plate's unloaded runs are those of its own vertical force below `flight_fraction_bw` of the
-/// first body-weight guess (from the sum); a plate with no such run inside the recording (one
-/// stepped onto or off, as in walking across) uses the runs at the recording's ends. Returns the
+/// A plate's unloaded runs are the subject's flights (the sum below `flight_fraction_bw` of the
+/// first body-weight guess); without a flight, those of its own vertical force, and for a plate
+/// with no such run inside the recording (one stepped onto or off, as in walking across) the
+/// runs at the recording's ends. Returns the
 /// summed residual offset; `flight_samples` counts the subject's flights (sum unloaded).
 fn zero_plates(
     per_plate: &mut [PlateSignals],
@@ -990,7 +991,14 @@ fn zero_plates(
         followed_drift: false,
     };
     for (q, &i) in per_plate.iter_mut().zip(used) {
-        let mut unloaded = flight_runs(&q.lab, rate_hz, threshold_n, RunEnds::Interior);
+        // The subject's flights, when there are any, are where every plate is unloaded: each
+        // plate is zeroed there, not on an unloaded end that may drift for seconds (a box
+        // plate after a drop jump's step-off). A plate's own unloaded runs serve only where
+        // the subject never leaves the plates (walking across them).
+        let mut unloaded = flights.clone();
+        if unloaded.is_empty() {
+            unloaded = flight_runs(&q.lab, rate_hz, threshold_n, RunEnds::Interior);
+        }
         if unloaded.is_empty() {
             unloaded = flight_runs(&q.lab, rate_hz, threshold_n, RunEnds::Included);
         }

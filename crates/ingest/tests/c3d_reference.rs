@@ -668,3 +668,47 @@ fn kistler_cops_lie_under_the_feet_on_two_plates() {
     );
     assert_eq!(off_plate, 0);
 }
+
+/// The plate zero comes from the subject's flights, where every plate is unloaded: in biomdp's
+/// real drop jump the box plate is unloaded from the step-off to the end and drifts there, so a
+/// zero taken on that end left the summed force at −4.8 and −6.5 N in the two flights. Zeroed
+/// on the flights, each flight's mean summed force (central half, where Fz < 50 N for at least
+/// 0.1 s) is within 2 N of zero (the two flights then read +1.7 and −0.4 N).
+#[test]
+fn the_drop_jump_plates_are_zeroed_in_the_flights() {
+    let files = ingest::TrialFiles::C3d(reference("biomdp/kistler_DJ_2plates.c3d"));
+    let settings = ingest::IngestSettings::default();
+    let trial = ingest::load(&files, &ingest::LoadOptions::new(&settings)).unwrap();
+    let fz: Vec<f64> = trial.force_n.iter().map(|f| f[2]).collect();
+    let min_len = (0.1 * trial.rate_hz) as usize;
+    let mut flights = Vec::new();
+    let mut start = None;
+    for (i, &f) in fz.iter().enumerate() {
+        match (f < 50.0, start) {
+            (true, None) => start = Some(i),
+            (false, Some(s)) => {
+                if i - s >= min_len && s > 0 {
+                    flights.push((s, i));
+                }
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    assert_eq!(flights.len(), 2, "the drop and the jump: {flights:?}");
+    let means: Vec<f64> = flights
+        .iter()
+        .map(|&(a, b)| {
+            let (c0, c1) = (a + (b - a) / 4, b - (b - a) / 4);
+            fz[c0..c1].iter().sum::<f64>() / (c1 - c0) as f64
+        })
+        .collect();
+    eprintln!(
+        "flights {flights:?} read {means:?} N; body weight {:.1} N",
+        trial.body_weight_n
+    );
+    assert!(
+        means.iter().all(|m| m.abs() < 2.0),
+        "flights {flights:?} read {means:?} N after zeroing"
+    );
+}
