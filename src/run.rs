@@ -105,6 +105,41 @@ pub struct Failure {
     pub file: String,
     /// The error with its context.
     pub error: String,
+    /// The jump's metrics, when the trial failed as a jump (not hopping).
+    pub jump: Option<Box<estimate::JumpMetrics>>,
+}
+
+/// A failure restored from the cache: its message and, for a jump, its metrics.
+#[derive(Debug)]
+struct CachedFailure {
+    message: String,
+    jump: Option<Box<estimate::JumpMetrics>>,
+}
+
+impl std::fmt::Display for CachedFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for CachedFailure {}
+
+impl CachedFailure {
+    /// The error of a cached failure.
+    fn error(message: String, jump: Option<Box<estimate::JumpMetrics>>) -> anyhow::Error {
+        anyhow::Error::new(CachedFailure { message, jump })
+    }
+}
+
+/// The jump's metrics, when an error says the trial is a jump (fresh or from the cache).
+fn jump_in(e: &anyhow::Error) -> Option<Box<estimate::JumpMetrics>> {
+    e.chain().find_map(|c| {
+        if let Some(estimate::EstimateError::Jump { metrics, .. }) = c.downcast_ref() {
+            return Some(metrics.clone());
+        }
+        c.downcast_ref::<CachedFailure>()
+            .and_then(|f| f.jump.clone())
+    })
 }
 
 /// What a cache entry holds: the analysed trial, or why it failed.
@@ -112,8 +147,9 @@ pub struct Failure {
 enum CachedOutcome {
     /// Analysed.
     Analysed(Box<TrialRecord>),
-    /// Failed after its inputs were read (so the failure belongs to these inputs and settings).
-    Failed(String),
+    /// Failed after its inputs were read (so the failure belongs to these inputs and settings):
+    /// the message and, for a jump, its metrics.
+    Failed(String, Option<Box<estimate::JumpMetrics>>),
 }
 
 /// A cache entry: the trial's identity, the hash of its inputs and settings, and the outcome.
@@ -379,7 +415,7 @@ fn process_job(
             return Ok((
                 match e.outcome {
                     CachedOutcome::Analysed(r) => Ok((*r, true)),
-                    CachedOutcome::Failed(msg) => Err(anyhow::anyhow!(msg)),
+                    CachedOutcome::Failed(msg, jump) => Err(CachedFailure::error(msg, jump)),
                 },
                 None,
             ))
@@ -394,7 +430,10 @@ fn process_job(
     // The record moves into the entry to be written and back out after (no copy of it).
     let (outcome, error) = match analyse_job(job, settings, contents) {
         Ok(r) => (CachedOutcome::Analysed(Box::new(r)), None),
-        Err(e) => (CachedOutcome::Failed(format!("{e:#}")), Some(e)),
+        Err(e) => (
+            CachedOutcome::Failed(format!("{e:#}"), jump_in(&e)),
+            Some(e),
+        ),
     };
     let entry = CacheEntry {
         hash,
@@ -409,8 +448,8 @@ fn process_job(
         .with_context(|| format!("writing {}", cp.display()))?;
     let result = match (entry.outcome, error) {
         (CachedOutcome::Analysed(r), _) => Ok((*r, false)),
-        (CachedOutcome::Failed(_), Some(e)) => Err(e),
-        (CachedOutcome::Failed(why), None) => Err(anyhow::anyhow!(why)),
+        (CachedOutcome::Failed(..), Some(e)) => Err(e),
+        (CachedOutcome::Failed(why, jump), None) => Err(CachedFailure::error(why, jump)),
     };
     Ok((result, None))
 }
@@ -497,7 +536,9 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
         inputs.retain(|(id, _, _)| !same.contains(id));
     }
     if records.is_empty() && !failures.is_empty() {
-        crate::say!("legspring: every trial failed; no tables written");
+        crate::say!(
+            "legspring: every trial failed; the tables hold no stance (failures.csv says why)"
+        );
     }
     // The cache entries and the input record reach the disk while the report is written;
     // the report switches in only when it is whole ([`crate::publish`]).
@@ -747,6 +788,7 @@ fn process_all(jobs: &[Job], opts: &RunOptions, settings: &Settings) -> Result<P
                         trial: job.id().to_string(),
                         file: job.main_file().display().to_string(),
                         error: format!("{e:#}"),
+                        jump: jump_in(&e),
                     }),
                 }
             })
@@ -958,9 +1000,13 @@ fn write_outputs(
         }
     }
     crate::reuse::forget(out)?;
-    let fails: Vec<(String, String)> = failures
+    let fails: Vec<report::jumps::FailedTrial> = failures
         .iter()
-        .map(|f| (f.trial.clone(), format!("{} — {}", f.file, f.error)))
+        .map(|f| report::jumps::FailedTrial {
+            trial: f.trial.clone(),
+            reason: format!("{} — {}", f.file, f.error),
+            jump: f.jump.as_deref().cloned(),
+        })
         .collect();
     let mut notes = vec![format!(
         "{} trials, {} subjects; weighting {}; filter: {}",

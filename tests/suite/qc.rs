@@ -135,6 +135,84 @@ fn real_jumps_are_named_as_jumps_with_their_metrics() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
+/// Jumps go into a table: a folder of biomdp's real drop jump and countermovement jump gives
+/// `jumps.csv`, one row per jump with its metrics (the countermovement jump's heights both ways,
+/// the drop jump's contact time, reactive strength index = height / contact time and drop
+/// height), the same after a second run that takes both from the cache.
+#[test]
+fn jumps_are_tabled_with_their_metrics() {
+    let d = tmp("qc-jump-table");
+    let data =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/ingest/tests/data/biomdp");
+    let input = d.join("in/S01");
+    std::fs::create_dir_all(&input).unwrap();
+    for (from, to) in [
+        ("kistler_DJ_2plates.c3d", "S01_dj_1.c3d"),
+        ("kistler_CMJ_1plate.c3d", "S01_cmj_1.c3d"),
+    ] {
+        std::fs::copy(data.join(from), input.join(to)).unwrap();
+    }
+    let out = d.join("out");
+    let run = || {
+        let o = legspring(&[
+            "run",
+            d.join("in").to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--set",
+            "ingest.com=\"force\"",
+            "--set",
+            "ingest.l_init_m=1.0",
+        ]);
+        assert_eq!(
+            o.status.code(),
+            Some(1),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        std::fs::read_to_string(out.join("jumps.csv")).unwrap()
+    };
+    let first = run();
+    let (h, rows) = crate::common::read_csv(&out.join("jumps.csv"));
+    let cell = |trial: &str, name: &str| -> Option<f64> {
+        let r = rows
+            .iter()
+            .find(|r| r[crate::common::col(&h, "trial")] == trial)
+            .unwrap();
+        r[crate::common::col(&h, name)].parse().ok()
+    };
+    assert_eq!(rows.len(), 2);
+    let near = |v: Option<f64>, want: f64, tol: f64| v.is_some_and(|v| (v - want).abs() < tol);
+    assert!(near(
+        cell("S01/cmj/1", "jump_height_flight_time_m"),
+        0.276,
+        0.002
+    ));
+    assert!(near(
+        cell("S01/cmj/1", "jump_height_velocity_m"),
+        0.287,
+        0.002
+    ));
+    assert!(cell("S01/cmj/1", "contact_time_s").is_none());
+    let contact = cell("S01/dj/1", "contact_time_s").unwrap();
+    let height = cell("S01/dj/1", "jump_height_flight_time_m").unwrap();
+    assert!((0.42..0.45).contains(&contact), "contact {contact} s");
+    assert!(near(
+        cell("S01/dj/1", "reactive_strength_index_m_per_s"),
+        height / contact,
+        1e-9
+    ));
+    assert!(near(cell("S01/dj/1", "drop_height_m"), 0.42, 0.02));
+    assert!(cell("S01/dj/1", "jump_height_velocity_m").is_none());
+    let index = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert!(
+        index.contains("<h2>Jumps</h2>"),
+        "the index has a Jumps section"
+    );
+    assert_eq!(run(), first, "the cached run tables the same jumps");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
 /// A CoP off the plates is flagged: one trial's moments and exported CoP scaled by 1000 (a
 /// force export in N·mm read as N·m) puts its CoP metres off the plate, and its
 /// `qc_cop_on_plate` fails while the untouched trial's passes.

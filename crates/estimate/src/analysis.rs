@@ -608,7 +608,13 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
             kind,
             contacts: stances.len(),
             flights: flights.len(),
-            metrics: Box::new(JumpMetrics::of(kind, &stances, trace.jump.as_ref(), g)),
+            metrics: Box::new(JumpMetrics::of(
+                kind,
+                &stances,
+                trace.jump.as_ref(),
+                &trial.events,
+                g,
+            )),
         });
     }
     let verdicts = judge(&mut stances, &trace, bw, &s.qc);
@@ -735,6 +741,45 @@ pub struct JumpMetrics {
     pub reactive_strength_index_m_per_s: Option<f64>,
     /// Drop height from the first flight, g·T₀²/2, m (drop jumps).
     pub drop_height_m: Option<f64>,
+    /// The recording's own take-off event (a C3D `EVENT` labelled `Take-Off`, `Takeoff`,
+    /// `Foot Off` or `Toe Off`), s: the last one before the force's landing.
+    pub event_takeoff_s: Option<f64>,
+    /// Its landing event after it (`Landing`, `Touchdown`, `Foot Strike`), s.
+    pub event_landing_s: Option<f64>,
+    /// Height from the events' flight time, g·T²/8, m.
+    pub height_events_m: Option<f64>,
+}
+
+/// Whether an event label names a take-off (`Some(true)`) or a landing (`Some(false)`):
+/// letters and digits only, case ignored.
+fn event_kind(label: &str) -> Option<bool> {
+    let key: String = label
+        .chars()
+        .filter(char::is_ascii_alphanumeric)
+        .map(|c| c.to_ascii_lowercase())
+        .collect();
+    match key.as_str() {
+        "takeoff" | "footoff" | "toeoff" => Some(true),
+        "landing" | "touchdown" | "footstrike" | "initialcontact" => Some(false),
+        _ => None,
+    }
+}
+
+/// The recording's take-off and landing events around the jump's flight (`landing_s`: the
+/// force's landing): the last take-off event before it and the first landing event after that.
+fn event_flight(events: &[ingest::Event], landing_s: Option<f64>) -> Option<(f64, f64)> {
+    let before = landing_s.unwrap_or(f64::INFINITY) + 0.2;
+    let takeoff = events
+        .iter()
+        .filter(|e| event_kind(&e.label) == Some(true) && e.time_s < before)
+        .map(|e| e.time_s)
+        .fold(None, |m: Option<f64>, t| Some(m.map_or(t, |m| m.max(t))))?;
+    let landing = events
+        .iter()
+        .filter(|e| event_kind(&e.label) == Some(false) && e.time_s > takeoff)
+        .map(|e| e.time_s)
+        .fold(None, |m: Option<f64>, t| Some(m.map_or(t, |m| m.min(t))))?;
+    Some((takeoff, landing))
 }
 
 impl JumpMetrics {
@@ -744,6 +789,7 @@ impl JumpMetrics {
         kind: JumpKind,
         stances: &[StanceAnalysis],
         first: Option<&ingest::Jump>,
+        events: &[ingest::Event],
         g: f64,
     ) -> Self {
         // The last flight's time and its height g·T²/8, as the stance before it holds them.
@@ -756,6 +802,10 @@ impl JumpMetrics {
         let vertical = kind == JumpKind::Vertical;
         let drop = kind == JumpKind::Drop;
         let contact = stances.get(1).filter(|_| drop).map(|s| s.contact_time_s);
+        let landing_s = last
+            .and_then(|(i, _)| stances.get(i + 1))
+            .map(|s| s.touchdown_s);
+        let by_events = event_flight(events, landing_s);
         JumpMetrics {
             kind,
             takeoff_s: last.map(|(_, s)| s.takeoff_s),
@@ -773,6 +823,9 @@ impl JumpMetrics {
                 .filter(|_| drop)
                 .and_then(|s| s.flight_time_s)
                 .map(|t| g * t * t / 2.0),
+            event_takeoff_s: by_events.map(|e| e.0),
+            event_landing_s: by_events.map(|e| e.1),
+            height_events_m: by_events.map(|(a, b)| g * (b - a) * (b - a) / 8.0),
         }
     }
 }
@@ -1228,5 +1281,27 @@ mod tests {
         let (v, m) = fill(&[Some(1.0), None, None, Some(4.0), None]);
         assert_eq!(v, vec![1.0, 2.0, 3.0, 4.0, 4.0]);
         assert_eq!(m, vec![true, false, false, true, false]);
+    }
+
+    #[test]
+    fn a_jumps_events_are_found_by_their_labels_around_its_flight() {
+        let ev = |label: &str, time_s: f64| ingest::Event {
+            label: label.into(),
+            context: "General".into(),
+            time_s,
+        };
+        let events = [
+            ev("Foot Strike", 0.5),
+            ev("Take-Off", 1.0),
+            ev("Event", 1.2),
+            ev("TAKE OFF", 2.00),
+            ev("Landing", 2.45),
+            ev("foot_strike", 3.0),
+        ];
+        assert_eq!(event_flight(&events, Some(2.44)), Some((2.0, 2.45)));
+        assert_eq!(event_flight(&events[..2], Some(2.44)), None);
+        assert_eq!(event_kind("Toe-Off"), Some(true));
+        assert_eq!(event_kind("Initial Contact"), Some(false));
+        assert_eq!(event_kind("Start"), None);
     }
 }

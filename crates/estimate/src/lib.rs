@@ -29,8 +29,8 @@ pub mod stiffness;
 pub mod trace;
 
 pub use analysis::{
-    analyse, EstimateError, EstimateSettings, StanceAnalysis, StanceMetrics, StanceProfile,
-    TrialAnalysis,
+    analyse, EstimateError, EstimateSettings, JumpKind, JumpMetrics, StanceAnalysis, StanceMetrics,
+    StanceProfile, TrialAnalysis,
 };
 pub use hum::MainsHum;
 pub use spring::Method;

@@ -57,8 +57,8 @@ pub struct Page<'a> {
     pub grouping: &'a [GroupingOutcome],
     /// The subjects table.
     pub subjects: &'a DataFrame,
-    /// Failed trials: (trial, reason).
-    pub failures: &'a [(String, String)],
+    /// Failed trials.
+    pub failures: &'a [crate::jumps::FailedTrial],
     /// Trial warnings: (trial, warning).
     pub warnings: &'a [(String, String)],
     /// Notes on the run.
@@ -73,6 +73,8 @@ pub struct Page<'a> {
     pub qc: &'a [QcRow],
     /// The "Conditions compared" section (report::compared).
     pub compared: &'a maud::Markup,
+    /// The "Jumps" section (report::jumps).
+    pub jumps: &'a maud::Markup,
 }
 
 /// One trial's verdicts for the index's QC table.
@@ -185,6 +187,7 @@ pub fn index_html(page: &Page) -> String {
         trials,
         qc,
         compared,
+        jumps,
     } = *page;
     let body = html! {
         (DOCTYPE)
@@ -195,8 +198,9 @@ pub fn index_html(page: &Page) -> String {
                 @for n in notes { p { (n) } }
                 @if !failures.is_empty() {
                     h2 class="fail" { "Failed trials" }
-                    ul { @for (who, why) in failures { li class="fail" { b { (who) } ": " (why) } } }
+                    ul { @for f in failures { li class="fail" { b { (f.trial) } ": " (f.reason) } } }
                 }
+                (jumps)
                 @if !warnings.is_empty() {
                     h2 { "Warnings" }
                     ul { @for (who, what) in warnings { li { b { (who) } ": " (what) } } }

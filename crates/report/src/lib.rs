@@ -7,6 +7,7 @@ pub mod conditions;
 pub mod csv;
 pub mod export;
 pub mod grouping;
+pub mod jumps;
 pub mod means;
 pub mod methods;
 pub mod model;
@@ -144,14 +145,14 @@ fn beside<RA: Send, RB>(a: impl FnOnce() -> RA + Send, b: impl FnOnce() -> RB) -
 }
 
 /// Builds and writes every table, figure and the index page into `out`, from records that
-/// went through [`prepare`] (with the outliers it found); `failures` are (trial, reason)
-/// pairs shown on the page.
+/// went through [`prepare`] (with the outliers it found); `failures` are shown on the page,
+/// and the jumps among them go into the jumps table ([`jumps`]).
 pub fn write_report(
     records: &[TrialRecord],
     found: &outliers::Outliers,
     settings: &ReportSettings,
     out: &Path,
-    failures: &[(String, String)],
+    failures: &[jumps::FailedTrial],
     notes: &[String],
     predictor: Option<Predictor>,
 ) -> Result<ReportSummary, ReportError> {
@@ -345,6 +346,10 @@ pub fn write_report(
     let curves = compared::subject_curves(records, settings);
     write::write_table(out, compared::TABLE, &mut compared::table(&curves)?)?;
     let compared = compared::compare_all(&curves, &settings.stats);
+    let jumps_table = jumps::table(failures)?;
+    if let Some(mut df) = jumps_table.clone() {
+        write::write_table(out, jumps::TABLE, &mut df)?;
+    }
     write::write_bytes(
         &out.join(compared::JSON),
         compared::json(&compared).as_bytes(),
@@ -364,6 +369,7 @@ pub fn write_report(
         trials: &trial_pages,
         qc: &qc,
         compared: &compared::section(&compared, &measured),
+        jumps: &jumps::section(failures),
     });
     write::write_bytes(&out.join("index.html"), page.as_bytes())?;
     // Every report file is on disk before the run records it.
@@ -373,6 +379,7 @@ pub fn write_report(
         tables: TABLES
             .iter()
             .chain([&compared::TABLE])
+            .chain(jumps_table.is_some().then_some(&jumps::TABLE))
             .map(|s| s.to_string())
             .collect(),
         figures: inline.iter().map(|f| f.path.clone()).chain(figs).collect(),
