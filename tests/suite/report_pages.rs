@@ -257,3 +257,61 @@ fn every_condition_has_one_colour_in_every_figure() {
     );
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// Figures for print: every figure of the sample's report has text of at least 7 pt when it is
+/// printed 85 mm wide (its SVG's font sizes against its width), and with `report.pdf = true`
+/// a PDF beside it, linked from the index, the same bytes from a run on one thread as on two.
+#[test]
+fn every_figure_prints_at_seven_points_and_has_a_deterministic_pdf() {
+    let d = tmp("print");
+    let sample = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/sample");
+    let run = |out: &std::path::Path, jobs: &str| {
+        legspring_ok(&[
+            "run",
+            sample.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--set",
+            "report.pdf=true",
+            "--jobs",
+            jobs,
+        ]);
+    };
+    run(&d.join("a"), "1");
+    run(&d.join("b"), "2");
+    let seven_pt_mm = 7.0 * 25.4 / 72.0;
+    let mut figures = 0;
+    for e in std::fs::read_dir(d.join("a/figures")).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_none_or(|x| x != "svg") {
+            continue;
+        }
+        figures += 1;
+        let svg = std::fs::read_to_string(&p).unwrap();
+        let width: f64 = svg
+            .split("width=\"")
+            .nth(1)
+            .and_then(|w| w.split('"').next())
+            .unwrap()
+            .parse()
+            .unwrap();
+        for size in svg.split("font-size=\"").skip(1) {
+            let em: f64 = size.split('"').next().unwrap().parse().unwrap();
+            let mm = em / width * 85.0;
+            assert!(
+                mm >= seven_pt_mm - 1e-9,
+                "{}: text of {mm:.2} mm",
+                p.display()
+            );
+        }
+        let pdf = p.with_extension("pdf");
+        let bytes = std::fs::read(&pdf).unwrap();
+        assert!(bytes.starts_with(b"%PDF-"), "{}", pdf.display());
+        let other = d.join("b/figures").join(pdf.file_name().unwrap());
+        assert!(std::fs::read(&other).unwrap() == bytes, "{}", pdf.display());
+    }
+    assert!(figures >= 20, "{figures} figures");
+    let index = std::fs::read_to_string(d.join("a/index.html")).unwrap();
+    assert!(index.contains(".pdf\">PDF</a>"), "the index links the PDFs");
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -382,6 +382,7 @@ where
         (x0, x1),
         (lo - pad, hi + pad),
         ("stance time (% of contact)", stat),
+        crate::figures::text_px(area.dim_in_pixel().0),
     )?;
     let shade = RGBColor(120, 120, 120);
     let interp = |node: f64| {

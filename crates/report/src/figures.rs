@@ -85,6 +85,36 @@ pub(crate) const COLOURS: [RGBColor; 8] = [
     RGBColor(240, 228, 66),
 ];
 
+/// The size every report figure is drawn at, px.
+pub(crate) const FIGURE_PX: (u32, u32) = (900, 600);
+
+/// The width a figure is printed at in a journal's single column, mm.
+pub const PRINT_WIDTH_MM: f64 = 85.0;
+
+/// The smallest text a journal accepts in print, pt.
+pub const MIN_TEXT_PT: f64 = 7.0;
+
+/// How much larger plotters' text size is than the font size (em) its SVG states.
+const PLOTTERS_SIZE_PER_EM: f64 = 1.24;
+
+/// The text size (as plotters takes it) of a figure `width_px` wide, px: an em of
+/// [`MIN_TEXT_PT`] when the figure is printed [`PRINT_WIDTH_MM`] wide (26.2 px across 900 px,
+/// which plotters draws from a size of 33).
+pub fn text_px(width_px: u32) -> u32 {
+    let pt_mm = 25.4 / 72.0;
+    let em_px = MIN_TEXT_PT * pt_mm / PRINT_WIDTH_MM * width_px as f64;
+    (em_px * PLOTTERS_SIZE_PER_EM).ceil() as u32
+}
+
+/// The opacity of the hover targets of a figure's points (invisible, but there for a tooltip).
+const HOVER_ALPHA: f64 = 0.01;
+
+/// How the SVG states [`HOVER_ALPHA`].
+const HOVER_OPACITY: &str = "opacity=\"0.01\"";
+
+/// The text size of the trial pages' figures, px (screen pages, not figures for print).
+pub(crate) const PAGE_TEXT_PX: u32 = 14;
+
 fn range(curves: &[Curve], axis: Axis) -> (f64, f64) {
     let mut lo = f64::INFINITY;
     let mut hi = f64::NEG_INFINITY;
@@ -143,12 +173,15 @@ pub(crate) type Chart<'a, DB> = ChartContext<
     Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
 >;
 
+/// The axes of a figure whose tick labels are `text_px` high (axis names 2 px more; the label
+/// areas grow with them).
 pub(crate) fn styled_chart<'a, DB: DrawingBackend + 'a>(
     root: &'a DrawingArea<DB, plotters::coord::Shift>,
     title: (&str, u32),
     x: (f64, f64),
     y: (f64, f64),
     labels: (&str, &str),
+    text_px: u32,
 ) -> Result<Chart<'a, DB>, String>
 where
     DB::ErrorType: 'static,
@@ -156,38 +189,164 @@ where
     let mut chart = ChartBuilder::on(root)
         .caption(title.0, ("sans-serif", title.1))
         .margin(12)
-        .x_label_area_size(48)
-        .y_label_area_size(70)
+        .x_label_area_size(48 * text_px / PAGE_TEXT_PX)
+        .y_label_area_size(70 * text_px / PAGE_TEXT_PX)
         .build_cartesian_2d(x.0..x.1, y.0..y.1)
         .map_err(|e| e.to_string())?;
+    // As many tick labels as fit side by side at this text size (plotters' 10 at most).
+    let (w, h) = root.dim_in_pixel();
+    let fit = |px: u32, per: u32| (px / (per * text_px).max(1)).clamp(2, 10) as usize;
     chart
         .configure_mesh()
+        .x_labels(fit(w, 5))
+        .y_labels(fit(h, 2))
         .x_desc(labels.0)
         .y_desc(labels.1)
-        .label_style(("sans-serif", 14))
-        .axis_desc_style(("sans-serif", 16))
+        .label_style(("sans-serif", text_px))
+        .axis_desc_style(("sans-serif", text_px + 2))
         .light_line_style(RGBColor(235, 235, 235))
         .draw()
         .map_err(|e| e.to_string())?;
     Ok(chart)
 }
 
-/// The legend box, in the house style.
-fn styled_legend<'a, DB: DrawingBackend + 'a>(
-    chart: &mut Chart<'a, DB>,
-    position: SeriesLabelPosition,
+/// How a legend entry shows its series.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Mark {
+    /// A line (a curve).
+    Line,
+    /// A dot (points).
+    Dot,
+    /// None: a note in the legend, not a series.
+    Note,
+}
+
+/// The width of a legend beside the data for these labels at `text_px`, px: the widest label
+/// and its sample, at most 45 % of `width_px`.
+fn legend_width<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    labels: &[&str],
+    text_px: u32,
+    width_px: u32,
+) -> u32 {
+    let font = TextStyle::from(("sans-serif", text_px).into_font());
+    let widest = labels
+        .iter()
+        .map(|l| root.estimate_text_size(l, &font).map_or(0, |s| s.0))
+        .max()
+        .unwrap_or(0);
+    // Its sample (text_px wide), the gaps either side of it, the label and a margin.
+    (widest + text_px + 24).min(width_px * 9 / 20)
+}
+
+/// Draws a legend into `area`, beside the data (never over it): one entry per (label, colour,
+/// mark), and, when some values lie beyond the axis, a note of the markers that show them.
+fn side_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    entries: &[(String, RGBColor, Mark)],
+    text_px: u32,
+    clipped: bool,
 ) -> Result<(), String>
 where
     DB::ErrorType: 'static,
 {
+    let font = ("sans-serif", text_px).into_font().color(&BLACK);
+    let row = (text_px * 4 / 3) as i32;
+    let (x, mut y) = (8i32, 3 * row);
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    for (label, colour, mark) in entries {
+        let mid = y + row / 2;
+        match mark {
+            Mark::Line => area
+                .draw(&PathElement::new(
+                    vec![(x, mid), (x + text_px as i32, mid)],
+                    colour.stroke_width(3),
+                ))
+                .map_err(err)?,
+            Mark::Dot => area
+                .draw(&Circle::new(
+                    (x + text_px as i32 / 2, mid),
+                    5,
+                    colour.filled(),
+                ))
+                .map_err(err)?,
+            Mark::Note => {}
+        }
+        area.draw(&Text::new(
+            label.clone(),
+            (x + text_px as i32 + 8, y + row / 2 - text_px as i32 / 2),
+            font.clone(),
+        ))
+        .map_err(err)?;
+        y += row;
+    }
+    if clipped {
+        y += row / 2;
+        let mid = y + row / 2;
+        let t = text_px as i32 / 3;
+        area.draw(&Polygon::new(
+            vec![(x + t, mid - t), (x, mid + t), (x + 2 * t, mid + t)],
+            BLACK.filled(),
+        ))
+        .map_err(err)?;
+        area.draw(&Text::new(
+            "beyond the axis",
+            (x + text_px as i32 + 8, y + row / 2 - text_px as i32 / 2),
+            font,
+        ))
+        .map_err(err)?;
+    }
+    Ok(())
+}
+
+/// Marks where a run of a curve's points lies beyond the y range (clipped from the plot, not
+/// lost): a triangle at the axis edge, pointing the way the values go, at the run's middle.
+fn mark_clipped<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    points: &[(f64, f64, Option<f64>)],
+    (y0, y1): (f64, f64),
+    colour: RGBColor,
+    size: i32,
+) -> Result<bool, String>
+where
+    DB::ErrorType: 'static,
+{
+    let side = |y: f64| {
+        if y > y1 {
+            1
+        } else if y < y0 {
+            -1
+        } else {
+            0
+        }
+    };
+    let mut marks = Vec::new();
+    let mut i = 0;
+    while i < points.len() {
+        let s = side(points[i].1);
+        if s == 0 || !points[i].0.is_finite() {
+            i += 1;
+            continue;
+        }
+        let start = i;
+        while i < points.len() && side(points[i].1) == s && points[i].0.is_finite() {
+            i += 1;
+        }
+        let x = points[(start + i - 1) / 2].0;
+        marks.push(if s > 0 { (x, y1, -size) } else { (x, y0, size) });
+    }
+    let any = !marks.is_empty();
     chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .position(position)
-        .draw()
-        .map_err(|e| e.to_string())
+        .draw_series(marks.into_iter().map(|(x, y, d)| {
+            // Apex at the edge, pointing out of the plot (up for values above it).
+            EmptyElement::at((x, y))
+                + Polygon::new(
+                    vec![(0, 0), (-size / 2, -d), (size / 2, -d)],
+                    colour.filled(),
+                )
+        }))
+        .map_err(|e| e.to_string())?;
+    Ok(any)
 }
 
 fn draw<DB: DrawingBackend>(
@@ -210,18 +369,24 @@ where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let (width, _) = root.dim_in_pixel();
+    let text = text_px(width);
+    let labels: Vec<&str> = f.curves.iter().map(|c| c.label.as_str()).collect();
+    let (plot, side) = root.split_horizontally(width - legend_width(root, &labels, text, width));
     let (x0, x1) = match f.kind {
         FigureKind::OverStance | FigureKind::ByFrequency => range(&f.curves, Axis::X),
         FigureKind::Function => robust_range(&f.curves, Axis::X),
     };
     let (y0, y1) = robust_range(&f.curves, Axis::Y(f.kind));
     let mut chart = styled_chart(
-        root,
-        (&f.title, 22),
+        &plot,
+        (&f.title, text + 3),
         (x0, x1),
         (y0, y1),
         (&f.x_label, &f.y_label),
+        text,
     )?;
+    let mut clipped = false;
     for c in &f.curves {
         let colour = COLOURS[c.colour % COLOURS.len()];
         // Runs of defined points: a missing value breaks the line (and its band).
@@ -248,32 +413,37 @@ where
                     .iter()
                     .step_by(2)
                     .filter(|p| p.0.is_finite() && p.1.is_finite())
-                    .map(|p| Circle::new((p.0, p.1), 5, colour.mix(0.01).filled())),
+                    .map(|p| Circle::new((p.0, p.1), 5, colour.mix(HOVER_ALPHA).filled())),
             )
             .map_err(|e| e.to_string())?;
-        for (r, pts) in runs.iter().enumerate() {
-            let series = chart
+        for pts in &runs {
+            chart
                 .draw_series(LineSeries::new(
                     pts.iter().map(|p| (p.0, p.1)),
                     colour.stroke_width(2),
                 ))
                 .map_err(|e| e.to_string())?;
-            if r == 0 {
-                series.label(c.label.clone()).legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3))
-                });
-            }
         }
+        clipped |= mark_clipped(
+            &mut chart,
+            &c.points,
+            (y0, y1),
+            colour,
+            (text / 2 + 4) as i32,
+        )?;
     }
-    styled_legend(
-        &mut chart,
-        match f.kind {
-            FigureKind::OverStance => SeriesLabelPosition::UpperRight,
-            FigureKind::Function => SeriesLabelPosition::LowerRight,
-            FigureKind::ByFrequency => SeriesLabelPosition::UpperLeft,
-        },
-    )?;
-    Ok(())
+    let entries: Vec<(String, RGBColor, Mark)> = f
+        .curves
+        .iter()
+        .map(|c| {
+            (
+                c.label.clone(),
+                COLOURS[c.colour % COLOURS.len()],
+                Mark::Line,
+            )
+        })
+        .collect();
+    side_legend(&side, &entries, text, clipped)
 }
 
 fn hex(c: RGBColor) -> String {
@@ -384,18 +554,100 @@ pub struct Written {
     pub svg: String,
 }
 
-/// Writes one figure as SVG (and PNG).
-pub fn write_figure(dir: &Path, f: &FigureSpec, formats: Figures) -> Result<Written, WriteError> {
-    write_plot(dir, &f.stem, &Plot::Lines(f), formats)
+/// The fonts a PDF copy of a figure draws its text with: the figures' own DejaVu Sans, for
+/// every family (plotters writes `sans-serif`).
+static PDF_FONTS: std::sync::LazyLock<std::sync::Arc<svg2pdf::usvg::fontdb::Database>> =
+    std::sync::LazyLock::new(|| {
+        let mut db = svg2pdf::usvg::fontdb::Database::new();
+        db.load_font_data(FONT.to_vec());
+        db.set_sans_serif_family("DejaVu Sans");
+        std::sync::Arc::new(db)
+    });
+
+/// A figure's SVG as a vector PDF whose page is [`PRINT_WIDTH_MM`] wide (so its text is
+/// [`MIN_TEXT_PT`] or more), the font embedded.
+pub fn pdf_of(svg: &str) -> Result<Vec<u8>, String> {
+    // The page's hover targets (transparent circles, one element a line) are for the screen.
+    let printed: String = svg
+        .lines()
+        .filter(|l| !(l.starts_with("<circle") && l.contains(HOVER_OPACITY)))
+        .flat_map(|l| [l, "\n"])
+        .collect();
+    let svg = printed.as_str();
+    let options = svg2pdf::usvg::Options {
+        fontdb: PDF_FONTS.clone(),
+        font_family: "DejaVu Sans".into(),
+        ..Default::default()
+    };
+    let tree = svg2pdf::usvg::Tree::from_str(svg, &options).map_err(|e| e.to_string())?;
+    let width_in = PRINT_WIDTH_MM / 25.4;
+    let page = svg2pdf::PageOptions {
+        dpi: (tree.size().width() as f64 / width_in) as f32,
+    };
+    svg2pdf::to_pdf(&tree, svg2pdf::ConversionOptions::default(), page)
+        .map(sorted_resources)
+        .map_err(|e| e.to_string())
 }
 
-/// Writes the stability figure as SVG (and PNG).
+/// The kinds of resource dictionary svg2pdf writes in hash-map order.
+const RESOURCE_KINDS: [&[u8]; 6] = [
+    b"/XObject <<",
+    b"/ExtGState <<",
+    b"/Pattern <<",
+    b"/Shading <<",
+    b"/Font <<",
+    b"/ColorSpace <<",
+];
+
+/// A PDF from svg2pdf with the entries of each resource dictionary sorted: svg2pdf writes them
+/// in hash-map order, which changes from run to run. Sorting whole lines inside a dictionary
+/// keeps every byte offset (the cross-reference table stays right), so the same figure is the
+/// same bytes on every run. Stream contents (between `stream` and `endstream`) are not touched.
+fn sorted_resources(pdf: Vec<u8>) -> Vec<u8> {
+    let mut out = Vec::with_capacity(pdf.len());
+    let mut lines = pdf.split_inclusive(|&b| b == b'\n').peekable();
+    let mut in_stream = false;
+    while let Some(line) = lines.next() {
+        out.extend_from_slice(line);
+        let text = line.trim_ascii();
+        if in_stream {
+            in_stream = text != b"endstream";
+            continue;
+        }
+        if text == b"stream" {
+            in_stream = true;
+            continue;
+        }
+        if RESOURCE_KINDS.contains(&text) {
+            let mut entries: Vec<&[u8]> = Vec::new();
+            while let Some(next) = lines.next_if(|l| l.trim_ascii() != b">>") {
+                entries.push(next);
+            }
+            entries.sort_unstable();
+            entries.iter().for_each(|e| out.extend_from_slice(e));
+        }
+    }
+    out
+}
+
+/// Writes one figure as SVG (and PNG, and PDF when `pdf`).
+pub fn write_figure(
+    dir: &Path,
+    f: &FigureSpec,
+    formats: Figures,
+    pdf: bool,
+) -> Result<Written, WriteError> {
+    write_plot(dir, &f.stem, &Plot::Lines(f), formats, pdf)
+}
+
+/// Writes the stability figure as SVG (and PNG, and PDF when `pdf`).
 pub fn write_stability(
     dir: &Path,
     s: &StabilitySpec,
     formats: Figures,
+    pdf: bool,
 ) -> Result<Written, WriteError> {
-    write_plot(dir, &s.stem, &Plot::Stability(s), formats)
+    write_plot(dir, &s.stem, &Plot::Stability(s), formats, pdf)
 }
 
 fn write_plot(
@@ -403,6 +655,7 @@ fn write_plot(
     stem: &str,
     plot: &Plot,
     formats: Figures,
+    pdf: bool,
 ) -> Result<Written, WriteError> {
     let svg = dir.join(format!("{stem}.svg"));
     let fig_err = |path: &Path, message: String| WriteError::Figure {
@@ -410,16 +663,21 @@ fn write_plot(
         message,
     };
     let mut text =
-        render_svg((900, 600), |root| draw_plot(root, plot)).map_err(|m| fig_err(&svg, m))?;
+        render_svg(FIGURE_PX, |root| draw_plot(root, plot)).map_err(|m| fig_err(&svg, m))?;
     if let Plot::Lines(f) = plot {
         text = annotate(&text, f);
     }
     crate::write::write_bytes(&svg, text.as_bytes())?;
+    if pdf {
+        let path = dir.join(format!("{stem}.pdf"));
+        let bytes = pdf_of(&text).map_err(|m| fig_err(&path, m))?;
+        crate::write::write_bytes(&path, &bytes)?;
+    }
     if formats == Figures::SvgAndPng {
         let png = dir.join(format!("{stem}.png"));
         let tmp = ingest::fsio::temp_path(&png);
         {
-            let root = BitMapBackend::new(&tmp, (900, 600)).into_drawing_area();
+            let root = BitMapBackend::new(&tmp, FIGURE_PX).into_drawing_area();
             draw_plot(root, plot).map_err(|m| fig_err(&png, m))?;
         }
         std::fs::rename(&tmp, &png).map_err(|source| {
@@ -478,31 +736,33 @@ where
         let pad = ((hi - lo) * 0.1).max(1e-3);
         (lo - pad, hi + pad)
     };
+    let (width, _) = root.dim_in_pixel();
+    let text = text_px(width);
+    let mut groups: Vec<(&str, usize)> = Vec::new();
+    for p in &s.points {
+        if !groups.iter().any(|g| g.0 == p.group) {
+            groups.push((&p.group, p.colour));
+        }
+    }
+    let labels: Vec<&str> = groups.iter().map(|g| g.0).collect();
+    let (plot, side) = root.split_horizontally(width - legend_width(&root, &labels, text, width));
     let (x0, x1) = span(s.points.iter().map(|p| p.rest_length_rate).collect());
     let (y0, y1) = span(s.points.iter().map(|p| p.stiffness_rate).collect());
     let mut chart = styled_chart(
-        &root,
-        (
-            "Measured hops on the VLS stability plane (filled: model hop stable; hollow: unstable)",
-            18,
-        ),
+        &plot,
+        ("Measured hops on the VLS stability plane", text + 3),
         (x0, x1),
         (y0, y1),
         (
-            "rest-length rate L0′ (l_TD per √(l_TD/g))",
-            "stiffness rate K′ (m g/l_TD per √(l_TD/g))",
+            "rest-length rate L0′ (l_TD/√(l_TD/g))",
+            "K′ (m g/l_TD/√(l_TD/g))",
         ),
+        text,
     )?;
-    let mut groups: Vec<&str> = Vec::new();
-    for p in &s.points {
-        if !groups.contains(&p.group.as_str()) {
-            groups.push(&p.group);
-        }
-    }
-    for g in &groups {
+    for (g, colour) in &groups {
         let pts: Vec<&StabilityPoint> = s.points.iter().filter(|p| p.group == *g).collect();
-        let colour = COLOURS[pts[0].colour % COLOURS.len()];
-        let series = chart
+        let colour = COLOURS[colour % COLOURS.len()];
+        chart
             .draw_series(pts.iter().map(|p| {
                 let at = (p.rest_length_rate, p.stiffness_rate);
                 let style = match p.stable {
@@ -512,11 +772,13 @@ where
                 EmptyElement::at(at) + Circle::new((0, 0), 6, style)
             }))
             .map_err(|e| e.to_string())?;
-        series
-            .label(g.to_string())
-            .legend(move |(x, y)| Circle::new((x + 10, y), 5, colour.filled()));
     }
-    styled_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+    let mut entries: Vec<(String, RGBColor, Mark)> = groups
+        .iter()
+        .map(|(g, c)| (g.to_string(), COLOURS[c % COLOURS.len()], Mark::Dot))
+        .collect();
+    entries.push(("filled: stable".into(), BLACK, Mark::Note));
+    side_legend(&side, &entries, text, false)?;
     root.present().map_err(|e| e.to_string())
 }
 
@@ -769,7 +1031,7 @@ mod tests {
             }],
             kind: FigureKind::OverStance,
         };
-        render_svg((300, 200), |root| draw(root, &f)).unwrap()
+        render_svg(FIGURE_PX, |root| draw(root, &f)).unwrap()
     }
 
     /// Data lines of the first colour (the legend's sample is 3 px wide, data lines 2 px).
@@ -797,5 +1059,101 @@ mod tests {
             2,
             "the line must not join across the gap"
         );
+    }
+
+    #[test]
+    fn values_beyond_the_axis_are_marked_not_lost() {
+        let smooth: Vec<(f64, f64, Option<f64>)> = (0..100)
+            .map(|j| (j as f64, (j as f64 / 10.0).sin(), Some(0.1)))
+            .collect();
+        let mut spiked = smooth.clone();
+        for p in &mut spiked[50..52] {
+            p.1 = 100.0;
+        }
+        let plain = svg_of(smooth);
+        assert!(!plain.contains("beyond the axis"), "nothing is clipped");
+        let svg = svg_of(spiked);
+        assert!(
+            svg.contains("beyond the axis"),
+            "the legend says what the marks are"
+        );
+        let marks = svg
+            .match_indices("<polygon")
+            .filter(|(i, _)| {
+                let tag = &svg[*i..i + svg[*i..].find("/>").unwrap()];
+                tag.contains("fill=\"#0072B2\"") && tag.contains("opacity=\"1\"")
+            })
+            .count();
+        assert_eq!(marks, 1, "one mark for the one run of clipped values");
+    }
+
+    #[test]
+    fn the_legend_lies_beside_the_data() {
+        let pts: Vec<(f64, f64, Option<f64>)> =
+            (0..100).map(|j| (j as f64, j as f64, Some(1.0))).collect();
+        let svg = svg_of(pts);
+        let data_right = svg
+            .match_indices("<polyline")
+            .filter(|(i, _)| {
+                svg[*i..].starts_with("<polyline") && {
+                    let tag = &svg[*i..i + svg[*i..].find("/>").unwrap()];
+                    tag.contains("stroke-width=\"2\"")
+                }
+            })
+            .flat_map(|(i, _)| {
+                let tag = &svg[i..i + svg[i..].find("/>").unwrap()];
+                let pts = tag
+                    .split("points=\"")
+                    .nth(1)
+                    .unwrap()
+                    .split('"')
+                    .next()
+                    .unwrap();
+                pts.split_whitespace()
+                    .map(|p| p.split(',').next().unwrap().parse::<f64>().unwrap())
+                    .collect::<Vec<_>>()
+            })
+            .fold(f64::MIN, f64::max);
+        let label_x: f64 = svg
+            .split("<text")
+            .find(|t| t.contains(">c</text>") || t.contains(">\nc\n</text>"))
+            .and_then(|t| t.split("x=\"").nth(1))
+            .and_then(|t| t.split('"').next())
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!(
+            label_x > data_right,
+            "legend at x = {label_x}, data up to {data_right}"
+        );
+    }
+
+    #[test]
+    fn text_is_seven_points_at_a_single_column() {
+        // 85 mm across 900 px: the em of 7 pt (2.47 mm) is 26.2 px; plotters states 1/1.24 of
+        // the size it is given as the SVG font-size.
+        let svg = svg_of(vec![(0.0, 0.0, None), (1.0, 1.0, None)]);
+        for size in svg.split("font-size=\"").skip(1) {
+            let em: f64 = size.split('"').next().unwrap().parse().unwrap();
+            let mm = em / FIGURE_PX.0 as f64 * PRINT_WIDTH_MM;
+            assert!(mm >= 7.0 * 25.4 / 72.0 - 1e-9, "{em} px = {mm:.2} mm");
+        }
+    }
+
+    #[test]
+    fn a_figures_pdf_is_the_same_bytes_every_time() {
+        let pts: Vec<(f64, f64, Option<f64>)> = (0..100)
+            .map(|j| (j as f64, (j as f64 / 9.0).cos(), Some(0.2)))
+            .collect();
+        let svg = svg_of(pts);
+        let first = pdf_of(&svg).unwrap();
+        assert!(first.starts_with(b"%PDF-"));
+        // svg2pdf's resource maps are hash maps: a fresh order every call.
+        for _ in 0..8 {
+            assert!(
+                pdf_of(&svg).unwrap() == first,
+                "a PDF differs between calls"
+            );
+        }
     }
 }

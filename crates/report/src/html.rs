@@ -127,6 +127,8 @@ pub struct InlineFigure {
     pub labels: Vec<String>,
     /// Whether a PNG was written beside the SVG.
     pub png: bool,
+    /// Whether a PDF was written beside the SVG.
+    pub pdf: bool,
 }
 
 /// Shows or hides a curve of an inline figure when its checkbox changes; plain inline script.
@@ -147,6 +149,7 @@ fn inline_gallery(figs: &[InlineFigure]) -> Markup {
                 figcaption {
                     a href=(f.path) { "SVG" }
                     @if f.png { " · " a href=(f.path.replace(".svg", ".png")) { "PNG" } }
+                    @if f.pdf { " · " a href=(f.path.replace(".svg", ".pdf")) { "PDF" } }
                 }
             }
         }

@@ -207,7 +207,8 @@ pub fn write_report(
                     subject_specs
                         .par_iter()
                         .map(|spec| {
-                            figures::write_figure(&fig_dir, spec, settings.figures).map(|_| ())
+                            figures::write_figure(&fig_dir, spec, settings.figures, settings.pdf)
+                                .map(|_| ())
                         })
                         .collect::<Result<Vec<()>, _>>()
                 },
@@ -260,13 +261,27 @@ pub fn write_report(
                     || {
                         condition_specs
                             .par_iter()
-                            .map(|spec| figures::write_figure(&fig_dir, spec, settings.figures))
+                            .map(|spec| {
+                                figures::write_figure(
+                                    &fig_dir,
+                                    spec,
+                                    settings.figures,
+                                    settings.pdf,
+                                )
+                            })
                             .collect::<Result<Vec<_>, _>>()
                     },
                     || {
                         stability
                             .as_ref()
-                            .map(|spec| figures::write_stability(&fig_dir, spec, settings.figures))
+                            .map(|spec| {
+                                figures::write_stability(
+                                    &fig_dir,
+                                    spec,
+                                    settings.figures,
+                                    settings.pdf,
+                                )
+                            })
                             .transpose()
                     },
                 );
@@ -280,6 +295,7 @@ pub fn write_report(
                         svg: w.svg,
                         labels: spec.curves.iter().map(|c| c.label.clone()).collect(),
                         png: settings.figures == Figures::SvgAndPng,
+                        pdf: settings.pdf,
                     })
                     .collect();
                 let figs = stability_res?

@@ -275,6 +275,8 @@ pub struct ReportSettings {
     pub grouping: GroupingSettings,
     /// Figures to write (default `svg_and_png`).
     pub figures: Figures,
+    /// Also a vector PDF of every figure, 85 mm wide (default false).
+    pub pdf: bool,
     /// Pairs whose spring values enter the condition means (default `all`).
     pub pairs: PairSelection,
     /// VLS-hopper predictions for the subjects table and the stability figure (default

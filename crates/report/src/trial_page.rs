@@ -51,6 +51,7 @@ fn force_figure(r: &TrialRecord) -> Result<String, String> {
             (x0, x1),
             (y0, y1),
             ("time (s)", "vertical GRF (N)"),
+            crate::figures::PAGE_TEXT_PX,
         )?;
         let band = |a: f64, b: f64, c: RGBColor, alpha: f64| {
             Rectangle::new([(a, y0), (b, y1)], c.mix(alpha).filled())
@@ -126,6 +127,7 @@ fn leg_figure(r: &TrialRecord) -> Result<String, String> {
             (x0, x1),
             (y0, y1),
             ("time (s)", "leg length L (m)"),
+            crate::figures::PAGE_TEXT_PX,
         )?;
         for g in &tr.gaps {
             let alpha = if g.filled { 0.25 } else { 0.5 };
@@ -188,6 +190,7 @@ fn profiles_figure(
             (0.0, 100.0),
             (y0, y1),
             ("stance time (% of contact)", y_label),
+            crate::figures::PAGE_TEXT_PX,
         )?;
         // Outliers last, on top.
         for want in [false, true] {
