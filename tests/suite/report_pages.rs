@@ -201,12 +201,32 @@ fn every_condition_has_one_colour_in_every_figure() {
     ]);
     let mut colour_of: std::collections::BTreeMap<String, String> = Default::default();
     let mut figures = 0;
-    for e in std::fs::read_dir(d.join("figures")).unwrap() {
-        let p = e.unwrap().path();
-        if p.extension().is_none_or(|x| x != "svg") {
-            continue;
-        }
-        let svg = std::fs::read_to_string(&p).unwrap();
+    // Every figure file, and the figures of the index's "Conditions compared" section (inline).
+    let mut svgs: Vec<(std::path::PathBuf, String)> = std::fs::read_dir(d.join("figures"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "svg"))
+        .map(|p| {
+            let svg = std::fs::read_to_string(&p).unwrap();
+            (p, svg)
+        })
+        .collect();
+    let index = std::fs::read_to_string(d.join("index.html")).unwrap();
+    let compared = index.split("<h2>Conditions compared</h2>").nth(1).unwrap();
+    let compared = compared.split("<h2>").next().unwrap();
+    let inline: Vec<String> = compared
+        .split("<svg")
+        .skip(1)
+        .map(|s| format!("<svg{}", s.split("</svg>").next().unwrap()))
+        .collect();
+    assert!(!inline.is_empty(), "the compared section has figures");
+    svgs.extend(
+        inline
+            .into_iter()
+            .enumerate()
+            .map(|(k, s)| (d.join(format!("index.html#compared{k}")), s)),
+    );
+    for (p, svg) in svgs {
         // Legend entries: the texts inside the legend box, in order, and the legend samples
         // (3 px lines, or the stability plane's circles of radius 5 beside them), in order.
         let texts: Vec<String> = svg

@@ -329,7 +329,7 @@ pub fn figure_svg(
                 label: format!("{} (n = {})", legend_label(c), ys.len()),
                 points,
                 note: String::new(),
-                colour: palette.index(c, ""),
+                colour: palette.condition(c),
             }
         })
         .collect();
@@ -461,18 +461,9 @@ fn block(c: &Compared, palette: &Palette) -> Markup {
     }
 }
 
-/// The index page's section; a condition keeps one colour through it (in the run's order of
-/// conditions, `measured` placing labels without a frequency).
-pub fn section(compared: &[Compared], measured: &BTreeMap<String, f64>) -> Markup {
-    let mut conditions: Vec<String> = compared
-        .iter()
-        .filter_map(|c| c.set.as_ref())
-        .flat_map(|s| s.conditions())
-        .collect();
-    conditions.sort();
-    conditions.dedup();
-    let palette = Palette::new(conditions.iter().map(|c| (c.as_str(), "")), measured);
-    let palette = &palette;
+/// The index page's section; a condition has the colour it has in every other figure of the
+/// run (`palette`; a condition the run split into groups, its first group's).
+pub fn section(compared: &[Compared], palette: &Palette) -> Markup {
     html! {
         @if !compared.is_empty() {
             h2 { "Conditions compared" }
@@ -497,11 +488,16 @@ pub fn page(set: &CurveSet, quantity: &str, o: &Outcome) -> String {
         set: Some(set.clone()),
         outcome: Ok(o.clone()),
     };
+    // The conditions of this file alone, in frequency order.
+    let palette = Palette::new(
+        set.conditions().iter().map(|c| (c.as_str(), "")),
+        &BTreeMap::new(),
+    );
     let body = html! {
         (DOCTYPE)
         html lang="en" {
             head { meta charset="utf-8"; title { "legspring stats" } style { (PreEscaped(crate::html::STYLE)) } }
-            body { h1 { "legspring stats" } (section(std::slice::from_ref(&c), &BTreeMap::new())) p { "Numbers: stats.json (every field), clusters.csv." } }
+            body { h1 { "legspring stats" } (section(std::slice::from_ref(&c), &palette)) p { "Numbers: stats.json (every field), clusters.csv." } }
         }
     };
     body.into_string() + "\n"

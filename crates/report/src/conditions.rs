@@ -127,6 +127,17 @@ impl Palette {
         }
     }
 
+    /// The palette index of a condition as a whole: its own, or where the run split it into
+    /// groups, its first group's (past the run's, one after the last).
+    pub fn condition(&self, condition: &str) -> usize {
+        let whole = self.index(condition, "");
+        if whole < self.labels.len() {
+            whole
+        } else {
+            self.index(condition, "I")
+        }
+    }
+
     /// The palette index of a condition and group (past the run's, one after the last).
     pub fn index(&self, condition: &str, group: &str) -> usize {
         let label = curve_label(condition, group);

@@ -186,9 +186,14 @@ pub(crate) fn styled_chart<'a, DB: DrawingBackend + 'a>(
 where
     DB::ErrorType: 'static,
 {
-    let mut chart = ChartBuilder::on(root)
-        .caption(title.0, ("sans-serif", title.1))
+    let mut builder = ChartBuilder::on(root);
+    if !title.0.is_empty() {
+        builder.caption(title.0, ("sans-serif", title.1));
+    }
+    // The right margin leaves room for half the last tick label.
+    let mut chart = builder
         .margin(12)
+        .margin_right(12 + text_px)
         .x_label_area_size(48 * text_px / PAGE_TEXT_PX)
         .y_label_area_size(70 * text_px / PAGE_TEXT_PX)
         .build_cartesian_2d(x.0..x.1, y.0..y.1)
@@ -208,6 +213,34 @@ where
         .draw()
         .map_err(|e| e.to_string())?;
     Ok(chart)
+}
+
+/// Splits a figure into its title band (the title drawn there, centred across the whole
+/// figure, so that a long title is never cut by a narrow plot) and the rest.
+fn titled<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    text_px: u32,
+) -> Result<DrawingArea<DB, plotters::coord::Shift>, String>
+where
+    DB::ErrorType: 'static,
+{
+    let size = text_px + 3;
+    let (band, rest) = root.split_vertically(size * 3 / 2 + 8);
+    let (w, h) = band.dim_in_pixel();
+    let style = TextStyle::from(("sans-serif", size).into_font())
+        .color(&BLACK)
+        .pos(plotters::style::text_anchor::Pos::new(
+            plotters::style::text_anchor::HPos::Center,
+            plotters::style::text_anchor::VPos::Center,
+        ));
+    band.draw(&Text::new(
+        title.to_string(),
+        (w as i32 / 2, h as i32 / 2),
+        style,
+    ))
+    .map_err(|e| e.to_string())?;
+    Ok(rest)
 }
 
 /// How a legend entry shows its series.
@@ -252,7 +285,7 @@ where
 {
     let font = ("sans-serif", text_px).into_font().color(&BLACK);
     let row = (text_px * 4 / 3) as i32;
-    let (x, mut y) = (8i32, 3 * row);
+    let (x, mut y) = (8i32, row);
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     for (label, colour, mark) in entries {
         let mid = y + row / 2;
@@ -372,7 +405,8 @@ where
     let (width, _) = root.dim_in_pixel();
     let text = text_px(width);
     let labels: Vec<&str> = f.curves.iter().map(|c| c.label.as_str()).collect();
-    let (plot, side) = root.split_horizontally(width - legend_width(root, &labels, text, width));
+    let body = titled(root, &f.title, text)?;
+    let (plot, side) = body.split_horizontally(width - legend_width(root, &labels, text, width));
     let (x0, x1) = match f.kind {
         FigureKind::OverStance | FigureKind::ByFrequency => range(&f.curves, Axis::X),
         FigureKind::Function => robust_range(&f.curves, Axis::X),
@@ -380,7 +414,7 @@ where
     let (y0, y1) = robust_range(&f.curves, Axis::Y(f.kind));
     let mut chart = styled_chart(
         &plot,
-        (&f.title, text + 3),
+        ("", text + 3),
         (x0, x1),
         (y0, y1),
         (&f.x_label, &f.y_label),
@@ -389,18 +423,22 @@ where
     let mut clipped = false;
     for c in &f.curves {
         let colour = COLOURS[c.colour % COLOURS.len()];
-        // Runs of defined points: a missing value breaks the line (and its band).
+        // Runs of defined points within the axis: a missing value breaks the line (and its
+        // band), and so does a value beyond the axis (marked at the edge, below), so that
+        // nothing is drawn outside the plot.
         let runs: Vec<&[(f64, f64, Option<f64>)]> = c
             .points
-            .split(|p| !(p.0.is_finite() && p.1.is_finite()))
+            .split(|p| !(p.0.is_finite() && p.1.is_finite() && p.1 >= y0 && p.1 <= y1))
             .filter(|r| !r.is_empty())
             .collect();
         if f.kind == FigureKind::OverStance {
-            // Where the SD is unknown the band has no width.
+            // Where the SD is unknown the band has no width; it is cut at the axis.
             let sd = |p: &(f64, f64, Option<f64>)| p.2.filter(|s| s.is_finite()).unwrap_or(0.0);
+            let within = |y: f64| y.clamp(y0, y1);
             for pts in &runs {
-                let mut poly: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1 + sd(p))).collect();
-                poly.extend(pts.iter().rev().map(|p| (p.0, p.1 - sd(p))));
+                let mut poly: Vec<(f64, f64)> =
+                    pts.iter().map(|p| (p.0, within(p.1 + sd(p)))).collect();
+                poly.extend(pts.iter().rev().map(|p| (p.0, within(p.1 - sd(p)))));
                 chart
                     .draw_series(std::iter::once(Polygon::new(poly, colour.mix(0.15))))
                     .map_err(|e| e.to_string())?;
@@ -409,10 +447,7 @@ where
         // Hover targets (transparent; their tooltips are added by `annotate`).
         chart
             .draw_series(
-                c.points
-                    .iter()
-                    .step_by(2)
-                    .filter(|p| p.0.is_finite() && p.1.is_finite())
+                hover_points(c, (y0, y1))
                     .map(|p| Circle::new((p.0, p.1), 5, colour.mix(HOVER_ALPHA).filled())),
             )
             .map_err(|e| e.to_string())?;
@@ -446,6 +481,15 @@ where
     side_legend(&side, &entries, text, clipped)
 }
 
+/// The points of a curve that get a hover target: every second one, defined and within the
+/// y range `(y0, y1)` (the drawing and its tooltips take the same ones, in the same order).
+fn hover_points(c: &Curve, (y0, y1): (f64, f64)) -> impl Iterator<Item = &(f64, f64, Option<f64>)> {
+    c.points
+        .iter()
+        .step_by(2)
+        .filter(move |p| p.0.is_finite() && p.1.is_finite() && p.1 >= y0 && p.1 <= y1)
+}
+
 fn hex(c: RGBColor) -> String {
     format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2)
 }
@@ -461,11 +505,9 @@ pub fn annotate(svg: &str, f: &FigureSpec) -> String {
         .map(|c| hex(COLOURS[c.colour % COLOURS.len()]))
         .collect();
     // Tooltips of the hover points, in drawing order.
+    let y_range = robust_range(&f.curves, Axis::Y(f.kind));
     let mut point_titles = f.curves.iter().flat_map(|c| {
-        c.points
-            .iter()
-            .step_by(2)
-            .filter(|p| p.0.is_finite() && p.1.is_finite())
+        hover_points(c, y_range)
             .map(move |p| {
                 let sd = p.2.map(|s| format!(" ± {s:.3}")).unwrap_or_default();
                 format!("{}: x = {:.3}, y = {:.4}{sd}", c.label, p.0, p.1)
@@ -744,13 +786,19 @@ where
             groups.push((&p.group, p.colour));
         }
     }
-    let labels: Vec<&str> = groups.iter().map(|g| g.0).collect();
-    let (plot, side) = root.split_horizontally(width - legend_width(&root, &labels, text, width));
+    let mut entries: Vec<(String, RGBColor, Mark)> = groups
+        .iter()
+        .map(|(g, c)| (g.to_string(), COLOURS[c % COLOURS.len()], Mark::Dot))
+        .collect();
+    entries.push(("filled: stable".into(), BLACK, Mark::Note));
+    let labels: Vec<&str> = entries.iter().map(|e| e.0.as_str()).collect();
+    let body = titled(&root, "Measured hops on the VLS stability plane", text)?;
+    let (plot, side) = body.split_horizontally(width - legend_width(&root, &labels, text, width));
     let (x0, x1) = span(s.points.iter().map(|p| p.rest_length_rate).collect());
     let (y0, y1) = span(s.points.iter().map(|p| p.stiffness_rate).collect());
     let mut chart = styled_chart(
         &plot,
-        ("Measured hops on the VLS stability plane", text + 3),
+        ("", text + 3),
         (x0, x1),
         (y0, y1),
         (
@@ -773,11 +821,6 @@ where
             }))
             .map_err(|e| e.to_string())?;
     }
-    let mut entries: Vec<(String, RGBColor, Mark)> = groups
-        .iter()
-        .map(|(g, c)| (g.to_string(), COLOURS[c % COLOURS.len()], Mark::Dot))
-        .collect();
-    entries.push(("filled: stable".into(), BLACK, Mark::Note));
     side_legend(&side, &entries, text, false)?;
     root.present().map_err(|e| e.to_string())
 }

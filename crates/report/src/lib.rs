@@ -384,7 +384,7 @@ pub fn write_report(
         com_sources: &com_sources,
         trials: &trial_pages,
         qc: &qc,
-        compared: &compared::section(&compared, &measured),
+        compared: &compared::section(&compared, &palette),
         jumps: &jumps::section(failures),
     });
     write::write_bytes(&out.join("index.html"), page.as_bytes())?;

@@ -69,7 +69,7 @@ pub fn figure(
         stem: "stiffness_by_method".into(),
         title: "Stiffness by method and condition".into(),
         x_label: "hopping frequency (Hz)".into(),
-        y_label: "k (kN/m), mean over subjects".into(),
+        y_label: "mean k over subjects (kN/m)".into(),
         curves,
         kind: FigureKind::ByFrequency,
     })
