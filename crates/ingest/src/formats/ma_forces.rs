@@ -4,7 +4,7 @@
 //! N·mm about the vertical, all in the lab frame of the TRC beside it (usually Y up).
 
 use super::lab::{split_row, Delimiter, LabPlate, VerticalAxis};
-use super::table::{Cell, End, Table};
+use super::table::{after_lines, Cell, End, Table};
 use crate::error::{IngestError, Location, Result};
 use std::path::Path;
 
@@ -77,14 +77,14 @@ pub fn parse_forces_timed(path: &Path, text: &str) -> Result<(Vec<LabPlate>, Opt
         .into_iter()
         .map(|l| l.trim().to_string())
         .collect();
-    let body_offset: usize = lines[..=label_line].iter().map(|l| l.len() + 1).sum();
+    let (body, first_line) = after_lines(text, label_line + 1);
     let table = Table::new(
         path,
         Delimiter::Tab,
         labels,
         label_line + 1,
-        text.get(body_offset..).unwrap_or(""),
-        label_line + 2,
+        body,
+        first_line,
         End::File,
     );
     // Wanted columns: the sample index, then per plate FX FY FZ, X Y Z and MZ.

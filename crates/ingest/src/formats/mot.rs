@@ -7,7 +7,7 @@
 //! in the file's frame (OpenSim's is Y up; see [`super::lab::VerticalAxis`]).
 
 use super::lab::{split_row, Delimiter, LabPlate};
-use super::table::{Cell, End, Table};
+use super::table::{after_lines, Cell, End, Table};
 use crate::error::{IngestError, Location, Result};
 use std::path::Path;
 
@@ -67,14 +67,14 @@ pub fn parse_mot_timed(path: &Path, text: &str) -> Result<(Vec<LabPlate>, Option
         .into_iter()
         .map(String::from)
         .collect();
-    let body_offset: usize = lines[..=label_line].iter().map(|l| l.len() + 1).sum();
+    let (body, first_line) = after_lines(text, label_line + 1);
     let table = Table::new(
         path,
         Delimiter::Whitespace,
         labels,
         label_line + 1,
-        text.get(body_offset..).unwrap_or(""),
-        label_line + 2,
+        body,
+        first_line,
         End::File,
     );
     let labels = table.labels();

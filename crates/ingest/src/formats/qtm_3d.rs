@@ -1,8 +1,7 @@
 //! Reader of the Qualisys QTM TSV 3D export (`NAME.tsv`, `.tsv.gz`): marker trajectories in mm.
 
-use super::lab::Delimiter;
-use super::table::{Cell, End, Table};
-use super::text::{fields, read_text, Header};
+use super::table::Cell;
+use super::text::{fields, qtm_table, read_text, Header};
 use super::MarkerData;
 use crate::error::{IngestError, Location, Result};
 use std::path::Path;
@@ -127,11 +126,6 @@ fn read_rows(
     let body = &text[header.data_offset..];
     let first = body.split('\n').next().filter(|l| !l.trim().is_empty());
     let (lead, column_row) = leading_columns(first, names.len());
-    let skip = if column_row {
-        body.find('\n').map_or(body.len(), |k| k + 1)
-    } else {
-        0
-    };
     let mut labels: Vec<String> = ["Frame", "Time"][..lead]
         .iter()
         .map(|s| s.to_string())
@@ -139,24 +133,11 @@ fn read_rows(
     for name in names {
         labels.extend(["X", "Y", "Z"].map(|a| format!("{name} {a}")));
     }
-    let table = Table::new(
-        path,
-        Delimiter::Tab,
-        labels,
-        if column_row { header.data_line } else { 0 },
-        &body[skip..],
-        header.data_line + usize::from(column_row),
-        End::File,
-    );
+    let table = qtm_table(path, text, header, labels, column_row);
     let mut wanted: Vec<(usize, Cell)> = (0..lead).map(|c| (c, Cell::Signal)).collect();
     wanted.extend((lead..lead + 3 * names.len()).map(|c| (c, Cell::Gap)));
     let rows = table.read(&wanted)?;
-    if lead >= 1 {
-        rows.check_steps(path, 0, "frame")?;
-    }
-    if lead >= 2 {
-        rows.check_increasing(path, 1, "time")?;
-    }
+    rows.check_lead(path, lead, "frame")?;
     let tracks = (0..names.len())
         .map(|m| {
             rows.triplets(lead + 3 * m, 1000.0)

@@ -5,9 +5,8 @@
 //! moments in the configured [`MomentUnit`] (checked against the exported COP), COP and
 //! geometry in mm.
 
-use super::lab::Delimiter;
-use super::table::{Cell, End, Table};
-use super::text::{fields, read_text, Header};
+use super::table::Cell;
+use super::text::{fields, qtm_table, read_text, Header};
 use crate::error::{IngestError, Location, Result};
 use crate::plate::{v3, ForcePlate, MomentUnit, PlateGeometry, Vec3};
 use std::path::Path;
@@ -168,11 +167,6 @@ fn read_rows(
     } else {
         0
     };
-    let skip = if column_row {
-        body.find('\n').map_or(body.len(), |k| k + 1)
-    } else {
-        0
-    };
     let labels = [
         "SAMPLE", "TIME", "Force_X", "Force_Y", "Force_Z", "Moment_X", "Moment_Y", "Moment_Z",
         "COP_X", "COP_Y", "COP_Z",
@@ -180,24 +174,11 @@ fn read_rows(
         .iter()
         .map(|s| s.to_string())
         .collect();
-    let table = Table::new(
-        path,
-        Delimiter::Tab,
-        labels,
-        if column_row { header.data_line } else { 0 },
-        &body[skip..],
-        header.data_line + usize::from(column_row),
-        End::File,
-    );
+    let table = qtm_table(path, text, header, labels, column_row);
     let mut wanted: Vec<(usize, Cell)> = (0..lead + 6).map(|c| (c, Cell::Signal)).collect();
     wanted.extend((lead + 6..lead + 9).map(|c| (c, Cell::Gap)));
     let rows = table.read(&wanted)?;
-    if lead >= 1 {
-        rows.check_steps(path, 0, "sample")?;
-    }
-    if lead >= 2 {
-        rows.check_increasing(path, 1, "time")?;
-    }
+    rows.check_lead(path, lead, "sample")?;
     let force_n = rows.vectors(lead, 1.0);
     let to_nm = moment_unit.to_nm();
     let moment_nm: Vec<Vec3> = rows

@@ -293,6 +293,18 @@ impl Body {
         self.first_line + i
     }
 
+    /// Checks the `lead` leading columns an export may have before its values (0, 1 or 2): an
+    /// index (`index`: frame, sample) stepping by one, then a time that increases.
+    pub fn check_lead(&self, path: &Path, lead: usize, index: &str) -> Result<()> {
+        if lead >= 1 {
+            self.check_steps(path, 0, index)?;
+        }
+        if lead >= 2 {
+            self.check_increasing(path, 1, "time")?;
+        }
+        Ok(())
+    }
+
     /// Refuses a row count other than the header's `stated` (its key `key`).
     pub fn check_count(&self, path: &Path, stated: usize, key: &str) -> Result<()> {
         if self.rows() == stated {
@@ -380,6 +392,13 @@ impl Body {
             .map(|((&x, &y), &z)| [x / div, y / div, z / div])
             .collect()
     }
+}
+
+/// The text after its first `n` lines (each ended by `\n`), and the 1-based number of the line
+/// it starts on: where a format's rows begin after its header and label rows.
+pub fn after_lines(text: &str, n: usize) -> (&str, usize) {
+    let skipped: usize = text.split_inclusive('\n').take(n).map(str::len).sum();
+    (&text[skipped..], n + 1)
 }
 
 /// A header number: [`parse_field`] of a key's value, refused (naming the line) unless it is a
@@ -505,6 +524,8 @@ mod tests {
             .to_string();
         assert!(e.contains("4 data rows") && e.contains("3 rows"), "{e}");
         b.keep(1, 2);
+        assert_eq!(after_lines("a\nb\r\nc", 2), ("c", 3));
+        assert_eq!(after_lines("a", 3), ("", 4));
         assert_eq!((b.columns[1].clone(), b.first_line), (vec![6.0], 3));
     }
 }

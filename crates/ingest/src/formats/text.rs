@@ -176,6 +176,28 @@ impl<'a> Header<'a> {
     }
 }
 
+/// The data rows of a QTM export as a table of `labels` (the columns its header names): the
+/// rows after the header, and after its optional column row (`column_row`).
+pub fn qtm_table<'a>(
+    path: &'a Path,
+    text: &'a str,
+    header: &Header,
+    labels: Vec<String>,
+    column_row: bool,
+) -> super::table::Table<'a> {
+    let body = &text[header.data_offset..];
+    let (rows, _) = super::table::after_lines(body, usize::from(column_row));
+    super::table::Table::new(
+        path,
+        super::lab::Delimiter::Tab,
+        labels,
+        if column_row { header.data_line } else { 0 },
+        rows,
+        header.data_line + usize::from(column_row),
+        super::table::End::File,
+    )
+}
+
 /// Fast path for plain decimals (`-123.456`, at most 15 significant digits, no exponent):
 /// the integer mantissa divided by an exact power of ten is correctly rounded, so the result
 /// is bit-identical to `str::parse`. Anything else returns `None` for the general parser.

@@ -5,7 +5,7 @@
 //! metres in the file's own frame (often Y up; see [`super::lab::VerticalAxis`]).
 
 use super::lab::{split_row, Delimiter};
-use super::table::{Cell, End, Table};
+use super::table::{after_lines, Cell, End, Table};
 use super::MarkerData;
 use crate::error::{IngestError, Location, Result};
 use crate::units::{divisor, Quantity};
@@ -134,16 +134,8 @@ pub fn parse_trc(path: &Path, text: &str) -> Result<Trc> {
     for name in &names {
         labels.extend(["X", "Y", "Z"].map(|a| format!("{name} {a}")));
     }
-    let body_offset: usize = lines[..5].iter().map(|l| l.len() + 1).sum();
-    let table = Table::new(
-        path,
-        Delimiter::Tab,
-        labels,
-        4,
-        text.get(body_offset..).unwrap_or(""),
-        6,
-        End::File,
-    );
+    let (body, first_line) = after_lines(text, 5);
+    let table = Table::new(path, Delimiter::Tab, labels, 4, body, first_line, End::File);
     let mut wanted = vec![(0, Cell::Signal), (1, Cell::Signal)];
     wanted.extend((2..2 + 3 * n).map(|c| (c, Cell::Gap)));
     let body = table.read(&wanted)?;

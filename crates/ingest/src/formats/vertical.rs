@@ -6,7 +6,7 @@
 //! analysed over a fixed point.
 
 use super::lab::{split_row, Delimiter, LabPlate};
-use super::table::{Cell, End, Table};
+use super::table::{after_lines, Cell, End, Table};
 use crate::error::{IngestError, Location, Result};
 use std::path::Path;
 
@@ -108,17 +108,8 @@ pub fn parse_vertical(path: &Path, text: &str, rate_hz: Option<f64>) -> Result<V
             .collect()
     };
     // The rows start on the header's next line, or on the first line of a file without one.
-    let skip = first_index + usize::from(has_header);
-    let body_offset: usize = text.split('\n').take(skip).map(|l| l.len() + 1).sum();
-    let table = Table::new(
-        path,
-        d,
-        labels,
-        first_line,
-        text.get(body_offset..).unwrap_or(""),
-        skip + 1,
-        End::File,
-    );
+    let (body, body_line) = after_lines(text, first_index + usize::from(has_header));
+    let table = Table::new(path, d, labels, first_line, body, body_line, End::File);
     let wanted: Vec<(usize, Cell)> = (0..columns).map(|c| (c, Cell::Signal)).collect();
     let body = table.read(&wanted)?;
     let data_line = body.first_line;
