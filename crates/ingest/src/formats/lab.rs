@@ -195,6 +195,18 @@ impl Delimiter {
     }
 }
 
+/// A plate's CoP per sample as a lab export holds it, undefined where the plate's force is zero
+/// (an unloaded plate's CoP cells hold a placeholder, not a point).
+pub fn cop_where_loaded(
+    cop: impl IntoIterator<Item = Option<Vec3>>,
+    force_n: &[Vec3],
+) -> Vec<Option<Vec3>> {
+    cop.into_iter()
+        .zip(force_n)
+        .map(|(c, f)| c.filter(|_| *f != [0.0; 3]))
+        .collect()
+}
+
 /// The fields of one line (a trailing `\r` dropped).
 pub fn split_row(line: &str, d: Delimiter) -> Vec<&str> {
     let line = line.strip_suffix('\r').unwrap_or(line);

@@ -3,7 +3,7 @@
 //! Z1 MZ1 …` label line and tab-separated rows. Forces in N, CoP in mm, the free moment `MZ` in
 //! N·mm about the vertical, all in the lab frame of the TRC beside it (usually Y up).
 
-use super::lab::{split_row, Delimiter, LabPlate, VerticalAxis};
+use super::lab::{cop_where_loaded, split_row, Delimiter, LabPlate, VerticalAxis};
 use super::table::{after_lines, Cell, End, Table};
 use crate::error::{IngestError, Location, Result};
 use std::path::Path;
@@ -102,12 +102,7 @@ pub fn parse_forces_timed(path: &Path, text: &str) -> Result<(Vec<LabPlate>, Opt
         .map(|k| {
             let at = 1 + 7 * k;
             let force_n = body.vectors(at, 1.0);
-            let cop_m = body
-                .vectors(at + 3, 1e3)
-                .into_iter()
-                .zip(&force_n)
-                .map(|(c, f)| Some(c).filter(|_| f.iter().any(|&v| v != 0.0)))
-                .collect();
+            let cop_m = cop_where_loaded(body.vectors(at + 3, 1e3).into_iter().map(Some), &force_n);
             LabPlate {
                 name: format!("plate {}", k + 1),
                 kind: "Motion Analysis (.forces)".into(),

@@ -6,7 +6,7 @@
 //! optionally, `ground_torque_x|y|z` (N·m). The rate comes from the `time` column. Values stay
 //! in the file's frame (OpenSim's is Y up; see [`super::lab::VerticalAxis`]).
 
-use super::lab::{split_row, Delimiter, LabPlate};
+use super::lab::{cop_where_loaded, split_row, Delimiter, LabPlate};
 use super::table::{after_lines, Cell, End, Table};
 use crate::error::{IngestError, Location, Result};
 use std::path::Path;
@@ -140,12 +140,7 @@ pub fn parse_mot_timed(path: &Path, text: &str) -> Result<(Vec<LabPlate>, Option
         .enumerate()
         .map(|(k, (pre, f, p, t))| {
             let force_n = body.vectors(f, 1.0);
-            let cop_m = body
-                .vectors(p, 1.0)
-                .into_iter()
-                .zip(&force_n)
-                .map(|(c, f)| Some(c).filter(|_| f.iter().any(|&v| v != 0.0)))
-                .collect();
+            let cop_m = cop_where_loaded(body.vectors(p, 1.0).into_iter().map(Some), &force_n);
             LabPlate {
                 name: if pre.is_empty() {
                     format!("plate {}", k + 1)

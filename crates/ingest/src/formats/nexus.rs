@@ -8,7 +8,7 @@
 //! dropped unless two subjects share a marker name. A BOM, trailing delimiters and `\r\n` are
 //! accepted. `Model Outputs` and other sections are skipped.
 
-use super::lab::{split_row, Delimiter, LabPlate};
+use super::lab::{cop_where_loaded, split_row, Delimiter, LabPlate};
 use super::table::{Body, Cell, End, Table};
 use super::MarkerData;
 use crate::error::{IngestError, Location, Result};
@@ -511,13 +511,7 @@ fn plates(s: &Section, plans: &[PlatePlan]) -> Vec<LabPlate> {
         .map(|(k, p)| {
             let at = lead + 6 * k;
             let force_n = s.body.vectors(at, p.force_div);
-            let cop_m = s
-                .body
-                .triplets(at + 3, p.cop_div)
-                .into_iter()
-                .zip(&force_n)
-                .map(|(c, f)| c.filter(|_| *f != [0.0; 3]))
-                .collect();
+            let cop_m = cop_where_loaded(s.body.triplets(at + 3, p.cop_div), &force_n);
             LabPlate {
                 name: p.name.clone(),
                 kind: "Vicon Nexus device".into(),

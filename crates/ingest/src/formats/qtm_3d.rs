@@ -1,7 +1,7 @@
 //! Reader of the Qualisys QTM TSV 3D export (`NAME.tsv`, `.tsv.gz`): marker trajectories in mm.
 
 use super::table::Cell;
-use super::text::{fields, qtm_table, read_text, Header};
+use super::text::{fields, qtm_points, qtm_table, read_text, Header};
 use super::MarkerData;
 use crate::error::{IngestError, Location, Result};
 use std::path::Path;
@@ -139,12 +139,7 @@ fn read_rows(
     let rows = table.read(&wanted)?;
     rows.check_lead(path, lead, "frame")?;
     let tracks = (0..names.len())
-        .map(|m| {
-            rows.triplets(lead + 3 * m, 1000.0)
-                .into_iter()
-                .map(|p| p.filter(|p| *p != [0.0; 3]))
-                .collect()
-        })
+        .map(|m| qtm_points(&rows, lead + 3 * m, 1000.0))
         .collect();
     Ok((tracks, rows.rows()))
 }

@@ -6,7 +6,7 @@
 //! geometry in mm.
 
 use super::table::Cell;
-use super::text::{fields, qtm_table, read_text, Header};
+use super::text::{fields, qtm_points, qtm_table, read_text, Header};
 use crate::error::{IngestError, Location, Result};
 use crate::plate::{v3, ForcePlate, MomentUnit, PlateGeometry, Vec3};
 use std::path::Path;
@@ -186,11 +186,7 @@ fn read_rows(
         .into_iter()
         .map(|m| m.map(|v| v * to_nm))
         .collect();
-    let cop: Vec<Option<Vec3>> = rows
-        .triplets(lead + 6, 1000.0)
-        .into_iter()
-        .map(|p| p.filter(|p| *p != [0.0; 3]))
-        .collect();
+    let cop: Vec<Option<Vec3>> = qtm_points(&rows, lead + 6, 1000.0);
     let any_cop = cop.iter().any(Option::is_some);
     let (force_n, moment_nm, cop) = match frame {
         ForceFrame::Local => (force_n, moment_nm, cop),

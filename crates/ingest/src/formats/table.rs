@@ -22,7 +22,7 @@
 //! its rows.
 
 use super::lab::{rate_from_times, Delimiter};
-use super::text::{field_value, parse_field, tab_fields};
+use super::text::{field_value, tab_fields};
 use crate::error::{IngestError, Location, Result};
 use std::path::Path;
 
@@ -399,22 +399,6 @@ impl Body {
 pub fn after_lines(text: &str, n: usize) -> (&str, usize) {
     let skipped: usize = text.split_inclusive('\n').take(n).map(str::len).sum();
     (&text[skipped..], n + 1)
-}
-
-/// A header number: [`parse_field`] of a key's value, refused (naming the line) unless it is a
-/// finite number.
-pub fn header_number(path: &Path, line: usize, key: &str, value: &str) -> Result<f64> {
-    parse_field(path, line, 2, value)
-        .ok()
-        .flatten()
-        .ok_or_else(|| {
-            IngestError::format(
-                path,
-                Location::Line(line),
-                format!("a number after `{key}`"),
-                format!("`{}`", value.trim()),
-            )
-        })
 }
 
 #[cfg(test)]

@@ -198,6 +198,15 @@ pub fn qtm_table<'a>(
     )
 }
 
+/// Three wanted columns of a QTM table from `k` as a point per row, divided by `div`: `None`
+/// where a cell is empty or all three are 0 (QTM writes a missing point as zeros).
+pub fn qtm_points(rows: &super::table::Body, k: usize, div: f64) -> Vec<Option<[f64; 3]>> {
+    rows.triplets(k, div)
+        .into_iter()
+        .map(|p| p.filter(|p| *p != [0.0; 3]))
+        .collect()
+}
+
 /// Fast path for plain decimals (`-123.456`, at most 15 significant digits, no exponent):
 /// the integer mantissa divided by an exact power of ten is correctly rounded, so the result
 /// is bit-identical to `str::parse`. Anything else returns `None` for the general parser.
