@@ -114,18 +114,13 @@ pub fn parse_mot_timed(path: &Path, text: &str) -> Result<(Vec<LabPlate>, Option
         };
         let f = need(["ground_force_vx", "ground_force_vy", "ground_force_vz"])?;
         let p = need(["ground_force_px", "ground_force_py", "ground_force_pz"])?;
-        let has_torque = ["x", "y", "z"]
-            .iter()
-            .all(|a| table.column(&format!("{pre}ground_torque_{a}")).is_some());
-        let t = if has_torque {
-            Some(need([
-                "ground_torque_x",
-                "ground_torque_y",
-                "ground_torque_z",
-            ])?)
-        } else {
-            None
-        };
+        // Each torque column is optional on its own (0 N·m where the file has none).
+        let t = ["x", "y", "z"].map(|a| {
+            table.column(&format!("{pre}ground_torque_{a}")).map(|c| {
+                wanted.push((c, Cell::Signal));
+                wanted.len() - 1
+            })
+        });
         groups.push((pre.trim_end_matches('_'), f, p, t));
     }
     let body = table.read(&wanted)?;
@@ -149,8 +144,9 @@ pub fn parse_mot_timed(path: &Path, text: &str) -> Result<(Vec<LabPlate>, Option
                 },
                 kind: "OpenSim ground reaction (.mot)".into(),
                 rate_hz,
-                torque_nm: t
-                    .map_or_else(|| vec![[0.0; 3]; force_n.len()], |t| body.vectors(t, 1.0)),
+                torque_nm: (0..force_n.len())
+                    .map(|i| t.map(|k| k.map_or(0.0, |k| body.columns[k][i])))
+                    .collect(),
                 cop_m,
                 force_n,
             }
@@ -182,6 +178,13 @@ mod tests {
             )
             .replace("R_", "1_");
         assert_eq!(parse_mot(p, &new).unwrap()[0].name, "1");
+    }
+
+    #[test]
+    fn each_torque_column_is_optional_on_its_own() {
+        let text = "x.mot\nnRows=2\nendheader\ntime\tground_force_vx\tground_force_vy\tground_force_vz\tground_force_px\tground_force_py\tground_force_pz\tground_torque_y\n0 1 700 2 0.3 0 0.1 0.5\n0.01 1 710 2 0.31 0 0.1 0.25\n";
+        let plates = parse_mot(Path::new("x.mot"), text).unwrap();
+        assert_eq!(plates[0].torque_nm, vec![[0.0, 0.5, 0.0], [0.0, 0.25, 0.0]]);
     }
 
     #[test]
