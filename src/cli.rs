@@ -27,7 +27,8 @@ pub enum Command {
     Run(RunArgs),
     /// Assemble the report from the per-trial results of earlier (sharded) runs in DIR.
     Merge(MergeArgs),
-    /// Print the effective settings as TOML (defaults, then --config, then --set).
+    /// Print the effective settings as TOML (defaults, then --config, then --set); --explain lists
+    /// every setting with its unit, range and meaning.
     Settings(SettingsArgs),
     /// Print (or write) SLURM scripts for a cohort: an array job of shards and the merge after it.
     Slurm(SlurmArgs),
@@ -169,6 +170,14 @@ pub struct SettingsArgs {
     /// Settings.
     #[command(flatten)]
     pub settings: SettingsSource,
+    /// List every setting (optional ones too) with its value, kind, allowed range or values, unit
+    /// and meaning, instead of the TOML.
+    #[arg(long)]
+    pub explain: bool,
+    /// With --explain: one JSON array of objects (key, default, value, kind, choices, unit, min,
+    /// max, optional, meaning).
+    #[arg(long, requires = "explain")]
+    pub json: bool,
 }
 
 /// `legspring export`.

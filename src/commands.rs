@@ -21,11 +21,30 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Stats(a) => crate::stats_cmd::stats_cmd(a),
         Command::Merge(a) => {
             let settings = build_settings(a.settings.config.as_deref(), &a.settings.set)?;
-            legspring::run::merge(&a.out, settings, jobs_flag(a.jobs)?)
+            let summary = legspring::run::merge(
+                &a.out,
+                settings,
+                jobs_flag(a.jobs)?,
+                &crate::terminal::Terminal::new(),
+            )?;
+            Ok(exit_code(summary))
         }
         Command::Settings(a) => {
             let s = build_settings(a.settings.config.as_deref(), &a.settings.set)?;
-            legspring::tell_text(&toml::to_string_pretty(&s)?);
+            match (a.explain, a.json) {
+                (true, true) => legspring::tell!("{}", explained_json(&s)?),
+                (true, false) => legspring::tell_text(&explained_text(&s)?),
+                (false, _) => {
+                    let unset: Vec<String> = legspring::explain::explain()
+                        .into_iter()
+                        .filter(|d| d.optional && d.default.is_null())
+                        .map(|d| d.key)
+                        .collect();
+                    legspring::tell!("# legspring settings (`legspring settings --explain` gives each key's unit, range and meaning)");
+                    legspring::tell!("# unset by default: {}", unset.join(", "));
+                    legspring::tell_text(&toml::to_string_pretty(&s)?);
+                }
+            }
             Ok(ExitCode::SUCCESS)
         }
     }
@@ -108,7 +127,7 @@ fn run_cmd(a: RunArgs) -> Result<ExitCode> {
     let settings = build_settings(a.settings.config.as_deref(), &a.settings.set)?;
     let jobs = jobs_flag(a.jobs)?;
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
-    legspring::run::run(
+    let summary = legspring::run::run(
         RunOptions {
             path: a.path,
             out: a.out,
@@ -118,7 +137,18 @@ fn run_cmd(a: RunArgs) -> Result<ExitCode> {
             mode: legspring::run::Mode::Analyse,
         },
         settings,
-    )
+        &crate::terminal::Terminal::new(),
+    )?;
+    Ok(exit_code(summary))
+}
+
+/// 0 when every trial gave a result, 1 when some failed (they are listed in run.json).
+fn exit_code(summary: legspring::run::RunSummary) -> ExitCode {
+    if summary.all_succeeded() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
 }
 
 fn inspect(a: InspectArgs) -> Result<ExitCode> {
@@ -657,6 +687,74 @@ fn model(a: ModelArgs) -> Result<ExitCode> {
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Each setting's explanation with its effective value `value` (from `s`) beside the default.
+fn explained_json(s: &legspring::run::Settings) -> Result<String> {
+    let values = serde_json::to_value(s)?;
+    let docs: Vec<serde_json::Value> = legspring::explain::explain()
+        .into_iter()
+        .map(|d| {
+            let value = d
+                .key
+                .split('.')
+                .try_fold(&values, |v, k| v.get(k))
+                .cloned()
+                .unwrap_or(serde_json::Value::Null);
+            let mut o = serde_json::json!(d);
+            o["value"] = value;
+            o
+        })
+        .collect();
+    Ok(serde_json::to_string_pretty(&docs)?)
+}
+
+/// The explanation as text: per setting a line `key = value  (kind, range unit; default D)` and
+/// its meaning indented below.
+fn explained_text(s: &legspring::run::Settings) -> Result<String> {
+    let docs: Vec<serde_json::Value> = serde_json::from_str(&explained_json(s)?)?;
+    let mut text = String::new();
+    for d in &docs {
+        let shown = |v: &serde_json::Value| match v {
+            serde_json::Value::Null => "(unset)".to_string(),
+            v => v.to_string(),
+        };
+        let mut what = vec![d["kind"].as_str().unwrap_or("").to_string()];
+        if let Some(c) = d["choices"].as_array().filter(|c| !c.is_empty()) {
+            let c: Vec<&str> = c.iter().filter_map(|x| x.as_str()).collect();
+            let each = if what[0].starts_with("list") {
+                "list, each "
+            } else {
+                ""
+            };
+            what = vec![format!("{each}one of {}", c.join(", "))];
+        }
+        if d["min"].is_number() && d["max"].is_number() {
+            what.push(format!(
+                "{} to {}{}",
+                d["min"],
+                d["max"],
+                d["unit"]
+                    .as_str()
+                    .map(|u| format!(" {u}"))
+                    .unwrap_or_default()
+            ));
+        }
+        if d["optional"] == true {
+            what.push("optional".into());
+        }
+        if d["value"] != d["default"] {
+            what.push(format!("default {}", shown(&d["default"])));
+        }
+        text += &format!(
+            "{} = {}  ({})\n    {}\n",
+            d["key"].as_str().unwrap_or(""),
+            shown(&d["value"]),
+            what.join("; "),
+            d["meaning"].as_str().unwrap_or("")
+        );
+    }
+    Ok(text)
 }
 
 #[cfg(test)]

@@ -5,11 +5,13 @@
 
 pub mod compare;
 pub mod discover;
+pub mod explain;
 pub mod inspect;
 pub mod predict;
 pub mod publish;
 pub mod reuse;
 pub mod run;
+pub mod watch;
 
 /// This build: the version and a hash of the pipeline's sources and Cargo.lock (build.rs). Cache
 /// entries and report keys carry it, so results of other code are redone, never reused.

@@ -5,6 +5,7 @@ mod cli;
 mod commands;
 mod slurm;
 mod stats_cmd;
+mod terminal;
 
 use clap::Parser;
 

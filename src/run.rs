@@ -6,12 +6,13 @@ use anyhow::{bail, Context, Result};
 use rayon::prelude::*;
 use report::TrialRecord;
 use serde::{Deserialize, Serialize};
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+pub use crate::watch::{Level, RunSummary, Stopped, Watcher};
+
 /// Settings of a run, one table per crate (TOML: `[ingest]`, `[estimate]`, `[report]`).
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct Settings {
     /// Reading and calibration.
@@ -311,6 +312,8 @@ fn analyse_job(job: &Job, settings: &Settings, contents: Contents) -> Result<Tri
 enum Outcome {
     Done(Box<TrialRecord>, bool),
     Failed(Failure),
+    /// Not started: the watcher asked the run to stop.
+    Skipped,
 }
 
 /// Why `merge` cannot use a trial's cache entry.
@@ -457,7 +460,7 @@ fn process_job(
 /// `legspring run` (and, with [`Mode::CacheOnly`], `legspring merge`): find the trials, take
 /// this run's shard, lock the output folder, analyse (or look up) every trial in parallel, then
 /// write the tables, figures, page and run.json.
-pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCode> {
+pub fn run(opts: RunOptions, settings: Settings, watcher: &dyn Watcher) -> Result<RunSummary> {
     let t_start = Instant::now();
     let (found, source) = discover(&opts.path)?;
     let Discovered {
@@ -467,11 +470,14 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
     jobs.sort_by(|a, b| {
         (&a.subject, &a.condition, &a.trial).cmp(&(&b.subject, &b.condition, &b.trial))
     });
-    log_source(&source, &jobs, &duplicates);
+    log_source(&source, &jobs, &duplicates, watcher);
     let total = jobs.len();
     if let Some((i, n)) = opts.shard {
         jobs = shard_of(jobs, i, n);
-        crate::say!("legspring: shard {i}/{n}: {} of {total} trials", jobs.len());
+        watcher.log(
+            Level::Info,
+            &format!("shard {i}/{n}: {} of {total} trials", jobs.len()),
+        );
     }
     std::fs::create_dir_all(opts.out.join("cache"))
         .with_context(|| format!("creating {}", opts.out.display()))?;
@@ -484,9 +490,12 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
     if opts.shard.is_none() {
         let removed = crate::publish::remove_leftovers(&opts.out);
         if removed > 0 {
-            crate::say!(
-                "legspring: removed {removed} leftover(s) of interrupted runs from {}",
-                opts.out.display()
+            watcher.log(
+                Level::Info,
+                &format!(
+                    "removed {removed} leftover(s) of interrupted runs from {}",
+                    opts.out.display()
+                ),
             );
         }
     }
@@ -498,7 +507,7 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
         outcomes,
         mut inputs,
         unusable,
-    } = process_all(&jobs, &opts, &settings)?;
+    } = process_all(&jobs, &opts, &settings, watcher)?;
     refuse_unusable(&opts, jobs.len(), unusable)?;
     let work_s = t_work.elapsed().as_secs_f64();
     let mut records = Vec::new();
@@ -511,6 +520,7 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
                 records.push(*r);
             }
             Outcome::Failed(f) => failures.push(f),
+            Outcome::Skipped => {}
         }
     }
     inputs.sort();
@@ -518,15 +528,15 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
         let cache = opts.out.join("cache");
         ingest::fsio::sync_filesystem(&cache)
             .with_context(|| format!("syncing {}", cache.display()))?;
-        crate::say!("legspring: shard {i}/{n} done: {} analysed, {cached} unchanged, {} failed; run `legspring merge --out {}` (or `legspring run` without --shard) when all shards are done", records.len() - cached, failures.len(), opts.out.display());
-        report_failures(&failures);
-        return Ok(exit_code(&failures));
+        watcher.log(Level::Info, &format!("shard {i}/{n} done: {} analysed, {cached} unchanged, {} failed; run `legspring merge --out {}` (or `legspring run` without --shard) when all shards are done", records.len() - cached, failures.len(), opts.out.display()));
+        report_failures(&failures, watcher);
+        return Ok(summary_of(jobs.len(), records.len(), cached, &failures));
     }
     let mut same = std::collections::HashSet::new();
     for (dup, first) in same_recordings(&inputs) {
         let msg =
             format!("{dup}: the same recording (byte for byte) as trial {first}: counted once");
-        crate::say!("legspring: warning: {msg}");
+        watcher.log(Level::Warning, &msg);
         duplicates.push(msg);
         same.insert(dup);
     }
@@ -536,12 +546,23 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
         inputs.retain(|(id, _, _)| !same.contains(id));
     }
     if records.is_empty() && !failures.is_empty() {
-        crate::say!(
-            "legspring: every trial failed; the tables hold no stance (failures.csv says why)"
+        watcher.log(
+            Level::Warning,
+            "every trial failed; the tables hold no stance (failures.csv says why)",
         );
     }
     // The cache entries and the input record reach the disk while the report is written;
     // the report switches in only when it is whole ([`crate::publish`]).
+    if watcher.stop_requested() {
+        let cache = opts.out.join("cache");
+        ingest::fsio::sync_filesystem(&cache)
+            .with_context(|| format!("syncing {}", cache.display()))?;
+        return Err(Stopped {
+            done: jobs.len(),
+            total: jobs.len(),
+        }
+        .into());
+    }
     let synced = sync_in_background(opts.out.clone());
     let key = {
         let trial_keys: Vec<(String, String)> = inputs
@@ -598,15 +619,15 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
             ReportPlace::Staged(s) => written.and_then(|()| s.commit()),
             ReportPlace::Live(_) => written,
         }?;
-        crate::say!(
-            "legspring: {} trials ({} analysed, {cached} unchanged), {} failed; tables, figures and index.html in {}{} ({:.2} s)",
+        watcher.log(Level::Info, &format!(
+            "{} trials ({} analysed, {cached} unchanged), {} failed; tables, figures and index.html in {}{} ({:.2} s)",
             total,
             records.len() - cached,
             failures.len(),
             opts.out.display(),
             if report_unchanged { " (unchanged: the inputs, settings and report files are those of the last run)" } else { "" },
             t_start.elapsed().as_secs_f64()
-        );
+        ));
         Ok(())
     })();
     let synced = synced.wait();
@@ -617,8 +638,8 @@ pub fn run(opts: RunOptions, settings: Settings) -> Result<std::process::ExitCod
         )
     })?;
     synced?;
-    report_failures(&failures);
-    Ok(exit_code(&failures))
+    report_failures(&failures, watcher);
+    Ok(summary_of(total, records.len(), cached, &failures))
 }
 
 /// Trials whose input files hold the same bytes as an earlier trial's (a copy under another
@@ -642,23 +663,25 @@ fn same_recordings(inputs: &[InputRecord]) -> Vec<(String, String)> {
 
 /// Says where the trials came from (and, found by the convention, which file is which trial),
 /// and the duplicates left out.
-fn log_source(source: &Source, jobs: &[Job], duplicates: &[String]) {
+fn log_source(source: &Source, jobs: &[Job], duplicates: &[String], watcher: &dyn Watcher) {
     match source {
-        Source::Manifest(p) => crate::say!(
-            "legspring: {} trials from manifest {}",
-            jobs.len(),
-            p.display()
+        Source::Manifest(p) => watcher.log(
+            Level::Info,
+            &format!("{} trials from manifest {}", jobs.len(), p.display()),
         ),
         Source::Convention(p) => {
-            crate::say!("legspring: {} trials found under {} by the naming convention SUBJECT/…_CONDITION_TRIAL.tsv:", jobs.len(), p.display());
+            watcher.log(Level::Info, &format!("{} trials found under {} by the naming convention SUBJECT/…_CONDITION_TRIAL.tsv:", jobs.len(), p.display()));
             for j in jobs {
-                crate::say!("  {}  ←  {}", j.id(), j.main_file().display());
+                watcher.log(
+                    Level::Detail,
+                    &format!("{}  ←  {}", j.id(), j.main_file().display()),
+                );
             }
         }
-        Source::Single(p) => crate::say!("legspring: one trial {}", p.display()),
+        Source::Single(p) => watcher.log(Level::Info, &format!("one trial {}", p.display())),
     }
     for d in duplicates {
-        crate::say!("legspring: warning: {d}");
+        watcher.log(Level::Warning, d);
     }
 }
 
@@ -720,9 +743,14 @@ struct Processed {
     unusable: Vec<(String, Unusable)>,
 }
 
-/// Analyses (or looks up) every job on `opts.jobs` threads, with a progress bar on a terminal
-/// and a line per trial otherwise.
-fn process_all(jobs: &[Job], opts: &RunOptions, settings: &Settings) -> Result<Processed> {
+/// Analyses (or looks up) every job on `opts.jobs` threads, telling the watcher as each ends;
+/// once the watcher asks to stop, no further job starts and the run ends [`Stopped`].
+fn process_all(
+    jobs: &[Job],
+    opts: &RunOptions,
+    settings: &Settings,
+    watcher: &dyn Watcher,
+) -> Result<Processed> {
     let settings_json = serde_json::to_string(settings)?;
     let settings_hash = format!(
         "{:032x}",
@@ -732,20 +760,15 @@ fn process_all(jobs: &[Job], opts: &RunOptions, settings: &Settings) -> Result<P
         .num_threads(opts.jobs.max(1))
         .build()
         .context("starting worker threads")?;
-    let bar = std::io::stderr().is_terminal().then(|| {
-        let b = indicatif::ProgressBar::new(jobs.len() as u64);
-        b.set_style(
-            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} trials {elapsed} {msg}")
-                .expect("valid template"),
-        );
-        b
-    });
     let done = std::sync::atomic::AtomicUsize::new(0);
     let inputs = std::sync::Mutex::new(Vec::new());
     let unusable = std::sync::Mutex::new(Vec::new());
     let outcomes: Vec<Outcome> = pool.install(|| {
         jobs.par_iter()
             .map(|job| {
+                if watcher.stop_requested() {
+                    return Outcome::Skipped;
+                }
                 // A panic (a bug) in one trial is that trial's failure, never the run's end.
                 let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                     process_job(job, opts, settings, &settings_json, &settings_hash, &inputs)
@@ -773,14 +796,11 @@ fn process_all(jobs: &[Job], opts: &RunOptions, settings: &Settings) -> Result<P
                 };
                 let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
                 if opts.mode == Mode::Analyse {
-                    let msg = progress_line(job, &res);
-                    match &bar {
-                        Some(b) => {
-                            b.inc(1);
-                            b.set_message(crate::terminal_text(&msg).into_owned());
-                        }
-                        None => crate::say!("[{k}/{}] {msg}", jobs.len()),
-                    }
+                    let level = match &res {
+                        Ok((r, _)) if r.analysis.warnings.is_empty() => Level::Info,
+                        _ => Level::Warning,
+                    };
+                    watcher.trial_done(k, jobs.len(), &progress_line(job, &res), level);
                 }
                 match res {
                     Ok((r, cached)) => Outcome::Done(Box::new(r), cached),
@@ -794,8 +814,20 @@ fn process_all(jobs: &[Job], opts: &RunOptions, settings: &Settings) -> Result<P
             })
             .collect()
     });
-    if let Some(b) = bar {
-        b.finish_and_clear();
+    let skipped = outcomes
+        .iter()
+        .filter(|o| matches!(o, Outcome::Skipped))
+        .count();
+    if skipped > 0 {
+        // What finished is kept: the cache entries reach the disk before the run ends.
+        let cache = opts.out.join("cache");
+        ingest::fsio::sync_filesystem(&cache)
+            .with_context(|| format!("syncing {}", cache.display()))?;
+        return Err(Stopped {
+            done: jobs.len() - skipped,
+            total: jobs.len(),
+        }
+        .into());
     }
     Ok(Processed {
         outcomes,
@@ -1066,28 +1098,38 @@ fn write_failures(path: &Path, failures: &[Failure]) -> Result<()> {
     Ok(())
 }
 
-fn report_failures(failures: &[Failure]) {
+fn report_failures(failures: &[Failure], watcher: &dyn Watcher) {
     if failures.is_empty() {
         return;
     }
-    crate::say!("legspring: {} trial(s) failed:", failures.len());
+    watcher.log(
+        Level::Warning,
+        &format!("{} trial(s) failed:", failures.len()),
+    );
     for f in failures {
-        crate::say!("  {}: {}", f.trial, f.error);
+        watcher.log(Level::Detail, &format!("{}: {}", f.trial, f.error));
     }
 }
 
-fn exit_code(failures: &[Failure]) -> std::process::ExitCode {
-    if failures.is_empty() {
-        std::process::ExitCode::SUCCESS
-    } else {
-        std::process::ExitCode::from(1)
+/// The counts of a finished run.
+fn summary_of(trials: usize, results: usize, cached: usize, failures: &[Failure]) -> RunSummary {
+    RunSummary {
+        trials,
+        analysed: results - cached,
+        cached,
+        failed: failures.len(),
     }
 }
 
 /// `legspring merge`: builds the report from the cache entries of earlier (sharded) runs in
 /// `out`, for the trials that the recorded input (`cache/input.json`) holds now. Refuses, naming
 /// them, when any trial has no entry or a stale one (other settings, edited inputs).
-pub fn merge(out: &Path, settings: Settings, jobs: usize) -> Result<std::process::ExitCode> {
+pub fn merge(
+    out: &Path,
+    settings: Settings,
+    jobs: usize,
+    watcher: &dyn Watcher,
+) -> Result<RunSummary> {
     let origin = out.join("cache").join("input.json");
     let text = ingest::fsio::read_input(&origin, MAX_SIDE_FILE_BYTES).with_context(|| {
         format!(
@@ -1101,7 +1143,7 @@ pub fn merge(out: &Path, settings: Settings, jobs: usize) -> Result<std::process
     let input = v["input"]
         .as_str()
         .with_context(|| format!("{}: no `input` path", origin.display()))?;
-    let code = run(
+    let summary = run(
         RunOptions {
             path: PathBuf::from(input),
             out: out.to_path_buf(),
@@ -1111,9 +1153,10 @@ pub fn merge(out: &Path, settings: Settings, jobs: usize) -> Result<std::process
             mode: Mode::CacheOnly,
         },
         settings,
+        watcher,
     )?;
-    crate::say!("legspring: merged into {}", out.display());
-    Ok(code)
+    watcher.log(Level::Info, &format!("merged into {}", out.display()));
+    Ok(summary)
 }
 
 #[cfg(test)]

@@ -12,7 +12,7 @@ import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Dict, List, Mapping, Optional, Union
+from typing import Any, Callable, Dict, List, Mapping, Optional, Tuple, Union
 
 import numpy as np
 import pandas as pd
@@ -26,6 +26,7 @@ __all__ = [
     "SettingError",
     "NoStancesError",
     "Trial",
+    "Plate",
     "Stance",
     "Result",
     "inspect",
@@ -35,6 +36,7 @@ __all__ = [
     "run",
     "stats",
     "Stats",
+    "settings",
     "__version__",
 ]
 
@@ -51,6 +53,20 @@ def _settings(settings: Optional[Mapping[str, Any]], kwargs: Mapping[str, Any]) 
     merged: Dict[str, Any] = dict(settings or {})
     merged.update({k.replace("__", "."): v for k, v in kwargs.items()})
     return merged
+
+
+def settings() -> pd.DataFrame:
+    """Every setting legspring takes, one row each, indexed by ``key`` (``section.key``, the name
+    in a settings dict): ``keyword`` (the same as a keyword argument, ``section__key``),
+    ``default`` (None when unset by default), ``kind`` (number, integer, boolean, text, list,
+    choice), ``choices``, ``unit``, ``min`` and ``max`` (the range the validation enforces,
+    inclusive), ``optional`` and ``meaning``. The same list as ``legspring settings --explain``.
+    """
+    rows = json.loads(_legspring.explain_settings())
+    df = pd.DataFrame(rows, columns=["key", "default", "kind", "choices", "unit", "min", "max", "optional", "meaning"])
+    df.insert(1, "keyword", df["key"].str.replace(".", "__", regex=False))
+    df["optional"] = df["optional"].astype(bool)
+    return df.set_index("key")
 
 
 def inspect(path: PathLike, settings: Optional[Mapping[str, Any]] = None, **kwargs: Any) -> Dict[str, Any]:
@@ -110,6 +126,154 @@ class Trial:
     warnings: List[str]
     _native: Any = field(repr=False, default=None)
 
+    def _recording(self) -> Dict[str, Any]:
+        if "_recording_cache" not in self.__dict__:
+            self.__dict__["_recording_cache"] = self._native.recording()
+        return self.__dict__["_recording_cache"]
+
+    @property
+    def markers(self) -> Dict[str, np.ndarray]:
+        """Marker trajectories as read (before gap filling), m, Z-up lab frame: name → (m, 3) at
+        ``marker_rate_hz``, NaN where missing; empty without markers."""
+        m = self._recording().get("markers")
+        if m is None:
+            return {}
+        return {name: np.asarray(p, dtype=float).reshape(-1, 3) for name, p in zip(m["names"], m["positions_m"])}
+
+    @property
+    def plates(self) -> List["Plate"]:
+        """Each force plate as stored: force and moment in its own frame, CoP in the lab."""
+        return [
+            Plate(
+                name=p["name"],
+                kind=p["kind"],
+                rate_hz=p["rate_hz"],
+                corners_m=np.asarray(p["corners_m"], dtype=float),
+                force_n=np.asarray(p["force_n"], dtype=float).reshape(-1, 3),
+                moment_nm=np.asarray(p["moment_nm"], dtype=float).reshape(-1, 3),
+                cop_m=np.asarray(p["cop_m"], dtype=float).reshape(-1, 3),
+            )
+            for p in self._recording()["plates"]
+        ]
+
+    @property
+    def events(self) -> pd.DataFrame:
+        """The recording's events (C3D): label, context, time_s; empty for other formats."""
+        return pd.DataFrame(self._recording()["events"], columns=["label", "context", "time_s"])
+
+    def to_pandas(self) -> pd.DataFrame:
+        """The signals on the force time base, one row per sample, indexed by ``time_s``: the
+        same columns as ``legspring export``'s combined ones (grf_*_n, cop_*_m, com_*_m,
+        leg_length_m, leg_force_n, perpendicular_force_n)."""
+        cols: Dict[str, np.ndarray] = {}
+        for name, v, unit in (("grf", self.force_n, "n"), ("cop", self.cop_m, "m"), ("com", self.com_m, "m")):
+            if v is not None:
+                for k, axis in enumerate("xyz"):
+                    cols[f"{name}_{axis}_{unit}"] = v[:, k]
+        for name in ("leg_length_m", "leg_force_n", "perpendicular_force_n"):
+            v = getattr(self, name)
+            if v is not None:
+                cols[name] = v
+        return pd.DataFrame(cols, index=pd.Index(self.time_s, name="time_s"))
+
+    def to_xarray(self):
+        """The signals as an ``xarray.Dataset`` on the ``time_s`` coordinate, vectors with an
+        ``axis`` dimension (x, y, z), units in each variable's ``units`` attribute, the
+        calibration in the attributes (needs xarray installed)."""
+        import xarray as xr
+
+        axis = ["x", "y", "z"]
+        data: Dict[str, Any] = {}
+        for name, v, unit in (("force_n", self.force_n, "N"), ("cop_m", self.cop_m, "m"), ("com_m", self.com_m, "m")):
+            if v is not None:
+                data[name] = (("time_s", "axis"), v, {"units": unit})
+        for name, unit in (("leg_length_m", "m"), ("leg_force_n", "N"), ("perpendicular_force_n", "N")):
+            v = getattr(self, name)
+            if v is not None:
+                data[name] = (("time_s",), v, {"units": unit})
+        attrs = {
+            k: v
+            for k, v in (
+                ("rate_hz", self.rate_hz),
+                ("body_weight_n", self.body_weight_n),
+                ("body_weight_source", self.body_weight_source),
+                ("body_mass_kg", self.body_mass_kg),
+                ("l_init_m", self.l_init_m),
+                ("com_source", self.com_source),
+                ("force_path", self.force_path),
+            )
+            if v is not None
+        }
+        return xr.Dataset(data, coords={"time_s": self.time_s, "axis": axis}, attrs=attrs)
+
+    @classmethod
+    def from_arrays(
+        cls,
+        force_n: Any,
+        rate_hz: float,
+        cop_m: Any = None,
+        free_moment_nm: Any = None,
+        markers: Optional[Mapping[str, Any]] = None,
+        marker_rate_hz: Optional[float] = None,
+        mass_kg: Optional[float] = None,
+        name: str = "arrays",
+        settings: Optional[Mapping[str, Any]] = None,
+        **kwargs: Any,
+    ) -> "Trial":
+        """A trial from arrays loaded elsewhere (ezc3d, pyomeca, kineticstoolkit), calibrated as
+        a file's would be (plate zero, body weight, CoM, leg).
+
+        ``force_n``: the ground-reaction force, N, (n, 3), or one (n, 3) per plate ((k, n, 3) or
+        a list), at ``rate_hz``, in the lab frame (Z up; or Y up, found from the forces as for
+        the files, ``ingest.vertical_axis``). ``cop_m``: the CoP per plate, m, the same shapes,
+        NaN where undefined (needed for the leg, not for ``ingest.com="force"``).
+        ``free_moment_nm``: the free moment at the CoP, N·m (default none). ``markers``: name →
+        (m, 3) positions in m (NaN where missing) at ``marker_rate_hz``, from the same instant
+        as the force; named as a marker set expects (``ingest.marker_set``). ``mass_kg`` is
+        checked against the body weight as a manifest's mass is. ``name`` stands for the file
+        name in messages. Every array is checked as a file's rows are: a NaN force is refused,
+        naming the plate and sample.
+        """
+
+        def per_plate(a: Any, what: str) -> List[List[List[float]]]:
+            if a is None:
+                return []
+            if isinstance(a, (list, tuple)) and len(a) and np.ndim(a[0]) == 2:
+                arrays = [np.asarray(x, dtype=float) for x in a]
+            else:
+                x = np.asarray(a, dtype=float)
+                arrays = [x] if x.ndim == 2 else list(x)
+            for k, x in enumerate(arrays):
+                if x.ndim != 2 or x.shape[1] != 3:
+                    raise InputError(f"{name}: {what} of plate {k + 1}: expected an (n, 3) array, found shape {x.shape}")
+            return [x.tolist() for x in arrays]
+
+        forces = per_plate(force_n, "force_n")
+        names: List[str] = []
+        positions: List[List[List[float]]] = []
+        if markers:
+            if marker_rate_hz is None:
+                raise SettingError(f"{name}: markers given without marker_rate_hz")
+            for marker, p in markers.items():
+                x = np.asarray(p, dtype=float)
+                if x.ndim != 2 or x.shape[1] != 3:
+                    raise InputError(f"{name}: marker {marker!r}: expected an (m, 3) array, found shape {x.shape}")
+                names.append(str(marker))
+                positions.append(x.tolist())
+        native = _legspring.trial_from_arrays(
+            name,
+            float(rate_hz),
+            forces,
+            per_plate(cop_m, "cop_m"),
+            per_plate(free_moment_nm, "free_moment_nm"),
+            None if not markers else float(marker_rate_hz),
+            names,
+            positions,
+            mass_kg,
+            _settings(settings, kwargs),
+        )
+        return _trial(native)
+
     def __repr__(self) -> str:
         n = len(self.time_s)
         return (
@@ -126,7 +290,30 @@ def load_trial(path: PathLike, settings: Optional[Mapping[str, Any]] = None, **k
     Raises :class:`LegspringError` naming the file, the line or sample, what was expected and
     what was found.
     """
-    native = _legspring.load_trial(os.fspath(path), _settings(settings, kwargs))
+    return _trial(_legspring.load_trial(os.fspath(path), _settings(settings, kwargs)))
+
+
+@dataclass
+class Plate:
+    """One force plate as stored in the files."""
+
+    #: Name and model as exported.
+    name: str
+    kind: str
+    #: Sample rate, Hz.
+    rate_hz: float
+    #: Corners in the lab frame, m (4, 3).
+    corners_m: np.ndarray = field(repr=False)
+    #: Force on the plate, N, plate frame (n, 3).
+    force_n: np.ndarray = field(repr=False)
+    #: Moment about the sensor origin, N·m, plate frame (n, 3).
+    moment_nm: np.ndarray = field(repr=False)
+    #: Centre of pressure in the lab, m (n, 3); NaN below ``ingest.cop_min_force_n``.
+    cop_m: np.ndarray = field(repr=False)
+
+
+def _trial(native: Any) -> Trial:
+    """A :class:`Trial` of a native calibrated trial."""
     a = native.attributes()
     s = native.signals()
 
@@ -297,12 +484,46 @@ class Result:
         return f"Result(out={str(self.out)!r}, counts={c}, failures={len(self.failures)})"
 
 
+def _in_notebook() -> bool:
+    """Whether this is a Jupyter (IPython kernel) session."""
+    try:
+        from IPython import get_ipython  # type: ignore
+
+        shell = get_ipython()
+    except Exception:
+        return False
+    return shell is not None and shell.__class__.__name__ == "ZMQInteractiveShell"
+
+
+def _progress(progress: Union[None, bool, Callable[[int, int, str], Any]]) -> Tuple[Optional[Callable[[int, int, str], Any]], Any]:
+    """The callback for ``run(progress=…)`` and a bar to close after: a callable as given;
+    ``True`` (or ``None`` in a notebook) a tqdm bar when tqdm is installed; else none."""
+    if callable(progress):
+        return progress, None
+    if progress is False or (progress is None and not _in_notebook()):
+        return None, None
+    try:
+        from tqdm.auto import tqdm  # type: ignore
+    except ImportError:
+        return None, None
+    bar = tqdm(unit="trial", desc="legspring")
+
+    def tick(done: int, total: int, line: str) -> None:
+        bar.total = total
+        bar.n = done
+        bar.set_postfix_str(line.split("\n")[0][:60], refresh=False)
+        bar.refresh()
+
+    return tick, bar
+
+
 def run(
     path: PathLike,
     out: PathLike,
     settings: Optional[Mapping[str, Any]] = None,
     jobs: Optional[int] = None,
     force: bool = False,
+    progress: Union[None, bool, Callable[[int, int, str], Any]] = None,
     **kwargs: Any,
 ) -> Result:
     """Runs the cohort pipeline on a trial, a folder or a cohort with ``trials.csv`` into
@@ -311,8 +532,19 @@ def run(
     A trial that cannot be analysed is listed in ``Result.failures``; only a run that cannot
     start (no trials, bad settings, a locked output folder) raises :class:`LegspringError`.
     Settings are a dict of ``section.key`` names or keywords ``section__key=value``.
+
+    The run logs to the ``logging`` logger ``"legspring"`` (a line per trial at INFO, failures
+    and warnings at WARNING). ``progress`` is called as ``progress(done, total, line)`` after
+    each trial; ``True`` shows a tqdm bar (the default in a notebook, when tqdm is installed),
+    ``False`` nothing. Ctrl-C (``KeyboardInterrupt``) stops the run within a second: the trials
+    already finished stay in ``out``'s cache, and a new run reuses them.
     """
-    code = _legspring.run(os.fspath(path), os.fspath(out), _settings(settings, kwargs), jobs, force)
+    callback, bar = _progress(progress)
+    try:
+        code = _legspring.run(os.fspath(path), os.fspath(out), _settings(settings, kwargs), jobs, force, callback)
+    finally:
+        if bar is not None:
+            bar.close()
     return Result(Path(out), code)
 
 

@@ -1,7 +1,7 @@
 """Type stubs of the native module (crates/python): the functions legspring/__init__.py wraps."""
 
 from os import PathLike
-from typing import Any, Dict, Mapping, Optional, Union
+from typing import Any, Callable, Dict, Mapping, Optional, Union
 
 _Path = Union[str, PathLike[str]]
 
@@ -27,6 +27,8 @@ class NativeTrial:
         """Scalars and labels of the calibration."""
     def signals(self) -> Dict[str, list]:
         """Signals on the force time base as lists (NaN where missing)."""
+    def recording(self) -> Dict[str, Any]:
+        """What the files held: markers, plates as stored, events."""
 
 def inspect(path: _Path, settings: Optional[Mapping[str, Any]] = None) -> str:
     """`legspring inspect --json` of a trial, as JSON text."""
@@ -43,8 +45,11 @@ def run(
     settings: Optional[Mapping[str, Any]] = None,
     jobs: Optional[int] = None,
     force: bool = False,
+    progress: Optional[Callable[[int, int, str], Any]] = None,
 ) -> int:
-    """Runs the cohort pipeline; returns the exit code (1 when some trials failed)."""
+    """Runs the cohort pipeline, logging to the `legspring` logger and calling progress after
+    each trial; returns the exit code (1 when some trials failed). Ctrl-C raises
+    KeyboardInterrupt within a second."""
 
 def stats(
     input: _Path,
@@ -59,3 +64,20 @@ def stats(
     jobs: Optional[int] = None,
 ) -> str:
     """`legspring stats --json` as JSON text."""
+
+def explain_settings() -> str:
+    """Every setting with its default, kind, choices, unit, range and meaning, as JSON text."""
+
+def trial_from_arrays(
+    name: str,
+    rate_hz: float,
+    forces: list,
+    cops: list,
+    torques: list,
+    marker_rate_hz: Optional[float] = None,
+    marker_names: list = ...,
+    markers: list = ...,
+    mass_kg: Optional[float] = None,
+    settings: Optional[Mapping[str, Any]] = None,
+) -> NativeTrial:
+    """Makes and calibrates a trial from per-plate arrays and markers (lab frame)."""

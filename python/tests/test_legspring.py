@@ -173,3 +173,160 @@ def test_frames_have_no_label_or_boolean_traps_and_the_api_takes_paths_and_keywo
     assert len(repr(legspring.load_trial(TRIAL))) < 300
     r = legspring.run(SAMPLE, tmp_path / "kw", jobs=2, report__figures="none")
     assert r.run["settings"]["report"]["figures"] == "none"
+
+
+@pytest.fixture(scope="module")
+def cohort(tmp_path_factory):
+    """A simulated cohort large enough that a one-thread run takes seconds (90 trials of 20 s)."""
+    d = tmp_path_factory.mktemp("cohort") / "cohort"
+    subprocess.run([cli(), "simulate", "--out", str(d), "--subjects", "6", "--trials", "3", "--seconds", "20", "--seed", "7"], check=True, capture_output=True)
+    return d
+
+
+def test_the_run_logs_to_python_logging_and_calls_progress(tmp_path, caplog):
+    import logging
+
+    seen = []
+    with caplog.at_level(logging.INFO, logger="legspring"):
+        res = legspring.run(SAMPLE, tmp_path / "out", jobs=2, progress=lambda done, total, line: seen.append((done, total, line)))
+    assert res.exit_code == 0
+    assert sorted(d for d, _, _ in seen) == list(range(1, 13)) and {t for _, t, _ in seen} == {12}
+    assert all(" stances, " in line for _, _, line in seen)
+    records = [r for r in caplog.records if r.name == "legspring"]
+    messages = [r.getMessage() for r in records]
+    assert messages[0].startswith("12 trials from manifest "), messages[:3]
+    assert "12 trials (12 analysed, 0 unchanged), 0 failed" in messages[-1], messages[-1]
+    assert sum(" stances, " in m for m in messages) == 12
+    # A failed trial is a warning the default logging level shows.
+    bad = tmp_path / "bad"
+    (bad / "S09").mkdir(parents=True)
+    (bad / "S09" / "S09_1.2_1.tsv").write_text("NO_OF_FRAMES\t2\n")
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="legspring"):
+        legspring.run(bad, tmp_path / "bad_out", jobs=1, progress=False)
+    warnings = [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING]
+    assert any("1 trial(s) failed" in m for m in warnings) and any("S09/1.2/1" in m for m in warnings), warnings
+    # An exception in the callback stops the run and is raised.
+    with pytest.raises(ZeroDivisionError):
+        legspring.run(SAMPLE, tmp_path / "cb", jobs=1, progress=lambda d, t, l: 1 / 0)
+
+
+def test_ctrl_c_stops_a_run_within_a_second_and_keeps_the_cache(cohort, tmp_path):
+    import _thread
+    import threading
+    import time
+
+    out = tmp_path / "out"
+    sent = []
+
+    def interrupt():
+        sent.append(time.monotonic())
+        _thread.interrupt_main()
+
+    timer = threading.Timer(1.0, interrupt)
+    timer.start()
+    started = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        legspring.run(cohort, out, jobs=1)
+    raised = time.monotonic()
+    timer.cancel()
+    assert sent, f"the run ended in {raised - started:.1f} s, before the interrupt: make the cohort larger"
+    assert raised - sent[0] < 1.0, f"KeyboardInterrupt {raised - sent[0]:.2f} s after Ctrl-C"
+    cached = list((out / "cache").rglob("*.msgpack"))
+    assert 0 < len(cached) < 90, len(cached)
+    assert not (out / "run.json").exists()
+    # A new run reuses what was finished.
+    res = legspring.run(cohort, out, jobs=2)
+    assert res.run["counts"]["unchanged_cached"] == len(cached) and res.run["counts"]["trials"] == 90
+
+
+def test_settings_are_listed_with_units_ranges_and_meanings_and_errors_speak_python():
+    s = legspring.settings()
+    cli_docs = json.loads(subprocess.run([cli(), "settings", "--explain", "--json"], check=True, capture_output=True).stdout)
+    assert list(s.index) == [d["key"] for d in cli_docs]
+    c = s.loc["estimate.cutoff_hz"]
+    assert c["default"] == 25.0 and (c["min"], c["max"]) == (0.5, 200.0) and c["unit"].startswith("Hz")
+    assert c["keyword"] == "estimate__cutoff_hz" and "Cut-off" in c["meaning"]
+    m = s.loc["ingest.body_mass_kg"]
+    assert m["optional"] and m["default"] is None and m["unit"] == "kg"
+    assert "pairwise" in s.loc["estimate.method"]["choices"]
+    assert s["meaning"].str.len().min() > 0
+    # A setting's range as listed is the one enforced.
+    with pytest.raises(legspring.SettingError, match=r"from 0\.5 to 200 Hz"):
+        legspring.load_trial(TRIAL, estimate__cutoff_hz=201.0)
+    # Messages name the Python spellings, not the CLI's.
+    with pytest.raises(legspring.LegspringError) as e:
+        legspring.load_trial(TRIAL, estimate__no_such_setting=1)
+    assert "legspring.settings()" in str(e.value) and "`legspring settings`" not in str(e.value)
+
+
+def _trc_mot(d: Path):
+    """A simulated TRC + MOT trial (Y up, markers in mm) and its arrays as numpy reads them."""
+    subprocess.run([cli(), "simulate", "--out", str(d), "--subjects", "1", "--conditions", "2.2", "--trials", "1", "--seconds", "12", "--format", "trc-mot", "--seed", "3"], check=True, capture_output=True)
+    trc = d / "S01" / "S01_2.2_1.trc"
+    names = [n for n in trc.read_text().splitlines()[3].split("\t")[2:] if n]
+    markers = np.loadtxt(trc, skiprows=6, ndmin=2)
+    mot = np.loadtxt(d / "S01" / "S01_2.2_1.mot", skiprows=6, ndmin=2)
+    rate = 1.0 / np.median(np.diff(mot[:, 0]))
+    positions = {n: markers[:, 2 + 3 * k : 5 + 3 * k] / 1000.0 for k, n in enumerate(names)}
+    return trc, mot, rate, positions
+
+
+def test_a_trial_from_arrays_is_the_trial_read_from_its_files(tmp_path):
+    trc, mot, rate, positions = _trc_mot(tmp_path / "sim")
+    from_files = legspring.load_trial(trc)
+    arrays = legspring.Trial.from_arrays(
+        force_n=mot[:, 1:4], cop_m=mot[:, 4:7], free_moment_nm=mot[:, 7:10], rate_hz=rate,
+        markers=positions, marker_rate_hz=1000.0, name="S01_2.2_1 (arrays)",
+    )
+    assert arrays.body_weight_source == from_files.body_weight_source
+    assert arrays.body_weight_n == pytest.approx(from_files.body_weight_n, rel=1e-9)
+    assert arrays.l_init_m == pytest.approx(from_files.l_init_m, rel=1e-9)
+    np.testing.assert_allclose(arrays.com_m, from_files.com_m, rtol=0, atol=1e-9)
+    a, f = legspring.analyse(arrays), legspring.analyse(from_files)
+    assert [s.rejected for s in a] == [s.rejected for s in f] and sum(s.rejected is None for s in a) >= 10
+    for x, y in zip(a, f):
+        assert x.touchdown_s == pytest.approx(y.touchdown_s, abs=1e-9)
+        for k in ("stiffness_dimless", "stiffness_n_per_m", "rest_length_linit"):
+            if x.rejected is None:
+                np.testing.assert_allclose(x.profile[k], y.profile[k], rtol=1e-7, equal_nan=True)
+    # K in N/m is K·BW/l_init of the dimensionless one.
+    s = next(x for x in a if x.rejected is None)
+    np.testing.assert_allclose(s.profile["stiffness_n_per_m"], s.profile["stiffness_dimless"] * arrays.body_weight_n / arrays.l_init_m, rtol=1e-12)
+    # Force only, and arrays checked as a file's rows are.
+    force_com = legspring.Trial.from_arrays(
+        force_n=mot[:, 1:4], cop_m=mot[:, 4:7], rate_hz=rate, markers=positions, marker_rate_hz=1000.0, ingest__com="force"
+    )
+    assert force_com.com_source == "force"
+    np.testing.assert_allclose(force_com.com_m, legspring.load_trial(trc, ingest__com="force").com_m, rtol=0, atol=1e-9)
+    # Force alone: a CoM needs the standing height (as for a force-only file).
+    assert legspring.Trial.from_arrays(force_n=mot[:, 1:4], rate_hz=rate).com_m is None
+    force_only = legspring.Trial.from_arrays(force_n=mot[:, 1:4], cop_m=mot[:, 4:7], rate_hz=rate, ingest__l_init_m=1.0)
+    assert force_only.com_source == "force" and force_only.l_init_m == pytest.approx(1.0, abs=1e-3)
+    bad = mot[:, 1:4].copy()
+    bad[1234, 1] = np.nan
+    with pytest.raises(legspring.InputError, match=r"sample 1234.*finite force \(plate 1, y\)"):
+        legspring.Trial.from_arrays(force_n=bad, rate_hz=rate, name="mine")
+    with pytest.raises(legspring.InputError, match="marker 'HEAD'"):
+        legspring.Trial.from_arrays(force_n=mot[:, 1:4], rate_hz=rate, markers={"HEAD": np.zeros((5, 2))}, marker_rate_hz=100.0)
+    with pytest.raises(legspring.InputError, match="rate"):
+        legspring.Trial.from_arrays(force_n=mot[:, 1:4], rate_hz=0.0)
+
+
+def test_a_trial_carries_its_markers_plates_events_and_converts(tmp_path):
+    trc, mot, rate, positions = _trc_mot(tmp_path / "sim")
+    tr = legspring.load_trial(trc)
+    assert set(tr.markers) == set(positions)
+    # Read Y-up, held Z-up: the file's Y is legspring's Z.
+    np.testing.assert_allclose(tr.markers["HEAD"][:, 2], positions["HEAD"][:, 1], atol=1e-9)
+    assert len(tr.plates) == 1 and tr.plates[0].force_n.shape == (len(mot), 3)
+    assert tr.events.empty and list(tr.events.columns) == ["label", "context", "time_s"]
+    df = tr.to_pandas()
+    assert df.index.name == "time_s" and len(df) == len(tr.time_s)
+    assert {"grf_z_n", "cop_x_m", "com_z_m", "leg_length_m"} <= set(df.columns)
+    np.testing.assert_array_equal(df["grf_z_n"].to_numpy(), tr.force_n[:, 2])
+    xr = pytest.importorskip("xarray")
+    ds = tr.to_xarray()
+    assert isinstance(ds, xr.Dataset) and ds["force_n"].attrs["units"] == "N"
+    assert ds["com_m"].sel(axis="z").values.shape == tr.time_s.shape
+    assert ds.attrs["body_weight_n"] == tr.body_weight_n

@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 const HUM_REACH_S: f64 = 0.25;
 
 /// Settings of the estimate stage; every field has a documented default.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct EstimateSettings {
     /// Butterworth order (default 5).
@@ -67,7 +67,9 @@ pub struct EstimateSettings {
 }
 
 /// Which spring methods' profiles a stance keeps.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum ProfileMethods {
     /// The method in use (`estimate.method`).
@@ -369,6 +371,16 @@ pub struct StanceAnalysis {
     /// stances only).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub other_profiles: Vec<StanceProfile>,
+}
+
+impl StanceProfile {
+    /// Stiffness K in N/m: `stiffness_dimless` · BW / l_init.
+    pub fn stiffness_n_per_m(&self, body_weight_n: f64, l_init_m: f64) -> Vec<Option<f64>> {
+        self.stiffness_dimless
+            .iter()
+            .map(|k| k.map(|k| k * body_weight_n / l_init_m))
+            .collect()
+    }
 }
 
 /// The analysis of one trial.

@@ -11,7 +11,9 @@ use biquad::{Biquad, Coefficients, DirectForm2Transposed};
 use serde::{Deserialize, Serialize};
 
 /// Edge handling before forward-backward filtering (scipy's `padtype`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Padding {
     /// Odd extension `2·x[0] − x[k]` (scipy default).

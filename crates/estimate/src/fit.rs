@@ -15,7 +15,9 @@ use clarabel::solver::{
 use serde::{Deserialize, Serialize};
 
 /// Which solver runs the pair QPs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum QpSolver {
     /// The optimality conditions directly (default): each pair's QP has two unknowns and a few
@@ -96,7 +98,7 @@ pub struct PairFit {
 }
 
 /// Fit settings.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct FitSettings {
     /// Solver (default `kkt`).

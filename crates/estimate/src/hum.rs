@@ -5,7 +5,9 @@
 use serde::{Deserialize, Serialize};
 
 /// Which mains hum is taken out of the unfiltered leg force before the contact edges are placed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 pub enum MainsHum {
     /// Nothing is removed (default).
     #[default]

@@ -126,7 +126,9 @@ pub struct Verdict {
 }
 
 /// What a failing verdict does.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum QcPolicy {
     /// Flag it (tables, pages, the run log); keep the stances (default).
@@ -138,7 +140,7 @@ pub enum QcPolicy {
 
 /// Thresholds of the verdicts, each chosen on the lab-like cohort and the committed sample
 /// (BENCHMARKS.md) far outside what correct trials give.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct QcSettings {
     /// What a failing verdict does (default `warn`).

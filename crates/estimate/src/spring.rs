@@ -14,7 +14,9 @@
 use serde::{Deserialize, Serialize};
 
 /// How a stance's force and leg length become stiffness and rest length.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Method {
     /// Constant spring over each pair of samples (thesis ch. 4; the secant −ΔF/ΔL).

@@ -6,7 +6,9 @@ use ingest::numeric::crossing_fraction;
 use serde::{Deserialize, Serialize};
 
 /// Where touchdown and takeoff are placed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum EdgeDetection {
     /// Threshold crossing of the filtered force (lands 3–5 ms early: the filter smears edges).

@@ -38,6 +38,45 @@ pub fn setting(key: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), In
     range(Source::Setting, key, v, lo, hi, unit)
 }
 
+/// A range rule as a check applied it: what `legspring settings --explain` shows for a key.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rule {
+    /// `section.key` or `--flag`.
+    pub key: String,
+    /// Smallest value allowed.
+    pub lo: f64,
+    /// Largest value allowed.
+    pub hi: f64,
+    /// The unit (and any condition) the message names; empty for a count.
+    pub unit: String,
+}
+
+thread_local! {
+    /// The rules applied on this thread while [`rules_applied`] listens.
+    static LISTENING: std::cell::RefCell<Option<Vec<Rule>>> = const { std::cell::RefCell::new(None) };
+}
+
+/// Runs `checks` and returns every range rule they applied (passed or not), in order: the
+/// ranges a settings explanation shows are, by construction, those the validation enforces.
+pub fn rules_applied(checks: impl FnOnce()) -> Vec<Rule> {
+    LISTENING.with(|l| *l.borrow_mut() = Some(Vec::new()));
+    checks();
+    LISTENING.with(|l| l.borrow_mut().take().unwrap_or_default())
+}
+
+fn heard(key: &str, lo: f64, hi: f64, unit: &str) {
+    LISTENING.with(|l| {
+        if let Some(rules) = l.borrow_mut().as_mut() {
+            rules.push(Rule {
+                key: key.into(),
+                lo,
+                hi,
+                unit: unit.into(),
+            });
+        }
+    });
+}
+
 /// Checks that a number is finite and in `[lo, hi]`.
 pub fn range(
     kind: Source,
@@ -47,6 +86,7 @@ pub fn range(
     hi: f64,
     unit: &str,
 ) -> Result<(), InvalidSetting> {
+    heard(key, lo, hi, unit);
     if v.is_finite() && v >= lo && v <= hi {
         Ok(())
     } else {
@@ -61,6 +101,7 @@ pub fn range(
 
 /// Checks that a count is in `[lo, hi]`.
 pub fn count(kind: Source, key: &str, v: u64, lo: u64, hi: u64) -> Result<(), InvalidSetting> {
+    heard(key, lo as f64, hi as f64, "");
     if (lo..=hi).contains(&v) {
         Ok(())
     } else {

@@ -38,7 +38,7 @@ pub const DEFAULT_MARKERS: [&str; 17] = [
 /// The marker on one landmark, or several whose mean position is the landmark (e.g. the head
 /// centre from four head markers). TOML: `head = "HEAD"` or `head = ["LFHD", "RFHD", "LBHD",
 /// "RBHD"]`.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(untagged)]
 pub enum Landmark {
     /// One marker.
@@ -59,7 +59,7 @@ impl Landmark {
 
 /// Which marker(s) serve each landmark. TOML: `head = "HEAD"`, `left_shoulder = "LSHO"`, …, or a
 /// list of markers whose mean is the landmark.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct MarkerMap {
     /// Marker(s) on the head landmark.
@@ -152,7 +152,9 @@ impl MarkerMap {
 
 /// A built-in marker set: a [`MarkerMap`] shipped as a TOML file in `crates/ingest/marker_sets/`,
 /// each file saying where its names come from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 pub enum MarkerSet {
     /// The thesis's 17 markers, one per landmark (default).
     #[default]
@@ -378,7 +380,9 @@ pub fn dempster_com(p: &[Vec3; 17]) -> Vec3 {
 }
 
 /// What to do with a gap longer than the fill limit.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum GapPolicy {
     /// Fail the trial with an error naming the marker and the frames.

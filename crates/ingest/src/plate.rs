@@ -20,7 +20,9 @@ pub fn v3(a: Vec3) -> Vector3<f64> {
 }
 
 /// Units of exported moments (QTM versions differ).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum MomentUnit {
     /// Newton-metres.
@@ -205,6 +207,21 @@ impl ForcePlate {
     /// Duration in seconds.
     pub fn duration_s(&self) -> f64 {
         self.samples() as f64 / self.rate_hz
+    }
+
+    /// The CoP per sample in the lab frame (m), from force and moment; `None` below
+    /// `min_force_n` of vertical force ([`PlateGeometry::cop_plate`]).
+    pub fn cop_lab_m(&self, min_force_n: f64) -> Vec<Option<Vec3>> {
+        let frame = self.geometry.frame();
+        self.force_n
+            .iter()
+            .zip(&self.moment_nm)
+            .map(|(f, m)| {
+                self.geometry
+                    .cop_plate(*f, *m, min_force_n)
+                    .map(|c| frame.point_to_lab(c))
+            })
+            .collect()
     }
 
     /// Short spikes of the force magnitude: runs of at most [`SPIKE_MAX_SAMPLES`] samples that

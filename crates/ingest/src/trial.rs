@@ -11,7 +11,7 @@ use std::path::PathBuf;
 
 /// How the first quiet-standing window is found (docs/method.md §1): a seed window with a
 /// steady load, extended while a short moving mean stays in a band around the seed mean.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct QuietSettings {
     /// Shortest window accepted, s (default 1.0).
@@ -89,7 +89,9 @@ impl QuietSettings {
 pub const STANDARD_GRAVITY_M_S2: f64 = 9.81;
 
 /// How the unloaded-plate offset is removed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Zeroing {
     /// Leave the signal as recorded.
@@ -113,7 +115,9 @@ pub enum Zeroing {
 }
 
 /// Which plates make up the ground-reaction force.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum PlateCombination {
     /// Sum every plate with at least 5 % of the largest mean load; CoP weighted by the
@@ -125,7 +129,7 @@ pub enum PlateCombination {
 }
 
 /// Settings of ingest and calibration; every field has a documented default.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct IngestSettings {
     /// The built-in marker set (default `thesis17`; `plug-in-gait`), used unless a map is given.
@@ -241,7 +245,9 @@ impl LInitSource {
 }
 
 /// Where the centre of mass comes from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum ComSource {
     /// Dempster's segment model on the markers (the thesis's).

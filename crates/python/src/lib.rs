@@ -3,6 +3,7 @@
 //! become numpy arrays in `python/legspring/__init__.py`; missing samples are NaN there.
 //! Errors raise `LegspringError` with the CLI's message (file, line or sample, expected, found).
 
+use legspring::watch::{Level, Watcher};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
@@ -40,7 +41,7 @@ pyo3::create_exception!(
 /// subclass of its kind (a bad input, a bad setting, no usable stance), else LegspringError.
 fn py_err(e: impl Into<anyhow::Error>) -> PyErr {
     let e = e.into();
-    let message = format!("{e:#}");
+    let message = python_spelling(&format!("{e:#}"));
     let no_stances = |c: &(dyn std::error::Error + 'static)| {
         matches!(
             c.downcast_ref::<estimate::EstimateError>(),
@@ -63,6 +64,20 @@ fn py_err(e: impl Into<anyhow::Error>) -> PyErr {
         }
     }
     LegspringError::new_err(message)
+}
+
+/// A message of the pipeline with the CLI's ways of giving a setting in Python's:
+/// `--set section.key=…` becomes `section__key=…` (a keyword argument; or `{"section.key": …}`),
+/// and `legspring settings` becomes `legspring.settings()`.
+fn python_spelling(message: &str) -> String {
+    let mut out = message.replace("`legspring settings`", "`legspring.settings()`");
+    while let Some(at) = out.find("--set ") {
+        let rest = &out[at + 6..];
+        let end = rest.find(['=', ' ', ')', ',']).unwrap_or(rest.len());
+        let keyword = rest[..end].replace('.', "__");
+        out = format!("{}{keyword}{}", &out[..at], &rest[end..]);
+    }
+    out
 }
 
 /// A Python value as a TOML value (bool, int, float, str, list/tuple, dict).
@@ -129,11 +144,34 @@ fn inspect(
     })
 }
 
-/// A calibrated trial held on the Rust side, with the settings it was loaded with.
+/// A calibrated trial held on the Rust side, with the settings it was loaded with and what its
+/// files held before calibration (markers, plates as stored, events).
 #[pyclass(module = "legspring._legspring", frozen)]
 struct NativeTrial {
     trial: ingest::Trial,
     settings: legspring::run::Settings,
+    points: Option<ingest::MarkerData>,
+    plates: Vec<ingest::ForcePlate>,
+    events: Vec<ingest::Event>,
+}
+
+impl NativeTrial {
+    /// Calibrates a recording, keeping its markers, plates and events beside the trial.
+    fn calibrated(
+        rec: ingest::Recording,
+        settings: legspring::run::Settings,
+        mass_kg: Option<f64>,
+    ) -> anyhow::Result<NativeTrial> {
+        let (points, plates, events) = (rec.points.clone(), rec.plates.clone(), rec.events.clone());
+        let trial = ingest::trial::calibrate(rec, &settings.ingest, mass_kg)?;
+        Ok(NativeTrial {
+            trial,
+            settings,
+            points,
+            plates,
+            events,
+        })
+    }
 }
 
 fn nan3(v: &[Option<[f64; 3]>]) -> Vec<[f64; 3]> {
@@ -190,6 +228,113 @@ impl NativeTrial {
         }
         Ok(d)
     }
+
+    /// What the files held: markers (rate, names, positions in m, lab frame, NaN where
+    /// missing), each plate as stored (name, kind, rate, corners in the lab, force and moment
+    /// in the plate frame, CoP in the lab, NaN below `ingest.cop_min_force_n`), and events.
+    fn recording<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        if let Some(m) = &self.points {
+            let markers = PyDict::new(py);
+            markers.set_item("rate_hz", m.rate_hz)?;
+            markers.set_item("names", m.names.clone())?;
+            markers.set_item(
+                "positions_m",
+                m.positions_m.iter().map(|p| nan3(p)).collect::<Vec<_>>(),
+            )?;
+            d.set_item("markers", markers)?;
+        }
+        let plates = PyList::empty(py);
+        for p in &self.plates {
+            let plate = PyDict::new(py);
+            plate.set_item("name", p.name.clone())?;
+            plate.set_item("kind", p.kind.clone())?;
+            plate.set_item("rate_hz", p.rate_hz)?;
+            plate.set_item("corners_m", p.geometry.corners_m.to_vec())?;
+            plate.set_item("force_n", p.force_n.clone())?;
+            plate.set_item("moment_nm", p.moment_nm.clone())?;
+            plate.set_item(
+                "cop_m",
+                nan3(&p.cop_lab_m(self.settings.ingest.cop_min_force_n)),
+            )?;
+            plates.append(plate)?;
+        }
+        d.set_item("plates", plates)?;
+        let events = PyList::empty(py);
+        for e in &self.events {
+            events.append((e.label.clone(), e.context.clone(), e.time_s))?;
+        }
+        d.set_item("events", events)?;
+        Ok(d)
+    }
+}
+
+/// NaN coordinates as missing: a point with all three NaN is `None`.
+fn point(p: [f64; 3]) -> Option<[f64; 3]> {
+    (!p.iter().all(|c| c.is_nan())).then_some(p)
+}
+
+/// Makes and calibrates a trial from arrays (`Trial.from_arrays`): per plate a force (n, 3) in
+/// N, a CoP (n, 3) in m (NaN where undefined; an empty list for none) and a free moment
+/// (n, 3) in N·m (empty for none), all in the lab frame at `rate_hz`; markers (names and
+/// (m, 3) positions in m, NaN where missing) at `marker_rate_hz` from the same instant.
+#[pyfunction]
+#[pyo3(signature = (name, rate_hz, forces, cops, torques, marker_rate_hz=None, marker_names=Vec::new(), markers=Vec::new(), mass_kg=None, settings=None))]
+#[allow(clippy::too_many_arguments)]
+fn trial_from_arrays(
+    py: Python<'_>,
+    name: String,
+    rate_hz: f64,
+    forces: Vec<Vec<[f64; 3]>>,
+    cops: Vec<Vec<[f64; 3]>>,
+    torques: Vec<Vec<[f64; 3]>>,
+    marker_rate_hz: Option<f64>,
+    marker_names: Vec<String>,
+    markers: Vec<Vec<[f64; 3]>>,
+    mass_kg: Option<f64>,
+    settings: Option<&Bound<'_, PyDict>>,
+) -> PyResult<NativeTrial> {
+    let s = self::settings(settings)?;
+    py.detach(move || {
+        let mut cops = cops.into_iter();
+        let mut torques = torques.into_iter();
+        let plates = forces
+            .into_iter()
+            .map(|force_n| ingest::formats::arrays::ArrayPlate {
+                force_n,
+                cop_m: cops
+                    .next()
+                    .unwrap_or_default()
+                    .into_iter()
+                    .map(point)
+                    .collect(),
+                torque_nm: torques.next().unwrap_or_default(),
+            })
+            .collect();
+        let markers = marker_rate_hz.map(|rate_hz| ingest::formats::arrays::ArrayMarkers {
+            rate_hz,
+            names: marker_names,
+            positions_m: markers
+                .into_iter()
+                .map(|m| m.into_iter().map(point).collect())
+                .collect(),
+        });
+        let arrays = ingest::formats::arrays::Arrays {
+            name,
+            rate_hz,
+            plates,
+            markers,
+        };
+        let opts = ingest::formats::ReadOptions {
+            settings: &s.ingest,
+            markers: ingest::MarkerUse::Use,
+            contents: None,
+            purpose: ingest::formats::Purpose::Analysis,
+            spent_words: Default::default(),
+        };
+        let rec = ingest::formats::arrays_recording(arrays, &opts).map_err(py_err)?;
+        NativeTrial::calibrated(rec, s, mass_kg).map_err(py_err)
+    })
 }
 
 /// Reads and calibrates one trial (any format legspring reads).
@@ -203,8 +348,15 @@ fn load_trial(
     let s = self::settings(settings)?;
     py.detach(move || {
         let files = ingest::TrialFiles::discover(&path).map_err(py_err)?;
-        let trial = ingest::load(&files, &ingest::LoadOptions::new(&s.ingest)).map_err(py_err)?;
-        Ok(NativeTrial { trial, settings: s })
+        let opts = ingest::formats::ReadOptions {
+            settings: &s.ingest,
+            markers: ingest::MarkerUse::Use,
+            contents: None,
+            purpose: ingest::formats::Purpose::Analysis,
+            spent_words: Default::default(),
+        };
+        let rec = ingest::formats::read_recording(&files, &opts).map_err(py_err)?;
+        NativeTrial::calibrated(rec, s, None).map_err(py_err)
     })
 }
 
@@ -230,16 +382,133 @@ fn analyse(
         if let Some(stances) = v.get_mut("stances").and_then(|s| s.as_array_mut()) {
             for (j, s) in a.stances.iter().zip(stances) {
                 s["rejected_reason"] = j.rejected.map(|r| r.name()).into();
+                // K in N/m beside the dimensionless profile, as in the profiles table.
+                if let (Some(p), Some(out)) = (&j.profile, s.get_mut("profile")) {
+                    out["stiffness_n_per_m"] =
+                        serde_json::json!(p.stiffness_n_per_m(a.body_weight_n, a.l_init_m));
+                }
             }
         }
         Ok(v.to_string())
     })
 }
 
-/// Runs the cohort pipeline into `out` (as `legspring run`); returns the exit code (1 when some
-/// trials failed: they are listed in `out/run.json`).
+/// One thing a run told its watcher, carried to Python's main thread.
+enum Event {
+    /// A log line and its level.
+    Log(Level, String),
+    /// Trial `done` of `total` ended; its line and level.
+    Trial(usize, usize, String, Level),
+}
+
+/// The run's [`Watcher`] in Python: every event goes over a channel to the main thread, which
+/// alone calls Python (logging, the progress callback) and checks for Ctrl-C.
+struct ToPython {
+    events: std::sync::mpsc::Sender<Event>,
+    stop: std::sync::atomic::AtomicBool,
+}
+
+impl Watcher for ToPython {
+    fn log(&self, level: Level, line: &str) {
+        let _ = self.events.send(Event::Log(level, line.to_string()));
+    }
+    fn trial_done(&self, done: usize, total: usize, line: &str, level: Level) {
+        let _ = self
+            .events
+            .send(Event::Trial(done, total, line.to_string(), level));
+    }
+    fn stop_requested(&self) -> bool {
+        self.stop.load(std::sync::atomic::Ordering::Relaxed)
+    }
+}
+
+/// Python's `logging` level of a run's log line; a detail line takes the level of the line it
+/// belongs under.
+fn logging_level(level: Level, under: Level) -> u8 {
+    match level {
+        Level::Detail => logging_level(under, Level::Info),
+        Level::Info => 20,
+        Level::Warning => 30,
+    }
+}
+
+/// Runs `work` on a thread of its own, with `watcher` (the receiving end `events`), while this
+/// thread logs its lines to the `legspring` logger, calls `progress(done, total, line)`, and
+/// checks for Ctrl-C every 50 ms. On Ctrl-C (or an exception in `progress`) the run is asked
+/// to stop and that exception is raised once it has (trials already running finish and stay
+/// cached).
+fn watched<T: Send>(
+    py: Python<'_>,
+    progress: Option<&Bound<'_, PyAny>>,
+    work: impl FnOnce(&ToPython) -> anyhow::Result<T> + Send,
+) -> PyResult<T> {
+    let (tx, mut rx) = std::sync::mpsc::channel();
+    let watcher = ToPython {
+        events: tx,
+        stop: std::sync::atomic::AtomicBool::new(false),
+    };
+    let logger = py
+        .import("logging")?
+        .call_method1("getLogger", ("legspring",))?;
+    let mut raised: Option<PyErr> = None;
+    let mut under = Level::Info;
+    let result = std::thread::scope(|scope| {
+        let worker = scope.spawn(|| work(&watcher));
+        loop {
+            let (got, back) = py.detach(move || {
+                let got = rx.recv_timeout(std::time::Duration::from_millis(50));
+                (got, rx)
+            });
+            rx = back;
+            let handled = match got {
+                Ok(Event::Log(level, line)) => {
+                    let r = logger.call_method1("log", (logging_level(level, under), line));
+                    if level != Level::Detail {
+                        under = level;
+                    }
+                    r.map(drop)
+                }
+                Ok(Event::Trial(done, total, line, level)) => {
+                    let logged =
+                        logger.call_method1("log", (logging_level(level, under), line.clone()));
+                    match (logged, progress) {
+                        (Err(e), _) => Err(e),
+                        (Ok(_), Some(f)) => f.call1((done, total, line)).map(drop),
+                        (Ok(_), None) => Ok(()),
+                    }
+                }
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) if worker.is_finished() => break,
+                Err(_) => Ok(()),
+            };
+            let checked = handled.and_then(|()| py.check_signals());
+            if let (Err(e), None) = (checked, &raised) {
+                watcher
+                    .stop
+                    .store(true, std::sync::atomic::Ordering::Relaxed);
+                raised = Some(e);
+            }
+        }
+        // What the run said after its last event was taken.
+        while let Ok(Event::Log(level, line) | Event::Trial(_, _, line, level)) = rx.try_recv() {
+            let _ = logger.call_method1("log", (logging_level(level, under), line));
+        }
+        worker.join()
+    });
+    let result = result.map_err(|_| {
+        LegspringError::new_err("internal error: the run's thread panicked (please report it)")
+    })?;
+    match (raised, result) {
+        (Some(e), _) => Err(e),
+        (None, r) => r.map_err(py_err),
+    }
+}
+
+/// Runs the cohort pipeline into `out` (as `legspring run`), logging to the `legspring` logger
+/// and calling `progress(done, total, line)` after each trial; returns the exit code (1 when
+/// some trials failed: they are listed in `out/run.json`). Ctrl-C stops it within a second
+/// (`KeyboardInterrupt`), keeping the finished trials in the cache.
 #[pyfunction]
-#[pyo3(signature = (path, out, settings=None, jobs=None, force=false))]
+#[pyo3(signature = (path, out, settings=None, jobs=None, force=false, progress=None))]
 fn run(
     py: Python<'_>,
     path: PathBuf,
@@ -247,28 +516,20 @@ fn run(
     settings: Option<&Bound<'_, PyDict>>,
     jobs: Option<i64>,
     force: bool,
+    progress: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<u8> {
     let s = self::settings(settings)?;
     let jobs = worker_count(jobs)?;
-    py.detach(move || {
-        let code = legspring::run::run(
-            legspring::run::RunOptions {
-                path,
-                out,
-                jobs,
-                shard: None,
-                force,
-                mode: legspring::run::Mode::Analyse,
-            },
-            s,
-        )
-        .map_err(py_err)?;
-        Ok(if code == std::process::ExitCode::SUCCESS {
-            0
-        } else {
-            1
-        })
-    })
+    let options = legspring::run::RunOptions {
+        path,
+        out,
+        jobs,
+        shard: None,
+        force,
+        mode: legspring::run::Mode::Analyse,
+    };
+    let summary = watched(py, progress, move |w| legspring::run::run(options, s, w))?;
+    Ok(u8::from(!summary.all_succeeded()))
 }
 
 /// Compares conditions as `legspring stats --json` does; `permutations` 0 is random field
@@ -317,6 +578,12 @@ fn compare_conditions(
     })
 }
 
+/// Every setting explained (`legspring settings --explain --json` without values), as JSON text.
+#[pyfunction]
+fn explain_settings() -> PyResult<String> {
+    serde_json::to_string(&legspring::explain::explain()).map_err(py_err)
+}
+
 /// Worker threads for `jobs`, as joblib reads it: `None` or -1 all cores, -2 all but one, …;
 /// 0 and counts beyond `legspring::MAX_JOBS` are refused.
 fn worker_count(jobs: Option<i64>) -> PyResult<usize> {
@@ -346,9 +613,11 @@ fn _legspring(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<NativeTrial>()?;
     m.add_function(wrap_pyfunction!(inspect, m)?)?;
     m.add_function(wrap_pyfunction!(load_trial, m)?)?;
+    m.add_function(wrap_pyfunction!(trial_from_arrays, m)?)?;
     m.add_function(wrap_pyfunction!(analyse, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(compare_conditions, m)?)?;
+    m.add_function(wrap_pyfunction!(explain_settings, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

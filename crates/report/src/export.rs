@@ -67,19 +67,13 @@ pub fn trial_frame(
                 (0..n).map(|i| get(&p.moment_nm, i, c)).collect(),
             ));
         }
-        let frame = p.geometry.frame();
-        let cop: Vec<Option<[f64; 3]>> = (0..n)
-            .map(|i| {
-                let (fo, mo) = (p.force_n.get(i)?, p.moment_nm.get(i)?);
-                p.geometry
-                    .cop_plate(*fo, *mo, cop_min_force_n)
-                    .map(|c| frame.point_to_lab(c))
-            })
-            .collect();
+        let cop = p.cop_lab_m(cop_min_force_n);
         for (c, axis) in ["x", "y"].iter().enumerate() {
             cols.push(f(
                 format!("{pre}_cop_{axis}_m"),
-                cop.iter().map(|p| p.map(|p| p[c])).collect(),
+                (0..n)
+                    .map(|i| cop.get(i).copied().flatten().map(|p| p[c]))
+                    .collect(),
             ));
         }
     }

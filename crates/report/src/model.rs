@@ -24,7 +24,9 @@ impl TrialRecord {
 }
 
 /// How condition means weight the data.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Weighting {
     /// Mean of subject means: each subject counts once (default).
@@ -45,7 +47,9 @@ impl Weighting {
 }
 
 /// When conditions are split into groups of subjects.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum GroupingMode {
     /// Never split.
@@ -58,7 +62,7 @@ pub enum GroupingMode {
 }
 
 /// Grouping settings.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct GroupingSettings {
     /// Mode (default `named`).
@@ -138,7 +142,9 @@ impl Default for GroupingSettings {
 }
 
 /// Which pairs' spring values (K, L0, ΔL, E_spr, E_tot) enter the condition means.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum PairSelection {
     /// Every pair, as the thesis averaged (default; mid-stance pairs are ill-conditioned).
@@ -149,7 +155,9 @@ pub enum PairSelection {
 }
 
 /// Which figure formats to write.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Figures {
     /// No figures.
@@ -163,7 +171,9 @@ pub enum Figures {
 
 /// How far the VLS hopper (thesis ch. 2–3) is asked about each subject × condition's mean
 /// linear-VLS parameters.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum ModelPredictions {
     /// Not at all.
@@ -206,7 +216,9 @@ pub struct VlsPrediction {
 pub type Predictor<'a> = &'a (dyn Fn(VlsParameters, ModelPredictions) -> VlsPrediction + Sync);
 
 /// What happens to stances flagged as outliers.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum OutlierPolicy {
     /// Flag them (stances table, trial pages) and keep them in the means (default).
@@ -217,7 +229,7 @@ pub enum OutlierPolicy {
 }
 
 /// Outlier flagging (report::outliers).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct OutlierSettings {
     /// Flag or exclude (default `flag`).
@@ -237,7 +249,7 @@ impl Default for OutlierSettings {
 
 /// The index's "Conditions compared" section (report::compared): which tests on which
 /// quantities of the subjects' mean curves.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct StatsSettings {
     /// Tests run (default `["anova1rm"]`, with post hoc pairs; `regress` on conditions that
@@ -266,7 +278,7 @@ impl Default for StatsSettings {
 }
 
 /// Report settings.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct ReportSettings {
     /// Weighting of condition means (default `subject_means`).
@@ -291,7 +303,9 @@ pub struct ReportSettings {
 }
 
 /// Which HTML pages a run writes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Pages {
     /// `index.html` and a page per trial under `trials/` (default).

@@ -212,6 +212,7 @@ pub fn profile_rows(
     let mut q: Vec<Vec<Option<f64>>> = (0..QUANTITIES.len())
         .map(|_| Vec::with_capacity(rows))
         .collect();
+    let mut k_n_per_m: Vec<Option<f64>> = Vec::with_capacity(rows);
     let mut status: Vec<&str> = Vec::with_capacity(rows);
     let mut conditioning: Vec<Option<f64>> = Vec::with_capacity(rows);
     let mut well: Vec<bool> = Vec::with_capacity(rows);
@@ -220,7 +221,13 @@ pub fn profile_rows(
     let mut cond_number: Vec<Option<f64>> = Vec::with_capacity(rows);
     for (k, ((r, s, p), g)) in stances.iter().zip(&groups).enumerate() {
         let base = 100 * (first + k);
-        for j in range.start.max(base) - base..range.end.min(base + 100) - base {
+        let k_si = p.stiffness_n_per_m(r.analysis.body_weight_n, r.analysis.l_init_m);
+        let (lo, hi) = (
+            range.start.max(base) - base,
+            range.end.min(base + 100) - base,
+        );
+        k_n_per_m.extend_from_slice(&k_si[lo..hi]);
+        for j in lo..hi {
             subj.push(&r.subject);
             cond.push(&r.condition);
             grp.push(g);
@@ -249,6 +256,10 @@ pub fn profile_rows(
     ];
     for (k, (name, _, _)) in QUANTITIES.iter().enumerate() {
         cols.push(col_f(name, std::mem::take(&mut q[k])));
+        if *name == "stiffness_dimless" {
+            // K in N/m beside its dimensionless value (the table's only per-trial scaling).
+            cols.push(col_f("stiffness_n_per_m", std::mem::take(&mut k_n_per_m)));
+        }
     }
     cols.push(col_s("method", method));
     cols.push(col_s("fit_status", status));

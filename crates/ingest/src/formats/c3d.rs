@@ -59,7 +59,17 @@ fn moment_factor(units: &str) -> Option<f64> {
 }
 
 /// Handling of `FORCE_PLATFORM:ZERO` (a 1-based frame range meant as the unloaded baseline).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum C3dZero {
     /// Leave the channels as stored (default; as ezc3d).

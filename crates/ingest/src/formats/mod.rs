@@ -18,6 +18,7 @@
 //! | [`text`] | shared plumbing of the QTM text readers |
 //! | [`lab`] | shared plumbing of the formats without plate geometry, the vertical axis |
 
+pub mod arrays;
 pub mod bioware;
 pub mod c3d;
 pub mod lab;
@@ -172,11 +173,19 @@ impl ReadOptions<'_> {
 }
 
 /// Reads a trial's files into a [`Recording`], dispatching on the format; every recording's
-/// plates are then searched for short spikes ([`ForcePlate::spikes`]), each named in a warning
-/// with its sample and time.
+/// plates are then searched for short spikes, each named in a warning with its sample and time.
 pub fn read_recording(files: &TrialFiles, opts: &ReadOptions) -> Result<Recording> {
     opts.spent_words.set(0);
-    let mut rec = read_by_format(files, opts)?;
+    Ok(with_spike_warnings(read_by_format(files, opts)?))
+}
+
+/// A recording handed in as arrays ([`arrays`]), with the spike warnings a file's gets.
+pub fn arrays_recording(a: arrays::Arrays, opts: &ReadOptions) -> Result<Recording> {
+    Ok(with_spike_warnings(arrays::recording(a, opts)?))
+}
+
+/// The recording with a warning for each short spike of its plates ([`ForcePlate::spikes`]).
+fn with_spike_warnings(mut rec: Recording) -> Recording {
     for (k, p) in rec.plates.iter().enumerate() {
         for (start, n, peak) in p.spikes() {
             rec.warnings.push(format!(
@@ -188,7 +197,7 @@ pub fn read_recording(files: &TrialFiles, opts: &ReadOptions) -> Result<Recordin
             ));
         }
     }
-    Ok(rec)
+    rec
 }
 
 /// The recording as its format ([`registry`]) reads it.
