@@ -729,11 +729,19 @@ fn explained_text(s: &legspring::run::Settings) -> Result<String> {
             };
             what = vec![format!("{each}one of {}", c.join(", "))];
         }
-        if d["min"].is_number() && d["max"].is_number() {
+        if let (Some(lo), Some(hi)) = (d["min"].as_f64(), d["max"].as_f64()) {
+            // Whole bounds as integers (`1 to 10`, not `1.0 to 10.0`).
+            let num = |x: f64| {
+                if x.fract() == 0.0 && x.abs() < 1e15 {
+                    format!("{}", x as i64)
+                } else {
+                    format!("{x}")
+                }
+            };
             what.push(format!(
                 "{} to {}{}",
-                d["min"],
-                d["max"],
+                num(lo),
+                num(hi),
                 d["unit"]
                     .as_str()
                     .map(|u| format!(" {u}"))

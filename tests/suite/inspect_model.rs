@@ -364,3 +364,60 @@ fn export_writes_the_trial_sample_by_sample() {
     assert_eq!(out.status.code(), Some(2));
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn settings_explain_lists_every_key_with_its_range_and_the_toml_names_the_unset_ones() {
+    let json = legspring_ok(&[
+        "settings",
+        "--explain",
+        "--json",
+        "--set",
+        "estimate.cutoff_hz=30",
+    ]);
+    let docs: Vec<serde_json::Value> = serde_json::from_slice(&json.stdout).unwrap();
+    let text = String::from_utf8(
+        legspring_ok(&["settings", "--explain", "--set", "estimate.cutoff_hz=30"]).stdout,
+    )
+    .unwrap();
+    assert!(docs.len() > 80, "{} keys", docs.len());
+    for d in &docs {
+        let key = d["key"].as_str().unwrap();
+        assert!(
+            text.contains(&format!("\n{key} = ")) || text.starts_with(&format!("{key} = ")),
+            "{key} missing from the text"
+        );
+        assert!(
+            !d["meaning"].as_str().unwrap_or("").is_empty(),
+            "{key} has no meaning"
+        );
+    }
+    // The effective value, its enforced range with the unit, and the default beside it.
+    assert!(
+        text.contains("estimate.cutoff_hz = 30.0  (number; 0.5 to 200 Hz (and below the trial's Nyquist rate); default 25.0)"),
+        "{}",
+        text.lines().find(|l| l.starts_with("estimate.cutoff_hz")).unwrap_or("")
+    );
+    assert!(text.contains("estimate.filter_order = 5  (integer; 1 to 10)"));
+    let cutoff = docs
+        .iter()
+        .find(|d| d["key"] == "estimate.cutoff_hz")
+        .unwrap();
+    assert_eq!(
+        (cutoff["value"].as_f64(), cutoff["default"].as_f64()),
+        (Some(30.0), Some(25.0))
+    );
+    // Plain `settings` heads its TOML with the optional keys unset by default (absent below).
+    let toml = String::from_utf8(legspring_ok(&["settings"]).stdout).unwrap();
+    let unset = toml
+        .lines()
+        .find(|l| l.starts_with("# unset by default: "))
+        .unwrap();
+    assert!(
+        unset.contains("ingest.l_init_m") && unset.contains("ingest.body_mass_kg"),
+        "{unset}"
+    );
+    assert!(
+        !toml.lines().any(|l| l.starts_with("l_init_m")),
+        "an unset key was printed"
+    );
+}
