@@ -10,7 +10,7 @@ use common::best_of;
 fn main() {
     // The heap as the binary sets it up (the trials' buffers are not paid for in page faults
     // again and again: read + calibrate 10.3–16.1 → 9.0–10.1 ms in one sitting).
-    legspring::pad_the_heap();
+    pipeline::pad_the_heap();
     let dir = std::env::temp_dir().join(format!("legspring-split-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let spec = simulate::synth::TrialSpec {
@@ -90,7 +90,7 @@ fn main() {
     let (t_pred, stable) = best_of(5, || {
         rows.iter()
             .filter(|r| {
-                legspring::predict::predict(
+                pipeline::predict::predict(
                     report::VlsParameters {
                         stiffness: r[0],
                         stiffness_rate: r[1],

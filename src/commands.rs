@@ -5,12 +5,12 @@ use crate::cli::{
     PlatesArg, ProfileArg, RealismArg, RunArgs, SimulateArgs,
 };
 use anyhow::{Context, Result};
-use legspring::run::{build_settings, RunOptions};
+use pipeline::run::{build_settings, RunOptions};
 use std::process::ExitCode;
 
 /// Runs a command; `Ok` carries the exit code.
 pub fn dispatch(cli: Cli) -> Result<ExitCode> {
-    legspring::check_thread_variables(&|k| std::env::var(k).ok())?;
+    pipeline::check_thread_variables(&|k| std::env::var(k).ok())?;
     match cli.command {
         Command::Inspect(a) => inspect(a),
         Command::Export(a) => export(a),
@@ -21,7 +21,7 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Stats(a) => crate::stats_cmd::stats_cmd(a),
         Command::Merge(a) => {
             let settings = build_settings(a.settings.config.as_deref(), &a.settings.set)?;
-            let summary = legspring::run::merge(
+            let summary = pipeline::run::merge(
                 &a.out,
                 settings,
                 jobs_flag(a.jobs)?,
@@ -32,17 +32,17 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Settings(a) => {
             let s = build_settings(a.settings.config.as_deref(), &a.settings.set)?;
             match (a.explain, a.json) {
-                (true, true) => legspring::tell!("{}", explained_json(&s)?),
-                (true, false) => legspring::tell_text(&explained_text(&s)?),
+                (true, true) => crate::tell!("{}", explained_json(&s)?),
+                (true, false) => crate::terminal::tell_text(&explained_text(&s)?),
                 (false, _) => {
-                    let unset: Vec<String> = legspring::explain::explain()
+                    let unset: Vec<String> = pipeline::explain::explain()
                         .into_iter()
                         .filter(|d| d.optional && d.default.is_null())
                         .map(|d| d.key)
                         .collect();
-                    legspring::tell!("# legspring settings (`legspring settings --explain` gives each key's unit, range and meaning)");
-                    legspring::tell!("# unset by default: {}", unset.join(", "));
-                    legspring::tell_text(&toml::to_string_pretty(&s)?);
+                    crate::tell!("# legspring settings (`legspring settings --explain` gives each key's unit, range and meaning)");
+                    crate::tell!("# unset by default: {}", unset.join(", "));
+                    crate::terminal::tell_text(&toml::to_string_pretty(&s)?);
                 }
             }
             Ok(ExitCode::SUCCESS)
@@ -104,7 +104,7 @@ fn shard_from_slurm(get: &dyn Fn(&str) -> Option<String>) -> Result<(usize, usiz
     Ok(((offset / step) as usize + 1, count as usize))
 }
 
-use legspring::MAX_JOBS;
+use pipeline::MAX_JOBS;
 
 /// `--jobs`, or all cores, checked against [`MAX_JOBS`].
 pub(crate) fn jobs_flag(jobs: Option<usize>) -> Result<usize> {
@@ -127,14 +127,14 @@ fn run_cmd(a: RunArgs) -> Result<ExitCode> {
     let settings = build_settings(a.settings.config.as_deref(), &a.settings.set)?;
     let jobs = jobs_flag(a.jobs)?;
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
-    let summary = legspring::run::run(
+    let summary = pipeline::run::run(
         RunOptions {
             path: a.path,
             out: a.out,
             jobs,
             shard,
             force: a.force,
-            mode: legspring::run::Mode::Analyse,
+            mode: pipeline::run::Mode::Analyse,
         },
         settings,
         &crate::terminal::Terminal::new(),
@@ -143,7 +143,7 @@ fn run_cmd(a: RunArgs) -> Result<ExitCode> {
 }
 
 /// 0 when every trial gave a result, 1 when some failed (they are listed in run.json).
-fn exit_code(summary: legspring::run::RunSummary) -> ExitCode {
+fn exit_code(summary: pipeline::run::RunSummary) -> ExitCode {
     if summary.all_succeeded() {
         ExitCode::SUCCESS
     } else {
@@ -155,9 +155,9 @@ fn inspect(a: InspectArgs) -> Result<ExitCode> {
     let settings = build_settings(a.settings.config.as_deref(), &a.settings.set)?;
     let files = ingest::TrialFiles::discover(&a.trial)?;
     let inspection = ingest::describe::inspect(&files, &settings.ingest)?;
-    let diagnostics = legspring::inspect::diagnostics(&inspection, &settings.estimate);
-    let json = legspring::inspect::inspect_json(&inspection, diagnostics.as_ref());
-    let warnings: Vec<String> = legspring::inspect::warnings(&inspection)
+    let diagnostics = pipeline::inspect::diagnostics(&inspection, &settings.estimate);
+    let json = pipeline::inspect::inspect_json(&inspection, diagnostics.as_ref());
+    let warnings: Vec<String> = pipeline::inspect::warnings(&inspection)
         .into_iter()
         .cloned()
         .collect();
@@ -167,22 +167,22 @@ fn inspect(a: InspectArgs) -> Result<ExitCode> {
         ..
     } = inspection;
     if a.json {
-        legspring::tell!("{}", serde_json::to_string_pretty(&json)?);
+        crate::tell!("{}", serde_json::to_string_pretty(&json)?);
         return Ok(ExitCode::SUCCESS);
     }
     print_description(&description);
     match &calibration {
         Ok(t) => print_calibration(t),
-        Err(why) => legspring::tell!("calibration     not possible: {why}"),
+        Err(why) => crate::tell!("calibration     not possible: {why}"),
     }
     if let Some(c) = &diagnostics {
         print_diagnostics(&c.diagnostics);
         if let Some(why) = &c.missing {
-            legspring::tell!("                (stances not analysed: {why})");
+            crate::tell!("                (stances not analysed: {why})");
         }
     }
     for w in &warnings {
-        legspring::tell!("warning         {w}");
+        crate::tell!("warning         {w}");
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -209,7 +209,7 @@ fn export(a: ExportArgs) -> Result<ExitCode> {
     )?;
     let trial = ingest::describe::inspect_recording(rec.clone(), &settings.ingest).calibration;
     if let Err(why) = &trial {
-        legspring::say!("legspring: not calibrated ({why}); writing the plate signals as read");
+        crate::say!("legspring: not calibrated ({why}); writing the plate signals as read");
     }
     let mut df = report::export::trial_frame(
         &rec,
@@ -218,7 +218,7 @@ fn export(a: ExportArgs) -> Result<ExitCode> {
         settings.ingest.cop_min_force_n,
     )?;
     report::export::write_export(&a.out, &mut df)?;
-    legspring::say!(
+    crate::say!(
         "legspring: {} samples × {} columns to {}",
         df.height(),
         df.width(),
@@ -229,9 +229,9 @@ fn export(a: ExportArgs) -> Result<ExitCode> {
 
 /// `inspect` as text: what the recording holds.
 fn print_description(d: &ingest::describe::Description) {
-    legspring::tell!("file            {}", d.source.display());
+    crate::tell!("file            {}", d.source.display());
     for (i, p) in d.plates.iter().enumerate() {
-        legspring::tell!(
+        crate::tell!(
             "plate {}         {} [{}] {} Hz, {} samples ({:.3} s), sensor origin {:?} m, mean Fz {:.1} N",
             i + 1,
             p.name,
@@ -244,11 +244,11 @@ fn print_description(d: &ingest::describe::Description) {
         );
     }
     if d.plates.is_empty() {
-        legspring::tell!("plates          none");
+        crate::tell!("plates          none");
     }
     match &d.points {
         Some(p) => {
-            legspring::tell!(
+            crate::tell!(
                 "points          {} at {} Hz, {} frames ({:.3} s), stored in {}",
                 p.markers.len(),
                 p.rate_hz,
@@ -261,7 +261,7 @@ fn print_description(d: &ingest::describe::Description) {
                 }
             );
             for m in &p.markers {
-                legspring::tell!(
+                crate::tell!(
                     "                {:<12} {:5.1} % valid, {} gaps (longest {} frames)",
                     m.label,
                     100.0 * m.valid_fraction,
@@ -270,17 +270,17 @@ fn print_description(d: &ingest::describe::Description) {
                 );
             }
             match &p.marker_set.preset {
-                Some(name) => legspring::tell!("marker set      fits `{name}` (--set ingest.marker_set={name})"),
-                None => legspring::tell!(
+                Some(name) => crate::tell!("marker set      fits `{name}` (--set ingest.marker_set={name})"),
+                None => crate::tell!(
                     "marker set      no built-in set fits; the closest lacks {} (write [ingest.marker_map], see README)",
                     p.marker_set.unserved.join("; ")
                 ),
             }
         }
-        None => legspring::tell!("points          none"),
+        None => crate::tell!("points          none"),
     }
     if !d.analog.is_empty() {
-        legspring::tell!(
+        crate::tell!(
             "analog          {} channels at {} Hz: {}",
             d.analog.len(),
             d.analog[0].rate_hz,
@@ -292,7 +292,7 @@ fn print_description(d: &ingest::describe::Description) {
         );
     }
     for e in &d.events {
-        legspring::tell!(
+        crate::tell!(
             "event           {:.3} s  {} {}",
             e.time_s,
             e.label,
@@ -304,7 +304,7 @@ fn print_description(d: &ingest::describe::Description) {
 /// `inspect` as text: the calibration.
 fn print_calibration(trial: &ingest::Trial) {
     let k = trial.kinematics.as_ref();
-    legspring::tell!(
+    crate::tell!(
         "plate offset    residual in flight {:.2} N over {} samples{}",
         trial.offset.residual_n[2],
         trial.offset.flight_samples,
@@ -315,17 +315,17 @@ fn print_calibration(trial: &ingest::Trial) {
         }
     );
     match trial.quiet {
-        Some(q) => legspring::tell!("quiet standing  {:.2}–{:.2} s", q.start_s, q.end_s),
-        None => legspring::tell!("quiet standing  none"),
+        Some(q) => crate::tell!("quiet standing  {:.2}–{:.2} s", q.start_s, q.end_s),
+        None => crate::tell!("quiet standing  none"),
     }
-    legspring::tell!(
+    crate::tell!(
         "body weight     {:.1} N, mass {:.2} kg (from {})",
         trial.body_weight_n,
         trial.body_mass_kg,
         trial.body_weight_source.name()
     );
     if let Some(j) = ingest::first_jump(trial) {
-        legspring::tell!(
+        crate::tell!(
             "first jump      take-off {:.3} s at {:.3} m/s: {:.1} cm from the take-off velocity, {:.1} cm from the flight time ({:.3} s)",
             j.takeoff_s,
             j.takeoff_velocity_m_s,
@@ -336,13 +336,13 @@ fn print_calibration(trial: &ingest::Trial) {
     }
     match k {
         Some(k) => {
-            legspring::tell!(
+            crate::tell!(
                 "marker rate     {} Hz (linearly interpolated to the force rate)",
                 k.marker_rate_hz
             );
-            legspring::tell!("gaps filled     {}", k.filled_gaps.len());
+            crate::tell!("gaps filled     {}", k.filled_gaps.len());
             for g in &k.filled_gaps {
-                legspring::tell!(
+                crate::tell!(
                     "                {} frames {}..{}",
                     g.marker,
                     g.first_frame,
@@ -350,26 +350,26 @@ fn print_calibration(trial: &ingest::Trial) {
                 );
             }
             if !k.masked_gaps.is_empty() {
-                legspring::tell!("gaps masked     {}", k.masked_gaps.len());
+                crate::tell!("gaps masked     {}", k.masked_gaps.len());
             }
-            legspring::tell!(
+            crate::tell!(
                 "l_init          {:.4} m (from {})",
                 k.l_init_m,
                 k.l_init_source.name()
             );
         }
-        None => legspring::tell!("kinematics      none (force-only: no CoM, leg length or l_init)"),
+        None => crate::tell!("kinematics      none (force-only: no CoM, leg length or l_init)"),
     }
 }
 
 /// `inspect` as text: the CoM and calibration checks (docs/method.md §8).
 fn print_diagnostics(d: &estimate::trace::Diagnostics) {
-    legspring::tell!(
+    crate::tell!(
         "CoM             {}",
         d.com_source.map_or("none", |c| c.name())
     );
     if let Some(bw) = d.body_weight_fit_n {
-        legspring::tell!(
+        crate::tell!(
             "body weight fit {bw:.1} N from the force-integrated CoM ({:+.2} % of {:.1} N from {})",
             100.0 * (bw / d.body_weight_n - 1.0),
             d.body_weight_n,
@@ -377,20 +377,20 @@ fn print_diagnostics(d: &estimate::trace::Diagnostics) {
         );
     }
     match (d.flight_test_g, d.flight_test_se_g) {
-        (Some(f), se) => legspring::tell!(
+        (Some(f), se) => crate::tell!(
             "flight test     marker CoM accelerates at {f:.4}{} g in flight ({} flights; 1 = ballistic)",
             se.map(|se| format!(" ± {se:.4}")).unwrap_or_default(),
             d.flight_test_flights
         ),
-        (None, _) => legspring::tell!("flight test     none (no marker CoM or no flights)"),
+        (None, _) => crate::tell!("flight test     none (no marker CoM or no flights)"),
     }
     match d.stance_residual_m {
-        Some(r) => legspring::tell!(
+        Some(r) => crate::tell!(
             "stance test     marker CoM strays {:.2} mm from the force's double integral ({} stances)",
             1e3 * r,
             d.stance_residual_stances
         ),
-        None => legspring::tell!("stance test     none (no marker CoM or no stances between flights)"),
+        None => crate::tell!("stance test     none (no marker CoM or no stances between flights)"),
     }
 }
 
@@ -447,9 +447,9 @@ fn simulate_cmd(a: SimulateArgs) -> Result<ExitCode> {
         );
     }
     let rows = write_cohort(&spec, &a.out, |done, total| {
-        legspring::say!("simulated {done}/{total} trials")
+        crate::say!("simulated {done}/{total} trials")
     })?;
-    legspring::tell!(
+    crate::tell!(
         "wrote {} trials and {}",
         rows.len(),
         a.out.join("trials.csv").display()
@@ -631,8 +631,8 @@ fn model(a: ModelArgs) -> Result<ExitCode> {
         profile,
         damping: a.damping,
     };
-    let tol = legspring::predict::TOLERANCES;
-    let fixed = h.fixed_points(legspring::predict::apex_bound(a.stiffness), tol);
+    let tol = pipeline::predict::TOLERANCES;
+    let fixed = h.fixed_points(pipeline::predict::apex_bound(a.stiffness), tol);
     let mut out = Vec::new();
     for y in fixed {
         let lambda = h.eigenvalue(y, tol);
@@ -657,7 +657,7 @@ fn model(a: ModelArgs) -> Result<ExitCode> {
         }));
     }
     if a.json {
-        legspring::tell!(
+        crate::tell!(
             "{}",
             serde_json::to_string_pretty(
                 &serde_json::json!({"model": h, "periodic_solutions": out})
@@ -665,15 +665,15 @@ fn model(a: ModelArgs) -> Result<ExitCode> {
         );
         return Ok(ExitCode::SUCCESS);
     }
-    legspring::tell!("VLS hopper {:?}, D = {}", h.profile, a.damping);
+    crate::tell!("VLS hopper {:?}, D = {}", h.profile, a.damping);
     if out.is_empty() {
-        legspring::tell!(
+        crate::tell!(
             "no periodic solution with apex height in (1, {:.2}]",
             (a.stiffness / 2.0).clamp(1.5, 5.0)
         );
     }
     for s in out {
-        legspring::tell!(
+        crate::tell!(
             "fixed point Y* = {:.9}  λ = {:.6} ({})  robustness ΔY = {:.6}  f = {:.4} (dimensionless; {:.3} Hz for l_TD = 1 m)  F_max = {:.3} BW  C = {:.4}  η = {:.4}",
             s["apex_height"].as_f64().unwrap_or(f64::NAN),
             s["eigenvalue"].as_f64().unwrap_or(f64::NAN),
@@ -690,9 +690,9 @@ fn model(a: ModelArgs) -> Result<ExitCode> {
 }
 
 /// Each setting's explanation with its effective value `value` (from `s`) beside the default.
-fn explained_json(s: &legspring::run::Settings) -> Result<String> {
+fn explained_json(s: &pipeline::run::Settings) -> Result<String> {
     let values = serde_json::to_value(s)?;
-    let docs: Vec<serde_json::Value> = legspring::explain::explain()
+    let docs: Vec<serde_json::Value> = pipeline::explain::explain()
         .into_iter()
         .map(|d| {
             let value = d
@@ -711,7 +711,7 @@ fn explained_json(s: &legspring::run::Settings) -> Result<String> {
 
 /// The explanation as text: per setting a line `key = value  (kind, range unit; default D)` and
 /// its meaning indented below.
-fn explained_text(s: &legspring::run::Settings) -> Result<String> {
+fn explained_text(s: &pipeline::run::Settings) -> Result<String> {
     let docs: Vec<serde_json::Value> = serde_json::from_str(&explained_json(s)?)?;
     let mut text = String::new();
     for d in &docs {

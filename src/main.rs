@@ -10,12 +10,12 @@ mod terminal;
 use clap::Parser;
 
 fn main() -> std::process::ExitCode {
-    legspring::pad_the_heap();
+    pipeline::pad_the_heap();
     let args = cli::Cli::parse();
     match commands::dispatch(args) {
         Ok(code) => code,
         Err(e) => {
-            legspring::say!("error: {e:#}");
+            crate::say!("error: {e:#}");
             std::process::ExitCode::from(2)
         }
     }

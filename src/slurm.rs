@@ -13,7 +13,7 @@ fn quoted(flag: &str, value: &str) -> Result<String> {
     if let Some(c) = value.chars().find(|c| ingest::naming::is_unprintable(*c)) {
         anyhow::bail!(
             "{flag} `{}`: control characters (here U+{:04X}) cannot be passed to a job script",
-            legspring::terminal_text(value),
+            crate::terminal::terminal_text(value),
             c as u32
         );
     }
@@ -43,7 +43,7 @@ fn sbatch_word<'a>(flag: &str, v: &'a str, example: &str) -> Result<&'a str> {
     {
         anyhow::bail!(
             "{flag} `{}`: expected a value sbatch takes (letters, digits and : - _ . , only), e.g. {example}",
-            legspring::terminal_text(v)
+            crate::terminal::terminal_text(v)
         );
     }
     Ok(v)
@@ -143,7 +143,7 @@ pub fn slurm_cmd(a: SlurmArgs) -> Result<std::process::ExitCode> {
     // Every value is checked for the scripts first, then the settings the tasks will use are
     // checked here, not on the nodes.
     let (analyse, merge, submit) = scripts(&a)?;
-    legspring::run::build_settings(a.settings.config.as_deref(), &a.settings.set)?;
+    pipeline::run::build_settings(a.settings.config.as_deref(), &a.settings.set)?;
     match &a.write {
         Some(dir) => {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -163,14 +163,14 @@ pub fn slurm_cmd(a: SlurmArgs) -> Result<std::process::ExitCode> {
                 std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755))
                     .with_context(|| format!("making {} executable", p.display()))?;
             }
-            legspring::say!(
+            crate::say!(
                 "legspring: wrote analyse.sbatch, merge.sbatch and submit.sh to {}; run {}/submit.sh on the login node",
                 dir.display(),
                 dir.display()
             );
         }
         None => {
-            legspring::tell!(
+            crate::tell!(
                 "### analyse.sbatch\n{analyse}\n### merge.sbatch\n{merge}\n### submit.sh\n{submit}"
             );
         }

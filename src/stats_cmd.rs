@@ -8,7 +8,7 @@ use std::process::ExitCode;
 
 /// Runs one comparison and prints (or writes) its outcome.
 pub fn stats_cmd(a: StatsArgs) -> Result<ExitCode> {
-    let request = legspring::compare::Request {
+    let request = pipeline::compare::Request {
         input: a.input.clone(),
         quantity: a.quantity.clone(),
         test: a.test.parse().map_err(anyhow::Error::msg)?,
@@ -18,14 +18,14 @@ pub fn stats_cmd(a: StatsArgs) -> Result<ExitCode> {
         smoothness: a.smoothness.parse().map_err(anyhow::Error::msg)?,
         jobs: crate::commands::jobs_flag(a.jobs)?,
     };
-    let answer = legspring::compare::compare(&request)?;
+    let answer = pipeline::compare::compare(&request)?;
     if let Some(out) = &a.out {
-        legspring::compare::write_outcome(out, &answer.set, &answer.quantity, &answer.outcome)?;
+        pipeline::compare::write_outcome(out, &answer.set, &answer.quantity, &answer.outcome)?;
     }
     if a.json {
-        legspring::tell_text(&format!("{}\n", serde_json::to_string(&answer.outcome)?));
+        crate::terminal::tell_text(&format!("{}\n", serde_json::to_string(&answer.outcome)?));
     } else {
-        legspring::tell_text(&legspring::compare::describe(
+        crate::terminal::tell_text(&pipeline::compare::describe(
             &answer.outcome,
             &answer.quantity,
         ));

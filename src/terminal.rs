@@ -1,8 +1,8 @@
-//! The binary's [`Watcher`]: the run's log on stderr (through `say!`, so names are escaped and a
-//! closed pipe ends the log, never the run), with a progress bar on a terminal and a line per
-//! trial otherwise.
+//! What the binary writes: command output on stdout (`tell!`) and the log on stderr (`say!`),
+//! both escaped, and the [`Watcher`] that writes a run's log on stderr (a closed pipe ends the
+//! log, never the run), with a progress bar on a terminal and a line per trial otherwise.
 
-use legspring::watch::{Level, Watcher};
+use pipeline::watch::{Level, Watcher};
 use std::io::IsTerminal;
 
 /// The run's log on stderr.
@@ -35,8 +35,8 @@ impl Watcher for Terminal {
             Level::Warning => format!("legspring: warning: {line}"),
         };
         match &self.bar {
-            Some(b) => b.suspend(|| legspring::say_line(&text)),
-            None => legspring::say_line(&text),
+            Some(b) => b.suspend(|| say_line(&text)),
+            None => say_line(&text),
         }
     }
 
@@ -48,9 +48,9 @@ impl Watcher for Terminal {
                 }
                 b.set_length(total as u64);
                 b.set_position(done as u64);
-                b.set_message(legspring::terminal_text(line).into_owned());
+                b.set_message(terminal_text(line).into_owned());
             }
-            None => legspring::say_line(&format!("[{done}/{total}] {line}")),
+            None => say_line(&format!("[{done}/{total}] {line}")),
         }
     }
 }
@@ -61,4 +61,45 @@ impl Drop for Terminal {
             b.finish_and_clear();
         }
     }
+}
+
+/// Text for the terminal: names in messages come from other people's folders and manifests,
+/// so every unprintable character (an escape sequence, a carriage return, a bidirectional
+/// override) is shown escaped ([`ingest::naming::printable`]).
+pub fn terminal_text(s: &str) -> std::borrow::Cow<'_, str> {
+    ingest::naming::printable(s)
+}
+
+/// Writes one message line to stderr through [`terminal_text`]: the only way the binary and the
+/// run write their log (`eprintln!` is refused by clippy.toml). A closed or full stderr (`… 2>&1
+/// | head`) ends the log, never the run: write errors are ignored.
+#[macro_export]
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        $crate::terminal::say_line(&format!($($arg)*));
+    }};
+}
+
+/// Writes text to stdout through [`terminal_text`] (a command's output: `inspect`, `settings`,
+/// scripts); `tell!` adds a newline like `println!`, which clippy.toml refuses. A closed stdout
+/// (`legspring inspect x | head`) ends the output quietly: write errors are ignored.
+#[macro_export]
+macro_rules! tell {
+    ($($arg:tt)*) => {{
+        $crate::terminal::tell_text(&format!("{}\n", format_args!($($arg)*)));
+    }};
+}
+
+/// The text [`tell!`] writes: escaped (newlines and tabs kept), errors ignored.
+pub fn tell_text(text: &str) {
+    use std::io::Write;
+    let _ = std::io::stdout()
+        .lock()
+        .write_all(terminal_text(text).as_bytes());
+}
+
+/// The line [`say!`] writes: escaped, then written to stderr with its errors ignored.
+pub fn say_line(line: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr().lock(), "{}", terminal_text(line));
 }

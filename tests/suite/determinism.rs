@@ -76,7 +76,7 @@ fn a_report_from_cache_entries_is_byte_identical_and_a_damaged_entry_is_analysed
         .map(|e| e.unwrap().path())
         .filter(|p| {
             p.extension()
-                .is_some_and(|x| x == legspring::run::CACHE_EXTENSION)
+                .is_some_and(|x| x == pipeline::run::CACHE_EXTENSION)
         })
         .collect();
     assert_eq!(entries.len(), 8, "one entry per trial: {entries:?}");
@@ -194,7 +194,7 @@ fn killed_run_completes_on_rerun() {
                     e.as_ref().is_ok_and(|e| {
                         e.path()
                             .extension()
-                            .is_some_and(|x| x == legspring::run::CACHE_EXTENSION)
+                            .is_some_and(|x| x == pipeline::run::CACHE_EXTENSION)
                     })
                 })
                 .count()

@@ -3,7 +3,7 @@
 //! become numpy arrays in `python/legspring/__init__.py`; missing samples are NaN there.
 //! Errors raise `LegspringError` with the CLI's message (file, line or sample, expected, found).
 
-use legspring::watch::{Level, Watcher};
+use pipeline::watch::{Level, Watcher};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
@@ -116,7 +116,7 @@ fn to_toml(key: &str, v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
 }
 
 /// Settings from an optional dict of `section.key` → value (the CLI's `--set` names).
-fn settings(d: Option<&Bound<'_, PyDict>>) -> PyResult<legspring::run::Settings> {
+fn settings(d: Option<&Bound<'_, PyDict>>) -> PyResult<pipeline::run::Settings> {
     let mut overrides = Vec::new();
     if let Some(d) = d {
         for (k, v) in d.iter() {
@@ -124,7 +124,7 @@ fn settings(d: Option<&Bound<'_, PyDict>>) -> PyResult<legspring::run::Settings>
             overrides.push((key.clone(), to_toml(&key, &v)?));
         }
     }
-    legspring::run::build_settings_with(None, &overrides).map_err(py_err)
+    pipeline::run::build_settings_with(None, &overrides).map_err(py_err)
 }
 
 /// `inspect --json` of a trial, as JSON text.
@@ -139,8 +139,8 @@ fn inspect(
     py.detach(move || {
         let files = ingest::TrialFiles::discover(&path).map_err(py_err)?;
         let inspection = ingest::describe::inspect(&files, &s.ingest).map_err(py_err)?;
-        let diagnostics = legspring::inspect::diagnostics(&inspection, &s.estimate);
-        Ok(legspring::inspect::inspect_json(&inspection, diagnostics.as_ref()).to_string())
+        let diagnostics = pipeline::inspect::diagnostics(&inspection, &s.estimate);
+        Ok(pipeline::inspect::inspect_json(&inspection, diagnostics.as_ref()).to_string())
     })
 }
 
@@ -149,7 +149,7 @@ fn inspect(
 #[pyclass(module = "legspring._legspring", frozen)]
 struct NativeTrial {
     trial: ingest::Trial,
-    settings: legspring::run::Settings,
+    settings: pipeline::run::Settings,
     points: Option<ingest::MarkerData>,
     plates: Vec<ingest::ForcePlate>,
     events: Vec<ingest::Event>,
@@ -159,7 +159,7 @@ impl NativeTrial {
     /// Calibrates a recording, keeping its markers, plates and events beside the trial.
     fn calibrated(
         rec: ingest::Recording,
-        settings: legspring::run::Settings,
+        settings: pipeline::run::Settings,
         mass_kg: Option<f64>,
     ) -> anyhow::Result<NativeTrial> {
         let (points, plates, events) = (rec.points.clone(), rec.plates.clone(), rec.events.clone());
@@ -520,15 +520,15 @@ fn run(
 ) -> PyResult<u8> {
     let s = self::settings(settings)?;
     let jobs = worker_count(jobs)?;
-    let options = legspring::run::RunOptions {
+    let options = pipeline::run::RunOptions {
         path,
         out,
         jobs,
         shard: None,
         force,
-        mode: legspring::run::Mode::Analyse,
+        mode: pipeline::run::Mode::Analyse,
     };
-    let summary = watched(py, progress, move |w| legspring::run::run(options, s, w))?;
+    let summary = watched(py, progress, move |w| pipeline::run::run(options, s, w))?;
     Ok(u8::from(!summary.all_succeeded()))
 }
 
@@ -562,7 +562,7 @@ fn compare_conditions(
             seed,
         },
     };
-    let request = legspring::compare::Request {
+    let request = pipeline::compare::Request {
         input,
         quantity,
         test: test.parse().map_err(SettingError::new_err)?,
@@ -573,7 +573,7 @@ fn compare_conditions(
         jobs: worker_count(jobs)?,
     };
     py.detach(move || {
-        let answer = legspring::compare::compare(&request).map_err(py_err)?;
+        let answer = pipeline::compare::compare(&request).map_err(py_err)?;
         serde_json::to_string(&answer.outcome).map_err(py_err)
     })
 }
@@ -581,11 +581,11 @@ fn compare_conditions(
 /// Every setting explained (`legspring settings --explain --json` without values), as JSON text.
 #[pyfunction]
 fn explain_settings() -> PyResult<String> {
-    serde_json::to_string(&legspring::explain::explain()).map_err(py_err)
+    serde_json::to_string(&pipeline::explain::explain()).map_err(py_err)
 }
 
 /// Worker threads for `jobs`, as joblib reads it: `None` or -1 all cores, -2 all but one, …;
-/// 0 and counts beyond `legspring::MAX_JOBS` are refused.
+/// 0 and counts beyond `pipeline::MAX_JOBS` are refused.
 fn worker_count(jobs: Option<i64>) -> PyResult<usize> {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get()) as i64;
     let n = match jobs {
@@ -593,10 +593,10 @@ fn worker_count(jobs: Option<i64>) -> PyResult<usize> {
         Some(j) if j < 0 => (cores + 1 + j).max(1),
         Some(j) => j,
     };
-    if n < 1 || n > legspring::MAX_JOBS as i64 {
+    if n < 1 || n > pipeline::MAX_JOBS as i64 {
         return Err(LegspringError::new_err(format!(
             "jobs: expected 1 to {} (or -1 for all cores, -2 for all but one, …), found {}",
-            legspring::MAX_JOBS,
+            pipeline::MAX_JOBS,
             jobs.unwrap_or(n)
         )));
     }

@@ -7,8 +7,9 @@
 use std::path::{Path, PathBuf};
 
 /// Source folders whose code decides a trial's results and the report.
-const SOURCES: [&str; 6] = [
+const SOURCES: [&str; 7] = [
     "src",
+    "crates/pipeline/src",
     "crates/ingest/src",
     "crates/estimate/src",
     "crates/report/src",
@@ -17,14 +18,19 @@ const SOURCES: [&str; 6] = [
 ];
 
 fn main() {
+    // The workspace root, two folders above this crate.
     let root =
-        PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
+        PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"))
+            .join("../..");
     let mut files: Vec<PathBuf> = vec![root.join("Cargo.lock")];
     for dir in SOURCES {
-        println!("cargo:rerun-if-changed={dir}");
+        println!("cargo:rerun-if-changed={}", root.join(dir).display());
         walk(&root.join(dir), &mut files);
     }
-    println!("cargo:rerun-if-changed=Cargo.lock");
+    println!(
+        "cargo:rerun-if-changed={}",
+        root.join("Cargo.lock").display()
+    );
     files.sort();
     // FNV-1a over each file's path (relative) and bytes: stable across machines and compilers.
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;

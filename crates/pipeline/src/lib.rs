@@ -1,7 +1,8 @@
 //! The pipeline behind the `legspring` binary and the Python package: finding a cohort's
-//! trials, the cached parallel run and its report, the model predictions, and `inspect`'s JSON.
-//! The binary parses flags into these; the Python package passes its arguments to the same
-//! functions.
+//! trials, the cached parallel run and its report, the model predictions, the settings'
+//! explanation and `inspect`'s JSON. It prints nothing: a run reports through a
+//! [`watch::Watcher`] and returns a summary; the binary parses flags into these calls and
+//! prints, the Python package passes its arguments to the same functions.
 
 pub mod compare;
 pub mod discover;
@@ -38,47 +39,6 @@ pub fn check_thread_variables(get: &dyn Fn(&str) -> Option<String>) -> anyhow::R
         }
     }
     Ok(())
-}
-
-/// Text for the terminal: names in messages come from other people's folders and manifests,
-/// so every unprintable character (an escape sequence, a carriage return, a bidirectional
-/// override) is shown escaped ([`ingest::naming::printable`]).
-pub fn terminal_text(s: &str) -> std::borrow::Cow<'_, str> {
-    ingest::naming::printable(s)
-}
-
-/// Writes one message line to stderr through [`terminal_text`]: the only way the binary and the
-/// run write their log (`eprintln!` is refused by clippy.toml). A closed or full stderr (`… 2>&1
-/// | head`) ends the log, never the run: write errors are ignored.
-#[macro_export]
-macro_rules! say {
-    ($($arg:tt)*) => {{
-        $crate::say_line(&format!($($arg)*));
-    }};
-}
-
-/// Writes text to stdout through [`terminal_text`] (a command's output: `inspect`, `settings`,
-/// scripts); `tell!` adds a newline like `println!`, which clippy.toml refuses. A closed stdout
-/// (`legspring inspect x | head`) ends the output quietly: write errors are ignored.
-#[macro_export]
-macro_rules! tell {
-    ($($arg:tt)*) => {{
-        $crate::tell_text(&format!("{}\n", format_args!($($arg)*)));
-    }};
-}
-
-/// The text [`tell!`] writes: escaped (newlines and tabs kept), errors ignored.
-pub fn tell_text(text: &str) {
-    use std::io::Write;
-    let _ = std::io::stdout()
-        .lock()
-        .write_all(terminal_text(text).as_bytes());
-}
-
-/// The line [`say!`] writes: escaped, then written to stderr with its errors ignored.
-pub fn say_line(line: &str) {
-    use std::io::Write;
-    let _ = writeln!(std::io::stderr().lock(), "{}", terminal_text(line));
 }
 
 /// Asks glibc to grow the heap 64 MiB beyond each request (`M_TOP_PAD`, default 128 KiB).
