@@ -351,23 +351,6 @@ const SEGMENTS: [Segment; 14] = [
     },
 ];
 
-/// Number of segments in Dempster's table.
-pub const SEGMENT_COUNT: usize = 14;
-
-/// Whole-body CoM with each segment's Dempster mass scaled by `scales` (renormalised): a body
-/// whose segments differ from Dempster's, as real ones do (the simulator's truth).
-pub fn scaled_com(p: &[Vec3; 17], scales: &[f64; SEGMENT_COUNT]) -> Vec3 {
-    let mut c = Vector3::zeros();
-    let mut total = 0.0;
-    for (s, k) in SEGMENTS.iter().zip(scales) {
-        let a = v3(s.proximal.at(p));
-        let b = v3(s.distal.at(p));
-        c += (a + (b - a) * s.com_from_proximal) * (s.mass * k);
-        total += s.mass * k;
-    }
-    (c / total).into()
-}
-
 /// Whole-body CoM: `Σ m_s (p_s + c_s (d_s − p_s))` over Dempster's segments.
 pub fn dempster_com(p: &[Vec3; 17]) -> Vec3 {
     let mut c = Vector3::zeros();

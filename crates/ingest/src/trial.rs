@@ -85,7 +85,7 @@ impl QuietSettings {
     }
 }
 
-/// The default gravitational acceleration, m/s² (the simulator uses it too).
+/// The default gravitational acceleration, m/s².
 pub const STANDARD_GRAVITY_M_S2: f64 = 9.81;
 
 /// How the unloaded-plate offset is removed.

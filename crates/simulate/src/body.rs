@@ -1,11 +1,85 @@
-//! A 17-marker human body whose Dempster CoM (ingest's table) is placed exactly on a target.
+//! A 17-marker human body whose Dempster CoM is placed exactly on a target.
 //!
 //! Sagittal model, subject facing +x: feet fixed on the ground, knees flex forward (two-link
 //! inverse kinematics), the hips shift back or forth so the CoM stays above the CoP, and
 //! beyond full knee extension the heels rise. The upper body is rigid with hanging arms.
+//!
+//! The body's CoM is computed here from Dempster's segment table on its own (not through
+//! `ingest::com`), so a marker CoM read back by ingest checks ingest's table and landmark
+//! mapping against an independent copy instead of against itself.
 
-use ingest::com::dempster_com;
 use ingest::Vec3;
+
+// The landmarks' places in the markers' order (`ingest::com::LANDMARKS`, the order the marker
+// files are written in; a test checks each name).
+const HEAD: usize = 0;
+const SHOULDERS: [usize; 2] = [1, 2];
+const ELBOWS: [usize; 2] = [3, 4];
+const WRISTS: [usize; 2] = [5, 6];
+const KNUCKLES: [usize; 2] = [7, 8];
+const TROCHANTERS: [usize; 2] = [9, 10];
+const KNEES: [usize; 2] = [11, 12];
+const ANKLES: [usize; 2] = [13, 14];
+const TOES: [usize; 2] = [15, 16];
+
+/// One end of a segment: a landmark, or the midpoint of a left and right one.
+#[derive(Clone, Copy)]
+enum End {
+    At(usize),
+    Between([usize; 2]),
+}
+
+/// Dempster's segments as Winter (2009, Table 4.1) gives them: (proximal end, distal end,
+/// fraction of body mass, CoM distance from the proximal end as a fraction of the length).
+/// Head and neck (CoM at the head landmark), trunk (trochanters to shoulders), then per side
+/// upper arm, forearm, hand, thigh, shank, foot. The fractions sum to 1.
+const DEMPSTER: [(End, End, f64, f64); 14] = [
+    (End::Between(SHOULDERS), End::At(HEAD), 0.081, 1.0),
+    (
+        End::Between(TROCHANTERS),
+        End::Between(SHOULDERS),
+        0.497,
+        0.5,
+    ),
+    (End::At(SHOULDERS[0]), End::At(ELBOWS[0]), 0.028, 0.436),
+    (End::At(SHOULDERS[1]), End::At(ELBOWS[1]), 0.028, 0.436),
+    (End::At(ELBOWS[0]), End::At(WRISTS[0]), 0.016, 0.430),
+    (End::At(ELBOWS[1]), End::At(WRISTS[1]), 0.016, 0.430),
+    (End::At(WRISTS[0]), End::At(KNUCKLES[0]), 0.006, 0.506),
+    (End::At(WRISTS[1]), End::At(KNUCKLES[1]), 0.006, 0.506),
+    (End::At(TROCHANTERS[0]), End::At(KNEES[0]), 0.100, 0.433),
+    (End::At(TROCHANTERS[1]), End::At(KNEES[1]), 0.100, 0.433),
+    (End::At(KNEES[0]), End::At(ANKLES[0]), 0.0465, 0.433),
+    (End::At(KNEES[1]), End::At(ANKLES[1]), 0.0465, 0.433),
+    (End::At(ANKLES[0]), End::At(TOES[0]), 0.0145, 0.5),
+    (End::At(ANKLES[1]), End::At(TOES[1]), 0.0145, 0.5),
+];
+
+/// Number of segments of the body.
+pub const SEGMENT_COUNT: usize = DEMPSTER.len();
+
+/// The whole-body CoM of landmark positions `p`: Σ m_s (a_s + c_s (b_s − a_s)) over the
+/// segments, each mass times its scale in `scales` and renormalised when scales are given.
+fn segment_com(p: &[Vec3; 17], scales: Option<&[f64; SEGMENT_COUNT]>) -> Vec3 {
+    let at = |e: End| match e {
+        End::At(i) => p[i],
+        End::Between([i, j]) => std::array::from_fn(|k| (p[i][k] + p[j][k]) * 0.5),
+    };
+    let mut c = [0.0; 3];
+    let mut total = 0.0;
+    for (s, &(proximal, distal, mass, from_proximal)) in DEMPSTER.iter().enumerate() {
+        let w = scales.map_or(mass, |k| mass * k[s]);
+        let (a, b) = (at(proximal), at(distal));
+        for k in 0..3 {
+            c[k] += (a[k] + (b[k] - a[k]) * from_proximal) * w;
+        }
+        total += w;
+    }
+    match scales {
+        None => c,
+        Some(_) => c.map(|v| v / total),
+    }
+}
 
 /// Body dimensions, from body height by Winter's (2009) segment-length fractions.
 #[derive(Debug, Clone, Copy)]
@@ -16,7 +90,7 @@ pub struct Body {
     pub cop_xy_m: [f64; 2],
     /// This body's segment masses relative to Dempster's (`None`: exactly Dempster's). The
     /// true CoM uses them; a marker-based analysis, assuming Dempster, then errs with posture.
-    pub mass_scales: Option<[f64; ingest::com::SEGMENT_COUNT]>,
+    pub mass_scales: Option<[f64; SEGMENT_COUNT]>,
 }
 
 /// A pose: knee/heel parameter `q` (hip height above the ankle, m, plus heel rise beyond full
@@ -48,7 +122,7 @@ impl Body {
         self.cop_xy_m[0] - 0.05 * self.height_m
     }
 
-    /// Marker positions (m) of a pose with the feet on the ground, in ingest's landmark order.
+    /// Marker positions (m) of a pose with the feet on the ground, in `ingest::com::LANDMARKS` order.
     pub fn markers(&self, pose: Pose) -> [Vec3; 17] {
         let h = self.height_m;
         let (y0, ax) = (self.cop_xy_m[1], self.ankle_x());
@@ -107,10 +181,7 @@ impl Body {
 
     /// The true CoM (m) of a pose (Dempster's, or with this body's segment masses).
     pub fn com(&self, pose: Pose) -> Vec3 {
-        match &self.mass_scales {
-            None => dempster_com(&self.markers(pose)),
-            Some(k) => ingest::com::scaled_com(&self.markers(pose), k),
-        }
+        segment_com(&self.markers(pose), self.mass_scales.as_ref())
     }
 
     /// The pose whose CoM is at height `z` directly above the CoP (feet on the ground), by a
@@ -174,6 +245,49 @@ impl Body {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_table_is_dempsters_and_the_landmarks_are_ingests() {
+        let total: f64 = DEMPSTER.iter().map(|s| s.2).sum();
+        assert!((total - 1.0).abs() < 1e-12, "{total}");
+        // The places are the landmarks the files name there.
+        let names = ingest::com::LANDMARKS;
+        assert_eq!(names[HEAD], "head");
+        for (side, k) in [("left", 0), ("right", 1)] {
+            for (place, what) in [
+                (SHOULDERS, "shoulder"),
+                (ELBOWS, "elbow"),
+                (WRISTS, "wrist"),
+                (KNUCKLES, "knuckle"),
+                (TROCHANTERS, "trochanter"),
+                (KNEES, "knee"),
+                (ANKLES, "ankle"),
+                (TOES, "toe"),
+            ] {
+                assert_eq!(names[place[k]], format!("{side}_{what}"));
+            }
+        }
+        // A hand-made posture: every landmark's height is its index, all at x = y = 0; the CoM
+        // height is then Σ m (a + c (b − a)) by hand.
+        let p: [Vec3; 17] = std::array::from_fn(|i| [0.0, 0.0, i as f64]);
+        let by_hand = 0.081 * 0.0
+            + 0.497 * (9.5 + 0.5 * (1.5 - 9.5))
+            + 0.028 * (1.0 + 0.436 * 2.0)
+            + 0.028 * (2.0 + 0.436 * 2.0)
+            + 0.016 * (3.0 + 0.430 * 2.0)
+            + 0.016 * (4.0 + 0.430 * 2.0)
+            + 0.006 * (5.0 + 0.506 * 2.0)
+            + 0.006 * (6.0 + 0.506 * 2.0)
+            + 0.100 * (9.0 + 0.433 * 2.0)
+            + 0.100 * (10.0 + 0.433 * 2.0)
+            + 0.0465 * (11.0 + 0.433 * 2.0)
+            + 0.0465 * (12.0 + 0.433 * 2.0)
+            + 0.0145 * (13.0 + 0.5 * 2.0)
+            + 0.0145 * (14.0 + 0.5 * 2.0);
+        assert!((segment_com(&p, None)[2] - by_hand).abs() < 1e-12);
+        // Scales of 2 on every segment change nothing (renormalised).
+        assert!((segment_com(&p, Some(&[2.0; SEGMENT_COUNT]))[2] - by_hand).abs() < 1e-12);
+    }
 
     #[test]
     fn solved_pose_puts_the_com_on_target_over_the_whole_range() {

@@ -8,8 +8,9 @@ use crate::rng::Rng;
 use ingest::plate::Vec3;
 use serde::{Deserialize, Serialize};
 
-/// Standard gravity used by the simulator, m/s².
-pub const G: f64 = ingest::trial::STANDARD_GRAVITY_M_S2;
+/// Gravity of the simulated world, m/s²: the analysis' default `ingest.gravity_m_s2`, stated
+/// here on its own so the truth does not take it from the code it checks.
+pub const G: f64 = 9.81;
 
 /// Family of stance profiles for the hops.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
