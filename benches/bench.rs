@@ -79,20 +79,12 @@ fn main() {
             }
         })
         .collect();
-    for solver in [
-        QpSolver::ClarabelBatched,
-        QpSolver::ClarabelPerPair,
-        QpSolver::ActiveSet,
-    ] {
+    for solver in [QpSolver::Kkt, QpSolver::Clarabel] {
         let set = FitSettings {
             solver,
             ..FitSettings::default()
         };
-        let n = if solver == QpSolver::ClarabelPerPair {
-            10_000
-        } else {
-            50_000
-        };
+        let n = 50_000;
         let (t, _) = best_of(3, || {
             pairs[..n]
                 .chunks(50)

@@ -24,15 +24,15 @@ pub enum QpSolver {
     /// rows, so its optimum is the minimiser on no row, one row or two rows that is feasible
     /// with non-negative multipliers; the first such subset (none, each row, each pair) gives
     /// it. The same point clarabel's answer is polished to, without the interior-point
-    /// iterations (≈ 100× faster).
+    /// iterations.
     #[default]
     Kkt,
-    /// clarabel, all pairs of a stance as one block-diagonal QP.
-    ClarabelBatched,
-    /// clarabel, one solver per pair.
-    ClarabelPerPair,
-    /// Exact active-set enumeration (the test oracle).
-    ActiveSet,
+    /// clarabel (the design's solver): all pairs of a stance as one block-diagonal QP, each
+    /// answer polished on the rows clarabel finds active (`clarabel_batched`, the old name, is
+    /// read as this; `clarabel_per_pair` solved the same QPs one solver at a time, and
+    /// `active_set` is the tests' oracle, [`fit_exact`]).
+    #[serde(alias = "clarabel_batched", alias = "clarabel_per_pair")]
+    Clarabel,
 }
 
 /// Outcome of one pair fit.
@@ -430,11 +430,8 @@ fn solve_block(block: &[&Scaled]) -> Result<Option<Vec<BlockAnswer>>, FitError> 
 
 /// Fits all pairs with the configured solver.
 pub fn fit_pairs(pairs: &[Pair], set: &FitSettings) -> Result<Vec<PairFit>, FitError> {
-    if set.solver == QpSolver::ActiveSet {
-        return Ok(fit_exact(pairs, set));
-    }
-    if set.solver == QpSolver::Kkt {
-        return Ok(pairs
+    match set.solver {
+        QpSolver::Kkt => Ok(pairs
             .iter()
             .map(|p| {
                 let sc = scaled(p, set);
@@ -446,46 +443,57 @@ pub fn fit_pairs(pairs: &[Pair], set: &FitSettings) -> Result<Vec<PairFit>, FitE
                     None => finish(p, None, None, None),
                 }
             })
-            .collect());
+            .collect()),
+        QpSolver::Clarabel => clarabel_fits(pairs, set, Polish::OnActiveRows),
     }
+}
+
+/// clarabel's own answers, not polished: to compare the solvers (the `Clarabel` solver of
+/// [`fit_pairs`] polishes each answer on the rows clarabel found active).
+pub fn clarabel_unpolished(pairs: &[Pair], set: &FitSettings) -> Result<Vec<PairFit>, FitError> {
+    clarabel_fits(pairs, set, Polish::No)
+}
+
+/// What becomes of clarabel's interior-point answer.
+#[derive(Clone, Copy, PartialEq)]
+enum Polish {
+    /// The KKT point on the rows clarabel found active (the exact vertex, when there is one).
+    OnActiveRows,
+    /// clarabel's answer as it is.
+    No,
+}
+
+/// All pairs as one block-diagonal QP solved by clarabel; a pair clarabel does not solve (or
+/// whose polish finds no KKT point) takes the exact enumeration, marked `SolverFallback`.
+fn clarabel_fits(
+    pairs: &[Pair],
+    set: &FitSettings,
+    polish: Polish,
+) -> Result<Vec<PairFit>, FitError> {
     let scaled_pairs: Vec<Option<Scaled>> = pairs.iter().map(|p| scaled(p, set)).collect();
     let live: Vec<usize> = (0..pairs.len())
         .filter(|&i| scaled_pairs[i].is_some())
         .collect();
-    let mut u: Vec<Option<([f64; 2], bool)>> = vec![None; pairs.len()];
-    let mut put = |idx: &[usize], sol: Option<Vec<BlockAnswer>>| match sol {
-        Some(s) => {
-            for (k, &i) in idx.iter().enumerate() {
-                let sc = scaled_pairs[i].as_ref().expect("live pair");
-                u[i] = Some(match sc.polish(&s[k].1) {
-                    Some(p) => (p, true),
-                    None => (sc.exact(), false),
-                });
-            }
-        }
-        None => {
-            for &i in idx {
-                u[i] = Some((scaled_pairs[i].as_ref().expect("live pair").exact(), false));
-            }
-        }
+    let block: Vec<&Scaled> = live
+        .iter()
+        .map(|&i| scaled_pairs[i].as_ref().expect("live pair"))
+        .collect();
+    let solved = if block.is_empty() {
+        None
+    } else {
+        solve_block(&block)?
     };
-    match set.solver {
-        QpSolver::ClarabelBatched => {
-            if !live.is_empty() {
-                let block: Vec<&Scaled> = live
-                    .iter()
-                    .map(|&i| scaled_pairs[i].as_ref().expect("live"))
-                    .collect();
-                let sol = solve_block(&block)?;
-                put(&live, sol);
-            }
-        }
-        _ => {
-            for &i in &live {
-                let sol = solve_block(&[scaled_pairs[i].as_ref().expect("live")])?;
-                put(&[i], sol);
-            }
-        }
+    let mut u: Vec<Option<([f64; 2], bool)>> = vec![None; pairs.len()];
+    for (k, &i) in live.iter().enumerate() {
+        let sc = block[k];
+        u[i] = Some(match (&solved, polish) {
+            (Some(s), Polish::No) => (s[k].0, true),
+            (Some(s), Polish::OnActiveRows) => match sc.polish(&s[k].1) {
+                Some(p) => (p, true),
+                None => (sc.exact(), false),
+            },
+            (None, _) => (sc.exact(), false),
+        });
     }
     Ok(pairs
         .iter()
@@ -546,6 +554,23 @@ pub fn linear_spring_fit(leg_length_linit: &[f64], force_bw: &[f64]) -> Option<L
 mod tests {
     use super::*;
 
+    /// One pair fitted by each solver: the enumeration, KKT, clarabel polished and as it is.
+    fn every_solver(p: Pair, set: FitSettings) -> Vec<(&'static str, PairFit)> {
+        let with = |solver| FitSettings { solver, ..set };
+        vec![
+            ("exact", fit_exact(&[p], &set)[0]),
+            ("kkt", fit_pairs(&[p], &with(QpSolver::Kkt)).unwrap()[0]),
+            (
+                "clarabel",
+                fit_pairs(&[p], &with(QpSolver::Clarabel)).unwrap()[0],
+            ),
+            (
+                "clarabel unpolished",
+                clarabel_unpolished(&[p], &set).unwrap()[0],
+            ),
+        ]
+    }
+
     #[test]
     fn hand_solved_interior_pair_is_the_secant() {
         // F = 20 (1.05 − L): L = 0.95 → 2.0, L = 0.94 → 2.2.
@@ -553,19 +578,7 @@ mod tests {
             leg_length_linit: [0.95, 0.94],
             force_bw: [2.0, 2.2],
         };
-        for solver in [
-            QpSolver::ActiveSet,
-            QpSolver::ClarabelBatched,
-            QpSolver::ClarabelPerPair,
-        ] {
-            let f = fit_pairs(
-                &[p],
-                &FitSettings {
-                    solver,
-                    ..FitSettings::default()
-                },
-            )
-            .unwrap()[0];
+        for (solver, f) in every_solver(p, FitSettings::default()) {
             assert_eq!(f.status, FitStatus::Interior, "{solver:?}");
             assert!(
                 (f.stiffness_dimless.unwrap() - 20.0).abs() < 1e-6,
@@ -612,8 +625,7 @@ mod tests {
             max_rest_length: Some(1.02),
             ..FitSettings::default()
         };
-        for solver in [QpSolver::ActiveSet, QpSolver::ClarabelBatched] {
-            let f = fit_pairs(&[p], &FitSettings { solver, ..set }).unwrap()[0];
+        for (solver, f) in every_solver(p, set) {
             assert_eq!(f.status, FitStatus::UpperBound, "{solver:?}");
             assert!((f.rest_length_linit.unwrap() - 1.02).abs() < 1e-7, "{f:?}");
         }

@@ -1,7 +1,10 @@
-//! clarabel's pair QP answers against the exact active-set enumeration, on random realistic
-//! and adversarial pairs: the fitted forces K(L0 − L_j) agree to 1e-8 BW and the statuses match.
+//! The pair QP's solvers against the exact active-set enumeration, on random realistic and
+//! adversarial pairs: the fitted forces K(L0 − L_j) agree to 1e-8 BW and the statuses match;
+//! clarabel's own (unpolished) answers agree with the default KKT solver's.
 
-use estimate::fit::{fit_exact, fit_pairs, FitSettings, FitStatus, Pair, QpSolver};
+use estimate::fit::{
+    clarabel_unpolished, fit_exact, fit_pairs, FitSettings, FitStatus, Pair, PairFit, QpSolver,
+};
 
 struct Lcg(u64);
 impl Lcg {
@@ -14,10 +17,13 @@ impl Lcg {
     }
 }
 
+/// How many of [`pairs`] are random (the rest are adversarial).
+const RANDOM: usize = 3000;
+
 fn pairs() -> Vec<Pair> {
     let mut r = Lcg(42);
     let mut out = Vec::new();
-    for _ in 0..3000 {
+    for _ in 0..RANDOM {
         let l1 = 0.75 + 0.3 * r.uniform();
         let dl = (r.uniform() - 0.5) * 0.02;
         let f1 = 4.0 * r.uniform();
@@ -58,11 +64,7 @@ fn fitted(p: &Pair, k: Option<f64>, l0: Option<f64>) -> [f64; 2] {
 #[test]
 fn clarabel_matches_the_exact_optimum() {
     let ps = pairs();
-    for solver in [
-        QpSolver::Kkt,
-        QpSolver::ClarabelBatched,
-        QpSolver::ClarabelPerPair,
-    ] {
+    for solver in [QpSolver::Kkt, QpSolver::Clarabel] {
         let set = FitSettings {
             solver,
             ..FitSettings::default()
@@ -118,7 +120,6 @@ fn exact_solution_satisfies_kkt_on_random_pairs() {
     // nearby feasible points in (K, θ).
     let ps = pairs();
     let set = FitSettings {
-        solver: QpSolver::ActiveSet,
         ..FitSettings::default()
     };
     let fits = fit_exact(&ps[..500], &set);
@@ -147,25 +148,66 @@ fn exact_solution_satisfies_kkt_on_random_pairs() {
     }
 }
 
-/// The default solver solves the optimality conditions directly; clarabel's answer is polished
-/// to the same conditions. On the oracle's pairs (random and adversarial) they give the same
-/// fits bit for bit, so switching the default kept every table byte-identical.
+/// The default solver solves the optimality conditions directly; clarabel solves the QP by
+/// interior points. clarabel's own answers (before any polish) give the KKT solver's fitted
+/// forces to 1e-4 of the pair's force on the random pairs (2 % on the adversarial ones);
+/// polished on the rows clarabel finds active, they are the KKT fits bit for bit (so the
+/// solver setting does not change a table).
 #[test]
-fn kkt_gives_clarabels_polished_answer_bit_for_bit() {
+fn clarabels_own_answers_agree_with_the_kkt_solver() {
     let ps = pairs();
-    let fit = |solver| {
-        let set = FitSettings {
-            solver,
-            ..FitSettings::default()
-        };
-        ps.chunks(50)
-            .flat_map(|c| fit_pairs(c, &set).unwrap())
-            .collect::<Vec<_>>()
+    let set = FitSettings::default();
+    let by = |f: &dyn Fn(&[Pair]) -> Vec<PairFit>| -> Vec<PairFit> {
+        ps.chunks(50).flat_map(f).collect()
     };
-    let (kkt, clarabel) = (fit(QpSolver::Kkt), fit(QpSolver::ClarabelBatched));
+    let kkt = by(&|c| fit_pairs(c, &set).unwrap());
+    let raw = by(&|c| clarabel_unpolished(c, &set).unwrap());
+    let polished = by(&|c| {
+        let with = FitSettings {
+            solver: QpSolver::Clarabel,
+            ..set
+        };
+        fit_pairs(c, &with).unwrap()
+    });
+    let (mut compared, mut worst_force, mut worst_adversarial) = (0, 0.0f64, 0.0f64);
+    for (i, p) in ps.iter().enumerate() {
+        let (a, b) = (&kkt[i], &raw[i]);
+        if b.status == FitStatus::SolverFallback || a.stiffness_dimless.is_none() {
+            continue;
+        }
+        compared += 1;
+        let (fa, fb) = (
+            fitted(p, a.stiffness_dimless, a.rest_length_linit),
+            fitted(p, b.stiffness_dimless, b.rest_length_linit),
+        );
+        let scale = p.force_bw[0].abs().max(p.force_bw[1].abs()).max(1.0);
+        let worst = if i < RANDOM {
+            &mut worst_force
+        } else {
+            &mut worst_adversarial
+        };
+        for j in 0..2 {
+            *worst = worst.max((fa[j] - fb[j]).abs() / scale);
+        }
+    }
+    assert!(
+        compared >= ps.len() * 9 / 10,
+        "{compared} of {} pairs compared",
+        ps.len()
+    );
+    // Measured: 2.6e-5 on the random pairs, 4.7e-3 on the adversarial ones (equal forces at
+    // the stiffness bound, 1e3 BW over ΔL = 1e-9): what polishing is for.
+    assert!(
+        worst_force < 1e-4,
+        "clarabel's forces differ from KKT's by {worst_force:e} of the pair's force"
+    );
+    assert!(
+        worst_adversarial < 2e-2,
+        "adversarial pairs: {worst_adversarial:e}"
+    );
     let differ: Vec<usize> = (0..ps.len())
         .filter(|&i| {
-            let (a, b) = (&kkt[i], &clarabel[i]);
+            let (a, b) = (&kkt[i], &polished[i]);
             a.status != b.status
                 || a.stiffness_dimless.map(f64::to_bits) != b.stiffness_dimless.map(f64::to_bits)
                 || a.rest_length_linit.map(f64::to_bits) != b.rest_length_linit.map(f64::to_bits)
@@ -173,13 +215,9 @@ fn kkt_gives_clarabels_polished_answer_bit_for_bit() {
         .collect();
     assert!(
         differ.is_empty(),
-        "{} of {} pairs differ, e.g. {:?}",
+        "{} of {} polished pairs differ from KKT's, e.g. pair {:?}",
         differ.len(),
         ps.len(),
-        differ
-            .iter()
-            .take(5)
-            .map(|&i| (&ps[i], &kkt[i], &clarabel[i]))
-            .collect::<Vec<_>>()
+        differ.first()
     );
 }
