@@ -300,7 +300,7 @@ pub fn trial_verdicts(
     q: &QcSettings,
 ) -> Vec<Verdict> {
     let markers_in_flight = trace.com_source == Some(ingest::ComSource::Markers);
-    let flight = match (trace.flight_gravity_fraction, trace.flight_gravity_se) {
+    let flight = match (trace.flight_test_g, trace.flight_test_se_g) {
         (Some(g), Some(se)) => {
             let off = (g - 1.0).abs();
             judged(
@@ -309,7 +309,7 @@ pub fn trial_verdicts(
                 markers_in_flight,
                 format!(
                     "{g:.4} ± {se:.4} g over {} flights; limit: more than {} SE and {} g from 1 g{}",
-                    trace.flight_gravity_flights,
+                    trace.flight_test_flights,
                     q.flight_gravity_se,
                     q.flight_gravity_g,
                     if markers_in_flight {
@@ -510,9 +510,9 @@ mod tests {
     fn trace() -> TrialTrace {
         TrialTrace {
             com_source: Some(ingest::ComSource::Markers),
-            flight_gravity_fraction: Some(0.68),
-            flight_gravity_se: Some(0.006),
-            flight_gravity_flights: 20,
+            flight_test_g: Some(0.68),
+            flight_test_se_g: Some(0.006),
+            flight_test_flights: 20,
             body_weight_fit_n: Some(707.0),
             flight_samples: 1000,
             drift_n_per_s: 0.5,
@@ -554,8 +554,8 @@ mod tests {
         let q = QcSettings::default();
         for (g, se) in [(0.9913, 0.0028), (1.02, 0.008)] {
             let t = TrialTrace {
-                flight_gravity_fraction: Some(g),
-                flight_gravity_se: Some(se),
+                flight_test_g: Some(g),
+                flight_test_se_g: Some(se),
                 ..trace()
             };
             assert_eq!(

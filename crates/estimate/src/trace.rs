@@ -38,7 +38,7 @@ pub struct TrialTrace {
     /// Where l_init came from (`None` without kinematics).
     pub l_init_source: Option<ingest::LInitSource>,
     /// The vertical plate reading seen in flight before zeroing, N.
-    pub offset_residual_n: f64,
+    pub plate_offset_flight_n: f64,
     /// Flight samples it was seen over.
     pub flight_samples: usize,
     /// Whether it was subtracted.
@@ -63,13 +63,13 @@ pub struct TrialTrace {
     /// The marker CoM's vertical acceleration in flight, as a fraction of −g (1 = ballistic):
     /// one curvature fitted to the central 80 % of every flight; `None` without markers or
     /// flights.
-    pub flight_gravity_fraction: Option<f64>,
+    pub flight_test_g: Option<f64>,
     /// Number of flights that test used.
-    pub flight_gravity_flights: usize,
-    /// The standard error of `flight_gravity_fraction` (jackknife over flights), fraction of g;
+    pub flight_test_flights: usize,
+    /// The standard error of `flight_test_g` (jackknife over flights), fraction of g;
     /// `None` below two flights.
     #[serde(default)]
-    pub flight_gravity_se: Option<f64>,
+    pub flight_test_se_g: Option<f64>,
     /// Where the CoM came from (`None` without kinematics).
     pub com_source: Option<ingest::ComSource>,
     /// Body weight fitted with the force-integrated CoM, N (a second calibration beside the
@@ -104,7 +104,7 @@ pub struct Diagnostics {
     pub body_weight_fit_n: Option<f64>,
     /// The vertical plate reading seen in flight before zeroing, N.
     pub plate_offset_flight_n: f64,
-    /// The marker CoM's acceleration in flight, fraction of −g ([`TrialTrace::flight_gravity_fraction`]).
+    /// The marker CoM's acceleration in flight, fraction of −g ([`TrialTrace::flight_test_g`]).
     pub flight_test_g: Option<f64>,
     /// Its standard error, fraction of g.
     pub flight_test_se_g: Option<f64>,
@@ -124,10 +124,10 @@ impl Diagnostics {
             body_weight_n,
             body_weight_source: trace.body_weight_source,
             body_weight_fit_n: trace.body_weight_fit_n,
-            plate_offset_flight_n: trace.offset_residual_n,
-            flight_test_g: trace.flight_gravity_fraction,
-            flight_test_se_g: trace.flight_gravity_se,
-            flight_test_flights: trace.flight_gravity_flights,
+            plate_offset_flight_n: trace.plate_offset_flight_n,
+            flight_test_g: trace.flight_test_g,
+            flight_test_se_g: trace.flight_test_se_g,
+            flight_test_flights: trace.flight_test_flights,
             stance_residual_m: trace.stance_residual_m,
             stance_residual_stances: trace.stance_residual_stances,
         }
@@ -308,9 +308,9 @@ pub fn trace(trial: &Trial, flights: &[(f64, f64)], max_points: usize) -> TrialT
     let kin = trial.kinematics.as_ref();
     let (mut leg_time_s, mut leg_length_m) = (Vec::new(), Vec::new());
     let mut gaps = Vec::new();
-    let mut flight_gravity_fraction = None;
-    let mut flight_gravity_flights = 0;
-    let mut flight_gravity_se = None;
+    let mut flight_test_g = None;
+    let mut flight_test_flights = 0;
+    let mut flight_test_se_g = None;
     let (mut stance_residual_m, mut stance_residual_stances) = (None, 0);
     if let Some(k) = kin {
         for r in buckets(k.leg_length_m.len(), max_points) {
@@ -352,10 +352,10 @@ pub fn trace(trial: &Trial, flights: &[(f64, f64)], max_points: usize) -> TrialT
             })
             .collect();
         let (used, fit) = flight_acceleration(&central);
-        flight_gravity_flights = used;
+        flight_test_flights = used;
         if let Some((acc, se)) = fit {
-            flight_gravity_fraction = Some(-acc / g);
-            flight_gravity_se = se.map(|se| se / g);
+            flight_test_g = Some(-acc / g);
+            flight_test_se_g = se.map(|se| se / g);
         }
         (stance_residual_m, stance_residual_stances) = stance_residual(trial, tested, flights);
     }
@@ -367,7 +367,7 @@ pub fn trace(trial: &Trial, flights: &[(f64, f64)], max_points: usize) -> TrialT
         quiet_s: trial.quiet.map(|q| [q.start_s, q.end_s]),
         body_weight_source: trial.body_weight_source,
         l_init_source: kin.map(|k| k.l_init_source),
-        offset_residual_n: trial.offset.residual_n[2],
+        plate_offset_flight_n: trial.offset.residual_n[2],
         flight_samples: trial.offset.flight_samples,
         offset_subtracted: trial.offset.subtracted,
         drift_n_per_s: trial.offset.drift_n_per_s,
@@ -375,9 +375,9 @@ pub fn trace(trial: &Trial, flights: &[(f64, f64)], max_points: usize) -> TrialT
         zero_left_n: trial.offset.left_at_ends_n(n as f64 / rate),
         cop_outside: cop_outside(trial),
         gaps,
-        flight_gravity_fraction,
-        flight_gravity_flights,
-        flight_gravity_se,
+        flight_test_g,
+        flight_test_flights,
+        flight_test_se_g,
         com_source: kin.map(|k| k.com_source),
         body_weight_fit_n: kin.and_then(|k| k.body_weight_fit_n),
         stance_residual_m,

@@ -792,7 +792,7 @@ fn com_sources_against_the_truth_with_lab_realism() {
                 "LAB {com:?} {f} Hz markers {marker_hz} Hz: k median {:.2} % p90 {:.2} %; compression mean {:.2} % p95 {:.2} % ({} stances); events p95 {:.3} ms, worst {:.3} ms, {} of {} over 0.5 ms; flight test {:?} g; stance test {:?} m; BW (quiet, fit, truth) {:?}",
                 100.0 * k50, 100.0 * k90, 100.0 * c_mean, 100.0 * c95, e.stances, 1e3 * e.events().0, 1e3 * e.events().1,
                 e.event_errors_s.iter().filter(|&&x| x > 5e-4).count(), e.event_errors_s.len(),
-                a.trace.flight_gravity_fraction, a.trace.stance_residual_m, e.bw
+                a.trace.flight_test_g, a.trace.stance_residual_m, e.bw
             );
             match com {
                 // The disturbances bite: the marker CoM errs by percents (measured 2.3–4.3 %
@@ -897,10 +897,10 @@ fn the_flight_test_reads_the_marker_coms_true_acceleration() {
         };
         let (trial, _) = load_with(s, name, &ing);
         let a = analyse(&trial, &EstimateSettings::default()).unwrap();
-        assert!(a.trace.flight_gravity_flights >= 10, "{name}: {a:?}");
+        assert!(a.trace.flight_test_flights >= 10, "{name}: {a:?}");
         (
-            a.trace.flight_gravity_fraction.unwrap(),
-            a.trace.flight_gravity_se.unwrap(),
+            a.trace.flight_test_g.unwrap(),
+            a.trace.flight_test_se_g.unwrap(),
         )
     };
     let mut z = Vec::new();

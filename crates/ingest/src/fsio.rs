@@ -159,7 +159,7 @@ pub enum Durability {
     /// finds and rewrites), the trials' cache entries (an empty one reads as missing and the
     /// trial is analysed again), the cache's record of the input (`merge` refuses an empty
     /// one, naming it) and `failures.csv` (rewritten by every run). One sync instead of one
-    /// per file saves ≈ 1.5 ms a file here.
+    /// per file (what it saves: BENCHMARKS.md).
     Deferred,
 }
 

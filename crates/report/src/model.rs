@@ -178,8 +178,8 @@ pub enum Figures {
 pub enum ModelPredictions {
     /// Not at all.
     None,
-    /// Periodic hop (apex height), its eigenvalue λ and whether it is stable, 10–50 ms per row
-    /// (default).
+    /// Periodic hop (apex height), its eigenvalue λ and whether it is stable (default; its cost
+    /// per row is in BENCHMARKS.md).
     #[default]
     Stability,
     /// Also the robustness (the range of apex heights that converge), about 0.4 s per stable row.

@@ -98,7 +98,7 @@ fn force_figure(r: &TrialRecord) -> Result<String, String> {
                         Some([qa, qb]) => format!("quiet standing {qa:.2}–{qb:.2} s"),
                         None => "no quiet standing".to_string(),
                     },
-                    tr.offset_residual_n,
+                    tr.plate_offset_flight_n,
                     tr.flight_samples,
                     if tr.offset_subtracted {
                         "subtracted"
@@ -273,13 +273,13 @@ pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
     }
     row(
         "flight gravity test",
-        &match tr.flight_gravity_fraction {
+        &match tr.flight_test_g {
             Some(f) => format!(
                 "marker CoM accelerates at {f:.4}{} g in flight (one curvature fitted to the central 80 % of {} flights; 1 is ballistic)",
-                tr.flight_gravity_se
+                tr.flight_test_se_g
                     .map(|se| format!(" ± {se:.4}"))
                     .unwrap_or_default(),
-                tr.flight_gravity_flights
+                tr.flight_test_flights
             ),
             None => "not available (no markers or no flights)".into(),
         },
@@ -313,7 +313,7 @@ pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
         "plate offset",
         &format!(
             "{:.2} N seen in flight over {} samples, {}",
-            tr.offset_residual_n,
+            tr.plate_offset_flight_n,
             tr.flight_samples,
             if tr.offset_subtracted {
                 "subtracted"
