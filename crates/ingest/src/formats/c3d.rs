@@ -1,7 +1,7 @@
 //! C3D reader: points, analog channels (offset-subtracted and scaled), and force platforms of
-//! TYPE 1–4 with corners, origin and `FORCE_PLATFORM:ZERO`. Our own reader reads the data in
-//! place from the header's pointers; the `c3dio` crate reads what it refuses, and is its oracle
-//! in the tests.
+//! TYPE 1–4 with corners, origin and `FORCE_PLATFORM:ZERO`. One reader: it reads the data in
+//! place from the header's pointers. The `c3dio` crate is its oracle in the tests only (it
+//! panics on some hostile files and refuses files ezc3d reads, so it is no runtime fallback).
 //!
 //! Plate frame: the C3D corners are numbered +x+y, −x+y, −x−y, +x−y in plate coordinates, the
 //! order [`PlateGeometry`] expects. Conventions per type (moments about the sensor origin):
@@ -22,6 +22,7 @@ use super::MarkerData;
 use crate::error::{IngestError, Location, Result};
 use crate::plate::{ForcePlate, PlateGeometry, Vec3};
 use crate::units::{divisor, Quantity};
+#[cfg(test)]
 use c3dio::{C3d, C3dParseError, ForcePlatformType};
 use std::path::Path;
 
@@ -90,7 +91,7 @@ pub struct C3dOptions {
     pub budget: crate::budget::SampleBudget,
 }
 
-/// Reads a C3D file. Never panics: c3dio is called behind `catch_unwind`.
+/// Reads a C3D file.
 pub fn read_c3d(path: &Path, options: C3dOptions) -> Result<C3dTrial> {
     parse_c3d(path, &crate::read_file(path)?, options)
 }
@@ -166,12 +167,7 @@ pub fn parse_c3d(path: &Path, bytes: &[u8], options: C3dOptions) -> Result<C3dTr
             "no such parameter",
         ));
     }
-    // Our own reader first: it reads the data in place from the header's pointers (c3dio copies
-    // every value into a grid, and refuses files ezc3d reads: parameters after an extra block,
-    // no POINT:UNITS, no ANALOG:RATE, …). c3dio gets what ours refuses; if it refuses too, the
-    // error is ours, which names the parameter.
-    let mut trial = parse_raw(path, bytes, proc_type, options)
-        .or_else(|ours| parse_with_c3dio(path, bytes, options).map_err(|_| ours))?;
+    let mut trial = parse_raw(path, bytes, proc_type, options)?;
     trial.warnings.extend(size_warnings);
     trial.warnings.extend(unit_warnings);
     Ok(trial)
@@ -241,7 +237,8 @@ fn check_moment_units(
     Ok(warnings)
 }
 
-/// Parses a C3D file with c3dio (called behind `catch_unwind`).
+/// Parses a C3D file with c3dio (called behind `catch_unwind`): the tests' oracle.
+#[cfg(test)]
 fn parse_with_c3dio(path: &Path, bytes: &[u8], options: C3dOptions) -> Result<C3dTrial> {
     let proc_type = processor(bytes).unwrap_or(0x54);
     let refuse =
@@ -336,6 +333,7 @@ fn parse_with_c3dio(path: &Path, bytes: &[u8], options: C3dOptions) -> Result<C3
     })
 }
 
+#[cfg(test)]
 fn describe(e: &C3dParseError) -> String {
     match e {
         C3dParseError::InvalidParameterFormat(p) if p.parse::<i64>().is_ok() => {
@@ -351,7 +349,8 @@ fn describe(e: &C3dParseError) -> String {
 }
 
 /// The points as marker trajectories (invalid points, residual < 0, are gaps); duplicate labels
-/// are kept apart as `LABEL#2`, … with a warning.
+/// are kept apart as `LABEL#2`, … with a warning (c3dio's reading, for the oracle).
+#[cfg(test)]
 fn points(path: &Path, c: &C3d) -> Option<(MarkerData, Vec<String>)> {
     let grid = &c.points.points;
     let (frames, n) = (grid.rows(), grid.cols());
