@@ -3,6 +3,41 @@
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
+/// A number flag's parser: a finite number in `[lo, hi]` (`unit` labels the message), checked
+/// by `ingest::check::range`, the rule every setting obeys; clap refuses anything else before
+/// any work, naming the flag (exit code 2).
+fn number(
+    lo: f64,
+    hi: f64,
+    unit: &'static str,
+) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync + 'static {
+    move |text: &str| {
+        let v: f64 = text
+            .trim()
+            .parse()
+            .map_err(|_| format!("expected a number, found `{text}`"))?;
+        ingest::check::range(ingest::check::Source::Flag, "", v, lo, hi, unit)
+            .map(|()| v)
+            .map_err(|e| format!("expected {}", e.expected))
+    }
+}
+
+/// A count flag's parser: a whole number in `[lo, hi]`, checked by `ingest::check::count`.
+fn whole(
+    lo: u64,
+    hi: u64,
+) -> impl Fn(&str) -> Result<usize, String> + Clone + Send + Sync + 'static {
+    move |text: &str| {
+        let v: u64 = text
+            .trim()
+            .parse()
+            .map_err(|_| format!("expected a whole number from {lo} to {hi}, found `{text}`"))?;
+        ingest::check::count(ingest::check::Source::Flag, "", v, lo, hi)
+            .map(|()| v as usize)
+            .map_err(|e| format!("expected {}", e.expected))
+    }
+}
+
 /// Leg-spring analysis of human hopping recordings.
 #[derive(Debug, Parser)]
 #[command(name = "legspring", version, about)]
@@ -77,7 +112,7 @@ pub struct StatsArgs {
     #[arg(long)]
     pub json: bool,
     /// Worker threads for the permutations (default: all cores).
-    #[arg(long)]
+    #[arg(long, value_parser = whole(1, pipeline::MAX_JOBS as u64))]
     pub jobs: Option<usize>,
 }
 
@@ -101,10 +136,10 @@ pub struct SlurmArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Array tasks (shards).
-    #[arg(long)]
+    #[arg(long, value_parser = whole(1, 100_000))]
     pub tasks: usize,
     /// CPUs per task (each task's `--jobs`).
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = 2, value_parser = whole(1, 256))]
     pub cpus_per_task: usize,
     /// Wall-time limit per task, as sbatch takes it.
     #[arg(long, default_value = "02:00:00")]
@@ -139,7 +174,7 @@ pub struct RunArgs {
     #[command(flatten)]
     pub settings: SettingsSource,
     /// Worker threads (default: all cores).
-    #[arg(long)]
+    #[arg(long, value_parser = whole(1, pipeline::MAX_JOBS as u64))]
     pub jobs: Option<usize>,
     /// Process only shard I of N (1-based), e.g. `--shard 2/8`; `--shard auto` in a SLURM array
     /// job takes it from SLURM_ARRAY_TASK_ID/MIN/MAX/COUNT.
@@ -160,7 +195,7 @@ pub struct MergeArgs {
     #[command(flatten)]
     pub settings: SettingsSource,
     /// Worker threads for hashing the inputs (default: all cores).
-    #[arg(long)]
+    #[arg(long, value_parser = whole(1, pipeline::MAX_JOBS as u64))]
     pub jobs: Option<usize>,
 }
 
@@ -275,16 +310,16 @@ pub struct SimulateArgs {
     #[arg(long)]
     pub force: bool,
     /// Number of subjects.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, value_parser = whole(1, 1000))]
     pub subjects: usize,
     /// Comma-separated conditions: frequencies in Hz and/or `preferred`.
     #[arg(long, default_value = "1.2,1.8,preferred,2.8,3.6")]
     pub conditions: String,
     /// Trials per subject and condition.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = whole(1, 100))]
     pub trials: usize,
     /// Trial length, s.
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, value_parser = number(2.0, 600.0, "s"))]
     pub seconds: f64,
     /// Random seed (same seed: byte-identical files).
     #[arg(long, default_value_t = 1)]
@@ -303,53 +338,53 @@ pub struct SimulateArgs {
     #[arg(long, value_enum, default_value_t = MarkerSetArg::Thesis17)]
     pub marker_set: MarkerSetArg,
     /// Marker noise SD, mm.
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, value_parser = number(0.0, 50.0, "mm"))]
     pub marker_noise_mm: f64,
     /// Force noise SD, N.
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = 2.0, value_parser = number(0.0, 1000.0, "N"))]
     pub force_noise_n: f64,
     /// Constant vertical plate offset, N.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = number(-1e4, 1e4, "N"))]
     pub plate_offset_n: f64,
     /// Vertical drift, N/s.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = number(-100.0, 100.0, "N/s"))]
     pub drift_n_per_s: f64,
     /// 50 Hz mains hum amplitude, N.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = number(0.0, 1000.0, "N"))]
     pub hum_n: f64,
     /// Number of short (10 ms) marker gaps per trial.
     #[arg(long, default_value_t = 0)]
     pub short_gaps: usize,
     /// One long LKNE gap of this length per trial, ms (0: none).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = number(0.0, 5000.0, "ms"))]
     pub long_gap_ms: f64,
     /// Leave this marker out of the exports.
     #[arg(long)]
     pub missing_marker: Option<String>,
     /// Marker frame rate, Hz.
-    #[arg(long, default_value_t = 1000.0)]
+    #[arg(long, default_value_t = 1000.0, value_parser = number(50.0, 10_000.0, "Hz"))]
     pub marker_rate_hz: f64,
     /// Force sample rate, Hz.
-    #[arg(long, default_value_t = 1000.0)]
+    #[arg(long, default_value_t = 1000.0, value_parser = number(100.0, 20_000.0, "Hz"))]
     pub force_rate_hz: f64,
     /// SD of each segment's mass relative to Dempster's (0: the body is Dempster's; real
     /// people differ by 0.1–0.2), per trial from the seed.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = number(0.0, 0.5, "(fraction)"))]
     pub segment_mass_sd: f64,
     /// The set of disturbances the other flags start from.
     #[arg(long, value_enum, default_value_t = RealismArg::Default)]
     pub realism: RealismArg,
     /// Hip and knee markers slide down by this much per 10 % of leg shortening, mm (default 0;
     /// 5 with --realism lab).
-    #[arg(long)]
+    #[arg(long, value_parser = number(0.0, 50.0, "mm"))]
     pub posture_error_mm: Option<f64>,
     /// Shoulder, hip and knee markers wobble after each touchdown with this amplitude, mm
     /// (12 Hz, 40 ms decay; default 0; 3 with --realism lab).
-    #[arg(long)]
+    #[arg(long, value_parser = number(0.0, 50.0, "mm"))]
     pub wobble_mm: Option<f64>,
     /// Legs tuck in flight: hip-to-ankle shortened by up to this much mid-flight, mm (default 0;
     /// 50 with --realism lab).
-    #[arg(long)]
+    #[arg(long, value_parser = number(0.0, 200.0, "mm"))]
     pub tuck_mm: Option<f64>,
     /// One plate, or one foot on each of two (each with its own offset, drift and noise;
     /// default one; one-foot-each with --realism lab).
@@ -357,7 +392,7 @@ pub struct SimulateArgs {
     pub plates: Option<PlatesArg>,
     /// The leg leans sideways by this angle in hop stances, degrees: the CoP beside the CoM,
     /// the force vertical, so F∥ ≠ Fz (default 0; 3 with --realism lab).
-    #[arg(long)]
+    #[arg(long, value_parser = number(-30.0, 30.0, "degrees"))]
     pub lean_deg: Option<f64>,
 }
 
@@ -374,19 +409,19 @@ pub enum FlightControlArg {
 #[derive(Debug, Args)]
 pub struct ModelArgs {
     /// Dimensionless stiffness at touchdown K.
-    #[arg(long, default_value_t = 25.0)]
+    #[arg(long, default_value_t = 25.0, value_parser = number(1.0, 1000.0, "(dimensionless)"))]
     pub stiffness: f64,
     /// Stiffness rate K'.
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = number(-1000.0, 1000.0, ""))]
     pub stiffness_rate: f64,
     /// Rest-length rate L0'.
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = number(-10.0, 10.0, ""))]
     pub rest_length_rate: f64,
     /// Damping D.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = number(0.0, 10.0, ""))]
     pub damping: f64,
     /// Velocity-dependent stiffness K_Y' (thesis ch. 3); replaces --stiffness-rate.
-    #[arg(long, allow_hyphen_values = true, conflicts_with = "stiffness_rate")]
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "stiffness_rate", value_parser = number(-1000.0, 1000.0, ""))]
     pub stiffness_velocity: Option<f64>,
     /// With --stiffness-velocity: stiffness also varies in flight (eq. 3.1b) or not (eq. 3.1a).
     #[arg(long, value_enum, default_value_t = FlightControlArg::Without)]

@@ -106,21 +106,13 @@ fn shard_from_slurm(get: &dyn Fn(&str) -> Option<String>) -> Result<(usize, usiz
 
 use pipeline::MAX_JOBS;
 
-/// `--jobs`, or all cores, checked against [`MAX_JOBS`].
+/// `--jobs` (its range is its clap parser's), or all cores up to [`MAX_JOBS`].
 pub(crate) fn jobs_flag(jobs: Option<usize>) -> Result<usize> {
-    let jobs = jobs.unwrap_or_else(|| {
+    Ok(jobs.unwrap_or_else(|| {
         std::thread::available_parallelism()
             .map_or(1, |n| n.get())
             .min(MAX_JOBS)
-    });
-    ingest::check::count(
-        ingest::check::Source::Flag,
-        "--jobs",
-        jobs as u64,
-        1,
-        MAX_JOBS as u64,
-    )?;
-    Ok(jobs)
+    }))
 }
 
 fn run_cmd(a: RunArgs) -> Result<ExitCode> {
@@ -497,11 +489,10 @@ fn realism_of(a: &SimulateArgs) -> simulate::synth::Realism {
     }
 }
 
-/// Every numeric flag of `simulate`, checked before any work (ranges bound time and disk).
+/// The rules of `simulate` that join flags (each flag's own range is its clap parser's):
+/// the trials in all and the short gaps per second (they bound time and disk).
 fn validate_simulate(a: &SimulateArgs, conditions: usize) -> Result<(), ingest::InvalidSetting> {
-    use ingest::check::{count, invalid, range, Source::Flag};
-    count(Flag, "--subjects", a.subjects as u64, 1, 1000)?;
-    count(Flag, "--trials", a.trials as u64, 1, 100)?;
+    use ingest::check::{count, invalid, Source::Flag};
     let total = a.subjects as u64 * a.trials as u64 * conditions as u64;
     if total > 10_000 {
         return Err(invalid(
@@ -511,105 +502,13 @@ fn validate_simulate(a: &SimulateArgs, conditions: usize) -> Result<(), ingest::
             "at most 10000 trials",
         ));
     }
-    range(Flag, "--seconds", a.seconds, 2.0, 600.0, "s")?;
-    range(
-        Flag,
-        "--marker-noise-mm",
-        a.marker_noise_mm,
-        0.0,
-        50.0,
-        "mm",
-    )?;
-    range(Flag, "--force-noise-n", a.force_noise_n, 0.0, 1000.0, "N")?;
-    range(Flag, "--plate-offset-n", a.plate_offset_n, -1e4, 1e4, "N")?;
-    range(
-        Flag,
-        "--drift-n-per-s",
-        a.drift_n_per_s,
-        -100.0,
-        100.0,
-        "N/s",
-    )?;
-    range(Flag, "--hum-n", a.hum_n, 0.0, 1000.0, "N")?;
-    for (name, v, hi) in [
-        ("--posture-error-mm", a.posture_error_mm, 50.0),
-        ("--wobble-mm", a.wobble_mm, 50.0),
-        ("--tuck-mm", a.tuck_mm, 200.0),
-    ] {
-        if let Some(v) = v {
-            range(Flag, name, v, 0.0, hi, "mm")?;
-        }
-    }
-    if let Some(v) = a.lean_deg {
-        range(Flag, "--lean-deg", v, -30.0, 30.0, "degrees")?;
-    }
-    range(
-        Flag,
-        "--segment-mass-sd",
-        a.segment_mass_sd,
-        0.0,
-        0.5,
-        "(fraction)",
-    )?;
-    range(
-        Flag,
-        "--marker-rate-hz",
-        a.marker_rate_hz,
-        50.0,
-        10_000.0,
-        "Hz",
-    )?;
-    range(
-        Flag,
-        "--force-rate-hz",
-        a.force_rate_hz,
-        100.0,
-        20_000.0,
-        "Hz",
-    )?;
-    range(Flag, "--long-gap-ms", a.long_gap_ms, 0.0, 5000.0, "ms")?;
     // Short gaps are 10 ms each: at most one per 100 ms of the trial.
     let max_gaps = (a.seconds * 10.0) as u64;
     count(Flag, "--short-gaps", a.short_gaps as u64, 0, max_gaps)?;
     Ok(())
 }
 
-/// Every numeric flag of `model`, checked before any integration.
-fn validate_model(a: &ModelArgs) -> Result<(), ingest::InvalidSetting> {
-    use ingest::check::{range, Source::Flag};
-    range(
-        Flag,
-        "--stiffness",
-        a.stiffness,
-        1.0,
-        1000.0,
-        "(dimensionless)",
-    )?;
-    range(
-        Flag,
-        "--stiffness-rate",
-        a.stiffness_rate,
-        -1000.0,
-        1000.0,
-        "",
-    )?;
-    range(
-        Flag,
-        "--rest-length-rate",
-        a.rest_length_rate,
-        -10.0,
-        10.0,
-        "",
-    )?;
-    range(Flag, "--damping", a.damping, 0.0, 10.0, "")?;
-    if let Some(k) = a.stiffness_velocity {
-        range(Flag, "--stiffness-velocity", k, -1000.0, 1000.0, "")?;
-    }
-    Ok(())
-}
-
 fn model(a: ModelArgs) -> Result<ExitCode> {
-    validate_model(&a)?;
     use simulate::hopper::{FlightControl, Hopper, Profile};
     let profile = match a.stiffness_velocity {
         Some(k_v) => Profile::VelocityDependent {

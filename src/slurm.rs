@@ -58,20 +58,6 @@ fn absolute(p: &Path) -> Result<PathBuf> {
 /// which may hold any character, are passed to sbatch on submit.sh's command line (quoted),
 /// not in `#SBATCH` lines, whose quoting rules are sbatch's own.
 pub fn scripts(a: &SlurmArgs) -> Result<(String, String, String)> {
-    ingest::check::count(
-        ingest::check::Source::Flag,
-        "--tasks",
-        a.tasks as u64,
-        1,
-        100_000,
-    )?;
-    ingest::check::count(
-        ingest::check::Source::Flag,
-        "--cpus-per-task",
-        a.cpus_per_task as u64,
-        1,
-        256,
-    )?;
     let time = sbatch_word("--time", &a.time, "02:00:00")?;
     let mem = sbatch_word("--mem", &a.mem, "4G")?;
     let partition = match &a.partition {

@@ -647,3 +647,72 @@ fn the_same_recording_reached_twice_counts_once_and_odd_names_are_listed() {
     assert!(err.contains("the same files as trial A/2.2/1"), "{err}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// A command's leading arguments and its ranged flags: (flag, just below, just above).
+type Cases<'a> = (&'a [&'a str], &'a [(&'a str, &'a str, &'a str)]);
+
+/// Every ranged flag of every command, just beyond each end of its range and as NaN, is
+/// refused by its parser with exit code 2, naming the flag and the range; nothing is written.
+#[test]
+fn every_ranged_flag_is_refused_beyond_its_range_by_name() {
+    let d = tmp("flag-ranges");
+    let o = d.join("out");
+    let o = s(&o);
+    let commands: [Cases; 4] = [
+        (
+            &["simulate", "--out", o],
+            &[
+                ("--subjects", "0", "1001"),
+                ("--trials", "0", "101"),
+                ("--seconds", "1.9", "600.1"),
+                ("--marker-noise-mm", "-0.1", "50.1"),
+                ("--force-noise-n", "-1", "1001"),
+                ("--plate-offset-n", "-10001", "10001"),
+                ("--drift-n-per-s", "-101", "101"),
+                ("--hum-n", "-1", "1001"),
+                ("--long-gap-ms", "-1", "5001"),
+                ("--marker-rate-hz", "49", "10001"),
+                ("--force-rate-hz", "99", "20001"),
+                ("--segment-mass-sd", "-0.1", "0.6"),
+                ("--posture-error-mm", "-1", "51"),
+                ("--wobble-mm", "-1", "51"),
+                ("--tuck-mm", "-1", "201"),
+                ("--lean-deg", "-31", "31"),
+            ],
+        ),
+        (
+            &["model"],
+            &[
+                ("--stiffness", "0.5", "1001"),
+                ("--stiffness-rate", "-1001", "1001"),
+                ("--rest-length-rate", "-11", "11"),
+                ("--damping", "-0.1", "11"),
+                ("--stiffness-velocity", "-1001", "1001"),
+            ],
+        ),
+        (
+            &["slurm", "data/sample", "--out", o],
+            &[("--tasks", "0", "100001"), ("--cpus-per-task", "0", "257")],
+        ),
+        (
+            &["run", "data/sample", "--out", o],
+            &[("--jobs", "0", "257")],
+        ),
+    ];
+    for (command, flags) in commands {
+        for &(flag, below, above) in flags {
+            for bad in [below, above, "NaN"] {
+                let mut args = command.to_vec();
+                let given = format!("{flag}={bad}");
+                args.push(&given);
+                let (code, err) = run(&args);
+                assert_eq!(code, Some(2), "{args:?}: {err}");
+                assert!(
+                    err.contains(flag) && err.contains("from "),
+                    "{args:?}: {err}"
+                );
+            }
+        }
+    }
+    assert!(!Path::new(o).exists(), "a refused flag wrote {o}");
+}
