@@ -191,13 +191,7 @@ fn export(a: ExportArgs) -> Result<ExitCode> {
     let files = ingest::TrialFiles::discover(&a.trial)?;
     let rec = ingest::formats::read_recording(
         &files,
-        &ingest::formats::ReadOptions {
-            settings: &settings.ingest,
-            markers: ingest::MarkerUse::Use,
-            contents: None,
-            purpose: ingest::formats::Purpose::Analysis,
-            spent_words: Default::default(),
-        },
+        &ingest::formats::ReadOptions::analysis(&settings.ingest),
     )?;
     let trial = ingest::describe::inspect_recording(rec.clone(), &settings.ingest).calibration;
     if let Err(why) = &trial {

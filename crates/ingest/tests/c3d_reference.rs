@@ -191,17 +191,9 @@ fn kistler_forces_match_bioware_within_1_newton() {
     let files = ingest::TrialFiles::discover(&txt).unwrap();
     assert_eq!(files.format(), ingest::formats::registry::FormatId::BioWare);
     let settings = ingest::IngestSettings::default();
-    let rec = ingest::formats::read_recording(
-        &files,
-        &ingest::formats::ReadOptions {
-            settings: &settings,
-            markers: ingest::MarkerUse::Use,
-            contents: None,
-            purpose: ingest::formats::Purpose::Analysis,
-            spent_words: Default::default(),
-        },
-    )
-    .unwrap();
+    let rec =
+        ingest::formats::read_recording(&files, &ingest::formats::ReadOptions::analysis(&settings))
+            .unwrap();
     let bio = &rec.plates[0];
     assert_eq!(bio.samples(), 8000);
     assert_eq!(bio.rate_hz, 1000.0);

@@ -4,7 +4,7 @@
 // Tests print their measurements to stderr (the terminal rule is for the binary's log).
 #![allow(clippy::disallowed_macros)]
 
-use ingest::formats::{read_recording, MarkerUse, ReadOptions, Recording};
+use ingest::formats::{read_recording, ReadOptions, Recording};
 use ingest::{IngestSettings, TrialFiles};
 use std::path::PathBuf;
 
@@ -16,17 +16,8 @@ fn data(name: &str) -> PathBuf {
 
 fn read(files: &TrialFiles) -> Recording {
     let settings = IngestSettings::default();
-    read_recording(
-        files,
-        &ReadOptions {
-            settings: &settings,
-            markers: MarkerUse::Use,
-            contents: None,
-            purpose: ingest::formats::Purpose::Analysis,
-            spent_words: Default::default(),
-        },
-    )
-    .unwrap_or_else(|e| panic!("{files:?}: {e}"))
+    read_recording(files, &ReadOptions::analysis(&settings))
+        .unwrap_or_else(|e| panic!("{files:?}: {e}"))
 }
 
 /// Equal to 1e-9 (values are decimals in the file, divided by 1000 for mm).
@@ -155,13 +146,7 @@ fn the_force_only_jump_texts_are_read_and_calibrated() {
     let read = |p: &std::path::Path, settings: &IngestSettings| {
         read_recording(
             &TrialFiles::discover(p).unwrap(),
-            &ReadOptions {
-                settings,
-                markers: MarkerUse::Use,
-                contents: None,
-                purpose: ingest::formats::Purpose::Analysis,
-                spent_words: Default::default(),
-            },
+            &ReadOptions::analysis(settings),
         )
     };
     let rec = read(&p, &settings).unwrap();

@@ -325,13 +325,7 @@ fn trial_from_arrays(
             plates,
             markers,
         };
-        let opts = ingest::formats::ReadOptions {
-            settings: &s.ingest,
-            markers: ingest::MarkerUse::Use,
-            contents: None,
-            purpose: ingest::formats::Purpose::Analysis,
-            spent_words: Default::default(),
-        };
+        let opts = ingest::formats::ReadOptions::analysis(&s.ingest);
         let rec = ingest::formats::arrays_recording(arrays, &opts).map_err(py_err)?;
         NativeTrial::calibrated(rec, s, mass_kg).map_err(py_err)
     })
@@ -348,13 +342,7 @@ fn load_trial(
     let s = self::settings(settings)?;
     py.detach(move || {
         let files = ingest::TrialFiles::discover(&path).map_err(py_err)?;
-        let opts = ingest::formats::ReadOptions {
-            settings: &s.ingest,
-            markers: ingest::MarkerUse::Use,
-            contents: None,
-            purpose: ingest::formats::Purpose::Analysis,
-            spent_words: Default::default(),
-        };
+        let opts = ingest::formats::ReadOptions::analysis(&s.ingest);
         let rec = ingest::formats::read_recording(&files, &opts).map_err(py_err)?;
         NativeTrial::calibrated(rec, s, None).map_err(py_err)
     })

@@ -150,6 +150,20 @@ pub struct ReadOptions<'a> {
     pub spent_words: std::cell::Cell<u64>,
 }
 
+impl<'a> ReadOptions<'a> {
+    /// Options to read a trial's files for an analysis: markers used, the files read from
+    /// disk, nothing spent yet.
+    pub fn analysis(settings: &'a crate::IngestSettings) -> Self {
+        ReadOptions {
+            settings,
+            markers: MarkerUse::Use,
+            contents: None,
+            purpose: Purpose::Analysis,
+            spent_words: Default::default(),
+        }
+    }
+}
+
 /// What a recording is read for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Purpose {
