@@ -32,8 +32,11 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Settings(a) => {
             let s = build_settings(a.settings.config.as_deref(), &a.settings.set)?;
             match (a.explain, a.json) {
-                (true, true) => crate::tell!("{}", explained_json(&s)?),
-                (true, false) => crate::terminal::tell_text(&explained_text(&s)?),
+                (true, true) => crate::tell!(
+                    "{}",
+                    serde_json::to_string_pretty(&pipeline::explain::explain_values(&s))?
+                ),
+                (true, false) => crate::terminal::tell_text(&explained_text(&s)),
                 (false, _) => {
                     let unset: Vec<String> = pipeline::explain::explain()
                         .into_iter()
@@ -536,18 +539,20 @@ fn model(a: ModelArgs) -> Result<ExitCode> {
         } else {
             0.0
         };
-        out.push(serde_json::json!({
-            "apex_height": y,
-            "eigenvalue": lambda,
-            "stable": stable,
-            "robustness": robustness,
-            "hop_frequency": e.map(|e| 1.0 / e.hop_period),
-            "hop_frequency_hz_for_1m_leg": e.map(|e| 1.0 / (e.hop_period * (1.0f64 / ingest::trial::STANDARD_GRAVITY_M_S2).sqrt())),
-            "contact_time": e.map(|e| e.contact_time),
-            "peak_force_bw": e.map(|e| e.peak_force),
-            "cost_of_movement": e.map(|e| e.cost_of_movement),
-            "work_ratio": e.map(|e| e.work_ratio),
-        }));
+        out.push(PeriodicSolution {
+            apex_height: y,
+            contact_time: e.map(|e| e.contact_time),
+            cost_of_movement: e.map(|e| e.cost_of_movement),
+            eigenvalue: lambda,
+            hop_frequency: e.map(|e| 1.0 / e.hop_period),
+            hop_frequency_hz_for_1m_leg: e.map(|e| {
+                1.0 / (e.hop_period * (1.0f64 / ingest::trial::STANDARD_GRAVITY_M_S2).sqrt())
+            }),
+            peak_force_bw: e.map(|e| e.peak_force),
+            robustness,
+            stable,
+            work_ratio: e.map(|e| e.work_ratio),
+        });
     }
     if a.json {
         crate::tell!(
@@ -565,97 +570,95 @@ fn model(a: ModelArgs) -> Result<ExitCode> {
             (a.stiffness / 2.0).clamp(1.5, 5.0)
         );
     }
+    let or_nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
     for s in out {
         crate::tell!(
             "fixed point Y* = {:.9}  λ = {:.6} ({})  robustness ΔY = {:.6}  f = {:.4} (dimensionless; {:.3} Hz for l_TD = 1 m)  F_max = {:.3} BW  C = {:.4}  η = {:.4}",
-            s["apex_height"].as_f64().unwrap_or(f64::NAN),
-            s["eigenvalue"].as_f64().unwrap_or(f64::NAN),
-            if s["stable"].as_bool() == Some(true) { "stable" } else { "unstable" },
-            s["robustness"].as_f64().unwrap_or(0.0),
-            s["hop_frequency"].as_f64().unwrap_or(f64::NAN),
-            s["hop_frequency_hz_for_1m_leg"].as_f64().unwrap_or(f64::NAN),
-            s["peak_force_bw"].as_f64().unwrap_or(f64::NAN),
-            s["cost_of_movement"].as_f64().unwrap_or(f64::NAN),
-            s["work_ratio"].as_f64().unwrap_or(f64::NAN),
+            s.apex_height,
+            or_nan(s.eigenvalue),
+            if s.stable { "stable" } else { "unstable" },
+            s.robustness,
+            or_nan(s.hop_frequency),
+            or_nan(s.hop_frequency_hz_for_1m_leg),
+            or_nan(s.peak_force_bw),
+            or_nan(s.cost_of_movement),
+            or_nan(s.work_ratio),
         );
     }
     Ok(ExitCode::SUCCESS)
 }
 
-/// Each setting's explanation with its effective value `value` (from `s`) beside the default.
-fn explained_json(s: &pipeline::run::Settings) -> Result<String> {
-    let values = serde_json::to_value(s)?;
-    let docs: Vec<serde_json::Value> = pipeline::explain::explain()
-        .into_iter()
-        .map(|d| {
-            let value = d
-                .key
-                .split('.')
-                .try_fold(&values, |v, k| v.get(k))
-                .cloned()
-                .unwrap_or(serde_json::Value::Null);
-            let mut o = serde_json::json!(d);
-            o["value"] = value;
-            o
-        })
-        .collect();
-    Ok(serde_json::to_string_pretty(&docs)?)
+/// One periodic hop of the VLS hopper, as `model` prints it (thesis units; fields in the JSON's
+/// key order).
+#[derive(serde::Serialize)]
+struct PeriodicSolution {
+    /// Apex height Y*, l_TD.
+    apex_height: f64,
+    /// Contact time, dimensionless.
+    contact_time: Option<f64>,
+    /// Cost of movement C.
+    cost_of_movement: Option<f64>,
+    /// Eigenvalue λ of the apex return map.
+    eigenvalue: Option<f64>,
+    /// Hop frequency, dimensionless.
+    hop_frequency: Option<f64>,
+    /// Hop frequency for a 1 m touchdown leg, Hz.
+    hop_frequency_hz_for_1m_leg: Option<f64>,
+    /// Peak force, BW.
+    peak_force_bw: Option<f64>,
+    /// Robustness ΔY (0 when unstable).
+    robustness: f64,
+    /// Whether |λ| < 1.
+    stable: bool,
+    /// Work ratio η.
+    work_ratio: Option<f64>,
 }
 
-/// The explanation as text: per setting a line `key = value  (kind, range unit; default D)` and
-/// its meaning indented below.
-fn explained_text(s: &pipeline::run::Settings) -> Result<String> {
-    let docs: Vec<serde_json::Value> = serde_json::from_str(&explained_json(s)?)?;
+/// The explanation as text: per setting a line `key = value  (kind; range unit; optional;
+/// default D)` and its meaning indented below.
+fn explained_text(s: &pipeline::run::Settings) -> String {
+    let shown = |v: &serde_json::Value| match v {
+        serde_json::Value::Null => "(unset)".to_string(),
+        v => v.to_string(),
+    };
+    // Whole bounds as integers (`1 to 10`, not `1.0 to 10.0`).
+    let num = |x: f64| {
+        if x.fract() == 0.0 && x.abs() < 1e15 {
+            format!("{}", x as i64)
+        } else {
+            format!("{x}")
+        }
+    };
     let mut text = String::new();
-    for d in &docs {
-        let shown = |v: &serde_json::Value| match v {
-            serde_json::Value::Null => "(unset)".to_string(),
-            v => v.to_string(),
-        };
-        let mut what = vec![d["kind"].as_str().unwrap_or("").to_string()];
-        if let Some(c) = d["choices"].as_array().filter(|c| !c.is_empty()) {
-            let c: Vec<&str> = c.iter().filter_map(|x| x.as_str()).collect();
-            let each = if what[0].starts_with("list") {
+    for pipeline::explain::Explained { doc: d, value } in pipeline::explain::explain_values(s) {
+        let mut what = vec![d.kind.clone()];
+        if !d.choices.is_empty() {
+            let each = if d.kind.starts_with("list") {
                 "list, each "
             } else {
                 ""
             };
-            what = vec![format!("{each}one of {}", c.join(", "))];
+            what = vec![format!("{each}one of {}", d.choices.join(", "))];
         }
-        if let (Some(lo), Some(hi)) = (d["min"].as_f64(), d["max"].as_f64()) {
-            // Whole bounds as integers (`1 to 10`, not `1.0 to 10.0`).
-            let num = |x: f64| {
-                if x.fract() == 0.0 && x.abs() < 1e15 {
-                    format!("{}", x as i64)
-                } else {
-                    format!("{x}")
-                }
-            };
-            what.push(format!(
-                "{} to {}{}",
-                num(lo),
-                num(hi),
-                d["unit"]
-                    .as_str()
-                    .map(|u| format!(" {u}"))
-                    .unwrap_or_default()
-            ));
+        if let (Some(lo), Some(hi)) = (d.min, d.max) {
+            let unit = d.unit.as_ref().map(|u| format!(" {u}")).unwrap_or_default();
+            what.push(format!("{} to {}{unit}", num(lo), num(hi)));
         }
-        if d["optional"] == true {
+        if d.optional {
             what.push("optional".into());
         }
-        if d["value"] != d["default"] {
-            what.push(format!("default {}", shown(&d["default"])));
+        if value != d.default {
+            what.push(format!("default {}", shown(&d.default)));
         }
         text += &format!(
             "{} = {}  ({})\n    {}\n",
-            d["key"].as_str().unwrap_or(""),
-            shown(&d["value"]),
+            d.key,
+            shown(&value),
             what.join("; "),
-            d["meaning"].as_str().unwrap_or("")
+            d.meaning
         );
     }
-    Ok(text)
+    text
 }
 
 #[cfg(test)]

@@ -32,6 +32,33 @@ pub struct SettingDoc {
     pub meaning: String,
 }
 
+/// A setting's explanation with the value it has in given settings.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Explained {
+    /// The setting.
+    #[serde(flatten)]
+    pub doc: SettingDoc,
+    /// Its value in those settings (`null` when unset).
+    pub value: Value,
+}
+
+/// Every setting's explanation with its value in `settings`, in key order.
+pub fn explain_values(settings: &Settings) -> Vec<Explained> {
+    let values = serde_json::to_value(settings).unwrap_or(Value::Null);
+    explain()
+        .into_iter()
+        .map(|doc| {
+            let value = doc
+                .key
+                .split('.')
+                .try_fold(&values, |v, k| v.get(k))
+                .cloned()
+                .unwrap_or(Value::Null);
+            Explained { doc, value }
+        })
+        .collect()
+}
+
 /// Every setting, in key order.
 pub fn explain() -> Vec<SettingDoc> {
     let schema = schemars::SchemaGenerator::default().into_root_schema_for::<Settings>();
