@@ -89,11 +89,8 @@ fn applied_rules(docs: &[SettingDoc]) -> Vec<ingest::check::Rule> {
         .iter()
         .filter(|d| d.default.is_null() && d.kind == "number")
     {
-        let Ok(mut value) = toml::Value::try_from(Settings::default()) else {
-            continue;
-        };
-        set_at(&mut value, &d.key, toml::Value::Float(f64::NAN));
-        let Ok(probe) = value.try_into::<Settings>() else {
+        let probe = [(d.key.clone(), toml::Value::Float(f64::NAN))];
+        let Ok(probe) = crate::run::unvalidated_settings(None, &probe) else {
             continue;
         };
         rules.extend(
@@ -105,22 +102,6 @@ fn applied_rules(docs: &[SettingDoc]) -> Vec<ingest::check::Rule> {
         );
     }
     rules
-}
-
-/// Sets `section.key` in a settings table (creating the tables on the way).
-fn set_at(table: &mut toml::Value, key: &str, value: toml::Value) {
-    let (head, rest) = key.split_once('.').unwrap_or((key, ""));
-    let Some(t) = table.as_table_mut() else {
-        return;
-    };
-    if rest.is_empty() {
-        t.insert(head.into(), value);
-    } else {
-        let next = t
-            .entry(head)
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        set_at(next, rest, value);
-    }
 }
 
 /// The schema `v` points to (through `$ref`), and whether it also allows null.

@@ -49,8 +49,20 @@ pub fn build_settings(config: Option<&Path>, sets: &[String]) -> Result<Settings
     build_settings_with(config, &overrides)
 }
 
-/// Builds settings: defaults, then the TOML file, then each `section.key` set to its value.
+/// Builds settings: defaults, then the TOML file, then each `section.key` set to its value;
+/// then validates them.
 pub fn build_settings_with(
+    config: Option<&Path>,
+    overrides: &[(String, toml::Value)],
+) -> Result<Settings> {
+    let settings = unvalidated_settings(config, overrides)?;
+    settings.validate()?;
+    Ok(settings)
+}
+
+/// Settings from the defaults, the TOML file and each `section.key` set to its value, not yet
+/// validated (the settings' explanation probes the validation with them).
+pub(crate) fn unvalidated_settings(
     config: Option<&Path>,
     overrides: &[(String, toml::Value)],
 ) -> Result<Settings> {
@@ -74,11 +86,9 @@ pub fn build_settings_with(
         }
         merge_toml(&mut value, patch);
     }
-    let settings: Settings = value
+    value
         .try_into()
-        .context("invalid settings (check names and types against `legspring settings`)")?;
-    settings.validate()?;
-    Ok(settings)
+        .context("invalid settings (check names and types against `legspring settings`)")
 }
 
 fn merge_toml(base: &mut toml::Value, patch: toml::Value) {
@@ -554,14 +564,7 @@ pub fn run(opts: RunOptions, settings: Settings, watcher: &dyn Watcher) -> Resul
     // The cache entries and the input record reach the disk while the report is written;
     // the report switches in only when it is whole ([`crate::publish`]).
     if watcher.stop_requested() {
-        let cache = opts.out.join("cache");
-        ingest::fsio::sync_filesystem(&cache)
-            .with_context(|| format!("syncing {}", cache.display()))?;
-        return Err(Stopped {
-            done: jobs.len(),
-            total: jobs.len(),
-        }
-        .into());
+        return Err(stopped(&opts.out, jobs.len(), jobs.len()));
     }
     let synced = sync_in_background(opts.out.clone());
     let key = {
@@ -819,15 +822,7 @@ fn process_all(
         .filter(|o| matches!(o, Outcome::Skipped))
         .count();
     if skipped > 0 {
-        // What finished is kept: the cache entries reach the disk before the run ends.
-        let cache = opts.out.join("cache");
-        ingest::fsio::sync_filesystem(&cache)
-            .with_context(|| format!("syncing {}", cache.display()))?;
-        return Err(Stopped {
-            done: jobs.len() - skipped,
-            total: jobs.len(),
-        }
-        .into());
+        return Err(stopped(&opts.out, jobs.len() - skipped, jobs.len()));
     }
     Ok(Processed {
         outcomes,
@@ -1108,6 +1103,16 @@ fn report_failures(failures: &[Failure], watcher: &dyn Watcher) {
     );
     for f in failures {
         watcher.log(Level::Detail, &format!("{}: {}", f.trial, f.error));
+    }
+}
+
+/// The error of a run its watcher stopped after `done` of `total` trials: what finished is
+/// kept, its cache entries synced to disk first.
+fn stopped(out: &Path, done: usize, total: usize) -> anyhow::Error {
+    let cache = out.join("cache");
+    match ingest::fsio::sync_filesystem(&cache) {
+        Ok(()) => Stopped { done, total }.into(),
+        Err(e) => anyhow::Error::new(e).context(format!("syncing {}", cache.display())),
     }
 }
 
