@@ -468,59 +468,18 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
         name: e.key.clone(),
         reason: format!("found {}, expected {}", e.value, e.expected),
     })?;
-    let rate = trial.rate_hz;
-    let bw = trial.body_weight_n;
-    let g = trial.gravity_m_s2;
-    let l_init = kin.l_init_m;
-    let filt = Butterworth::low_pass(s.filter_order, s.cutoff_hz, rate).map_err(|e| {
-        EstimateError::Filter {
-            path: path.clone(),
-            source: e,
-        }
-    })?;
-    let (mut raw_f, mask) = fill(&kin.leg_force_n);
-    let (raw_l, _) = fill(&kin.leg_length_m);
-    let low_pass = |x: &[f64]| {
-        filt.filtfilt(x, s.padding, None)
-            .map_err(|e| EstimateError::Filter {
-                path: path.clone(),
-                source: e,
-            })
-    };
-    let mains_hz = s.mains_hum.frequency_hz();
-    if let Some(hz) = mains_hz.filter(|&hz| rate < 4.0 * hz) {
-        return Err(EstimateError::Setting {
-            name: "estimate.mains_hum".into(),
-            reason: format!(
-                "found {} for a force sampled at {rate} Hz, expected a rate of at least {} Hz (four samples per mains period)",
-                s.mains_hum.name(),
-                4.0 * hz
-            ),
-        });
-    }
-    let lf = low_pass(&raw_l)?;
-    let mut ff = low_pass(&raw_f)?;
-    let mut found = contacts_in(&raw_f, &ff, s, bw, rate);
-    if let Some(mains_hz) = mains_hz {
-        // The flights between the contacts found with the hum; then everything again without.
-        let flights: Vec<(usize, usize)> = found
-            .contacts
-            .windows(2)
-            .map(|w| {
-                let a = (w[0].takeoff_s * rate).ceil() as usize;
-                (a, ((w[1].touchdown_s * rate).floor() as usize).max(a))
-            })
-            .collect();
-        remove_hum(&mut raw_f, &flights, mains_hz, rate, HUM_REACH_S);
-        ff = low_pass(&raw_f)?;
-        found = contacts_in(&raw_f, &ff, s, bw, rate);
-    }
+    let prepared = prepare(trial, kin, s, &path)?;
     let Found {
         contacts,
         noise,
         thr,
-    } = found;
-    let n = raw_f.len();
+    } = &prepared.found;
+    let (noise, thr) = (*noise, *thr);
+    let rate = trial.rate_hz;
+    let bw = trial.body_weight_n;
+    let g = trial.gravity_m_s2;
+    let l_init = kin.l_init_m;
+    let n = prepared.raw_f.len();
     let durations: Vec<f64> = contacts
         .iter()
         .enumerate()
@@ -528,15 +487,6 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
         .map(|(_, c)| c.takeoff_s - c.touchdown_s)
         .collect();
     let med = median(&durations);
-    // Derivative of the filtered leg length (central differences), m/s.
-    let mut dl = vec![0.0; n];
-    for i in 1..n.saturating_sub(1) {
-        dl[i] = (lf[i + 1] - lf[i - 1]) * rate / 2.0;
-    }
-    if n > 1 {
-        dl[0] = (lf[1] - lf[0]) * rate;
-        dl[n - 1] = (lf[n - 1] - lf[n - 2]) * rate;
-    }
     // The settings of every other spring method, when their profiles are kept too.
     let others: Vec<EstimateSettings> = match s.profile_methods {
         ProfileMethods::InUse => Vec::new(),
@@ -564,7 +514,7 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
             Some(Rejection::LastContact)
         } else if c.start == 0 || c.end + 1 >= n {
             Some(Rejection::TrialEdge)
-        } else if mask[c.start..=c.end].iter().any(|m| !m) {
+        } else if prepared.mask[c.start..=c.end].iter().any(|m| !m) {
             Some(Rejection::MarkerGap)
         } else if med.is_some_and(|m| (contact_time_s - m).abs() > s.duration_tolerance * m) {
             Some(Rejection::DurationOutlier {
@@ -588,22 +538,12 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
             other_profiles: Vec::new(),
         };
         if rejected.is_none() {
-            let (mut m, p) = stance_details(trial, kin, c, &ff, &raw_f, &lf, &dl, s, bw, l_init)
+            let (m, p, other) = measure(trial, kin, &prepared, c, flight_time_s, s, &others)
                 .map_err(|e| EstimateError::Fit {
                     path: path.clone(),
                     source: e,
                 })?;
-            m.stiffness_by_method =
-                by_method(trial, kin, c, (&raw_f, &lf), flight_time_s, &p, bw / l_init);
-            for other in &others {
-                let (_, q) =
-                    stance_details(trial, kin, c, &ff, &raw_f, &lf, &dl, other, bw, l_init)
-                        .map_err(|e| EstimateError::Fit {
-                            path: path.clone(),
-                            source: e,
-                        })?;
-                st.other_profiles.push(q);
-            }
+            st.other_profiles = other;
             st.metrics = Some(m);
             st.profile = Some(p);
         }
@@ -676,10 +616,183 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
             s.cutoff_hz,
             2 * s.filter_order,
             s.padding,
-            filt.default_padlen()
+            prepared.padlen
         ),
         stances,
         warnings,
+    })
+}
+
+/// One accepted stance's metrics and profile by `s.method`, its stiffness by every registered
+/// method, and its profiles by the `others` methods.
+fn measure(
+    trial: &Trial,
+    kin: &ingest::Kinematics,
+    p: &Prepared,
+    c: &Contact,
+    flight_time_s: Option<f64>,
+    s: &EstimateSettings,
+    others: &[EstimateSettings],
+) -> Result<(StanceMetrics, StanceProfile, Vec<StanceProfile>), FitError> {
+    let (bw, l_init) = (trial.body_weight_n, kin.l_init_m);
+    let details = |s: &EstimateSettings| {
+        stance_details(trial, kin, c, &p.ff, &p.raw_f, &p.lf, &p.dl, s, bw, l_init)
+    };
+    let (mut m, profile) = details(s)?;
+    m.stiffness_by_method = by_method(
+        trial,
+        kin,
+        c,
+        (&p.raw_f, &p.lf),
+        flight_time_s,
+        &profile,
+        bw / l_init,
+    );
+    let other = others
+        .iter()
+        .map(|o| details(o).map(|(_, q)| q))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok((m, profile, other))
+}
+
+/// The last complete contact of a stretch of recording that ends in the flight after it (a
+/// live stream's latest hop, docs/method.md §11): the same filter, edges and spring fit as
+/// [`analyse`], on this stretch alone. Its `flight_time_s` and `hop_period_s` are `None` (the
+/// next contact is not yet seen) and it is never rejected for its place in the stretch; `None`
+/// when the stretch holds no contact with samples before and after it.
+pub fn analyse_last_hop(
+    trial: &Trial,
+    s: &EstimateSettings,
+) -> Result<Option<StanceAnalysis>, EstimateError> {
+    let path = trial.force_path.display().to_string();
+    let kin = trial
+        .kinematics
+        .as_ref()
+        .ok_or_else(|| EstimateError::NoKinematics { path: path.clone() })?;
+    s.validate().map_err(|e| EstimateError::Setting {
+        name: e.key.clone(),
+        reason: format!("found {}, expected {}", e.value, e.expected),
+    })?;
+    let prepared = prepare(trial, kin, s, &path)?;
+    let n = prepared.raw_f.len();
+    let Some((index, c)) = prepared
+        .found
+        .contacts
+        .iter()
+        .enumerate()
+        .rev()
+        .find(|(_, c)| c.start > 0 && c.end + 1 < n)
+    else {
+        return Ok(None);
+    };
+    let gap = prepared.mask[c.start..=c.end].iter().any(|m| !m);
+    let mut st = StanceAnalysis {
+        index,
+        touchdown_s: c.touchdown_s,
+        takeoff_s: c.takeoff_s,
+        contact_time_s: c.takeoff_s - c.touchdown_s,
+        flight_time_s: None,
+        hop_period_s: None,
+        jump_height_m: None,
+        rejected: gap.then_some(Rejection::MarkerGap),
+        metrics: None,
+        profile: None,
+        hop_like: None,
+        other_profiles: Vec::new(),
+    };
+    if !gap {
+        let (m, p, _) = measure(trial, kin, &prepared, c, None, s, &[])
+            .map_err(|e| EstimateError::Fit { path, source: e })?;
+        st.metrics = Some(m);
+        st.profile = Some(p);
+    }
+    Ok(Some(st))
+}
+
+/// A trial's signals ready for its stances: F∥ and L filled (with the mask of real samples),
+/// low-passed, dL/dt, and the contacts found on them (the steps [`analyse`] and
+/// [`analyse_last_hop`] share).
+struct Prepared {
+    raw_f: Vec<f64>,
+    mask: Vec<bool>,
+    ff: Vec<f64>,
+    lf: Vec<f64>,
+    dl: Vec<f64>,
+    found: Found,
+    padlen: usize,
+}
+
+/// Fills, low-passes and differentiates the leg signals, takes out mains hum when asked, and
+/// finds the contacts.
+fn prepare(
+    trial: &Trial,
+    kin: &ingest::Kinematics,
+    s: &EstimateSettings,
+    path: &str,
+) -> Result<Prepared, EstimateError> {
+    let rate = trial.rate_hz;
+    let bw = trial.body_weight_n;
+    let filt = Butterworth::low_pass(s.filter_order, s.cutoff_hz, rate).map_err(|e| {
+        EstimateError::Filter {
+            path: path.to_string(),
+            source: e,
+        }
+    })?;
+    let (mut raw_f, mask) = fill(&kin.leg_force_n);
+    let (raw_l, _) = fill(&kin.leg_length_m);
+    let low_pass = |x: &[f64]| {
+        filt.filtfilt(x, s.padding, None)
+            .map_err(|e| EstimateError::Filter {
+                path: path.to_string(),
+                source: e,
+            })
+    };
+    let mains_hz = s.mains_hum.frequency_hz();
+    if let Some(hz) = mains_hz.filter(|&hz| rate < 4.0 * hz) {
+        return Err(EstimateError::Setting {
+            name: "estimate.mains_hum".into(),
+            reason: format!(
+                "found {} for a force sampled at {rate} Hz, expected a rate of at least {} Hz (four samples per mains period)",
+                s.mains_hum.name(),
+                4.0 * hz
+            ),
+        });
+    }
+    let lf = low_pass(&raw_l)?;
+    let mut ff = low_pass(&raw_f)?;
+    let mut found = contacts_in(&raw_f, &ff, s, bw, rate);
+    if let Some(mains_hz) = mains_hz {
+        // The flights between the contacts found with the hum; then everything again without.
+        let flights: Vec<(usize, usize)> = found
+            .contacts
+            .windows(2)
+            .map(|w| {
+                let a = (w[0].takeoff_s * rate).ceil() as usize;
+                (a, ((w[1].touchdown_s * rate).floor() as usize).max(a))
+            })
+            .collect();
+        remove_hum(&mut raw_f, &flights, mains_hz, rate, HUM_REACH_S);
+        ff = low_pass(&raw_f)?;
+        found = contacts_in(&raw_f, &ff, s, bw, rate);
+    }
+    let n = raw_f.len();
+    // Derivative of the filtered leg length (central differences), m/s.
+    let mut dl = vec![0.0; n];
+    for i in 1..n.saturating_sub(1) {
+        dl[i] = (lf[i + 1] - lf[i - 1]) * rate / 2.0;
+    }
+    if n > 1 {
+        dl[0] = (lf[1] - lf[0]) * rate;
+        dl[n - 1] = (lf[n - 1] - lf[n - 2]) * rate;
+    }
+    Ok(Prepared {
+        raw_f,
+        mask,
+        ff,
+        lf,
+        dl,
+        found,
+        padlen: filt.default_padlen(),
     })
 }
 
