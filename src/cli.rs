@@ -70,6 +70,43 @@ pub enum Command {
     /// Where in stance do conditions differ? Paired t, repeated-measures ANOVA or regression on
     /// the subjects' mean curves, with random-field or permutation inference.
     Stats(StatsArgs),
+    /// Each hop's numbers while the subject hops, from Qualisys QTM's real-time stream (or a
+    /// recorded trial replayed through it); what was seen is written as a trial `run` reads.
+    Live(LiveArgs),
+}
+
+/// `legspring live`.
+#[derive(Debug, Args)]
+#[command(group(clap::ArgGroup::new("source").required(true).args(["qtm", "replay"])))]
+pub struct LiveArgs {
+    /// QTM's address, `HOST` or `HOST:PORT` (port 22223 when not given).
+    #[arg(long, value_name = "HOST[:PORT]")]
+    pub qtm: Option<String>,
+    /// Stream a recorded trial (any format legspring reads) through the same protocol and code.
+    #[arg(long, value_name = "FILE")]
+    pub replay: Option<PathBuf>,
+    /// With --replay: the pace as a multiple of the recorded one (default 1: real time).
+    #[arg(long, value_parser = number(0.01, 1000.0, "×"), conflicts_with = "fast", requires = "replay")]
+    pub speed: Option<f64>,
+    /// With --replay: as fast as it can be read.
+    #[arg(long, requires = "replay")]
+    pub fast: bool,
+    /// With --replay: play the file this many times one after the other (a long stream, to
+    /// soak-test memory).
+    #[arg(long, default_value_t = 1, value_parser = whole(1, 10_000), requires = "replay")]
+    pub repeat: usize,
+    /// Write one CSV row per hop as it comes (starting with touchdown_s and takeoff_s).
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Folder for the trial written from what was streamed (QTM TSV export; default `live`).
+    #[arg(long, default_value = "live")]
+    pub out: PathBuf,
+    /// Samples waited for after a take-off before the hop is analysed, ms.
+    #[arg(long, default_value_t = 30.0, value_parser = number(10.0, 500.0, "ms"))]
+    pub lag_ms: f64,
+    /// Settings.
+    #[command(flatten)]
+    pub settings: SettingsSource,
 }
 
 /// `legspring stats`.

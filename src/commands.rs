@@ -19,6 +19,7 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Run(a) => run_cmd(a),
         Command::Slurm(a) => crate::slurm::slurm_cmd(a),
         Command::Stats(a) => crate::stats_cmd::stats_cmd(a),
+        Command::Live(a) => crate::live_cmd::live_cmd(a),
         Command::Merge(a) => {
             let settings = build_settings(a.settings.config.as_deref(), &a.settings.set)?;
             let summary = pipeline::run::merge(

@@ -3,6 +3,7 @@
 
 mod cli;
 mod commands;
+mod live_cmd;
 mod slurm;
 mod stats_cmd;
 mod terminal;

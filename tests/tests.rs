@@ -20,6 +20,8 @@ mod formats_contract;
 mod hostile;
 #[path = "suite/inspect_model.rs"]
 mod inspect_model;
+#[path = "suite/live.rs"]
+mod live;
 #[path = "suite/qc.rs"]
 mod qc;
 #[path = "suite/report_pages.rs"]

@@ -13,6 +13,7 @@ pub mod protocol;
 pub mod record;
 pub mod server;
 pub mod session;
+pub mod stream;
 
 use std::path::PathBuf;
 

@@ -31,6 +31,8 @@ pub struct LiveSettings {
     pub hop_memory: usize,
     /// Longest stretch before a touchdown a hop's analysis reaches back, s (default 0.3).
     pub lead_s: f64,
+    /// A contact longer than this is standing, not a hop, s (default 1.5).
+    pub max_contact_s: f64,
 }
 
 impl Default for LiveSettings {
@@ -40,6 +42,7 @@ impl Default for LiveSettings {
             calibration_limit_s: 60.0,
             hop_memory: 60,
             lead_s: 0.3,
+            max_contact_s: 1.5,
         }
     }
 }
@@ -169,6 +172,8 @@ pub struct Session {
     /// Where the trigger saw the last take-off (absolute sample).
     trigger_takeoff: Option<u64>,
     contact_since: Option<u64>,
+    /// In a contact longer than `live.max_contact_s` (standing).
+    standing: bool,
     pending: VecDeque<Pending>,
     last_takeoff: Option<u64>,
     last_hop: Option<(f64, f64)>,
@@ -251,6 +256,7 @@ impl Session {
             baseline: vec![[0.0; 3]; plates],
             trigger_takeoff: None,
             contact_since: None,
+            standing: false,
             pending: VecDeque::new(),
             last_takeoff: None,
             last_hop: None,
@@ -549,6 +555,7 @@ impl Session {
         let bw = self.calibration.as_ref().map_or(0.0, |c| c.body_weight_n);
         let (on, off) = (0.05 * bw, 0.03 * bw);
         let min = (self.estimate.min_contact_s * self.force_rate_hz).ceil() as u64;
+        let max = (self.live.max_contact_s * self.force_rate_hz).ceil() as u64;
         let lag = (self.live.lag_s * self.force_rate_hz).ceil() as u64;
         let held = self.samples_held();
         let start = self.first_frame * self.per_frame as u64;
@@ -557,7 +564,7 @@ impl Session {
             let i = self.scan;
             let f = self.load_n(i);
             match self.contact_since {
-                None if f >= on => {
+                None if f >= on && !self.standing => {
                     // Back to where the load rose through the lower threshold.
                     let mut s = i;
                     while s > start && self.load_n(s - 1) >= off {
@@ -567,6 +574,21 @@ impl Session {
                         self.update_baseline(t, s);
                     }
                     self.contact_since = Some(s);
+                }
+                Some(s) if f >= off && i - s > max => {
+                    // Standing: no hop, and nothing to hold on to.
+                    self.contact_since = None;
+                    self.standing = true;
+                }
+                None if self.standing && f < off => {
+                    self.standing = false;
+                    self.trigger_takeoff = Some(i);
+                    self.pending.push_back(Pending {
+                        standing: true,
+                        touchdown: i,
+                        takeoff: i,
+                        due: i,
+                    });
                 }
                 Some(s) if f < off => {
                     self.contact_since = None;

@@ -5,14 +5,13 @@
 // Tests print their measurements to stderr (the terminal rule is for the binary's log).
 #![allow(clippy::disallowed_macros)]
 
-use live::client::{Client, ClientOptions, Next};
-use live::server::{serve, Faults, Replay, ServeOptions, ServeReport};
-use live::session::{Counts, HopRow, LiveSettings, Session, Update};
+use live::client::ClientOptions;
+use live::server::{Faults, ServeOptions, ServeReport};
+use live::session::{Counts, HopRow, LiveSettings, Update};
+use live::stream::{Source, StreamConfig};
 use simulate::synth::{simulate, Realism, TrialSpec};
 use simulate::write::{write_trial, Compression};
-use std::net::TcpListener;
 use std::sync::atomic::AtomicBool;
-use std::time::Instant;
 
 fn tmp(name: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("legspring-live-{}-{name}", std::process::id()));
@@ -48,56 +47,35 @@ struct Streamed {
     reconnects: u32,
 }
 
-/// Serves `rec` with `opts` and runs a session on it to the end.
+/// Serves `rec` with `opts` and runs a session on it to the end (as the binary does).
 fn stream(rec: &ingest::Recording, opts: ServeOptions) -> Streamed {
-    let replay = Replay::of(rec).unwrap();
-    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
-    let addr = listener.local_addr().unwrap().to_string();
-    let server = std::thread::spawn(move || serve(&listener, &replay, &opts));
-    let mut client = Client::connect(
-        &addr,
-        ClientOptions {
+    let config = StreamConfig {
+        ingest: ingest::IngestSettings::default(),
+        estimate: estimate::EstimateSettings::default(),
+        live: LiveSettings::default(),
+        record: None,
+        client: ClientOptions {
             silence_s: 1.0,
             reconnect_s: 5.0,
         },
-    )
-    .unwrap();
-    let mut session = Session::new(
-        client.params.clone(),
-        &ingest::IngestSettings::default(),
-        &estimate::EstimateSettings::default(),
-        LiveSettings::default(),
-        None,
-    )
-    .unwrap();
-    let stop = AtomicBool::new(false);
-    let mut hops = Vec::new();
-    let mut take = |u: Vec<Update>| {
-        for u in u {
-            match u {
-                Update::Hop(h) => hops.push(*h),
-                Update::Note(n) if !n.contains("lost before") => eprintln!("note: {n}"),
-                _ => {}
-            }
-        }
     };
-    loop {
-        match client.next(&stop).unwrap() {
-            Next::Frame(f) => take(session.push(f, Instant::now()).unwrap()),
-            Next::Reconnected => {}
-            Next::Ended | Next::Stopped => break,
-        }
-    }
-    let reconnects = client.reconnects;
-    drop(client);
-    let counts = session.counts();
-    let (rest, _) = session.finish().unwrap();
-    take(rest);
+    let mut hops = Vec::new();
+    let outcome = live::stream::run(
+        Source::Replay(Box::new(rec.clone()), opts),
+        &config,
+        &AtomicBool::new(false),
+        &mut |u| match u {
+            Update::Hop(h) => hops.push(*h),
+            Update::Note(n) if !n.contains("lost before") => eprintln!("note: {n}"),
+            _ => {}
+        },
+    )
+    .unwrap();
     Streamed {
         hops,
-        counts,
-        served: server.join().unwrap(),
-        reconnects,
+        counts: outcome.summary.counts,
+        served: outcome.served.unwrap(),
+        reconnects: outcome.reconnects,
     }
 }
 

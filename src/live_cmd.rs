@@ -1,0 +1,140 @@
+//! `legspring live`: runs the live session (`live::stream::run`) on a worker thread; this
+//! thread prints and writes the CSV, so a slow terminal never holds up the stream.
+
+use crate::cli::LiveArgs;
+use anyhow::{Context, Result};
+use live::server::ServeOptions;
+use live::session::{HopRow, LiveSettings, Update};
+use live::stream::{Source, StreamConfig};
+use std::process::ExitCode;
+use std::sync::atomic::AtomicBool;
+use std::sync::{mpsc, Arc};
+
+/// `legspring live`.
+pub fn live_cmd(a: LiveArgs) -> Result<ExitCode> {
+    let settings = pipeline::run::build_settings(a.settings.config.as_deref(), &a.settings.set)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    signal_hook::flag::register(signal_hook::consts::SIGINT, Arc::clone(&stop))
+        .context("installing the Ctrl-C handler")?;
+    let source = match (&a.qtm, &a.replay) {
+        (Some(q), _) => Source::Qtm(q.clone()),
+        (None, Some(file)) => {
+            let files = ingest::TrialFiles::discover(file)?;
+            let rec = ingest::formats::read_recording(
+                &files,
+                &ingest::formats::ReadOptions::analysis(&settings.ingest),
+            )?;
+            let options = ServeOptions {
+                speed: (!a.fast).then_some(a.speed.unwrap_or(1.0)),
+                repeat: a.repeat as u32,
+                ..ServeOptions::default()
+            };
+            Source::Replay(Box::new(rec), options)
+        }
+        (None, None) => anyhow::bail!("give --qtm HOST[:PORT] or --replay FILE"),
+    };
+    let stem = format!(
+        "live-{}",
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs())
+    );
+    let config = StreamConfig {
+        ingest: settings.ingest.clone(),
+        estimate: settings.estimate.clone(),
+        live: LiveSettings {
+            lag_s: a.lag_ms / 1000.0,
+            ..LiveSettings::default()
+        },
+        record: Some((a.out.clone(), stem)),
+        client: Default::default(),
+    };
+    let mut csv = a
+        .csv
+        .as_ref()
+        .map(|p| csv::Writer::from_path(p).with_context(|| format!("--csv {}", p.display())))
+        .transpose()?;
+    let (tx, rx) = mpsc::channel();
+    let worker = {
+        let stop = Arc::clone(&stop);
+        std::thread::spawn(move || {
+            live::stream::run(source, &config, &stop, &mut |u| {
+                let _ = tx.send(u);
+            })
+        })
+    };
+    let mut latencies = Vec::new();
+    for u in rx {
+        match u {
+            Update::Calibrated(c) => crate::say!(
+                "legspring: calibrated at {:.1} s ({}): body weight {:.1} N ({:.1} kg), l_init {:.3} m",
+                c.at_s, c.source, c.body_weight_n, c.body_mass_kg, c.l_init_m
+            ),
+            Update::Note(n) => crate::say!("legspring: {n}"),
+            Update::Hop(h) => {
+                crate::tell!("{}", hop_line(&h));
+                latencies.push(h.latency_ms);
+                if let (Some(w), Some(p)) = (csv.as_mut(), a.csv.as_ref()) {
+                    w.serialize(&*h)
+                        .and_then(|()| w.flush().map_err(Into::into))
+                        .with_context(|| format!("--csv {}", p.display()))?;
+                }
+            }
+        }
+    }
+    let outcome = worker
+        .join()
+        .map_err(|_| anyhow::anyhow!("internal error: the stream's thread panicked"))??;
+    let (summary, c) = (&outcome.summary, outcome.summary.counts);
+    latencies.sort_by(f64::total_cmp);
+    let pick = |q: f64| {
+        latencies
+            .get(((latencies.len() as f64 - 1.0) * q).round() as usize)
+            .copied()
+            .unwrap_or(f64::NAN)
+    };
+    crate::say!(
+        "legspring: {} hops; frames received {}, lost {}, repeated {}, late {}; {} reconnection(s); latency median {:.1} ms, 95 % {:.1} ms, max {:.1} ms",
+        summary.hops, c.received, c.lost, c.duplicated, c.late, outcome.reconnects, pick(0.5), pick(0.95), pick(1.0)
+    );
+    if let Some(r) = &summary.recorded {
+        crate::say!(
+            "legspring: the stream is in {} (analyse it again: legspring run {} --set ingest.com=markers)",
+            r.markers.display(),
+            r.markers.display()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// One hop as a terminal line.
+fn hop_line(h: &HopRow) -> String {
+    let num = |v: Option<f64>, scale: f64, unit: &str, decimals: usize| match v {
+        Some(v) => format!("{:.*} {unit}", decimals, v * scale),
+        None => format!("– {unit}"),
+    };
+    format!(
+        "hop {:>4}  td {:8.3} s  tc {:.3} s  tf {}  {}  peak {}  K {}  L0 {}  k_vert {}{}{}",
+        h.hop,
+        h.touchdown_s,
+        h.contact_time_s,
+        num(h.flight_before_s, 1.0, "s", 3),
+        num(h.hop_frequency_hz, 1.0, "Hz", 2),
+        num(h.peak_force_bw, 1.0, "BW", 2),
+        num(h.k_mean_n_per_m, 1e-3, "kN/m", 1),
+        num(h.l0_mean_m, 1.0, "m", 3),
+        num(h.k_vertical_force_n_per_m, 1e-3, "kN/m", 1),
+        match (h.qc_hop_like.as_str(), h.qc_contact_time.as_str()) {
+            ("fail", _) | (_, "fail") => format!(
+                "  QC hop_like {} contact_time {}",
+                h.qc_hop_like, h.qc_contact_time
+            ),
+            _ => String::new(),
+        },
+        if h.rejected.is_empty() {
+            String::new()
+        } else {
+            format!("  ({})", h.rejected)
+        }
+    )
+}

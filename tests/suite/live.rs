@@ -1,0 +1,79 @@
+//! `legspring live --replay`: the sample's 3.6 Hz trial streamed through the QTM protocol on a
+//! local socket gives one line and one CSV row per hop, and the stream it writes is a trial
+//! `run` analyses again with the same hops.
+
+use crate::common::{legspring_ok, tmp};
+
+#[test]
+fn a_replayed_trial_gives_a_row_per_hop_and_a_trial_run_reads_again() {
+    let dir = tmp("live");
+    let csv = dir.join("hops.csv");
+    let rec = dir.join("rec");
+    let out = legspring_ok(&[
+        "live",
+        "--replay",
+        "data/sample/S02/S02_3.6_1.tsv.gz",
+        "--fast",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--out",
+        rec.to_str().unwrap(),
+    ]);
+    let lines = String::from_utf8_lossy(&out.stdout);
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(log.contains("calibrated at"), "{log}");
+    let mut r = csv::Reader::from_path(&csv).unwrap();
+    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    assert_eq!(&header[..2], ["touchdown_s", "takeoff_s"]);
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+    assert_eq!(
+        rows.len(),
+        lines.lines().filter(|l| l.starts_with("hop")).count()
+    );
+    assert!(rows.len() > 40, "{} hops", rows.len());
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let td: Vec<f64> = rows
+        .iter()
+        .map(|x| x[col("touchdown_s")].parse().unwrap())
+        .collect();
+    assert!(
+        td.windows(2).all(|w| w[1] - w[0] > 0.2),
+        "hops in order, none twice"
+    );
+    for x in &rows {
+        let k: f64 = x[col("k_mean_n_per_m")].parse().unwrap();
+        assert!((10e3..200e3).contains(&k), "K {k} N/m");
+    }
+    let main = std::fs::read_dir(&rec)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| !p.to_string_lossy().contains("_f_"))
+        .unwrap();
+    let again = dir.join("again");
+    legspring_ok(&[
+        "run",
+        main.to_str().unwrap(),
+        "--out",
+        again.to_str().unwrap(),
+        "--set",
+        "ingest.com=markers",
+    ]);
+    let mut s = csv::Reader::from_path(again.join("stances.csv")).unwrap();
+    let h: Vec<String> = s.headers().unwrap().iter().map(String::from).collect();
+    let (t, rej) = (
+        h.iter().position(|x| x == "touchdown_s").unwrap(),
+        h.iter().position(|x| x == "rejected_reason").unwrap(),
+    );
+    let offline: Vec<f64> = s
+        .records()
+        .map(|x| x.unwrap())
+        .filter(|x| x[rej].is_empty())
+        .map(|x| x[t].parse().unwrap())
+        .collect();
+    for o in &offline {
+        assert!(
+            td.iter().any(|l| (l - o).abs() < 0.002),
+            "offline hop at {o} s not live"
+        );
+    }
+}
