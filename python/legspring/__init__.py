@@ -34,6 +34,7 @@ __all__ = [
     "analyse",
     "profiles_frame",
     "run",
+    "live",
     "stats",
     "Stats",
     "settings",
@@ -546,6 +547,44 @@ def run(
         if bar is not None:
             bar.close()
     return Result(Path(out), code)
+
+
+def live(
+    qtm: Optional[str] = None,
+    replay: Optional[PathLike] = None,
+    speed: float = 1.0,
+    fast: bool = False,
+    out: Optional[PathLike] = "live",
+    on_hop: Optional[Callable[[Dict[str, Any]], Any]] = None,
+    lag_ms: float = 30.0,
+    settings: Optional[Mapping[str, Any]] = None,
+    **kwargs: Any,
+) -> Tuple[pd.DataFrame, Dict[str, Any]]:
+    """Each hop's numbers while the subject hops, as ``legspring live`` gives them
+    (docs/method.md §11): from QTM's real-time server (``qtm="HOST[:PORT]"``) or a trial file
+    replayed through the same protocol (``replay=path``; ``speed`` times the recorded pace,
+    ``fast`` as fast as it goes).
+
+    ``on_hop(row)`` is called with each hop's row (a dict: ``touchdown_s``, ``takeoff_s``,
+    ``contact_time_s``, ``k_mean_n_per_m``, …) as it comes; notes go to the ``"legspring"``
+    logger. The stream is written to ``out`` as a QTM export (``None``: not written). Ctrl-C
+    stops it (what was seen is written) and raises ``KeyboardInterrupt``. Returns the hops as a
+    DataFrame and a summary dict (hops, frame counts, calibration, reconnections, the file
+    written).
+    """
+    callback = None if on_hop is None else (lambda text: on_hop(json.loads(text)))
+    text = _legspring.live(
+        qtm,
+        None if replay is None else os.fspath(replay),
+        speed,
+        fast,
+        None if out is None else os.fspath(out),
+        _settings(settings, kwargs),
+        lag_ms,
+        callback,
+    )
+    got = json.loads(text)
+    return pd.DataFrame(got["hops"]), got["summary"]
 
 
 @dataclass

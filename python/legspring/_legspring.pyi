@@ -51,6 +51,19 @@ def run(
     each trial; returns the exit code (1 when some trials failed). Ctrl-C raises
     KeyboardInterrupt within a second."""
 
+def live(
+    qtm: Optional[str],
+    replay: Optional[_Path],
+    speed: float = 1.0,
+    fast: bool = False,
+    out: Optional[_Path] = None,
+    settings: Optional[Mapping[str, Any]] = None,
+    lag_ms: float = 30.0,
+    on_hop: Optional[Callable[[str], Any]] = None,
+) -> str:
+    """Streams from QTM or replays a trial through the protocol; calls on_hop with each hop's
+    row as JSON text; returns {"hops": [...], "summary": {...}} as JSON text."""
+
 def stats(
     input: _Path,
     test: str,

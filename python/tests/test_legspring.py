@@ -330,3 +330,41 @@ def test_a_trial_carries_its_markers_plates_events_and_converts(tmp_path):
     assert isinstance(ds, xr.Dataset) and ds["force_n"].attrs["units"] == "N"
     assert ds["com_m"].sel(axis="z").values.shape == tr.time_s.shape
     assert ds.attrs["body_weight_n"] == tr.body_weight_n
+
+
+LIVE_TRIAL = SAMPLE / "S02" / "S02_3.6_1.tsv.gz"
+
+
+def test_live_replay_gives_the_clis_rows_and_calls_on_hop(tmp_path):
+    seen = []
+    hops, summary = legspring.live(replay=LIVE_TRIAL, fast=True, out=tmp_path / "py", on_hop=seen.append)
+    csv = tmp_path / "cli.csv"
+    subprocess.run(
+        [cli(), "live", "--replay", str(LIVE_TRIAL), "--fast", "--csv", str(csv), "--out", str(tmp_path / "cli")],
+        check=True,
+        capture_output=True,
+    )
+    rows = pd.read_csv(csv)
+    assert len(hops) == len(rows) == len(seen) == summary["hops"] > 40
+    assert list(hops.columns[:2]) == ["touchdown_s", "takeoff_s"]
+    for c in ["touchdown_s", "takeoff_s", "contact_time_s", "peak_force_bw", "k_mean_n_per_m", "l0_mean_m"]:
+        np.testing.assert_allclose(hops[c].to_numpy(float), rows[c].to_numpy(float), rtol=1e-12, err_msg=c)
+    assert seen[3]["hop"] == 4 and summary["counts"]["lost"] == 0
+    assert Path(summary["recorded"]).exists()
+
+
+def test_ctrl_c_stops_a_live_stream_and_writes_what_was_seen(tmp_path):
+    import _thread
+    import threading
+
+    timer = threading.Timer(6.0, _thread.interrupt_main)
+    timer.start()
+    seen = []
+    with pytest.raises(KeyboardInterrupt):
+        legspring.live(replay=LIVE_TRIAL, out=tmp_path, on_hop=seen.append)
+    timer.cancel()
+    assert 0 < len(seen) < 45, len(seen)
+    written = [p for p in tmp_path.iterdir() if p.suffix == ".tsv" and "_f_" not in p.name]
+    assert len(written) == 1
+    frames = int(written[0].read_text().split("\n")[0].split("\t")[1])
+    assert 200 * 5 < frames < 200 * 8, frames

@@ -592,6 +592,149 @@ fn worker_count(jobs: Option<i64>) -> PyResult<usize> {
 }
 
 /// The native module.
+/// Streams from QTM (`qtm`, `HOST[:PORT]`) or replays a trial file through the protocol
+/// (`replay`; `speed` times the recorded pace, `fast` as fast as it goes), as `legspring live`
+/// does; `on_hop(json)` is called on this thread with each hop's row as JSON text, notes go to
+/// the `legspring` logger. Ctrl-C stops it (the stream seen so far is written to `out`) and
+/// raises `KeyboardInterrupt`. Returns `{"hops": [...], "summary": {...}}` as JSON text.
+#[pyfunction]
+#[pyo3(name = "live", signature = (qtm=None, replay=None, speed=1.0, fast=false, out=None, settings=None, lag_ms=30.0, on_hop=None))]
+#[allow(clippy::too_many_arguments)]
+fn stream_live(
+    py: Python<'_>,
+    qtm: Option<String>,
+    replay: Option<PathBuf>,
+    speed: f64,
+    fast: bool,
+    out: Option<PathBuf>,
+    settings: Option<&Bound<'_, PyDict>>,
+    lag_ms: f64,
+    on_hop: Option<&Bound<'_, PyAny>>,
+) -> PyResult<String> {
+    use ::live::session::Update;
+    let s = self::settings(settings)?;
+    if !(10.0..=500.0).contains(&lag_ms) {
+        return Err(SettingError::new_err(format!(
+            "lag_ms: found {lag_ms}, expected 10 to 500 (ms)"
+        )));
+    }
+    if !(0.01..=1000.0).contains(&speed) {
+        return Err(SettingError::new_err(format!(
+            "speed: found {speed}, expected 0.01 to 1000"
+        )));
+    }
+    let source = match (qtm, replay) {
+        (Some(q), None) => ::live::stream::Source::Qtm(q),
+        (None, Some(file)) => {
+            let files = ingest::TrialFiles::discover(&file).map_err(py_err)?;
+            let rec = ingest::formats::read_recording(
+                &files,
+                &ingest::formats::ReadOptions::analysis(&s.ingest),
+            )
+            .map_err(py_err)?;
+            let options = ::live::server::ServeOptions {
+                speed: (!fast).then_some(speed),
+                ..Default::default()
+            };
+            ::live::stream::Source::Replay(Box::new(rec), options)
+        }
+        _ => {
+            return Err(SettingError::new_err(
+                "give one of qtm=\"HOST[:PORT]\" or replay=PATH",
+            ))
+        }
+    };
+    let stem = format!(
+        "live-{}",
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs())
+    );
+    let config = ::live::stream::StreamConfig {
+        ingest: s.ingest.clone(),
+        estimate: s.estimate.clone(),
+        live: ::live::session::LiveSettings {
+            lag_s: lag_ms / 1000.0,
+            ..Default::default()
+        },
+        record: out.map(|o| (o, stem)),
+        client: Default::default(),
+    };
+    let logger = py
+        .import("logging")?
+        .call_method1("getLogger", ("legspring",))?;
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let (tx, mut rx) = std::sync::mpsc::channel();
+    // Each row as its JSON text: serde_json's maps would sort the columns by name.
+    let mut hops: Vec<String> = Vec::new();
+    let mut raised: Option<PyErr> = None;
+    let result = std::thread::scope(|scope| {
+        let worker = scope.spawn(|| {
+            ::live::stream::run(source, &config, &stop, &mut |u| {
+                let _ = tx.send(u);
+            })
+        });
+        loop {
+            let (got, back) = py.detach(move || {
+                let got = rx.recv_timeout(std::time::Duration::from_millis(50));
+                (got, rx)
+            });
+            rx = back;
+            let handled = match got {
+                Ok(Update::Hop(h)) => {
+                    let row = serde_json::to_string(&*h).unwrap_or_default();
+                    let called = match on_hop {
+                        Some(f) => f.call1((row.clone(),)).map(drop),
+                        None => Ok(()),
+                    };
+                    hops.push(row);
+                    called
+                }
+                Ok(Update::Note(n)) => logger.call_method1("info", (n,)).map(drop),
+                Ok(Update::Calibrated(c)) => logger
+                    .call_method1(
+                        "info",
+                        (format!(
+                            "calibrated at {:.1} s ({}): body weight {:.1} N, l_init {:.3} m",
+                            c.at_s, c.source, c.body_weight_n, c.l_init_m
+                        ),),
+                    )
+                    .map(drop),
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) if worker.is_finished() => break,
+                Err(_) => Ok(()),
+            };
+            if let (Err(e), None) = (handled.and_then(|()| py.check_signals()), &raised) {
+                stop.store(true, std::sync::atomic::Ordering::Relaxed);
+                raised = Some(e);
+            }
+        }
+        worker.join()
+    });
+    let result = result.map_err(|_| {
+        LegspringError::new_err("internal error: the stream's thread panicked (please report it)")
+    })?;
+    if let Some(e) = raised {
+        return Err(e);
+    }
+    let outcome = result.map_err(|e| match e {
+        ::live::LiveError::Input { .. } | ::live::LiveError::Ingest(_) => {
+            InputError::new_err(e.to_string())
+        }
+        other => LegspringError::new_err(other.to_string()),
+    })?;
+    let summary = serde_json::json!({
+        "hops": outcome.summary.hops,
+        "counts": outcome.summary.counts,
+        "calibration": outcome.summary.calibration,
+        "reconnects": outcome.reconnects,
+        "recorded": outcome.summary.recorded.as_ref().map(|r| r.markers.display().to_string()),
+    });
+    Ok(format!(
+        "{{\"hops\": [{}], \"summary\": {summary}}}",
+        hops.join(", ")
+    ))
+}
+
 #[pymodule]
 fn _legspring(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("LegspringError", m.py().get_type::<LegspringError>())?;
@@ -604,6 +747,7 @@ fn _legspring(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(trial_from_arrays, m)?)?;
     m.add_function(wrap_pyfunction!(analyse, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(stream_live, m)?)?;
     m.add_function(wrap_pyfunction!(compare_conditions, m)?)?;
     m.add_function(wrap_pyfunction!(explain_settings, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
