@@ -95,6 +95,10 @@ pub struct LiveArgs {
     /// soak-test memory).
     #[arg(long, default_value_t = 1, value_parser = whole(1, 10_000), requires = "replay")]
     pub repeat: usize,
+    /// With --replay: only serve the file on this address (`HOST:PORT`; port 0 picks one, which
+    /// is printed) as a QTM real-time server for another client, without analysing it.
+    #[arg(long, value_name = "HOST:PORT", requires = "replay")]
+    pub serve: Option<String>,
     /// Write one CSV row per hop as it comes (starting with touchdown_s and takeoff_s).
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,

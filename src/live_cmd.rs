@@ -29,6 +29,9 @@ pub fn live_cmd(a: LiveArgs) -> Result<ExitCode> {
                 repeat: a.repeat as u32,
                 ..ServeOptions::default()
             };
+            if let Some(addr) = &a.serve {
+                return serve_only(&rec, addr, &options);
+            }
             Source::Replay(Box::new(rec), options)
         }
         (None, None) => anyhow::bail!("give --qtm HOST[:PORT] or --replay FILE"),
@@ -104,6 +107,26 @@ pub fn live_cmd(a: LiveArgs) -> Result<ExitCode> {
             r.markers.display()
         );
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `--serve`: the replay on `addr` for another client, until its stream ends.
+fn serve_only(rec: &ingest::Recording, addr: &str, options: &ServeOptions) -> Result<ExitCode> {
+    let replay = live::server::Replay::of(rec)?;
+    let listener = std::net::TcpListener::bind(addr).with_context(|| format!("--serve {addr}"))?;
+    crate::say!(
+        "legspring: serving {} on {} (QTM real-time protocol {}, {} frames)",
+        rec.source.display(),
+        listener.local_addr()?,
+        live::protocol::VERSION,
+        replay.frames.len()
+    );
+    let r = live::server::serve(&listener, &replay, options);
+    crate::say!(
+        "legspring: served {} frames over {} connection(s)",
+        r.frames_sent,
+        r.connections
+    );
     Ok(ExitCode::SUCCESS)
 }
 

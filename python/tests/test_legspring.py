@@ -368,3 +368,55 @@ def test_ctrl_c_stops_a_live_stream_and_writes_what_was_seen(tmp_path):
     assert len(written) == 1
     frames = int(written[0].read_text().split("\n")[0].split("\t")[1])
     assert 200 * 5 < frames < 200 * 8, frames
+
+
+def test_the_replay_server_speaks_qtms_protocol_to_the_official_sdk(tmp_path):
+    """Qualisys's own Python client (qtm-rt) reads legspring's replay server: the parameters'
+    labels and plate, and every frame's markers and forces as the trial's files hold them."""
+    import asyncio
+    import re
+    import xml.etree.ElementTree as ET
+
+    qtm_rt = pytest.importorskip("qtm_rt")
+    server = subprocess.Popen(
+        [cli(), "live", "--replay", str(LIVE_TRIAL), "--fast", "--serve", "127.0.0.1:0"],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        port = int(re.search(r"on 127\.0\.0\.1:(\d+)", server.stderr.readline()).group(1))
+        frames = []
+
+        async def read():
+            conn = await qtm_rt.connect("127.0.0.1", port=port, version="1.25")
+            assert conn is not None
+            xml = ET.fromstring(await conn.get_parameters(parameters=["general", "3d", "force"]))
+            done = asyncio.get_running_loop().create_future()
+
+            def on_packet(p):
+                _, markers = p.get_3d_markers()
+                _, plates = p.get_force()
+                frames.append((p.framenumber, [(m.x, m.y, m.z) for m in markers], plates[0][1]))
+                if len(frames) == 4000 and not done.done():
+                    done.set_result(None)
+
+            await conn.stream_frames(components=["3d", "force"], on_packet=on_packet)
+            await asyncio.wait_for(done, 30)
+            conn.disconnect()
+            return xml
+
+        xml = asyncio.run(read())
+    finally:
+        server.wait(timeout=30)
+    trial = legspring.load_trial(LIVE_TRIAL)
+    assert [l.find("Name").text for l in xml.iter("Label")] == list(trial.markers)
+    assert float(xml.find("General/Frequency").text) == 200.0
+    assert [f[0] for f in frames] == list(range(1, 4001))
+    names = list(trial.markers)
+    for i in [0, 1234, 3999]:
+        for k, name in enumerate(names[:3]):
+            want = trial.markers[name][i] * 1000.0
+            np.testing.assert_allclose(frames[i][1][k], want, rtol=1e-6, atol=1e-3)
+    plate = trial.plates[0]
+    forces = np.array([[s.x, s.y, s.z] for f in frames for s in f[2]])
+    np.testing.assert_allclose(forces, plate.force_n[: len(forces)], rtol=1e-6, atol=1e-3)
