@@ -69,9 +69,9 @@ fn rows(path: &Path) -> Vec<HashMap<String, String>> {
         .collect()
 }
 
-/// The median (`ingest::numeric::median`, the pipeline's one rule); NaN for none.
+/// The median (`base::numeric::median`, the pipeline's one rule); NaN for none.
 fn median(v: Vec<f64>) -> f64 {
-    ingest::numeric::median(&v).unwrap_or(f64::NAN)
+    base::numeric::median(&v).unwrap_or(f64::NAN)
 }
 
 /// Errors of one run against the truth, per accepted stance matched to a true one.

@@ -4,7 +4,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
 /// A number flag's parser: a finite number in `[lo, hi]` (`unit` labels the message), checked
-/// by `ingest::check::range`, the rule every setting obeys; clap refuses anything else before
+/// by `base::check::range`, the rule every setting obeys; clap refuses anything else before
 /// any work, naming the flag (exit code 2).
 fn number(
     lo: f64,
@@ -16,13 +16,13 @@ fn number(
             .trim()
             .parse()
             .map_err(|_| format!("expected a number, found `{text}`"))?;
-        ingest::check::range(ingest::check::Source::Flag, "", v, lo, hi, unit)
+        base::check::range(base::check::Source::Flag, "", v, lo, hi, unit)
             .map(|()| v)
             .map_err(|e| format!("expected {}", e.expected))
     }
 }
 
-/// A count flag's parser: a whole number in `[lo, hi]`, checked by `ingest::check::count`.
+/// A count flag's parser: a whole number in `[lo, hi]`, checked by `base::check::count`.
 fn whole(
     lo: u64,
     hi: u64,
@@ -32,7 +32,7 @@ fn whole(
             .trim()
             .parse()
             .map_err(|_| format!("expected a whole number from {lo} to {hi}, found `{text}`"))?;
-        ingest::check::count(ingest::check::Source::Flag, "", v, lo, hi)
+        base::check::count(base::check::Source::Flag, "", v, lo, hi)
             .map(|()| v as usize)
             .map_err(|e| format!("expected {}", e.expected))
     }

@@ -489,8 +489,8 @@ fn realism_of(a: &SimulateArgs) -> simulate::synth::Realism {
 
 /// The rules of `simulate` that join flags (each flag's own range is its clap parser's):
 /// the trials in all and the short gaps per second (they bound time and disk).
-fn validate_simulate(a: &SimulateArgs, conditions: usize) -> Result<(), ingest::InvalidSetting> {
-    use ingest::check::{count, invalid, Source::Flag};
+fn validate_simulate(a: &SimulateArgs, conditions: usize) -> Result<(), base::InvalidSetting> {
+    use base::check::{count, invalid, Source::Flag};
     let total = a.subjects as u64 * a.trials as u64 * conditions as u64;
     if total > 10_000 {
         return Err(invalid(

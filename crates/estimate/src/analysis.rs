@@ -6,7 +6,7 @@ use crate::hum::{remove_hum, MainsHum};
 use crate::spring::{extrapolate_edge, fit_linear_vls, pinned, EdgeFit, LinearVls, Method};
 use crate::stance::{detect, normalised_times, refine, Contact, EdgeDetection, Rejection};
 use crate::trace::{trace, TrialTrace};
-use ingest::numeric::median;
+use base::numeric::median;
 use ingest::Trial;
 use serde::{Deserialize, Serialize};
 
@@ -82,8 +82,8 @@ pub enum ProfileMethods {
 
 impl EstimateSettings {
     /// Checks every setting for finiteness and range; the error names `estimate.key`.
-    pub fn validate(&self) -> Result<(), ingest::InvalidSetting> {
-        use ingest::check::{count, invalid, setting, Source};
+    pub fn validate(&self) -> Result<(), base::InvalidSetting> {
+        use base::check::{count, invalid, setting, Source};
         count(
             Source::Setting,
             "estimate.filter_order",
@@ -427,13 +427,13 @@ impl TrialAnalysis {
 
 /// `x` (sampled at `rate_hz`) at time `t_s`, linearly interpolated, clamped to the samples.
 fn sample_at_s(x: &[f64], rate_hz: f64, t_s: f64) -> f64 {
-    ingest::numeric::interpolate_clamped(x, t_s * rate_hz)
+    base::numeric::interpolate_clamped(x, t_s * rate_hz)
 }
 
 /// Fills `None` runs by linear interpolation (held at the ends); returns the mask of real samples.
 fn fill(x: &[Option<f64>]) -> (Vec<f64>, Vec<bool>) {
     let mask: Vec<bool> = x.iter().map(|v| v.is_some()).collect();
-    let filled = ingest::numeric::fill_linear(x);
+    let filled = base::numeric::fill_linear(x);
     (filled.into_iter().map(|v| v.unwrap_or(0.0)).collect(), mask)
 }
 
@@ -1042,13 +1042,7 @@ fn contacts_in(raw_f: &[f64], ff: &[f64], s: &EstimateSettings, bw: f64, rate: f
         .filter(|&i| ff[i].abs() < 0.005 * bw)
         .map(|i| raw_f[i])
         .collect();
-    let noise = match median(&flight) {
-        Some(m) => {
-            let dev: Vec<f64> = flight.iter().map(|v| (v - m).abs()).collect();
-            1.4826 * median(&dev).unwrap_or(0.0)
-        }
-        None => 0.0,
-    };
+    let noise = base::numeric::robust_sd(&flight).unwrap_or(0.0);
     let thr = (s.stance_threshold_bw * bw).max(s.noise_factor * noise);
     let on = thr + s.hysteresis_bw * bw;
     let off = (thr - s.hysteresis_bw * bw).max(0.5 * thr);
@@ -1207,7 +1201,7 @@ fn by_method(
         com_height_m: com.as_deref(),
         leg_length_m: &leg_length[a..=b],
         leg_force_n: &leg_force[a..=b],
-        profile_mean_k_n_per_m: ingest::numeric::mean(&ks).map(|k| k * n_per_m_per_dimless),
+        profile_mean_k_n_per_m: base::numeric::mean(&ks).map(|k| k * n_per_m_per_dimless),
     };
     crate::stiffness::ByMethod::of(&hop)
 }

@@ -192,8 +192,8 @@ impl Default for QcSettings {
 
 impl QcSettings {
     /// Checks every threshold; the error names `estimate.qc.key`.
-    pub fn validate(&self) -> Result<(), ingest::InvalidSetting> {
-        use ingest::check::{count, setting, Source};
+    pub fn validate(&self) -> Result<(), base::InvalidSetting> {
+        use base::check::{count, setting, Source};
         setting(
             "estimate.qc.flight_gravity_se",
             self.flight_gravity_se,
@@ -430,7 +430,7 @@ pub fn hop_like(stances: &[StanceAnalysis], q: &QcSettings) -> Vec<Option<Verdic
     let accepted: Vec<usize> = (0..stances.len())
         .filter(|&i| stances[i].rejected.is_none())
         .collect();
-    let median_of = |v: Vec<f64>| ingest::numeric::median(&v);
+    let median_of = |v: Vec<f64>| base::numeric::median(&v);
     let flight_med = median_of(accepted.iter().filter_map(|&i| before(i)).collect());
     let peak_med = median_of(accepted.iter().filter_map(|&i| peak(&stances[i])).collect());
     (0..stances.len())

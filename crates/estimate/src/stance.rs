@@ -2,7 +2,7 @@
 //! hysteresis and a minimum duration; touchdown and takeoff refined on the unfiltered force
 //! with a noise-aware threshold; rejection rules; time normalisation to 100 samples.
 
-use ingest::numeric::crossing_fraction;
+use base::numeric::crossing_fraction;
 use serde::{Deserialize, Serialize};
 
 /// Where touchdown and takeoff are placed.

@@ -204,7 +204,7 @@ fn stance_residual(
             }
             // z_F from rest at touchdown; the fitted line absorbs the true start and velocity.
             let acc: Vec<f64> = trial.force_n[a..b].iter().map(|f| f[2] / m - g).collect();
-            let (_, z_f) = ingest::numeric::integrate_twice(&acc, dt);
+            let (_, z_f) = base::numeric::integrate_twice(&acc, dt);
             let pts: Vec<(f64, f64)> = com_m[a..b]
                 .iter()
                 .zip(&z_f)
@@ -230,7 +230,7 @@ fn stance_residual(
             Some((ss / k).sqrt())
         })
         .collect();
-    (ingest::numeric::median(&rms), rms.len())
+    (base::numeric::median(&rms), rms.len())
 }
 
 /// Thins `n` samples into buckets of `k`, returning each bucket's index range.

@@ -437,7 +437,7 @@ pub fn com_trajectory(
             continue;
         }
         let mut track = Cow::Borrowed(&data.positions_m[idx][..]);
-        for (start, len) in crate::numeric::missing_runs(&track) {
+        for (start, len) in base::numeric::missing_runs(&track) {
             let name = &data.names[idx];
             let at_edge = start == 0 || start + len == track.len();
             let gap = FilledGap {
@@ -446,7 +446,7 @@ pub fn com_trajectory(
                 frames: len,
             };
             if len <= max_frames && !at_edge {
-                crate::numeric::fill_run(track.to_mut(), start, len);
+                base::numeric::fill_run(track.to_mut(), start, len);
                 filled.push(gap);
             } else if policy == GapPolicy::Mask {
                 masked.push(gap);
@@ -518,7 +518,7 @@ fn check_landmark_order(
 ) -> Result<()> {
     let height = |k: usize| {
         let z: Vec<f64> = tracks[k].iter().flatten().map(|p| p[2]).collect();
-        crate::numeric::median(&z)
+        base::numeric::median(&z)
     };
     let names = map.names();
     for side in TOP_DOWN {

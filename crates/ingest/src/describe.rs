@@ -85,7 +85,7 @@ pub fn describe_recording(rec: &Recording) -> Description {
             .iter()
             .zip(&m.positions_m)
             .map(|(label, track)| {
-                let runs = crate::numeric::missing_runs(track);
+                let runs = base::numeric::missing_runs(track);
                 MarkerInfo {
                     label: label.clone(),
                     valid_fraction: track.iter().filter(|p| p.is_some()).count() as f64
@@ -111,7 +111,7 @@ pub fn describe_recording(rec: &Recording) -> Description {
                 samples: p.samples(),
                 corners_m: p.geometry.corners_m,
                 origin_m: p.geometry.origin_m,
-                mean_vertical_force_n: crate::numeric::mean(
+                mean_vertical_force_n: base::numeric::mean(
                     &p.force_n.iter().map(|f| f[2]).collect::<Vec<_>>(),
                 )
                 .unwrap_or(0.0),

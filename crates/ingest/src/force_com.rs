@@ -178,7 +178,7 @@ pub fn vertical_com(
     // the loaded part of the interval is found by extending the next interval's line to zero.
     let kink = |edge: f64, inner: f64| -> Option<f64> {
         // Samples from the edge, away from the inner one, to where their line reaches zero.
-        let beyond = -crate::numeric::crossing_fraction(edge, inner, 0.0);
+        let beyond = -base::numeric::crossing_fraction(edge, inner, 0.0);
         (edge > 0.0 && inner > edge).then(|| 0.5 * edge * beyond.min(1.0))
     };
     for (k, &(a, b)) in phases.iter().enumerate() {

@@ -9,7 +9,6 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod budget;
-pub mod check;
 pub mod com;
 pub mod describe;
 pub mod error;
@@ -18,12 +17,11 @@ pub mod formats;
 pub mod fsio;
 pub mod manifest;
 pub mod naming;
-pub mod numeric;
 pub mod plate;
 pub mod trial;
 pub mod units;
 
-pub use check::InvalidSetting;
+pub use base::InvalidSetting;
 pub use com::{GapPolicy, MarkerMap};
 pub use error::{IngestError, Location, Result};
 pub use formats::{Event, MarkerData, MarkerUse, Recording, VerticalAxis};

@@ -244,7 +244,7 @@ impl ForcePlate {
                     i.saturating_sub(SPIKE_HALF_WINDOW),
                     (i + SPIKE_HALF_WINDOW + 1).min(n),
                 );
-                crate::numeric::median(&mag[a..b]).unwrap_or(mag[i])
+                base::numeric::median(&mag[a..b]).unwrap_or(mag[i])
             })
             .collect();
         let ceiling = 2.0 * smooth.iter().copied().fold(0.0, f64::max);

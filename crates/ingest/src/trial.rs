@@ -4,8 +4,8 @@
 use crate::com::{com_trajectory, FilledGap, GapPolicy, MarkerMap};
 use crate::error::{IngestError, Result};
 use crate::formats::{Event, MarkerData, Recording};
-use crate::numeric::{fill_linear, interpolate_masked, mean_sd, Lerp};
 use crate::plate::{v3, ForcePlate, MomentUnit, Vec3};
+use base::numeric::{fill_linear, interpolate_masked, mean_sd, Lerp};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
@@ -52,8 +52,8 @@ impl Default for QuietSettings {
 
 impl QuietSettings {
     /// Checks every field's range; the error names `ingest.quiet.key`.
-    pub fn validate(&self) -> std::result::Result<(), crate::InvalidSetting> {
-        use crate::check::setting;
+    pub fn validate(&self) -> std::result::Result<(), base::InvalidSetting> {
+        use base::check::setting;
         setting("ingest.quiet.min_s", self.min_s, 0.1, 60.0, "s")?;
         setting("ingest.quiet.seed_s", self.seed_s, 0.01, 10.0, "s")?;
         setting("ingest.quiet.step_s", self.step_s, 0.001, 10.0, "s")?;
@@ -331,8 +331,8 @@ impl IngestSettings {
     }
 
     /// Checks every numeric setting for finiteness and range; the error names `ingest.key`.
-    pub fn validate(&self) -> std::result::Result<(), crate::InvalidSetting> {
-        use crate::check::setting;
+    pub fn validate(&self) -> std::result::Result<(), base::InvalidSetting> {
+        use base::check::setting;
         setting("ingest.max_gap_s", self.max_gap_s, 0.0, 1.0, "s")?;
         setting(
             "ingest.cop_min_force_n",
@@ -752,7 +752,7 @@ pub fn calibrate(
 /// once. `None` without two flights.
 fn hop_cycle_weight(force: &[Vec3], rate_hz: f64, settings: &IngestSettings) -> Option<f64> {
     let fz: Vec<f64> = force.iter().map(|f| f[2]).collect();
-    let mut bw = crate::numeric::mean(&fz)?;
+    let mut bw = base::numeric::mean(&fz)?;
     for _ in 0..2 {
         let runs = flight_runs(
             force,
@@ -765,7 +765,7 @@ fn hop_cycle_weight(force: &[Vec3], rate_hz: f64, settings: &IngestSettings) -> 
         if b <= a {
             return None;
         }
-        bw = crate::numeric::mean(&fz[a..b])?;
+        bw = base::numeric::mean(&fz[a..b])?;
     }
     (bw > 0.0).then_some(bw)
 }
@@ -824,7 +824,7 @@ fn unloaded_flights(force: &[Vec3], rate: f64) -> Vec<(usize, usize, f64, f64)> 
     let zero_at = |a: usize| {
         let (fa, fb) = (fz(a), fz(a + 1));
         let frac = if fa != fb {
-            crate::numeric::crossing_fraction(fa, fb, 0.0)
+            base::numeric::crossing_fraction(fa, fb, 0.0)
         } else {
             0.0
         };
@@ -1166,7 +1166,7 @@ fn zero(
     // launch or landing.
     let median_of = |pick: fn(&(f64, Vec3, Vec3)) -> Vec3| -> Vec3 {
         std::array::from_fn(|k| {
-            crate::numeric::median(&means.iter().map(|m| pick(m)[k]).collect::<Vec<_>>())
+            base::numeric::median(&means.iter().map(|m| pick(m)[k]).collect::<Vec<_>>())
                 .unwrap_or(0.0)
         })
     };
@@ -1235,7 +1235,7 @@ fn drift_shown(
         .iter()
         .map(|m| sign * geometry.to_lab(m.1)[2])
         .collect();
-    crate::numeric::line_fit(&t, &z).is_some_and(|f| {
+    base::numeric::line_fit(&t, &z).is_some_and(|f| {
         f.slope_se.is_some_and(|se| f.slope.abs() > DRIFT_SE * se)
             && f.slope.abs() * samples as f64 > settings.zero_threshold_n
     })
@@ -1288,7 +1288,7 @@ fn on_the_line(means: &[(f64, Vec3, Vec3)]) -> Vec<(f64, Vec3, Vec3)> {
         .iter()
         .map(|m| (v3(m.1) - v3(mean) - v3(rate) * (m.0 - mt)).norm())
         .collect();
-    let limit = (5.0 * crate::numeric::median(&dist).unwrap_or(0.0)).max(3.0);
+    let limit = (5.0 * base::numeric::median(&dist).unwrap_or(0.0)).max(3.0);
     let kept: Vec<_> = means
         .iter()
         .zip(&dist)
@@ -1460,7 +1460,7 @@ fn kinematics(
                         .copied()
                 })
                 .collect();
-            let l = crate::numeric::median(&at_touchdown).ok_or_else(|| IngestError::Calibration {
+            let l = base::numeric::median(&at_touchdown).ok_or_else(|| IngestError::Calibration {
                 path: markers.path.clone(),
                 reason: "no quiet standing and no touchdown with a leg length, so l_init cannot be computed: set it with --set ingest.l_init_m=…".into(),
             })?;
@@ -1543,12 +1543,7 @@ fn force_kinematics(
         .copied()
         .filter(|v| v.abs() < 0.05 * body_weight_n)
         .collect();
-    let noise_n = crate::numeric::median(&unloaded)
-        .and_then(|m| {
-            let dev: Vec<f64> = unloaded.iter().map(|v| (v - m).abs()).collect();
-            crate::numeric::median(&dev)
-        })
-        .map_or(2.0, |mad| 1.4826 * mad);
+    let noise_n = base::numeric::robust_sd(&unloaded).unwrap_or(2.0);
     let (qa, qb) = (
         (quiet.start_s * rate_hz) as usize,
         (quiet.end_s * rate_hz) as usize,
@@ -1614,7 +1609,7 @@ fn force_kinematics(
     );
     let (leg_length_m, leg_force_n, perpendicular_force_n) = legs(&com_m, force, cop);
     let quiet_l: Vec<f64> = leg_length_m[qa..qb].iter().flatten().copied().collect();
-    let l_init_m = crate::numeric::mean(&quiet_l).ok_or_else(|| IngestError::Calibration {
+    let l_init_m = base::numeric::mean(&quiet_l).ok_or_else(|| IngestError::Calibration {
         path: force_path.to_path_buf(),
         reason: "no leg length over the quiet-standing window".into(),
     })?;

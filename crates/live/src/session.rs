@@ -731,7 +731,7 @@ impl Session {
             .filter(|s| s.rejected.is_none())
             .map(|s| s.contact_time_s)
             .collect();
-        let qc_contact_time = ingest::numeric::median(&before)
+        let qc_contact_time = base::numeric::median(&before)
             .map(|m| {
                 if (st.contact_time_s - m).abs() > self.estimate.duration_tolerance * m {
                     "fail"
@@ -745,7 +745,7 @@ impl Session {
         self.hops += 1;
         let m = st.metrics.as_ref();
         let prof = st.profile.as_ref();
-        let mean = |v: Vec<f64>| ingest::numeric::mean(&v);
+        let mean = |v: Vec<f64>| base::numeric::mean(&v);
         let vertical = estimate::stiffness::METHODS
             .iter()
             .position(|m| m.name() == "vertical_force");

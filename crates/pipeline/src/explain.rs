@@ -2,7 +2,7 @@
 //! `legspring settings --explain` and `legspring.settings()`. Nothing here is written by hand:
 //! the keys, types, choices and meanings come from the settings types' JSON schema (their doc
 //! comments), the defaults from `Settings::default()`, and the ranges and units from the
-//! validation itself, listened to while it checks ([`ingest::check::rules_applied`]).
+//! validation itself, listened to while it checks ([`base::check::rules_applied`]).
 
 use crate::run::Settings;
 use serde::Serialize;
@@ -81,8 +81,8 @@ pub fn explain() -> Vec<SettingDoc> {
 /// The range rules the validation applies: those of the defaults, and for each numeric
 /// setting unset by default, the rule applied when it is set (to a value no range holds, so
 /// that its check is the one that stops the validation).
-fn applied_rules(docs: &[SettingDoc]) -> Vec<ingest::check::Rule> {
-    let mut rules = ingest::check::rules_applied(|| {
+fn applied_rules(docs: &[SettingDoc]) -> Vec<base::check::Rule> {
+    let mut rules = base::check::rules_applied(|| {
         let _ = Settings::default().validate();
     });
     for d in docs
@@ -94,7 +94,7 @@ fn applied_rules(docs: &[SettingDoc]) -> Vec<ingest::check::Rule> {
             continue;
         };
         rules.extend(
-            ingest::check::rules_applied(|| {
+            base::check::rules_applied(|| {
                 let _ = probe.validate();
             })
             .into_iter()

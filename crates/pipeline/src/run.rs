@@ -25,7 +25,7 @@ pub struct Settings {
 
 impl Settings {
     /// Validates every stage's settings once, before any trial is read.
-    pub fn validate(&self) -> Result<(), ingest::InvalidSetting> {
+    pub fn validate(&self) -> Result<(), base::InvalidSetting> {
         self.ingest.validate()?;
         self.estimate.validate()?;
         self.report.validate()?;

@@ -49,7 +49,7 @@ fn py_err(e: impl Into<anyhow::Error>) -> PyErr {
         )
     };
     for cause in e.chain() {
-        if cause.is::<ingest::InvalidSetting>() {
+        if cause.is::<base::InvalidSetting>() {
             return SettingError::new_err(message);
         }
         if no_stances(cause) {

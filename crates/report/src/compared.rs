@@ -318,7 +318,7 @@ pub fn figure_svg(
                     {
                         Some(j) => {
                             let at: Vec<f64> = ys.iter().map(|v| v[j]).collect();
-                            let (m, sd) = ingest::numeric::mean_sd(&at);
+                            let (m, sd) = base::numeric::mean_sd(&at);
                             (x_of(node as f64), m.unwrap_or(f64::NAN), sd)
                         }
                         None => (x_of(node as f64), f64::NAN, None),

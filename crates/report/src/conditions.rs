@@ -79,7 +79,7 @@ pub fn measured_frequencies(records: &[TrialRecord]) -> BTreeMap<String, f64> {
     }
     periods
         .into_iter()
-        .filter_map(|(c, p)| ingest::numeric::mean(&p).map(|m| (c, 1.0 / m)))
+        .filter_map(|(c, p)| base::numeric::mean(&p).map(|m| (c, 1.0 / m)))
         .collect()
 }
 

@@ -1037,7 +1037,7 @@ pub fn subject_figures(
                         .map(|j| {
                             let v: Vec<f64> = ps.iter().map(|p| pick(p, j)).collect();
                             // A single stance has no spread: its band has zero width.
-                            let (m, sd) = ingest::numeric::mean_sd(&v);
+                            let (m, sd) = base::numeric::mean_sd(&v);
                             (pct(j), m.unwrap_or(0.0), Some(sd.unwrap_or(0.0)))
                         })
                         .collect(),

@@ -4,8 +4,8 @@
 
 use crate::model::{PairSelection, ReportSettings, TrialRecord, Weighting};
 use crate::tables::{accepted, METRICS, QUANTITIES};
+use base::numeric::mean_sd;
 use estimate::{StanceAnalysis, StanceProfile};
-use ingest::numeric::mean_sd;
 use std::collections::BTreeMap;
 
 /// Mean and SD of one profile quantity at each of the 100 normalised stance samples.

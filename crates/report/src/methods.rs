@@ -48,7 +48,7 @@ pub fn figure(
                         .filter(|s| s.condition == *c)
                         .filter_map(|s| s.metrics.get(k).and_then(|v| v.0))
                         .collect();
-                    let y = ingest::numeric::mean(&means).map_or(f64::NAN, |v| v / 1000.0);
+                    let y = base::numeric::mean(&means).map_or(f64::NAN, |v| v / 1000.0);
                     (frequency(c).unwrap_or(f64::NAN), y, None)
                 })
                 .collect();
@@ -155,7 +155,7 @@ pub fn spring_method_figures(
                                     )
                                 })
                                 .collect();
-                            let (m, sd) = ingest::numeric::mean_sd(&means);
+                            let (m, sd) = base::numeric::mean_sd(&means);
                             (crate::tables::pct(j), m.unwrap_or(f64::NAN), sd)
                         })
                         .collect();

@@ -76,8 +76,8 @@ pub struct GroupingSettings {
 
 impl ReportSettings {
     /// Checks the settings; the error names `report.key`.
-    pub fn validate(&self) -> Result<(), ingest::InvalidSetting> {
-        use ingest::check::{invalid, setting, Source};
+    pub fn validate(&self) -> Result<(), base::InvalidSetting> {
+        use base::check::{invalid, setting, Source};
         setting(
             "report.outliers.threshold",
             self.outliers.threshold,
@@ -106,7 +106,7 @@ impl ReportSettings {
             ));
         }
         setting("report.stats.alpha", self.stats.alpha, 1e-6, 0.5, "")?;
-        ingest::check::count(
+        base::check::count(
             Source::Setting,
             "report.stats.permutations",
             self.stats.permutations,

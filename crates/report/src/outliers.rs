@@ -10,8 +10,8 @@
 //! its stances'. Groups with fewer than 5 stances get no distances.
 
 use crate::model::{OutlierPolicy, OutlierSettings, TrialRecord};
+use base::numeric::median;
 use estimate::stance::Rejection;
-use ingest::numeric::median;
 use std::collections::BTreeMap;
 
 /// (subject, condition, trial, contact index).
@@ -98,9 +98,10 @@ pub fn find(
         let centre: Vec<(f64, f64)> = (0..m)
             .map(|j| {
                 let v: Vec<f64> = pool.iter().map(|(_, x)| x[j]).collect();
-                let med = median(&v).unwrap_or(0.0);
-                let dev: Vec<f64> = v.iter().map(|x| (x - med).abs()).collect();
-                (med, 1.4826 * median(&dev).unwrap_or(0.0))
+                (
+                    median(&v).unwrap_or(0.0),
+                    base::numeric::robust_sd(&v).unwrap_or(0.0),
+                )
             })
             .collect();
         // A floor on the spread: where every stance agrees (touchdown leg length), a tiny MAD

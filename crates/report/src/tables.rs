@@ -600,7 +600,7 @@ fn summary(summaries: &[SubjectSummary]) -> PolarsResult<DataFrame> {
             .map(|v| v.iter().filter_map(|s| s.metrics[k].0).collect())
             .collect();
         let stats: Vec<(Option<f64>, Option<f64>)> =
-            per.iter().map(|v| ingest::numeric::mean_sd(v)).collect();
+            per.iter().map(|v| base::numeric::mean_sd(v)).collect();
         cols.push(col_f(
             &format!("{name}_mean"),
             stats.iter().map(|s| s.0).collect(),

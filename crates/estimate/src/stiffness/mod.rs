@@ -82,7 +82,7 @@ impl Hop<'_> {
             .iter()
             .map(|f| f / self.mass_kg - self.gravity_m_s2)
             .collect();
-        let (dv, z) = ingest::numeric::integrate_twice(&a, dt);
+        let (dv, z) = base::numeric::integrate_twice(&a, dt);
         let v_td = -0.5 * dv.last().copied().unwrap_or(0.0);
         z.iter()
             .enumerate()
@@ -179,7 +179,7 @@ impl ByMethod {
             return None;
         }
         v.sort_by(f64::total_cmp);
-        let median = ingest::numeric::median(&v)?;
+        let median = base::numeric::median(&v)?;
         (median > 0.0).then(|| (v[v.len() - 1] - v[0]) / median)
     }
 }

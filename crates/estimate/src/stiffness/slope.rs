@@ -18,7 +18,7 @@ fn slope(hop: &Hop, whole: bool) -> Result<f64, Unavailable> {
         .unwrap_or(0);
     let n = if whole { y.len() } else { lowest + 1 };
     let down: Vec<f64> = y[..n].iter().map(|v| -v).collect();
-    ingest::numeric::line_fit(&down, &hop.vertical_force_n[..n])
+    base::numeric::line_fit(&down, &hop.vertical_force_n[..n])
         .map(|f| f.slope)
         .ok_or(Unavailable::Degenerate("too few samples for a slope"))
 }

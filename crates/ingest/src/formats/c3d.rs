@@ -1230,7 +1230,7 @@ fn raw_points(
     }
     let inferred = stored.is_empty();
     let unit = if inferred {
-        let typical = crate::numeric::median(&all_values).unwrap_or(0.0);
+        let typical = base::numeric::median(&all_values).unwrap_or(0.0);
         let guess = if typical > 20.0 { "mm" } else { "m" };
         warnings.push(format!(
             "no POINT:UNITS: the points' typical magnitude {typical:.3} reads as {guess}"

@@ -112,7 +112,7 @@ impl LabPlate {
             let ext = |k: usize, f: fn(f64, f64) -> f64, init: f64| {
                 cops.iter().map(|c| c[k]).fold(init, f)
             };
-            let z = crate::numeric::median(&cops.iter().map(|c| c[2]).collect::<Vec<_>>())
+            let z = base::numeric::median(&cops.iter().map(|c| c[2]).collect::<Vec<_>>())
                 .unwrap_or(0.0);
             (
                 [

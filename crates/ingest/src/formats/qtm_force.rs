@@ -235,7 +235,7 @@ fn check_moment_unit(path: &Path, plate: &ForcePlate, unit: MomentUnit) -> Resul
     if err_cfg.len() < 10 {
         return Ok(());
     }
-    let med = |v: &[f64]| crate::numeric::median(v).unwrap_or(0.0);
+    let med = |v: &[f64]| base::numeric::median(v).unwrap_or(0.0);
     let (c, o) = (med(&err_cfg), med(&err_other));
     if c > 0.02 && o < 0.005 {
         let name = |u: MomentUnit| match u {

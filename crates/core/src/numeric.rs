@@ -49,6 +49,14 @@ pub fn median(v: &[f64]) -> Option<f64> {
     })
 }
 
+/// Robust SD: 1.4826 × the median absolute deviation from the median (the SD, for normal
+/// data); `None` for empty input.
+pub fn robust_sd(v: &[f64]) -> Option<f64> {
+    let m = median(v)?;
+    let dev: Vec<f64> = v.iter().map(|x| (x - m).abs()).collect();
+    Some(1.4826 * median(&dev)?)
+}
+
 /// Arithmetic mean; `None` when empty.
 pub fn mean(v: &[f64]) -> Option<f64> {
     (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
@@ -186,6 +194,13 @@ pub fn fill_linear<T: Lerp>(x: &[Option<T>]) -> Vec<Option<T>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_robust_sd_of_a_hand_solved_sample_and_of_nothing() {
+        // median 3; deviations 2 1 0 1 97 → median 1.
+        assert_eq!(robust_sd(&[1.0, 2.0, 3.0, 4.0, 100.0]), Some(1.4826));
+        assert_eq!(robust_sd(&[]), None);
+    }
 
     #[test]
     fn a_line_fit_recovers_a_hand_solved_line() {
