@@ -547,7 +547,7 @@ fn model(a: ModelArgs) -> Result<ExitCode> {
             eigenvalue: lambda,
             hop_frequency: e.map(|e| 1.0 / e.hop_period),
             hop_frequency_hz_for_1m_leg: e.map(|e| {
-                1.0 / (e.hop_period * (1.0f64 / ingest::trial::STANDARD_GRAVITY_M_S2).sqrt())
+                1.0 / (e.hop_period * (1.0f64 / ingest::settings::STANDARD_GRAVITY_M_S2).sqrt())
             }),
             peak_force_bw: e.map(|e| e.peak_force),
             robustness,

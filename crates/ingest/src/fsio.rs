@@ -201,8 +201,8 @@ pub fn write_atomic_with(
 
 /// Asks the kernel to start writing `f`'s data to disk now, without waiting for it (Linux
 /// `sync_file_range(SYNC_FILE_RANGE_WRITE)`; elsewhere nothing). A hint only: a deferred file is
-/// durable once [`sync_filesystem`] returns, which then has less left to wait for (on the
-/// 10-trial C3D cohort the report's final sync went from ≈ 9 ms to ≈ 1.6 ms).
+/// durable once [`sync_filesystem`] returns, which then has less left to wait for
+/// (BENCHMARKS.md).
 fn start_writeback(f: &std::fs::File) {
     #[cfg(target_os = "linux")]
     {

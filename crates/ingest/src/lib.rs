@@ -15,21 +15,23 @@ pub mod error;
 pub mod force_com;
 pub mod formats;
 pub mod fsio;
+pub mod jump;
 pub mod manifest;
 pub mod naming;
 pub mod plate;
+pub mod settings;
 pub mod trial;
 pub mod units;
+mod zeroing;
 
 pub use base::InvalidSetting;
 pub use com::{GapPolicy, MarkerMap};
 pub use error::{IngestError, Location, Result};
 pub use formats::{Event, MarkerData, MarkerUse, Recording, VerticalAxis};
+pub use jump::{first_jump, flights, Jump};
 pub use plate::{ForcePlate, MomentUnit, PlateGeometry, Vec3};
-pub use trial::{
-    first_jump, flights, BodyWeightSource, ComSource, IngestSettings, Jump, Kinematics,
-    LInitSource, QuietWindow, Trial, Zeroing,
-};
+pub use settings::{BodyWeightSource, ComSource, IngestSettings, LInitSource, Zeroing};
+pub use trial::{Kinematics, QuietWindow, Trial};
 
 use std::path::{Path, PathBuf};
 

@@ -182,7 +182,7 @@ fn the_force_only_jump_texts_are_read_and_calibrated() {
     // velocity, 21.9 cm from the 0.42 s flight (a body weight 1 % low adds about 10 % to the
     // first, through the impulse).
     let short_quiet = IngestSettings {
-        quiet: ingest::trial::QuietSettings {
+        quiet: ingest::settings::QuietSettings {
             min_s: 0.1,
             seed_s: 0.1,
             step_s: 0.02,

@@ -33,6 +33,9 @@ pub struct LiveSettings {
     pub lead_s: f64,
     /// A contact longer than this is standing, not a hop, s (default 1.5).
     pub max_contact_s: f64,
+    /// Lost frames are filled up to this much stream; a longer jump in the frame numbers ends
+    /// the session (what was seen is written), s (default 5).
+    pub max_jump_s: f64,
 }
 
 impl Default for LiveSettings {
@@ -43,6 +46,7 @@ impl Default for LiveSettings {
             hop_memory: 60,
             lead_s: 0.3,
             max_contact_s: 1.5,
+            max_jump_s: 5.0,
         }
     }
 }
@@ -161,7 +165,10 @@ pub struct Session {
     force_rate_hz: f64,
     slots: VecDeque<Slot>,
     first_frame: u64,
-    next_number: u64,
+    /// The frame number of the first frame received (stream time 0).
+    origin: Option<u64>,
+    /// The index (frame number less the origin) expected next.
+    next_index: u64,
     counts: Counts,
     calibration: Option<Calibration>,
     tried_calibration_at: u64,
@@ -247,7 +254,8 @@ impl Session {
             params,
             slots: VecDeque::new(),
             first_frame: 0,
-            next_number: 1,
+            origin: None,
+            next_index: 0,
             counts: Counts::default(),
             calibration: None,
             tried_calibration_at: 0,
@@ -286,12 +294,26 @@ impl Session {
         self.counts.received += 1;
         let mut out = Vec::new();
         let number = u64::from(frame.number);
+        let origin = *self.origin.get_or_insert(number);
         let stored = self.stored(&frame)?;
-        if number < self.next_number {
-            self.put_back(number, stored);
+        // Frames are placed by number from the first one received (stream time 0).
+        let Some(index) = number.checked_sub(origin) else {
+            self.counts.late += 1;
+            return Ok(out);
+        };
+        if index < self.next_index {
+            self.put_back(index, stored);
             return Ok(out);
         }
-        let gap = number - self.next_number;
+        let gap = index - self.next_index;
+        if gap as f64 > self.live.max_jump_s * self.params.frame_rate_hz {
+            return Err(input(format!(
+                "the frame numbers jumped from {} to {number} ({:.1} s), more than live.max_jump_s ({} s): the stream is not one recording any more",
+                origin + self.next_index - 1,
+                gap as f64 / self.params.frame_rate_hz,
+                self.live.max_jump_s
+            )));
+        }
         if gap > 0 {
             self.counts.lost += gap;
             out.push(Update::Note(format!(
@@ -304,7 +326,7 @@ impl Session {
             arrived,
             lost: false,
         });
-        self.next_number = number + 1;
+        self.next_index = index + 1;
         if self.calibration.is_none() {
             out.extend(self.try_calibration()?);
         }
@@ -402,11 +424,13 @@ impl Session {
         Ok(StoredFrame { markers_m, plates })
     }
 
-    /// A frame older than the newest: back in its place if that was lost and is still held;
+    /// A frame (at `index` from the first) older than the newest: back in its place if that was lost and is still held;
     /// otherwise a repeat (or too late), dropped.
-    fn put_back(&mut self, number: u64, stored: StoredFrame) {
-        let index = (number - 1).checked_sub(self.first_frame);
-        match index.and_then(|i| self.slots.get_mut(i as usize)) {
+    fn put_back(&mut self, index: u64, stored: StoredFrame) {
+        match index
+            .checked_sub(self.first_frame)
+            .and_then(|i| self.slots.get_mut(i as usize))
+        {
             Some(slot) if slot.lost => {
                 slot.frame = stored;
                 slot.lost = false;
@@ -422,8 +446,6 @@ impl Session {
     /// on either side stay missing).
     fn fill_gap(&mut self, gap: u64, next: &StoredFrame, arrived: Instant) {
         let Some(last) = self.slots.back().map(|s| s.frame.clone()) else {
-            // Nothing held yet: the stream starts later than frame 1.
-            self.first_frame += gap;
             return;
         };
         let k = self.per_frame as f64;
@@ -480,7 +502,7 @@ impl Session {
         if let Ok(trial) = ingest::trial::calibrate(rec, &self.ingest, None) {
             if let (Some(q), Some(jump), Some(kin)) = (
                 trial.quiet,
-                ingest::trial::first_jump(&trial),
+                ingest::first_jump(&trial),
                 trial.kinematics.as_ref(),
             ) {
                 let start = self.first_frame * self.per_frame as u64;
@@ -851,5 +873,83 @@ impl Session {
             self.first_frame += 1;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::PlateParams;
+    use crate::protocol::PlateSamples;
+
+    fn session() -> Session {
+        let params = Parameters {
+            frame_rate_hz: 200.0,
+            labels: vec!["A".into(), "B".into()],
+            plates: vec![PlateParams {
+                id: 1,
+                name: "plate".into(),
+                kind: "test".into(),
+                rate_hz: 1000.0,
+                corners_m: [
+                    [0.2, 0.3, 0.0],
+                    [-0.2, 0.3, 0.0],
+                    [-0.2, -0.3, 0.0],
+                    [0.2, -0.3, 0.0],
+                ],
+                origin_m: [0.0, 0.0, 0.04],
+            }],
+        };
+        Session::new(
+            params,
+            &IngestSettings::default(),
+            &EstimateSettings::default(),
+            LiveSettings::default(),
+            None,
+        )
+        .unwrap()
+    }
+
+    fn frame(number: u32) -> Frame {
+        Frame {
+            timestamp_us: 0,
+            number,
+            markers_mm: vec![[1.0, 2.0, 900.0], [f32::NAN; 3]],
+            plates: vec![PlateSamples {
+                id: 1,
+                first_sample: 0,
+                samples: vec![[0.0, 0.0, -700.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]; 5],
+            }],
+        }
+    }
+
+    #[test]
+    fn hostile_frame_numbers_are_counted_or_refused_never_a_panic() {
+        let mut s = session();
+        let now = Instant::now();
+        let start = u32::MAX - 3000;
+        s.push(frame(start), now).unwrap();
+        s.push(frame(start), now).unwrap();
+        s.push(frame(0), now).unwrap();
+        s.push(frame(start + 3), now).unwrap();
+        s.push(frame(start + 1), now).unwrap();
+        let c = s.counts();
+        assert_eq!((c.received, c.duplicated, c.late, c.lost), (5, 1, 2, 1));
+        let e = s.push(frame(start + 3 + 1002), now).unwrap_err();
+        assert!(e.to_string().contains("live.max_jump_s"), "{e}");
+        let mut short = frame(start + 4);
+        short.markers_mm.pop();
+        let e = s.push(short, now).unwrap_err();
+        assert!(e.to_string().contains("expected 2"), "{e}");
+        let mut nan = frame(start + 4);
+        nan.plates[0].samples[2][1] = f32::NAN;
+        assert!(s.push(nan, now).is_err());
+        let mut missing = frame(start + 4);
+        missing.plates[0].id = 9;
+        assert!(s
+            .push(missing, now)
+            .unwrap_err()
+            .to_string()
+            .contains("plate 1"));
     }
 }

@@ -1211,8 +1211,7 @@ fn raw_points(
     };
     // The common case (float32 in Intel order, POINT:UNITS stored) gets a decoder of its own:
     // the same values as the general one, which decodes each word through the processor type
-    // and keeps values for the unit's inference (the split took the whole parse of a 30 s,
-    // 17-point, 1 kHz trial from 4.3–5.3 ms to 3.7–4.3 ms, `cargo bench --bench split`).
+    // and keeps values for the unit's inference (what it saves: BENCHMARKS.md).
     if size == 4 && proc != 0x55 && proc != 0x56 && !stored.is_empty() {
         push_points(&mut raw, bytes, &at, stored_k, |q| {
             let w =
