@@ -459,16 +459,7 @@ pub fn count_peaks(f: &[f64], prominence: f64) -> usize {
 
 /// Analyses a calibrated trial.
 pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, EstimateError> {
-    let path = trial.force_path.display().to_string();
-    let kin = trial
-        .kinematics
-        .as_ref()
-        .ok_or_else(|| EstimateError::NoKinematics { path: path.clone() })?;
-    s.validate().map_err(|e| EstimateError::Setting {
-        name: e.key.clone(),
-        reason: format!("found {}, expected {}", e.value, e.expected),
-    })?;
-    let prepared = prepare(trial, kin, s, &path)?;
+    let (path, kin, prepared) = prepare(trial, s)?;
     let Found {
         contacts,
         noise,
@@ -664,16 +655,7 @@ pub fn analyse_last_hop(
     trial: &Trial,
     s: &EstimateSettings,
 ) -> Result<Option<StanceAnalysis>, EstimateError> {
-    let path = trial.force_path.display().to_string();
-    let kin = trial
-        .kinematics
-        .as_ref()
-        .ok_or_else(|| EstimateError::NoKinematics { path: path.clone() })?;
-    s.validate().map_err(|e| EstimateError::Setting {
-        name: e.key.clone(),
-        reason: format!("found {}, expected {}", e.value, e.expected),
-    })?;
-    let prepared = prepare(trial, kin, s, &path)?;
+    let (path, kin, prepared) = prepare(trial, s)?;
     let n = prepared.raw_f.len();
     let Some((index, c)) = prepared
         .found
@@ -722,14 +704,23 @@ struct Prepared {
     padlen: usize,
 }
 
-/// Fills, low-passes and differentiates the leg signals, takes out mains hum when asked, and
-/// finds the contacts.
-fn prepare(
-    trial: &Trial,
-    kin: &ingest::Kinematics,
+/// Checks that the trial has a CoM and the settings their ranges, then fills, low-passes and
+/// differentiates the leg signals, takes out mains hum when asked, and finds the contacts.
+/// Returns the trial's name for messages and its kinematics beside the signals.
+fn prepare<'t>(
+    trial: &'t Trial,
     s: &EstimateSettings,
-    path: &str,
-) -> Result<Prepared, EstimateError> {
+) -> Result<(String, &'t ingest::Kinematics, Prepared), EstimateError> {
+    let path = trial.force_path.display().to_string();
+    let kin = trial
+        .kinematics
+        .as_ref()
+        .ok_or_else(|| EstimateError::NoKinematics { path: path.clone() })?;
+    s.validate().map_err(|e| EstimateError::Setting {
+        name: e.key.clone(),
+        reason: format!("found {}, expected {}", e.value, e.expected),
+    })?;
+    let path = path.as_str();
     let rate = trial.rate_hz;
     let bw = trial.body_weight_n;
     let filt = Butterworth::low_pass(s.filter_order, s.cutoff_hz, rate).map_err(|e| {
@@ -785,15 +776,19 @@ fn prepare(
         dl[0] = (lf[1] - lf[0]) * rate;
         dl[n - 1] = (lf[n - 1] - lf[n - 2]) * rate;
     }
-    Ok(Prepared {
-        raw_f,
-        mask,
-        ff,
-        lf,
-        dl,
-        found,
-        padlen: filt.default_padlen(),
-    })
+    Ok((
+        path.to_string(),
+        kin,
+        Prepared {
+            raw_f,
+            mask,
+            ff,
+            lf,
+            dl,
+            found,
+            padlen: filt.default_padlen(),
+        },
+    ))
 }
 
 /// Longest flight of a jump, s (a 1.2 m jump).

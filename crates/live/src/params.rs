@@ -174,29 +174,37 @@ impl Parameters {
     }
 }
 
+/// Two markers at 200 Hz and one plate at 1 kHz (the tests' stream).
+#[cfg(test)]
+pub(crate) fn example() -> Parameters {
+    Parameters {
+        frame_rate_hz: 200.0,
+        labels: vec!["A".into(), "B".into()],
+        plates: vec![PlateParams {
+            id: 1,
+            name: "plate".into(),
+            kind: "Kistler".into(),
+            rate_hz: 1000.0,
+            corners_m: [
+                [0.2, 0.3, 0.0],
+                [-0.2, 0.3, 0.0],
+                [-0.2, -0.3, 0.0],
+                [0.2, -0.3, 0.0],
+            ],
+            origin_m: [0.0, 0.0, 0.05],
+        }],
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn parameters_survive_their_xml_and_odd_labels_are_escaped() {
-        let p = Parameters {
-            frame_rate_hz: 200.0,
-            labels: vec!["L<ASI>".into(), "R&ASI".into()],
-            plates: vec![PlateParams {
-                id: 1,
-                name: "Force-plate \"1\"".into(),
-                kind: "Kistler".into(),
-                rate_hz: 1000.0,
-                corners_m: [
-                    [0.2, 0.3, 0.0],
-                    [-0.2, 0.3, 0.0],
-                    [-0.2, -0.3, 0.0],
-                    [0.2, -0.3, 0.0],
-                ],
-                origin_m: [0.0, 0.0, 0.05],
-            }],
-        };
+        let mut p = example();
+        p.labels = vec!["L<ASI>".into(), "R&ASI".into()];
+        p.plates[0].name = "Force-plate \"1\"".into();
         assert_eq!(Parameters::from_xml(&p.to_xml()).unwrap(), p);
     }
 

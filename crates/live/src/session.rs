@@ -879,27 +879,10 @@ impl Session {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::params::PlateParams;
     use crate::protocol::PlateSamples;
 
     fn session() -> Session {
-        let params = Parameters {
-            frame_rate_hz: 200.0,
-            labels: vec!["A".into(), "B".into()],
-            plates: vec![PlateParams {
-                id: 1,
-                name: "plate".into(),
-                kind: "test".into(),
-                rate_hz: 1000.0,
-                corners_m: [
-                    [0.2, 0.3, 0.0],
-                    [-0.2, 0.3, 0.0],
-                    [-0.2, -0.3, 0.0],
-                    [0.2, -0.3, 0.0],
-                ],
-                origin_m: [0.0, 0.0, 0.04],
-            }],
-        };
+        let params = crate::params::example();
         Session::new(
             params,
             &IngestSettings::default(),

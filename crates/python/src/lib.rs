@@ -420,6 +420,21 @@ fn logging_level(level: Level, under: Level) -> u8 {
     }
 }
 
+/// The next message from a worker within 50 ms, waited for without the GIL (the receiver is
+/// handed back: it cannot be borrowed across the detached closure).
+fn wait_detached<T: Send>(
+    py: Python<'_>,
+    rx: std::sync::mpsc::Receiver<T>,
+) -> (
+    Result<T, std::sync::mpsc::RecvTimeoutError>,
+    std::sync::mpsc::Receiver<T>,
+) {
+    py.detach(move || {
+        let got = rx.recv_timeout(std::time::Duration::from_millis(50));
+        (got, rx)
+    })
+}
+
 /// Runs `work` on a thread of its own, with `watcher` (the receiving end `events`), while this
 /// thread logs its lines to the `legspring` logger, calls `progress(done, total, line)`, and
 /// checks for Ctrl-C every 50 ms. On Ctrl-C (or an exception in `progress`) the run is asked
@@ -443,10 +458,7 @@ fn watched<T: Send>(
     let result = std::thread::scope(|scope| {
         let worker = scope.spawn(|| work(&watcher));
         loop {
-            let (got, back) = py.detach(move || {
-                let got = rx.recv_timeout(std::time::Duration::from_millis(50));
-                (got, rx)
-            });
+            let (got, back) = wait_detached(py, rx);
             rx = back;
             let handled = match got {
                 Ok(Event::Log(level, line)) => {
@@ -675,10 +687,7 @@ fn stream_live(
             })
         });
         loop {
-            let (got, back) = py.detach(move || {
-                let got = rx.recv_timeout(std::time::Duration::from_millis(50));
-                (got, rx)
-            });
+            let (got, back) = wait_detached(py, rx);
             rx = back;
             let handled = match got {
                 Ok(Update::Hop(h)) => {
