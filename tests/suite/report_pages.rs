@@ -170,6 +170,34 @@ fn outliers_are_flagged_and_excluded_only_when_asked() {
         let (o, why) = (col(&h, "outlier"), col(&h, "rejected_reason"));
         let flagged = rows.iter().filter(|r| r[o] == "true").count();
         let excluded = rows.iter().filter(|r| r[why] == "profile_outlier").count();
+        // Every output uses the same stances: what the stances table calls accepted, and no
+        // excluded stance, is in the profiles table and counted by the condition means.
+        let key = |h: &[String], r: &[String]| {
+            ["subject", "condition", "trial", "stance"].map(|c| r[col(h, c)].clone())
+        };
+        let used: std::collections::BTreeSet<[String; 4]> = rows
+            .iter()
+            .filter(|r| r[why].is_empty())
+            .map(|r| key(&h, r))
+            .collect();
+        let (ph, prows) = read_csv(&dir.join("profiles.csv"));
+        let profiled: std::collections::BTreeSet<[String; 4]> =
+            prows.iter().map(|r| key(&ph, r)).collect();
+        assert_eq!(
+            profiled, used,
+            "{policy}: the profiles' stances are the accepted ones"
+        );
+        let (ch, crows) = read_csv(&dir.join("conditions.csv"));
+        let n: usize = crows
+            .iter()
+            .filter(|r| r[col(&ch, "pct_stance")] == "0.0")
+            .map(|r| r[col(&ch, "n_stances")].parse::<usize>().unwrap())
+            .sum();
+        assert_eq!(
+            n,
+            used.len(),
+            "{policy}: the condition means count the accepted stances"
+        );
         (flagged, excluded)
     };
     let (flagged, excluded) = run(&d.join("flag"), "flag");

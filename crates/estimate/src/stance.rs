@@ -35,12 +35,6 @@ pub enum Rejection {
         /// The trial's median contact time, s.
         median_s: f64,
     },
-    /// Its profiles sit far from the condition's others and the report excludes outliers
-    /// (`report.outliers.policy = "exclude"`).
-    ProfileOutlier {
-        /// Its robust distance (report::outliers).
-        distance: f64,
-    },
     /// A verdict failed and `estimate.qc.policy = "exclude"` (crate::qc).
     Qc {
         /// The check that failed.
@@ -57,7 +51,6 @@ impl Rejection {
             Rejection::TrialEdge => "trial_edge",
             Rejection::MarkerGap => "marker_gap",
             Rejection::DurationOutlier { .. } => "duration_outlier",
-            Rejection::ProfileOutlier { .. } => "profile_outlier",
             Rejection::Qc { check } => check.rejection(),
         }
     }

@@ -311,12 +311,12 @@ fn analyse_job(job: &Job, settings: &Settings, contents: Contents) -> Result<Tri
         },
     )?;
     let analysis = estimate::analyse(&trial, &settings.estimate)?;
-    Ok(TrialRecord {
-        subject: job.subject.clone(),
-        condition: job.condition.clone(),
-        trial: job.trial.clone(),
+    Ok(TrialRecord::new(
+        &job.subject,
+        &job.condition,
+        &job.trial,
         analysis,
-    })
+    ))
 }
 
 enum Outcome {
@@ -599,8 +599,8 @@ pub fn run(opts: RunOptions, settings: Settings, watcher: &dyn Watcher) -> Resul
             "failed": failures.len(),
             "duplicates_skipped": duplicates.len(),
             "report_unchanged": report_unchanged,
-            "stances_accepted": records.iter().map(|r| r.analysis.accepted().count()).sum::<usize>(),
-            "stances_rejected": records.iter().map(|r| r.analysis.stances.len() - r.analysis.accepted().count()).sum::<usize>(),
+            "stances_accepted": records.iter().map(|r| r.accepted().count()).sum::<usize>(),
+            "stances_rejected": records.iter().map(|r| r.analysis.stances.len() - r.accepted().count()).sum::<usize>(),
         });
         let timings = serde_json::json!({"read_and_estimate": work_s, "tables": summary.tables_s, "figures_and_page": summary.figures_s, "total": t_start.elapsed().as_secs_f64()});
         let written = write_run_json(
@@ -1020,7 +1020,7 @@ fn write_outputs(
     key: &str,
 ) -> Result<(report::ReportSummary, ReportPlace)> {
     let out = opts.out.as_path();
-    let found = report::prepare(records, &settings.report);
+    let prepared = report::prepare(records, &settings.report);
     if let Some(live) = crate::publish::live(out).filter(|_| !opts.force) {
         if let Some(summary) = crate::reuse::reusable(out, &live, key) {
             return Ok((summary, ReportPlace::Live(live)));
@@ -1063,7 +1063,7 @@ fn write_outputs(
     let staging = crate::publish::Staging::begin(out)?;
     let written = report::write_report(
         records,
-        &found,
+        &prepared,
         &settings.report,
         &staging.dir,
         &fails,

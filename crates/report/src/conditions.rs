@@ -75,7 +75,7 @@ pub fn measured_frequencies(records: &[TrialRecord]) -> BTreeMap<String, f64> {
         periods
             .entry(r.condition.clone())
             .or_default()
-            .extend(r.analysis.accepted().filter_map(|s| s.hop_period_s));
+            .extend(r.accepted().filter_map(|s| s.hop_period_s));
     }
     periods
         .into_iter()

@@ -995,7 +995,7 @@ pub fn subject_figures(
 ) -> Vec<FigureSpec> {
     let mut by: BTreeMap<&str, BTreeMap<&str, Vec<&estimate::StanceProfile>>> = BTreeMap::new();
     for r in records {
-        for s in r.analysis.accepted() {
+        for s in r.accepted() {
             if let Some(p) = &s.profile {
                 by.entry(&r.subject)
                     .or_default()

@@ -25,7 +25,8 @@ pub use model::{
 pub mod figures;
 pub mod html;
 
-use std::path::Path;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 
 /// What [`write_report`] wrote.
 pub struct ReportSummary {
@@ -109,23 +110,39 @@ pub enum ReportError {
     Write(#[from] write::WriteError),
 }
 
+/// What [`prepare`] decided about a cohort, once, for every output: the groups of each
+/// condition and the outlier stances.
+pub struct Prepared {
+    /// The grouping decision of each condition it was tried on.
+    pub grouping: Vec<grouping::GroupingOutcome>,
+    /// (condition, subject) → group label, for the conditions that were split.
+    pub groups: std::collections::BTreeMap<(String, String), String>,
+    /// Each stance's outlier distance and the threshold.
+    pub outliers: outliers::Outliers,
+}
+
 /// Sorts the records (subject, condition, trial), so that the order of the input does not
-/// matter, finds the outlier stances and applies the outlier policy to them: the state that
+/// matter, decides the groups (on the stances the estimate accepted), finds the outlier
+/// stances within them and records the ones the outlier policy excludes: the state that
 /// [`write_report`] and the run's counts start from.
-pub fn prepare(records: &mut [TrialRecord], settings: &ReportSettings) -> outliers::Outliers {
+pub fn prepare(records: &mut [TrialRecord], settings: &ReportSettings) -> Prepared {
     records.sort_by(|a, b| {
         (&a.subject, &a.condition, &a.trial).cmp(&(&b.subject, &b.condition, &b.trial))
     });
-    let (_, groups) = tables::grouping(records, settings);
+    let (grouping, groups) = tables::grouping(records, settings);
     let group_of = |c: &str, s: &str| {
         groups
             .get(&(c.to_string(), s.to_string()))
             .cloned()
             .unwrap_or_default()
     };
-    let found = outliers::find(records, &group_of, &settings.outliers);
-    outliers::apply(records, &found, &settings.outliers);
-    found
+    let outliers = outliers::find(records, &group_of, &settings.outliers);
+    outliers::apply(records, &outliers, &settings.outliers);
+    Prepared {
+        grouping,
+        groups,
+        outliers,
+    }
 }
 
 /// Runs `a` on a thread of its own beside `b` on this one, and returns both results (a panic in
@@ -144,46 +161,117 @@ fn beside<RA: Send, RB>(a: impl FnOnce() -> RA + Send, b: impl FnOnce() -> RB) -
     })
 }
 
+/// What every step of [`write_report`] reads: the records as prepared, the settings, where
+/// to write, and what the figures share (measured frequencies, one colour per condition).
+struct Job<'a> {
+    records: &'a [TrialRecord],
+    prepared: &'a Prepared,
+    settings: &'a ReportSettings,
+    out: &'a Path,
+    measured: BTreeMap<String, f64>,
+    palette: conditions::Palette,
+    fig_dir: PathBuf,
+    drawing: bool,
+    t0: std::time::Instant,
+}
+
+/// The tables built from the records, the condition figures drawn from them, and when each
+/// finished (s from the report's start).
+struct Built {
+    tables: tables::Tables,
+    tables_s: f64,
+    inline: Vec<html::InlineFigure>,
+    figs: Vec<String>,
+    drawn_s: f64,
+}
+
+/// What needs the records alone: the subject figures and the trial pages.
+struct PerRecord {
+    subj_figs: Vec<String>,
+    trial_pages: TrialPages,
+    done_s: f64,
+}
+
 /// Builds and writes every table, figure and the index page into `out`, from records that
-/// went through [`prepare`] (with the outliers it found); `failures` are shown on the page,
+/// went through [`prepare`] (with what it decided); `failures` are shown on the page,
 /// and the jumps among them go into the jumps table ([`jumps`]).
+///
+/// Steps: the profiles table (100 rows per stance, by far the largest; it needs only the records
+/// and groups) is written beside everything else; meanwhile the other tables are built and
+/// written while the condition figures are drawn from them, and beside those the subject
+/// figures and trial pages; then the comparisons, the jumps and the index page.
 pub fn write_report(
     records: &[TrialRecord],
-    found: &outliers::Outliers,
+    prepared: &Prepared,
     settings: &ReportSettings,
     out: &Path,
     failures: &[jumps::FailedTrial],
     notes: &[String],
     predictor: Option<Predictor>,
 ) -> Result<ReportSummary, ReportError> {
-    let t0 = std::time::Instant::now();
-    let (grouping, groups) = tables::grouping(records, settings);
-    // The profiles table (100 rows per stance, the largest by far) needs only the records and
-    // the groups: it is written, a row group at a time, beside everything else, the building of
-    // the other tables included.
-    let measured = conditions::measured_frequencies(records);
-    let group_of = |c: &str, s: &str| {
-        groups
-            .get(&(c.to_string(), s.to_string()))
-            .cloned()
-            .unwrap_or_default()
-    };
-    let labels: Vec<(String, String)> = records
-        .iter()
-        .map(|r| (r.condition.clone(), group_of(&r.condition, &r.subject)))
-        .collect();
-    let palette = conditions::Palette::new(
-        labels.iter().map(|(c, g)| (c.as_str(), g.as_str())),
-        &measured,
+    let job = Job::new(records, prepared, settings, out)?;
+    let (profiles_s, rest) = beside(
+        || job.profiles_table(),
+        || {
+            let (built, per_record) =
+                rayon::join(|| job.tables_and_figures(predictor), || job.per_record());
+            Ok::<_, ReportError>((built?, per_record?))
+        },
     );
-    let profile_rows = tables::profile_row_count(records);
-    let write_profiles = || -> Result<f64, ReportError> {
-        write::write_table_batched(out, TABLES[0], profile_rows, |range| {
-            tables::profile_rows(records, &groups, range)
-        })?;
-        Ok(t0.elapsed().as_secs_f64())
+    let (built, per_record) = rest?;
+    let tables_s = profiles_s?.max(built.tables_s);
+    let figures_s = built.drawn_s.max(per_record.done_s);
+    let rendered = Rendered {
+        figs: built.figs,
+        inline: built.inline,
+        subj_figs: per_record.subj_figs,
+        trial_pages: per_record.trial_pages,
     };
-    let the_rest = || -> Result<_, ReportError> {
+    job.index(&rendered, &built.tables, failures, notes)?;
+    // Every report file is on disk before the run records it.
+    write::sync_written(out)?;
+    let jumps_written = jumps::table(failures)?.is_some();
+    Ok(ReportSummary {
+        grouping: built.tables.grouping,
+        tables: TABLES
+            .iter()
+            .chain([&compared::TABLE])
+            .chain(jumps_written.then_some(&jumps::TABLE))
+            .map(|s| s.to_string())
+            .collect(),
+        figures: rendered
+            .inline
+            .iter()
+            .map(|f| f.path.clone())
+            .chain(rendered.figs)
+            .collect(),
+        tables_s,
+        figures_s,
+    })
+}
+
+impl<'a> Job<'a> {
+    /// The shared state of a report; makes the figures' folder when figures are drawn.
+    fn new(
+        records: &'a [TrialRecord],
+        prepared: &'a Prepared,
+        settings: &'a ReportSettings,
+        out: &'a Path,
+    ) -> Result<Job<'a>, ReportError> {
+        let measured = conditions::measured_frequencies(records);
+        let labels: Vec<(String, String)> = records
+            .iter()
+            .map(|r| {
+                (
+                    r.condition.clone(),
+                    group_label(&prepared.groups, &r.condition, &r.subject),
+                )
+            })
+            .collect();
+        let palette = conditions::Palette::new(
+            labels.iter().map(|(c, g)| (c.as_str(), g.as_str())),
+            &measured,
+        );
         let drawing = settings.figures != Figures::None;
         let fig_dir = out.join("figures");
         if drawing {
@@ -192,216 +280,268 @@ pub fn write_report(
                 source,
             })?;
         }
-        // What needs the records alone, the subject figures and the trial pages, is drawn at
-        // once, beside the building of the other tables; the condition figures and the
-        // stability map follow the build. Every figure and page is a task of its own.
-        let independent = || -> Result<(Vec<String>, TrialPages, f64), ReportError> {
-            use rayon::prelude::*;
-            let subject_specs = if drawing {
-                figures::subject_figures(records, &measured, &palette, &group_of)
-            } else {
-                Vec::new()
-            };
-            let (subjects_res, trial_pages) = rayon::join(
-                || {
-                    subject_specs
-                        .par_iter()
-                        .map(|spec| {
-                            figures::write_figure(&fig_dir, spec, settings.figures, settings.pdf)
-                                .map(|_| ())
-                        })
-                        .collect::<Result<Vec<()>, _>>()
-                },
-                || match settings.pages {
-                    Pages::All => trial_page::write_all(out, records, found),
-                    Pages::IndexOnly => Ok(Vec::new()),
-                },
-            );
-            subjects_res?;
-            let subj_figs = subject_specs
+        Ok(Job {
+            records,
+            prepared,
+            settings,
+            out,
+            measured,
+            palette,
+            fig_dir,
+            drawing,
+            t0: std::time::Instant::now(),
+        })
+    }
+
+    fn elapsed_s(&self) -> f64 {
+        self.t0.elapsed().as_secs_f64()
+    }
+
+    fn group_of(&self, condition: &str, subject: &str) -> String {
+        group_label(&self.prepared.groups, condition, subject)
+    }
+
+    /// The profiles table, a row group at a time.
+    fn profiles_table(&self) -> Result<f64, ReportError> {
+        let rows = tables::profile_row_count(self.records);
+        write::write_table_batched(self.out, TABLES[0], rows, |range| {
+            tables::profile_rows(self.records, &self.prepared.groups, range)
+        })?;
+        Ok(self.elapsed_s())
+    }
+
+    /// The subject figures and the trial pages, each a task of its own.
+    fn per_record(&self) -> Result<PerRecord, ReportError> {
+        use rayon::prelude::*;
+        let group_of = |c: &str, s: &str| self.group_of(c, s);
+        let specs = if self.drawing {
+            figures::subject_figures(self.records, &self.measured, &self.palette, &group_of)
+        } else {
+            Vec::new()
+        };
+        let (written, trial_pages) = rayon::join(
+            || {
+                specs
+                    .par_iter()
+                    .map(|spec| self.figure(spec).map(|_| ()))
+                    .collect::<Result<Vec<()>, _>>()
+            },
+            || match self.settings.pages {
+                Pages::All => {
+                    trial_page::write_all(self.out, self.records, &self.prepared.outliers)
+                }
+                Pages::IndexOnly => Ok(Vec::new()),
+            },
+        );
+        written?;
+        Ok(PerRecord {
+            subj_figs: specs
                 .iter()
                 .map(|spec| format!("figures/{}.svg", spec.stem))
-                .collect();
-            Ok((subj_figs, trial_pages?, t0.elapsed().as_secs_f64()))
-        };
-        let dependent = || -> Result<_, ReportError> {
-            let mut t = tables::build(records, settings, found, grouping, &groups)?;
-            let predictions =
-                predict::predict_all(&t.subject_summaries, predictor, settings.model_predictions);
-            if settings.model_predictions != ModelPredictions::None {
-                predict::add_columns(&mut t.subjects, &predictions)?;
-            }
-            // The other three tables (small), each as CSV and Parquet, one after the other
-            // (each file atomically), beside the figures, which do not read them.
-            let tables = [
-                (TABLES[1], &mut t.stances),
-                (TABLES[2], &mut t.conditions),
-                (TABLES[3], &mut t.subjects),
-                (TABLES[4], &mut t.summary),
-            ];
-            let write_tables = || -> Result<f64, ReportError> {
-                for (name, df) in tables {
-                    write::write_table(out, name, df)?;
-                }
-                Ok(t0.elapsed().as_secs_f64())
-            };
-            let (condition_means, summaries) = (&t.condition_means, &t.subject_summaries);
-            let draw = || -> Result<(Vec<html::InlineFigure>, Vec<String>, f64), ReportError> {
-                if !drawing {
-                    return Ok((Vec::new(), Vec::new(), t0.elapsed().as_secs_f64()));
-                }
-                use rayon::prelude::*;
-                let mut condition_specs =
-                    figures::condition_figures(condition_means, &measured, &palette);
-                condition_specs.extend(methods::figure(summaries, &measured));
-                condition_specs
-                    .extend(methods::spring_method_figures(records, settings, &measured));
-                let stability = stability_spec(summaries, &predictions, &measured, &palette);
-                let (written, stability_res) = rayon::join(
-                    || {
-                        condition_specs
-                            .par_iter()
-                            .map(|spec| {
-                                figures::write_figure(
-                                    &fig_dir,
-                                    spec,
-                                    settings.figures,
-                                    settings.pdf,
-                                )
-                            })
-                            .collect::<Result<Vec<_>, _>>()
-                    },
-                    || {
-                        stability
-                            .as_ref()
-                            .map(|spec| {
-                                figures::write_stability(
-                                    &fig_dir,
-                                    spec,
-                                    settings.figures,
-                                    settings.pdf,
-                                )
-                            })
-                            .transpose()
-                    },
-                );
-                // The list keeps the specs' order; the condition figures go inline into the
-                // page, where their curves can be toggled.
-                let inline = condition_specs
-                    .iter()
-                    .zip(written?)
-                    .map(|(spec, w)| html::InlineFigure {
-                        path: format!("figures/{}.svg", spec.stem),
-                        svg: w.svg,
-                        labels: spec.curves.iter().map(|c| c.label.clone()).collect(),
-                        png: settings.figures == Figures::SvgAndPng,
-                        pdf: settings.pdf,
-                    })
-                    .collect();
-                let figs = stability_res?
-                    .and(stability)
-                    .map(|spec| format!("figures/{}.svg", spec.stem))
-                    .into_iter()
-                    .collect();
-                Ok((inline, figs, t0.elapsed().as_secs_f64()))
-            };
-            let (tables_res, drawn) = beside(write_tables, draw);
-            let (inline, figs, drawn_s) = drawn?;
-            Ok((tables_res?, inline, figs, drawn_s, t))
-        };
-        let (dependent_res, independent_res) = rayon::join(dependent, independent);
-        let (others_done_s, inline, figs, drawn_s, t) = dependent_res?;
-        let (subj_figs, trial_pages, independent_s) = independent_res?;
-        Ok((
-            others_done_s,
-            Rendered {
-                figs,
-                inline,
-                subj_figs,
-                trial_pages,
-            },
-            drawn_s.max(independent_s),
-            t,
-        ))
-    };
-    let (profiles_res, rest_res) = beside(write_profiles, the_rest);
-    let (others_done_s, rendered, figures_s, t) = rest_res?;
-    let tables_s = profiles_res?.max(others_done_s);
-    let Rendered {
-        figs,
-        inline,
-        subj_figs,
-        trial_pages,
-    } = rendered;
-    let warnings: Vec<(String, String)> = records
-        .iter()
-        .flat_map(|r| {
-            r.analysis
-                .warnings
-                .iter()
-                .map(move |w| (r.id().to_string(), w.clone()))
+                .collect(),
+            trial_pages: trial_pages?,
+            done_s: self.elapsed_s(),
         })
-        .collect();
-    let mut methods: Vec<estimate::Method> = records
-        .iter()
-        .flat_map(|r| {
-            r.analysis
-                .accepted()
-                .filter_map(|s| s.profile.as_ref().map(|p| p.method))
-        })
-        .collect();
-    methods.sort_by_key(|m| m.name());
-    methods.dedup();
-    let mut com_sources: Vec<ingest::ComSource> = records
-        .iter()
-        .filter_map(|r| r.analysis.trace.com_source)
-        .collect();
-    com_sources.sort_by_key(|c| c.name());
-    com_sources.dedup();
-    let qc = qc_rows(records, &trial_pages);
-    let curves = compared::subject_curves(records, settings);
-    write::write_table(out, compared::TABLE, &mut compared::table(&curves)?)?;
-    let compared = compared::compare_all(&curves, &settings.stats);
-    let jumps_table = jumps::table(failures)?;
-    if let Some(mut df) = jumps_table.clone() {
-        write::write_table(out, jumps::TABLE, &mut df)?;
     }
-    write::write_bytes(
-        &out.join(compared::JSON),
-        compared::json(&compared).as_bytes(),
-    )?;
-    let page = html::index_html(&html::Page {
-        title: "legspring report",
-        figures: &figs,
-        inline_figures: &inline,
-        subject_figures: &subj_figs,
-        grouping: &t.grouping,
-        subjects: &t.subjects,
-        failures,
-        warnings: &warnings,
-        notes,
-        methods: &methods,
-        com_sources: &com_sources,
-        trials: &trial_pages,
-        qc: &qc,
-        compared: &compared::section(&compared, &palette),
-        jumps: &jumps::section(failures),
-    });
-    write::write_bytes(&out.join("index.html"), page.as_bytes())?;
-    // Every report file is on disk before the run records it.
-    write::sync_written(out)?;
-    Ok(ReportSummary {
-        grouping: t.grouping,
-        tables: TABLES
+
+    fn figure(&self, spec: &figures::FigureSpec) -> Result<figures::Written, write::WriteError> {
+        figures::write_figure(
+            &self.fig_dir,
+            spec,
+            self.settings.figures,
+            self.settings.pdf,
+        )
+    }
+
+    /// The tables (with the model's predictions), then their files beside the condition
+    /// figures drawn from them.
+    fn tables_and_figures(&self, predictor: Option<Predictor>) -> Result<Built, ReportError> {
+        let s = self.settings;
+        let mut t = tables::build(
+            self.records,
+            s,
+            &self.prepared.outliers,
+            self.prepared.grouping.clone(),
+            &self.prepared.groups,
+        )?;
+        let predictions =
+            predict::predict_all(&t.subject_summaries, predictor, s.model_predictions);
+        if s.model_predictions != ModelPredictions::None {
+            predict::add_columns(&mut t.subjects, &predictions)?;
+        }
+        let (written, drawn) = {
+            let tables::Tables {
+                stances,
+                conditions,
+                subjects,
+                summary,
+                condition_means,
+                subject_summaries,
+                ..
+            } = &mut t;
+            let files = [
+                (TABLES[1], stances),
+                (TABLES[2], conditions),
+                (TABLES[3], subjects),
+                (TABLES[4], summary),
+            ];
+            beside(
+                || -> Result<f64, ReportError> {
+                    for (name, df) in files {
+                        write::write_table(self.out, name, df)?;
+                    }
+                    Ok(self.elapsed_s())
+                },
+                || self.condition_figures(condition_means, subject_summaries, &predictions),
+            )
+        };
+        let (inline, figs, drawn_s) = drawn?;
+        Ok(Built {
+            tables_s: written?,
+            tables: t,
+            inline,
+            figs,
+            drawn_s,
+        })
+    }
+
+    /// The condition figures (inline in the page, where their curves can be toggled, in the
+    /// specs' order) and the stability map.
+    fn condition_figures(
+        &self,
+        condition_means: &[means::ConditionMeans],
+        summaries: &[means::SubjectSummary],
+        predictions: &[predict::SubjectPrediction],
+    ) -> Result<(Vec<html::InlineFigure>, Vec<String>, f64), ReportError> {
+        if !self.drawing {
+            return Ok((Vec::new(), Vec::new(), self.elapsed_s()));
+        }
+        use rayon::prelude::*;
+        let mut specs = figures::condition_figures(condition_means, &self.measured, &self.palette);
+        specs.extend(methods::figure(summaries, &self.measured));
+        specs.extend(methods::spring_method_figures(
+            self.records,
+            self.settings,
+            &self.measured,
+        ));
+        let stability = stability_spec(summaries, predictions, &self.measured, &self.palette);
+        let (written, stability_written) = rayon::join(
+            || {
+                specs
+                    .par_iter()
+                    .map(|spec| self.figure(spec))
+                    .collect::<Result<Vec<_>, _>>()
+            },
+            || {
+                stability
+                    .as_ref()
+                    .map(|spec| {
+                        figures::write_stability(
+                            &self.fig_dir,
+                            spec,
+                            self.settings.figures,
+                            self.settings.pdf,
+                        )
+                    })
+                    .transpose()
+            },
+        );
+        let inline = specs
             .iter()
-            .chain([&compared::TABLE])
-            .chain(jumps_table.is_some().then_some(&jumps::TABLE))
-            .map(|s| s.to_string())
-            .collect(),
-        figures: inline.iter().map(|f| f.path.clone()).chain(figs).collect(),
-        tables_s,
-        figures_s,
-    })
+            .zip(written?)
+            .map(|(spec, w)| html::InlineFigure {
+                path: format!("figures/{}.svg", spec.stem),
+                svg: w.svg,
+                labels: spec.curves.iter().map(|c| c.label.clone()).collect(),
+                png: self.settings.figures == Figures::SvgAndPng,
+                pdf: self.settings.pdf,
+            })
+            .collect();
+        let figs = stability_written?
+            .and(stability)
+            .map(|spec| format!("figures/{}.svg", spec.stem))
+            .into_iter()
+            .collect();
+        Ok((inline, figs, self.elapsed_s()))
+    }
+
+    /// The comparisons' table and JSON, the jumps table, and the index page.
+    fn index(
+        &self,
+        rendered: &Rendered,
+        t: &tables::Tables,
+        failures: &[jumps::FailedTrial],
+        notes: &[String],
+    ) -> Result<(), ReportError> {
+        let records = self.records;
+        let warnings: Vec<(String, String)> = records
+            .iter()
+            .flat_map(|r| {
+                r.analysis
+                    .warnings
+                    .iter()
+                    .map(move |w| (r.id().to_string(), w.clone()))
+            })
+            .collect();
+        let mut methods: Vec<estimate::Method> = records
+            .iter()
+            .flat_map(|r| {
+                r.accepted()
+                    .filter_map(|s| s.profile.as_ref().map(|p| p.method))
+            })
+            .collect();
+        methods.sort_by_key(|m| m.name());
+        methods.dedup();
+        let mut com_sources: Vec<ingest::ComSource> = records
+            .iter()
+            .filter_map(|r| r.analysis.trace.com_source)
+            .collect();
+        com_sources.sort_by_key(|c| c.name());
+        com_sources.dedup();
+        let qc = qc_rows(records, &rendered.trial_pages);
+        let curves = compared::subject_curves(records, self.settings);
+        write::write_table(self.out, compared::TABLE, &mut compared::table(&curves)?)?;
+        let compared = compared::compare_all(&curves, &self.settings.stats);
+        if let Some(mut df) = jumps::table(failures)? {
+            write::write_table(self.out, jumps::TABLE, &mut df)?;
+        }
+        write::write_bytes(
+            &self.out.join(compared::JSON),
+            compared::json(&compared).as_bytes(),
+        )?;
+        let page = html::index_html(&html::Page {
+            title: "legspring report",
+            figures: &rendered.figs,
+            inline_figures: &rendered.inline,
+            subject_figures: &rendered.subj_figs,
+            grouping: &t.grouping,
+            subjects: &t.subjects,
+            failures,
+            warnings: &warnings,
+            notes,
+            methods: &methods,
+            com_sources: &com_sources,
+            trials: &rendered.trial_pages,
+            qc: &qc,
+            compared: &compared::section(&compared, &self.palette),
+            jumps: &jumps::section(failures),
+        });
+        write::write_bytes(&self.out.join("index.html"), page.as_bytes())?;
+        Ok(())
+    }
+}
+
+/// The group label of (condition, subject): `I`, `II`, or empty where the condition was not
+/// split.
+fn group_label(
+    groups: &BTreeMap<(String, String), String>,
+    condition: &str,
+    subject: &str,
+) -> String {
+    groups
+        .get(&(condition.to_string(), subject.to_string()))
+        .cloned()
+        .unwrap_or_default()
 }
 
 /// The index's QC table: a row per trial in record order, failing trials first, each linked

@@ -192,7 +192,7 @@ pub fn subject_summaries(
     }
     by.iter()
         .map(|((s, c), rs)| {
-            let acc: Vec<&StanceAnalysis> = rs.iter().flat_map(|r| r.analysis.accepted()).collect();
+            let acc: Vec<&StanceAnalysis> = rs.iter().flat_map(|r| r.accepted()).collect();
             let periods: Vec<f64> = acc.iter().filter_map(|s| s.hop_period_s).collect();
             SubjectSummary {
                 subject: s.clone(),
@@ -202,7 +202,7 @@ pub fn subject_summaries(
                 stances_used: acc.len() as u32,
                 stances_rejected: rs
                     .iter()
-                    .map(|r| r.analysis.stances.len() - r.analysis.accepted().count())
+                    .map(|r| r.analysis.stances.len() - r.accepted().count())
                     .sum::<usize>() as u32,
                 body_mass_kg: mean_sd(
                     &rs.iter()

@@ -1,7 +1,9 @@
 //! Report inputs and settings: analysed trials with their identity, weighting and grouping.
 
-use estimate::TrialAnalysis;
+use estimate::stance::Rejection;
+use estimate::{StanceAnalysis, TrialAnalysis};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// One analysed trial with its place in the study.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -12,11 +14,65 @@ pub struct TrialRecord {
     pub condition: String,
     /// Trial label.
     pub trial: String,
-    /// The estimate stage's result.
+    /// The estimate stage's result (the report never changes it).
     pub analysis: TrialAnalysis,
+    /// The stances the report leaves out as outliers (`report.outliers.policy = "exclude"`):
+    /// stance index → its robust distance. Set by [`crate::prepare`].
+    #[serde(default)]
+    pub excluded: BTreeMap<usize, f64>,
+}
+
+/// Why a stance is left out of the means, figures and profiles.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LeftOut {
+    /// The estimate rejected it.
+    Estimate(Rejection),
+    /// The report excludes it: its profiles sit far from its condition's others.
+    Outlier {
+        /// Its robust distance ([`crate::outliers`]).
+        distance: f64,
+    },
+}
+
+impl LeftOut {
+    /// Stable lower-case name (the stances table's `rejected_reason`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            LeftOut::Estimate(r) => r.name(),
+            LeftOut::Outlier { .. } => "profile_outlier",
+        }
+    }
 }
 
 impl TrialRecord {
+    /// A record of an analysis, nothing excluded yet.
+    pub fn new(subject: &str, condition: &str, trial: &str, analysis: TrialAnalysis) -> Self {
+        TrialRecord {
+            subject: subject.to_string(),
+            condition: condition.to_string(),
+            trial: trial.to_string(),
+            analysis,
+            excluded: BTreeMap::new(),
+        }
+    }
+
+    /// Why `s` (one of this trial's stances) is left out, if it is.
+    pub fn left_out(&self, s: &StanceAnalysis) -> Option<LeftOut> {
+        match (s.rejected, self.excluded.get(&s.index)) {
+            (Some(r), _) => Some(LeftOut::Estimate(r)),
+            (None, Some(&distance)) => Some(LeftOut::Outlier { distance }),
+            (None, None) => None,
+        }
+    }
+
+    /// The stances the report uses: accepted by the estimate and not excluded by the report
+    /// (every mean, figure, profile row and count goes through this).
+    pub fn accepted(&self) -> impl Iterator<Item = &StanceAnalysis> {
+        self.analysis
+            .accepted()
+            .filter(|s| !self.excluded.contains_key(&s.index))
+    }
+
     /// The trial's identity (its names in every file, page and log line).
     pub fn id(&self) -> ingest::naming::TrialId {
         ingest::naming::TrialId::new(&self.subject, &self.condition, &self.trial)

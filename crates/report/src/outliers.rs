@@ -11,7 +11,6 @@
 
 use crate::model::{OutlierPolicy, OutlierSettings, TrialRecord};
 use base::numeric::median;
-use estimate::stance::Rejection;
 use std::collections::BTreeMap;
 
 /// (subject, condition, trial, contact index).
@@ -62,7 +61,7 @@ pub fn find(
     type Pool = Vec<(StanceKey, Vec<f64>)>;
     let mut pools: BTreeMap<(String, String), Pool> = BTreeMap::new();
     for r in records {
-        for s in r.analysis.accepted() {
+        for s in r.accepted() {
             let Some(p) = s.profile.as_ref() else {
                 continue;
             };
@@ -134,8 +133,8 @@ pub fn find(
     out
 }
 
-/// With `exclude`, turns flagged stances into rejected contacts (`profile_outlier`); returns how
-/// many.
+/// With `exclude`, records each flagged stance in its trial's `excluded` (the report's own
+/// list; the estimate's analysis stays as it was); returns how many.
 pub fn apply(
     records: &mut [TrialRecord],
     outliers: &Outliers,
@@ -146,19 +145,21 @@ pub fn apply(
     }
     let mut n = 0;
     for r in records.iter_mut() {
-        let key = (r.subject.clone(), r.condition.clone(), r.trial.clone());
-        for s in r.analysis.stances.iter_mut() {
-            if s.rejected.is_some() {
-                continue;
-            }
-            let k = (key.0.clone(), key.1.clone(), key.2.clone(), s.index);
-            if let Some(&d) = outliers.stance.get(&k) {
-                if d > outliers.threshold {
-                    s.rejected = Some(Rejection::ProfileOutlier { distance: d });
-                    n += 1;
-                }
-            }
-        }
+        let flagged: Vec<(usize, f64)> = r
+            .accepted()
+            .filter_map(|s| {
+                let k = (
+                    r.subject.clone(),
+                    r.condition.clone(),
+                    r.trial.clone(),
+                    s.index,
+                );
+                let d = *outliers.stance.get(&k)?;
+                (d > outliers.threshold).then_some((s.index, d))
+            })
+            .collect();
+        n += flagged.len();
+        r.excluded.extend(flagged);
     }
     n
 }

@@ -72,9 +72,7 @@ pub(crate) fn accepted(
     records: &[TrialRecord],
 ) -> impl Iterator<Item = (&TrialRecord, &StanceAnalysis, &StanceProfile)> {
     records.iter().flat_map(|r| {
-        r.analysis
-            .stances
-            .iter()
+        r.accepted()
             .filter_map(move |s| s.profile.as_ref().map(|p| (r, s, p)))
     })
 }
@@ -411,9 +409,10 @@ fn stances(
             idx.push(s.index as u32);
             td.push(Some(s.touchdown_s));
             to.push(Some(s.takeoff_s));
-            reason.push(s.rejected.map(|x| x.name().to_string()).unwrap_or_default());
-            let d = match s.rejected {
-                Some(estimate::stance::Rejection::ProfileOutlier { distance }) => Some(distance),
+            let left_out = r.left_out(s);
+            reason.push(left_out.map(|x| x.name().to_string()).unwrap_or_default());
+            let d = match left_out {
+                Some(crate::model::LeftOut::Outlier { distance }) => Some(distance),
                 _ => outliers.distance(r, s.index),
             };
             distance.push(d);

@@ -62,7 +62,8 @@ fn force_figure(r: &TrialRecord) -> Result<String, String> {
                 .map_err(|e| e.to_string())?;
         }
         for s in &a.stances {
-            let colour = if s.rejected.is_some() { REJECTED } else { KEPT };
+            let left_out = r.left_out(s);
+            let colour = if left_out.is_some() { REJECTED } else { KEPT };
             chart
                 .draw_series(std::iter::once(band(
                     s.touchdown_s,
@@ -71,7 +72,7 @@ fn force_figure(r: &TrialRecord) -> Result<String, String> {
                     0.18,
                 )))
                 .map_err(|e| e.to_string())?;
-            if let Some(why) = s.rejected {
+            if let Some(why) = left_out {
                 chart
                     .draw_series(std::iter::once(Text::new(
                         why.name().to_string(),
@@ -168,13 +169,7 @@ fn profiles_figure(
         .analysis
         .stances
         .iter()
-        .filter(|s| {
-            s.rejected.is_none()
-                || matches!(
-                    s.rejected,
-                    Some(estimate::stance::Rejection::ProfileOutlier { .. })
-                )
-        })
+        .filter(|s| s.rejected.is_none())
         .filter_map(|s| Some((outliers.is_outlier(r, s.index), s.profile.as_ref()?)))
         .collect();
     crate::figures::render_svg((590, 340), |root| {
@@ -368,7 +363,7 @@ pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
     let contacts = a.stances.iter().map(|s| {
         let d = outliers.distance(r, s.index);
         let out = d.is_some_and(|d| d > outliers.threshold);
-        let status = match s.rejected {
+        let status = match r.left_out(s) {
             Some(why) => format!("rejected: {}", why.name()),
             None if out => "kept, outlier".into(),
             None => "kept".into(),
