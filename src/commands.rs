@@ -152,33 +152,14 @@ fn inspect(a: InspectArgs) -> Result<ExitCode> {
     let files = ingest::TrialFiles::discover(&a.trial)?;
     let inspection = ingest::describe::inspect(&files, &settings.ingest)?;
     let diagnostics = pipeline::inspect::diagnostics(&inspection, &settings.estimate);
-    let json = pipeline::inspect::inspect_json(&inspection, diagnostics.as_ref());
-    let warnings: Vec<String> = pipeline::inspect::warnings(&inspection)
-        .into_iter()
-        .cloned()
-        .collect();
-    let ingest::describe::Inspection {
-        description,
-        calibration,
-        ..
-    } = inspection;
     if a.json {
+        let json = pipeline::inspect::inspect_json(&inspection, diagnostics.as_ref());
         crate::tell!("{}", serde_json::to_string_pretty(&json)?);
-        return Ok(ExitCode::SUCCESS);
-    }
-    print_description(&description);
-    match &calibration {
-        Ok(t) => print_calibration(t),
-        Err(why) => crate::tell!("calibration     not possible: {why}"),
-    }
-    if let Some(c) = &diagnostics {
-        print_diagnostics(&c.diagnostics);
-        if let Some(why) = &c.missing {
-            crate::tell!("                (stances not analysed: {why})");
-        }
-    }
-    for w in &warnings {
-        crate::tell!("warning         {w}");
+    } else {
+        crate::terminal::tell_text(&pipeline::inspect::inspect_text(
+            &inspection,
+            diagnostics.as_ref(),
+        ));
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -215,173 +196,6 @@ fn export(a: ExportArgs) -> Result<ExitCode> {
         a.out.display()
     );
     Ok(ExitCode::SUCCESS)
-}
-
-/// `inspect` as text: what the recording holds.
-fn print_description(d: &ingest::describe::Description) {
-    crate::tell!("file            {}", d.source.display());
-    for (i, p) in d.plates.iter().enumerate() {
-        crate::tell!(
-            "plate {}         {} [{}] {} Hz, {} samples ({:.3} s), sensor origin {:?} m, mean Fz {:.1} N",
-            i + 1,
-            p.name,
-            p.kind,
-            p.rate_hz,
-            p.samples,
-            p.samples as f64 / p.rate_hz,
-            p.origin_m,
-            p.mean_vertical_force_n
-        );
-    }
-    if d.plates.is_empty() {
-        crate::tell!("plates          none");
-    }
-    match &d.points {
-        Some(p) => {
-            crate::tell!(
-                "points          {} at {} Hz, {} frames ({:.3} s), stored in {}",
-                p.markers.len(),
-                p.rate_hz,
-                p.frames,
-                p.duration_s,
-                if p.unit.is_empty() {
-                    "(unit not given)"
-                } else {
-                    &p.unit
-                }
-            );
-            for m in &p.markers {
-                crate::tell!(
-                    "                {:<12} {:5.1} % valid, {} gaps (longest {} frames)",
-                    m.label,
-                    100.0 * m.valid_fraction,
-                    m.gaps,
-                    m.longest_gap_frames
-                );
-            }
-            match &p.marker_set.preset {
-                Some(name) => crate::tell!("marker set      fits `{name}` (--set ingest.marker_set={name})"),
-                None => crate::tell!(
-                    "marker set      no built-in set fits; the closest lacks {} (write [ingest.marker_map], see README)",
-                    p.marker_set.unserved.join("; ")
-                ),
-            }
-        }
-        None => crate::tell!("points          none"),
-    }
-    if !d.analog.is_empty() {
-        crate::tell!(
-            "analog          {} channels at {} Hz: {}",
-            d.analog.len(),
-            d.analog[0].rate_hz,
-            d.analog
-                .iter()
-                .map(|c| format!("{} [{}]", c.label, c.unit))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-    }
-    for e in &d.events {
-        crate::tell!(
-            "event           {:.3} s  {} {}",
-            e.time_s,
-            e.label,
-            e.context
-        );
-    }
-}
-
-/// `inspect` as text: the calibration.
-fn print_calibration(trial: &ingest::Trial) {
-    let k = trial.kinematics.as_ref();
-    crate::tell!(
-        "plate offset    residual in flight {:.2} N over {} samples{}",
-        trial.offset.residual_n[2],
-        trial.offset.flight_samples,
-        if trial.offset.subtracted {
-            ", subtracted"
-        } else {
-            ", not subtracted"
-        }
-    );
-    match trial.quiet {
-        Some(q) => crate::tell!("quiet standing  {:.2}–{:.2} s", q.start_s, q.end_s),
-        None => crate::tell!("quiet standing  none"),
-    }
-    crate::tell!(
-        "body weight     {:.1} N, mass {:.2} kg (from {})",
-        trial.body_weight_n,
-        trial.body_mass_kg,
-        trial.body_weight_source.name()
-    );
-    if let Some(j) = ingest::first_jump(trial) {
-        crate::tell!(
-            "first jump      take-off {:.3} s at {:.3} m/s: {:.1} cm from the take-off velocity, {:.1} cm from the flight time ({:.3} s)",
-            j.takeoff_s,
-            j.takeoff_velocity_m_s,
-            1e2 * j.height_from_velocity_m,
-            1e2 * j.height_from_flight_time_m,
-            j.touchdown_s - j.takeoff_s
-        );
-    }
-    match k {
-        Some(k) => {
-            crate::tell!(
-                "marker rate     {} Hz (linearly interpolated to the force rate)",
-                k.marker_rate_hz
-            );
-            crate::tell!("gaps filled     {}", k.filled_gaps.len());
-            for g in &k.filled_gaps {
-                crate::tell!(
-                    "                {} frames {}..{}",
-                    g.marker,
-                    g.first_frame,
-                    g.first_frame + g.frames - 1
-                );
-            }
-            if !k.masked_gaps.is_empty() {
-                crate::tell!("gaps masked     {}", k.masked_gaps.len());
-            }
-            crate::tell!(
-                "l_init          {:.4} m (from {})",
-                k.l_init_m,
-                k.l_init_source.name()
-            );
-        }
-        None => crate::tell!("kinematics      none (force-only: no CoM, leg length or l_init)"),
-    }
-}
-
-/// `inspect` as text: the CoM and calibration checks (docs/method.md §8).
-fn print_diagnostics(d: &estimate::trace::Diagnostics) {
-    crate::tell!(
-        "CoM             {}",
-        d.com_source.map_or("none", |c| c.name())
-    );
-    if let Some(bw) = d.body_weight_fit_n {
-        crate::tell!(
-            "body weight fit {bw:.1} N from the force-integrated CoM ({:+.2} % of {:.1} N from {})",
-            100.0 * (bw / d.body_weight_n - 1.0),
-            d.body_weight_n,
-            d.body_weight_source.name()
-        );
-    }
-    match (d.flight_test_g, d.flight_test_se_g) {
-        (Some(f), se) => crate::tell!(
-            "flight test     marker CoM accelerates at {f:.4}{} g in flight ({} flights; 1 = ballistic)",
-            se.map(|se| format!(" ± {se:.4}")).unwrap_or_default(),
-            d.flight_test_flights
-        ),
-        (None, _) => crate::tell!("flight test     none (no marker CoM or no flights)"),
-    }
-    match d.stance_residual_m {
-        Some(r) => crate::tell!(
-            "stance test     marker CoM strays {:.2} mm from the force's double integral ({} stances)",
-            1e3 * r,
-            d.stance_residual_stances
-        ),
-        None => crate::tell!("stance test     none (no marker CoM or no stances between flights)"),
-    }
 }
 
 fn simulate_cmd(a: SimulateArgs) -> Result<ExitCode> {
