@@ -533,4 +533,60 @@ mod tests {
             .to_string()
             .contains("not an integer"));
     }
+
+    /// Every disturbance of the simulator's `Realism` has a flag that reaches it, and only it:
+    /// a field added to the type without a flag (or a flag that sets another field) fails here.
+    #[test]
+    fn every_realism_field_has_a_flag_that_sets_it() {
+        use clap::Parser;
+        // field of Realism → (flag, value given); the keys must be the type's own.
+        let flags = [
+            ("marker_noise_m", "--marker-noise-mm", "3"),
+            ("force_noise_n", "--force-noise-n", "7"),
+            ("plate_offset_n", "--plate-offset-n", "11"),
+            ("drift_n_per_s", "--drift-n-per-s", "0.5"),
+            ("hum_n", "--hum-n", "1.5"),
+            ("short_gaps", "--short-gaps", "2"),
+            ("long_gap_s", "--long-gap-ms", "40"),
+            ("missing_marker", "--missing-marker", "LKNE"),
+            ("marker_rate_hz", "--marker-rate-hz", "200"),
+            ("force_rate_hz", "--force-rate-hz", "2000"),
+            ("segment_mass_sd", "--segment-mass-sd", "0.1"),
+            ("posture_marker_error_m", "--posture-error-mm", "4"),
+            ("wobble_m", "--wobble-mm", "2"),
+            ("tuck_m", "--tuck-mm", "30"),
+            ("plates", "--plates", "one-foot-each"),
+            ("lean_deg", "--lean-deg", "2"),
+        ];
+        let fields = |r: &simulate::synth::Realism| -> serde_json::Map<String, serde_json::Value> {
+            match serde_json::to_value(r).unwrap() {
+                serde_json::Value::Object(m) => m,
+                _ => unreachable!("Realism is a struct"),
+            }
+        };
+        let realism = |extra: &[&str]| {
+            let args = [&["legspring", "simulate", "--out", "x"], extra].concat();
+            match crate::cli::Cli::try_parse_from(args).unwrap().command {
+                crate::cli::Command::Simulate(a) => super::realism_of(&a),
+                _ => unreachable!("a simulate command"),
+            }
+        };
+        let base = fields(&realism(&[]));
+        let mut keys: Vec<&str> = base.keys().map(String::as_str).collect();
+        let mut named: Vec<&str> = flags.iter().map(|f| f.0).collect();
+        keys.sort_unstable();
+        named.sort_unstable();
+        assert_eq!(
+            named, keys,
+            "a Realism field without a flag (or a flag for no field)"
+        );
+        for (field, flag, value) in flags {
+            let changed: Vec<String> = fields(&realism(&[flag, value]))
+                .into_iter()
+                .filter(|(k, v)| base.get(k) != Some(v))
+                .map(|(k, _)| k)
+                .collect();
+            assert_eq!(changed, [field], "{flag} {value}");
+        }
+    }
 }
