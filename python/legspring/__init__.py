@@ -435,8 +435,12 @@ class Result:
     def _table(self, name: str) -> pd.DataFrame:
         if name not in self._tables:
             path = self.out / f"{name}.csv"
-            head = pd.read_csv(path, nrows=0).columns
-            df = pd.read_csv(path, dtype={c: t for c, t in _LABELS.items() if c in head}, keep_default_na=True)
+            if path.exists():
+                head = pd.read_csv(path, nrows=0).columns
+                df = pd.read_csv(path, dtype={c: t for c, t in _LABELS.items() if c in head}, keep_default_na=True)
+            else:
+                # A table beyond report.csv.max_rows is Parquet only (pandas reads it with pyarrow).
+                df = pd.read_parquet(self.out / f"{name}.parquet")
             # Labels are never NaN: a condition that is not split has the group "" (so
             # groupby(["condition", "group"]) keeps it); true/false columns with empty cells
             # (rejected stances) are pandas' nullable booleans, not objects.

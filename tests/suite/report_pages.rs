@@ -363,3 +363,39 @@ fn every_figure_prints_at_seven_points_and_has_a_deterministic_pdf() {
     assert!(index.contains(".pdf\">PDF</a>"), "the index links the PDFs");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// A table larger than `report.csv.max_rows` is Parquet only; the smaller ones keep their CSV
+/// copies; `never` leaves only the curves `legspring stats` reads.
+#[test]
+fn large_tables_lose_their_csv_copy_past_the_row_limit() {
+    let sample = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/sample");
+    let d = tmp("csv-limit");
+    let run = |dir: &Path, set: &str| {
+        legspring_ok(&[
+            "run",
+            sample.to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+            "--set",
+            set,
+        ]);
+    };
+    // The sample's profiles table has 34 200 rows, its stances table 366.
+    run(&d.join("limit"), "report.csv.max_rows=30000");
+    assert!(!d.join("limit/profiles.csv").exists());
+    for f in [
+        "profiles.parquet",
+        "stances.csv",
+        "conditions.csv",
+        "subject_curves.csv",
+    ] {
+        assert!(d.join("limit").join(f).exists(), "{f}");
+    }
+    run(&d.join("never"), "report.csv.copies=never");
+    for t in ["profiles", "stances", "conditions", "subjects", "summary"] {
+        assert!(!d.join(format!("never/{t}.csv")).exists(), "{t}.csv");
+        assert!(d.join(format!("never/{t}.parquet")).exists(), "{t}.parquet");
+    }
+    assert!(d.join("never/subject_curves.csv").exists());
+    let _ = std::fs::remove_dir_all(&d);
+}

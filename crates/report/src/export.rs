@@ -159,7 +159,7 @@ pub fn write_export(path: &Path, df: &mut DataFrame) -> Result<(), WriteError> {
         Some(ExportFormat::Parquet) => {
             crate::write::write_parquet(&dir.join(format!("{stem}.parquet")), df)
         }
-        None => write_table(dir, &stem, df),
+        None => write_table(dir, &stem, df, true),
     }?;
     crate::write::sync_written(dir)
 }

@@ -18,9 +18,9 @@ pub mod trial_page;
 pub mod write;
 
 pub use model::{
-    Figures, GroupingMode, GroupingSettings, ModelPredictions, OutlierPolicy, OutlierSettings,
-    Pages, PairSelection, Predictor, ReportSettings, TrialRecord, VlsParameters, VlsPrediction,
-    Weighting,
+    CsvCopies, CsvSettings, Figures, GroupingMode, GroupingSettings, ModelPredictions,
+    OutlierPolicy, OutlierSettings, Pages, PairSelection, Predictor, ReportSettings, TrialRecord,
+    VlsParameters, VlsPrediction, Weighting,
 };
 pub mod figures;
 pub mod html;
@@ -304,7 +304,8 @@ impl<'a> Job<'a> {
     /// The profiles table, a row group at a time.
     fn profiles_table(&self) -> Result<f64, ReportError> {
         let rows = tables::profile_row_count(self.records);
-        write::write_table_batched(self.out, TABLES[0], rows, |range| {
+        let csv = self.settings.csv.wanted(rows);
+        write::write_table_batched(self.out, TABLES[0], rows, csv, |range| {
             tables::profile_rows(self.records, &self.prepared.groups, range)
         })?;
         Ok(self.elapsed_s())
@@ -388,7 +389,8 @@ impl<'a> Job<'a> {
             beside(
                 || -> Result<f64, ReportError> {
                     for (name, df) in files {
-                        write::write_table(self.out, name, df)?;
+                        let csv = self.settings.csv.wanted(df.height());
+                        write::write_table(self.out, name, df, csv)?;
                     }
                     Ok(self.elapsed_s())
                 },
@@ -500,10 +502,17 @@ impl<'a> Job<'a> {
         com_sources.dedup();
         let qc = qc_rows(records, &rendered.trial_pages);
         let curves = compared::subject_curves(records, self.settings);
-        write::write_table(self.out, compared::TABLE, &mut compared::table(&curves)?)?;
+        // Always with its CSV copy: `legspring stats` reads it (subjects × conditions × 100 rows).
+        write::write_table(
+            self.out,
+            compared::TABLE,
+            &mut compared::table(&curves)?,
+            true,
+        )?;
         let compared = compared::compare_all(&curves, &self.settings.stats);
         if let Some(mut df) = jumps::table(failures)? {
-            write::write_table(self.out, jumps::TABLE, &mut df)?;
+            let csv = self.settings.csv.wanted(df.height());
+            write::write_table(self.out, jumps::TABLE, &mut df, csv)?;
         }
         write::write_bytes(
             &self.out.join(compared::JSON),

@@ -164,6 +164,13 @@ impl ReportSettings {
         setting("report.stats.alpha", self.stats.alpha, 1e-6, 0.5, "")?;
         base::check::count(
             Source::Setting,
+            "report.csv.max_rows",
+            self.csv.max_rows,
+            1,
+            1_000_000_000_000,
+        )?;
+        base::check::count(
+            Source::Setting,
             "report.stats.permutations",
             self.stats.permutations,
             0,
@@ -356,6 +363,55 @@ pub struct ReportSettings {
     pub pages: Pages,
     /// The comparisons between conditions on the index page.
     pub stats: StatsSettings,
+    /// CSV copies of the tables beside their Parquet files.
+    pub csv: CsvSettings,
+}
+
+/// When a table gets a CSV copy beside its Parquet file.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum CsvCopies {
+    /// Tables of at most `report.csv.max_rows` rows (default).
+    #[default]
+    Auto,
+    /// Every table, however large.
+    Always,
+    /// None: Parquet only.
+    Never,
+}
+
+/// CSV copies of the tables (the Parquet files are always written).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(default, deny_unknown_fields)]
+pub struct CsvSettings {
+    /// When a table gets a CSV copy (default `auto`).
+    pub copies: CsvCopies,
+    /// `auto`: the most rows a table with a CSV copy has (default 1 048 575, a spreadsheet's
+    /// limit with the header: the profiles table of about 360 trials of 30 s, 340 MB of CSV;
+    /// larger ones are Parquet only).
+    pub max_rows: u64,
+}
+
+impl Default for CsvSettings {
+    fn default() -> Self {
+        CsvSettings {
+            copies: CsvCopies::Auto,
+            max_rows: 1_048_575,
+        }
+    }
+}
+
+impl CsvSettings {
+    /// Whether a table of `rows` rows gets a CSV copy.
+    pub fn wanted(&self, rows: usize) -> bool {
+        match self.copies {
+            CsvCopies::Auto => rows as u64 <= self.max_rows,
+            CsvCopies::Always => true,
+            CsvCopies::Never => false,
+        }
+    }
 }
 
 /// Which HTML pages a run writes.

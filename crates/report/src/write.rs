@@ -147,51 +147,77 @@ pub fn row_groups(rows: usize) -> Vec<std::ops::Range<usize>> {
         .collect()
 }
 
-/// Writes `<dir>/<name>.csv` and `<dir>/<name>.parquet` from a table built a batch of rows at a
-/// time (`batch` builds the rows of a range), one batch in memory at once; the files are the
-/// same as [`write_table`] writes for the whole table (each atomically).
+/// Writes `<dir>/<name>.parquet` and, with `csv`, `<dir>/<name>.csv` from a table built a batch
+/// of rows at a time (`batch` builds the rows of a range), one batch in memory at once; the
+/// files are the same as [`write_table`] writes for the whole table (each atomically).
 pub fn write_table_batched(
     dir: &Path,
     name: &str,
     rows: usize,
+    csv: bool,
     batch: impl Fn(std::ops::Range<usize>) -> PolarsResult<DataFrame>,
 ) -> Result<(), WriteError> {
     let (csv_path, pq_path) = (
         dir.join(format!("{name}.csv")),
         dir.join(format!("{name}.parquet")),
     );
+    if !csv {
+        return write_parquet_batched(&pq_path, rows, None, &batch);
+    }
+    write_with(&csv_path, |f| {
+        write_parquet_batched(&pq_path, rows, Some((f, &csv_path)), &batch)
+    })
+}
+
+/// The Parquet file of a table built batch by batch, each batch also appended to `csv` (its
+/// file and path) when given.
+fn write_parquet_batched(
+    pq_path: &Path,
+    rows: usize,
+    mut csv: Option<(&mut std::fs::File, &Path)>,
+    batch: &impl Fn(std::ops::Range<usize>) -> PolarsResult<DataFrame>,
+) -> Result<(), WriteError> {
     let polars_err = |path: &Path| {
         let path = path.to_path_buf();
         move |source| WriteError::Polars { path, source }
     };
-    write_with(&csv_path, |csv| {
-        write_with(&pq_path, |pq| {
+    {
+        write_with(pq_path, |pq| {
             let mut writer = None;
             for (k, range) in row_groups(rows).into_iter().enumerate() {
-                let mut df = batch(range).map_err(polars_err(&csv_path))?;
-                put_csv(csv, &csv_path, &mut df, k == 0)?;
+                let mut df = batch(range).map_err(polars_err(pq_path))?;
+                if let Some((f, path)) = csv.as_mut() {
+                    put_csv(f, path, &mut df, k == 0)?;
+                }
                 if writer.is_none() {
                     writer = Some(
                         parquet_writer(&mut *pq, df.schema())
                             .batched(df.schema())
-                            .map_err(polars_err(&pq_path))?,
+                            .map_err(polars_err(pq_path))?,
                     );
                 }
                 if let Some(w) = writer.as_mut() {
-                    w.write_batch(&df).map_err(polars_err(&pq_path))?;
+                    w.write_batch(&df).map_err(polars_err(pq_path))?;
                 }
             }
             if let Some(w) = writer {
-                w.finish().map_err(polars_err(&pq_path))?;
+                w.finish().map_err(polars_err(pq_path))?;
             }
             Ok(())
         })
-    })
+    }
 }
 
-/// Writes `<dir>/<name>.csv` and `<dir>/<name>.parquet`.
-pub fn write_table(dir: &Path, name: &str, df: &mut DataFrame) -> Result<(), WriteError> {
-    write_csv(&dir.join(format!("{name}.csv")), df)?;
+/// Writes `<dir>/<name>.parquet` and, with `csv`, `<dir>/<name>.csv`.
+pub fn write_table(
+    dir: &Path,
+    name: &str,
+    df: &mut DataFrame,
+    csv: bool,
+) -> Result<(), WriteError> {
+    if csv {
+        write_csv(&dir.join(format!("{name}.csv")), df)?;
+    }
     write_parquet(&dir.join(format!("{name}.parquet")), df)
 }
 
@@ -235,8 +261,17 @@ mod tests {
         let (whole, parts) = (d.join("whole"), d.join("parts"));
         std::fs::create_dir_all(&whole).unwrap();
         std::fs::create_dir_all(&parts).unwrap();
-        write_table(&whole, "t", &mut table(0..rows).unwrap()).unwrap();
-        write_table_batched(&parts, "t", rows, table).unwrap();
+        write_table(&whole, "t", &mut table(0..rows).unwrap(), true).unwrap();
+        write_table_batched(&parts, "t", rows, true, table).unwrap();
+        // Without its CSV copy the Parquet file is the same.
+        let bare = d.join("bare");
+        std::fs::create_dir_all(&bare).unwrap();
+        write_table_batched(&bare, "t", rows, false, table).unwrap();
+        assert!(!bare.join("t.csv").exists());
+        assert_eq!(
+            std::fs::read(bare.join("t.parquet")).unwrap(),
+            std::fs::read(whole.join("t.parquet")).unwrap()
+        );
         for f in ["t.csv", "t.parquet"] {
             let (a, b) = (
                 std::fs::read(whole.join(f)).unwrap(),
