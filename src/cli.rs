@@ -176,9 +176,10 @@ pub struct SlurmArgs {
     /// Output folder on the shared file system.
     #[arg(long)]
     pub out: PathBuf,
-    /// Array tasks (shards).
+    /// Array tasks (shards); default: from the cohort's size, each task at least a minute of
+    /// work at the measured cost per trial (`pipeline::run::tasks_for`).
     #[arg(long, value_parser = whole(1, 100_000))]
-    pub tasks: usize,
+    pub tasks: Option<usize>,
     /// CPUs per task (each task's `--jobs`).
     #[arg(long, default_value_t = 2, value_parser = whole(1, 256))]
     pub cpus_per_task: usize,

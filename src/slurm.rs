@@ -82,6 +82,13 @@ pub fn scripts(a: &SlurmArgs) -> Result<(String, String, String)> {
         );
     }
     let cohort = quoted_path("COHORT", &cohort_abs)?;
+    let tasks = match a.tasks {
+        Some(t) => t,
+        None => {
+            let (found, _) = pipeline::discover::discover(&cohort_abs)?;
+            pipeline::run::tasks_for(found.jobs.len(), a.cpus_per_task)
+        }
+    };
     let out_abs = absolute(&a.out)?;
     let out = quoted_path("--out", &out_abs)?;
     let logs_abs = out_abs.join("slurm");
@@ -101,7 +108,7 @@ pub fn scripts(a: &SlurmArgs) -> Result<(String, String, String)> {
     };
     let analyse = head(
         "legspring-analyse",
-        &format!("#SBATCH --array=1-{}\n", a.tasks),
+        &format!("#SBATCH --array=1-{tasks}\n"),
     ) + &format!(
         "# One shard per array task, into the shared cache (unchanged trials are skipped).\n\
          # Exit 1 means some trials failed (they are reported by the merge); only 2 (the run\n\
@@ -117,7 +124,6 @@ pub fn scripts(a: &SlurmArgs) -> Result<(String, String, String)> {
     );
     let submit = format!(
         "#!/bin/bash\n# Submits the array of {tasks} shards, then the merge once all of them succeed (a failed shard\n# cancels the merge instead of leaving it pending forever); the logs\n# go to the output folder's slurm/ (submit with this script, or pass --output yourself).\nset -euo pipefail\ncd \"$(dirname \"$0\")\"\nlogs={logs}\nmkdir -p \"$logs\"\njid=$(sbatch --parsable {analyse_log} analyse.sbatch)\njid=${{jid%%;*}}\nmid=$(sbatch --parsable {merge_log} --dependency=afterok:\"$jid\" --kill-on-invalid-dep=yes merge.sbatch)\nprintf 'array job %s ({tasks} tasks), merge job %s after it; logs in %s\\n' \"$jid\" \"${{mid%%;*}}\" \"$logs\"\n",
-        tasks = a.tasks,
         analyse_log = quoted("--out", &format!("--output={}", logs_abs.join("analyse-%A_%a.log").display()))?,
         merge_log = quoted("--out", &format!("--output={}", logs_abs.join("merge-%j.log").display()))?,
     );

@@ -141,6 +141,10 @@ fn slurm_writes_an_array_and_a_dependent_merge() {
     assert_eq!(out.status.code(), Some(2));
     let out = legspring(&["slurm", "data/sample", "--out", "x", "--tasks", "0"]);
     assert_eq!(out.status.code(), Some(2));
+    // Without --tasks the cohort's size decides: the sample's 12 trials are one task's work.
+    let out = legspring_ok(&["slurm", "data/sample", "--out", "x"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("#SBATCH --array=1-1\n"), "{text}");
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -1164,9 +1164,32 @@ pub fn merge(
     Ok(summary)
 }
 
+/// One core's time per trial of the cached run (read, calibrate, estimate, cache: 126 ms for a
+/// 30 s, 1 kHz trial, BENCHMARKS.md), s, rounded up.
+pub const CORE_S_PER_TRIAL: f64 = 0.13;
+/// The least work an array task is given, s of wall time: less and the scheduler's start-up
+/// and each shard's reading of the cohort outweigh it.
+pub const MIN_TASK_S: f64 = 60.0;
+
+/// Array tasks for a cohort of `trials` on tasks of `cpus` cores each: as many as give every
+/// task at least [`MIN_TASK_S`] of work, from 1 to 1 000.
+pub fn tasks_for(trials: usize, cpus: usize) -> usize {
+    let wall_s = trials as f64 * CORE_S_PER_TRIAL / cpus.max(1) as f64;
+    ((wall_s / MIN_TASK_S).floor() as usize).clamp(1, 1000)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn array_tasks_give_each_at_least_a_minute_of_work() {
+        // 10 000 trials × 0.13 s on 2 cores is 650 s: 10 tasks of 65 s.
+        assert_eq!(tasks_for(10_000, 2), 10);
+        assert_eq!(tasks_for(100, 2), 1);
+        assert_eq!(tasks_for(0, 4), 1);
+        assert_eq!(tasks_for(10_000_000, 1), 1000);
+    }
 
     #[test]
     fn the_output_lock_is_held_by_one_taker_at_a_time_over_a_stale_file() {
