@@ -97,25 +97,89 @@ impl QcRow {
     }
 }
 
+/// Rows the QC table shows at once; a larger cohort's table is paged.
+pub const QC_PAGE_ROWS: usize = 100;
+
 /// The QC table: a row per trial (linked to its page), a column per check, each cell its
-/// outcome with the verdict's sentence as its tooltip.
+/// outcome with the verdict's sentence as its tooltip. Beyond [`QC_PAGE_ROWS`] trials the
+/// first page is HTML and every row is data (JSON in the page) that a small inline script
+/// pages and filters, so that a 10 000-trial index opens at once, offline.
 fn qc_table(rows: &[QcRow]) -> Markup {
-    use estimate::qc::{Outcome, CHECKS};
-    html! {
+    use estimate::qc::CHECKS;
+    let shown = &rows[..rows.len().min(QC_PAGE_ROWS)];
+    let table = html! {
         table {
-            tr { th { "trial" } @for c in CHECKS { th title=(c.tests()) { (c.name()) } } }
-            @for r in rows {
-                tr {
-                    td { @if let Some(p) = &r.page { a href=(p) { (r.trial) } } @else { (r.trial) } }
-                    @for (o, says) in &r.verdicts {
-                        @let class = match o { Outcome::Fail => "fail", _ => "" };
-                        td class=(class) title=(says) { (match o { Outcome::Untested => "–", other => other.name() }) }
-                    }
-                }
+            thead { tr { th { "trial" } @for c in CHECKS { th title=(c.tests()) { (c.name()) } } } }
+            tbody { @for r in shown { (qc_row(r)) } }
+        }
+    };
+    if rows.len() <= QC_PAGE_ROWS {
+        return html! {
+            table {
+                tr { th { "trial" } @for c in CHECKS { th title=(c.tests()) { (c.name()) } } }
+                @for r in rows { (qc_row(r)) }
+            }
+        };
+    }
+    html! {
+        div id="qc" {
+            p class="pager" {
+                input type="search" placeholder="filter by trial" aria-label="filter by trial";
+                " " label { input type="checkbox" class="failing"; " failing only" }
+                " " button type="button" data-step="-1" { "‹" }
+                " " span class="page" { "1–" (shown.len()) " of " (rows.len()) }
+                " " button type="button" data-step="1" { "›" }
+            }
+            (table)
+            script type="application/json" id="qc-rows" { (PreEscaped(qc_json(rows))) }
+            (PreEscaped(QC_PAGER_SCRIPT))
+        }
+    }
+}
+
+/// One QC row as HTML.
+fn qc_row(r: &QcRow) -> Markup {
+    use estimate::qc::Outcome;
+    html! {
+        tr {
+            td { @if let Some(p) = &r.page { a href=(p) { (r.trial) } } @else { (r.trial) } }
+            @for (o, says) in &r.verdicts {
+                @let class = match o { Outcome::Fail => "fail", _ => "" };
+                td class=(class) title=(says) { (match o { Outcome::Untested => "–", other => other.name() }) }
             }
         }
     }
 }
+
+/// Every QC row as JSON for the pager: `[trial, page, failing, [[outcome, says], …]]`, with
+/// `<` written `\u003c` so that no text can close the script element.
+fn qc_json(rows: &[QcRow]) -> String {
+    use estimate::qc::Outcome;
+    let data: Vec<serde_json::Value> = rows
+        .iter()
+        .map(|r| {
+            let cells: Vec<serde_json::Value> = r
+                .verdicts
+                .iter()
+                .map(|(o, says)| {
+                    let text = match o {
+                        Outcome::Untested => "–",
+                        other => other.name(),
+                    };
+                    serde_json::json!([text, says])
+                })
+                .collect();
+            serde_json::json!([r.trial, r.page, r.fails(), cells])
+        })
+        .collect();
+    serde_json::Value::Array(data)
+        .to_string()
+        .replace('<', "\\u003c")
+}
+
+/// Pages and filters the QC table from its JSON rows (text set with `textContent`, never as
+/// markup); plain inline script.
+const QC_PAGER_SCRIPT: &str = "<script>(function(){var box=document.getElementById('qc');var all=JSON.parse(document.getElementById('qc-rows').textContent);var body=box.querySelector('tbody'),info=box.querySelector('.page'),find=box.querySelector('input[type=search]'),failing=box.querySelector('.failing');var n=100,at=0,rows=all;function cell(tr,text,title,cls){var td=document.createElement('td');td.textContent=text;if(title)td.title=title;if(cls)td.className=cls;tr.appendChild(td);return td;}function show(){body.textContent='';rows.slice(at,at+n).forEach(function(r){var tr=document.createElement('tr');var td=cell(tr,'');if(r[1]){var a=document.createElement('a');a.href=r[1];a.textContent=r[0];td.appendChild(a);}else{td.textContent=r[0];}r[3].forEach(function(c){cell(tr,c[0],c[1],c[0]==='fail'?'fail':'');});body.appendChild(tr);});info.textContent=rows.length?(at+1)+'–'+Math.min(at+n,rows.length)+' of '+rows.length:'none';}function select(){var q=find.value.toLowerCase();rows=all.filter(function(r){return(!failing.checked||r[2])&&r[0].toLowerCase().indexOf(q)>=0;});at=0;show();}find.addEventListener('input',select);failing.addEventListener('change',select);box.querySelectorAll('button').forEach(function(b){b.addEventListener('click',function(){var next=at+n*parseInt(b.dataset.step,10);if(next>=0&&next<rows.length){at=next;show();}});});})();</script>";
 
 /// A condition figure shown inline, so that its curves can be toggled and hovered.
 pub struct InlineFigure {
@@ -244,8 +308,11 @@ pub fn index_html(page: &Page) -> String {
                 @if !trials.is_empty() {
                     h2 { "Trials" }
                     p { "One page per trial: its force and leg length over the recording, every contact with its fate, its stance profiles and its calibration." }
+                    @if trials.len() > QC_PAGE_ROWS {
+                        p { "Each of the " (trials.len()) " trials' pages is linked from the quality checks above (filter them by name there); the outlier trials:" }
+                    }
                     ul class="trials" {
-                        @for (who, path, outlier) in trials {
+                        @for (who, path, outlier) in trials.iter().filter(|t| t.2 || trials.len() <= QC_PAGE_ROWS) {
                             li { a href=(path) { (who) } @if *outlier { " " b class="fail" { "outlier trial" } } }
                         }
                     }
@@ -257,4 +324,54 @@ pub fn index_html(page: &Page) -> String {
         }
     };
     body.into_string() + "\n"
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_large_qc_table_is_paged_from_data_no_text_can_close_its_script() {
+        use estimate::qc::{Outcome, CHECKS};
+        let row = |k: usize| QcRow {
+            trial: if k == 7 {
+                "S07</script><script>alert(1)</script>".into()
+            } else {
+                format!("S{k:03}/1.2/1")
+            },
+            page: Some(format!("trials/{k}.html")),
+            verdicts: CHECKS
+                .iter()
+                .map(|_| {
+                    let o = if k < 3 { Outcome::Fail } else { Outcome::Pass };
+                    (o, "a <b> & c".to_string())
+                })
+                .collect(),
+        };
+        let small: Vec<QcRow> = (0..QC_PAGE_ROWS).map(row).collect();
+        let html = qc_table(&small).into_string();
+        assert!(!html.contains("qc-rows"));
+        assert_eq!(html.matches("<tr>").count(), QC_PAGE_ROWS + 1);
+        let rows: Vec<QcRow> = (0..250).map(row).collect();
+        let html = qc_table(&rows).into_string();
+        assert_eq!(
+            html.matches("<tr>").count(),
+            QC_PAGE_ROWS + 1,
+            "the first page as HTML"
+        );
+        assert!(
+            !html.contains("</script><script>alert"),
+            "a trial name closed the script"
+        );
+        let open = "id=\"qc-rows\">";
+        let a = html.find(open).unwrap() + open.len();
+        let b = a + html[a..].find("</script>").unwrap();
+        let data: serde_json::Value = serde_json::from_str(&html[a..b]).unwrap();
+        let data = data.as_array().unwrap();
+        assert_eq!(data.len(), 250);
+        assert_eq!(data[7][0], "S07</script><script>alert(1)</script>");
+        assert_eq!(data[1][2], true);
+        assert_eq!(data[200][3][0][1], "a <b> & c");
+        assert!(html.contains("1–100 of 250"));
+    }
 }
