@@ -499,10 +499,11 @@ impl Session {
         self.tried_calibration_at = held;
         let rec = self.recording(0, self.slots.len(), "live calibration");
         let at_s = self.samples_held() as f64 / self.force_rate_hz;
-        if let Ok(trial) = ingest::trial::calibrate(rec, &self.ingest, None) {
+        let calibrated = ingest::trial::calibrate(rec, &self.ingest, None);
+        if let Ok(trial) = &calibrated {
             if let (Some(q), Some(jump), Some(kin)) = (
                 trial.quiet,
-                ingest::first_jump(&trial),
+                ingest::first_jump(trial),
                 trial.kinematics.as_ref(),
             ) {
                 let start = self.first_frame * self.per_frame as u64;
@@ -523,8 +524,14 @@ impl Session {
             }
         }
         if at_s > self.live.calibration_limit_s {
+            // The calibration's own complaint, when it had one (markers that do not fit the
+            // marker set, say), is the likelier cause.
+            let why = match calibrated {
+                Err(e) => format!("; the calibration said: {e}"),
+                Ok(_) => String::new(),
+            };
             return Err(input(format!(
-                "no quiet standing (at least {} s) followed by a hop within the first {} s (live.calibration_limit_s): stand still on the plate before hopping, or give ingest.body_mass_kg and ingest.l_init_m",
+                "no quiet standing (at least {} s) followed by a hop within the first {} s (live.calibration_limit_s): stand still on the plate before hopping, or give ingest.body_mass_kg and ingest.l_init_m{why}",
                 self.ingest.quiet.min_s, self.live.calibration_limit_s
             )));
         }
