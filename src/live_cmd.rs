@@ -30,7 +30,7 @@ pub fn live_cmd(a: LiveArgs) -> Result<ExitCode> {
                 ..ServeOptions::default()
             };
             if let Some(addr) = &a.serve {
-                return serve_only(&rec, addr, &options);
+                return serve_only(&rec, addr, &options, &stop);
             }
             Source::Replay(Box::new(rec), options)
         }
@@ -111,7 +111,12 @@ pub fn live_cmd(a: LiveArgs) -> Result<ExitCode> {
 }
 
 /// `--serve`: the replay on `addr` for another client, until its stream ends.
-fn serve_only(rec: &ingest::Recording, addr: &str, options: &ServeOptions) -> Result<ExitCode> {
+fn serve_only(
+    rec: &ingest::Recording,
+    addr: &str,
+    options: &ServeOptions,
+    stop: &AtomicBool,
+) -> Result<ExitCode> {
     let replay = live::server::Replay::of(rec)?;
     let listener = std::net::TcpListener::bind(addr).with_context(|| format!("--serve {addr}"))?;
     crate::say!(
@@ -121,7 +126,7 @@ fn serve_only(rec: &ingest::Recording, addr: &str, options: &ServeOptions) -> Re
         live::protocol::VERSION,
         replay.frames.len()
     );
-    let r = live::server::serve(&listener, &replay, options);
+    let r = live::server::serve(&listener, &replay, options, stop);
     crate::say!(
         "legspring: served {} frames over {} connection(s)",
         r.frames_sent,

@@ -77,3 +77,52 @@ fn a_replayed_trial_gives_a_row_per_hop_and_a_trial_run_reads_again() {
         );
     }
 }
+
+/// Ctrl-C during a replay at recorded speed: the stream stops within a second, the summary is
+/// said, and what was seen is a trial (of about the 5 s streamed).
+#[test]
+fn ctrl_c_stops_a_live_stream_at_once_and_writes_what_was_seen() {
+    let dir = tmp("live-ctrl-c");
+    let rec = dir.join("rec");
+    let child = crate::common::bin()
+        .args([
+            "live",
+            "--replay",
+            "data/sample/S02/S02_3.6_1.tsv.gz",
+            "--out",
+        ])
+        .arg(&rec)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_secs(5));
+    let sent = std::time::Instant::now();
+    let kill = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let out = child.wait_with_output().unwrap();
+    let took = sent.elapsed().as_secs_f64();
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{log}");
+    assert!(took < 1.0, "{took:.2} s after Ctrl-C");
+    assert!(log.contains(" hops; frames received"), "{log}");
+    let main = std::fs::read_dir(&rec)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| !p.to_string_lossy().contains("_f_"))
+        .unwrap();
+    let text = std::fs::read_to_string(main).unwrap();
+    let frames: usize = text
+        .lines()
+        .next()
+        .unwrap()
+        .split('\t')
+        .nth(1)
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((200 * 4..200 * 7).contains(&frames), "{frames} frames");
+}

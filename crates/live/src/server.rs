@@ -8,6 +8,7 @@ use crate::params::{Parameters, PlateParams};
 use crate::protocol::{self, Frame, PacketType, PlateSamples};
 use crate::LiveError;
 use std::net::{TcpListener, TcpStream};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// A recording cut into camera frames.
@@ -153,9 +154,14 @@ pub struct ServeReport {
     pub connections: u32,
 }
 
-/// Serves `replay` on `listener` until every frame is sent or the client goes away for good
-/// (no new connection within 10 s of a lost one).
-pub fn serve(listener: &TcpListener, replay: &Replay, opts: &ServeOptions) -> ServeReport {
+/// Serves `replay` on `listener` until every frame is sent, the client goes away for good (no
+/// new connection within 10 s of a lost one), or `stop` is set.
+pub fn serve(
+    listener: &TcpListener,
+    replay: &Replay,
+    opts: &ServeOptions,
+    stop: &AtomicBool,
+) -> ServeReport {
     let mut report = ServeReport::default();
     let n = replay.frames.len() as u64 * u64::from(opts.repeat.max(1));
     let mut next: u64 = 0;
@@ -163,8 +169,8 @@ pub fn serve(listener: &TcpListener, replay: &Replay, opts: &ServeOptions) -> Se
     cuts.sort_unstable();
     let started = Instant::now();
     let _ = listener.set_nonblocking(true);
-    while next < n {
-        let Some(stream) = accept_within(listener, Duration::from_secs(10)) else {
+    while next < n && !stop.load(Ordering::Relaxed) {
+        let Some(stream) = accept_within(listener, Duration::from_secs(10), stop) else {
             break;
         };
         report.connections += 1;
@@ -173,6 +179,7 @@ pub fn serve(listener: &TcpListener, replay: &Replay, opts: &ServeOptions) -> Se
             replay,
             opts,
             started,
+            stop,
         };
         match conn.run(&mut next, n, &mut cuts, &mut report) {
             Ok(true) => break,
@@ -186,9 +193,9 @@ pub fn serve(listener: &TcpListener, replay: &Replay, opts: &ServeOptions) -> Se
     report
 }
 
-fn accept_within(listener: &TcpListener, wait: Duration) -> Option<TcpStream> {
+fn accept_within(listener: &TcpListener, wait: Duration, stop: &AtomicBool) -> Option<TcpStream> {
     let until = Instant::now() + wait;
-    while Instant::now() < until {
+    while Instant::now() < until && !stop.load(Ordering::Relaxed) {
         match listener.accept() {
             Ok((s, _)) => {
                 let _ = s.set_nonblocking(false);
@@ -209,6 +216,7 @@ struct Connection<'a> {
     replay: &'a Replay,
     opts: &'a ServeOptions,
     started: Instant,
+    stop: &'a AtomicBool,
 }
 
 impl Connection<'_> {
@@ -261,6 +269,9 @@ impl Connection<'_> {
         let hit = |every: u32, number: u64| every > 0 && number.is_multiple_of(u64::from(every));
         let mut held: Option<Frame> = None;
         while *next < n {
+            if self.stop.load(Ordering::Relaxed) {
+                return Ok(true);
+            }
             let number = *next + 1;
             if cuts.first().is_some_and(|&c| u64::from(c) <= number) {
                 cuts.remove(0);

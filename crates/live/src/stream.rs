@@ -53,6 +53,8 @@ pub fn run(
     stop: &AtomicBool,
     on: &mut dyn FnMut(Update),
 ) -> Result<Outcome, LiveError> {
+    // The replay server ends with the session (a stopped one too), not 10 s later.
+    let session_over = AtomicBool::new(false);
     std::thread::scope(|scope| {
         let (addr, server) = match source {
             Source::Qtm(addr) => (addr, None),
@@ -60,11 +62,13 @@ pub fn run(
                 let replay = Replay::of(&rec)?;
                 let listener = std::net::TcpListener::bind("127.0.0.1:0")?;
                 let addr = listener.local_addr()?.to_string();
-                let handle = scope.spawn(move || serve(&listener, &replay, &options));
+                let over = &session_over;
+                let handle = scope.spawn(move || serve(&listener, &replay, &options, over));
                 (addr, Some(handle))
             }
         };
         let result = session(&addr, config, stop, on);
+        session_over.store(true, std::sync::atomic::Ordering::Relaxed);
         let served = server.and_then(|h| h.join().ok());
         result.map(|(summary, reconnects)| Outcome {
             summary,
