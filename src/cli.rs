@@ -105,9 +105,6 @@ pub struct LiveArgs {
     /// Folder for the trial written from what was streamed (QTM TSV export; default `live`).
     #[arg(long, default_value = "live")]
     pub out: PathBuf,
-    /// Samples waited for after a take-off before the hop is analysed, ms.
-    #[arg(long, default_value_t = 30.0, value_parser = number(10.0, 500.0, "ms"))]
-    pub lag_ms: f64,
     /// Settings.
     #[command(flatten)]
     pub settings: SettingsSource,

@@ -4,7 +4,7 @@
 use crate::cli::LiveArgs;
 use anyhow::{Context, Result};
 use live::server::ServeOptions;
-use live::session::{HopRow, LiveSettings, Update};
+use live::session::{HopRow, Update};
 use live::stream::{Source, StreamConfig};
 use std::process::ExitCode;
 use std::sync::atomic::AtomicBool;
@@ -45,10 +45,7 @@ pub fn live_cmd(a: LiveArgs) -> Result<ExitCode> {
     let config = StreamConfig {
         ingest: settings.ingest.clone(),
         estimate: settings.estimate.clone(),
-        live: LiveSettings {
-            lag_s: a.lag_ms / 1000.0,
-            ..LiveSettings::default()
-        },
+        live: settings.live.clone(),
         record: Some((a.out.clone(), stem)),
         client: Default::default(),
     };

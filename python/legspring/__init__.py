@@ -560,7 +560,6 @@ def live(
     fast: bool = False,
     out: Optional[PathLike] = "live",
     on_hop: Optional[Callable[[Dict[str, Any]], Any]] = None,
-    lag_ms: float = 30.0,
     settings: Optional[Mapping[str, Any]] = None,
     **kwargs: Any,
 ) -> Tuple[pd.DataFrame, Dict[str, Any]]:
@@ -572,9 +571,10 @@ def live(
     ``on_hop(row)`` is called with each hop's row (a dict: ``touchdown_s``, ``takeoff_s``,
     ``contact_time_s``, ``k_mean_n_per_m``, …) as it comes; notes go to the ``"legspring"``
     logger. The stream is written to ``out`` as a QTM export (``None``: not written). Ctrl-C
-    stops it (what was seen is written) and raises ``KeyboardInterrupt``. Returns the hops as a
-    DataFrame and a summary dict (hops, frame counts, calibration, reconnections, the file
-    written).
+    stops it (what was seen is written) and raises ``KeyboardInterrupt``. Settings as in
+    :func:`run`, the ``[live]`` ones too (``live__lag_s=0.05``: the wait after a take-off).
+    Returns the hops as a DataFrame and a summary dict (hops, frame counts, calibration,
+    reconnections, the file written).
     """
     callback = None if on_hop is None else (lambda text: on_hop(json.loads(text)))
     text = _legspring.live(
@@ -584,7 +584,6 @@ def live(
         fast,
         None if out is None else os.fspath(out),
         _settings(settings, kwargs),
-        lag_ms,
         callback,
     )
     got = json.loads(text)

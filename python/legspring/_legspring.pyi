@@ -58,7 +58,6 @@ def live(
     fast: bool = False,
     out: Optional[_Path] = None,
     settings: Optional[Mapping[str, Any]] = None,
-    lag_ms: float = 30.0,
     on_hop: Optional[Callable[[str], Any]] = None,
 ) -> str:
     """Streams from QTM or replays a trial through the protocol; calls on_hop with each hop's

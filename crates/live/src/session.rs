@@ -18,8 +18,9 @@ use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Settings of the live path.
-#[derive(Debug, Clone, PartialEq)]
+/// Settings of the live path (`[live]`; every field has a documented default).
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(default, deny_unknown_fields)]
 pub struct LiveSettings {
     /// Samples after a take-off before its hop is analysed, s (default 0.03): the filter's and
     /// the edge search's reach past the take-off.
@@ -36,6 +37,32 @@ pub struct LiveSettings {
     /// Lost frames are filled up to this much stream; a longer jump in the frame numbers ends
     /// the session (what was seen is written), s (default 5).
     pub max_jump_s: f64,
+}
+
+impl LiveSettings {
+    /// Checks every field's range; the error names `live.key`.
+    pub fn validate(&self) -> Result<(), base::InvalidSetting> {
+        use base::check::{count, setting, Source};
+        setting("live.lag_s", self.lag_s, 0.005, 0.5, "s")?;
+        setting(
+            "live.calibration_limit_s",
+            self.calibration_limit_s,
+            2.0,
+            3600.0,
+            "s",
+        )?;
+        count(
+            Source::Setting,
+            "live.hop_memory",
+            self.hop_memory as u64,
+            2,
+            10_000,
+        )?;
+        setting("live.lead_s", self.lead_s, 0.05, 2.0, "s")?;
+        setting("live.max_contact_s", self.max_contact_s, 0.3, 10.0, "s")?;
+        setting("live.max_jump_s", self.max_jump_s, 0.1, 600.0, "s")?;
+        Ok(())
+    }
 }
 
 impl Default for LiveSettings {
@@ -226,18 +253,15 @@ impl Session {
                 params.frame_rate_hz
             )));
         }
-        ingest.validate().map_err(|e| {
+        let refused = |e: base::InvalidSetting| {
             input(format!(
                 "setting {}: found {}, expected {}",
                 e.key, e.value, e.expected
             ))
-        })?;
-        estimate.validate().map_err(|e| {
-            input(format!(
-                "setting {}: found {}, expected {}",
-                e.key, e.value, e.expected
-            ))
-        })?;
+        };
+        ingest.validate().map_err(refused)?;
+        estimate.validate().map_err(refused)?;
+        live.validate().map_err(refused)?;
         let plates = params.plates.len();
         let recorder = record
             .map(|(dir, stem)| Recorder::create(dir, stem, &params))

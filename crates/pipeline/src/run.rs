@@ -21,6 +21,8 @@ pub struct Settings {
     pub estimate: estimate::EstimateSettings,
     /// Averaging, grouping, figures.
     pub report: report::ReportSettings,
+    /// Live streams (`legspring live`): the lag after a take-off, calibration, online checks.
+    pub live: live::session::LiveSettings,
 }
 
 impl Settings {
@@ -29,6 +31,7 @@ impl Settings {
         self.ingest.validate()?;
         self.estimate.validate()?;
         self.report.validate()?;
+        self.live.validate()?;
         Ok(())
     }
 }

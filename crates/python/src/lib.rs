@@ -610,7 +610,7 @@ fn worker_count(jobs: Option<i64>) -> PyResult<usize> {
 /// the `legspring` logger. Ctrl-C stops it (the stream seen so far is written to `out`) and
 /// raises `KeyboardInterrupt`. Returns `{"hops": [...], "summary": {...}}` as JSON text.
 #[pyfunction]
-#[pyo3(name = "live", signature = (qtm=None, replay=None, speed=1.0, fast=false, out=None, settings=None, lag_ms=30.0, on_hop=None))]
+#[pyo3(name = "live", signature = (qtm=None, replay=None, speed=1.0, fast=false, out=None, settings=None, on_hop=None))]
 #[allow(clippy::too_many_arguments)]
 fn stream_live(
     py: Python<'_>,
@@ -620,16 +620,10 @@ fn stream_live(
     fast: bool,
     out: Option<PathBuf>,
     settings: Option<&Bound<'_, PyDict>>,
-    lag_ms: f64,
     on_hop: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<String> {
     use ::live::session::Update;
     let s = self::settings(settings)?;
-    if !(10.0..=500.0).contains(&lag_ms) {
-        return Err(SettingError::new_err(format!(
-            "lag_ms: found {lag_ms}, expected 10 to 500 (ms)"
-        )));
-    }
     if !(0.01..=1000.0).contains(&speed) {
         return Err(SettingError::new_err(format!(
             "speed: found {speed}, expected 0.01 to 1000"
@@ -665,10 +659,7 @@ fn stream_live(
     let config = ::live::stream::StreamConfig {
         ingest: s.ingest.clone(),
         estimate: s.estimate.clone(),
-        live: ::live::session::LiveSettings {
-            lag_s: lag_ms / 1000.0,
-            ..Default::default()
-        },
+        live: s.live.clone(),
         record: out.map(|o| (o, stem)),
         client: Default::default(),
     };
