@@ -36,6 +36,21 @@ pub fn legspring_ok(args: &[&str]) -> Output {
     out
 }
 
+/// Runs the committed sample into `out` with these `--set` overrides, asserting it succeeds.
+pub fn run_sample(out: &Path, sets: &[&str]) -> Output {
+    let sample = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/sample");
+    let mut args = vec![
+        "run",
+        sample.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    legspring_ok(&args)
+}
+
 /// Simulates a small cohort: 4 subjects (2 strategies at 1.2 Hz) × the given conditions.
 pub fn cohort(dir: &Path, conditions: &str, seconds: &str) {
     let out = legspring(&[

@@ -1,7 +1,7 @@
 //! The report pages on the sample cohort: every page exists and is well-formed, every link and
 //! figure resolves, and each trial page names every rejected contact's reason.
 
-use crate::common::{col, legspring_ok, read_csv, tmp};
+use crate::common::{col, legspring_ok, read_csv, run_sample, tmp};
 use std::path::Path;
 
 /// Every `href="…"` and `src="…"` target of a page (external and in-page links excluded).
@@ -152,20 +152,16 @@ fn index_and_trial_pages_are_complete_and_consistent() {
 
 #[test]
 fn outliers_are_flagged_and_excluded_only_when_asked() {
-    let sample = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/sample");
     let d = tmp("outliers");
     // A low threshold flags some stances of the (clean) sample.
     let run = |dir: &Path, policy: &str| {
-        legspring_ok(&[
-            "run",
-            sample.to_str().unwrap(),
-            "--out",
-            dir.to_str().unwrap(),
-            "--set",
-            "report.outliers.threshold=1.5",
-            "--set",
-            &format!("report.outliers.policy={policy}"),
-        ]);
+        run_sample(
+            dir,
+            &[
+                "report.outliers.threshold=1.5",
+                &format!("report.outliers.policy={policy}"),
+            ],
+        );
         let (h, rows) = read_csv(&dir.join("stances.csv"));
         let (o, why) = (col(&h, "outlier"), col(&h, "rejected_reason"));
         let flagged = rows.iter().filter(|r| r[o] == "true").count();
@@ -368,17 +364,9 @@ fn every_figure_prints_at_seven_points_and_has_a_deterministic_pdf() {
 /// copies; `never` leaves only the curves `legspring stats` reads.
 #[test]
 fn large_tables_lose_their_csv_copy_past_the_row_limit() {
-    let sample = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/sample");
     let d = tmp("csv-limit");
     let run = |dir: &Path, set: &str| {
-        legspring_ok(&[
-            "run",
-            sample.to_str().unwrap(),
-            "--out",
-            dir.to_str().unwrap(),
-            "--set",
-            set,
-        ]);
+        run_sample(dir, &[set]);
     };
     // The sample's profiles table has 34 200 rows, its stances table 366.
     run(&d.join("limit"), "report.csv.max_rows=30000");
