@@ -98,11 +98,9 @@ fn ctrl_c_stops_a_live_stream_at_once_and_writes_what_was_seen() {
         .unwrap();
     std::thread::sleep(std::time::Duration::from_secs(5));
     let sent = std::time::Instant::now();
-    let kill = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
+    // SAFETY: kill(2) on our own child's pid with SIGINT; no memory is involved.
+    let sent_ok = unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) } == 0;
+    assert!(sent_ok, "SIGINT not sent");
     let out = child.wait_with_output().unwrap();
     let took = sent.elapsed().as_secs_f64();
     let log = String::from_utf8_lossy(&out.stderr);
