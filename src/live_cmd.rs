@@ -67,8 +67,15 @@ pub fn live_cmd(a: LiveArgs) -> Result<ExitCode> {
     for u in rx {
         match u {
             Update::Calibrated(c) => crate::say!(
-                "legspring: calibrated at {:.1} s ({}): body weight {:.1} N ({:.1} kg), l_init {:.3} m",
-                c.at_s, c.source, c.body_weight_n, c.body_mass_kg, c.l_init_m
+                "legspring: calibrated at {:.1} s ({}): body weight {:.1} N ({:.1} kg), {}",
+                c.at_s,
+                c.source,
+                c.body_weight_n,
+                c.body_mass_kg,
+                c.l_init_m
+                    .map_or("force only: no leg, so no K or L0".into(), |l| format!(
+                        "l_init {l:.3} m"
+                    ))
             ),
             Update::Note(n) => crate::say!("legspring: {n}"),
             Update::Hop(h) => {
@@ -98,8 +105,17 @@ pub fn live_cmd(a: LiveArgs) -> Result<ExitCode> {
         summary.hops, c.received, c.lost, c.duplicated, c.late, outcome.reconnects, pick(0.5), pick(0.95), pick(1.0)
     );
     if let Some(r) = &summary.recorded {
+        let again = if summary
+            .calibration
+            .as_ref()
+            .is_some_and(|c| c.l_init_m.is_none())
+        {
+            "--set ingest.com=force --set ingest.l_init_m=<standing CoM height, m>"
+        } else {
+            "--set ingest.com=markers"
+        };
         crate::say!(
-            "legspring: the stream is in {} (analyse it again: legspring run {} --set ingest.com=markers)",
+            "legspring: the stream is in {} (analyse it again: legspring run {} {again})",
             r.markers.display(),
             r.markers.display()
         );

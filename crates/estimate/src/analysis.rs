@@ -691,6 +691,31 @@ pub fn analyse_last_hop(
     Ok(Some(st))
 }
 
+/// The settings' range checks as an estimate error.
+fn validated(s: &EstimateSettings) -> Result<(), EstimateError> {
+    s.validate().map_err(|e| EstimateError::Setting {
+        name: e.key.clone(),
+        reason: format!("found {}, expected {}", e.value, e.expected),
+    })
+}
+
+/// The contacts of a trial seen on its vertical force alone, no CoM needed: the same filter,
+/// thresholds and edges as [`analyse`] places on F∥ (mains hum is not taken out). The live
+/// path of a force-only stream.
+pub fn force_contacts(trial: &Trial, s: &EstimateSettings) -> Result<Vec<Contact>, EstimateError> {
+    validated(s)?;
+    let path = trial.force_path.display().to_string();
+    let filter_error = |e| EstimateError::Filter {
+        path: path.clone(),
+        source: e,
+    };
+    let filt =
+        Butterworth::low_pass(s.filter_order, s.cutoff_hz, trial.rate_hz).map_err(filter_error)?;
+    let raw: Vec<f64> = trial.force_n.iter().map(|f| f[2]).collect();
+    let ff = filt.filtfilt(&raw, s.padding, None).map_err(filter_error)?;
+    Ok(contacts_in(&raw, &ff, s, trial.body_weight_n, trial.rate_hz).contacts)
+}
+
 /// A trial's signals ready for its stances: F∥ and L filled (with the mask of real samples),
 /// low-passed, dL/dt, and the contacts found on them (the steps [`analyse`] and
 /// [`analyse_last_hop`] share).
@@ -716,10 +741,7 @@ fn prepare<'t>(
         .kinematics
         .as_ref()
         .ok_or_else(|| EstimateError::NoKinematics { path: path.clone() })?;
-    s.validate().map_err(|e| EstimateError::Setting {
-        name: e.key.clone(),
-        reason: format!("found {}, expected {}", e.value, e.expected),
-    })?;
+    validated(s)?;
     let path = path.as_str();
     let rate = trial.rate_hz;
     let bw = trial.body_weight_n;

@@ -25,7 +25,8 @@ pub struct Recorder {
     dir: PathBuf,
     stem: String,
     params: Parameters,
-    markers: BufWriter<File>,
+    /// The 3D export's rows (`None` for a force-only stream).
+    markers: Option<BufWriter<File>>,
     plates: Vec<BufWriter<File>>,
     frames: u64,
     samples: Vec<u64>,
@@ -34,7 +35,7 @@ pub struct Recorder {
 /// The files a recorder wrote.
 #[derive(Debug, Clone)]
 pub struct Recorded {
-    /// The 3D export (the trial's main file).
+    /// The trial's main file: the 3D export, or the first force export of a force-only stream.
     pub markers: PathBuf,
     /// One force export per plate.
     pub force: Vec<PathBuf>,
@@ -65,7 +66,9 @@ impl Recorder {
             path: dir.to_path_buf(),
             source,
         })?;
-        let markers = create(&part(dir, &format!("{stem}.tsv")))?;
+        let markers = (!params.labels.is_empty())
+            .then(|| create(&part(dir, &format!("{stem}.tsv"))))
+            .transpose()?;
         let plates = (1..=params.plates.len())
             .map(|k| create(&part(dir, &format!("{stem}_f_{k}.tsv"))))
             .collect::<Result<_, _>>()?;
@@ -89,19 +92,20 @@ impl Recorder {
         };
         self.frames += 1;
         let rate = self.params.frame_rate_hz;
-        let m = &mut self.markers;
-        write!(m, "{}\t{:.5}", self.frames, (self.frames - 1) as f64 / rate).map_err(io)?;
-        for p in &f.markers_m {
-            match p {
-                Some(p) => {
-                    for x in p {
-                        push(m, x * 1000.0).map_err(io)?;
+        if let Some(m) = self.markers.as_mut() {
+            write!(m, "{}\t{:.5}", self.frames, (self.frames - 1) as f64 / rate).map_err(io)?;
+            for p in &f.markers_m {
+                match p {
+                    Some(p) => {
+                        for x in p {
+                            push(m, x * 1000.0).map_err(io)?;
+                        }
                     }
+                    None => m.write_all(b"\t\t\t").map_err(io)?,
                 }
-                None => m.write_all(b"\t\t\t").map_err(io)?,
             }
+            m.write_all(b"\n").map_err(io)?;
         }
-        m.write_all(b"\n").map_err(io)?;
         for (k, samples) in f.plates.iter().enumerate() {
             let w = &mut self.plates[k];
             let r = self.params.plates[k].rate_hz;
@@ -151,12 +155,14 @@ impl Recorder {
             "\tMeasured".repeat(n)
         );
         let markers_path = dir.join(format!("{stem}.tsv"));
-        assemble(
-            &markers_path,
-            &head,
-            markers,
-            &part(&dir, &format!("{stem}.tsv")),
-        )?;
+        if let Some(markers) = markers {
+            assemble(
+                &markers_path,
+                &head,
+                markers,
+                &part(&dir, &format!("{stem}.tsv")),
+            )?;
+        }
         let mut force = Vec::new();
         for (k, (w, p)) in plates.into_iter().zip(&params.plates).enumerate() {
             let mut head = format!(
@@ -188,7 +194,11 @@ impl Recorder {
             force.push(path);
         }
         Ok(Recorded {
-            markers: markers_path,
+            markers: if params.labels.is_empty() {
+                force.first().cloned().unwrap_or(markers_path)
+            } else {
+                markers_path
+            },
             force,
         })
     }

@@ -11,6 +11,9 @@ use std::net::{TcpListener, TcpStream};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+/// Force samples per frame of a replayed recording without markers.
+pub const FORCE_ONLY_SAMPLES_PER_FRAME: usize = 10;
+
 /// A recording cut into camera frames.
 pub struct Replay {
     /// The stream's parameters.
@@ -20,14 +23,22 @@ pub struct Replay {
 }
 
 impl Replay {
-    /// Cuts a recording into frames at its marker rate; each plate's rate must be a whole
-    /// multiple of it (QTM streams a whole number of force samples per camera frame).
+    /// Cuts a recording into frames at its marker rate (a force-only one into frames of
+    /// [`FORCE_ONLY_SAMPLES_PER_FRAME`] samples); each plate's rate must be a whole multiple of
+    /// the frame rate (QTM streams a whole number of force samples per camera frame).
     pub fn of(rec: &ingest::Recording) -> Result<Replay, LiveError> {
         let name = rec.source.display().to_string();
-        let points = rec.points.as_ref().ok_or_else(|| LiveError::Input {
+        let first = rec.plates.first().ok_or_else(|| LiveError::Input {
             what: name.clone(),
-            reason: "it has no markers; the live path needs 3D markers with the force (force-only streams are not analysed live)".into(),
+            reason: "it has no force plate".into(),
         })?;
+        let no_points = ingest::MarkerData {
+            path: rec.source.clone(),
+            rate_hz: first.rate_hz / FORCE_ONLY_SAMPLES_PER_FRAME as f64,
+            names: Vec::new(),
+            positions_m: Vec::new(),
+        };
+        let points = rec.points.as_ref().unwrap_or(&no_points);
         let rate = points.rate_hz;
         let mut per_frame = Vec::new();
         for p in &rec.plates {
@@ -48,7 +59,12 @@ impl Replay {
             .iter()
             .zip(&per_frame)
             .map(|(p, &k)| p.samples() / k)
-            .fold(points.frames(), usize::min);
+            .fold(usize::MAX, usize::min);
+        let frames = if points.names.is_empty() {
+            frames
+        } else {
+            frames.min(points.frames())
+        };
         let cops: Vec<Vec<Option<ingest::Vec3>>> = rec
             .plates
             .iter()

@@ -86,7 +86,7 @@ pub struct Calibration {
     /// Body mass, kg.
     pub body_mass_kg: f64,
     /// l_init, m.
-    pub l_init_m: f64,
+    pub l_init_m: Option<f64>,
     /// `quiet_standing` (found in the stream) or `settings`.
     pub source: &'static str,
     /// Stream time where it was done, s.
@@ -128,6 +128,20 @@ pub struct HopRow {
     pub lost_frames: u64,
     /// From the arrival of the frame holding the take-off to this row, ms.
     pub latency_ms: f64,
+}
+
+/// A force-only hop's numbers (no stance metrics without a leg).
+struct ForceOnly {
+    peak_n: f64,
+    k_vertical_n_per_m: Option<f64>,
+}
+
+/// The registry's `vertical_force` value among a hop's stiffnesses.
+fn vertical_force_k(by: &estimate::stiffness::ByMethod) -> Option<f64> {
+    let j = estimate::stiffness::METHODS
+        .iter()
+        .position(|m| m.name() == "vertical_force")?;
+    by.k_n_per_m.get(j).copied().flatten()
 }
 
 /// What a frame brought.
@@ -233,11 +247,6 @@ impl Session {
         live: LiveSettings,
         record: Option<(&Path, &str)>,
     ) -> Result<Session, LiveError> {
-        if params.labels.is_empty() {
-            return Err(input(
-                "it has no 3D markers; the live path needs the markers with the force".into(),
-            ));
-        }
         let first = params
             .plates
             .first()
@@ -296,16 +305,25 @@ impl Session {
             recorder,
             hops: 0,
         };
-        if let (Some(m), Some(l)) = (ingest.body_mass_kg, ingest.l_init_m) {
-            s.calibration = Some(Calibration {
-                body_weight_n: m * ingest.gravity_m_s2,
-                body_mass_kg: m,
-                l_init_m: l,
-                source: "settings",
-                at_s: 0.0,
-            });
+        // Given the mass (and, with markers, l_init), nothing needs to be found in the stream.
+        if let Some(m) = ingest.body_mass_kg {
+            if ingest.l_init_m.is_some() || s.force_only() {
+                s.calibration = Some(Calibration {
+                    body_weight_n: m * ingest.gravity_m_s2,
+                    body_mass_kg: m,
+                    l_init_m: ingest.l_init_m,
+                    source: "settings",
+                    at_s: 0.0,
+                });
+            }
         }
         Ok(s)
+    }
+
+    /// Whether the stream has no markers: hops are then timed and measured on the vertical
+    /// force alone (no leg, so no K(t) or L0).
+    pub fn force_only(&self) -> bool {
+        self.params.labels.is_empty()
     }
 
     /// The frame counts so far.
@@ -525,10 +543,11 @@ impl Session {
         let at_s = self.samples_held() as f64 / self.force_rate_hz;
         let calibrated = ingest::trial::calibrate(rec, &self.ingest, None);
         if let Ok(trial) = &calibrated {
-            if let (Some(q), Some(jump), Some(kin)) = (
+            let l_init_m = trial.kinematics.as_ref().map(|k| k.l_init_m);
+            if let (Some(q), Some(jump), true) = (
                 trial.quiet,
                 ingest::first_jump(trial),
-                trial.kinematics.as_ref(),
+                l_init_m.is_some() || self.force_only(),
             ) {
                 let start = self.first_frame * self.per_frame as u64;
                 let at = |t: f64| start + (t * self.force_rate_hz) as u64;
@@ -536,7 +555,7 @@ impl Session {
                 let c = Calibration {
                     body_weight_n: trial.body_weight_n,
                     body_mass_kg: trial.body_mass_kg,
-                    l_init_m: kin.l_init_m,
+                    l_init_m,
                     source: "quiet_standing",
                     at_s,
                 };
@@ -703,17 +722,22 @@ impl Session {
         let rec = self.recording(fa, fb, &name);
         let settings = IngestSettings {
             body_mass_kg: Some(cal.body_mass_kg),
-            l_init_m: Some(cal.l_init_m),
+            l_init_m: cal.l_init_m,
             ..self.ingest.clone()
         };
         let hop = ingest::trial::calibrate(rec, &settings, None)
             .map_err(|e| e.to_string())
             .and_then(|trial| {
-                estimate::analysis::analyse_last_hop(&trial, &self.estimate)
-                    .map_err(|e| e.to_string())
+                if self.force_only() {
+                    self.force_hop(&trial)
+                } else {
+                    estimate::analysis::analyse_last_hop(&trial, &self.estimate)
+                        .map(|st| st.map(|st| (st, None)))
+                }
+                .map_err(|e| e.to_string())
             });
-        let mut st = match hop {
-            Ok(Some(st)) => st,
+        let (mut st, forces) = match hop {
+            Ok(Some(hop)) => hop,
             Ok(None) => {
                 return vec![Update::Note(format!(
                     "{name}: the offline edges found no whole contact in its stretch; not reported"
@@ -744,8 +768,62 @@ impl Session {
             .rejected
             .map(|r| r.name().to_string())
             .unwrap_or_default();
-        let row = self.row(&st, &cal, rejected, lost, arrived);
+        let row = self.row(&st, &cal, rejected, lost, arrived, forces);
         vec![Update::Hop(Box::new(row))]
+    }
+
+    /// A force-only stretch's last whole contact, its edges by the offline detection on the
+    /// vertical force ([`estimate::analysis::force_contacts`]), with its peak vertical force and
+    /// the registry's force-only vertical stiffness.
+    fn force_hop(
+        &self,
+        trial: &ingest::Trial,
+    ) -> Result<Option<(StanceAnalysis, Option<ForceOnly>)>, estimate::EstimateError> {
+        let contacts = estimate::analysis::force_contacts(trial, &self.estimate)?;
+        let n = trial.force_n.len();
+        let Some((index, c)) = contacts
+            .iter()
+            .enumerate()
+            .rev()
+            .find(|(_, c)| c.start > 0 && c.end + 1 < n)
+        else {
+            return Ok(None);
+        };
+        let rate = trial.rate_hz;
+        let a = ((c.touchdown_s * rate).ceil() as usize).min(n - 1);
+        let b = ((c.takeoff_s * rate).floor() as usize).clamp(a, n - 1);
+        let vertical: Vec<f64> = trial.force_n[a..=b].iter().map(|f| f[2]).collect();
+        let hop = estimate::stiffness::Hop {
+            contact_time_s: c.takeoff_s - c.touchdown_s,
+            flight_time_s: None,
+            mass_kg: trial.body_mass_kg,
+            gravity_m_s2: trial.gravity_m_s2,
+            rate_hz: rate,
+            vertical_force_n: &vertical,
+            com_height_m: None,
+            leg_length_m: &[],
+            leg_force_n: &[],
+            profile_mean_k_n_per_m: None,
+        };
+        let forces = ForceOnly {
+            peak_n: hop.peak_force_n(),
+            k_vertical_n_per_m: vertical_force_k(&estimate::stiffness::ByMethod::of(&hop)),
+        };
+        let st = StanceAnalysis {
+            index,
+            touchdown_s: c.touchdown_s,
+            takeoff_s: c.takeoff_s,
+            contact_time_s: c.takeoff_s - c.touchdown_s,
+            flight_time_s: None,
+            hop_period_s: None,
+            jump_height_m: None,
+            rejected: None,
+            metrics: None,
+            profile: None,
+            hop_like: None,
+            other_profiles: Vec::new(),
+        };
+        Ok(Some((st, Some(forces))))
     }
 
     /// The hop's row, its checks made against the hops before it.
@@ -756,6 +834,7 @@ impl Session {
         rejected: String,
         lost_frames: u64,
         arrived: Instant,
+        forces: Option<ForceOnly>,
     ) -> HopRow {
         let flight_before_s = self
             .last_hop
@@ -799,9 +878,9 @@ impl Session {
         let m = st.metrics.as_ref();
         let prof = st.profile.as_ref();
         let mean = |v: Vec<f64>| base::numeric::mean(&v);
-        let vertical = estimate::stiffness::METHODS
-            .iter()
-            .position(|m| m.name() == "vertical_force");
+        let peak_force_n = m
+            .map(|m| m.peak_force_bw * cal.body_weight_n)
+            .or(forces.as_ref().map(|f| f.peak_n));
         HopRow {
             touchdown_s: st.touchdown_s,
             takeoff_s: st.takeoff_s,
@@ -809,17 +888,19 @@ impl Session {
             contact_time_s: st.contact_time_s,
             flight_before_s,
             hop_frequency_hz,
-            peak_force_n: m.map(|m| m.peak_force_bw * cal.body_weight_n),
-            peak_force_bw: m.map(|m| m.peak_force_bw),
+            peak_force_n,
+            peak_force_bw: peak_force_n.map(|p| p / cal.body_weight_n),
             k_mean_n_per_m: prof
                 .and_then(|p| mean(p.stiffness_dimless.iter().flatten().copied().collect()))
-                .map(|k| k * cal.body_weight_n / cal.l_init_m),
+                .zip(cal.l_init_m)
+                .map(|(k, l)| k * cal.body_weight_n / l),
             l0_mean_m: prof
                 .and_then(|p| mean(p.rest_length_linit.iter().flatten().copied().collect()))
-                .map(|l| l * cal.l_init_m),
-            k_vertical_force_n_per_m: m.and_then(|m| {
-                vertical.and_then(|j| m.stiffness_by_method.k_n_per_m.get(j).copied().flatten())
-            }),
+                .zip(cal.l_init_m)
+                .map(|(r, l)| r * l),
+            k_vertical_force_n_per_m: m
+                .and_then(|m| vertical_force_k(&m.stiffness_by_method))
+                .or(forces.and_then(|f| f.k_vertical_n_per_m)),
             rejected,
             qc_hop_like: hop_like,
             qc_contact_time,
@@ -832,14 +913,14 @@ impl Session {
     fn recording(&self, fa: usize, fb: usize, name: &str) -> ingest::Recording {
         let path = PathBuf::from(name);
         let frames: Vec<&StoredFrame> = self.slots.range(fa..fb).map(|s| &s.frame).collect();
-        let points = ingest::MarkerData {
+        let points = (!self.force_only()).then(|| ingest::MarkerData {
             path: path.clone(),
             rate_hz: self.params.frame_rate_hz,
             names: self.params.labels.clone(),
             positions_m: (0..self.params.labels.len())
                 .map(|m| frames.iter().map(|f| f.markers_m[m]).collect())
                 .collect(),
-        };
+        });
         let plates = self
             .params
             .plates
@@ -866,7 +947,7 @@ impl Session {
             .collect();
         ingest::Recording {
             source: path,
-            points: Some(points),
+            points,
             plates,
             events: Vec::new(),
             analog: Vec::new(),

@@ -234,3 +234,47 @@ fn dropped_repeated_late_frames_and_a_lost_connection_are_counted_and_invent_no_
         live.hops.len()
     );
 }
+
+#[test]
+fn a_force_only_stream_times_every_hop_on_the_force_alone() {
+    let (mut rec, _) = recording("force-only", 20.0);
+    let off = offline(&rec);
+    rec.points = None;
+    let live = stream(&rec, ServeOptions::default());
+    let end_s = 20.0 - 0.05;
+    let first = live.hops.first().expect("hops").touchdown_s;
+    let contacts: Vec<&estimate::analysis::StanceAnalysis> = off
+        .stances
+        .iter()
+        .filter(|s| s.touchdown_s >= first - 0.005 && s.takeoff_s < end_s)
+        .collect();
+    assert!(contacts.len() > 40, "{} contacts", contacts.len());
+    let reported: Vec<&HopRow> = live.hops.iter().filter(|h| h.takeoff_s < end_s).collect();
+    assert_eq!(
+        reported.len(),
+        contacts.len(),
+        "one hop per offline contact"
+    );
+    let mut worst = [0.0f64; 2];
+    for (h, c) in reported.iter().zip(&contacts) {
+        // The edges on Fz, offline's on F∥ = F·e (the lab trial's leg leans 3°).
+        worst[0] = worst[0].max((h.touchdown_s - c.touchdown_s).abs());
+        worst[1] = worst[1].max((h.contact_time_s - c.contact_time_s).abs());
+        assert!(
+            h.k_mean_n_per_m.is_none() && h.l0_mean_m.is_none(),
+            "no leg, no K(t)"
+        );
+        let k = h
+            .k_vertical_force_n_per_m
+            .expect("the force-only vertical stiffness");
+        assert!((10e3..500e3).contains(&k), "{k}");
+        assert!(h.peak_force_bw.is_some_and(|p| (1.5..6.0).contains(&p)));
+    }
+    eprintln!(
+        "force only: {} hops; touchdown within {:.1} ms, contact time within {:.1} ms of offline",
+        reported.len(),
+        1e3 * worst[0],
+        1e3 * worst[1]
+    );
+    assert!(worst[0] < 0.003 && worst[1] < 0.003, "{worst:?}");
+}

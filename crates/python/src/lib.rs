@@ -695,8 +695,12 @@ fn stream_live(
                     .call_method1(
                         "info",
                         (format!(
-                            "calibrated at {:.1} s ({}): body weight {:.1} N, l_init {:.3} m",
-                            c.at_s, c.source, c.body_weight_n, c.l_init_m
+                            "calibrated at {:.1} s ({}): body weight {:.1} N, l_init {}",
+                            c.at_s,
+                            c.source,
+                            c.body_weight_n,
+                            c.l_init_m
+                                .map_or("none (force only)".into(), |l| format!("{l:.3} m"))
                         ),),
                     )
                     .map(drop),
