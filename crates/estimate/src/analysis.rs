@@ -373,6 +373,27 @@ pub struct StanceAnalysis {
     pub other_profiles: Vec<StanceProfile>,
 }
 
+impl StanceAnalysis {
+    /// A contact's timing alone (contact time; no flight, metrics or profile yet), as the
+    /// `index`-th contact of its recording.
+    pub fn timed(index: usize, c: &Contact) -> StanceAnalysis {
+        StanceAnalysis {
+            index,
+            touchdown_s: c.touchdown_s,
+            takeoff_s: c.takeoff_s,
+            contact_time_s: c.takeoff_s - c.touchdown_s,
+            flight_time_s: None,
+            hop_period_s: None,
+            jump_height_m: None,
+            rejected: None,
+            metrics: None,
+            profile: None,
+            hop_like: None,
+            other_profiles: Vec::new(),
+        }
+    }
+}
+
 impl StanceProfile {
     /// Stiffness K in N/m: `stiffness_dimless` · BW / l_init.
     pub fn stiffness_n_per_m(&self, body_weight_n: f64, l_init_m: f64) -> Vec<Option<f64>> {
@@ -515,18 +536,11 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
             None
         };
         let mut st = StanceAnalysis {
-            index: i,
-            touchdown_s: c.touchdown_s,
-            takeoff_s: c.takeoff_s,
-            contact_time_s,
             flight_time_s,
             hop_period_s: next.map(|nx| nx.touchdown_s - c.touchdown_s),
             jump_height_m: flight_time_s.map(|t| g * t * t / 8.0),
             rejected,
-            metrics: None,
-            profile: None,
-            hop_like: None,
-            other_profiles: Vec::new(),
+            ..StanceAnalysis::timed(i, c)
         };
         if rejected.is_none() {
             let (m, p, other) = measure(trial, kin, &prepared, c, flight_time_s, s, &others)
@@ -657,30 +671,13 @@ pub fn analyse_last_hop(
 ) -> Result<Option<StanceAnalysis>, EstimateError> {
     let (path, kin, prepared) = prepare(trial, s)?;
     let n = prepared.raw_f.len();
-    let Some((index, c)) = prepared
-        .found
-        .contacts
-        .iter()
-        .enumerate()
-        .rev()
-        .find(|(_, c)| c.start > 0 && c.end + 1 < n)
-    else {
+    let Some((index, c)) = crate::stance::last_whole(&prepared.found.contacts, n) else {
         return Ok(None);
     };
     let gap = prepared.mask[c.start..=c.end].iter().any(|m| !m);
     let mut st = StanceAnalysis {
-        index,
-        touchdown_s: c.touchdown_s,
-        takeoff_s: c.takeoff_s,
-        contact_time_s: c.takeoff_s - c.touchdown_s,
-        flight_time_s: None,
-        hop_period_s: None,
-        jump_height_m: None,
         rejected: gap.then_some(Rejection::MarkerGap),
-        metrics: None,
-        profile: None,
-        hop_like: None,
-        other_profiles: Vec::new(),
+        ..StanceAnalysis::timed(index, c)
     };
     if !gap {
         let (m, p, _) = measure(trial, kin, &prepared, c, None, s, &[])
@@ -1197,9 +1194,7 @@ fn by_method(
 ) -> crate::stiffness::ByMethod {
     // The samples between touchdown and takeoff (the detection window on the filtered force
     // starts and ends outside them, where the leg is still in the air).
-    let n = trial.force_n.len();
-    let a = ((c.touchdown_s * trial.rate_hz).ceil() as usize).min(n - 1);
-    let b = ((c.takeoff_s * trial.rate_hz).floor() as usize).clamp(a, n - 1);
+    let (a, b) = c.samples_between(trial.rate_hz, trial.force_n.len());
     let vertical: Vec<f64> = trial.force_n[a..=b].iter().map(|f| f[2]).collect();
     let com: Option<Vec<f64>> = kin.com_m[a..=b].iter().map(|p| p.map(|p| p[2])).collect();
     let ks: Vec<f64> = profile

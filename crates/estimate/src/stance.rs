@@ -69,6 +69,26 @@ pub struct Contact {
     pub takeoff_s: f64,
 }
 
+impl Contact {
+    /// The samples between touchdown and takeoff, first and last (inclusive; within a
+    /// recording of `n` samples at `rate_hz`).
+    pub fn samples_between(&self, rate_hz: f64, n: usize) -> (usize, usize) {
+        let a = ((self.touchdown_s * rate_hz).ceil() as usize).min(n - 1);
+        let b = ((self.takeoff_s * rate_hz).floor() as usize).clamp(a, n - 1);
+        (a, b)
+    }
+}
+
+/// The last contact with samples before and after it in a recording of `n` samples (a stretch
+/// that ends in the flight after it), with its place among `contacts`.
+pub fn last_whole(contacts: &[Contact], n: usize) -> Option<(usize, &Contact)> {
+    contacts
+        .iter()
+        .enumerate()
+        .rev()
+        .find(|(_, c)| c.start > 0 && c.end + 1 < n)
+}
+
 /// Finds contacts on the filtered force: enter at `on_n`, leave below `off_n`, keep those
 /// lasting at least `min_samples`.
 pub fn detect(

@@ -781,17 +781,11 @@ impl Session {
     ) -> Result<Option<(StanceAnalysis, Option<ForceOnly>)>, estimate::EstimateError> {
         let contacts = estimate::analysis::force_contacts(trial, &self.estimate)?;
         let n = trial.force_n.len();
-        let Some((index, c)) = contacts
-            .iter()
-            .enumerate()
-            .rev()
-            .find(|(_, c)| c.start > 0 && c.end + 1 < n)
-        else {
+        let Some((index, c)) = estimate::stance::last_whole(&contacts, n) else {
             return Ok(None);
         };
         let rate = trial.rate_hz;
-        let a = ((c.touchdown_s * rate).ceil() as usize).min(n - 1);
-        let b = ((c.takeoff_s * rate).floor() as usize).clamp(a, n - 1);
+        let (a, b) = c.samples_between(rate, n);
         let vertical: Vec<f64> = trial.force_n[a..=b].iter().map(|f| f[2]).collect();
         let hop = estimate::stiffness::Hop {
             contact_time_s: c.takeoff_s - c.touchdown_s,
@@ -809,21 +803,7 @@ impl Session {
             peak_n: hop.peak_force_n(),
             k_vertical_n_per_m: vertical_force_k(&estimate::stiffness::ByMethod::of(&hop)),
         };
-        let st = StanceAnalysis {
-            index,
-            touchdown_s: c.touchdown_s,
-            takeoff_s: c.takeoff_s,
-            contact_time_s: c.takeoff_s - c.touchdown_s,
-            flight_time_s: None,
-            hop_period_s: None,
-            jump_height_m: None,
-            rejected: None,
-            metrics: None,
-            profile: None,
-            hop_like: None,
-            other_profiles: Vec::new(),
-        };
-        Ok(Some((st, Some(forces))))
+        Ok(Some((StanceAnalysis::timed(index, c), Some(forces))))
     }
 
     /// The hop's row, its checks made against the hops before it.
