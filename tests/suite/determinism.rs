@@ -57,6 +57,25 @@ fn jobs_1_and_2_and_reruns_are_byte_identical() {
             "{t}: cached re-run"
         );
     }
+    // A report or live setting is not what a trial's analysis reads: every trial is reused and
+    // the report made again; an estimate setting analyses every trial again.
+    let rerun = |set: &str| {
+        let out = legspring_ok(&[
+            "run",
+            c.to_str().unwrap(),
+            "--out",
+            d.join("j1").to_str().unwrap(),
+            "--set",
+            set,
+        ]);
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    for set in ["report.weighting=pooled_stances", "live.lag_s=0.05"] {
+        let log = rerun(set);
+        assert!(log.contains("(0 analysed, 8 unchanged)"), "{set}: {log}");
+    }
+    let log = rerun("estimate.cutoff_hz=20");
+    assert!(log.contains("(8 analysed, 0 unchanged)"), "{log}");
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -757,7 +757,9 @@ fn process_all(
     settings: &Settings,
     watcher: &dyn Watcher,
 ) -> Result<Processed> {
-    let settings_json = serde_json::to_string(settings)?;
+    // A trial's analysis reads the ingest and estimate settings only: a report or live setting
+    // changed leaves every cached trial valid (the report's own key covers all of them).
+    let settings_json = serde_json::to_string(&(&settings.ingest, &settings.estimate))?;
     let settings_hash = format!(
         "{:032x}",
         xxhash_rust::xxh3::xxh3_128(settings_json.as_bytes())
