@@ -19,11 +19,7 @@ pub fn live_cmd(a: LiveArgs) -> Result<ExitCode> {
     let source = match (&a.qtm, &a.replay) {
         (Some(q), _) => Source::Qtm(q.clone()),
         (None, Some(file)) => {
-            let files = ingest::TrialFiles::discover(file)?;
-            let rec = ingest::formats::read_recording(
-                &files,
-                &ingest::formats::ReadOptions::analysis(&settings.ingest),
-            )?;
+            let rec = live::stream::read_replay(file, &settings.ingest)?;
             let options = ServeOptions {
                 speed: (!a.fast).then_some(a.speed.unwrap_or(1.0)),
                 repeat: a.repeat as u32,
@@ -36,12 +32,7 @@ pub fn live_cmd(a: LiveArgs) -> Result<ExitCode> {
         }
         (None, None) => anyhow::bail!("give --qtm HOST[:PORT] or --replay FILE"),
     };
-    let stem = format!(
-        "live-{}",
-        std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_secs())
-    );
+    let stem = live::record::session_stem();
     let config = StreamConfig {
         ingest: settings.ingest.clone(),
         estimate: settings.estimate.clone(),

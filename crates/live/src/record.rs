@@ -54,6 +54,12 @@ fn create(path: &Path) -> Result<BufWriter<File>, LiveError> {
         })
 }
 
+/// The stem of a session's files: `live-` and the Unix time it started, s.
+pub fn session_stem() -> String {
+    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH);
+    format!("live-{}", now.map_or(0, |d| d.as_secs()))
+}
+
 /// A number as the shortest text that reads back to the same f64.
 fn push(b: &mut impl Write, x: f64) -> std::io::Result<()> {
     write!(b, "\t{x}")

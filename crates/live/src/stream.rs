@@ -34,6 +34,18 @@ pub struct StreamConfig {
     pub client: ClientOptions,
 }
 
+/// A trial file (any format legspring reads) as the recording a replay plays.
+pub fn read_replay(
+    path: &std::path::Path,
+    ingest: &ingest::IngestSettings,
+) -> Result<ingest::Recording, LiveError> {
+    let files = ingest::TrialFiles::discover(path)?;
+    Ok(ingest::formats::read_recording(
+        &files,
+        &ingest::formats::ReadOptions::analysis(ingest),
+    )?)
+}
+
 /// How a session ended.
 #[derive(Debug, Clone)]
 pub struct Outcome {

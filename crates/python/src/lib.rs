@@ -604,6 +604,15 @@ fn worker_count(jobs: Option<i64>) -> PyResult<usize> {
 }
 
 /// The native module.
+/// A live path error as a Python exception: an unusable stream or file is an InputError.
+fn live_err(e: ::live::LiveError) -> PyErr {
+    match e {
+        ::live::LiveError::Ingest(inner) => py_err(inner),
+        ::live::LiveError::Input { .. } => InputError::new_err(python_spelling(&e.to_string())),
+        other => LegspringError::new_err(python_spelling(&other.to_string())),
+    }
+}
+
 /// Streams from QTM (`qtm`, `HOST[:PORT]`) or replays a trial file through the protocol
 /// (`replay`; `speed` times the recorded pace, `fast` as fast as it goes), as `legspring live`
 /// does; `on_hop(json)` is called on this thread with each hop's row as JSON text, notes go to
@@ -632,12 +641,7 @@ fn stream_live(
     let source = match (qtm, replay) {
         (Some(q), None) => ::live::stream::Source::Qtm(q),
         (None, Some(file)) => {
-            let files = ingest::TrialFiles::discover(&file).map_err(py_err)?;
-            let rec = ingest::formats::read_recording(
-                &files,
-                &ingest::formats::ReadOptions::analysis(&s.ingest),
-            )
-            .map_err(py_err)?;
+            let rec = ::live::stream::read_replay(&file, &s.ingest).map_err(live_err)?;
             let options = ::live::server::ServeOptions {
                 speed: (!fast).then_some(speed),
                 ..Default::default()
@@ -650,12 +654,7 @@ fn stream_live(
             ))
         }
     };
-    let stem = format!(
-        "live-{}",
-        std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_secs())
-    );
+    let stem = ::live::record::session_stem();
     let config = ::live::stream::StreamConfig {
         ingest: s.ingest.clone(),
         estimate: s.estimate.clone(),
@@ -720,12 +719,7 @@ fn stream_live(
     if let Some(e) = raised {
         return Err(e);
     }
-    let outcome = result.map_err(|e| match e {
-        ::live::LiveError::Input { .. } | ::live::LiveError::Ingest(_) => {
-            InputError::new_err(e.to_string())
-        }
-        other => LegspringError::new_err(other.to_string()),
-    })?;
+    let outcome = result.map_err(live_err)?;
     let summary = serde_json::json!({
         "hops": outcome.summary.hops,
         "counts": outcome.summary.counts,
