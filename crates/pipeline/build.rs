@@ -7,9 +7,10 @@
 use std::path::{Path, PathBuf};
 
 /// Source folders whose code decides a trial's results and the report.
-const SOURCES: [&str; 7] = [
+const SOURCES: [&str; 8] = [
     "src",
     "crates/pipeline/src",
+    "crates/core/src",
     "crates/ingest/src",
     "crates/estimate/src",
     "crates/report/src",

@@ -241,48 +241,75 @@ fn hash_inputs(job: &Job, settings_json: &str, max_bytes: u64) -> Result<HashedI
     })
 }
 
-/// The extension of a trial's cache entry: MessagePack with field names ([`encode_entry`]).
+/// The extension of a trial's cache entry: MessagePack ([`encode_entry`]).
 pub const CACHE_EXTENSION: &str = "msgpack";
 
-/// A cache entry's bytes: [`ENTRY_MAGIC`], the xxh3-128 of the payload (16 bytes, little
-/// endian), then the payload: MessagePack, each struct a map keyed by its field names (so that
-/// an entry of a build whose fields differ is refused, and the trial analysed again, rather than
-/// read into the wrong fields), floats as their 8 bytes. The checksum is verified before an
-/// entry is used: on shared cluster file systems a flipped byte must not become a result.
+/// A cache entry's bytes: [`ENTRY_MAGIC`]; the xxh3-128 (16 bytes, little endian) of all that
+/// follows it; the length (u32, little endian) and bytes of the [`crate::BUILD`] that wrote it;
+/// then the entry as MessagePack, each struct an array of its fields in order (no field names:
+/// they took 40 % of an entry), floats as their 8 bytes. The checksum is verified before an
+/// entry is used (on shared cluster file systems a flipped byte must not become a result), and
+/// the build compared before its fields are read: an entry of other code, whose fields may
+/// differ, is never decoded into this build's.
 fn encode_entry(entry: &CacheEntry) -> Result<Vec<u8>> {
-    let payload = rmp_serde::to_vec_named(entry).context("encoding the cache entry")?;
-    let mut bytes = Vec::with_capacity(ENTRY_MAGIC.len() + 16 + payload.len());
+    let payload = rmp_serde::to_vec(entry).context("encoding the cache entry")?;
+    let build = crate::BUILD.as_bytes();
+    let mut body = Vec::with_capacity(4 + build.len() + payload.len());
+    body.extend_from_slice(&(build.len() as u32).to_le_bytes());
+    body.extend_from_slice(build);
+    body.extend_from_slice(&payload);
+    let mut bytes = Vec::with_capacity(ENTRY_MAGIC.len() + 16 + body.len());
     bytes.extend_from_slice(ENTRY_MAGIC);
-    bytes.extend_from_slice(&xxhash_rust::xxh3::xxh3_128(&payload).to_le_bytes());
-    bytes.extend_from_slice(&payload);
+    bytes.extend_from_slice(&xxhash_rust::xxh3::xxh3_128(&body).to_le_bytes());
+    bytes.extend_from_slice(&body);
     Ok(bytes)
 }
 
-/// The first bytes of a cache entry (format 1: checksummed MessagePack).
-const ENTRY_MAGIC: &[u8; 8] = b"LSCACHE1";
+/// The first bytes of a cache entry (format 2: checksummed, the build, positional MessagePack).
+const ENTRY_MAGIC: &[u8; 8] = b"LSCACHE2";
 
-/// Largest cache entry read, bytes (data/sample's 20 s trials have entries of 0.35–0.9 MB).
+/// Largest cache entry read, bytes (data/sample's 20 s trials have entries of 0.2–0.6 MB).
 const MAX_ENTRY_BYTES: u64 = 512 << 20;
 
 /// Largest side file read (settings, `cache/input.json`, `cache/report.json`), bytes.
 pub const MAX_SIDE_FILE_BYTES: u64 = 64 << 20;
 
-/// A cache entry's payload after its magic and checksum are verified; why not, otherwise.
-fn decode_entry(bytes: &[u8]) -> std::result::Result<CacheEntry, String> {
+/// Why an entry's bytes are not this build's intact entry.
+#[derive(Debug, PartialEq)]
+enum Undecodable {
+    /// Damaged, cut, or not an entry of this format: why.
+    Damaged(String),
+    /// Intact, written by another build (whose fields may differ).
+    OtherBuild,
+}
+
+/// A cache entry's contents after its magic, checksum and build are verified.
+fn decode_entry(bytes: &[u8]) -> std::result::Result<CacheEntry, Undecodable> {
+    let damaged = |why: &str| Undecodable::Damaged(why.to_string());
     let head = ENTRY_MAGIC.len() + 16;
-    if bytes.len() < head || &bytes[..ENTRY_MAGIC.len()] != ENTRY_MAGIC {
-        return Err("not a legspring cache entry of this format".into());
+    if bytes.len() < head + 4 || &bytes[..ENTRY_MAGIC.len()] != ENTRY_MAGIC {
+        return Err(damaged("not a legspring cache entry of this format"));
     }
     let stored = u128::from_le_bytes(
         bytes[ENTRY_MAGIC.len()..head]
             .try_into()
             .unwrap_or_default(),
     );
-    let payload = &bytes[head..];
-    if xxhash_rust::xxh3::xxh3_128(payload) != stored {
-        return Err("its checksum does not match its contents (the file was damaged)".into());
+    let body = &bytes[head..];
+    if xxhash_rust::xxh3::xxh3_128(body) != stored {
+        return Err(damaged(
+            "its checksum does not match its contents (the file was damaged)",
+        ));
     }
-    rmp_serde::from_slice(payload).map_err(|e| format!("its contents do not decode: {e}"))
+    let build_len = u32::from_le_bytes(body[..4].try_into().unwrap_or_default()) as usize;
+    let Some(build) = body.get(4..4 + build_len) else {
+        return Err(damaged("its build name runs past its end"));
+    };
+    if build != crate::BUILD.as_bytes() {
+        return Err(Undecodable::OtherBuild);
+    }
+    rmp_serde::from_slice(&body[4 + build_len..])
+        .map_err(|e| Undecodable::Damaged(format!("its contents do not decode: {e}")))
 }
 
 /// The cache file of a trial, named by its identity's injective file stem.
@@ -337,6 +364,8 @@ enum Unusable {
     OtherSettings,
     /// An entry made from other input files (edited since).
     OtherInputs,
+    /// An entry written by another build of legspring.
+    OtherBuild,
     /// A damaged entry: its file and why.
     Damaged(String),
 }
@@ -347,6 +376,8 @@ enum EntryRead {
     Missing,
     /// A file that is not a whole, intact entry: why.
     Damaged(String),
+    /// An intact entry of another build of legspring.
+    OtherBuild,
     /// An intact entry.
     Intact(Box<CacheEntry>),
 }
@@ -362,7 +393,8 @@ fn read_entry(path: &Path) -> EntryRead {
         Err(e) => EntryRead::Damaged(e.to_string()),
         Ok(bytes) => match decode_entry(&bytes) {
             Ok(e) => EntryRead::Intact(Box::new(e)),
-            Err(why) => EntryRead::Damaged(why),
+            Err(Undecodable::OtherBuild) => EntryRead::OtherBuild,
+            Err(Undecodable::Damaged(why)) => EntryRead::Damaged(why),
         },
     }
 }
@@ -410,7 +442,10 @@ fn process_job(
                 Some(Unusable::Damaged(format!("{}: {why}", cp.display()))),
             ))
         }
-        EntryRead::Damaged(_) => None,
+        EntryRead::OtherBuild if opts.mode == Mode::CacheOnly => {
+            return Ok((Err(anyhow::anyhow!("stale")), Some(Unusable::OtherBuild)))
+        }
+        EntryRead::Damaged(_) | EntryRead::OtherBuild => None,
     };
     match (opts.mode, entry) {
         (Mode::CacheOnly, None) => {
@@ -882,6 +917,7 @@ fn refuse_unusable(
                 Unusable::OtherSettings => "stale: analysed with other settings".into(),
                 Unusable::OtherInputs =>
                     "stale: its input files changed since it was analysed".into(),
+                Unusable::OtherBuild => "stale: analysed by another build of legspring".into(),
                 Unusable::Damaged(why) =>
                     format!("damaged cache entry {why}: run `legspring run` on it again"),
             }
@@ -1186,6 +1222,38 @@ pub fn tasks_for(trials: usize, cpus: usize) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A failed trial's entry (small, but through the same encoding as an analysed one).
+    fn entry() -> CacheEntry {
+        CacheEntry {
+            hash: "ab".into(),
+            id: ["S01".into(), "2.2".into(), "1".into()],
+            settings_hash: "cd".into(),
+            outcome: CachedOutcome::Failed("no contacts".into(), None),
+        }
+    }
+
+    #[test]
+    fn an_entry_reads_back_and_a_damaged_or_foreign_one_is_refused() {
+        let bytes = encode_entry(&entry()).unwrap();
+        let back = decode_entry(&bytes).unwrap();
+        assert_eq!((back.hash, back.id), (entry().hash, entry().id));
+        // Every byte flipped in turn, and every cut: refused, never read.
+        for i in 0..bytes.len() {
+            let mut b = bytes.clone();
+            b[i] ^= 0x20;
+            assert!(decode_entry(&b).is_err(), "byte {i} flipped");
+            assert!(decode_entry(&bytes[..i]).is_err(), "cut at {i}");
+        }
+        // Another build's entry, its checksum right: refused before its fields are read.
+        let other = crate::BUILD.replace('+', "-");
+        let start = ENTRY_MAGIC.len() + 16 + 4;
+        let mut b = bytes.clone();
+        b[start..start + other.len()].copy_from_slice(other.as_bytes());
+        let sum = xxhash_rust::xxh3::xxh3_128(&b[ENTRY_MAGIC.len() + 16..]);
+        b[ENTRY_MAGIC.len()..ENTRY_MAGIC.len() + 16].copy_from_slice(&sum.to_le_bytes());
+        assert!(matches!(decode_entry(&b), Err(Undecodable::OtherBuild)));
+    }
 
     #[test]
     fn array_tasks_give_each_at_least_a_minute_of_work() {
