@@ -383,6 +383,7 @@ where
         (lo - pad, hi + pad),
         ("stance time (% of contact)", stat),
         crate::figures::text_px(area.dim_in_pixel().0),
+        crate::figures::Grid::Fine,
     )?;
     let shade = RGBColor(120, 120, 120);
     let interp = |node: f64| {

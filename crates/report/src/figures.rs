@@ -173,6 +173,16 @@ pub(crate) type Chart<'a, DB> = ChartContext<
     Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
 >;
 
+/// How much of the mesh a figure draws.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Grid {
+    /// The labelled lines and the light lines between them (the cohort's figures).
+    Fine,
+    /// The labelled lines only (the trial pages, one per trial: 60 % of a page's figure bytes
+    /// were light lines).
+    Labelled,
+}
+
 /// The axes of a figure whose tick labels are `text_px` high (axis names 2 px more; the label
 /// areas grow with them).
 pub(crate) fn styled_chart<'a, DB: DrawingBackend + 'a>(
@@ -182,6 +192,7 @@ pub(crate) fn styled_chart<'a, DB: DrawingBackend + 'a>(
     y: (f64, f64),
     labels: (&str, &str),
     text_px: u32,
+    grid: Grid,
 ) -> Result<Chart<'a, DB>, String>
 where
     DB::ErrorType: 'static,
@@ -201,17 +212,18 @@ where
     // As many tick labels as fit side by side at this text size (plotters' 10 at most).
     let (w, h) = root.dim_in_pixel();
     let fit = |px: u32, per: u32| (px / (per * text_px).max(1)).clamp(2, 10) as usize;
-    chart
-        .configure_mesh()
-        .x_labels(fit(w, 5))
+    let mut mesh = chart.configure_mesh();
+    mesh.x_labels(fit(w, 5))
         .y_labels(fit(h, 2))
         .x_desc(labels.0)
         .y_desc(labels.1)
         .label_style(("sans-serif", text_px))
-        .axis_desc_style(("sans-serif", text_px + 2))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(|e| e.to_string())?;
+        .axis_desc_style(("sans-serif", text_px + 2));
+    match grid {
+        Grid::Fine => mesh.light_line_style(RGBColor(235, 235, 235)),
+        Grid::Labelled => mesh.max_light_lines(0),
+    };
+    mesh.draw().map_err(|e| e.to_string())?;
     Ok(chart)
 }
 
@@ -419,6 +431,7 @@ where
         (y0, y1),
         (&f.x_label, &f.y_label),
         text,
+        Grid::Fine,
     )?;
     let mut clipped = false;
     for c in &f.curves {
@@ -806,6 +819,7 @@ where
             "K′ (m g/l_TD/√(l_TD/g))",
         ),
         text,
+        Grid::Fine,
     )?;
     for (g, colour) in &groups {
         let pts: Vec<&StabilityPoint> = s.points.iter().filter(|p| p.group == *g).collect();

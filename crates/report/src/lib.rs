@@ -322,9 +322,13 @@ impl<'a> Job<'a> {
         };
         let (written, trial_pages) = rayon::join(
             || {
+                // The subject overviews are QC views in the page: SVG only.
                 specs
                     .par_iter()
-                    .map(|spec| self.figure(spec).map(|_| ()))
+                    .map(|spec| {
+                        figures::write_figure(&self.fig_dir, spec, Figures::Svg, self.settings.pdf)
+                            .map(|_| ())
+                    })
                     .collect::<Result<Vec<()>, _>>()
             },
             || match self.settings.pages {

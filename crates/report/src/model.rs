@@ -348,7 +348,7 @@ pub struct ReportSettings {
     pub weighting: Weighting,
     /// Grouping of subjects within conditions.
     pub grouping: GroupingSettings,
-    /// Figures to write (default `svg_and_png`).
+    /// Figures to write (default `svg_and_png`; the per-subject overviews are SVG only).
     pub figures: Figures,
     /// Also a vector PDF of every figure, 85 mm wide (default false).
     pub pdf: bool,

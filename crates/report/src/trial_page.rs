@@ -52,6 +52,7 @@ fn force_figure(r: &TrialRecord) -> Result<String, String> {
             (y0, y1),
             ("time (s)", "vertical GRF (N)"),
             crate::figures::PAGE_TEXT_PX,
+            crate::figures::Grid::Labelled,
         )?;
         let band = |a: f64, b: f64, c: RGBColor, alpha: f64| {
             Rectangle::new([(a, y0), (b, y1)], c.mix(alpha).filled())
@@ -129,6 +130,7 @@ fn leg_figure(r: &TrialRecord) -> Result<String, String> {
             (y0, y1),
             ("time (s)", "leg length L (m)"),
             crate::figures::PAGE_TEXT_PX,
+            crate::figures::Grid::Labelled,
         )?;
         for g in &tr.gaps {
             let alpha = if g.filled { 0.25 } else { 0.5 };
@@ -156,6 +158,10 @@ fn leg_figure(r: &TrialRecord) -> Result<String, String> {
         root.present().map_err(|e| e.to_string())
     })
 }
+
+/// Every how many of a profile's 100 samples a page's overlay draws (the last one too): 50
+/// points over the plot's ≈ 500 px are still a smooth curve, at half the bytes.
+const PROFILE_STEP: usize = 2;
 
 /// The trial's accepted stance profiles overlaid (force or stiffness), outliers in vermillion.
 fn profiles_figure(
@@ -186,6 +192,7 @@ fn profiles_figure(
             (y0, y1),
             ("stance time (% of contact)", y_label),
             crate::figures::PAGE_TEXT_PX,
+            crate::figures::Grid::Labelled,
         )?;
         // Outliers last, on top.
         for want in [false, true] {
@@ -196,6 +203,8 @@ fn profiles_figure(
                     LINE.mix(0.35)
                 };
                 let pts: Vec<Option<(f64, f64)>> = (0..100)
+                    .step_by(PROFILE_STEP)
+                    .chain([99])
                     .map(|j| pick(p, j).map(|v| (crate::tables::pct(j), v)))
                     .collect();
                 for run in pts.split(|p| p.is_none()).filter(|r| !r.is_empty()) {
