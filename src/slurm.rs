@@ -145,7 +145,7 @@ pub fn slurm_cmd(a: SlurmArgs) -> Result<std::process::ExitCode> {
                 ("submit.sh", &submit),
             ] {
                 let p = dir.join(name);
-                ingest::fsio::write_atomic(&p, text.as_bytes())
+                base::fsio::write_atomic(&p, text.as_bytes())
                     .with_context(|| format!("writing {}", p.display()))?;
             }
             #[cfg(unix)]

@@ -136,5 +136,72 @@ impl IngestError {
     }
 }
 
+impl From<base::fsio::FsError> for IngestError {
+    /// A refused read as the readers word it: what was expected of the file, what was found.
+    fn from(e: base::fsio::FsError) -> Self {
+        use base::fsio::FsError;
+        match e {
+            FsError::Io { path, source } => IngestError::Io { path, source },
+            FsError::NotAFile { path, kind } => {
+                IngestError::format(path, Location::File, "a regular file", kind)
+            }
+            FsError::TooLarge {
+                path,
+                found,
+                max,
+                verb,
+            } => IngestError::format(
+                path,
+                Location::File,
+                format!(
+                    "an input of at most {} MiB (raise `ingest.max_input_mb` for longer recordings)",
+                    max >> 20
+                ),
+                format!(
+                    "a file that {verb} {:.1} MiB",
+                    found as f64 / (1u64 << 20) as f64
+                ),
+            ),
+            FsError::Gzip { path, after, why } => IngestError::format(
+                path,
+                Location::File,
+                "a complete gzip stream",
+                format!("a damaged or truncated gzip stream after {after} bytes of output ({why})"),
+            ),
+            // FsError is non-exhaustive: a later refusal keeps its own words.
+            other => IngestError::format(PathBuf::new(), Location::File, "a readable file", other.to_string()),
+        }
+    }
+}
+
 /// Result alias for this crate.
 pub type Result<T> = std::result::Result<T, IngestError>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use base::fsio::FsError;
+
+    #[test]
+    fn a_refused_read_says_what_was_expected_and_which_setting_raises_the_bound() {
+        let big = IngestError::from(FsError::TooLarge {
+            path: "t.tsv".into(),
+            found: 300 << 20,
+            max: 256 << 20,
+            verb: "is",
+        })
+        .to_string();
+        assert!(
+            big.contains("t.tsv")
+                && big.contains("at most 256 MiB")
+                && big.contains("ingest.max_input_mb")
+                && big.contains("300.0 MiB"),
+            "{big}"
+        );
+        let dir = crate::read_file(std::path::Path::new("/")).unwrap_err();
+        assert!(
+            matches!(dir, IngestError::Format { .. }) && dir.to_string().contains("a folder"),
+            "{dir}"
+        );
+    }
+}

@@ -14,7 +14,6 @@ pub mod describe;
 pub mod error;
 pub mod force_com;
 pub mod formats;
-pub mod fsio;
 pub mod jump;
 pub mod manifest;
 pub mod naming;
@@ -160,8 +159,11 @@ pub fn load(files: &TrialFiles, opts: &LoadOptions) -> Result<Trial> {
     trial::calibrate(rec, opts.settings, opts.mass_kg)
 }
 
-/// Reads a whole regular file of at most [`fsio::DEFAULT_MAX_INPUT_BYTES`], with the path in
-/// the error (see [`fsio::read_input`]).
+/// Reads a whole regular file of at most [`base::fsio::DEFAULT_MAX_INPUT_BYTES`], with the path
+/// in the error (see [`base::fsio::read_input`]).
 pub fn read_file(path: &Path) -> Result<Vec<u8>> {
-    fsio::read_input(path, fsio::DEFAULT_MAX_INPUT_BYTES)
+    Ok(base::fsio::read_input(
+        path,
+        base::fsio::DEFAULT_MAX_INPUT_BYTES,
+    )?)
 }

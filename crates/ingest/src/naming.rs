@@ -183,7 +183,7 @@ impl TrialId {
             bytes.extend_from_slice(&(p.len() as u64).to_le_bytes());
             bytes.extend_from_slice(p.as_bytes());
         }
-        crate::fsio::fnv1a64(&bytes)
+        base::fsio::fnv1a64(&bytes)
     }
 }
 

@@ -131,7 +131,7 @@ const MAX_MANIFEST_BYTES: u64 = 64 << 20;
 /// Reads a `trials.csv` manifest (`ingest::manifest`) into jobs, paths relative to it.
 pub fn read_manifest(path: &Path) -> Result<Vec<Job>> {
     let base = path.parent().unwrap_or(Path::new("."));
-    let bytes = ingest::fsio::read_input(path, MAX_MANIFEST_BYTES)
+    let bytes = base::fsio::read_input(path, MAX_MANIFEST_BYTES)
         .with_context(|| format!("reading manifest {}", path.display()))?;
     let rows = ingest::manifest::parse(path, &bytes)?;
     rows.into_iter()

@@ -45,7 +45,7 @@ impl Staging {
     pub fn begin(out: &Path) -> Result<Staging> {
         let name = format!(
             "{}-{}-{:x}",
-            ingest::fsio::host_name(),
+            base::fsio::host_name(),
             std::process::id(),
             std::time::SystemTime::now()
                 .duration_since(std::time::UNIX_EPOCH)
@@ -66,7 +66,7 @@ impl Staging {
     /// names it no longer has.
     pub fn commit(mut self) -> Result<()> {
         let out = &self.out;
-        ingest::fsio::sync_filesystem(&self.dir)
+        base::fsio::sync_filesystem(&self.dir)
             .with_context(|| format!("syncing {}", self.dir.display()))?;
         let previous = std::fs::read_link(out.join(LIVE)).ok();
         let mut names = Vec::new();
@@ -114,7 +114,7 @@ fn link_through_live(out: &Path, name: &std::ffi::OsStr) -> Result<()> {
 /// Atomically makes `path` a symbolic link to `target`: a link made under a temporary name,
 /// renamed over `path`.
 fn replace_with_link(path: &Path, target: &Path) -> Result<()> {
-    let tmp = ingest::fsio::temp_path(path);
+    let tmp = base::fsio::temp_path(path);
     std::os::unix::fs::symlink(target, &tmp)
         .with_context(|| format!("linking {}", path.display()))?;
     std::fs::rename(&tmp, path).map_err(|e| {
@@ -175,7 +175,7 @@ pub fn remove_leftovers(out: &Path) -> usize {
     removed
 }
 
-/// Whether `name` is a temporary file of [`ingest::fsio::temp_path`] whose writer is gone.
+/// Whether `name` is a temporary file of [`base::fsio::temp_path`] whose writer is gone.
 fn writer_is_gone(name: &str, entry: &std::fs::DirEntry) -> bool {
     let Some((_, rest)) = name.split_once(".tmp-") else {
         return false;
@@ -186,7 +186,7 @@ fn writer_is_gone(name: &str, entry: &std::fs::DirEntry) -> bool {
     let (Some(pid), Some(host)) = (pid.and_then(|p| p.parse::<u32>().ok()), host) else {
         return false;
     };
-    if host == ingest::fsio::host_name() {
+    if host == base::fsio::host_name() {
         return pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists();
     }
     entry
@@ -275,7 +275,7 @@ mod tests {
         live.commit().unwrap();
         let killed = Staging::begin(&out).unwrap();
         write_report(&killed, &[("index.html", "half")]);
-        let host = ingest::fsio::host_name();
+        let host = base::fsio::host_name();
         let dead = format!(".e.msgpack.tmp-{host}-999999999-3.msgpack");
         let mine = format!(".f.msgpack.tmp-{host}-{}-4.msgpack", std::process::id());
         let foreign = ".g.csv.tmp-otherhost-12-1.csv";

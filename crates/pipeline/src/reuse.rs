@@ -117,7 +117,7 @@ pub fn report_key(
 /// The summary of the report in `out` when it was made from `key` and its files are unchanged;
 /// `None` otherwise (no record, another key, a file missing, added or edited).
 pub fn reusable(out: &Path, report_dir: &Path, key: &str) -> Option<report::ReportSummary> {
-    let bytes = ingest::fsio::read_input(&entry_path(out), crate::run::MAX_SIDE_FILE_BYTES).ok()?;
+    let bytes = base::fsio::read_input(&entry_path(out), crate::run::MAX_SIDE_FILE_BYTES).ok()?;
     let e: ReportEntry = serde_json::from_slice(&bytes).ok()?;
     if e.key != key || fingerprint(report_dir).ok()? != e.files {
         return None;
@@ -157,7 +157,7 @@ pub fn remember(
         figures: summary.figures.clone(),
     };
     let path = entry_path(out);
-    ingest::fsio::write_atomic(&path, &serde_json::to_vec_pretty(&e)?)
+    base::fsio::write_atomic(&path, &serde_json::to_vec_pretty(&e)?)
         .with_context(|| format!("writing {}", path.display()))
 }
 

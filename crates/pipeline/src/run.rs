@@ -72,7 +72,7 @@ pub(crate) fn unvalidated_settings(
     let mut value =
         toml::Value::try_from(Settings::default()).context("serialising default settings")?;
     if let Some(p) = config {
-        let bytes = ingest::fsio::read_input(p, MAX_SIDE_FILE_BYTES)
+        let bytes = base::fsio::read_input(p, MAX_SIDE_FILE_BYTES)
             .with_context(|| format!("reading settings file {}", p.display()))?;
         let text = String::from_utf8(bytes)
             .with_context(|| format!("settings file {}: not UTF-8 text", p.display()))?;
@@ -228,7 +228,7 @@ fn hash_inputs(job: &Job, settings_json: &str, max_bytes: u64) -> Result<HashedI
     );
     let mut contents = Vec::new();
     for p in job.inputs() {
-        let bytes = ingest::fsio::read_input(&p, max_bytes)?;
+        let bytes = base::fsio::read_input(&p, max_bytes)?;
         let h = format!("{:032x}", xxh3_128(&bytes));
         all += &format!("{}:{h}\n", p.display());
         per_file.push((p.display().to_string(), h));
@@ -329,7 +329,7 @@ fn analyse_job(job: &Job, settings: &Settings, contents: Contents) -> Result<Tri
         let mut held = contents.borrow_mut();
         match held.iter_mut().find(|(q, b)| q == p && !b.is_empty()) {
             Some((_, b)) => Ok(std::mem::take(b)),
-            None => ingest::fsio::read_input(p, max_bytes),
+            None => Ok(base::fsio::read_input(p, max_bytes)?),
         }
     };
     let trial = ingest::load(
@@ -384,8 +384,8 @@ enum EntryRead {
 
 /// Reads a cache entry through the bounded reader, verifying its checksum.
 fn read_entry(path: &Path) -> EntryRead {
-    match ingest::fsio::read_input(path, MAX_ENTRY_BYTES) {
-        Err(ingest::IngestError::Io { source, .. })
+    match base::fsio::read_input(path, MAX_ENTRY_BYTES) {
+        Err(base::fsio::FsError::Io { source, .. })
             if source.kind() == std::io::ErrorKind::NotFound =>
         {
             EntryRead::Missing
@@ -495,7 +495,7 @@ fn process_job(
     // Synced once for all trials when they are done ([`sync_in_background`]): an entry a power
     // loss empties before then is read as missing and analysed again.
     let bytes = encode_entry(&entry)?;
-    ingest::fsio::write_atomic_deferred(&cp, &bytes)
+    base::fsio::write_atomic_deferred(&cp, &bytes)
         .with_context(|| format!("writing {}", cp.display()))?;
     let result = match (entry.outcome, error) {
         (CachedOutcome::Analysed(r), _) => Ok((*r, false)),
@@ -574,7 +574,7 @@ pub fn run(opts: RunOptions, settings: Settings, watcher: &dyn Watcher) -> Resul
     inputs.sort();
     if let Some((i, n)) = opts.shard {
         let cache = opts.out.join("cache");
-        ingest::fsio::sync_filesystem(&cache)
+        base::fsio::sync_filesystem(&cache)
             .with_context(|| format!("syncing {}", cache.display()))?;
         watcher.log(Level::Info, &format!("shard {i}/{n} done: {} analysed, {cached} unchanged, {} failed; run `legspring merge --out {}` (or `legspring run` without --shard) when all shards are done", records.len() - cached, failures.len(), opts.out.display()));
         report_failures(&failures, watcher);
@@ -735,7 +735,7 @@ fn shard_of(jobs: Vec<Job>, i: usize, n: usize) -> Vec<Job> {
         .collect()
 }
 
-/// A sync of the files written [`ingest::fsio::Durability::Deferred`] before the report (the
+/// A sync of the files written [`base::fsio::Durability::Deferred`] before the report (the
 /// trials' cache entries, `cache/input.json`, `failures.csv`), running beside the report.
 struct BackgroundSync {
     dir: PathBuf,
@@ -759,7 +759,7 @@ impl BackgroundSync {
 fn sync_in_background(dir: PathBuf) -> BackgroundSync {
     let handle = dir.is_dir().then(|| {
         let d = dir.clone();
-        std::thread::spawn(move || ingest::fsio::sync_filesystem(&d))
+        std::thread::spawn(move || base::fsio::sync_filesystem(&d))
     });
     BackgroundSync { dir, handle }
 }
@@ -772,7 +772,7 @@ fn record_input(opts: &RunOptions) -> Result<()> {
     let bytes = serde_json::to_string_pretty(&origin)?;
     // Synced with the trials' cache entries ([`sync_in_background`]): an fsync of its own here
     // would delay the first trial.
-    ingest::fsio::write_atomic_deferred(&path, bytes.as_bytes())
+    base::fsio::write_atomic_deferred(&path, bytes.as_bytes())
         .with_context(|| format!("writing {}", path.display()))
 }
 
@@ -982,7 +982,7 @@ fn write_run_json(r: &RunRecord, dir: &Path) -> Result<()> {
         "peak_rss_mb": peak_rss_mb(),
     });
     let path = dir.join("run.json");
-    ingest::fsio::write_atomic(&path, serde_json::to_string_pretty(&run)?.as_bytes())
+    base::fsio::write_atomic(&path, serde_json::to_string_pretty(&run)?.as_bytes())
         .with_context(|| format!("writing {}", path.display()))
 }
 
@@ -1023,7 +1023,7 @@ impl OutputLock {
         }
         let me = format!(
             "host {}, process {}",
-            ingest::fsio::host_name(),
+            base::fsio::host_name(),
             std::process::id()
         );
         file.set_len(0)
@@ -1129,7 +1129,7 @@ fn write_failures(path: &Path, failures: &[Failure]) -> Result<()> {
     }
     let bytes = w.into_inner().context("writing failures.csv")?;
     // Synced by the run's [`sync_in_background`], before run.json.
-    ingest::fsio::write_atomic_deferred(path, &bytes)
+    base::fsio::write_atomic_deferred(path, &bytes)
         .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
@@ -1151,7 +1151,7 @@ fn report_failures(failures: &[Failure], watcher: &dyn Watcher) {
 /// kept, its cache entries synced to disk first.
 fn stopped(out: &Path, done: usize, total: usize) -> anyhow::Error {
     let cache = out.join("cache");
-    match ingest::fsio::sync_filesystem(&cache) {
+    match base::fsio::sync_filesystem(&cache) {
         Ok(()) => Stopped { done, total }.into(),
         Err(e) => anyhow::Error::new(e).context(format!("syncing {}", cache.display())),
     }
@@ -1177,7 +1177,7 @@ pub fn merge(
     watcher: &dyn Watcher,
 ) -> Result<RunSummary> {
     let origin = out.join("cache").join("input.json");
-    let text = ingest::fsio::read_input(&origin, MAX_SIDE_FILE_BYTES).with_context(|| {
+    let text = base::fsio::read_input(&origin, MAX_SIDE_FILE_BYTES).with_context(|| {
         format!(
             "{}: cannot read; `merge` assembles what `legspring run … --shard I/N --out {}` wrote",
             origin.display(),

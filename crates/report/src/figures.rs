@@ -730,7 +730,7 @@ fn write_plot(
     }
     if formats == Figures::SvgAndPng {
         let png = dir.join(format!("{stem}.png"));
-        let tmp = ingest::fsio::temp_path(&png);
+        let tmp = base::fsio::temp_path(&png);
         {
             let root = BitMapBackend::new(&tmp, FIGURE_PX).into_drawing_area();
             draw_plot(root, plot).map_err(|m| fig_err(&png, m))?;
@@ -1058,7 +1058,7 @@ pub fn subject_figures(
                 })
                 .collect();
             out.push(FigureSpec {
-                stem: format!("subject_{}_{what}", ingest::fsio::safe_stem(subject)),
+                stem: format!("subject_{}_{what}", base::fsio::safe_stem(subject)),
                 title: format!("Subject {subject}: {} over stance", what.replace('_', " ")),
                 x_label: "stance time (% of contact)".into(),
                 y_label: y.into(),

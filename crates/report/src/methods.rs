@@ -173,7 +173,7 @@ pub fn spring_method_figures(
                 })
                 .collect();
             FigureSpec {
-                stem: format!("k_by_spring_method_{}", ingest::fsio::safe_stem(c)),
+                stem: format!("k_by_spring_method_{}", base::fsio::safe_stem(c)),
                 title: format!(
                     "K(t) by spring method, {}",
                     crate::conditions::legend_label(c)

@@ -45,22 +45,22 @@ pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     })
 }
 
-/// Syncs what this module wrote under `dir` to disk, once ([`ingest::fsio::sync_filesystem`]).
+/// Syncs what this module wrote under `dir` to disk, once ([`base::fsio::sync_filesystem`]).
 pub fn sync_written(dir: &Path) -> Result<(), WriteError> {
-    ingest::fsio::sync_filesystem(dir).map_err(|source| WriteError::Io {
+    base::fsio::sync_filesystem(dir).map_err(|source| WriteError::Io {
         path: dir.to_path_buf(),
         source,
     })
 }
 
 /// Runs `write` on a unique temporary file and renames it to `path`, the sync deferred to the
-/// end of the report ([`ingest::fsio::write_atomic_with`]).
+/// end of the report ([`base::fsio::write_atomic_with`]).
 pub fn write_with(
     path: &Path,
     write: impl FnOnce(&mut std::fs::File) -> Result<(), WriteError>,
 ) -> Result<(), WriteError> {
     let mut inner = None;
-    let res = ingest::fsio::write_atomic_with(path, ingest::fsio::Durability::Deferred, |f| {
+    let res = base::fsio::write_atomic_with(path, base::fsio::Durability::Deferred, |f| {
         write(f).map_err(|e| {
             let msg = e.to_string();
             inner = Some(e);

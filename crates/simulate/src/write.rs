@@ -37,9 +37,9 @@ fn io_err(path: &Path) -> impl Fn(std::io::Error) -> SimError + '_ {
     }
 }
 
-/// Writes bytes atomically ([`ingest::fsio::write_atomic`]).
+/// Writes bytes atomically ([`base::fsio::write_atomic`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SimError> {
-    ingest::fsio::write_atomic(path, bytes).map_err(io_err(path))
+    base::fsio::write_atomic(path, bytes).map_err(io_err(path))
 }
 
 fn compress(bytes: Vec<u8>, c: Compression) -> Vec<u8> {

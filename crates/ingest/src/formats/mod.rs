@@ -181,7 +181,7 @@ impl ReadOptions<'_> {
     fn bytes(&self, p: &Path) -> Result<Vec<u8>> {
         match self.contents {
             Some(f) => f(p),
-            None => crate::fsio::read_input(p, self.settings.max_input_bytes()),
+            None => Ok(base::fsio::read_input(p, self.settings.max_input_bytes())?),
         }
     }
 }

@@ -11,7 +11,7 @@ pub fn read_text(path: &Path) -> Result<String> {
     decode_text(
         path,
         crate::read_file(path)?,
-        crate::fsio::DEFAULT_MAX_INPUT_BYTES,
+        base::fsio::DEFAULT_MAX_INPUT_BYTES,
         "Qualisys QTM TSV",
     )
 }
@@ -20,7 +20,7 @@ pub fn read_text(path: &Path) -> Result<String> {
 /// `path` only labels errors; decompressed text may not exceed `max_bytes`.
 pub fn decode_text(path: &Path, raw: Vec<u8>, max_bytes: u64, format: &str) -> Result<String> {
     let bytes = if raw.starts_with(&[0x1f, 0x8b]) {
-        crate::fsio::gunzip_bounded(path, &raw, max_bytes)?
+        base::fsio::gunzip_bounded(path, &raw, max_bytes)?
     } else {
         raw
     };

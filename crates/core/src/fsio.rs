@@ -2,10 +2,64 @@
 //! temporary names unique per host, process and writer, and file-name-safe stems for names
 //! that are data (subject ids, condition labels).
 
-use crate::error::{IngestError, Location, Result};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Why a bounded read refused a file.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum FsError {
+    /// The system refused a read.
+    #[error("{}: cannot read file", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Not a regular file.
+    #[error("{}: expected a regular file, found {kind}", path.display())]
+    NotAFile {
+        /// The path.
+        path: PathBuf,
+        /// What it is instead (`a folder`, `a device, FIFO or socket`).
+        kind: &'static str,
+    },
+    /// Larger than the bound (or inflating beyond it).
+    #[error("{}: expected at most {max} bytes, found a file that {verb} {found} bytes", path.display())]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// Bytes seen.
+        found: u64,
+        /// The bound, bytes.
+        max: u64,
+        /// How it got there (`is`, `grew while read to`, `decompresses to more than`).
+        verb: &'static str,
+    },
+    /// A gzip stream that does not inflate to its end.
+    #[error("{}: expected a complete gzip stream, found a damaged or truncated gzip stream after {after} bytes of output ({why})", path.display())]
+    Gzip {
+        /// The file.
+        path: PathBuf,
+        /// Bytes inflated before the damage.
+        after: usize,
+        /// The decoder's complaint.
+        why: String,
+    },
+}
+
+/// A bounded read's result.
+pub type Result<T> = std::result::Result<T, FsError>;
+
+fn io(path: &Path, source: std::io::Error) -> FsError {
+    FsError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
 
 /// Default upper bound on one input file, and on what a compressed one inflates to: 256 MiB.
 /// A 30 s, 1 kHz QTM export of 17 markers is ≈ 15 MB.
@@ -14,30 +68,28 @@ pub const DEFAULT_MAX_INPUT_BYTES: u64 = 256 << 20;
 /// Reads a whole input file, refusing anything that is not a regular file (a FIFO, a device
 /// such as `/dev/zero`, a folder) and files larger than `max_bytes`, before allocating.
 pub fn read_input(path: &Path, max_bytes: u64) -> Result<Vec<u8>> {
-    let meta = std::fs::metadata(path).map_err(|e| IngestError::io(path, e))?;
+    let meta = std::fs::metadata(path).map_err(|e| io(path, e))?;
     if !meta.is_file() {
         let kind = if meta.is_dir() {
             "a folder"
         } else {
             "a device, FIFO or socket"
         };
-        return Err(IngestError::format(
-            path,
-            Location::File,
-            "a regular file",
+        return Err(FsError::NotAFile {
+            path: path.to_path_buf(),
             kind,
-        ));
+        });
     }
     if meta.len() > max_bytes {
         return Err(too_large(path, meta.len(), max_bytes, "is"));
     }
-    let f = std::fs::File::open(path).map_err(|e| IngestError::io(path, e))?;
+    let f = std::fs::File::open(path).map_err(|e| io(path, e))?;
     let mut out = Vec::new();
     out.try_reserve_exact(meta.len() as usize)
         .map_err(|_| too_large(path, meta.len(), max_bytes, "is"))?;
     f.take(max_bytes + 1)
         .read_to_end(&mut out)
-        .map_err(|e| IngestError::io(path, e))?;
+        .map_err(|e| io(path, e))?;
     if out.len() as u64 > max_bytes {
         return Err(too_large(
             path,
@@ -61,15 +113,11 @@ pub fn gunzip_bounded(path: &Path, raw: &[u8], max_bytes: u64) -> Result<Vec<u8>
             Ok(n) => n,
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
             Err(e) => {
-                return Err(IngestError::format(
-                    path,
-                    Location::File,
-                    "a complete gzip stream",
-                    format!(
-                        "a damaged or truncated gzip stream after {} bytes of output ({e})",
-                        out.len()
-                    ),
-                ))
+                return Err(FsError::Gzip {
+                    path: path.to_path_buf(),
+                    after: out.len(),
+                    why: e.to_string(),
+                })
             }
         };
         if out.len() as u64 + n as u64 > max_bytes {
@@ -93,19 +141,13 @@ pub fn gunzip_bounded(path: &Path, raw: &[u8], max_bytes: u64) -> Result<Vec<u8>
     Ok(out)
 }
 
-fn too_large(path: &Path, found: u64, max: u64, verb: &str) -> IngestError {
-    IngestError::format(
-        path,
-        Location::File,
-        format!(
-            "an input of at most {} MiB (raise `ingest.max_input_mb` for longer recordings)",
-            max >> 20
-        ),
-        format!(
-            "a file that {verb} {:.1} MiB",
-            found as f64 / (1u64 << 20) as f64
-        ),
-    )
+fn too_large(path: &Path, found: u64, max: u64, verb: &'static str) -> FsError {
+    FsError::TooLarge {
+        path: path.to_path_buf(),
+        found,
+        max,
+        verb,
+    }
 }
 
 /// A temporary name beside `path`, unique per host, process and call: concurrent writers (threads,
@@ -328,8 +370,19 @@ mod tests {
         let d = dir("big");
         let p = d.join("big.tsv");
         std::fs::write(&p, vec![b'1'; 2000]).unwrap();
-        let e = read_input(&p, 1000).unwrap_err().to_string();
-        assert!(e.contains("big.tsv") && e.contains("max_input_mb"), "{e}");
+        let e = read_input(&p, 1000).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                FsError::TooLarge {
+                    found: 2000,
+                    max: 1000,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(e.to_string().contains("big.tsv"), "{e}");
         assert_eq!(read_input(&p, 2000).unwrap().len(), 2000);
         let e = read_input(&d, 1000).unwrap_err().to_string();
         assert!(e.contains("folder"), "{e}");
