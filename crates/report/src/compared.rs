@@ -343,7 +343,7 @@ pub fn figure_svg(
     };
     render_svg((820, 760), |root| {
         let (upper, lower) = root.split_vertically(400);
-        draw_on(&upper, &top)?;
+        draw_on(&upper, &top, &crate::tagged::Tags::default())?;
         draw_statistic(&lower, o, &x_of)?;
         root.present().map_err(|e| e.to_string())
     })

@@ -5,6 +5,7 @@
 use crate::conditions::{curve_label, order_key, Palette};
 use crate::means::ConditionMeans;
 use crate::tables::pct;
+use crate::tagged::{Tag, TaggedSvg, Tags};
 use crate::write::WriteError;
 use crate::{Figures, TrialRecord};
 use plotters::prelude::*;
@@ -291,6 +292,7 @@ fn side_legend<DB: DrawingBackend>(
     entries: &[(String, RGBColor, Mark)],
     text_px: u32,
     clipped: bool,
+    tags: &Tags,
 ) -> Result<(), String>
 where
     DB::ErrorType: 'static,
@@ -299,8 +301,10 @@ where
     let row = (text_px * 4 / 3) as i32;
     let (x, mut y) = (8i32, row);
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    for (label, colour, mark) in entries {
+    for (k, (label, colour, mark)) in entries.iter().enumerate() {
         let mid = y + row / 2;
+        // The entry's mark belongs to its curve (toggled with it); its label does not.
+        tags.borrow_mut().curve = Some(k);
         match mark {
             Mark::Line => area
                 .draw(&PathElement::new(
@@ -317,6 +321,7 @@ where
                 .map_err(err)?,
             Mark::Note => {}
         }
+        tags.borrow_mut().curve = None;
         area.draw(&Text::new(
             label.clone(),
             (x + text_px as i32 + 8, y + row / 2 - text_px as i32 / 2),
@@ -397,18 +402,23 @@ where
 fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, plotters::coord::Shift>,
     f: &FigureSpec,
+    tags: &Tags,
 ) -> Result<(), String>
 where
     DB::ErrorType: 'static,
 {
-    draw_on(&root, f)?;
+    draw_on(&root, f, tags)?;
     root.present().map_err(|e| e.to_string())
 }
 
-/// Draws a curve figure into `root` (part of a larger drawing, not yet presented).
+/// Draws a curve figure into `root` (part of a larger drawing, not yet presented), saying in
+/// `tags` which curve each element belongs to (on a [`TaggedSvg`] that makes the figure
+/// explorable: every element of curve k gets `class="curve{k}"`, which the page toggles, each
+/// data line a `<title>` with its label and note, each hover point one with its values).
 pub(crate) fn draw_on<DB: DrawingBackend>(
     root: &DrawingArea<DB, plotters::coord::Shift>,
     f: &FigureSpec,
+    tags: &Tags,
 ) -> Result<(), String>
 where
     DB::ErrorType: 'static,
@@ -434,8 +444,12 @@ where
         Grid::Fine,
     )?;
     let mut clipped = false;
-    for c in &f.curves {
+    for (k, c) in f.curves.iter().enumerate() {
         let colour = COLOURS[c.colour % COLOURS.len()];
+        *tags.borrow_mut() = Tag {
+            curve: Some(k),
+            ..Tag::default()
+        };
         // Runs of defined points within the axis: a missing value breaks the line (and its
         // band), and so does a value beyond the axis (marked at the edge, below), so that
         // nothing is drawn outside the plot.
@@ -457,13 +471,24 @@ where
                     .map_err(|e| e.to_string())?;
             }
         }
-        // Hover targets (transparent; their tooltips are added by `annotate`).
+        // Hover targets (transparent), each with its values as a tooltip.
+        tags.borrow_mut().point_titles = hover_points(c, (y0, y1))
+            .map(|p| {
+                let sd = p.2.map(|s| format!(" ± {s:.3}")).unwrap_or_default();
+                format!("{}: x = {:.3}, y = {:.4}{sd}", c.label, p.0, p.1)
+            })
+            .collect();
         chart
             .draw_series(
                 hover_points(c, (y0, y1))
                     .map(|p| Circle::new((p.0, p.1), 5, colour.mix(HOVER_ALPHA).filled())),
             )
             .map_err(|e| e.to_string())?;
+        tags.borrow_mut().line_title = Some(if c.note.is_empty() {
+            c.label.clone()
+        } else {
+            format!("{} ({})", c.label, c.note)
+        });
         for pts in &runs {
             chart
                 .draw_series(LineSeries::new(
@@ -472,6 +497,7 @@ where
                 ))
                 .map_err(|e| e.to_string())?;
         }
+        tags.borrow_mut().line_title = None;
         clipped |= mark_clipped(
             &mut chart,
             &c.points,
@@ -491,7 +517,8 @@ where
             )
         })
         .collect();
-    side_legend(&side, &entries, text, clipped)
+    *tags.borrow_mut() = Tag::default();
+    side_legend(&side, &entries, text, clipped, tags)
 }
 
 /// The points of a curve that get a hover target: every second one, defined and within the
@@ -501,69 +528,6 @@ fn hover_points(c: &Curve, (y0, y1): (f64, f64)) -> impl Iterator<Item = &(f64, 
         .iter()
         .step_by(2)
         .filter(move |p| p.0.is_finite() && p.1.is_finite() && p.1 >= y0 && p.1 <= y1)
-}
-
-fn hex(c: RGBColor) -> String {
-    format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2)
-}
-
-/// Makes a curve figure explorable: every element drawn in curve k's colour gets
-/// `class="curve{k}"` (the page toggles them), each data line a `<title>` (label, note) and each
-/// hover point a `<title>` with its values. Curves that share a colour (more conditions than
-/// the palette has) share the first one's class.
-pub fn annotate(svg: &str, f: &FigureSpec) -> String {
-    let colours: Vec<String> = f
-        .curves
-        .iter()
-        .map(|c| hex(COLOURS[c.colour % COLOURS.len()]))
-        .collect();
-    // Tooltips of the hover points, in drawing order.
-    let y_range = robust_range(&f.curves, Axis::Y(f.kind));
-    let mut point_titles = f.curves.iter().flat_map(|c| {
-        hover_points(c, y_range)
-            .map(move |p| {
-                let sd = p.2.map(|s| format!(" ± {s:.3}")).unwrap_or_default();
-                format!("{}: x = {:.3}, y = {:.4}{sd}", c.label, p.0, p.1)
-            })
-            .collect::<Vec<_>>()
-    });
-    let mut out = String::with_capacity(svg.len() * 2);
-    for line in svg.lines() {
-        let curve = colours.iter().position(|h| {
-            line.contains(&format!("fill=\"{h}\"")) || line.contains(&format!("stroke=\"{h}\""))
-        });
-        let Some(k) = curve else {
-            out += line;
-            out.push('\n');
-            continue;
-        };
-        let tag_end = line.find(' ').unwrap_or(line.len());
-        let mut l = format!(
-            "{} class=\"curve{k}\"{}",
-            &line[..tag_end],
-            &line[tag_end..]
-        );
-        let title = if line.starts_with("<circle") {
-            point_titles.next()
-        } else if line.starts_with("<polyline") && line.contains("stroke-width=\"2\"") {
-            let c = &f.curves[k];
-            Some(if c.note.is_empty() {
-                c.label.clone()
-            } else {
-                format!("{} ({})", c.label, c.note)
-            })
-        } else {
-            None
-        };
-        if let (Some(t), Some(stripped)) = (title, l.strip_suffix("/>")) {
-            let name = &line[1..tag_end];
-            let title = maud::html! { title { (t) } }.into_string();
-            l = format!("{stripped}>{title}</{name}>");
-        }
-        out += &l;
-        out.push('\n');
-    }
-    out
 }
 
 /// What one figure file holds.
@@ -577,12 +541,13 @@ enum Plot<'a> {
 fn draw_plot<DB: DrawingBackend>(
     root: DrawingArea<DB, plotters::coord::Shift>,
     plot: &Plot,
+    tags: &Tags,
 ) -> Result<(), String>
 where
     DB::ErrorType: 'static,
 {
     match plot {
-        Plot::Lines(f) => draw(root, f),
+        Plot::Lines(f) => draw(root, f, tags),
         Plot::Stability(s) => draw_stability(root, s),
     }
 }
@@ -597,6 +562,22 @@ pub(crate) fn render_svg(
     {
         let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
         draw(root)?;
+    }
+    Ok(text)
+}
+
+/// Renders a drawing into SVG text of `size` pixels, each element tagged as the drawing says
+/// ([`crate::tagged`]).
+fn render_tagged(
+    size: (u32, u32),
+    draw: impl FnOnce(DrawingArea<TaggedSvg, plotters::coord::Shift>, &Tags) -> Result<(), String>,
+) -> Result<String, String> {
+    register_font();
+    let mut text = String::new();
+    {
+        let tags = Tags::default();
+        let root = TaggedSvg::new(&mut text, size, tags.clone()).into_drawing_area();
+        draw(root, &tags)?;
     }
     Ok(text)
 }
@@ -717,11 +698,8 @@ fn write_plot(
         path: path.to_path_buf(),
         message,
     };
-    let mut text =
-        render_svg(FIGURE_PX, |root| draw_plot(root, plot)).map_err(|m| fig_err(&svg, m))?;
-    if let Plot::Lines(f) = plot {
-        text = annotate(&text, f);
-    }
+    let text = render_tagged(FIGURE_PX, |root, tags| draw_plot(root, plot, tags))
+        .map_err(|m| fig_err(&svg, m))?;
     crate::write::write_bytes(&svg, text.as_bytes())?;
     if pdf {
         let path = dir.join(format!("{stem}.pdf"));
@@ -733,7 +711,7 @@ fn write_plot(
         let tmp = base::fsio::temp_path(&png);
         {
             let root = BitMapBackend::new(&tmp, FIGURE_PX).into_drawing_area();
-            draw_plot(root, plot).map_err(|m| fig_err(&png, m))?;
+            draw_plot(root, plot, &Tags::default()).map_err(|m| fig_err(&png, m))?;
         }
         std::fs::rename(&tmp, &png).map_err(|source| {
             let _ = std::fs::remove_file(&tmp);
@@ -835,7 +813,7 @@ where
             }))
             .map_err(|e| e.to_string())?;
     }
-    side_legend(&side, &entries, text, false)?;
+    side_legend(&side, &entries, text, false, &Tags::default())?;
     root.present().map_err(|e| e.to_string())
 }
 
@@ -1088,7 +1066,51 @@ mod tests {
             }],
             kind: FigureKind::OverStance,
         };
-        render_svg(FIGURE_PX, |root| draw(root, &f)).unwrap()
+        render_svg(FIGURE_PX, |root| draw(root, &f, &Tags::default())).unwrap()
+    }
+
+    #[test]
+    fn only_a_curves_own_elements_carry_its_class_whatever_its_colour() {
+        // Nine curves: the 7th is black like the text and axes, the 9th shares the 1st's colour.
+        let curves = (0..9)
+            .map(|k| Curve {
+                label: format!("c{k}"),
+                note: String::new(),
+                colour: k,
+                points: (0..100)
+                    .map(|j| (j as f64, (j as f64 / 10.0).sin() + k as f64, Some(0.1)))
+                    .collect(),
+            })
+            .collect();
+        let f = FigureSpec {
+            stem: "t".into(),
+            title: "title".into(),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            curves,
+            kind: FigureKind::OverStance,
+        };
+        let svg = render_tagged(FIGURE_PX, |root, tags| draw(root, &f, tags)).unwrap();
+        for l in svg.lines() {
+            if l.starts_with("<text") || l.starts_with("<line") {
+                assert!(
+                    !l.contains("class="),
+                    "text and axes belong to no curve: {l}"
+                );
+            }
+        }
+        for k in [0, 6, 8] {
+            let class = format!("class=\"curve{k}\"");
+            let tagged: Vec<&str> = svg.lines().filter(|l| l.contains(&class)).collect();
+            // Its band, 50 hover points, its line (with its label) and its legend mark.
+            assert_eq!(tagged.len(), 53, "curve {k}");
+            assert!(tagged
+                .iter()
+                .any(|l| l.contains(&format!("<title>c{k}</title>"))));
+            assert!(tagged
+                .iter()
+                .any(|l| l.contains(&format!("<title>c{k}: x = 0.000"))));
+        }
     }
 
     /// Data lines of the first colour (the legend's sample is 3 px wide, data lines 2 px).

@@ -3,7 +3,7 @@
 //! Every page of the report is written with maud's `html!`, which escapes every value it is
 //! given: a label from someone's folder or manifest cannot become markup. Only text the
 //! report itself made is passed unescaped ([`PreEscaped`]): the constant styles and scripts,
-//! and SVG drawn by plotters (whose text it escapes) and annotated by `figures::annotate`.
+//! and SVG drawn by plotters (whose text it escapes), tagged as it is drawn (`crate::tagged`).
 
 use crate::grouping::GroupingOutcome;
 use maud::{html, Markup, PreEscaped, DOCTYPE};
@@ -185,7 +185,7 @@ const QC_PAGER_SCRIPT: &str = "<script>(function(){var box=document.getElementBy
 pub struct InlineFigure {
     /// Its SVG file, relative to the page.
     pub path: String,
-    /// The SVG text (curves carry `class="curve{k}"`, see figures::annotate).
+    /// The SVG text (curves carry `class="curve{k}"`, see `crate::tagged`).
     pub svg: String,
     /// Curve labels, in curve order.
     pub labels: Vec<String>,

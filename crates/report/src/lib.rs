@@ -14,6 +14,7 @@ pub mod model;
 pub mod outliers;
 pub mod predict;
 pub mod tables;
+mod tagged;
 pub mod trial_page;
 pub mod write;
 
