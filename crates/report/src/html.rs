@@ -9,7 +9,7 @@ use crate::grouping::GroupingOutcome;
 use maud::{html, Markup, PreEscaped, DOCTYPE};
 use polars::prelude::*;
 
-pub(crate) const STYLE: &str = "body{font-family:sans-serif;margin:2em;max-width:1900px}img{width:440px;border:1px solid #ddd;margin:4px}table{border-collapse:collapse;font-size:12px}td,th{border:1px solid #ccc;padding:2px 5px;text-align:right}th{background:#f0f0f0}.fail{color:#a00}.wrap{overflow-x:auto;max-width:100%}.wrap th,.wrap td{white-space:nowrap}.wrap th{cursor:pointer}.wrap tr>*:nth-child(1),.wrap tr>*:nth-child(2),.wrap tr>*:nth-child(3){position:sticky;background:#fff;z-index:1;min-width:70px;max-width:70px;overflow:hidden}.wrap tr>*:nth-child(1){left:0}.wrap tr>*:nth-child(2){left:81px}.wrap tr>*:nth-child(3){left:162px}.wrap th:nth-child(-n+3){background:#f0f0f0}ul.trials{columns:3}figure.fig{display:inline-block;width:440px;margin:4px;vertical-align:top;border:1px solid #ddd}figure.fig svg{width:100%;height:auto}figure.wide{width:820px}.methods td{text-align:left}.toggles{font-size:11px}figcaption{font-size:11px}";
+pub(crate) const STYLE: &str = "body{font-family:sans-serif;margin:2em;max-width:1900px}img{width:440px;height:auto;border:1px solid #ddd;margin:4px}table{border-collapse:collapse;font-size:12px}td,th{border:1px solid #ccc;padding:2px 5px;text-align:right}th{background:#f0f0f0}.fail{color:#a00}.wrap{overflow-x:auto;max-width:100%}.wrap th,.wrap td{white-space:nowrap}.wrap th{cursor:pointer}.wrap tr>*:nth-child(1),.wrap tr>*:nth-child(2),.wrap tr>*:nth-child(3){position:sticky;background:#fff;z-index:1;min-width:70px;max-width:70px;overflow:hidden}.wrap tr>*:nth-child(1){left:0}.wrap tr>*:nth-child(2){left:81px}.wrap tr>*:nth-child(3){left:162px}.wrap th:nth-child(-n+3){background:#f0f0f0}ul.trials{columns:3}figure.fig{display:inline-block;width:440px;margin:4px;vertical-align:top;border:1px solid #ddd}figure.fig svg{width:100%;height:auto}figure.wide{width:820px}.methods td{text-align:left}.toggles{font-size:11px}figcaption{font-size:11px}";
 
 /// Sorts the subjects table by a clicked column (numbers numerically, empty cells last); plain
 /// inline script, no network.
@@ -40,7 +40,27 @@ pub fn table_html(df: &DataFrame, max_rows: usize) -> Markup {
 
 /// Linked thumbnails of figure files.
 fn gallery(files: &[String]) -> Markup {
-    html! { @for f in files { a href=(f) { img src=(f) alt=(f); } } }
+    html! { @for f in files { a href=(f) { img src=(f) alt=(f) width="900" height="600" loading="lazy"; } } }
+}
+
+/// Most subject overviews shown as images; beyond them the page lists them as links (2 000
+/// subjects' 4 000 overviews held a 10 000-trial index 98 s in headless Chromium, lazy
+/// loading or not; as links, 2.4 s).
+pub const GALLERY_SUBJECTS: usize = 100;
+
+/// The subject overviews (two per subject): images, or links beyond [`GALLERY_SUBJECTS`].
+fn subject_gallery(files: &[String]) -> Markup {
+    if files.len() <= 2 * GALLERY_SUBJECTS {
+        return gallery(files);
+    }
+    html! {
+        p { (files.len() / 2) " subjects: each one's overviews (force and leg length over stance) open from here." }
+        ul class="trials" {
+            @for f in files {
+                li { a href=(f) { (f.trim_start_matches("figures/subject_").trim_end_matches(".svg")) } }
+            }
+        }
+    }
 }
 
 /// What the page shows.
@@ -318,7 +338,7 @@ pub fn index_html(page: &Page) -> String {
                     }
                 }
                 h2 { "Subject overviews" }
-                div { (gallery(subject_figures)) }
+                div { (subject_gallery(subject_figures)) }
                 p { "Tables: profiles, stances, conditions, subjects (.csv and .parquet); run.json records settings, inputs and timings." }
             }
         }
@@ -329,6 +349,28 @@ pub fn index_html(page: &Page) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn subject_overviews_beyond_the_gallery_are_links_not_images() {
+        let files = |n: usize| -> Vec<String> {
+            (0..2 * n)
+                .map(|k| format!("figures/subject_S{:04}_{}.svg", k / 2, k % 2))
+                .collect()
+        };
+        let few = subject_gallery(&files(GALLERY_SUBJECTS)).into_string();
+        assert_eq!(few.matches("<img").count(), 2 * GALLERY_SUBJECTS);
+        assert_eq!(
+            few.matches("loading=\"lazy\"").count(),
+            2 * GALLERY_SUBJECTS
+        );
+        let many = subject_gallery(&files(GALLERY_SUBJECTS + 1)).into_string();
+        assert_eq!(many.matches("<img").count(), 0);
+        assert_eq!(
+            many.matches("<li><a href=\"figures/subject_").count(),
+            2 * GALLERY_SUBJECTS + 2
+        );
+        assert!(many.contains(">S0100_1</a>"), "{many}");
+    }
 
     #[test]
     fn a_large_qc_table_is_paged_from_data_no_text_can_close_its_script() {
