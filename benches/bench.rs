@@ -51,11 +51,7 @@ fn main() {
     );
     let files = ingest::TrialFiles::discover(&written.markers).unwrap();
     let (t_load, trial) = best_of(5, || {
-        ingest::load(
-            &files,
-            &ingest::LoadOptions::new(&ingest::IngestSettings::default()),
-        )
-        .unwrap()
+        ingest::load(&files, &ingest::LoadOptions::new(&base::Valid::default())).unwrap()
     });
     println!("parse + calibrate (CoM, CoP, leg): {:.1} ms", t_load * 1e3);
 
@@ -97,7 +93,7 @@ fn main() {
         );
     }
     let (t_est, a) = best_of(10, || {
-        estimate::analyse(&trial, &estimate::EstimateSettings::default()).unwrap()
+        estimate::analyse(&trial, &base::Valid::default()).unwrap()
     });
     println!(
         "estimate one 30 s trial ({} stances, calibrated trial → profiles): {:.1} ms",

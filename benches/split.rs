@@ -18,7 +18,7 @@ fn main() {
         ..Default::default()
     };
     let syn = simulate::synth::simulate(&spec).unwrap();
-    let settings = ingest::IngestSettings::default();
+    let settings = base::Valid::<ingest::IngestSettings>::default();
     let c3d = simulate::write::write_trial_as(
         &syn,
         &dir,
@@ -67,7 +67,9 @@ fn main() {
     });
     println!("QTM TSV read + calibrate: {:.1} ms", t_qtm_load * 1e3);
     let est = estimate::EstimateSettings::default();
-    let (t_est, a) = best_of(7, || estimate::analyse(&trial, &est).unwrap());
+    let (t_est, a) = best_of(7, || {
+        estimate::analyse(&trial, &base::Valid::new(est.clone()).unwrap()).unwrap()
+    });
     println!(
         "estimate, default method ({} stances): {:.1} ms (target ≤ 15 ms)",
         a.accepted().count(),

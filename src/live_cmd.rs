@@ -34,9 +34,9 @@ pub fn live_cmd(a: LiveArgs) -> Result<ExitCode> {
     };
     let stem = live::record::session_stem();
     let config = StreamConfig {
-        ingest: settings.ingest.clone(),
-        estimate: settings.estimate.clone(),
-        live: settings.live.clone(),
+        ingest: (*settings.ingest).clone(),
+        estimate: (*settings.estimate).clone(),
+        live: (*settings.live).clone(),
         record: Some((a.out.clone(), stem)),
         client: Default::default(),
     };

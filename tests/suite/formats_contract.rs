@@ -48,13 +48,14 @@ fn load(files: &TrialFiles) -> ingest::Result<ingest::Trial> {
 
 /// [`load`] within a sample budget of `max_samples_m` million words.
 fn load_within(files: &TrialFiles, max_samples_m: f64) -> ingest::Result<ingest::Trial> {
-    let settings = IngestSettings {
+    let settings = base::Valid::new(IngestSettings {
         force_rate_hz: Some(600.0),
         com: ingest::ComSource::Force,
         l_init_m: Some(1.0),
         max_samples_m,
         ..IngestSettings::default()
-    };
+    })
+    .expect("settings in range");
     ingest::load(
         files,
         &LoadOptions {

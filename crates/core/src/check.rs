@@ -129,6 +129,59 @@ pub fn invalid(
     }
 }
 
+/// Settings that check their own ranges (each stage's settings section).
+pub trait Validate {
+    /// The first setting out of its range, named by its `section.key`.
+    fn validate(&self) -> Result<(), InvalidSetting>;
+}
+
+/// Settings that passed their checks. A stage that needs valid settings takes this type, so
+/// settings reach it checked once, where they were read, and never unchecked: there is no
+/// other way to make one, and no way to change one (change the settings, then check again).
+///
+/// ```compile_fail
+/// // Its field is private: a `Valid` is made by `Valid::new`, which checks.
+/// let unchecked = base::Valid(f64::NAN);
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Valid<T>(T);
+
+impl<T: Validate> Valid<T> {
+    /// `settings`, checked.
+    pub fn new(settings: T) -> Result<Self, InvalidSetting> {
+        settings.validate()?;
+        Ok(Valid(settings))
+    }
+}
+
+impl<T: Validate + Default> Default for Valid<T> {
+    /// The defaults, which pass their own checks (each stage's tests check that they do).
+    fn default() -> Self {
+        Valid::new(T::default()).unwrap_or_else(|e| panic!("the default settings fail: {e}"))
+    }
+}
+
+impl<T> Valid<T> {
+    /// The settings, to be changed (and checked again).
+    pub fn into_inner(self) -> T {
+        self.0
+    }
+}
+
+impl<T: serde::Serialize> serde::Serialize for Valid<T> {
+    /// As the settings themselves (a run's record, a cache key).
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        self.0.serialize(s)
+    }
+}
+
+impl<T> std::ops::Deref for Valid<T> {
+    type Target = T;
+    fn deref(&self) -> &T {
+        &self.0
+    }
+}
+
 fn unit_suffix(unit: &str) -> String {
     if unit.is_empty() {
         String::new()
@@ -140,6 +193,29 @@ fn unit_suffix(unit: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A one-setting section: `x.v` in [0, 1].
+    #[derive(Debug, Clone, Default, PartialEq)]
+    struct Section {
+        v: f64,
+    }
+
+    impl Validate for Section {
+        fn validate(&self) -> Result<(), InvalidSetting> {
+            setting("x.v", self.v, 0.0, 1.0, "")
+        }
+    }
+
+    #[test]
+    fn only_checked_settings_become_valid() {
+        assert_eq!(Valid::new(Section { v: 0.5 }).unwrap().v, 0.5);
+        for bad in [f64::NAN, -0.1, 1.5] {
+            let e = Valid::new(Section { v: bad }).unwrap_err();
+            assert_eq!(e.key, "x.v");
+        }
+        assert_eq!(*Valid::<Section>::default(), Section::default());
+        assert_eq!(Valid::new(Section { v: 1.0 }).unwrap().into_inner().v, 1.0);
+    }
 
     #[test]
     fn range_refuses_nan_infinity_and_out_of_range() {

@@ -10,4 +10,4 @@ pub mod check;
 pub mod fsio;
 pub mod numeric;
 
-pub use check::InvalidSetting;
+pub use check::{InvalidSetting, Valid, Validate};

@@ -7,6 +7,7 @@ use crate::spring::{extrapolate_edge, fit_linear_vls, pinned, EdgeFit, LinearVls
 use crate::stance::{detect, normalised_times, refine, Contact, EdgeDetection, Rejection};
 use crate::trace::{trace, TrialTrace};
 use base::numeric::median;
+use base::Valid;
 use ingest::Trial;
 use serde::{Deserialize, Serialize};
 
@@ -78,6 +79,12 @@ pub enum ProfileMethods {
     /// Every method: pairwise, pinned_rest_length and linear_vls, each on the same contacts
     /// (touchdown and takeoff as the method in use places them), so a stance's rows compare.
     All,
+}
+
+impl base::Validate for EstimateSettings {
+    fn validate(&self) -> Result<(), base::InvalidSetting> {
+        EstimateSettings::validate(self)
+    }
 }
 
 impl EstimateSettings {
@@ -479,7 +486,7 @@ pub fn count_peaks(f: &[f64], prominence: f64) -> usize {
 }
 
 /// Analyses a calibrated trial.
-pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, EstimateError> {
+pub fn analyse(trial: &Trial, s: &Valid<EstimateSettings>) -> Result<TrialAnalysis, EstimateError> {
     let (path, kin, prepared) = prepare(trial, s)?;
     let Found {
         contacts,
@@ -511,7 +518,7 @@ pub fn analyse(trial: &Trial, s: &EstimateSettings) -> Result<TrialAnalysis, Est
         .filter(|m| *m != s.method)
         .map(|method| EstimateSettings {
             method,
-            ..s.clone()
+            ..EstimateSettings::clone(s)
         })
         .collect(),
     };
@@ -667,7 +674,7 @@ fn measure(
 /// when the stretch holds no contact with samples before and after it.
 pub fn analyse_last_hop(
     trial: &Trial,
-    s: &EstimateSettings,
+    s: &Valid<EstimateSettings>,
 ) -> Result<Option<StanceAnalysis>, EstimateError> {
     let (path, kin, prepared) = prepare(trial, s)?;
     let n = prepared.raw_f.len();
@@ -688,19 +695,13 @@ pub fn analyse_last_hop(
     Ok(Some(st))
 }
 
-/// The settings' range checks as an estimate error.
-fn validated(s: &EstimateSettings) -> Result<(), EstimateError> {
-    s.validate().map_err(|e| EstimateError::Setting {
-        name: e.key.clone(),
-        reason: format!("found {}, expected {}", e.value, e.expected),
-    })
-}
-
 /// The contacts of a trial seen on its vertical force alone, no CoM needed: the same filter,
 /// thresholds and edges as [`analyse`] places on F∥ (mains hum is not taken out). The live
 /// path of a force-only stream.
-pub fn force_contacts(trial: &Trial, s: &EstimateSettings) -> Result<Vec<Contact>, EstimateError> {
-    validated(s)?;
+pub fn force_contacts(
+    trial: &Trial,
+    s: &Valid<EstimateSettings>,
+) -> Result<Vec<Contact>, EstimateError> {
     let path = trial.force_path.display().to_string();
     let filter_error = |e| EstimateError::Filter {
         path: path.clone(),
@@ -726,7 +727,7 @@ struct Prepared {
     padlen: usize,
 }
 
-/// Checks that the trial has a CoM and the settings their ranges, then fills, low-passes and
+/// Checks that the trial has a CoM, then fills, low-passes and
 /// differentiates the leg signals, takes out mains hum when asked, and finds the contacts.
 /// Returns the trial's name for messages and its kinematics beside the signals.
 fn prepare<'t>(
@@ -738,7 +739,6 @@ fn prepare<'t>(
         .kinematics
         .as_ref()
         .ok_or_else(|| EstimateError::NoKinematics { path: path.clone() })?;
-    validated(s)?;
     let path = path.as_str();
     let rate = trial.rate_hz;
     let bw = trial.body_weight_n;

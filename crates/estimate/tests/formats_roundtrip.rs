@@ -11,7 +11,7 @@
 // Tests print their measurements to stderr (the terminal rule is for the binary's log).
 #![allow(clippy::disallowed_macros)]
 
-use estimate::{analyse, EstimateSettings, TrialAnalysis};
+use estimate::{analyse, TrialAnalysis};
 use simulate::synth::{simulate, Realism, Strategy, TrialSpec};
 use simulate::write::{with_marker_set, write_trial_as, Compression, Format};
 
@@ -20,12 +20,12 @@ fn analysed(
     settings: &ingest::IngestSettings,
 ) -> (TrialAnalysis, ingest::Trial) {
     let files = ingest::TrialFiles::discover(main).unwrap();
-    let trial = ingest::load(&files, &ingest::LoadOptions::new(settings))
-        .unwrap_or_else(|e| panic!("{}: {e}", main.display()));
-    (
-        analyse(&trial, &EstimateSettings::default()).unwrap(),
-        trial,
+    let trial = ingest::load(
+        &files,
+        &ingest::LoadOptions::new(&base::Valid::new(settings.clone()).unwrap()),
     )
+    .unwrap_or_else(|e| panic!("{}: {e}", main.display()));
+    (analyse(&trial, &base::Valid::default()).unwrap(), trial)
 }
 
 #[test]

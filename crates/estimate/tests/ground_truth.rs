@@ -23,7 +23,10 @@ fn run(spec: &TrialSpec, name: &str) -> (TrialAnalysis, Truth) {
 
 fn run_with(spec: &TrialSpec, name: &str, settings: &EstimateSettings) -> (TrialAnalysis, Truth) {
     let (trial, truth) = load_trial(spec, name);
-    (analyse(&trial, settings).unwrap(), truth)
+    (
+        analyse(&trial, &base::Valid::new(settings.clone()).unwrap()).unwrap(),
+        truth,
+    )
 }
 
 fn spec(f: f64, tc: f64, profile: ProfileKind) -> TrialSpec {
@@ -215,18 +218,18 @@ fn a_contact_across_a_masked_marker_gap_is_rejected() {
     let w = write_trial(&syn, &dir, "gap", Compression::None).unwrap();
     let files = ingest::TrialFiles::discover(&w.markers).unwrap();
     // Refused by default…
-    assert!(ingest::load(
-        &files,
-        &ingest::LoadOptions::new(&ingest::IngestSettings::default())
-    )
-    .is_err());
+    assert!(ingest::load(&files, &ingest::LoadOptions::new(&base::Valid::default())).is_err());
     // …kept with gap_policy = mask, and the stances touching the gap are rejected.
     let set = ingest::IngestSettings {
         gap_policy: ingest::GapPolicy::Mask,
         ..Default::default()
     };
-    let trial = ingest::load(&files, &ingest::LoadOptions::new(&set)).unwrap();
-    let a = analyse(&trial, &EstimateSettings::default()).unwrap();
+    let trial = ingest::load(
+        &files,
+        &ingest::LoadOptions::new(&base::Valid::new(set.clone()).unwrap()),
+    )
+    .unwrap();
+    let a = analyse(&trial, &base::Valid::default()).unwrap();
     let gap = a
         .stances
         .iter()
@@ -392,7 +395,7 @@ fn model_based_methods_recover_the_model_spring() {
                 method,
                 ..EstimateSettings::default()
             };
-            let a = analyse(&trial, &settings).unwrap();
+            let a = analyse(&trial, &base::Valid::new(settings.clone()).unwrap()).unwrap();
             let mut e = model_errors(&a, &truth);
             let (k50, k90) = (quantile(&mut e.k, 0.5), quantile(&mut e.k, 0.9));
             let w50 = quantile(&mut e.worst, 0.5);
@@ -446,7 +449,11 @@ fn load_with(
     let syn = simulate(spec).unwrap();
     let w = write_trial(&syn, &dir, name, Compression::None).unwrap();
     let files = ingest::TrialFiles::discover(&w.markers).unwrap();
-    let trial = ingest::load(&files, &ingest::LoadOptions::new(ingest)).unwrap();
+    let trial = ingest::load(
+        &files,
+        &ingest::LoadOptions::new(&base::Valid::new(ingest.clone()).unwrap()),
+    )
+    .unwrap();
     let _ = std::fs::remove_dir_all(&dir);
     (trial, syn.truth)
 }
@@ -547,7 +554,7 @@ fn com_errors(
         },
         ..EstimateSettings::default()
     };
-    let a = analyse(&trial, &settings).unwrap();
+    let a = analyse(&trial, &base::Valid::new(settings.clone()).unwrap()).unwrap();
     let e = model_errors(&a, &truth);
     let c = compression_errors(&a, &truth);
     let bw = (
@@ -655,11 +662,22 @@ fn a_mains_hum_above_the_force_rate_is_refused() {
         mains_hum: hum,
         ..EstimateSettings::default()
     };
-    assert!(analyse(&trial, &with(estimate::MainsHum::Hz60)).is_ok());
+    assert!(analyse(
+        &trial,
+        &base::Valid::new(with(estimate::MainsHum::Hz60)).unwrap()
+    )
+    .is_ok());
     // The same samples read as 200 Hz: 50 Hz has four samples a period, 60 Hz fewer.
     trial.rate_hz = 200.0;
-    assert!(analyse(&trial, &with(estimate::MainsHum::Hz50)).is_ok());
-    match analyse(&trial, &with(estimate::MainsHum::Hz60)) {
+    assert!(analyse(
+        &trial,
+        &base::Valid::new(with(estimate::MainsHum::Hz50)).unwrap()
+    )
+    .is_ok());
+    match analyse(
+        &trial,
+        &base::Valid::new(with(estimate::MainsHum::Hz60)).unwrap(),
+    ) {
         Err(estimate::EstimateError::Setting { name, reason }) => {
             assert_eq!(name, "estimate.mains_hum");
             assert!(
@@ -692,7 +710,7 @@ fn the_stance_test_tells_a_com_that_disobeys_the_force() {
             ..spec(2.2, 0.29, ProfileKind::Linear)
         };
         let (trial, truth) = load_trial(&s, name);
-        let a = analyse(&trial, &EstimateSettings::default()).unwrap();
+        let a = analyse(&trial, &base::Valid::default()).unwrap();
         assert!(a.trace.stance_residual_stances + 2 >= truth.stances.len());
         a.trace.stance_residual_m.unwrap()
     };
@@ -896,7 +914,7 @@ fn the_flight_test_reads_the_marker_coms_true_acceleration() {
             ..ingest::IngestSettings::default()
         };
         let (trial, _) = load_with(s, name, &ing);
-        let a = analyse(&trial, &EstimateSettings::default()).unwrap();
+        let a = analyse(&trial, &base::Valid::default()).unwrap();
         assert!(a.trace.flight_test_flights >= 10, "{name}: {a:?}");
         (
             a.trace.flight_test_g.unwrap(),
@@ -996,7 +1014,7 @@ fn two_plates_with_offsets_are_zeroed_one_by_one() {
             "{zeroing:?}: {seen} N in flight"
         );
         let bw = trial.body_weight_n / truth.body_weight_n - 1.0;
-        let a = analyse(&trial, &EstimateSettings::default()).unwrap();
+        let a = analyse(&trial, &base::Valid::default()).unwrap();
         let hops: Vec<_> = truth.contacts.iter().filter(|c| c.kind == "hop").collect();
         let acc: Vec<_> = a.accepted().collect();
         assert_eq!(acc.len(), hops.len(), "{zeroing:?}: accepted stances");
@@ -1094,7 +1112,7 @@ fn the_combined_com_follows_the_true_com_through_the_launch() {
                 .zip(markers)
                 .map(|(c, m)| (c.unwrap()[2] - m.unwrap()[2]).abs())
                 .fold(0.0, f64::max);
-            let a = analyse(&trial, &EstimateSettings::default()).unwrap();
+            let a = analyse(&trial, &base::Valid::default()).unwrap();
             let first = a.accepted().next().unwrap();
             let first_error = compression_errors(&a, &truth)[0];
             eprintln!(

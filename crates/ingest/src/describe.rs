@@ -135,7 +135,7 @@ pub struct Inspection {
 
 /// Reads a trial's files and tries to calibrate them. Fails only when the files cannot be read;
 /// a recording that cannot be calibrated is still described.
-pub fn inspect(files: &TrialFiles, settings: &IngestSettings) -> Result<Inspection> {
+pub fn inspect(files: &TrialFiles, settings: &base::Valid<IngestSettings>) -> Result<Inspection> {
     let rec = formats::read_recording(
         files,
         &ReadOptions {
@@ -150,7 +150,7 @@ pub fn inspect(files: &TrialFiles, settings: &IngestSettings) -> Result<Inspecti
 }
 
 /// Describes a recording already read and tries to calibrate it.
-pub fn inspect_recording(rec: Recording, settings: &IngestSettings) -> Inspection {
+pub fn inspect_recording(rec: Recording, settings: &base::Valid<IngestSettings>) -> Inspection {
     let description = describe_recording(&rec);
     let mut notes = Vec::new();
     let calibration = match crate::trial::calibrate(rec.clone(), settings, None) {

@@ -101,14 +101,6 @@ pub enum IngestError {
         /// Why.
         reason: String,
     },
-    /// The settings themselves are invalid.
-    #[error("invalid setting `{name}`: {reason}")]
-    Setting {
-        /// The setting's name.
-        name: String,
-        /// Why it is invalid.
-        reason: String,
-    },
 }
 
 impl IngestError {

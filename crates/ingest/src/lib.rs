@@ -121,8 +121,8 @@ impl TrialFiles {
 /// files' bytes if the caller holds them.
 #[derive(Clone, Copy)]
 pub struct LoadOptions<'a> {
-    /// Settings of ingest and calibration.
-    pub settings: &'a IngestSettings,
+    /// Settings of ingest and calibration, checked.
+    pub settings: &'a base::Valid<IngestSettings>,
     /// Body mass from metadata (a manifest), kg: checked against BW/g.
     pub mass_kg: Option<f64>,
     /// Use the markers (CoM, leg) or the plates only.
@@ -133,7 +133,7 @@ pub struct LoadOptions<'a> {
 
 impl<'a> LoadOptions<'a> {
     /// Markers used, files read, no metadata mass.
-    pub fn new(settings: &'a IngestSettings) -> Self {
+    pub fn new(settings: &'a base::Valid<IngestSettings>) -> Self {
         LoadOptions {
             settings,
             mass_kg: None,

@@ -308,6 +308,12 @@ impl Default for IngestSettings {
     }
 }
 
+impl base::Validate for IngestSettings {
+    fn validate(&self) -> std::result::Result<(), base::InvalidSetting> {
+        IngestSettings::validate(self)
+    }
+}
+
 impl IngestSettings {
     /// The map in use: [`Self::marker_map`] if given, else the preset [`Self::marker_set`].
     pub fn landmark_map(&self) -> MarkerMap {

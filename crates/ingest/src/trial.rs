@@ -202,7 +202,7 @@ pub(crate) struct PlateSignals {
 /// `metadata_mass_kg` is the mass from a manifest or file metadata, checked against BW/g.
 pub fn calibrate(
     recording: Recording,
-    settings: &IngestSettings,
+    settings: &base::Valid<IngestSettings>,
     metadata_mass_kg: Option<f64>,
 ) -> Result<Trial> {
     let Recording {
@@ -214,10 +214,6 @@ pub fn calibrate(
         ..
     } = recording;
     let markers = points.as_ref();
-    settings.validate().map_err(|e| IngestError::Setting {
-        name: e.key.clone(),
-        reason: format!("found {}, expected {}", e.value, e.expected),
-    })?;
     if plates.is_empty() {
         return Err(IngestError::Calibration {
             path: force_path,
@@ -1016,7 +1012,7 @@ mod tests {
             point_unit: String::new(),
             warnings: Vec::new(),
         };
-        let t = calibrate(rec(plates.clone()), &IngestSettings::default(), None).unwrap();
+        let t = calibrate(rec(plates.clone()), &base::Valid::default(), None).unwrap();
         assert_eq!(t.plates_used, vec![0, 1]);
         assert!((t.body_weight_n - 700.0).abs() < 1e-9);
         let cop = t.cop_m[1500].unwrap();
@@ -1032,7 +1028,7 @@ mod tests {
             plates: PlateCombination::MostLoaded,
             ..IngestSettings::default()
         };
-        let t1 = calibrate(rec(plates), &one, None).unwrap();
+        let t1 = calibrate(rec(plates), &base::Valid::new(one).unwrap(), None).unwrap();
         assert_eq!(t1.plates_used, vec![0]);
         assert!((t1.body_weight_n - 400.0).abs() < 1e-9);
     }
@@ -1058,7 +1054,7 @@ mod tests {
             point_unit: String::new(),
             warnings: Vec::new(),
         };
-        let t = calibrate(rec, &IngestSettings::default(), None).unwrap();
+        let t = calibrate(rec, &base::Valid::default(), None).unwrap();
         assert!(t.offset.subtracted);
         // Each plate's offset is removed exactly; the total is the body weight throughout.
         for k in [100, 1400, 1600, 2900] {

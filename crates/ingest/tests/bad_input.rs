@@ -1,7 +1,7 @@
 //! One test per kind of bad input: each gives a typed error naming the file and the place, what
 //! was expected and what was found; and random corruption never panics.
 
-use ingest::{load, IngestSettings, LoadOptions, TrialFiles};
+use ingest::{load, LoadOptions, TrialFiles};
 use std::path::{Path, PathBuf};
 
 /// A fresh folder for one test, removed when the test ends (also when it fails).
@@ -83,7 +83,7 @@ fn err_of(markers: &Path) -> String {
     let files = TrialFiles::discover(markers).map_err(|e| e.to_string());
     match files {
         Err(e) => e,
-        Ok(files) => match load(&files, &LoadOptions::new(&IngestSettings::default())) {
+        Ok(files) => match load(&files, &LoadOptions::new(&base::Valid::default())) {
             Ok(_) => panic!("{}: expected an error", markers.display()),
             Err(e) => e.to_string(),
         },
@@ -96,7 +96,7 @@ fn valid_trial_loads() {
     let (m, _) = write_trial(&d, 300, 100.0, 3.0);
     let t = load(
         &TrialFiles::discover(&m).unwrap(),
-        &LoadOptions::new(&IngestSettings::default()),
+        &LoadOptions::new(&base::Valid::default()),
     )
     .unwrap();
     assert!((t.body_weight_n - 701.5).abs() < 1.0, "{}", t.body_weight_n);

@@ -190,7 +190,7 @@ fn kistler_forces_match_bioware_within_1_newton() {
     let txt = reference("biomdp/kistler_CMJ_1plate.txt");
     let files = ingest::TrialFiles::discover(&txt).unwrap();
     assert_eq!(files.format(), ingest::formats::registry::FormatId::BioWare);
-    let settings = ingest::IngestSettings::default();
+    let settings = base::Valid::<ingest::IngestSettings>::default();
     let rec =
         ingest::formats::read_recording(&files, &ingest::formats::ReadOptions::analysis(&settings))
             .unwrap();
@@ -475,7 +475,7 @@ fn quirky_c3d_files_are_read() {
 #[test]
 fn the_real_countermovement_jump_has_one_height_both_ways() {
     let files = ingest::TrialFiles::C3d(reference("biomdp/kistler_CMJ_1plate.c3d"));
-    let settings = ingest::IngestSettings::default();
+    let settings = base::Valid::<ingest::IngestSettings>::default();
     let trial = ingest::load(&files, &ingest::LoadOptions::new(&settings)).unwrap();
     let j = ingest::first_jump(&trial).expect("a jump after quiet standing");
     eprintln!("{j:?}, body weight {} N", trial.body_weight_n);
@@ -565,7 +565,7 @@ fn files_cut_short_are_described_and_refused_and_every_plate_sample_is_read() {
     // `inspect` goes the same way through the registry.
     let inspection = ingest::describe::inspect(
         &ingest::TrialFiles::discover(&kyowa).unwrap(),
-        &ingest::IngestSettings::default(),
+        &base::Valid::default(),
     )
     .unwrap();
     assert!(inspection
@@ -669,7 +669,7 @@ fn kistler_cops_lie_under_the_feet_on_two_plates() {
 #[test]
 fn the_drop_jump_plates_are_zeroed_in_the_flights() {
     let files = ingest::TrialFiles::C3d(reference("biomdp/kistler_DJ_2plates.c3d"));
-    let settings = ingest::IngestSettings::default();
+    let settings = base::Valid::<ingest::IngestSettings>::default();
     let trial = ingest::load(&files, &ingest::LoadOptions::new(&settings)).unwrap();
     let fz: Vec<f64> = trial.force_n.iter().map(|f| f[2]).collect();
     let min_len = (0.1 * trial.rate_hz) as usize;

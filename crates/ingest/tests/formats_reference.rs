@@ -170,9 +170,13 @@ fn the_force_only_jump_texts_are_read_and_calibrated() {
     );
     // 2 s with 0.15 s of standing before the countermovement: too short a quiet window for the
     // default (1 s), so the calibration asks for the mass.
-    let e = ingest::trial::calibrate(rec.clone(), &at_600, None)
-        .unwrap_err()
-        .to_string();
+    let e = ingest::trial::calibrate(
+        rec.clone(),
+        &base::Valid::new(at_600.clone()).unwrap(),
+        None,
+    )
+    .unwrap_err()
+    .to_string();
     assert!(
         e.contains("GRFZjump.txt") && e.contains("ingest.body_mass_kg"),
         "{e}"
@@ -191,7 +195,8 @@ fn the_force_only_jump_texts_are_read_and_calibrated() {
         },
         ..at_600
     };
-    let trial = ingest::trial::calibrate(rec, &short_quiet, None).unwrap();
+    let trial =
+        ingest::trial::calibrate(rec, &base::Valid::new(short_quiet).unwrap(), None).unwrap();
     let j = ingest::first_jump(&trial).unwrap();
     eprintln!("GRFZjump: BW {:.1} N, jump {j:?}", trial.body_weight_n);
     assert!(

@@ -39,6 +39,12 @@ pub struct LiveSettings {
     pub max_jump_s: f64,
 }
 
+impl base::Validate for LiveSettings {
+    fn validate(&self) -> Result<(), base::InvalidSetting> {
+        LiveSettings::validate(self)
+    }
+}
+
 impl LiveSettings {
     /// Checks every field's range; the error names `live.key`.
     pub fn validate(&self) -> Result<(), base::InvalidSetting> {
@@ -199,8 +205,8 @@ struct Pending {
 /// A live analysis.
 pub struct Session {
     params: Parameters,
-    ingest: IngestSettings,
-    estimate: EstimateSettings,
+    ingest: base::Valid<IngestSettings>,
+    estimate: base::Valid<EstimateSettings>,
     live: LiveSettings,
     per_frame: usize,
     force_rate_hz: f64,
@@ -268,8 +274,13 @@ impl Session {
                 e.key, e.value, e.expected
             ))
         };
-        ingest.validate().map_err(refused)?;
-        estimate.validate().map_err(refused)?;
+        // The session's CoM is the markers' (combined and force-only need whole-trial constants).
+        let ingest = base::Valid::new(IngestSettings {
+            com: ComSource::Markers,
+            ..ingest.clone()
+        })
+        .map_err(refused)?;
+        let estimate = base::Valid::new(estimate.clone()).map_err(refused)?;
         live.validate().map_err(refused)?;
         let plates = params.plates.len();
         let recorder = record
@@ -278,11 +289,8 @@ impl Session {
         let mut s = Session {
             per_frame: k.round() as usize,
             force_rate_hz,
-            ingest: IngestSettings {
-                com: ComSource::Markers,
-                ..ingest.clone()
-            },
-            estimate: estimate.clone(),
+            ingest,
+            estimate,
             live,
             params,
             slots: VecDeque::new(),
@@ -306,12 +314,12 @@ impl Session {
             hops: 0,
         };
         // Given the mass (and, with markers, l_init), nothing needs to be found in the stream.
-        if let Some(m) = ingest.body_mass_kg {
-            if ingest.l_init_m.is_some() || s.force_only() {
+        if let Some(m) = s.ingest.body_mass_kg {
+            if s.ingest.l_init_m.is_some() || s.force_only() {
                 s.calibration = Some(Calibration {
-                    body_weight_n: m * ingest.gravity_m_s2,
+                    body_weight_n: m * s.ingest.gravity_m_s2,
                     body_mass_kg: m,
-                    l_init_m: ingest.l_init_m,
+                    l_init_m: s.ingest.l_init_m,
                     source: "settings",
                     at_s: 0.0,
                 });
@@ -720,22 +728,25 @@ impl Session {
         .arrived;
         let name = format!("live hop at {:.3} s", p.touchdown as f64 / rate);
         let rec = self.recording(fa, fb, &name);
-        let settings = IngestSettings {
+        // The session's calibration, given as settings (checked: they are this stream's values).
+        let hop = base::Valid::new(IngestSettings {
             body_mass_kg: Some(cal.body_mass_kg),
             l_init_m: cal.l_init_m,
-            ..self.ingest.clone()
-        };
-        let hop = ingest::trial::calibrate(rec, &settings, None)
+            ..IngestSettings::clone(&self.ingest)
+        })
+        .map_err(|e| e.to_string())
+        .and_then(|settings| {
+            ingest::trial::calibrate(rec, &settings, None).map_err(|e| e.to_string())
+        })
+        .and_then(|trial| {
+            if self.force_only() {
+                self.force_hop(&trial)
+            } else {
+                estimate::analysis::analyse_last_hop(&trial, &self.estimate)
+                    .map(|st| st.map(|st| (st, None)))
+            }
             .map_err(|e| e.to_string())
-            .and_then(|trial| {
-                if self.force_only() {
-                    self.force_hop(&trial)
-                } else {
-                    estimate::analysis::analyse_last_hop(&trial, &self.estimate)
-                        .map(|st| st.map(|st| (st, None)))
-                }
-                .map_err(|e| e.to_string())
-            });
+        });
         let (mut st, forces) = match hop {
             Ok(Some(hop)) => hop,
             Ok(None) => {

@@ -81,12 +81,13 @@ fn stream(rec: &ingest::Recording, opts: ServeOptions) -> Streamed {
 
 /// The offline analysis of the same recording with the CoM the live path uses (markers).
 fn offline(rec: &ingest::Recording) -> estimate::TrialAnalysis {
-    let settings = ingest::IngestSettings {
+    let settings = base::Valid::new(ingest::IngestSettings {
         com: ingest::ComSource::Markers,
         ..Default::default()
-    };
+    })
+    .unwrap();
     let trial = ingest::trial::calibrate(rec.clone(), &settings, None).unwrap();
-    estimate::analysis::analyse(&trial, &estimate::EstimateSettings::default()).unwrap()
+    estimate::analysis::analyse(&trial, &base::Valid::default()).unwrap()
 }
 
 fn mean(v: &[f64]) -> f64 {

@@ -4,7 +4,7 @@
 //! comments), the defaults from `Settings::default()`, and the ranges and units from the
 //! validation itself, listened to while it checks ([`base::check::rules_applied`]).
 
-use crate::run::Settings;
+use crate::run::{RawSettings, Settings};
 use serde::Serialize;
 use serde_json::Value;
 
@@ -61,9 +61,9 @@ pub fn explain_values(settings: &Settings) -> Vec<Explained> {
 
 /// Every setting, in key order.
 pub fn explain() -> Vec<SettingDoc> {
-    let schema = schemars::SchemaGenerator::default().into_root_schema_for::<Settings>();
+    let schema = schemars::SchemaGenerator::default().into_root_schema_for::<RawSettings>();
     let root = schema.as_value();
-    let defaults = serde_json::to_value(Settings::default()).unwrap_or(Value::Null);
+    let defaults = serde_json::to_value(RawSettings::default()).unwrap_or(Value::Null);
     let mut docs = Vec::new();
     collect(root, root, "", &defaults, false, &mut docs);
     let rules = applied_rules(&docs);
@@ -83,7 +83,7 @@ pub fn explain() -> Vec<SettingDoc> {
 /// that its check is the one that stops the validation).
 fn applied_rules(docs: &[SettingDoc]) -> Vec<base::check::Rule> {
     let mut rules = base::check::rules_applied(|| {
-        let _ = Settings::default().validate();
+        let _ = RawSettings::default().validate();
     });
     for d in docs
         .iter()
@@ -261,7 +261,7 @@ mod tests {
                 .unwrap_or_else(|| panic!("{k} missing"))
         };
         // Every key of the default settings' TOML is listed, and the optional ones beside.
-        let toml = toml::Value::try_from(Settings::default()).unwrap();
+        let toml = toml::Value::try_from(RawSettings::default()).unwrap();
         fn leaves(v: &toml::Value, prefix: &str, out: &mut Vec<String>) {
             match v.as_table() {
                 Some(t) if !t.is_empty() || prefix.is_empty() => {

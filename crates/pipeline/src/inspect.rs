@@ -20,7 +20,7 @@ pub struct Checks {
 /// trial without `ingest.com = "force"` has no CoM to check).
 pub fn diagnostics(
     inspection: &Inspection,
-    settings: &estimate::EstimateSettings,
+    settings: &base::Valid<estimate::EstimateSettings>,
 ) -> Option<Checks> {
     let trial = inspection.calibration.as_ref().ok()?;
     trial.kinematics.as_ref()?;

@@ -3,6 +3,7 @@
 
 use crate::discover::{discover, Discovered, Job, Source};
 use anyhow::{bail, Context, Result};
+use base::Valid;
 use rayon::prelude::*;
 use report::TrialRecord;
 use serde::{Deserialize, Serialize};
@@ -11,10 +12,26 @@ use std::time::Instant;
 
 pub use crate::watch::{Level, RunSummary, Stopped, Watcher};
 
-/// Settings of a run, one table per crate (TOML: `[ingest]`, `[estimate]`, `[report]`).
+/// Settings of a run, one table per crate (TOML: `[ingest]`, `[estimate]`, `[report]`,
+/// `[live]`), each checked: they can only be made by [`build_settings`] (or as the defaults),
+/// so a stage is never handed settings outside their ranges and never checks them again.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Settings {
+    /// Reading and calibration.
+    pub ingest: Valid<ingest::IngestSettings>,
+    /// Filter, stances, spring fit.
+    pub estimate: Valid<estimate::EstimateSettings>,
+    /// Averaging, grouping, figures.
+    pub report: Valid<report::ReportSettings>,
+    /// Live streams (`legspring live`): the lag after a take-off, calibration, online checks.
+    pub live: Valid<live::session::LiveSettings>,
+}
+
+/// The settings as read (defaults, file, overrides), before their checks: what the TOML and
+/// the settings' explanation (its schema, its probes of the checks) are made of.
 #[derive(Debug, Clone, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
-pub struct Settings {
+pub(crate) struct RawSettings {
     /// Reading and calibration.
     pub ingest: ingest::IngestSettings,
     /// Filter, stances, spring fit.
@@ -25,14 +42,20 @@ pub struct Settings {
     pub live: live::session::LiveSettings,
 }
 
-impl Settings {
-    /// Validates every stage's settings once, before any trial is read.
-    pub fn validate(&self) -> Result<(), base::InvalidSetting> {
-        self.ingest.validate()?;
-        self.estimate.validate()?;
-        self.report.validate()?;
-        self.live.validate()?;
-        Ok(())
+impl RawSettings {
+    /// Checks every stage's settings, the first out of range named.
+    pub(crate) fn validate(&self) -> Result<(), base::InvalidSetting> {
+        self.clone().checked().map(|_| ())
+    }
+
+    /// The settings, checked once, before any trial is read.
+    pub(crate) fn checked(self) -> Result<Settings, base::InvalidSetting> {
+        Ok(Settings {
+            ingest: Valid::new(self.ingest)?,
+            estimate: Valid::new(self.estimate)?,
+            report: Valid::new(self.report)?,
+            live: Valid::new(self.live)?,
+        })
     }
 }
 
@@ -58,9 +81,7 @@ pub fn build_settings_with(
     config: Option<&Path>,
     overrides: &[(String, toml::Value)],
 ) -> Result<Settings> {
-    let settings = unvalidated_settings(config, overrides)?;
-    settings.validate()?;
-    Ok(settings)
+    Ok(unvalidated_settings(config, overrides)?.checked()?)
 }
 
 /// Settings from the defaults, the TOML file and each `section.key` set to its value, not yet
@@ -68,9 +89,9 @@ pub fn build_settings_with(
 pub(crate) fn unvalidated_settings(
     config: Option<&Path>,
     overrides: &[(String, toml::Value)],
-) -> Result<Settings> {
+) -> Result<RawSettings> {
     let mut value =
-        toml::Value::try_from(Settings::default()).context("serialising default settings")?;
+        toml::Value::try_from(RawSettings::default()).context("serialising default settings")?;
     if let Some(p) = config {
         let bytes = base::fsio::read_input(p, MAX_SIDE_FILE_BYTES)
             .with_context(|| format!("reading settings file {}", p.display()))?;

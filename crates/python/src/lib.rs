@@ -656,9 +656,9 @@ fn stream_live(
     };
     let stem = ::live::record::session_stem();
     let config = ::live::stream::StreamConfig {
-        ingest: s.ingest.clone(),
-        estimate: s.estimate.clone(),
-        live: s.live.clone(),
+        ingest: (*s.ingest).clone(),
+        estimate: (*s.estimate).clone(),
+        live: (*s.live).clone(),
         record: out.map(|o| (o, stem)),
         client: Default::default(),
     };

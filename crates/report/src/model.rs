@@ -130,6 +130,12 @@ pub struct GroupingSettings {
     pub min_silhouette: f64,
 }
 
+impl base::Validate for ReportSettings {
+    fn validate(&self) -> Result<(), base::InvalidSetting> {
+        ReportSettings::validate(self)
+    }
+}
+
 impl ReportSettings {
     /// Checks the settings; the error names `report.key`.
     pub fn validate(&self) -> Result<(), base::InvalidSetting> {

@@ -68,10 +68,13 @@ fn ingest_recovers_body_weight_l_init_and_com() {
             // force-integrated CoM has its own tests against the truth in estimate).
             &ingest::LoadOptions {
                 mass_kg: Some(s.mass_kg),
-                ..ingest::LoadOptions::new(&ingest::IngestSettings {
-                    com: ingest::ComSource::Markers,
-                    ..Default::default()
-                })
+                ..ingest::LoadOptions::new(
+                    &base::Valid::new(ingest::IngestSettings {
+                        com: ingest::ComSource::Markers,
+                        ..Default::default()
+                    })
+                    .unwrap(),
+                )
             },
         )
         .unwrap();
@@ -181,10 +184,13 @@ fn drifting_plate_needs_zeroing_that_follows_the_drift() {
     let load = |zeroing| {
         ingest::load(
             &files,
-            &ingest::LoadOptions::new(&ingest::IngestSettings {
-                zeroing,
-                ..Default::default()
-            }),
+            &ingest::LoadOptions::new(
+                &base::Valid::new(ingest::IngestSettings {
+                    zeroing,
+                    ..Default::default()
+                })
+                .unwrap(),
+            ),
         )
         .unwrap()
     };
@@ -232,7 +238,7 @@ fn a_trial_recorded_mid_hopping_is_calibrated_from_hop_cycles_or_a_given_mass() 
     let dir = tmp("midhop");
     let w = write_trial(&syn, &dir, "mid", Compression::None).unwrap();
     let files = ingest::TrialFiles::discover(&w.markers).unwrap();
-    let settings = ingest::IngestSettings::default();
+    let settings = base::Valid::<ingest::IngestSettings>::default();
     let cycles = ingest::load(&files, &ingest::LoadOptions::new(&settings)).unwrap();
     assert!(cycles.quiet.is_none(), "{:?}", cycles.quiet);
     assert_eq!(
@@ -255,11 +261,14 @@ fn a_trial_recorded_mid_hopping_is_calibrated_from_hop_cycles_or_a_given_mass() 
         &files,
         &ingest::LoadOptions {
             mass_kg: Some(71.0),
-            ..ingest::LoadOptions::new(&ingest::IngestSettings {
-                body_mass_kg: Some(90.0),
-                l_init_m: Some(1.01),
-                ..Default::default()
-            })
+            ..ingest::LoadOptions::new(
+                &base::Valid::new(ingest::IngestSettings {
+                    body_mass_kg: Some(90.0),
+                    l_init_m: Some(1.01),
+                    ..Default::default()
+                })
+                .unwrap(),
+            )
         },
     )
     .unwrap();
@@ -275,10 +284,13 @@ fn a_trial_recorded_mid_hopping_is_calibrated_from_hop_cycles_or_a_given_mass() 
     );
     let from_setting = ingest::load(
         &files,
-        &ingest::LoadOptions::new(&ingest::IngestSettings {
-            body_mass_kg: Some(90.0),
-            ..Default::default()
-        }),
+        &ingest::LoadOptions::new(
+            &base::Valid::new(ingest::IngestSettings {
+                body_mass_kg: Some(90.0),
+                ..Default::default()
+            })
+            .unwrap(),
+        ),
     )
     .unwrap();
     assert_eq!(
@@ -289,10 +301,13 @@ fn a_trial_recorded_mid_hopping_is_calibrated_from_hop_cycles_or_a_given_mass() 
     // so; `force` is refused, naming the way out.
     let kept = ingest::load(
         &files,
-        &ingest::LoadOptions::new(&ingest::IngestSettings {
-            com: ingest::ComSource::Combined,
-            ..Default::default()
-        }),
+        &ingest::LoadOptions::new(
+            &base::Valid::new(ingest::IngestSettings {
+                com: ingest::ComSource::Combined,
+                ..Default::default()
+            })
+            .unwrap(),
+        ),
     )
     .unwrap();
     assert_eq!(
@@ -308,10 +323,13 @@ fn a_trial_recorded_mid_hopping_is_calibrated_from_hop_cycles_or_a_given_mass() 
     );
     let e = ingest::load(
         &files,
-        &ingest::LoadOptions::new(&ingest::IngestSettings {
-            com: ingest::ComSource::Force,
-            ..Default::default()
-        }),
+        &ingest::LoadOptions::new(
+            &base::Valid::new(ingest::IngestSettings {
+                com: ingest::ComSource::Force,
+                ..Default::default()
+            })
+            .unwrap(),
+        ),
     )
     .unwrap_err()
     .to_string();
@@ -347,11 +365,7 @@ fn two_plates_round_trip_through_qtm_and_c3d() {
         )
         .unwrap();
         let files = ingest::TrialFiles::discover(w.main()).unwrap();
-        let t = ingest::load(
-            &files,
-            &ingest::LoadOptions::new(&ingest::IngestSettings::default()),
-        )
-        .unwrap();
+        let t = ingest::load(&files, &ingest::LoadOptions::new(&base::Valid::default())).unwrap();
         assert_eq!(t.plates_used, vec![0, 1], "{format:?}");
         // Each plate carries half the load (its mean over the trial is half the body weight, the
         // hops' impulse being the weight's, plus its own offset).
