@@ -77,27 +77,17 @@ pub fn write_with(
     }
 }
 
-/// Writes `df` as CSV to `w` ([`crate::csv::write_csv`], or polars' writer for the column types
-/// it leaves), with the header line when `header`.
+/// Writes `df` as CSV to `w` ([`crate::csv::write_csv`]), with the header line when `header`.
 fn put_csv(
     w: &mut impl std::io::Write,
     path: &Path,
     df: &mut DataFrame,
     header: bool,
 ) -> Result<(), WriteError> {
-    if let Some(res) = crate::csv::write_csv(df, header, w) {
-        return res.map_err(|source| WriteError::Io {
-            path: path.to_path_buf(),
-            source,
-        });
-    }
-    CsvWriter::new(w)
-        .include_header(header)
-        .finish(df)
-        .map_err(|source| WriteError::Polars {
-            path: path.to_path_buf(),
-            source,
-        })
+    crate::csv::write_csv(df, header, w).map_err(|source| WriteError::Polars {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// Writes a table as CSV (header included), atomically.
