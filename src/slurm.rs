@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 /// start a new command), then quoted for a POSIX shell by `shlex`, the one quoting call every
 /// value of the scripts passes through.
 fn quoted(flag: &str, value: &str) -> Result<String> {
-    if let Some(c) = value.chars().find(|c| ingest::naming::is_unprintable(*c)) {
+    if let Some(c) = value.chars().find(|c| base::identity::is_unprintable(*c)) {
         anyhow::bail!(
             "{flag} `{}`: control characters (here U+{:04X}) cannot be passed to a job script",
             crate::terminal::terminal_text(value),

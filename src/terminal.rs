@@ -65,9 +65,9 @@ impl Drop for Terminal {
 
 /// Text for the terminal: names in messages come from other people's folders and manifests,
 /// so every unprintable character (an escape sequence, a carriage return, a bidirectional
-/// override) is shown escaped ([`ingest::naming::printable`]).
+/// override) is shown escaped ([`base::identity::printable`]).
 pub fn terminal_text(s: &str) -> std::borrow::Cow<'_, str> {
-    ingest::naming::printable(s)
+    base::identity::printable(s)
 }
 
 /// Writes one message line to stderr through [`terminal_text`]: the only way the binary and the

@@ -1,5 +1,5 @@
-//! legspring's base: the numerics, the setting checks and the bounded, atomic file I/O every
-//! crate uses, so that no crate depends on the file readers (`ingest`) to take a median, check
+//! legspring's base: the numerics, the setting checks, the bounded, atomic file I/O and the
+//! trial identity every crate uses, so that no crate depends on the file readers (`ingest`) to take a median, check
 //! a range or write a file.
 
 #![deny(missing_docs)]
@@ -8,6 +8,7 @@
 
 pub mod check;
 pub mod fsio;
+pub mod identity;
 pub mod numeric;
 
 pub use check::{InvalidSetting, Valid, Validate};

@@ -116,7 +116,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Vec<ManifestRow>> {
                     "an empty field".into(),
                 ));
             }
-            if let Some(c) = v.chars().find(|c| crate::naming::is_unprintable(*c)) {
+            if let Some(c) = v.chars().find(|c| base::identity::is_unprintable(*c)) {
                 return Err(err(
                     line,
                     format!("text without control characters in column `{}`", COLUMNS[k]),

@@ -22,8 +22,8 @@ pub struct Job {
 
 impl Job {
     /// The trial's identity (shown as `subject/condition/trial`).
-    pub fn id(&self) -> ingest::naming::TrialId {
-        ingest::naming::TrialId::new(&self.subject, &self.condition, &self.trial)
+    pub fn id(&self) -> base::identity::TrialId {
+        base::identity::TrialId::new(&self.subject, &self.condition, &self.trial)
     }
     /// Every input file.
     pub fn inputs(&self) -> Vec<PathBuf> {

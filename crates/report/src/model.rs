@@ -74,8 +74,8 @@ impl TrialRecord {
     }
 
     /// The trial's identity (its names in every file, page and log line).
-    pub fn id(&self) -> ingest::naming::TrialId {
-        ingest::naming::TrialId::new(&self.subject, &self.condition, &self.trial)
+    pub fn id(&self) -> base::identity::TrialId {
+        base::identity::TrialId::new(&self.subject, &self.condition, &self.trial)
     }
 }
 
