@@ -221,12 +221,58 @@ fn profiles_figure(
     })
 }
 
-/// The page of one trial.
+/// The page of one trial: its checks, calibration and warnings, its figures, its contacts.
 pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
     let a = &r.analysis;
-    let tr = &a.trace;
     let title = format!("{} · {} · trial {}", r.subject, r.condition, r.trial);
-    // The calibration table: (what, value) rows, text only.
+    let rows = calibration_rows(r, outliers);
+    // The figures: SVG drawn by plotters, which escapes its text.
+    let force = force_figure(r)?;
+    let leg = if a.trace.leg_time_s.is_empty() {
+        None
+    } else {
+        Some(leg_figure(r)?)
+    };
+    let force_profiles = profiles_figure(r, outliers, "Leg force", "F∥ (BW)", |p, j| {
+        Some(p.force_bw[j])
+    })?;
+    let stiffness_profiles =
+        profiles_figure(r, outliers, "Leg stiffness", "K (m g / l_init)", |p, j| {
+            p.stiffness_dimless[j]
+        })?;
+    let page = html! {
+        (DOCTYPE)
+        html lang="en" {
+            head { meta charset="utf-8"; title { (title) } style { (PreEscaped(STYLE)) } }
+            body {
+                p { a href="../index.html" { "← report" } }
+                h1 { (title) }
+                (checks_table(a))
+                h2 { "Calibration" }
+                table { @for (k, v) in &rows { tr { th { (k) } td { (v) } } } }
+                @if !a.warnings.is_empty() {
+                    h2 { "Warnings" }
+                    ul { @for w in &a.warnings { li { (w) } } }
+                }
+                h2 { "Force" }
+                (PreEscaped(force))
+                @if let Some(leg) = leg {
+                    h2 { "Leg length" }
+                    (PreEscaped(leg))
+                }
+                h2 { "Stance profiles (outliers in orange-red)" }
+                div { (PreEscaped(force_profiles)) (PreEscaped(stiffness_profiles)) }
+                (contacts_table(r, outliers))
+            }
+        }
+    };
+    Ok(page.into_string())
+}
+
+/// The calibration table's (what, value) rows, text only.
+fn calibration_rows(r: &TrialRecord, outliers: &Outliers) -> Vec<(&'static str, String)> {
+    let a = &r.analysis;
+    let tr = &a.trace;
     let mut rows: Vec<(&str, String)> = Vec::new();
     let mut row = |k: &'static str, v: &str| rows.push((k, v.to_string()));
     row(
@@ -355,21 +401,37 @@ pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
             &format!("{d:.2} (outlier beyond {:.1}){flag}", outliers.threshold),
         );
     }
-    // The figures: SVG drawn by plotters, which escapes its text.
-    let force = force_figure(r)?;
-    let leg = if tr.leg_time_s.is_empty() {
-        None
-    } else {
-        Some(leg_figure(r)?)
-    };
-    let force_profiles = profiles_figure(r, outliers, "Leg force", "F∥ (BW)", |p, j| {
-        Some(p.force_bw[j])
-    })?;
-    let stiffness_profiles =
-        profiles_figure(r, outliers, "Leg stiffness", "K (m g / l_init)", |p, j| {
-            p.stiffness_dimless[j]
-        })?;
-    let contacts = a.stances.iter().map(|s| {
+    rows
+}
+
+/// The trial's verdicts, the stances' hop-like tally last.
+fn checks_table(a: &estimate::TrialAnalysis) -> maud::Markup {
+    html! {
+        h2 { "Quality checks" }
+        table {
+            tr { th { "check" } th { "tests" } th { "verdict" } th { "found" } }
+            @for v in &a.verdicts {
+                tr class=[(v.outcome == estimate::qc::Outcome::Fail).then_some("out")] {
+                    td { (v.check.name()) }
+                    td { (v.check.tests()) }
+                    td { (match v.outcome { estimate::qc::Outcome::Untested => "not computed", o => o.name() }) }
+                    td { (v.says) }
+                }
+            }
+            @let tally = estimate::qc::HopLikeTally::of(&a.stances);
+            tr class=[(tally.outcome() == estimate::qc::Outcome::Fail).then_some("out")] {
+                td { (estimate::qc::Check::HopLike.name()) }
+                td { (estimate::qc::Check::HopLike.tests()) }
+                td { (match tally.outcome() { estimate::qc::Outcome::Untested => "not computed", o => o.name() }) }
+                td { (tally.says()) @if !tally.unlike.is_empty() { (format!(": contacts {:?}", tally.unlike)) } }
+            }
+        }
+    }
+}
+
+/// Each contact: its times, whether it is kept (and why not), its outlier distance.
+fn contacts_table(r: &TrialRecord, outliers: &Outliers) -> maud::Markup {
+    let contacts = r.analysis.stances.iter().map(|s| {
         let d = outliers.distance(r, s.index);
         let out = d.is_some_and(|d| d > outliers.threshold);
         let status = match r.left_out(s) {
@@ -384,64 +446,22 @@ pub fn page(r: &TrialRecord, outliers: &Outliers) -> Result<String, String> {
             d.map(|d| format!("{d:.2}")).unwrap_or_default(),
         )
     });
-    let page = html! {
-        (DOCTYPE)
-        html lang="en" {
-            head { meta charset="utf-8"; title { (title) } style { (PreEscaped(STYLE)) } }
-            body {
-                p { a href="../index.html" { "← report" } }
-                h1 { (title) }
-                h2 { "Quality checks" }
-                table {
-                    tr { th { "check" } th { "tests" } th { "verdict" } th { "found" } }
-                    @for v in &a.verdicts {
-                        tr class=[(v.outcome == estimate::qc::Outcome::Fail).then_some("out")] {
-                            td { (v.check.name()) }
-                            td { (v.check.tests()) }
-                            td { (match v.outcome { estimate::qc::Outcome::Untested => "not computed", o => o.name() }) }
-                            td { (v.says) }
-                        }
-                    }
-                    @let tally = estimate::qc::HopLikeTally::of(&a.stances);
-                    tr class=[(tally.outcome() == estimate::qc::Outcome::Fail).then_some("out")] {
-                        td { (estimate::qc::Check::HopLike.name()) }
-                        td { (estimate::qc::Check::HopLike.tests()) }
-                        td { (match tally.outcome() { estimate::qc::Outcome::Untested => "not computed", o => o.name() }) }
-                        td { (tally.says()) @if !tally.unlike.is_empty() { (format!(": contacts {:?}", tally.unlike)) } }
-                    }
-                }
-                h2 { "Calibration" }
-                table { @for (k, v) in &rows { tr { th { (k) } td { (v) } } } }
-                @if !a.warnings.is_empty() {
-                    h2 { "Warnings" }
-                    ul { @for w in &a.warnings { li { (w) } } }
-                }
-                h2 { "Force" }
-                (PreEscaped(force))
-                @if let Some(leg) = leg {
-                    h2 { "Leg length" }
-                    (PreEscaped(leg))
-                }
-                h2 { "Stance profiles (outliers in orange-red)" }
-                div { (PreEscaped(force_profiles)) (PreEscaped(stiffness_profiles)) }
-                h2 { "Contacts" }
-                table {
-                    tr { th { "#" } th { "touchdown (s)" } th { "takeoff (s)" } th { "contact (s)" } th { "status" } th { "outlier distance" } }
-                    @for (s, out, status, d) in contacts {
-                        tr class=[out.then_some("out")] {
-                            td { (s.index) }
-                            td { (format!("{:.4}", s.touchdown_s)) }
-                            td { (format!("{:.4}", s.takeoff_s)) }
-                            td { (format!("{:.4}", s.contact_time_s)) }
-                            td { (status) }
-                            td { (d) }
-                        }
-                    }
+    html! {
+        h2 { "Contacts" }
+        table {
+            tr { th { "#" } th { "touchdown (s)" } th { "takeoff (s)" } th { "contact (s)" } th { "status" } th { "outlier distance" } }
+            @for (s, out, status, d) in contacts {
+                tr class=[out.then_some("out")] {
+                    td { (s.index) }
+                    td { (format!("{:.4}", s.touchdown_s)) }
+                    td { (format!("{:.4}", s.takeoff_s)) }
+                    td { (format!("{:.4}", s.contact_time_s)) }
+                    td { (status) }
+                    td { (d) }
                 }
             }
         }
-    };
-    Ok(page.into_string())
+    }
 }
 
 const STYLE: &str = "body{font-family:sans-serif;margin:2em;max-width:1250px}table{border-collapse:collapse;font-size:13px;margin:1em 0}td,th{border:1px solid #ccc;padding:2px 6px;text-align:left}th{background:#f0f0f0}.out{color:#d55e00;font-weight:bold}svg{max-width:100%;height:auto}";
