@@ -115,6 +115,10 @@ struct Row {
 /// Fits the vertical CoM (module doc). `fz_n` is the zeroed vertical force, `noise_n` its SD in
 /// flight, `bw_n` a first body weight (from quiet standing). `None` when there is no loaded
 /// phase or the problem is singular.
+///
+/// Steps: the loaded phases → their standing ends → the force's integrals per phase → the rows
+/// (continuity across flights, the anchor's levels, a prior on the scale) → the least-squares
+/// unknowns → the trajectory.
 pub fn vertical_com(
     fz_n: &[f64],
     rate_hz: f64,
@@ -123,19 +127,57 @@ pub fn vertical_com(
     noise_n: f64,
     anchor: &Anchor,
 ) -> Option<ForceCom> {
-    let n = fz_n.len();
     let noise = noise_n.max(0.5);
     let mut phases = loaded_phases(fz_n, rate_hz, (5.0 * noise).max(10.0), 1.5 * noise);
-    let k_count = phases.len();
-    if k_count == 0 || !(bw_n > 0.0) {
+    if phases.is_empty() || !(bw_n > 0.0) {
         return None;
     }
-    // Quiet standing is rest, not an integral: integrated over seconds of standing, the force
-    // noise walks the velocity by millimetres per second, which "at rest" cannot absorb (it
-    // bent the standing CoM into a parabola and the launch flight by up to 13 mm). So the
-    // first phase's integral starts at the end of the opening quiet window, and the last
-    // phase's ends at the start of the closing one; the standing between is at rest at the
-    // level its anchor gives.
+    let (stand_open, stand_close) = standing_ends(&mut phases, anchor);
+    let dt = 1.0 / rate_hz;
+    let (q, p) = integrals(
+        fz_n,
+        &phases,
+        stand_open.is_some(),
+        stand_close.is_some(),
+        dt,
+    );
+    let fit = PhaseFit {
+        n: fz_n.len(),
+        phases,
+        stand_open,
+        stand_close,
+        q,
+        p,
+        dt,
+        g,
+    };
+    let s0 = g / bw_n;
+    let mut rows = fit.continuity_rows(noise * s0);
+    rows.extend(fit.anchor_rows(anchor, rate_hz)?);
+    // A weak prior on s (5 %): the data decide, the prior only keeps the problem regular.
+    rows.push(Row {
+        coef: vec![(fit.s_index(), 1.0)],
+        rhs: s0,
+        sd: 0.05 * s0,
+    });
+    let x = least_squares(&rows, fit.s_index(), s0)?;
+    Some(ForceCom {
+        z_m: fit.trajectory(&x),
+        body_weight_n: g / x[fit.s_index()],
+        phases: fit.phases.len(),
+    })
+}
+
+/// A phase cut at a quiet-standing window: the phase's own end it replaced, and the window.
+type StandingEnd = Option<(usize, (usize, usize))>;
+
+/// Quiet standing is rest, not an integral: integrated over seconds of standing, the force
+/// noise walks the velocity by millimetres per second, which "at rest" cannot absorb (it bent
+/// the standing CoM into a parabola and the launch flight by up to 13 mm). So the first phase's
+/// integral starts at the end of the opening quiet window, and the last phase's ends at the
+/// start of the closing one; the standing between is at rest at the level its anchor gives.
+/// Cuts `phases` so and returns the opening and closing cuts.
+fn standing_ends(phases: &mut [(usize, usize)], anchor: &Anchor) -> (StandingEnd, StandingEnd) {
     let (opening, closing) = match anchor {
         Anchor::Markers {
             quiet_start,
@@ -156,7 +198,7 @@ pub fn vertical_com(
         phases[0].0 = opening.1 - 1;
         (a0, opening)
     });
-    let last = k_count - 1;
+    let last = phases.len() - 1;
     let stand_close = closing
         .filter(|&w| (last > 0 || stand_open.is_none()) && within(w, phases[last]))
         .filter(|&(cs, _)| cs > phases[last].0 + 1)
@@ -165,26 +207,38 @@ pub fn vertical_com(
             phases[last].1 = w.0 + 1;
             (b0, w)
         });
-    let dt = 1.0 / rate_hz;
-    // Per phase: cumulative single and double integrals of F from the phase start. The single
-    // integral uses the 4-point rule dt/24·(−F₋₁ + 13F₀ + 13F₁ − F₂) inside the phase (the
-    // trapezoid misses 1e-5 of a half-sine stance impulse at 1 kHz, which adds up over a trial)
-    // and the trapezoid at its ends; the double integral the trapezoid on that.
+    (stand_open, stand_close)
+}
+
+/// Per phase: cumulative single (`q`) and double (`p`) integrals of F from the phase start.
+/// The single integral uses the 4-point rule dt/24·(−F₋₁ + 13F₀ + 13F₁ − F₂) inside the phase
+/// (the trapezoid misses 1e-5 of a half-sine stance impulse at 1 kHz, which adds up over a
+/// trial) and the trapezoid at its ends; the double integral the trapezoid on that.
+///
+/// The first and last intervals hold the touchdown and the takeoff: the force is zero on one
+/// side of the event and rises (falls) linearly on the other, so the trapezoid across the kink
+/// would overestimate each impulse by up to F′·dt²/8, the same way every hop. There the loaded
+/// part of the interval is found by extending the next interval's line to zero. A phase cut at
+/// quiet standing (`cut_open`, `cut_close`) has no touchdown or takeoff there.
+fn integrals(
+    fz_n: &[f64],
+    phases: &[(usize, usize)],
+    cut_open: bool,
+    cut_close: bool,
+    dt: f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let n = fz_n.len();
+    let last = phases.len() - 1;
     let mut q = vec![0.0; n];
     let mut p = vec![0.0; n];
-    // The first and last intervals hold the touchdown and the takeoff: the force is zero on
-    // one side of the event and rises (falls) linearly on the other, so the trapezoid across
-    // the kink would overestimate each impulse by up to F′·dt²/8, the same way every hop. There
-    // the loaded part of the interval is found by extending the next interval's line to zero.
     let kink = |edge: f64, inner: f64| -> Option<f64> {
         // Samples from the edge, away from the inner one, to where their line reaches zero.
         let beyond = -base::numeric::crossing_fraction(edge, inner, 0.0);
         (edge > 0.0 && inner > edge).then(|| 0.5 * edge * beyond.min(1.0))
     };
     for (k, &(a, b)) in phases.iter().enumerate() {
-        // A phase cut at quiet standing has no touchdown or takeoff there.
-        let touchdown = a > 0 && !(k == 0 && stand_open.is_some());
-        let takeoff = b < n && !(k == last && stand_close.is_some());
+        let touchdown = a > 0 && !(k == 0 && cut_open);
+        let takeoff = b < n && !(k == last && cut_close);
         for i in a + 1..b {
             let step = if i >= a + 2 && i + 1 < b {
                 (-fz_n[i - 2] + 13.0 * fz_n[i - 1] + 13.0 * fz_n[i] - fz_n[i + 1]) / 24.0
@@ -199,149 +253,229 @@ pub fn vertical_com(
             p[i] = p[i - 1] + 0.5 * (q[i - 1] + q[i]) * dt;
         }
     }
-    let s_index = 2 * k_count;
-    let s0 = g / bw_n;
-    let sigma_a = noise * s0;
-    let mut rows: Vec<Row> = Vec::new();
-    // Continuity across each phase and the flight after it.
-    for k in 0..k_count.saturating_sub(1) {
-        let (a, b) = phases[k];
-        let next = phases[k + 1].0;
-        let t = (b - 1 - a) as f64 * dt;
-        let tf = (next - (b - 1)) as f64 * dt;
-        let d = t + tf;
-        let (qe, pe) = (q[b - 1], p[b - 1]);
-        let sd_z = sigma_a * dt.sqrt() * t.powf(1.5) / 3f64.sqrt() + 1e-5;
-        let sd_v = sigma_a * (t * dt).sqrt() + 1e-5;
-        rows.push(Row {
-            coef: vec![
-                (2 * (k + 1), 1.0),
-                (2 * k, -1.0),
-                (2 * k + 1, -d),
-                (s_index, -(pe + qe * tf)),
-            ],
-            rhs: -0.5 * g * d * d,
-            sd: sd_z,
-        });
-        rows.push(Row {
-            coef: vec![(2 * (k + 1) + 1, 1.0), (2 * k + 1, -1.0), (s_index, -qe)],
-            rhs: -g * d,
-            sd: sd_v,
-        });
+    (q, p)
+}
+
+/// The fit's phases and integrals. Unknowns: z and v at each phase's start (`2k`, `2k + 1`)
+/// and the scale s = g/BW of the force (last).
+struct PhaseFit {
+    n: usize,
+    phases: Vec<(usize, usize)>,
+    stand_open: StandingEnd,
+    stand_close: StandingEnd,
+    q: Vec<f64>,
+    p: Vec<f64>,
+    dt: f64,
+    g: f64,
+}
+
+impl PhaseFit {
+    /// The index of the unknown s.
+    fn s_index(&self) -> usize {
+        2 * self.phases.len()
     }
-    // z and v at sample i of phase k, as rows over the unknowns: (coefficients, the gravity
-    // term to add to the right-hand side).
-    let z_row = |k: usize, i: usize| -> (Vec<(usize, f64)>, f64) {
-        let tau = (i - phases[k].0) as f64 * dt;
+
+    /// Continuity across each phase and the flight after it, each row's SD what the force's
+    /// noise (`sigma_a`, as an acceleration) gives over the phase.
+    fn continuity_rows(&self, sigma_a: f64) -> Vec<Row> {
+        let (dt, g, s_index) = (self.dt, self.g, self.s_index());
+        let mut rows = Vec::new();
+        for k in 0..self.phases.len().saturating_sub(1) {
+            let (a, b) = self.phases[k];
+            let next = self.phases[k + 1].0;
+            let t = (b - 1 - a) as f64 * dt;
+            let tf = (next - (b - 1)) as f64 * dt;
+            let d = t + tf;
+            let (qe, pe) = (self.q[b - 1], self.p[b - 1]);
+            let sd_z = sigma_a * dt.sqrt() * t.powf(1.5) / 3f64.sqrt() + 1e-5;
+            let sd_v = sigma_a * (t * dt).sqrt() + 1e-5;
+            rows.push(Row {
+                coef: vec![
+                    (2 * (k + 1), 1.0),
+                    (2 * k, -1.0),
+                    (2 * k + 1, -d),
+                    (s_index, -(pe + qe * tf)),
+                ],
+                rhs: -0.5 * g * d * d,
+                sd: sd_z,
+            });
+            rows.push(Row {
+                coef: vec![(2 * (k + 1) + 1, 1.0), (2 * k + 1, -1.0), (s_index, -qe)],
+                rhs: -g * d,
+                sd: sd_v,
+            });
+        }
+        rows
+    }
+
+    /// z at sample i of phase k, as a row over the unknowns: (coefficients, the gravity term
+    /// to add to the right-hand side).
+    fn z_row(&self, k: usize, i: usize) -> (Vec<(usize, f64)>, f64) {
+        let tau = (i - self.phases[k].0) as f64 * self.dt;
         (
-            vec![(2 * k, 1.0), (2 * k + 1, tau), (s_index, p[i])],
-            0.5 * g * tau * tau,
+            vec![(2 * k, 1.0), (2 * k + 1, tau), (self.s_index(), self.p[i])],
+            0.5 * self.g * tau * tau,
         )
-    };
-    // At rest: v = 0 at sample i of phase k.
-    let rest_row = |k: usize, i: usize| -> Row {
-        let tau = (i - phases[k].0) as f64 * dt;
+    }
+
+    /// At rest: v = 0 at sample i of phase k.
+    fn rest_row(&self, k: usize, i: usize) -> Row {
+        let tau = (i - self.phases[k].0) as f64 * self.dt;
         Row {
-            coef: vec![(2 * k + 1, 1.0), (s_index, q[i])],
-            rhs: g * tau,
+            coef: vec![(2 * k + 1, 1.0), (self.s_index(), self.q[i])],
+            rhs: self.g * tau,
             sd: 1e-4,
         }
-    };
-    // The mean of z over samples `idx` of phase k equals the mean marker height there.
-    let mean_marker_row = |k: usize, idx: &[usize], z_m: &[Option<f64>], sd: f64| -> Row {
+    }
+
+    /// The mean of z over samples `idx` of phase k equals the mean marker height there.
+    fn mean_marker_row(&self, k: usize, idx: &[usize], z_m: &[Option<f64>], sd: f64) -> Row {
         let w = 1.0 / idx.len() as f64;
-        let mut coef = vec![(2 * k, 1.0), (2 * k + 1, 0.0), (s_index, 0.0)];
+        let mut coef = vec![(2 * k, 1.0), (2 * k + 1, 0.0), (self.s_index(), 0.0)];
         let mut rhs = 0.0;
         for &i in idx {
-            let (c, gravity) = z_row(k, i);
+            let (c, gravity) = self.z_row(k, i);
             for (j, (_, v)) in c.iter().enumerate().skip(1) {
                 coef[j].1 += w * v;
             }
             rhs += w * (z_m[i].unwrap_or(0.0) + gravity);
         }
         Row { coef, rhs, sd }
-    };
-    // z at sample i of phase k equals `height`, to `sd`.
-    let height_row = |k: usize, i: usize, height: f64, sd: f64| -> Row {
-        let (coef, gravity) = z_row(k, i);
+    }
+
+    /// z at sample i of phase k equals `height`, to `sd`.
+    fn height_row(&self, k: usize, i: usize, height: f64, sd: f64) -> Row {
+        let (coef, gravity) = self.z_row(k, i);
         Row {
             coef,
             rhs: height + gravity,
             sd,
         }
-    };
-    // The standing ends of the integral (see `stand_open`): at rest, at `level(window)`.
-    let standing_rows = |level: &dyn Fn((usize, usize)) -> Option<f64>, sd: f64| -> Vec<Row> {
+    }
+
+    /// The standing ends of the integral ([`standing_ends`]): at rest, at `level(window)`.
+    fn standing_rows(&self, level: &dyn Fn((usize, usize)) -> Option<f64>, sd: f64) -> Vec<Row> {
+        let last = self.phases.len() - 1;
         let mut out = Vec::new();
-        let ends = stand_open
-            .map(|(_, w)| (0, phases[0].0, w))
+        let ends = self
+            .stand_open
+            .map(|(_, w)| (0, self.phases[0].0, w))
             .into_iter()
-            .chain(stand_close.map(|(_, w)| (last, phases[last].1 - 1, w)));
+            .chain(
+                self.stand_close
+                    .map(|(_, w)| (last, self.phases[last].1 - 1, w)),
+            );
         for (k, i, w) in ends {
-            out.push(rest_row(k, i));
+            out.push(self.rest_row(k, i));
             if let Some(h) = level(w) {
-                out.push(height_row(k, i, h, sd));
+                out.push(self.height_row(k, i, h, sd));
             }
         }
         out
-    };
-    let ten_ms = ((0.010 * rate_hz).round() as usize).max(1);
-    match anchor {
-        Anchor::Markers { z_m, sd_m, .. } => {
-            let has_marker = |i: &usize| matches!(z_m.get(*i), Some(Some(_)));
-            // Quiet standing, opening and closing: at rest, and at the markers' mean standing
-            // level (one row each: the standing posture's marker error is its own constant).
-            // Without the closing rows, the seconds of standing after the landing integrate
-            // the fit's small velocity and weight errors into a drift (0.9 mm over 3 s on an
-            // exact simulated trial).
-            let level = |(qs, qe): (usize, usize)| {
-                let zs: Vec<f64> = (qs..qe)
-                    .step_by(ten_ms)
-                    .filter_map(|i| z_m.get(i).copied().flatten())
-                    .collect();
-                (!zs.is_empty()).then(|| zs.iter().sum::<f64>() / zs.len() as f64)
-            };
-            rows.extend(standing_rows(&level, *sd_m));
-            // One row per contact: the mean over its first 10 ms, where the posture (and so
-            // the marker model's error) is about the same every hop; rows spread over the
-            // stance would let an error at the hopping frequency bend the fit.
-            // Only touchdowns (a contact after a flight): a trial's opening contact starts in
-            // another posture (standing), whose marker error differs. With fewer than three
-            // contacts, every contact anchors.
-            let first = usize::from(k_count >= 3);
-            for (k, &(a, b)) in phases.iter().enumerate().skip(first) {
-                let idx: Vec<usize> = (a..b.min(a + ten_ms)).filter(has_marker).collect();
-                if !idx.is_empty() {
-                    rows.push(mean_marker_row(k, &idx, z_m, *sd_m));
+    }
+
+    /// What fixes the level: the markers (standing and each touchdown), or quiet standing at
+    /// l_init with steady hopping (`None` when standing has no window to hold it).
+    fn anchor_rows(&self, anchor: &Anchor, rate_hz: f64) -> Option<Vec<Row>> {
+        let k_count = self.phases.len();
+        let ten_ms = ((0.010 * rate_hz).round() as usize).max(1);
+        let mut rows = Vec::new();
+        match anchor {
+            Anchor::Markers { z_m, sd_m, .. } => {
+                let has_marker = |i: &usize| matches!(z_m.get(*i), Some(Some(_)));
+                // Quiet standing, opening and closing: at rest, and at the markers' mean
+                // standing level (one row each: the standing posture's marker error is its own
+                // constant). Without the closing rows, the seconds of standing after the
+                // landing integrate the fit's small velocity and weight errors into a drift
+                // (0.9 mm over 3 s on an exact simulated trial).
+                let level = |(qs, qe): (usize, usize)| {
+                    let zs: Vec<f64> = (qs..qe)
+                        .step_by(ten_ms)
+                        .filter_map(|i| z_m.get(i).copied().flatten())
+                        .collect();
+                    (!zs.is_empty()).then(|| zs.iter().sum::<f64>() / zs.len() as f64)
+                };
+                rows.extend(self.standing_rows(&level, *sd_m));
+                // One row per contact: the mean over its first 10 ms, where the posture (and
+                // so the marker model's error) is about the same every hop; rows spread over
+                // the stance would let an error at the hopping frequency bend the fit.
+                // Only touchdowns (a contact after a flight): a trial's opening contact starts
+                // in another posture (standing), whose marker error differs. With fewer than
+                // three contacts, every contact anchors.
+                let first = usize::from(k_count >= 3);
+                for (k, &(a, b)) in self.phases.iter().enumerate().skip(first) {
+                    let idx: Vec<usize> = (a..b.min(a + ten_ms)).filter(has_marker).collect();
+                    if !idx.is_empty() {
+                        rows.push(self.mean_marker_row(k, &idx, z_m, *sd_m));
+                    }
+                }
+            }
+            Anchor::Standing { height_m, .. } => {
+                // Without markers the quiet standing is the only level: the first phase holds it.
+                self.stand_open?;
+                rows.extend(self.standing_rows(&|_| Some(*height_m), 1e-4));
+                // Steady hopping: successive touchdown heights about equal.
+                for j in 1..k_count.saturating_sub(1) {
+                    rows.push(Row {
+                        coef: vec![(2 * (j + 1), 1.0), (2 * j, -1.0)],
+                        rhs: 0.0,
+                        sd: 0.005,
+                    });
                 }
             }
         }
-        Anchor::Standing { height_m, .. } => {
-            // Without markers the quiet standing is the only level: the first phase holds it.
-            stand_open?;
-            rows.extend(standing_rows(&|_| Some(*height_m), 1e-4));
-            // Steady hopping: successive touchdown heights about equal.
-            for j in 1..k_count.saturating_sub(1) {
-                rows.push(Row {
-                    coef: vec![(2 * (j + 1), 1.0), (2 * j, -1.0)],
-                    rhs: 0.0,
-                    sd: 0.005,
-                });
+        Some(rows)
+    }
+
+    /// The trajectory of unknowns `x`: the integral in stance, ballistic in flight (from the
+    /// phase before, or back from the first phase), at rest where standing was cut off.
+    fn trajectory(&self, x: &[f64]) -> Vec<f64> {
+        let (n, dt, g) = (self.n, self.dt, self.g);
+        let last = self.phases.len() - 1;
+        let s = x[self.s_index()];
+        let mut z_m = vec![0.0; n];
+        for (k, &(a, b)) in self.phases.iter().enumerate() {
+            let (z0, v0) = (x[2 * k], x[2 * k + 1]);
+            for (i, z) in z_m.iter_mut().enumerate().take(b).skip(a) {
+                let tau = (i - a) as f64 * dt;
+                *z = z0 + v0 * tau + s * self.p[i] - 0.5 * g * tau * tau;
+            }
+            let t = (b - 1 - a) as f64 * dt;
+            let (ze, ve) = (z_m[b - 1], v0 + s * self.q[b - 1] - g * t);
+            let flight_end = self.phases.get(k + 1).map_or(n, |r| r.0);
+            for (j, z) in z_m.iter_mut().enumerate().take(flight_end).skip(b) {
+                *z = if k == last && self.stand_close.is_some() {
+                    // Standing after the landing, at rest.
+                    ze
+                } else {
+                    let tf = (j - (b - 1)) as f64 * dt;
+                    ze + ve * tf - 0.5 * g * tf * tf
+                };
+            }
+            if k == 0 {
+                for (j, z) in z_m.iter_mut().enumerate().take(a) {
+                    *z = if self.stand_open.is_some() {
+                        // Standing before the integral starts, at rest.
+                        z0
+                    } else {
+                        let tf = (j as f64 - a as f64) * dt;
+                        z0 + v0 * tf - 0.5 * g * tf * tf
+                    };
+                }
             }
         }
+        z_m
     }
-    // A weak prior on s (5 %): the data decide, the prior only keeps the problem regular.
-    rows.push(Row {
-        coef: vec![(s_index, 1.0)],
-        rhs: s0,
-        sd: 0.05 * s0,
-    });
-    // Normal equations, each row scaled by 1/sd; unknowns scaled (z, v ~ 1, s ~ s0).
+}
+
+/// The least-squares unknowns of `rows` (normal equations, each row scaled by 1/sd; unknowns
+/// scaled: z, v ~ 1, the last, s, ~ `s0`); `None` when singular or not finite.
+fn least_squares(rows: &[Row], s_index: usize, s0: f64) -> Option<Vec<f64>> {
     let m = s_index + 1;
     let scale = |j: usize| if j == s_index { s0 } else { 1.0 };
     let mut ata = DMatrix::<f64>::zeros(m, m);
     let mut atb = DVector::<f64>::zeros(m);
-    for r in &rows {
+    for r in rows {
         let w = 1.0 / (r.sd * r.sd);
         for &(i, ci) in &r.coef {
             atb[i] += w * ci * scale(i) * r.rhs;
@@ -352,48 +486,7 @@ pub fn vertical_com(
     }
     let x = ata.cholesky()?.solve(&atb);
     let x: Vec<f64> = (0..m).map(|j| x[j] * scale(j)).collect();
-    if x.iter().any(|v| !v.is_finite()) {
-        return None;
-    }
-    let s = x[s_index];
-    // The trajectory: integral in stance, ballistic in flight (from the phase before, or back
-    // from the first phase).
-    let mut z_m = vec![0.0; n];
-    for (k, &(a, b)) in phases.iter().enumerate() {
-        let (z0, v0) = (x[2 * k], x[2 * k + 1]);
-        for i in a..b {
-            let tau = (i - a) as f64 * dt;
-            z_m[i] = z0 + v0 * tau + s * p[i] - 0.5 * g * tau * tau;
-        }
-        let t = (b - 1 - a) as f64 * dt;
-        let (ze, ve) = (z_m[b - 1], v0 + s * q[b - 1] - g * t);
-        let flight_end = phases.get(k + 1).map_or(n, |r| r.0);
-        for (j, z) in z_m.iter_mut().enumerate().take(flight_end).skip(b) {
-            *z = if k == last && stand_close.is_some() {
-                // Standing after the landing, at rest.
-                ze
-            } else {
-                let tf = (j - (b - 1)) as f64 * dt;
-                ze + ve * tf - 0.5 * g * tf * tf
-            };
-        }
-        if k == 0 {
-            for (j, z) in z_m.iter_mut().enumerate().take(a) {
-                *z = if stand_open.is_some() {
-                    // Standing before the integral starts, at rest.
-                    z0
-                } else {
-                    let tf = (j as f64 - a as f64) * dt;
-                    z0 + v0 * tf - 0.5 * g * tf * tf
-                };
-            }
-        }
-    }
-    Some(ForceCom {
-        z_m,
-        body_weight_n: g / s,
-        phases: k_count,
-    })
+    x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
 /// Replaces the height of `com` by `z` where `com` exists; where it does not, the CoP's
