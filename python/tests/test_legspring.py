@@ -211,7 +211,19 @@ def test_the_run_logs_to_python_logging_and_calls_progress(tmp_path, caplog):
         legspring.run(SAMPLE, tmp_path / "cb", jobs=1, progress=lambda d, t, l: 1 / 0)
 
 
-def test_ctrl_c_stops_a_run_within_a_second_and_keeps_the_cache(cohort, tmp_path):
+@pytest.fixture
+def python_handles_ctrl_c():
+    """Python's own SIGINT handler, as in an interactive session: a process started with SIGINT
+    ignored (a background job of a shell script) never installs it, and then
+    `_thread.interrupt_main` is ignored too."""
+    import signal
+
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, before)
+
+
+def test_ctrl_c_stops_a_run_within_a_second_and_keeps_the_cache(cohort, tmp_path, python_handles_ctrl_c):
     import _thread
     import threading
     import time
@@ -353,7 +365,7 @@ def test_live_replay_gives_the_clis_rows_and_calls_on_hop(tmp_path):
     assert Path(summary["recorded"]).exists()
 
 
-def test_ctrl_c_stops_a_live_stream_and_writes_what_was_seen(tmp_path):
+def test_ctrl_c_stops_a_live_stream_and_writes_what_was_seen(tmp_path, python_handles_ctrl_c):
     import _thread
     import threading
 
