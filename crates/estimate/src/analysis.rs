@@ -82,14 +82,8 @@ pub enum ProfileMethods {
 }
 
 impl base::Validate for EstimateSettings {
-    fn validate(&self) -> Result<(), base::InvalidSetting> {
-        EstimateSettings::validate(self)
-    }
-}
-
-impl EstimateSettings {
     /// Checks every setting for finiteness and range; the error names `estimate.key`.
-    pub fn validate(&self) -> Result<(), base::InvalidSetting> {
+    fn validate(&self) -> Result<(), base::InvalidSetting> {
         use base::check::{count, invalid, setting, Source};
         count(
             Source::Setting,

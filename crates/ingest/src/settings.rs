@@ -308,12 +308,6 @@ impl Default for IngestSettings {
     }
 }
 
-impl base::Validate for IngestSettings {
-    fn validate(&self) -> std::result::Result<(), base::InvalidSetting> {
-        IngestSettings::validate(self)
-    }
-}
-
 impl IngestSettings {
     /// The map in use: [`Self::marker_map`] if given, else the preset [`Self::marker_set`].
     pub fn landmark_map(&self) -> MarkerMap {
@@ -331,9 +325,11 @@ impl IngestSettings {
     pub fn sample_budget(&self) -> crate::budget::SampleBudget {
         crate::budget::SampleBudget::from_millions(self.max_samples_m)
     }
+}
 
+impl base::Validate for IngestSettings {
     /// Checks every numeric setting for finiteness and range; the error names `ingest.key`.
-    pub fn validate(&self) -> std::result::Result<(), base::InvalidSetting> {
+    fn validate(&self) -> std::result::Result<(), base::InvalidSetting> {
         use base::check::setting;
         setting("ingest.max_gap_s", self.max_gap_s, 0.0, 1.0, "s")?;
         setting(

@@ -40,14 +40,8 @@ pub struct LiveSettings {
 }
 
 impl base::Validate for LiveSettings {
-    fn validate(&self) -> Result<(), base::InvalidSetting> {
-        LiveSettings::validate(self)
-    }
-}
-
-impl LiveSettings {
     /// Checks every field's range; the error names `live.key`.
-    pub fn validate(&self) -> Result<(), base::InvalidSetting> {
+    fn validate(&self) -> Result<(), base::InvalidSetting> {
         use base::check::{count, setting, Source};
         setting("live.lag_s", self.lag_s, 0.005, 0.5, "s")?;
         setting(
@@ -281,7 +275,7 @@ impl Session {
         })
         .map_err(refused)?;
         let estimate = base::Valid::new(estimate.clone()).map_err(refused)?;
-        live.validate().map_err(refused)?;
+        base::Validate::validate(&live).map_err(refused)?;
         let plates = params.plates.len();
         let recorder = record
             .map(|(dir, stem)| Recorder::create(dir, stem, &params))

@@ -131,14 +131,8 @@ pub struct GroupingSettings {
 }
 
 impl base::Validate for ReportSettings {
-    fn validate(&self) -> Result<(), base::InvalidSetting> {
-        ReportSettings::validate(self)
-    }
-}
-
-impl ReportSettings {
     /// Checks the settings; the error names `report.key`.
-    pub fn validate(&self) -> Result<(), base::InvalidSetting> {
+    fn validate(&self) -> Result<(), base::InvalidSetting> {
         use base::check::{invalid, setting, Source};
         setting(
             "report.outliers.threshold",
