@@ -33,7 +33,7 @@ pub fn table_html(df: &DataFrame, max_rows: usize) -> Markup {
             }
         }
         @if df.height() > max_rows {
-            p { "… " (df.height() - max_rows) " more rows in the CSV." }
+            p { "… " (df.height() - max_rows) " more rows in the table's CSV and Parquet files." }
         }
     }
 }
@@ -42,6 +42,11 @@ pub fn table_html(df: &DataFrame, max_rows: usize) -> Markup {
 fn gallery(files: &[String]) -> Markup {
     html! { @for f in files { a href=(f) { img src=(f) alt=(f) width="900" height="600" loading="lazy"; } } }
 }
+
+/// Most rows of the subjects table the page shows (the rest are in `subjects.csv` and
+/// `.parquet`): 500 of a 10 000-trial cohort's 5 000 held its index 0.9 s of the 3.2–3.9 s it
+/// took to open in headless Chromium; with 100 it opens in 1.9–2.5 s.
+pub const SUBJECT_ROWS: usize = 100;
 
 /// Most subject overviews shown as images; beyond them the page lists them as links (2 000
 /// subjects' 4 000 overviews held a 10 000-trial index 98 s in headless Chromium, lazy
@@ -323,7 +328,7 @@ pub fn index_html(page: &Page) -> String {
                 ul { @for g in grouping { (grouping_item(g)) } }
                 h2 { "Subjects × conditions" }
                 p { "Click a column header to sort; subject, condition and group stay in view while the table scrolls sideways." }
-                div class="wrap" id="subjects" { (table_html(subjects, 500)) }
+                div class="wrap" id="subjects" { (table_html(subjects, SUBJECT_ROWS)) }
                 (PreEscaped(SORT_SCRIPT))
                 @if !trials.is_empty() {
                     h2 { "Trials" }
@@ -349,6 +354,25 @@ pub fn index_html(page: &Page) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_subjects_table_shows_its_first_rows_and_says_where_the_rest_are() {
+        let n = SUBJECT_ROWS + 7;
+        let df = DataFrame::new(
+            n,
+            vec![Column::new(
+                "subject".into(),
+                (0..n).map(|i| format!("S{i}")).collect::<Vec<_>>(),
+            )],
+        )
+        .unwrap();
+        let html = table_html(&df, SUBJECT_ROWS).into_string();
+        assert_eq!(html.matches("<tr><td>").count(), SUBJECT_ROWS);
+        assert!(
+            html.contains("7 more rows in the table's CSV and Parquet files"),
+            "{html}"
+        );
+    }
 
     #[test]
     fn subject_overviews_beyond_the_gallery_are_links_not_images() {
