@@ -160,8 +160,6 @@ impl From<base::fsio::FsError> for IngestError {
                 "a complete gzip stream",
                 format!("a damaged or truncated gzip stream after {after} bytes of output ({why})"),
             ),
-            // FsError is non-exhaustive: a later refusal keeps its own words.
-            other => IngestError::format(PathBuf::new(), Location::File, "a readable file", other.to_string()),
         }
     }
 }

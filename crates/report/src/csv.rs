@@ -36,18 +36,20 @@ fn formulas_as_text(df: &DataFrame) -> PolarsResult<Option<DataFrame>> {
                 .flatten()
                 .any(looks_like_formula))
     };
-    let mut needed = false;
-    for c in df.columns() {
-        needed |= text(c)?;
-    }
-    if !needed {
+    let needs = df
+        .columns()
+        .iter()
+        .map(text)
+        .collect::<PolarsResult<Vec<bool>>>()?;
+    if !needs.contains(&true) {
         return Ok(None);
     }
     let columns = df
         .columns()
         .iter()
-        .map(|c| {
-            if !text(c)? {
+        .zip(needs)
+        .map(|(c, needed)| {
+            if !needed {
                 return Ok(c.clone());
             }
             let cells: Vec<Option<String>> = c
